@@ -1,0 +1,3 @@
+//! Score a sequence of RGB-D keypoint frames with RULA.
+
+fn main() {}

@@ -1,0 +1,3 @@
+//! Build and check per-operator Ergonomic Workspace files.
+
+fn main() {}

@@ -1,0 +1,1 @@
+//! Ergonomic Workspace file format and exact inside/closest-point queries at haptic rates.

@@ -1,0 +1,267 @@
+//! Shared figure rendering for the project's tools.
+//!
+//! One mechanism for every figure the project draws (REBA traces, EW previews,
+//! the teleoperation figures): implement [`Figure`] once, generic over the
+//! plotters backend, and [`save_svg_and_png`] renders it to both formats.
+//! Text uses an embedded DejaVu Sans font, so figures look the same on any
+//! machine and need no system fonts.
+//!
+//! Every output goes through [`write_atomically`]: the bytes are written to a
+//! temporary file beside the target and renamed into place, so a failed run
+//! never leaves a half-written file that looks whole.
+//!
+//! ```
+//! use figures::{Figure, FigureError, plotters::prelude::*};
+//!
+//! struct Line;
+//! impl Figure for Line {
+//!     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, plotters::coord::Shift>) -> Result<(), FigureError> {
+//!         root.fill(&WHITE).map_err(figures::draw_error)?;
+//!         let mut chart = ChartBuilder::on(root)
+//!             .caption("y = x", ("sans-serif", 20))
+//!             .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+//!             .map_err(figures::draw_error)?;
+//!         chart.draw_series(LineSeries::new([(0.0, 0.0), (1.0, 1.0)], &BLUE)).map_err(figures::draw_error)?;
+//!         Ok(())
+//!     }
+//! }
+//! let dir = tempfile::tempdir().unwrap();
+//! let (svg, png) = figures::save_svg_and_png(&Line, &dir.path().join("line"), (320, 240)).unwrap();
+//! assert!(std::fs::read_to_string(svg).unwrap().contains("<svg"));
+//! assert_eq!(&std::fs::read(png).unwrap()[1..4], b"PNG");
+//! ```
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+pub use plotters;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// The embedded font (DejaVu Sans, see `fonts/DejaVu-LICENSE.txt`).
+const FONT_TTF: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
+
+/// Errors from drawing or writing a figure.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FigureError {
+    /// The plotting backend refused a drawing operation.
+    #[error("cannot draw figure: {0}")]
+    Draw(String),
+    /// The PNG encoder failed.
+    #[error("cannot encode PNG {path}: {message}")]
+    Encode {
+        /// The PNG file being written.
+        path: PathBuf,
+        /// What the encoder said.
+        message: String,
+    },
+    /// Writing an output file failed.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The file being written.
+        path: PathBuf,
+        /// The underlying I/O error.
+        source: std::io::Error,
+    },
+}
+
+/// Converts a plotters drawing error into a [`FigureError`].
+pub fn draw_error<E: std::error::Error + Send + Sync>(
+    error: DrawingAreaErrorKind<E>,
+) -> FigureError {
+    FigureError::Draw(error.to_string())
+}
+
+/// A figure that can be drawn on any plotters backend.
+pub trait Figure {
+    /// Draws the whole figure on `root`.
+    ///
+    /// # Errors
+    /// Returns [`FigureError::Draw`] when the backend fails.
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), FigureError>;
+}
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The font is compiled in and known to parse; a failure would only make text invisible.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT_TTF);
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Bold, FONT_TTF);
+    });
+}
+
+/// Renders `figure` to an SVG string.
+///
+/// # Errors
+/// Returns [`FigureError::Draw`] when drawing fails.
+pub fn render_svg(figure: &impl Figure, size_px: (u32, u32)) -> Result<String, FigureError> {
+    register_font();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size_px).into_drawing_area();
+        figure.draw(&root)?;
+        root.present().map_err(draw_error)?;
+    }
+    Ok(svg)
+}
+
+/// Renders `figure` to PNG bytes (8-bit RGB).
+///
+/// # Errors
+/// Returns [`FigureError::Draw`] or [`FigureError::Encode`].
+pub fn render_png(figure: &impl Figure, size_px: (u32, u32)) -> Result<Vec<u8>, FigureError> {
+    register_font();
+    let (width, height) = size_px;
+    let mut rgb = vec![0u8; width as usize * height as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size_px).into_drawing_area();
+        figure.draw(&root)?;
+        root.present().map_err(draw_error)?;
+    }
+    let mut bytes = Vec::new();
+    let encode_error = |e: png::EncodingError| FigureError::Encode {
+        path: PathBuf::from("<memory>"),
+        message: e.to_string(),
+    };
+    {
+        let mut encoder = png::Encoder::new(&mut bytes, width, height);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder.write_header().map_err(encode_error)?;
+        writer.write_image_data(&rgb).map_err(encode_error)?;
+    }
+    Ok(bytes)
+}
+
+/// Renders `figure` to `<path_stem>.svg` and `<path_stem>.png`, each written atomically.
+///
+/// Returns the two paths written.
+///
+/// # Errors
+/// Returns a [`FigureError`] when drawing, encoding or writing fails; no partial file is left.
+pub fn save_svg_and_png(
+    figure: &impl Figure,
+    path_stem: &Path,
+    size_px: (u32, u32),
+) -> Result<(PathBuf, PathBuf), FigureError> {
+    let svg_path = path_stem.with_extension("svg");
+    let png_path = path_stem.with_extension("png");
+    let svg = render_svg(figure, size_px)?;
+    let png = render_png(figure, size_px).map_err(|e| match e {
+        FigureError::Encode { message, .. } => FigureError::Encode {
+            path: png_path.clone(),
+            message,
+        },
+        other => other,
+    })?;
+    write_atomically(&svg_path, svg.as_bytes())?;
+    write_atomically(&png_path, &png)?;
+    Ok((svg_path, png_path))
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
+///
+/// A reader never sees a partly written file: either the old content (or none)
+/// or the whole new content.
+///
+/// # Errors
+/// Returns [`FigureError::Io`] naming `path` when any step fails; the temporary file is removed.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FigureError> {
+    let io_error = |source| FigureError::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| io_error(std::io::Error::other("path has no file name")))?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(file_name);
+    tmp_name.push(format!(".{}.tmp", std::process::id()));
+    let tmp_path = path.with_file_name(tmp_name);
+    let result = (|| {
+        let mut file = std::fs::File::create(&tmp_path)?;
+        file.write_all(bytes)?;
+        file.sync_all()?;
+        std::fs::rename(&tmp_path, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp_path);
+        return Err(io_error(e));
+    }
+    Ok(())
+}
+
+/// The thesis's colours for the REBA risk bands (1, 2–3, 4–7, 8–10, 11+) and for RULA scores.
+pub mod palette {
+    use plotters::style::RGBColor;
+
+    /// Negligible risk (REBA 1), RULA 1.
+    pub const GOOD: RGBColor = RGBColor(46, 160, 67);
+    /// Low risk (REBA 2–3), RULA 2.
+    pub const LOW: RGBColor = RGBColor(160, 200, 60);
+    /// Medium risk (REBA 4–7), RULA 3–4.
+    pub const MEDIUM: RGBColor = RGBColor(240, 190, 40);
+    /// High risk (REBA 8–10), RULA 5–6.
+    pub const HIGH: RGBColor = RGBColor(240, 120, 30);
+    /// Very high risk (REBA 11–15), RULA 7+.
+    pub const VERY_HIGH: RGBColor = RGBColor(210, 40, 40);
+
+    /// Colour of a REBA score's risk band.
+    #[must_use]
+    pub fn reba(score: u8) -> RGBColor {
+        match score {
+            0..=1 => GOOD,
+            2..=3 => LOW,
+            4..=7 => MEDIUM,
+            8..=10 => HIGH,
+            _ => VERY_HIGH,
+        }
+    }
+
+    /// Colour of a RULA score (grand score 1..7 or arm-only 1..9).
+    #[must_use]
+    pub fn rula(score: u8) -> RGBColor {
+        match score {
+            0..=1 => GOOD,
+            2 => LOW,
+            3..=4 => MEDIUM,
+            5..=6 => HIGH,
+            _ => VERY_HIGH,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn atomic_write_replaces_and_leaves_no_temp_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.txt");
+        write_atomically(&path, b"first").unwrap();
+        write_atomically(&path, b"second").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"second");
+        let entries: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(entries.len(), 1);
+    }
+
+    #[test]
+    fn atomic_write_into_missing_folder_fails_naming_the_path() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("missing").join("out.txt");
+        let error = write_atomically(&path, b"x").unwrap_err();
+        assert!(error.to_string().contains("out.txt"), "{error}");
+    }
+
+    #[test]
+    fn reba_palette_follows_the_risk_bands() {
+        assert_eq!(palette::reba(1), palette::GOOD);
+        assert_eq!(palette::reba(3), palette::LOW);
+        assert_eq!(palette::reba(4), palette::MEDIUM);
+        assert_eq!(palette::reba(8), palette::HIGH);
+        assert_eq!(palette::reba(11), palette::VERY_HIGH);
+    }
+}

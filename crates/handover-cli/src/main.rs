@@ -1,0 +1,3 @@
+//! Plan REBA-driven cobot handover targets from an MVNX recording.
+
+fn main() {}

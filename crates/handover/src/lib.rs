@@ -1,0 +1,1 @@
+//! REBA-driven cobot positioning: optimal frame to robot targets, IK and a handover plan.

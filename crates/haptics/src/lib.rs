@@ -1,0 +1,1 @@
+//! Haptic guidance laws: EW spring, rotational box torque, saturation, slew limit, passivity observer/controller.

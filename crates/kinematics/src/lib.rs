@@ -1,0 +1,1 @@
+//! URDF serial chains: forward kinematics, geometric Jacobian and QP differential IK (clarabel).

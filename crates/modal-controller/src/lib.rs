@@ -1,0 +1,1 @@
+//! The ergonomics-based multimodal (pose/velocity) teleoperation controller and its baselines.

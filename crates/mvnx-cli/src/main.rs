@@ -1,0 +1,3 @@
+//! Score Xsens MVNX recordings with REBA frame by frame.
+
+fn main() {}

@@ -1,0 +1,3 @@
+//! Score postures (RULA, arm-only RULA, REBA) from JSON Lines.
+
+fn main() {}

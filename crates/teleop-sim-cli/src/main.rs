@@ -1,0 +1,3 @@
+//! Run the thesis's teleoperation validation task in simulation.
+
+fn main() {}

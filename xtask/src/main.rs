@@ -1,0 +1,59 @@
+//! Project automation, after matklad's cargo-xtask.
+//!
+//! `cargo xtask ci` runs what CI runs on the plain (ROS-free) workspace:
+//! the formatting check, clippy with warnings denied, the tests, and the docs
+//! with warnings denied. `cargo xtask tidy` checks the architecture invariants
+//! of `docs/ARCHITECTURE.md`; the same checks run as a `#[test]` in `cargo test`.
+
+use std::process::{Command, ExitCode};
+
+mod tidy;
+
+fn main() -> ExitCode {
+    let task = std::env::args().nth(1);
+    let result = match task.as_deref() {
+        Some("ci") => ci(),
+        Some("tidy") => tidy::check_workspace().map_err(|errors| errors.join("\n")),
+        _ => Err("usage: cargo xtask <ci|tidy>".to_owned()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            #[allow(clippy::print_stderr, reason = "xtask is a command-line tool")]
+            {
+                eprintln!("xtask: {message}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Runs the CI steps in order, stopping at the first failure.
+fn ci() -> Result<(), String> {
+    run("cargo", &["fmt", "--all", "--", "--check"], &[])?;
+    run(
+        "cargo",
+        &["clippy", "--workspace", "--all-targets", "--locked", "--", "-D", "warnings"],
+        &[],
+    )?;
+    run("cargo", &["test", "--workspace", "--locked"], &[])?;
+    run(
+        "cargo",
+        &["doc", "--workspace", "--no-deps", "--locked"],
+        &[("RUSTDOCFLAGS", "-D warnings")],
+    )?;
+    Ok(())
+}
+
+fn run(program: &str, args: &[&str], envs: &[(&str, &str)]) -> Result<(), String> {
+    let status = Command::new(program)
+        .args(args)
+        .envs(envs.iter().copied())
+        .status()
+        .map_err(|e| format!("cannot start {program}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("`{program} {}` failed with {status}", args.join(" ")))
+    }
+}

@@ -1,0 +1,107 @@
+//! Architecture invariants, checked over `cargo metadata`.
+//!
+//! These are the "must never depend on" rules of `docs/ARCHITECTURE.md`.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::process::Command;
+
+/// Crates that run inside the haptic loop: pure state and math.
+const REAL_TIME: &[&str] = &["ew-query", "haptics", "modal-controller"];
+/// Dependencies the real-time crates must never have (threads, I/O stacks, ROS, the builder).
+const FORBIDDEN_IN_REAL_TIME: &[&str] = &[
+    "rayon", "ew-builder", "rosrust", "clap", "anyhow", "indicatif", "plotters", "mcap", "tokio",
+];
+/// Only the CLI crates and xtask may use these.
+const CLI_ONLY: &[&str] = &["clap", "anyhow", "indicatif"];
+
+/// Reads the workspace's dependency graph (normal dependencies only).
+fn workspace_dependencies() -> Result<BTreeMap<String, BTreeSet<String>>, String> {
+    let output = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned()))
+        .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
+        .output()
+        .map_err(|e| format!("cannot run cargo metadata: {e}"))?;
+    if !output.status.success() {
+        return Err(format!(
+            "cargo metadata failed: {}",
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    let metadata: serde_json::Value = serde_json::from_slice(&output.stdout)
+        .map_err(|e| format!("cargo metadata printed invalid JSON: {e}"))?;
+    let mut graph = BTreeMap::new();
+    for package in metadata["packages"].as_array().into_iter().flatten() {
+        let name = package["name"].as_str().unwrap_or_default().to_owned();
+        let deps = package["dependencies"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter(|d| d["kind"].is_null())
+            .filter_map(|d| d["name"].as_str().map(str::to_owned))
+            .collect();
+        graph.insert(name, deps);
+    }
+    Ok(graph)
+}
+
+/// All crates reachable from `root` through workspace-internal edges, plus their direct external deps.
+fn reachable(graph: &BTreeMap<String, BTreeSet<String>>, root: &str) -> BTreeSet<String> {
+    let mut seen = BTreeSet::new();
+    let mut stack = vec![root.to_owned()];
+    while let Some(name) = stack.pop() {
+        if let Some(deps) = graph.get(&name) {
+            for dep in deps {
+                if seen.insert(dep.clone()) {
+                    stack.push(dep.clone());
+                }
+            }
+        }
+    }
+    seen
+}
+
+/// Checks every invariant and returns all violations at once.
+pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
+    let graph = workspace_dependencies().map_err(|e| vec![e])?;
+    let mut errors = Vec::new();
+    for &crate_name in REAL_TIME {
+        let deps = reachable(&graph, crate_name);
+        for &forbidden in FORBIDDEN_IN_REAL_TIME {
+            if deps.contains(forbidden) {
+                errors.push(format!("{crate_name} must not depend on {forbidden} (real-time crate)"));
+            }
+        }
+    }
+    for (name, deps) in &graph {
+        let is_cli = name.ends_with("-cli") || name == "xtask" || name == "drivers-ros";
+        if !is_cli {
+            for &cli_only in CLI_ONLY {
+                if deps.contains(cli_only) {
+                    errors.push(format!("library {name} must not depend on {cli_only} (CLIs only)"));
+                }
+            }
+        }
+        if name != "drivers-ros" && reachable(&graph, name).contains("rosrust") {
+            errors.push(format!("{name} must not depend on rosrust: only drivers-ros knows ROS"));
+        }
+    }
+    if errors.is_empty() { Ok(()) } else { Err(errors) }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn architecture_invariants_hold() {
+        if let Err(errors) = super::check_workspace() {
+            panic!("architecture invariants violated:\n{}", errors.join("\n"));
+        }
+    }
+
+    #[test]
+    fn reachability_follows_internal_edges() {
+        let mut graph = std::collections::BTreeMap::new();
+        graph.insert("a".to_owned(), ["b".to_owned()].into());
+        graph.insert("b".to_owned(), ["rayon".to_owned()].into());
+        assert!(super::reachable(&graph, "a").contains("rayon"));
+        assert!(!super::reachable(&graph, "b").contains("a"));
+    }
+}
