@@ -1,0 +1,60 @@
+//! The crate's single error type.
+
+/// A controller could not be built or reset.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ControllerError {
+    /// A numeric setting is NaN, infinite or out of range.
+    #[error("setting `{field}` is {value}, allowed {allowed}")]
+    InvalidSetting {
+        /// The settings field (`position_scale_m_per_n_s`, `limits.max_linear_velocity_m_per_s`, ...).
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// The allowed range in words.
+        allowed: &'static str,
+    },
+    /// A guidance (haptics) setting is out of range.
+    #[error("guidance settings: {0}")]
+    Guidance(#[from] haptics::HapticsError),
+    /// The follower reference given to `new` or `reset` has a NaN or infinite component.
+    #[error("follower reference is not finite: {what}")]
+    NonFiniteReference {
+        /// Which part (`translation` or `rotation`).
+        what: &'static str,
+    },
+}
+
+/// Checks that `value` is finite and `> 0`.
+pub(crate) fn positive(field: &'static str, value: f64) -> Result<(), ControllerError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ControllerError::InvalidSetting {
+            field,
+            value,
+            allowed: "a finite number > 0",
+        })
+    }
+}
+
+/// Checks that `value` is finite and `>= 0`.
+pub(crate) fn non_negative(field: &'static str, value: f64) -> Result<(), ControllerError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ControllerError::InvalidSetting {
+            field,
+            value,
+            allowed: "a finite number >= 0",
+        })
+    }
+}
+
+/// Checks an optional limit: absent, or finite and `> 0`.
+pub(crate) fn optional_positive(
+    field: &'static str,
+    value: Option<f64>,
+) -> Result<(), ControllerError> {
+    value.map_or(Ok(()), |v| positive(field, v))
+}
