@@ -13,17 +13,19 @@ use crate::types::{Command, Diagnostics, Fault, LeaderSample, Mode, Workspaces};
 /// The rotation state of the mode law.
 #[derive(Debug, Clone, Copy)]
 enum RotationState {
-    /// SO(3): desired `R_ref`, workspace rotation `W = R_t`, alignment `C` (`R_ref = W R_h C`
-    /// in pose mode).
+    /// SO(3): desired `R_ref`, the accumulated offset `W = R_t`, the alignment `C`
+    /// (`R_ref = W R_h C` in pose mode).
     So3 {
         desired: UnitQuaternion<f64>,
         workspace: UnitQuaternion<f64>,
         alignment: UnitQuaternion<f64>,
     },
-    /// Fig. 4's Euler vectors: desired `r_ref` and `r_offset`.
+    /// Fig. 4's Euler vectors: desired `r_ref`, the accumulated `r_offset` and the alignment `a`
+    /// (`r_ref = r_h + r_offset + a` in pose mode).
     Euler {
         desired_rad: Vector3<f64>,
         offset_rad: Vector3<f64>,
+        alignment_rad: Vector3<f64>,
     },
 }
 
@@ -32,7 +34,6 @@ enum RotationState {
 struct Previous {
     timestamp_s: f64,
     position: Point3<f64>,
-    rotation: UnitQuaternion<f64>,
     angles_rad: Vector3<f64>,
 }
 
@@ -83,6 +84,7 @@ impl MultimodalController {
                 RotationState::Euler {
                     desired_rad: Vector3::new(x, y, z),
                     offset_rad: Vector3::zeros(),
+                    alignment_rad: Vector3::zeros(),
                 }
             }
         };
@@ -189,7 +191,6 @@ impl MultimodalController {
                 let anchor = Previous {
                     timestamp_s: sample.timestamp_s,
                     position: p_h,
-                    rotation: sample.rotation,
                     angles_rad: r_h,
                 };
                 self.anchor_rotation(&sample.rotation, &r_h);
@@ -254,20 +255,14 @@ impl MultimodalController {
                 alignment,
             } => {
                 if rotation_mode == Mode::Pose {
-                    if entering_rotation_pose && !reanchored {
-                        // Re-derive R_t from the held reference and the handle (Fig. 4's offset).
-                        let from = if bumpless {
-                            sample.rotation
-                        } else {
-                            previous.rotation
-                        };
-                        *workspace = *desired * alignment.inverse() * from.inverse();
-                        workspace.renormalize_fast();
+                    if bumpless && entering_rotation_pose && !reanchored {
+                        // Bumpless: keep R_t, re-derive C so that R_t R_h C is the held reference.
+                        *alignment = sample.rotation.inverse() * workspace.inverse() * *desired;
+                        alignment.renormalize_fast();
                     }
                     *desired = *workspace * sample.rotation * *alignment;
                 } else {
-                    let omega_device = rendered.box_torque_n_m * -s_r;
-                    let omega = *workspace * omega_device;
+                    let omega = *workspace * (rendered.box_torque_n_m * -s_r);
                     commanded_angular = omega;
                     let increment = UnitQuaternion::from_scaled_axis(omega * dt_s);
                     *desired = increment * *desired;
@@ -279,15 +274,13 @@ impl MultimodalController {
             RotationState::Euler {
                 desired_rad,
                 offset_rad,
+                alignment_rad,
             } => {
                 if rotation_mode == Mode::Pose {
-                    let from = if bumpless && entering_rotation_pose {
-                        r_h
-                    } else {
-                        previous.angles_rad
-                    };
-                    *offset_rad = *desired_rad - from;
-                    *desired_rad = r_h + *offset_rad;
+                    if bumpless && entering_rotation_pose && !reanchored {
+                        *alignment_rad = *desired_rad - r_h - *offset_rad;
+                    }
+                    *desired_rad = r_h + *offset_rad + *alignment_rad;
                 } else {
                     let rate = rendered.box_torque_n_m * -s_r;
                     commanded_angular = rate;
@@ -333,7 +326,6 @@ impl MultimodalController {
         self.previous = Some(Previous {
             timestamp_s: sample.timestamp_s,
             position: p_h,
-            rotation: sample.rotation,
             angles_rad: r_h,
         });
 
@@ -379,8 +371,9 @@ impl MultimodalController {
             RotationState::Euler {
                 desired_rad,
                 offset_rad,
+                alignment_rad,
             } => {
-                *offset_rad = *desired_rad - handle_rad;
+                *alignment_rad = *desired_rad - handle_rad - *offset_rad;
             }
         }
     }
