@@ -1,0 +1,351 @@
+//! The acceleration structure: a flattened bounding-volume hierarchy over the triangles with an
+//! exact point–triangle distance, traversed nearest child first with a fixed-size stack.
+//!
+//! Exactness does not depend on the traversal order or on a warm-start hint: a subtree is skipped
+//! only when its box is strictly farther than the best triangle found so far, and among equally
+//! near triangles the one with the lowest leaf index wins. The answer is therefore the
+//! lexicographic minimum of (squared distance, leaf index) over all triangles, the same value a
+//! brute-force loop computes.
+
+use nalgebra::Point3;
+
+/// Most triangles in a leaf.
+const LEAF_SIZE: usize = 4;
+/// Traversal stack depth. The build splits at the median, so the tree depth is at most
+/// `ceil(log2(MAX_TRIANGLES / LEAF_SIZE)) + 1 = 31`, well below this.
+const STACK_DEPTH: usize = 64;
+
+/// Which part of a triangle holds the closest point. The discriminant indexes
+/// [`Bvh::pseudo_normals`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub(crate) enum Feature {
+    Face = 0,
+    VertexA = 1,
+    VertexB = 2,
+    VertexC = 3,
+    EdgeAb = 4,
+    EdgeBc = 5,
+    EdgeCa = 6,
+}
+
+/// A triangle prepared for the closest-point test of Ericson, *Real-Time Collision Detection*
+/// (2005), section 5.1.5, with the three edge dot products precomputed.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Triangle {
+    pub(crate) a: [f64; 3],
+    pub(crate) ab: [f64; 3],
+    pub(crate) ac: [f64; 3],
+    ab_ab: f64,
+    ab_ac: f64,
+    ac_ac: f64,
+}
+
+/// The closest point of one triangle: `a + v ab + w ac`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Closest {
+    pub(crate) distance_sq: f64,
+    pub(crate) v: f64,
+    pub(crate) w: f64,
+    pub(crate) feature: Feature,
+}
+
+#[inline(always)]
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline(always)]
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+impl Triangle {
+    pub(crate) fn new(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> Self {
+        let ab = sub(b, a);
+        let ac = sub(c, a);
+        Triangle {
+            a,
+            ab,
+            ac,
+            ab_ab: dot(ab, ab),
+            ab_ac: dot(ab, ac),
+            ac_ac: dot(ac, ac),
+        }
+    }
+
+    /// The point `a + v ab + w ac`.
+    #[inline(always)]
+    pub(crate) fn point(&self, v: f64, w: f64) -> [f64; 3] {
+        [
+            self.a[0] + v * self.ab[0] + w * self.ac[0],
+            self.a[1] + v * self.ab[1] + w * self.ac[1],
+            self.a[2] + v * self.ab[2] + w * self.ac[2],
+        ]
+    }
+
+    /// Exact closest point of the triangle to `p` (Ericson's Voronoi-region test).
+    #[inline(always)]
+    pub(crate) fn closest(&self, p: [f64; 3]) -> Closest {
+        let ap = sub(p, self.a);
+        let d1 = dot(self.ab, ap);
+        let d2 = dot(self.ac, ap);
+        let (v, w, feature) = if d1 <= 0.0 && d2 <= 0.0 {
+            (0.0, 0.0, Feature::VertexA)
+        } else {
+            // bp = ap - ab and cp = ap - ac, so the other dot products follow from d1, d2.
+            let d3 = d1 - self.ab_ab;
+            let d4 = d2 - self.ab_ac;
+            let d5 = d1 - self.ab_ac;
+            let d6 = d2 - self.ac_ac;
+            let vc = d1 * d4 - d3 * d2;
+            let vb = d5 * d2 - d1 * d6;
+            let va = d3 * d6 - d5 * d4;
+            if d3 >= 0.0 && d4 <= d3 {
+                (1.0, 0.0, Feature::VertexB)
+            } else if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+                (d1 / (d1 - d3), 0.0, Feature::EdgeAb)
+            } else if d6 >= 0.0 && d5 <= d6 {
+                (0.0, 1.0, Feature::VertexC)
+            } else if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+                (0.0, d2 / (d2 - d6), Feature::EdgeCa)
+            } else if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+                let t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+                (1.0 - t, t, Feature::EdgeBc)
+            } else {
+                let denom = 1.0 / (va + vb + vc);
+                (vb * denom, vc * denom, Feature::Face)
+            }
+        };
+        let q = self.point(v, w);
+        let d = sub(p, q);
+        Closest {
+            distance_sq: dot(d, d),
+            v,
+            w,
+            feature,
+        }
+    }
+}
+
+/// A node of the flattened tree. Inner nodes (`count == 0`) have their two children at
+/// `first` and `first + 1`; leaves hold triangles `first .. first + count` in leaf order.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+pub(crate) struct Node {
+    min: [f64; 3],
+    max: [f64; 3],
+    first: u32,
+    count: u32,
+}
+
+impl Node {
+    /// Squared distance from `p` to the box (0 inside).
+    #[inline(always)]
+    fn distance_sq(&self, p: [f64; 3]) -> f64 {
+        let dx = (self.min[0] - p[0]).max(p[0] - self.max[0]).max(0.0);
+        let dy = (self.min[1] - p[1]).max(p[1] - self.max[1]).max(0.0);
+        let dz = (self.min[2] - p[2]).max(p[2] - self.max[2]).max(0.0);
+        dx * dx + dy * dy + dz * dz
+    }
+}
+
+/// The nearest triangle found by a traversal.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Nearest {
+    /// Leaf-order index of the triangle.
+    pub(crate) leaf_index: u32,
+    pub(crate) closest: Closest,
+}
+
+/// The tree, its triangles in leaf order, and the data the inside test needs.
+#[derive(Clone, Debug)]
+pub(crate) struct Bvh {
+    nodes: Vec<Node>,
+    pub(crate) triangles: Vec<Triangle>,
+    /// Original triangle index of each leaf-order triangle.
+    pub(crate) original: Vec<u32>,
+    /// Unit pseudo-normals per leaf-order triangle, indexed by [`Feature`].
+    pub(crate) pseudo_normals: Vec<[[f64; 3]; 7]>,
+}
+
+impl Bvh {
+    /// Builds the tree. `pseudo_normals` is indexed by original triangle.
+    pub(crate) fn build(
+        vertices: &[Point3<f64>],
+        triangles: &[[u32; 3]],
+        pseudo_normals: &[[[f64; 3]; 7]],
+    ) -> Self {
+        let corner = |t: usize, i: usize| -> [f64; 3] {
+            let p = vertices[triangles[t][i] as usize];
+            [p.x, p.y, p.z]
+        };
+        let centroids: Vec<[f64; 3]> = (0..triangles.len())
+            .map(|t| {
+                let (a, b, c) = (corner(t, 0), corner(t, 1), corner(t, 2));
+                [
+                    (a[0] + b[0] + c[0]) / 3.0,
+                    (a[1] + b[1] + c[1]) / 3.0,
+                    (a[2] + b[2] + c[2]) / 3.0,
+                ]
+            })
+            .collect();
+        let mut order: Vec<u32> = (0..triangles.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * triangles.len() / LEAF_SIZE + 2);
+        nodes.push(Node {
+            min: [0.0; 3],
+            max: [0.0; 3],
+            first: 0,
+            count: 0,
+        });
+        let mut work = vec![(0usize, 0usize, triangles.len())];
+        while let Some((node, start, end)) = work.pop() {
+            let mut min = [f64::INFINITY; 3];
+            let mut max = [f64::NEG_INFINITY; 3];
+            let mut cmin = [f64::INFINITY; 3];
+            let mut cmax = [f64::NEG_INFINITY; 3];
+            for &t in &order[start..end] {
+                for i in 0..3 {
+                    let p = corner(t as usize, i);
+                    for axis in 0..3 {
+                        min[axis] = min[axis].min(p[axis]);
+                        max[axis] = max[axis].max(p[axis]);
+                    }
+                }
+                let c = centroids[t as usize];
+                for axis in 0..3 {
+                    cmin[axis] = cmin[axis].min(c[axis]);
+                    cmax[axis] = cmax[axis].max(c[axis]);
+                }
+            }
+            nodes[node].min = min;
+            nodes[node].max = max;
+            if end - start <= LEAF_SIZE {
+                nodes[node].first = start as u32;
+                nodes[node].count = (end - start) as u32;
+                continue;
+            }
+            let extent = [cmax[0] - cmin[0], cmax[1] - cmin[1], cmax[2] - cmin[2]];
+            let axis = if extent[0] >= extent[1] && extent[0] >= extent[2] {
+                0
+            } else if extent[1] >= extent[2] {
+                1
+            } else {
+                2
+            };
+            let mid = start + (end - start) / 2;
+            order[start..end].select_nth_unstable_by(mid - start, |&x, &y| {
+                let (cx, cy) = (centroids[x as usize][axis], centroids[y as usize][axis]);
+                cx.total_cmp(&cy).then(x.cmp(&y))
+            });
+            let left = nodes.len();
+            nodes.push(Node {
+                min: [0.0; 3],
+                max: [0.0; 3],
+                first: 0,
+                count: 0,
+            });
+            nodes.push(Node {
+                min: [0.0; 3],
+                max: [0.0; 3],
+                first: 0,
+                count: 0,
+            });
+            nodes[node].first = left as u32;
+            nodes[node].count = 0;
+            work.push((left + 1, mid, end));
+            work.push((left, start, mid));
+        }
+        let prepared = order
+            .iter()
+            .map(|&t| {
+                Triangle::new(
+                    corner(t as usize, 0),
+                    corner(t as usize, 1),
+                    corner(t as usize, 2),
+                )
+            })
+            .collect();
+        let normals = order.iter().map(|&t| pseudo_normals[t as usize]).collect();
+        Bvh {
+            nodes,
+            triangles: prepared,
+            original: order,
+            pseudo_normals: normals,
+        }
+    }
+
+    /// The nearest triangle to `p`; `hint` is a leaf index tried first to tighten the bound.
+    ///
+    /// The result is independent of `hint` (see the module documentation).
+    #[inline]
+    pub(crate) fn nearest(&self, p: [f64; 3], hint: u32) -> Nearest {
+        let mut best_index = u32::MAX;
+        let mut best = Closest {
+            distance_sq: f64::INFINITY,
+            v: 0.0,
+            w: 0.0,
+            feature: Feature::Face,
+        };
+        if let Some(triangle) = self.triangles.get(hint as usize) {
+            best = triangle.closest(p);
+            best_index = hint;
+        }
+        let mut stack = [(0u32, 0.0f64); STACK_DEPTH];
+        let mut depth = 0usize;
+        let mut node = &self.nodes[0];
+        loop {
+            if node.count > 0 {
+                let first = node.first as usize;
+                let last = first + node.count as usize;
+                for (offset, triangle) in self.triangles[first..last].iter().enumerate() {
+                    let candidate = triangle.closest(p);
+                    let index = (first + offset) as u32;
+                    if candidate.distance_sq < best.distance_sq
+                        || (candidate.distance_sq == best.distance_sq && index < best_index)
+                    {
+                        best = candidate;
+                        best_index = index;
+                    }
+                }
+            } else {
+                let left_index = node.first as usize;
+                let left = &self.nodes[left_index];
+                let right = &self.nodes[left_index + 1];
+                let dl = left.distance_sq(p);
+                let dr = right.distance_sq(p);
+                let (near, near_d, far, far_d) = if dl <= dr {
+                    (left_index, dl, left_index + 1, dr)
+                } else {
+                    (left_index + 1, dr, left_index, dl)
+                };
+                if near_d <= best.distance_sq {
+                    if far_d <= best.distance_sq {
+                        stack[depth] = (far as u32, far_d);
+                        depth += 1;
+                    }
+                    node = &self.nodes[near];
+                    continue;
+                }
+            }
+            // Pop the next subtree that can still hold a nearer (or equally near) triangle.
+            let mut next = None;
+            while depth > 0 {
+                depth -= 1;
+                let (index, d) = stack[depth];
+                if d <= best.distance_sq {
+                    next = Some(index);
+                    break;
+                }
+            }
+            match next {
+                Some(index) => node = &self.nodes[index as usize],
+                None => break,
+            }
+        }
+        Nearest {
+            leaf_index: best_index,
+            closest: best,
+        }
+    }
+}

@@ -1,0 +1,397 @@
+//! The query structure: [`ErgonomicWorkspace`], its [`Query`] result and the warm-start
+//! [`QueryCache`].
+
+use nalgebra::{Isometry3, Point3, Unit, Vector3};
+
+use crate::bvh::Bvh;
+use crate::{EwError, EwFile, mesh};
+
+/// Query points farther than this from the origin (in metres, on any axis) are rejected like
+/// non-finite ones: no arm reaches there, and the bound keeps squared distances finite.
+pub const MAX_QUERY_COORDINATE_M: f64 = 1.0e9;
+
+/// Below this distance (metres) a query point counts as on the surface for the returned normal,
+/// which is then the surface's pseudo-normal rather than the direction to the point.
+const NORMAL_FROM_DIRECTION_MIN_M: f64 = 1.0e-12;
+
+/// The answer to one query; every field in the frame the point was given in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Query {
+    /// Whether the point is inside the EW or on its surface (the EW is a closed set).
+    pub inside: bool,
+    /// The point of the EW surface nearest to the query point.
+    pub closest_point: Point3<f64>,
+    /// Euclidean distance to `closest_point`, `>= 0`.
+    pub distance_m: f64,
+    /// `distance_m`, negated for points strictly inside.
+    pub signed_distance_m: f64,
+    /// Unit outward normal at the closest point. Off the surface it is the gradient of the signed
+    /// distance (the direction from the closest point to the query point outside, the reverse
+    /// inside), which equals the face normal in a face's interior and lies in the normal cone at
+    /// edges and vertices. On the surface (within 1e-12 m) it is the angle-weighted pseudo-normal
+    /// of the feature holding the closest point.
+    pub outward_normal: Unit<Vector3<f64>>,
+}
+
+impl Query {
+    /// The answer for a rejected (non-finite or absurdly far) point: not inside, and every
+    /// number NaN so that it cannot be mistaken for a real answer downstream.
+    fn invalid() -> Self {
+        Query {
+            inside: false,
+            closest_point: Point3::new(f64::NAN, f64::NAN, f64::NAN),
+            distance_m: f64::NAN,
+            signed_distance_m: f64::NAN,
+            outward_normal: Unit::new_unchecked(Vector3::new(f64::NAN, f64::NAN, f64::NAN)),
+        }
+    }
+
+    /// Whether this is a real answer (the query point was finite and in range).
+    #[must_use]
+    pub fn is_valid(&self) -> bool {
+        self.distance_m.is_finite()
+    }
+
+    /// The same answer expressed in another frame: `target_from_this` maps points of the frame
+    /// the query was made in to the target frame.
+    #[must_use]
+    pub fn transformed(&self, target_from_this: &Isometry3<f64>) -> Self {
+        Query {
+            inside: self.inside,
+            closest_point: target_from_this * self.closest_point,
+            distance_m: self.distance_m,
+            signed_distance_m: self.signed_distance_m,
+            outward_normal: Unit::new_unchecked(
+                target_from_this.rotation * self.outward_normal.into_inner(),
+            ),
+        }
+    }
+}
+
+/// A warm-start hint for queries along a trajectory: the triangle nearest to the previous point.
+///
+/// Seeding the search with it tightens the pruning bound from the first step, which is what
+/// makes consecutive queries of a haptic loop fast. The answer never depends on the hint: it is
+/// the same, bit for bit, as a query without one (see [`ErgonomicWorkspace::query_cached`]).
+/// A cache may be shared between workspaces; a hint that does not fit is ignored.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct QueryCache {
+    last_leaf_index: Option<u32>,
+}
+
+impl QueryCache {
+    /// An empty cache (the first query searches cold).
+    #[must_use]
+    pub fn new() -> Self {
+        QueryCache::default()
+    }
+}
+
+/// The Ergonomic Workspace prepared for exact queries: a closed, manifold, outward-oriented
+/// triangle mesh in the operator's shoulder frame and a bounding-volume hierarchy over it.
+///
+/// Built once; queries allocate nothing, lock nothing and do no I/O, and the structure is
+/// `Send + Sync`, so one instance can serve several threads.
+///
+/// The inside test uses the angle-weighted pseudo-normals of Bærentzen and Aanæs, "Signed
+/// distance computation using the angle weighted pseudonormal", IEEE TVCG 11(3), 2005: the sign
+/// of `(p − c) · n` with `c` the closest point and `n` the pseudo-normal of the face, edge or
+/// vertex holding `c` is exact for closed manifold meshes.
+#[derive(Clone, Debug)]
+pub struct ErgonomicWorkspace {
+    vertices: Vec<Point3<f64>>,
+    triangles: Vec<[u32; 3]>,
+    bvh: Bvh,
+    aabb_min: Point3<f64>,
+    aabb_max: Point3<f64>,
+    volume_m3: f64,
+}
+
+fn to_array(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// Unit pseudo-normals per triangle: face, vertices a, b, c (angle weighted), edges ab, bc, ca.
+fn pseudo_normals(
+    vertices: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    neighbors: &[[u32; 3]],
+) -> Vec<[[f64; 3]; 7]> {
+    let face: Vec<Vector3<f64>> = triangles
+        .iter()
+        .map(|t| {
+            let (a, b, c) = (
+                vertices[t[0] as usize],
+                vertices[t[1] as usize],
+                vertices[t[2] as usize],
+            );
+            let n = (b - a).cross(&(c - a));
+            // Validation rejected zero-area triangles, so the normal exists.
+            n.try_normalize(0.0).unwrap_or_else(Vector3::z)
+        })
+        .collect();
+    let mut vertex = vec![Vector3::zeros(); vertices.len()];
+    for (t, tri) in triangles.iter().enumerate() {
+        for i in 0..3 {
+            let p = vertices[tri[i] as usize];
+            let u = vertices[tri[(i + 1) % 3] as usize] - p;
+            let w = vertices[tri[(i + 2) % 3] as usize] - p;
+            let angle = u.cross(&w).norm().atan2(u.dot(&w));
+            vertex[tri[i] as usize] += face[t] * angle;
+        }
+    }
+    let vertex: Vec<Vector3<f64>> = vertex
+        .iter()
+        .map(|n| n.try_normalize(0.0).unwrap_or_else(Vector3::z))
+        .collect();
+    triangles
+        .iter()
+        .enumerate()
+        .map(|(t, tri)| {
+            let edge = |i: usize| {
+                let n = face[t] + face[neighbors[t][i] as usize];
+                // Two faces of a consistently oriented manifold never cancel exactly unless the
+                // surface folds back onto itself; fall back to the face normal then.
+                to_array(&n.try_normalize(0.0).unwrap_or(face[t]))
+            };
+            [
+                to_array(&face[t]),
+                to_array(&vertex[tri[0] as usize]),
+                to_array(&vertex[tri[1] as usize]),
+                to_array(&vertex[tri[2] as usize]),
+                edge(0),
+                edge(1),
+                edge(2),
+            ]
+        })
+        .collect()
+}
+
+fn point_is_acceptable(p: &Point3<f64>) -> bool {
+    p.iter()
+        .all(|c| c.is_finite() && c.abs() <= MAX_QUERY_COORDINATE_M)
+}
+
+impl ErgonomicWorkspace {
+    /// Validates a mesh (see [`EwFile::validate`] for the rules) and builds the query structure.
+    ///
+    /// `vertices` are in the operator's shoulder frame, metres; `triangles` are zero-based,
+    /// counter-clockwise seen from outside.
+    ///
+    /// # Errors
+    ///
+    /// The first validation failure: non-finite or out-of-range coordinates, bad indices,
+    /// degenerate triangles, an open, non-manifold or inconsistently oriented surface, isolated
+    /// vertices, or a component that faces inward.
+    pub fn from_mesh(
+        vertices: Vec<Point3<f64>>,
+        triangles: Vec<[u32; 3]>,
+    ) -> Result<Self, EwError> {
+        let topology = mesh::validate(&vertices, &triangles)?;
+        let normals = pseudo_normals(&vertices, &triangles, &topology.neighbors);
+        let bvh = Bvh::build(&vertices, &triangles, &normals);
+        let mut aabb_min = vertices[0];
+        let mut aabb_max = vertices[0];
+        for p in &vertices {
+            aabb_min = aabb_min.inf(p);
+            aabb_max = aabb_max.sup(p);
+        }
+        let volume_m3 = mesh::enclosed_volume_m3(&vertices, &triangles);
+        Ok(ErgonomicWorkspace {
+            vertices,
+            triangles,
+            bvh,
+            aabb_min,
+            aabb_max,
+            volume_m3,
+        })
+    }
+
+    /// Builds the query structure from a file's mesh.
+    ///
+    /// # Errors
+    ///
+    /// As [`ErgonomicWorkspace::from_mesh`] (a file read with [`EwFile::read`] has already passed).
+    pub fn from_file(file: &EwFile) -> Result<Self, EwError> {
+        ErgonomicWorkspace::from_mesh(file.vertices.clone(), file.triangles.clone())
+    }
+
+    /// Everything about one point in the shoulder frame: inside, closest point, distances and
+    /// the outward normal. Allocates nothing.
+    ///
+    /// A non-finite point, or one beyond [`MAX_QUERY_COORDINATE_M`], gives a [`Query`] with
+    /// `inside == false` and NaN numbers ([`Query::is_valid`] is false); use
+    /// [`ErgonomicWorkspace::try_query`] to get an error instead.
+    #[must_use]
+    pub fn query(&self, p_in_shoulder: &Point3<f64>) -> Query {
+        self.query_hinted(p_in_shoulder, u32::MAX).0
+    }
+
+    /// As [`ErgonomicWorkspace::query`], seeded with and updating a warm-start hint. The result
+    /// is identical to `query` for every point; only the time differs.
+    #[must_use]
+    pub fn query_cached(&self, p_in_shoulder: &Point3<f64>, cache: &mut QueryCache) -> Query {
+        let hint = cache.last_leaf_index.unwrap_or(u32::MAX);
+        let (query, leaf) = self.query_hinted(p_in_shoulder, hint);
+        if leaf != u32::MAX {
+            cache.last_leaf_index = Some(leaf);
+        }
+        query
+    }
+
+    /// As [`ErgonomicWorkspace::query`], but a non-finite or out-of-range point is an error.
+    ///
+    /// # Errors
+    ///
+    /// [`EwError::BadPoint`] for a non-finite point or one beyond [`MAX_QUERY_COORDINATE_M`].
+    pub fn try_query(&self, p_in_shoulder: &Point3<f64>) -> Result<Query, EwError> {
+        if !point_is_acceptable(p_in_shoulder) {
+            return Err(EwError::BadPoint {
+                x: p_in_shoulder.x,
+                y: p_in_shoulder.y,
+                z: p_in_shoulder.z,
+                limit_m: MAX_QUERY_COORDINATE_M,
+            });
+        }
+        Ok(self.query(p_in_shoulder))
+    }
+
+    /// The query for a point given in the leader device's frame, with the EW placed by
+    /// `device_from_shoulder` (which may change every cycle; nothing is rebuilt). The result is
+    /// in the device frame.
+    #[must_use]
+    pub fn query_placed(
+        &self,
+        device_from_shoulder: &Isometry3<f64>,
+        p_in_device: &Point3<f64>,
+    ) -> Query {
+        let p_in_shoulder = device_from_shoulder.inverse_transform_point(p_in_device);
+        self.query(&p_in_shoulder).transformed(device_from_shoulder)
+    }
+
+    /// As [`ErgonomicWorkspace::query_placed`] with a warm-start hint.
+    #[must_use]
+    pub fn query_placed_cached(
+        &self,
+        device_from_shoulder: &Isometry3<f64>,
+        p_in_device: &Point3<f64>,
+        cache: &mut QueryCache,
+    ) -> Query {
+        let p_in_shoulder = device_from_shoulder.inverse_transform_point(p_in_device);
+        self.query_cached(&p_in_shoulder, cache)
+            .transformed(device_from_shoulder)
+    }
+
+    /// Queries many points (offline use); consecutive points share a warm-start hint.
+    ///
+    /// # Errors
+    ///
+    /// [`EwError::BatchLength`] when `out` is not as long as `points` (nothing is written then).
+    pub fn query_batch(&self, points: &[Point3<f64>], out: &mut [Query]) -> Result<(), EwError> {
+        if points.len() != out.len() {
+            return Err(EwError::BatchLength {
+                points: points.len(),
+                outputs: out.len(),
+            });
+        }
+        let mut cache = QueryCache::new();
+        for (p, slot) in points.iter().zip(out.iter_mut()) {
+            *slot = self.query_cached(p, &mut cache);
+        }
+        Ok(())
+    }
+
+    /// Whether the point is inside the EW or on its surface.
+    #[must_use]
+    pub fn inside(&self, p: &Point3<f64>) -> bool {
+        self.query(p).inside
+    }
+
+    /// The nearest point of the EW surface.
+    #[must_use]
+    pub fn closest_point(&self, p: &Point3<f64>) -> Point3<f64> {
+        self.query(p).closest_point
+    }
+
+    /// Distance to the EW surface (`>= 0`).
+    #[must_use]
+    pub fn distance(&self, p: &Point3<f64>) -> f64 {
+        self.query(p).distance_m
+    }
+
+    /// Signed distance to the EW surface, negative inside.
+    #[must_use]
+    pub fn signed_distance(&self, p: &Point3<f64>) -> f64 {
+        self.query(p).signed_distance_m
+    }
+
+    /// The mesh's vertices (shoulder frame, metres).
+    #[must_use]
+    pub fn vertices(&self) -> &[Point3<f64>] {
+        &self.vertices
+    }
+
+    /// The mesh's triangles (counter-clockwise seen from outside).
+    #[must_use]
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// The axis-aligned bounding box `(min, max)` of the mesh in the shoulder frame.
+    #[must_use]
+    pub fn aabb(&self) -> (Point3<f64>, Point3<f64>) {
+        (self.aabb_min, self.aabb_max)
+    }
+
+    /// The volume enclosed by the mesh in cubic metres.
+    #[must_use]
+    pub fn volume_m3(&self) -> f64 {
+        self.volume_m3
+    }
+
+    /// Returns the query and the leaf index of the nearest triangle (`u32::MAX` if rejected).
+    #[inline]
+    fn query_hinted(&self, p: &Point3<f64>, hint: u32) -> (Query, u32) {
+        if !point_is_acceptable(p) {
+            return (Query::invalid(), u32::MAX);
+        }
+        let pa = [p.x, p.y, p.z];
+        let nearest = self.bvh.nearest(pa, hint);
+        let leaf = nearest.leaf_index as usize;
+        let triangle = &self.bvh.triangles[leaf];
+        let c = triangle.point(nearest.closest.v, nearest.closest.w);
+        let closest_point = Point3::new(c[0], c[1], c[2]);
+        let diff = p - closest_point;
+        let distance_m = nearest.closest.distance_sq.sqrt();
+        let n = self.bvh.pseudo_normals[leaf][nearest.closest.feature as usize];
+        let pseudo_normal = Vector3::new(n[0], n[1], n[2]);
+        let inside = diff.dot(&pseudo_normal) <= 0.0;
+        let outward = if distance_m > NORMAL_FROM_DIRECTION_MIN_M {
+            let direction = diff / distance_m;
+            if inside { -direction } else { direction }
+        } else {
+            pseudo_normal
+        };
+        let query = Query {
+            inside,
+            closest_point,
+            distance_m,
+            signed_distance_m: if inside { 0.0 - distance_m } else { distance_m },
+            // Both candidates are unit vectors already (to rounding).
+            outward_normal: Unit::new_unchecked(outward),
+        };
+        (query, nearest.leaf_index)
+    }
+
+    /// The index (into [`ErgonomicWorkspace::triangles`]) of the triangle holding the closest
+    /// point, for diagnostics and display; `None` for a rejected point. Ties between equally near
+    /// triangles are broken the same way on every call.
+    #[must_use]
+    pub fn nearest_triangle(&self, p: &Point3<f64>) -> Option<usize> {
+        if !point_is_acceptable(p) {
+            return None;
+        }
+        let nearest = self.bvh.nearest([p.x, p.y, p.z], u32::MAX);
+        Some(self.bvh.original[nearest.leaf_index as usize] as usize)
+    }
+}
