@@ -27,6 +27,8 @@ pub mod arm;
 mod bands;
 mod error;
 pub mod reba;
+#[cfg(feature = "serde")]
+pub mod request;
 pub mod rula;
 pub mod tables;
 

@@ -126,12 +126,12 @@ pub enum KneeRule {
 }
 
 /// Thresholds that turn measured angles into worksheet answers.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct RebaProfile {
     /// Profile name, reported with every score.
-    pub name: &'static str,
+    pub name: String,
     /// Trunk "upright" band half-width, degrees.
     pub upright_tolerance_deg: f64,
     /// |neck lateral bend| above this counts as side-bent.
@@ -160,7 +160,7 @@ impl RebaProfile {
     #[must_use]
     pub fn standard() -> Self {
         Self {
-            name: "standard",
+            name: "standard".to_owned(),
             upright_tolerance_deg: 5.0,
             neck_side_bend_deg: 10.0,
             neck_twist_deg: Some(10.0),
@@ -179,7 +179,7 @@ impl RebaProfile {
     #[must_use]
     pub fn imu_thesis() -> Self {
         Self {
-            name: "imu_thesis",
+            name: "imu_thesis".to_owned(),
             upright_tolerance_deg: 0.0,
             neck_side_bend_deg: 10.0,
             neck_twist_deg: None,
