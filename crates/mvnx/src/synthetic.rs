@@ -1,0 +1,499 @@
+//! Synthetic recordings with known angles and positions, for tests, fixtures and benchmarks.
+//!
+//! The header follows MVN's 23-segment, 22-joint body model (names and order
+//! as in the spec `ergonomic-scoring.md`); each frame is built from a
+//! [`SyntheticPose`] whose every number is the ground truth: joint angles go
+//! verbatim into `jointAngle`, and the segment positions come from a small,
+//! documented stick model, so the trunk angle and the hand, toe and pelvis
+//! positions are known exactly.
+//!
+//! The stick model (metres, global frame, z up, heading ψ about z):
+//! forward `f = (cos ψ, sin ψ, 0)`, left `l = (−sin ψ, cos ψ, 0)`. The pelvis
+//! is at `pelvis_m`; the neck is at `pelvis + 0.5 (sin θ f + cos θ z)` for
+//! trunk flexion θ (the spine segments L5, L3, T12, T8 lie on that line at
+//! 0.2, 0.4, 0.6, 0.8); the head 0.1 above the neck; the shoulders 0.18 to
+//! each side of T8; hands at `hand_m` when given, else hanging 0.6 below
+//! the shoulders; feet and toes on the floor 0.1 to each side, toes 0.15
+//! forward.
+
+use nalgebra::{Point3, Quaternion, Vector3};
+use rula_core::reba::profile::{MeasuredArm, MeasuredPosture};
+
+use crate::frame::{Channel, Frame, FrameKind};
+use crate::header::{
+    Configuration, ContactDefinition, ErgonomicJointAngle, Header, Joint, MvnInfo, Segment,
+    SegmentPoint, Subject,
+};
+
+/// MVN's body segments in file order.
+pub const SEGMENTS: [&str; 23] = [
+    "Pelvis",
+    "L5",
+    "L3",
+    "T12",
+    "T8",
+    "Neck",
+    "Head",
+    "RightShoulder",
+    "RightUpperArm",
+    "RightForeArm",
+    "RightHand",
+    "LeftShoulder",
+    "LeftUpperArm",
+    "LeftForeArm",
+    "LeftHand",
+    "RightUpperLeg",
+    "RightLowerLeg",
+    "RightFoot",
+    "RightToe",
+    "LeftUpperLeg",
+    "LeftLowerLeg",
+    "LeftFoot",
+    "LeftToe",
+];
+
+/// MVN's joints in file order, with the segments they connect.
+pub const JOINTS: [(&str, &str, &str); 22] = [
+    ("jL5S1", "Pelvis", "L5"),
+    ("jL4L3", "L5", "L3"),
+    ("jL1T12", "L3", "T12"),
+    ("jT9T8", "T12", "T8"),
+    ("jT1C7", "T8", "Neck"),
+    ("jC1Head", "Neck", "Head"),
+    ("jRightT4Shoulder", "T8", "RightShoulder"),
+    ("jRightShoulder", "RightShoulder", "RightUpperArm"),
+    ("jRightElbow", "RightUpperArm", "RightForeArm"),
+    ("jRightWrist", "RightForeArm", "RightHand"),
+    ("jLeftT4Shoulder", "T8", "LeftShoulder"),
+    ("jLeftShoulder", "LeftShoulder", "LeftUpperArm"),
+    ("jLeftElbow", "LeftUpperArm", "LeftForeArm"),
+    ("jLeftWrist", "LeftForeArm", "LeftHand"),
+    ("jRightHip", "Pelvis", "RightUpperLeg"),
+    ("jRightKnee", "RightUpperLeg", "RightLowerLeg"),
+    ("jRightAnkle", "RightLowerLeg", "RightFoot"),
+    ("jRightBallFoot", "RightFoot", "RightToe"),
+    ("jLeftHip", "Pelvis", "LeftUpperLeg"),
+    ("jLeftKnee", "LeftUpperLeg", "LeftLowerLeg"),
+    ("jLeftAnkle", "LeftLowerLeg", "LeftFoot"),
+    ("jLeftBallFoot", "LeftFoot", "LeftToe"),
+];
+
+/// The 17 sensors of a full-body suit.
+const SENSORS_FULL: [&str; 17] = [
+    "Pelvis",
+    "T8",
+    "Head",
+    "RightShoulder",
+    "RightUpperArm",
+    "RightForeArm",
+    "RightHand",
+    "LeftShoulder",
+    "LeftUpperArm",
+    "LeftForeArm",
+    "LeftHand",
+    "RightUpperLeg",
+    "RightLowerLeg",
+    "RightFoot",
+    "LeftUpperLeg",
+    "LeftLowerLeg",
+    "LeftFoot",
+];
+
+/// MVN's ergonomic joint angles.
+const ERGONOMIC: [(&str, &str, &str); 6] = [
+    ("T8_Head", "T8", "Head"),
+    ("T8_LeftUpperArm", "T8", "LeftUpperArm"),
+    ("T8_RightUpperArm", "T8", "RightUpperArm"),
+    ("Pelvis_T8", "Pelvis", "T8"),
+    ("Vertical_Pelvis", "Pelvis", "Pelvis"),
+    ("Vertical_T8", "T8", "T8"),
+];
+
+/// A header for a synthetic recording.
+///
+/// `configuration` decides the sensors (17 for full body, 11 for upper body)
+/// and is written to the subject; segments and joints are always MVN's 23 and 22.
+#[must_use]
+pub fn header(configuration: Configuration, frame_rate_hz: f64, mvnx_version: u32) -> Header {
+    let mut children: std::collections::HashMap<&str, Vec<&str>> = std::collections::HashMap::new();
+    let mut parents: std::collections::HashMap<&str, &str> = std::collections::HashMap::new();
+    for (joint, parent, child) in JOINTS {
+        children.entry(parent).or_default().push(joint);
+        parents.insert(child, joint);
+    }
+    let segments = SEGMENTS
+        .iter()
+        .zip(1u32..)
+        .map(|(&label, id)| {
+            let mut points = Vec::new();
+            if let Some(joint) = parents.get(label) {
+                points.push(SegmentPoint {
+                    label: (*joint).to_owned(),
+                    position_in_segment_m: Point3::origin(),
+                });
+            } else {
+                points.push(SegmentPoint {
+                    label: "pHipOrigin".to_owned(),
+                    position_in_segment_m: Point3::origin(),
+                });
+            }
+            for (k, joint) in children.get(label).into_iter().flatten().enumerate() {
+                let offset = 0.1 * f64::from(u32::try_from(k).unwrap_or(0) + 1);
+                points.push(SegmentPoint {
+                    label: (*joint).to_owned(),
+                    position_in_segment_m: Point3::new(0.0, 0.0, offset),
+                });
+            }
+            Segment {
+                label: label.to_owned(),
+                id,
+                points,
+            }
+        })
+        .collect();
+    let sensors = match configuration {
+        Configuration::UpperBody => SENSORS_FULL[..11].iter().map(|s| (*s).to_owned()).collect(),
+        _ => SENSORS_FULL.iter().map(|s| (*s).to_owned()).collect(),
+    };
+    let joints = JOINTS
+        .iter()
+        .map(|(label, parent, child)| Joint {
+            label: (*label).to_owned(),
+            connector1: format!("{parent}/{label}"),
+            connector2: format!("{child}/{label}"),
+        })
+        .collect();
+    let ergonomic_joint_angles = ERGONOMIC
+        .iter()
+        .zip(0u32..)
+        .map(|((label, parent, child), index)| ErgonomicJointAngle {
+            label: (*label).to_owned(),
+            index,
+            parent_segment: (*parent).to_owned(),
+            child_segment: (*child).to_owned(),
+        })
+        .collect();
+    let foot_contacts = [
+        "LeftFoot_Heel",
+        "LeftFoot_Toe",
+        "RightFoot_Heel",
+        "RightFoot_Toe",
+    ]
+    .iter()
+    .zip(0u32..)
+    .map(|(label, index)| ContactDefinition {
+        label: (*label).to_owned(),
+        index,
+    })
+    .collect();
+    Header {
+        mvnx_version,
+        mvn: Some(MvnInfo {
+            version: "2022.0.0".to_owned(),
+            build: "mvnx crate synthetic writer".to_owned(),
+        }),
+        comment: "synthetic recording with known joint angles".to_owned(),
+        subject: Subject {
+            label: "synthetic".to_owned(),
+            frame_rate_hz,
+            segment_count: SEGMENTS.len(),
+            rec_date: "Mon Dec 14 00:00:00.000 2026".to_owned(),
+            rec_date_ms_since_epoch: Some(1_797_120_000_000),
+            original_filename: "synthetic.mvn".to_owned(),
+            configuration,
+            user_scenario: "singleLevel".to_owned(),
+            processing_quality: Some("HD".to_owned()),
+            torso_color: Some("#ea6852".to_owned()),
+            comment: String::new(),
+        },
+        segments,
+        sensors,
+        joints,
+        ergonomic_joint_angles,
+        foot_contacts,
+        finger_segments_left: Vec::new(),
+        finger_segments_right: Vec::new(),
+        finger_joints_left: Vec::new(),
+        finger_joints_right: Vec::new(),
+        security_code: Some("synthetic".to_owned()),
+    }
+}
+
+/// The ground truth of one synthetic frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SyntheticPose {
+    /// Joint angles; go verbatim into `jointAngle` (see [`frame`] for the mapping).
+    /// `trunk_flexion_deg` tilts the stick model's pelvis→neck line forward.
+    pub measured: MeasuredPosture,
+    /// Pelvis position, metres.
+    pub pelvis_m: Point3<f64>,
+    /// Heading ψ of the body about the vertical, degrees (0: facing +x).
+    pub heading_deg: f64,
+    /// Right hand position; `None` places it by the stick model.
+    pub right_hand_m: Option<Point3<f64>>,
+    /// Left hand position; `None` places it by the stick model.
+    pub left_hand_m: Option<Point3<f64>>,
+}
+
+impl Default for SyntheticPose {
+    fn default() -> Self {
+        Self {
+            measured: MeasuredPosture::neutral(),
+            pelvis_m: Point3::new(0.0, 0.0, 0.95),
+            heading_deg: 0.0,
+            right_hand_m: None,
+            left_hand_m: None,
+        }
+    }
+}
+
+/// Quaternion (w, x, y, z) of a rotation by `angle_deg` about `axis` (unit).
+fn quaternion(axis: Vector3<f64>, angle_deg: f64) -> Quaternion<f64> {
+    let half = angle_deg.to_radians() / 2.0;
+    let (s, c) = half.sin_cos();
+    Quaternion::new(c, axis.x * s, axis.y * s, axis.z * s)
+}
+
+/// The stick model's segment positions, in [`SEGMENTS`] order.
+#[must_use]
+pub fn positions(pose: &SyntheticPose) -> [Point3<f64>; 23] {
+    let psi = pose.heading_deg.to_radians();
+    let f = Vector3::new(psi.cos(), psi.sin(), 0.0);
+    let l = Vector3::new(-psi.sin(), psi.cos(), 0.0);
+    let z = Vector3::z();
+    let theta = pose.measured.trunk_flexion_deg.to_radians();
+    let spine = 0.5 * (theta.sin() * f + theta.cos() * z);
+    let p = pose.pelvis_m;
+    let at = |k: f64| p + k * spine;
+    let neck = at(1.0);
+    let t8 = at(0.8);
+    let shoulder_r = t8 - 0.18 * l;
+    let shoulder_l = t8 + 0.18 * l;
+    let hand_r = pose.right_hand_m.unwrap_or(shoulder_r - 0.6 * z);
+    let hand_l = pose.left_hand_m.unwrap_or(shoulder_l - 0.6 * z);
+    let floor = Point3::new(p.x, p.y, 0.0);
+    let foot_r = floor - 0.1 * l + 0.08 * z;
+    let foot_l = floor + 0.1 * l + 0.08 * z;
+    let toe_r = floor - 0.1 * l + 0.15 * f + 0.03 * z;
+    let toe_l = floor + 0.1 * l + 0.15 * f + 0.03 * z;
+    let mid = |a: Point3<f64>, b: Point3<f64>, t: f64| a + t * (b - a);
+    let hip_r = p - 0.09 * l;
+    let hip_l = p + 0.09 * l;
+    [
+        p,
+        at(0.2),
+        at(0.4),
+        at(0.6),
+        t8,
+        neck,
+        neck + 0.1 * z,
+        t8 - 0.03 * l,
+        shoulder_r,
+        mid(shoulder_r, hand_r, 0.5),
+        hand_r,
+        t8 + 0.03 * l,
+        shoulder_l,
+        mid(shoulder_l, hand_l, 0.5),
+        hand_l,
+        hip_r,
+        mid(hip_r, foot_r, 0.5),
+        foot_r,
+        toe_r,
+        hip_l,
+        mid(hip_l, foot_l, 0.5),
+        foot_l,
+        toe_l,
+    ]
+}
+
+fn arm_angles(values: &mut [f64], joint: usize, arm: &MeasuredArm) {
+    // jShoulder: x abduction, z flexion; jElbow: z flexion; jWrist: x deviation, y twist, z flexion.
+    let set = |v: &mut [f64], j: usize, xyz: [f64; 3]| v[3 * j..3 * j + 3].copy_from_slice(&xyz);
+    set(
+        values,
+        joint,
+        [arm.shoulder_abduction_deg, 0.0, arm.shoulder_flexion_deg],
+    );
+    set(values, joint + 1, [0.0, 0.0, arm.elbow_flexion_deg]);
+    set(
+        values,
+        joint + 2,
+        [
+            arm.wrist_deviation_deg,
+            arm.wrist_twist_deg,
+            arm.wrist_flexion_deg,
+        ],
+    );
+}
+
+/// The `jointAngle` array of a pose (22 joints × 3, MVN order).
+///
+/// jC1Head = (neck lateral bend, neck twist, neck flexion); jL1T12 = (trunk
+/// lateral bend, trunk twist, trunk flexion / 4); jT9T8 and jL4L3 carry the
+/// other quarters of the trunk flexion; shoulders, elbows and wrists as
+/// [`MeasuredArm`] documents; knees (0, 0, flexion); everything else 0.
+#[must_use]
+pub fn joint_angles(pose: &SyntheticPose) -> Vec<f64> {
+    let m = &pose.measured;
+    let mut v = vec![0.0; 66];
+    let quarter = m.trunk_flexion_deg / 4.0;
+    v[3 + 2] = quarter; // jL4L3 Z
+    v[3 * 2..3 * 2 + 3].copy_from_slice(&[m.trunk_lateral_bend_deg, m.trunk_twist_deg, quarter]);
+    v[3 * 3 + 2] = quarter;
+    v[3 * 5..3 * 5 + 3].copy_from_slice(&[
+        m.neck_lateral_bend_deg,
+        m.neck_twist_deg,
+        m.neck_flexion_deg,
+    ]);
+    arm_angles(&mut v, 7, &m.right_arm);
+    arm_angles(&mut v, 11, &m.left_arm);
+    v[3 * 15 + 2] = m.right_knee_flexion_deg;
+    v[3 * 19 + 2] = m.left_knee_flexion_deg;
+    v
+}
+
+/// A normal frame of `header` (from [`header`]) for `pose`, with every channel filled.
+///
+/// Orientations are the heading rotation (the trunk segments also pitched by
+/// the trunk flexion); velocities and accelerations are zero; sensor channels
+/// repeat the orientation of their segment; `jointAngleXZY` repeats
+/// `jointAngle`; ergonomic angles repeat the matching joint angles;
+/// `footContacts` are all 1; the centre of mass is 0.1 above the pelvis.
+#[must_use]
+pub fn frame(header: &Header, pose: &SyntheticPose, index: u64, time_ms: f64) -> Frame {
+    let mut frame = Frame::new(FrameKind::Normal, Some(index), time_ms);
+    frame.ms_since_epoch = header
+        .subject
+        .rec_date_ms_since_epoch
+        .map(|t| t + i64::try_from(index).unwrap_or(0) * 17);
+    fill(&mut frame, header, pose);
+    frame
+}
+
+/// One of the special frames (identity, T-pose) for `header`, standing neutral.
+#[must_use]
+pub fn special_frame(header: &Header, kind: FrameKind) -> Frame {
+    let mut frame = Frame::new(kind, None, 0.0);
+    let pose = SyntheticPose::default();
+    let positions = positions(&pose);
+    frame.set_channel(
+        Channel::Orientation,
+        std::iter::repeat_n([1.0, 0.0, 0.0, 0.0], header.segments.len())
+            .flatten()
+            .collect(),
+    );
+    frame.set_channel(
+        Channel::Position,
+        header
+            .segments
+            .iter()
+            .map(|segment| {
+                SEGMENTS
+                    .iter()
+                    .position(|s| *s == segment.label)
+                    .map_or(pose.pelvis_m, |i| positions[i])
+            })
+            .flat_map(|p| [p.x, p.y, p.z])
+            .collect(),
+    );
+    frame
+}
+
+fn fill(frame: &mut Frame, header: &Header, pose: &SyntheticPose) {
+    let n_seg = header.segments.len();
+    let n_sen = header.sensors.len();
+    let positions = positions(pose);
+    let yaw = quaternion(Vector3::z(), pose.heading_deg);
+    let psi = pose.heading_deg.to_radians();
+    let left = Vector3::new(-psi.sin(), psi.cos(), 0.0);
+    // Pitching forward: a rotation about the body's left axis takes z towards forward.
+    let pitch = quaternion(left, pose.measured.trunk_flexion_deg) * yaw;
+    let orientation_of = |label: &str| match label {
+        "L5" | "L3" | "T12" | "T8" | "Neck" | "Head" => pitch,
+        _ => yaw,
+    };
+    let mut orientation = Vec::with_capacity(4 * n_seg);
+    let mut position = Vec::with_capacity(3 * n_seg);
+    for segment in &header.segments {
+        let q = orientation_of(&segment.label);
+        orientation.extend_from_slice(&[q.w, q.i, q.j, q.k]);
+        let p = SEGMENTS
+            .iter()
+            .position(|s| *s == segment.label)
+            .map_or(pose.pelvis_m, |i| positions[i]);
+        position.extend_from_slice(&[p.x, p.y, p.z]);
+    }
+    frame.set_channel(Channel::Orientation, orientation);
+    frame.set_channel(Channel::Position, position);
+    for channel in [
+        Channel::Velocity,
+        Channel::Acceleration,
+        Channel::AngularVelocity,
+        Channel::AngularAcceleration,
+    ] {
+        frame.set_channel(channel, vec![0.0; 3 * n_seg]);
+    }
+    frame.set_channel(Channel::FootContacts, vec![1.0; header.foot_contacts.len()]);
+    frame.set_channel(Channel::SensorFreeAcceleration, vec![0.0; 3 * n_sen]);
+    frame.set_channel(
+        Channel::SensorMagneticField,
+        std::iter::repeat_n([0.2, 0.0, -0.5], n_sen)
+            .flatten()
+            .collect(),
+    );
+    let mut sensor_orientation = Vec::with_capacity(4 * n_sen);
+    for sensor in &header.sensors {
+        let q = orientation_of(sensor);
+        sensor_orientation.extend_from_slice(&[q.w, q.i, q.j, q.k]);
+    }
+    frame.set_channel(Channel::SensorOrientation, sensor_orientation);
+    let mut model = joint_angles(pose);
+    if !header.subject.configuration.legs_measured() {
+        // MVN writes zero leg angles for upper-body recordings.
+        for v in &mut model[3 * 14..] {
+            *v = 0.0;
+        }
+    }
+    // In the header's joint order, by name (unknown joints get zeros).
+    let mut angles = Vec::with_capacity(3 * header.joints.len());
+    for joint in &header.joints {
+        match JOINTS.iter().position(|(label, ..)| *label == joint.label) {
+            Some(j) => angles.extend_from_slice(&model[3 * j..3 * j + 3]),
+            None => angles.extend_from_slice(&[0.0; 3]),
+        }
+    }
+    frame.set_channel(Channel::JointAngleXzy, angles.clone());
+    let m = &pose.measured;
+    let mut ergo = Vec::with_capacity(3 * header.ergonomic_joint_angles.len());
+    for e in &header.ergonomic_joint_angles {
+        let xyz = match e.label.as_str() {
+            "T8_Head" => [
+                m.neck_lateral_bend_deg,
+                m.neck_twist_deg,
+                m.neck_flexion_deg,
+            ],
+            "T8_LeftUpperArm" => [
+                m.left_arm.shoulder_abduction_deg,
+                0.0,
+                m.left_arm.shoulder_flexion_deg,
+            ],
+            "T8_RightUpperArm" => [
+                m.right_arm.shoulder_abduction_deg,
+                0.0,
+                m.right_arm.shoulder_flexion_deg,
+            ],
+            "Pelvis_T8" | "Vertical_T8" => [
+                m.trunk_lateral_bend_deg,
+                m.trunk_twist_deg,
+                m.trunk_flexion_deg,
+            ],
+            _ => [0.0; 3],
+        };
+        ergo.extend_from_slice(&xyz);
+    }
+    frame.set_channel(Channel::JointAngle, angles);
+    frame.set_channel(Channel::JointAngleErgo, ergo.clone());
+    frame.set_channel(Channel::JointAngleErgoXzy, ergo);
+    let com: Point3<f64> = pose.pelvis_m + 0.1 * Vector3::<f64>::z();
+    frame.set_channel(Channel::CenterOfMass, vec![com.x, com.y, com.z]);
+}
