@@ -165,7 +165,7 @@ impl PosePose {
     fn reset(&mut self, reference: &Isometry3<f64>) -> Result<(), ControllerError> {
         check_reference(reference)?;
         self.limiter.reset(reference);
-        self.watchdog.forget_sample();
+        self.watchdog.restart();
         self.anchor = None;
         self.desired_position = reference.translation.vector;
         self.desired_rotation = reference.rotation;

@@ -399,7 +399,7 @@ impl Controller for MultimodalController {
         self.limiter.reset(follower_reference);
         self.renderer.reset();
         self.filter.reset();
-        self.watchdog.forget_sample();
+        self.watchdog.restart();
         self.previous = None;
         self.desired_position = follower_reference.translation.vector;
         self.set_desired_rotation(&follower_reference.rotation);

@@ -47,6 +47,13 @@ impl Watchdog {
         self.fresh_at_s.map_or(0.0, |t| self.clock_s - t)
     }
 
+    /// Forgets everything about past samples (an explicit reset): any timestamp is accepted next.
+    pub(crate) fn restart(&mut self) {
+        self.fresh_at_s = None;
+        self.last_timestamp_s = None;
+        self.last = None;
+    }
+
     /// Forgets the last accepted sample, so that only a fresh sample is accepted next.
     pub(crate) fn forget_sample(&mut self) {
         self.last = None;
