@@ -1,3 +1,183 @@
 //! Build and check per-operator Ergonomic Workspace files.
+//!
+//! - `ew-builder build [--profile FILE] [--out DIR]`: sweep, mesh, fidelity, then every
+//!   output into DIR (`ew.json`, `ew.ply`, `ew.obj`, `ew.stl`, `cloud.ply`,
+//!   `preview.svg`/`.png`, `report.json`). A build that fails (or misses the fidelity
+//!   targets, unless `--allow-low-fidelity`) writes no EW file.
+//! - `ew-builder check FILE`: validate an EW file and print its metadata and fidelity.
+//! - `ew-builder profile`: print the default operator profile as TOML, to edit.
 
-fn main() {}
+#![allow(clippy::print_stdout, reason = "a CLI reports on stdout")]
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context as _, Result, bail};
+use clap::{Parser, Subcommand};
+use ew_builder::{BuildSettings, BuildStage, OperatorProfile, SweepSettings};
+use indicatif::{ProgressBar, ProgressStyle};
+
+#[derive(Debug, Parser)]
+#[command(name = "ew-builder", version, about = "Build and check per-operator Ergonomic Workspace files")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Build an EW from the default profile or a TOML/JSON profile.
+    Build {
+        /// Operator profile (.toml or .json); the thesis's operator when omitted.
+        #[arg(long)]
+        profile: Option<PathBuf>,
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "ew-out")]
+        out: PathBuf,
+        /// Skip the labelled cloud and the preview figure.
+        #[arg(long)]
+        no_preview: bool,
+        /// Write the EW even when the fidelity misses the targets (recall >= 0.995,
+        /// precision >= 0.99, Hausdorff <= 5 mm).
+        #[arg(long)]
+        allow_low_fidelity: bool,
+    },
+    /// Validate an EW file and print its metadata and fidelity.
+    Check {
+        /// The EW file.
+        file: PathBuf,
+    },
+    /// Print the default operator profile as TOML.
+    Profile,
+}
+
+fn main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Build { profile, out, no_preview, allow_low_fidelity } => {
+            build(profile, &out, no_preview, allow_low_fidelity)
+        }
+        Command::Check { file } => check(&file),
+        Command::Profile => {
+            print!("{}", OperatorProfile::default().to_toml_string());
+            Ok(())
+        }
+    }
+}
+
+fn build(profile_path: Option<PathBuf>, out: &std::path::Path, no_preview: bool, allow_low_fidelity: bool) -> Result<()> {
+    let profile = match &profile_path {
+        Some(path) => OperatorProfile::read(path)?,
+        None => OperatorProfile::default(),
+    };
+    let mut settings = BuildSettings {
+        created_by: format!(
+            "ew-builder build{}",
+            profile_path.as_ref().map(|p| format!(" --profile {}", p.display())).unwrap_or_default()
+        ),
+        ..BuildSettings::default()
+    };
+    let targets = settings.targets.take().unwrap_or_default();
+    let bar = ProgressBar::new(5);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {msg}")
+            .context("progress bar template")?,
+    );
+    bar.enable_steady_tick(Duration::from_millis(100));
+    let built = ew_builder::build_with_progress(&profile, &settings, &mut |stage| {
+        let (position, message) = match stage {
+            BuildStage::Sweep => (0, "sweeping the arm"),
+            BuildStage::Reconstruct => (1, "classifying the grid and meshing"),
+            BuildStage::Fidelity => (2, "measuring fidelity"),
+            BuildStage::Assemble => (3, "assembling the EW file"),
+            _ => (3, "working"),
+        };
+        bar.set_position(position);
+        bar.set_message(message);
+    })?;
+    let f = &built.fidelity;
+    let verdict = targets.check(f);
+    let labelled = if no_preview {
+        None
+    } else {
+        bar.set_message("sweeping the labelled preview cloud");
+        Some(ew_builder::sweep_labelled(&profile, &SweepSettings::preview()).0)
+    };
+    bar.set_position(4);
+    bar.set_message("writing files");
+    if let Err(e) = &verdict {
+        if !allow_low_fidelity {
+            bar.abandon_with_message("fidelity below target: nothing written");
+            bail!("{e} (rerun with --allow-low-fidelity to write it anyway)");
+        }
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create output folder {}", out.display()))?;
+    let written = ew_builder::export::write_outputs(&built, labelled.as_ref(), out)?;
+    bar.set_position(5);
+    bar.finish_with_message("done");
+
+    let s = &built.sweep;
+    let m = &built.mesh;
+    let t = &built.timings;
+    println!(
+        "sweep: {} elbow points, {} kept by the filter, {} configurations, {} with RULA 1",
+        s.elbow_points, s.elbows_kept, s.configurations, s.per_score[1]
+    );
+    println!(
+        "mesh: {} vertices, {} triangles, {} component(s), volume {:.5} m³, area {:.4} m² (closed, manifold, outward: checked)",
+        m.vertices, m.triangles, m.components, m.volume_m3, m.area_m2
+    );
+    println!(
+        "fidelity at {} mm: recall {:.4} ({} samples, within {} mm), precision {:.4} ({} samples, within {} mm), Hausdorff {:.2} mm (mesh→exact {:.2}, exact→mesh {:.2})",
+        profile.resolution_m * 1e3,
+        f.recall,
+        f.recall_samples,
+        settings.fidelity.recall_tolerance_m * 1e3,
+        f.precision,
+        f.precision_samples,
+        settings.fidelity.precision_tolerance_m * 1e3,
+        f.hausdorff_m * 1e3,
+        f.hausdorff_mesh_to_exact_m * 1e3,
+        f.hausdorff_exact_to_mesh_m * 1e3
+    );
+    if let Err(e) = verdict {
+        println!("warning: {e}");
+    }
+    println!(
+        "time: sweep {:.3} s, reconstruct {:.3} s, fidelity {:.3} s, assemble {:.3} s",
+        t.sweep_s, t.reconstruct_s, t.fidelity_s, t.assemble_s
+    );
+    for path in written {
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn check(path: &std::path::Path) -> Result<()> {
+    let file = ew_query::EwFile::read(path)?;
+    let ew = ew_query::ErgonomicWorkspace::from_file(&file)
+        .with_context(|| format!("{} is not a valid workspace mesh", path.display()))?;
+    let (lo, hi) = ew.aabb();
+    let meta = &file.metadata;
+    println!("{}: valid EW file (checksum, closed, manifold, outward orientation)", path.display());
+    println!("builder: {}", meta.builder);
+    println!("created by: {}", meta.created_by);
+    println!("resolution: {} mm", meta.resolution_m * 1e3);
+    println!("mesh: {} vertices, {} triangles, volume {:.5} m³", file.vertices.len(), file.triangles.len(), ew.volume_m3());
+    println!(
+        "bounds: [{:.3}, {:.3}, {:.3}] .. [{:.3}, {:.3}, {:.3}] m",
+        lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+    );
+    match &meta.fidelity {
+        Some(f) => println!(
+            "fidelity: recall {:.4}, precision {:.4}, Hausdorff {:.2} mm",
+            f.recall,
+            f.precision,
+            f.hausdorff_m * 1e3
+        ),
+        None => println!("fidelity: not recorded"),
+    }
+    if !meta.profile.is_null() {
+        println!("profile: {}", serde_json::to_string(&meta.profile).context("profile JSON")?);
+    }
+    Ok(())
+}

@@ -1,0 +1,3 @@
+//! Sweep throughput and the end-to-end default build (criterion).
+
+fn main() {}
