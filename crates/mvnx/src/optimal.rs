@@ -431,7 +431,7 @@ pub fn optimal_frame_from_reader<R: std::io::BufRead>(
     scoring: &ScoringSettings,
     settings: &OptimalSettings,
 ) -> Result<OptimalFrame, MvnxError> {
-    let scorer = FrameScorer::new(reader.header(), *scoring)?;
+    let scorer = FrameScorer::new(reader.header(), scoring.clone())?;
     let mut search = OptimalSearch::new(*settings)?;
     let mut frame = Frame::default();
     loop {

@@ -75,7 +75,7 @@ impl LegsSource {
 }
 
 /// Which REBA profile, task and trunk rule to score with.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ScoringSettings {
     /// Thresholds that turn angles into worksheet answers.
     pub profile: RebaProfile,
