@@ -634,3 +634,176 @@ fn the_search_over_nothing_is_an_error_and_bad_settings_are_rejected() {
         Err(MvnxError::InvalidSetting { .. })
     ));
 }
+
+/// The scripted motion of the committed fixtures: ground truth per frame.
+///
+/// Frames 0..10 stand neutral (knees 5°); 10..20 bend the trunk to 40° with the
+/// right shoulder at 60° and the elbow at 110°; 20..30 reach overhead (right
+/// shoulder 100°, neck 25° extension = −25°); 30..40 stand again.
+fn fixture_pose(i: usize) -> SyntheticPose {
+    let mut pose = SyntheticPose::default();
+    let m = &mut pose.measured;
+    m.left_knee_flexion_deg = 5.0;
+    m.right_knee_flexion_deg = 5.0;
+    match i {
+        10..20 => {
+            m.trunk_flexion_deg = 40.0;
+            m.right_arm.shoulder_flexion_deg = 60.0;
+            m.right_arm.elbow_flexion_deg = 110.0;
+            m.left_knee_flexion_deg = 35.0;
+            m.right_knee_flexion_deg = 35.0;
+        }
+        20..30 => {
+            m.right_arm.shoulder_flexion_deg = 100.0;
+            m.right_arm.shoulder_abduction_deg = 35.0;
+            m.neck_flexion_deg = -25.0;
+            m.trunk_twist_deg = 12.0;
+        }
+        _ => {}
+    }
+    pose.right_hand_m = Some(Point3::new(0.55, -0.25, 1.0 + 0.01 * i as f64));
+    pose
+}
+
+/// The worksheet by hand for the fixture's phases (standard profile, no load,
+/// good coupling, no activity), from the published tables in the spec.
+fn fixture_expected(i: usize, configuration: &Configuration) -> u8 {
+    match i {
+        // Trunk 1, neck 1, legs 1 → A 1; arms: upper 1, lower 1 (80°), wrist 1 → B 1; C(1, 1) = 1.
+        0..10 | 30.. => 1,
+        // Trunk 40° → 3, neck 1, legs: bilateral 1 + knees 35° → +1 = 2 (upper body: 1).
+        // Table A(3, 1, 2) = 4, (3, 1, 1) = 2. Right arm: upper 60° → 3, lower 110° → 2,
+        // wrist 1 → Table B(3, 2, 1) = 4. C(4, 4) = 4; C(2, 4) = 3.
+        10..20 => {
+            if configuration.legs_measured() {
+                4
+            } else {
+                3
+            }
+        }
+        // Trunk 0° → 1, +1 twisted (12° > 10°) → 2; neck extension → 2; legs 1:
+        // Table A(2, 2, 1) = 3. Right arm: upper 100° → 4, +1 abducted (35° ≥ 20°) → 5,
+        // lower 1, wrist 1 → Table B(5, 1, 1) = 6. C(3, 6) = 5.
+        _ => 5,
+    }
+}
+
+fn fixture_bytes(configuration: Configuration) -> Vec<u8> {
+    let h = synthetic::header(configuration, 60.0, 4);
+    let poses: Vec<_> = (0..40).map(fixture_pose).collect();
+    recording(&h, &poses, WriterSettings { decimals: Some(6) })
+}
+
+fn fixture_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")
+}
+
+/// `MVNX_WRITE_FIXTURES=1 cargo test -p mvnx --test lib fixtures` rewrites the committed
+/// fixtures and the fuzz seeds; without it the test checks they are what the writer makes.
+#[test]
+fn fixtures_are_what_the_writer_makes() {
+    let full = fixture_bytes(Configuration::FullBody);
+    let upper = fixture_bytes(Configuration::UpperBody);
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    gz.write_all(&upper).unwrap();
+    let upper_gz = gz.finish().unwrap();
+    let dir = fixture_dir();
+    if std::env::var_os("MVNX_WRITE_FIXTURES").is_some() {
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("full_body.mvnx"), &full).unwrap();
+        std::fs::write(dir.join("upper_body.mvnx.gz"), &upper_gz).unwrap();
+        write_fuzz_seeds();
+    }
+    assert_eq!(std::fs::read(dir.join("full_body.mvnx")).unwrap(), full);
+    // Gzip output may differ between flate2 backends: compare the decompressed text.
+    let committed = Reader::open(&dir.join("upper_body.mvnx.gz")).unwrap();
+    let (_, regenerated) = read_all(upper);
+    let committed: Vec<Frame> = committed.frames().map(Result::unwrap).collect();
+    let regenerated: Vec<Frame> = regenerated.into_iter().map(Result::unwrap).collect();
+    assert_eq!(committed, regenerated);
+}
+
+#[test]
+fn the_fixtures_hold_their_known_angles_and_score_as_worked_by_hand() {
+    for (file, configuration) in [
+        ("full_body.mvnx", Configuration::FullBody),
+        ("upper_body.mvnx.gz", Configuration::UpperBody),
+    ] {
+        let reader = Reader::open(&fixture_dir().join(file)).unwrap();
+        let header = reader.header().clone();
+        assert_eq!(header.subject.configuration, configuration);
+        let scorer =
+            FrameScorer::new(&header, ScoringSettings::standard(TaskInputs::default())).unwrap();
+        let shoulder = header.joint("jRightShoulder").unwrap();
+        let mut normal = 0;
+        for frame in reader.frames() {
+            let frame = frame.unwrap();
+            if frame.kind != FrameKind::Normal {
+                continue;
+            }
+            let i = frame.index.unwrap() as usize;
+            let truth = fixture_pose(i);
+            let angle = frame.joint_angle(shoulder).unwrap();
+            assert!((angle.z - truth.measured.right_arm.shoulder_flexion_deg).abs() <= 5e-7);
+            assert!((angle.x - truth.measured.right_arm.shoulder_abduction_deg).abs() <= 5e-7);
+            let score = scorer.score(&frame).unwrap();
+            assert_eq!(
+                score.reba.score,
+                fixture_expected(i, &configuration),
+                "{file} frame {i}"
+            );
+            assert_eq!(
+                score.legs.assumed(),
+                configuration == Configuration::UpperBody
+            );
+            normal += 1;
+        }
+        assert_eq!(normal, 40);
+    }
+}
+
+/// Small inputs for the fuzzer: valid files of both versions and configurations,
+/// a prefixed namespace, a truncated file and one with a wrong count.
+fn write_fuzz_seeds() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/seeds/reader");
+    std::fs::create_dir_all(&dir).unwrap();
+    let small = |configuration, version| {
+        let h = synthetic::header(configuration, 60.0, version);
+        recording(
+            &h,
+            &[fixture_pose(0), fixture_pose(15)],
+            WriterSettings { decimals: Some(3) },
+        )
+    };
+    let full = small(Configuration::FullBody, 4);
+    let text = String::from_utf8(full.clone()).unwrap();
+    let seeds: Vec<(&str, Vec<u8>)> = vec![
+        ("full_body_v4.mvnx", full.clone()),
+        ("upper_body_v3.mvnx", small(Configuration::UpperBody, 3)),
+        ("truncated.mvnx", full[..full.len() * 2 / 3].to_vec()),
+        ("wrong_count.mvnx", corrupt(&full, 1, "jointAngle", "1 2 3")),
+        (
+            "prefixed.mvnx",
+            text.replace(
+                "xmlns=\"http://www.xsens.com/mvn/mvnx\"",
+                "xmlns:m=\"http://www.xsens.com/mvn/mvnx\"",
+            )
+            .replace("</", "</m:")
+            .replace('<', "<m:")
+            .replace("<m:/m:", "</m:")
+            .replace("<m:?xml", "<?xml")
+            .into_bytes(),
+        ),
+        (
+            "empty_frames.mvnx",
+            recording(
+                &synthetic::header(Configuration::FullBody, 60.0, 4),
+                &[],
+                WriterSettings::default(),
+            ),
+        ),
+    ];
+    for (name, bytes) in seeds {
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+}
