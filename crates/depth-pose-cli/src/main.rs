@@ -1,3 +1,381 @@
-//! Score a sequence of RGB-D keypoint frames with RULA.
+//! `depth-pose`: RULA over a recorded sequence of RGB-D keypoint frames, and synthetic
+//! sequences to try it on.
+#![allow(clippy::print_stderr, reason = "a CLI reports warnings and its summary on stderr")]
 
-fn main() {}
+use std::collections::HashMap;
+use std::ffi::OsStr;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, Result, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+use depth_pose::mmpose::{MmposeFrame, read_mmpose, to_inferencer_json};
+use depth_pose::synthetic::{Operator, RenderSettings, Scene};
+use depth_pose::{
+    DepthImage, Frame, FrameResult, HandleRotation, Instance, Intrinsics, LiveRula, LiveSettings, OperatorSelection,
+    Unknown, report,
+};
+use indicatif::{ProgressBar, ProgressStyle};
+
+#[derive(Parser, Debug)]
+#[command(name = "depth-pose", version, about = "Live RULA from RGB-D keypoints, offline: a sequence in, a CSV of RULA over time out")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Score a sequence: keypoint files (MMPose JSON) and aligned depth images to a CSV.
+    Score(ScoreArgs),
+    /// Write a synthetic sequence (keypoints, depth, intrinsics, handle, truth) to try `score` on.
+    Synth(SynthArgs),
+}
+
+#[derive(Parser, Debug)]
+struct ScoreArgs {
+    /// A folder of MMPose JSON files (one per frame, paired with depth images by file stem),
+    /// or one MMPose video JSON file (frames paired with the depth images in name order).
+    #[arg(long)]
+    keypoints: PathBuf,
+    /// The folder of depth images: 16-bit PNG (`.png`) or raw little-endian Z16 (`.raw`, `.z16`).
+    #[arg(long)]
+    depth: PathBuf,
+    /// Intrinsics JSON with RealSense's fields (width, height, ppx, ppy, fx, fy, model, coeffs).
+    #[arg(long)]
+    intrinsics: PathBuf,
+    /// Metres per depth unit (D400 default 0.001).
+    #[arg(long, default_value_t = 0.001)]
+    depth_scale: f64,
+    /// Frame rate used for the time column when no --timestamps file is given.
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// CSV with columns `frame,time_s` (frame = file stem or 0-based index).
+    #[arg(long)]
+    timestamps: Option<PathBuf>,
+    /// CSV with columns `frame,yaw_deg,roll_deg`: the leader handle's rotation per frame.
+    #[arg(long, conflicts_with = "neutral_handle")]
+    handle: Option<PathBuf>,
+    /// Score the wrist terms with the handle at its neutral (yaw 0, roll 0) in every frame.
+    #[arg(long)]
+    neutral_handle: bool,
+    /// Settings JSON (depth_pose::LiveSettings; missing fields keep their defaults).
+    #[arg(long)]
+    settings: Option<PathBuf>,
+    /// Score each frame on its own (no One Euro filter).
+    #[arg(long)]
+    no_filter: bool,
+    /// How to pick the operator among several people.
+    #[arg(long, value_enum, default_value_t = Select::HighestScore)]
+    select: Select,
+    /// The output CSV (written atomically).
+    #[arg(long, short)]
+    output: PathBuf,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Select {
+    /// The person with the highest mean keypoint score.
+    HighestScore,
+    /// The person with the largest bounding box.
+    LargestBox,
+    /// The first person in each file.
+    First,
+}
+
+#[derive(Parser, Debug)]
+struct SynthArgs {
+    /// Output folder (created; must be empty or absent).
+    #[arg(long)]
+    out: PathBuf,
+    /// Number of frames (30 frames/s).
+    #[arg(long, default_value_t = 90)]
+    frames: u32,
+    /// Camera distance from the shoulders, metres.
+    #[arg(long, default_value_t = 1.0)]
+    distance_m: f64,
+    /// Camera azimuth toward the operator's right, degrees.
+    #[arg(long, default_value_t = 25.0)]
+    azimuth_deg: f64,
+    /// Noise seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Write depth as raw Z16 instead of 16-bit PNG.
+    #[arg(long)]
+    z16: bool,
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Score(args) => score(&args),
+        Command::Synth(args) => synth(&args),
+    }
+}
+
+/// Writes a file through a temporary file and a rename.
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path.file_name().with_context(|| format!("{} has no file name", path.display()))?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(name);
+    tmp_name.push(format!(".{}.tmp", std::process::id()));
+    let tmp = path.with_file_name(tmp_name);
+    let result = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e).with_context(|| format!("cannot write {}", path.display()));
+    }
+    Ok(())
+}
+
+fn sorted_files(dir: &Path, extensions: &[&str]) -> Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot list {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file() && p.extension().and_then(OsStr::to_str).is_some_and(|x| extensions.contains(&x)))
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+/// A `frame,...` CSV keyed by the frame column.
+fn read_keyed_csv(path: &Path, columns: &[&str]) -> Result<HashMap<String, Vec<f64>>> {
+    let mut reader = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let headers = reader.headers().with_context(|| format!("{}: no header line", path.display()))?.clone();
+    let index = |name: &str| {
+        headers.iter().position(|h| h.trim() == name).with_context(|| {
+            format!("{}: missing column {name:?} (expected columns frame,{})", path.display(), columns.join(","))
+        })
+    };
+    let frame_col = index("frame")?;
+    let cols: Vec<usize> = columns.iter().map(|c| index(c)).collect::<Result<_>>()?;
+    let mut map = HashMap::new();
+    for (i, record) in reader.records().enumerate() {
+        let line = i + 2;
+        let record = record.with_context(|| format!("{}: line {line}", path.display()))?;
+        let key = record.get(frame_col).unwrap_or_default().trim().to_owned();
+        let values = cols
+            .iter()
+            .zip(columns)
+            .map(|(&c, name)| {
+                let cell = record.get(c).unwrap_or_default().trim();
+                let v: f64 = cell
+                    .parse()
+                    .with_context(|| format!("{}: line {line}, column {name}: {cell:?} is not a number", path.display()))?;
+                if !v.is_finite() {
+                    bail!("{}: line {line}, column {name}: {v} is not finite", path.display());
+                }
+                Ok(v)
+            })
+            .collect::<Result<Vec<f64>>>()?;
+        map.insert(key, values);
+    }
+    Ok(map)
+}
+
+/// One frame of the sequence: its name, keypoints (or the error reading them) and depth file.
+struct Item {
+    name: String,
+    frame: Result<MmposeFrame, String>,
+    depth: Option<PathBuf>,
+}
+
+fn pair_inputs(args: &ScoreArgs) -> Result<Vec<Item>> {
+    let depth_files = sorted_files(&args.depth, &["png", "raw", "z16"])?;
+    if args.keypoints.is_file() {
+        let frames = read_mmpose(&args.keypoints).with_context(|| format!("{}", args.keypoints.display()))?;
+        if frames.len() != depth_files.len() {
+            eprintln!(
+                "warning: {} keypoint frames but {} depth images; pairing the first {}",
+                frames.len(),
+                depth_files.len(),
+                frames.len().min(depth_files.len())
+            );
+        }
+        return Ok(frames
+            .into_iter()
+            .zip(depth_files)
+            .enumerate()
+            .map(|(i, (frame, depth))| Item { name: i.to_string(), frame: Ok(frame), depth: Some(depth) })
+            .collect());
+    }
+    let by_stem: HashMap<String, PathBuf> = depth_files.into_iter().map(|p| (stem(&p), p)).collect();
+    let keypoint_files = sorted_files(&args.keypoints, &["json"])?;
+    if keypoint_files.is_empty() {
+        bail!("no .json keypoint files in {}", args.keypoints.display());
+    }
+    Ok(keypoint_files
+        .into_iter()
+        .map(|path| {
+            let name = stem(&path);
+            let frame = match read_mmpose(&path) {
+                Ok(frames) if frames.len() == 1 => Ok(frames.into_iter().next().unwrap_or_default()),
+                Ok(frames) => Err(format!("{}: holds {} frames, expected one", path.display(), frames.len())),
+                Err(e) => Err(format!("{}: {e}", path.display())),
+            };
+            let depth = by_stem.get(&name).cloned();
+            Item { name, frame, depth }
+        })
+        .collect())
+}
+
+fn read_depth(path: &Path, intrinsics: &Intrinsics, scale: f64) -> Result<DepthImage, String> {
+    let result = match path.extension().and_then(OsStr::to_str) {
+        Some("png") => DepthImage::read_png(path, scale),
+        _ => DepthImage::read_z16(path, intrinsics.width, intrinsics.height, scale),
+    };
+    result.map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn score(args: &ScoreArgs) -> Result<()> {
+    let intrinsics_text =
+        std::fs::read_to_string(&args.intrinsics).with_context(|| format!("cannot read {}", args.intrinsics.display()))?;
+    let intrinsics = Intrinsics::from_json_str(&intrinsics_text).with_context(|| args.intrinsics.display().to_string())?;
+    let mut settings = match &args.settings {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+            serde_json::from_str::<LiveSettings>(&text).with_context(|| format!("{}: invalid settings", path.display()))?
+        }
+        None => LiveSettings::default(),
+    };
+    if args.no_filter {
+        settings.filter = None;
+    }
+    if !(args.fps.is_finite() && args.fps > 0.0) {
+        bail!("--fps {} must be a positive number", args.fps);
+    }
+    let mut live = LiveRula::new(intrinsics, settings).context("invalid settings")?;
+    let timestamps = args.timestamps.as_deref().map(|p| read_keyed_csv(p, &["time_s"])).transpose()?;
+    let handles = args.handle.as_deref().map(|p| read_keyed_csv(p, &["yaw_deg", "roll_deg"])).transpose()?;
+    let selection = match args.select {
+        Select::HighestScore => OperatorSelection::HighestMeanScore,
+        Select::LargestBox => OperatorSelection::LargestBox,
+        Select::First => OperatorSelection::Index(0),
+    };
+    let items = pair_inputs(args)?;
+
+    let bar = ProgressBar::new(items.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} frames {per_sec} {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    writer.write_record(report::csv_header())?;
+    let (mut bad, mut scored) = (0_usize, 0_usize);
+    for (index, item) in items.iter().enumerate() {
+        let lookup = |map: &HashMap<String, Vec<f64>>| map.get(&item.name).or_else(|| map.get(&index.to_string())).cloned();
+        let time_s = match &timestamps {
+            Some(map) => match lookup(map) {
+                Some(v) => v[0],
+                None => {
+                    bail!("{}: no time for frame {:?}", args.timestamps.as_deref().unwrap_or(Path::new("")).display(), item.name)
+                }
+            },
+            None => index as f64 / args.fps,
+        };
+        let handle = if args.neutral_handle {
+            Some(HandleRotation { yaw_deg: 0.0, roll_deg: 0.0 })
+        } else {
+            handles.as_ref().and_then(lookup).map(|v| HandleRotation { yaw_deg: v[0], roll_deg: v[1] })
+        };
+        let inputs = item.frame.clone().and_then(|frame| {
+            let depth_path = item.depth.as_ref().ok_or_else(|| format!("no depth image for frame {:?}", item.name))?;
+            Ok((frame, read_depth(depth_path, &intrinsics, args.depth_scale)?))
+        });
+        let result = match inputs {
+            Ok((frame, depth)) => {
+                let person: Option<&Instance> = selection.select(&frame.instances);
+                scored += 1;
+                live.process(&Frame { time_s, keypoints: person.map(|p| &p.keypoints), depth: depth.view(), handle })
+            }
+            Err(message) => {
+                bar.suspend(|| eprintln!("warning: frame {:?} skipped: {message}", item.name));
+                bad += 1;
+                FrameResult::all_unknown(time_s, &Unknown::InvalidFrame { what: "input files unreadable (see the warnings)" })
+            }
+        };
+        writer.write_record(report::csv_record(&item.name, &result))?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let bytes = writer.into_inner().context("cannot finish the csv")?;
+    write_atomically(&args.output, &bytes)?;
+    eprintln!("{scored} frames scored, {bad} unreadable; wrote {}", args.output.display());
+    Ok(())
+}
+
+fn synth(args: &SynthArgs) -> Result<()> {
+    if args.out.exists() && std::fs::read_dir(&args.out)?.next().is_some() {
+        bail!("{} exists and is not empty", args.out.display());
+    }
+    let kp_dir = args.out.join("keypoints");
+    let depth_dir = args.out.join("depth");
+    std::fs::create_dir_all(&kp_dir).with_context(|| format!("cannot create {}", kp_dir.display()))?;
+    std::fs::create_dir_all(&depth_dir).with_context(|| format!("cannot create {}", depth_dir.display()))?;
+    let scene = Scene::d435_oblique(args.distance_m, args.azimuth_deg);
+    let k = scene.intrinsics;
+    let intrinsics = serde_json::json!({
+        "width": k.width, "height": k.height, "ppx": k.ppx, "ppy": k.ppy, "fx": k.fx, "fy": k.fy,
+        "model": k.model.name(), "coeffs": k.coeffs,
+    });
+    write_atomically(&args.out.join("intrinsics.json"), serde_json::to_string_pretty(&intrinsics)?.as_bytes())?;
+    let settings = scene.settings();
+    write_atomically(&args.out.join("settings.json"), serde_json::to_string_pretty(&settings)?.as_bytes())?;
+    let mut truth = String::from("frame,time_s,right_pitch_deg,right_abduction_deg,right_elbow_bend_deg\n");
+    let mut handle = String::from("frame,yaw_deg,roll_deg\n");
+    let bar = ProgressBar::new(u64::from(args.frames));
+    for i in 0..args.frames {
+        let t = f64::from(i) / 30.0;
+        let phase = 2.0 * std::f64::consts::PI * t / 3.0;
+        let mut op = Operator::default();
+        op.right.flexion_deg = 45.0 - 40.0 * phase.cos();
+        op.right.abduction_deg = 10.0 + 10.0 * (0.5 * phase).sin();
+        op.right.elbow_bend_deg = 85.0 + 25.0 * (0.7 * phase).sin();
+        op.left.flexion_deg = 10.0;
+        op.left.elbow_bend_deg = 70.0;
+        let frame = scene.render(&op, &RenderSettings::default(), args.seed.wrapping_mul(1_000_003).wrapping_add(u64::from(i)))?;
+        let name = format!("frame_{i:06}");
+        let instance = Instance { keypoints: frame.keypoints, bbox: None, bbox_score: Some(0.99) };
+        write_atomically(&kp_dir.join(format!("{name}.json")), to_inferencer_json(&[instance]).as_bytes())?;
+        let (file, bytes) = if args.z16 {
+            (format!("{name}.raw"), frame.depth.to_z16_bytes())
+        } else {
+            (format!("{name}.png"), frame.depth.to_png_bytes()?)
+        };
+        write_atomically(&depth_dir.join(file), &bytes)?;
+        let truth_skeleton = depth_pose::Skeleton3d::from_points(frame.truth_in_camera);
+        let truth_result = depth_pose::evaluate(&truth_skeleton, t, None, &settings);
+        let a = truth_result.right.angles.known().copied();
+        let cell = |f: fn(&depth_pose::ArmAngles) -> f64| a.as_ref().map(|a| format!("{:.3}", f(a))).unwrap_or_default();
+        truth.push_str(&format!(
+            "{name},{t:.6},{},{},{}\n",
+            cell(|a| a.pitch_deg),
+            cell(|a| a.abduction_deg),
+            cell(|a| a.elbow_bend_deg)
+        ));
+        handle.push_str(&format!("{name},{:.2},{:.2}\n", 8.0 * (0.3 * phase).sin(), 20.0 * (0.2 * phase).sin()));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    write_atomically(&args.out.join("truth.csv"), truth.as_bytes())?;
+    write_atomically(&args.out.join("handle.csv"), handle.as_bytes())?;
+    eprintln!(
+        "wrote {} frames to {}; try: depth-pose score --keypoints {}/keypoints --depth {}/depth --intrinsics {}/intrinsics.json --settings {}/settings.json --handle {}/handle.csv -o rula.csv",
+        args.frames,
+        args.out.display(),
+        args.out.display(),
+        args.out.display(),
+        args.out.display(),
+        args.out.display(),
+        args.out.display()
+    );
+    Ok(())
+}

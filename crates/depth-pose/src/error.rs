@@ -1,0 +1,103 @@
+//! The crate's one error type: bad input files and settings.
+//!
+//! Missing data in a frame (a keypoint below the confidence threshold, a hole in the depth
+//! image) is not an error: it makes the affected score [`crate::Unknown`].
+
+use std::path::PathBuf;
+
+/// Why an input could not be read or a setting is invalid.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DepthPoseError {
+    /// Camera intrinsics are unusable.
+    #[error("invalid intrinsics field {field}: {reason}")]
+    InvalidIntrinsics {
+        /// The field (`fx`, `model`, `coeffs`, ...).
+        field: &'static str,
+        /// What is wrong and what is allowed.
+        reason: String,
+    },
+    /// A JSON document does not parse.
+    #[error("invalid {what} json at line {line}, column {column}: {message}")]
+    Json {
+        /// What the document should hold (`intrinsics`, `mmpose keypoints`).
+        what: &'static str,
+        /// Line of the error (1-based; 0 if unknown).
+        line: usize,
+        /// Column of the error (1-based; 0 if unknown).
+        column: usize,
+        /// The parser's message.
+        message: String,
+    },
+    /// A keypoint document parses as JSON but not as one of the accepted MMPose layouts.
+    #[error("mmpose keypoints at {at}: {reason}")]
+    Keypoints {
+        /// JSON path of the offending value, e.g. `[0].keypoints[5]`.
+        at: String,
+        /// What is wrong and what is accepted.
+        reason: String,
+    },
+    /// A PNG depth image cannot be decoded or is not a 16-bit single-channel image.
+    #[error("depth png: {reason}")]
+    Png {
+        /// What is wrong.
+        reason: String,
+    },
+    /// A raw Z16 buffer has the wrong length for the image size.
+    #[error("raw z16 depth of {got_bytes} bytes does not match {width}x{height} (expected {expected_bytes} bytes)")]
+    Z16Length {
+        /// Image width in pixels.
+        width: u32,
+        /// Image height in pixels.
+        height: u32,
+        /// `2 * width * height`.
+        expected_bytes: usize,
+        /// Bytes given.
+        got_bytes: usize,
+    },
+    /// A depth image and the intrinsics disagree on the image size.
+    #[error("depth image is {depth_width}x{depth_height} but the intrinsics describe {width}x{height}")]
+    SizeMismatch {
+        /// Width from the intrinsics.
+        width: u32,
+        /// Height from the intrinsics.
+        height: u32,
+        /// Width of the depth image.
+        depth_width: u32,
+        /// Height of the depth image.
+        depth_height: u32,
+    },
+    /// A setting is outside its allowed range.
+    #[error("setting {field} = {value} is invalid: {allowed}")]
+    InvalidSetting {
+        /// The setting, as a dotted path (`depth.patch_radius_px`).
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// The allowed range.
+        allowed: &'static str,
+    },
+    /// A file cannot be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+}
+
+/// Checks that a setting is finite and in `[min, max]`.
+pub(crate) fn check_setting(
+    field: &'static str,
+    value: f64,
+    min: f64,
+    max: f64,
+    allowed: &'static str,
+) -> Result<(), DepthPoseError> {
+    if value.is_finite() && value >= min && value <= max {
+        Ok(())
+    } else {
+        Err(DepthPoseError::InvalidSetting { field, value, allowed })
+    }
+}

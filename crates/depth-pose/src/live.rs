@@ -1,0 +1,580 @@
+//! The per-frame streaming API: keypoints + depth + intrinsics → 3D stick model → RULA.
+//!
+//! [`LiveRula::process`] takes one [`Frame`] and returns a [`FrameResult`]; it never fails
+//! and never panics: whatever a frame lacks makes the affected values [`Estimate::Unknown`]
+//! with the reason. It allocates nothing per frame.
+
+use nalgebra::{Isometry3, Point2, Point3};
+use rula_core::arm::{self, ArmPosture, ArmRula, ArmRulaSettings, LowerArmScore, UpperArmScore};
+use rula_core::rula::{
+    RulaLegs, RulaLoad, RulaLowerArm, RulaNeck, RulaPosture, RulaScore, RulaSettings, RulaTrunk, RulaUpperArm,
+    RulaWrist, WristTwist, score_rula,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::body::{self, BodySettings, NeckAngles, Side, Skeleton3d, TrunkAngles};
+use crate::camera::{DeprojectionVariant, Intrinsics};
+use crate::coco::{Joint, Keypoints2d};
+use crate::depth::{DepthMiss, DepthView, PatchDepthSettings, patch_depth_m};
+use crate::error::{DepthPoseError, check_setting};
+use crate::estimate::{Estimate, KeypointMiss, Unknown};
+use crate::filter::{OneEuroSettings, PointFilter};
+
+/// How far behind the visible surface each joint's centre lies, metres.
+///
+/// The depth camera sees skin and clothes; the joint centre is inside the limb. Each 3D
+/// keypoint is moved this far along its viewing ray. Defaults are half the limb's thickness
+/// for an adult (and what the synthetic renderer uses); 0 everywhere turns the correction off.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct JointDepthOffsets {
+    /// Nose and eyes (on the surface). Default 0.
+    pub face_m: f64,
+    /// Ears (the head's side). Default 0.05.
+    pub ear_m: f64,
+    /// Shoulders. Default 0.05.
+    pub shoulder_m: f64,
+    /// Elbows. Default 0.04.
+    pub elbow_m: f64,
+    /// Wrists. Default 0.03.
+    pub wrist_m: f64,
+    /// Hips. Default 0.10.
+    pub hip_m: f64,
+    /// Knees. Default 0.05.
+    pub knee_m: f64,
+    /// Ankles. Default 0.04.
+    pub ankle_m: f64,
+}
+
+impl Default for JointDepthOffsets {
+    fn default() -> Self {
+        Self { face_m: 0.0, ear_m: 0.05, shoulder_m: 0.05, elbow_m: 0.04, wrist_m: 0.03, hip_m: 0.10, knee_m: 0.05, ankle_m: 0.04 }
+    }
+}
+
+impl JointDepthOffsets {
+    /// No correction: keypoints stay on the visible surface.
+    #[must_use]
+    pub fn none() -> Self {
+        Self { face_m: 0.0, ear_m: 0.0, shoulder_m: 0.0, elbow_m: 0.0, wrist_m: 0.0, hip_m: 0.0, knee_m: 0.0, ankle_m: 0.0 }
+    }
+
+    /// The offset of one joint.
+    #[must_use]
+    pub fn of(&self, joint: Joint) -> f64 {
+        match joint {
+            Joint::Nose | Joint::LeftEye | Joint::RightEye => self.face_m,
+            Joint::LeftEar | Joint::RightEar => self.ear_m,
+            Joint::LeftShoulder | Joint::RightShoulder => self.shoulder_m,
+            Joint::LeftElbow | Joint::RightElbow => self.elbow_m,
+            Joint::LeftWrist | Joint::RightWrist => self.wrist_m,
+            Joint::LeftHip | Joint::RightHip => self.hip_m,
+            Joint::LeftKnee | Joint::RightKnee => self.knee_m,
+            Joint::LeftAnkle | Joint::RightAnkle => self.ankle_m,
+        }
+    }
+
+    fn validate(&self) -> Result<(), DepthPoseError> {
+        for (field, v) in [
+            ("offsets.face_m", self.face_m),
+            ("offsets.ear_m", self.ear_m),
+            ("offsets.shoulder_m", self.shoulder_m),
+            ("offsets.elbow_m", self.elbow_m),
+            ("offsets.wrist_m", self.wrist_m),
+            ("offsets.hip_m", self.hip_m),
+            ("offsets.knee_m", self.knee_m),
+            ("offsets.ankle_m", self.ankle_m),
+        ] {
+            check_setting(field, v, 0.0, 0.3, "[0, 0.3] m")?;
+        }
+        Ok(())
+    }
+}
+
+/// Thresholds for the neck and trunk adjustments, degrees. RULA gives no numbers for
+/// "twisted" and "side-bent"; these are ours, and each is a parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PostureSettings {
+    /// Neck flexion in `[-tol, 0)` is scored as neutral (0°) rather than as extension (score 4):
+    /// the ear-based neck proxy is noisy by a few degrees. Default 5.
+    pub neck_neutral_tolerance_deg: f64,
+    /// `|neck side bend|` above this is "side-bent" (+1). Default 10.
+    pub neck_side_bend_deg: f64,
+    /// `|neck twist|` above this is "twisted" (+1). Default 15.
+    pub neck_twist_deg: f64,
+    /// `|trunk side bend|` above this is "side-bent" (+1). Default 10.
+    pub trunk_side_bend_deg: f64,
+    /// `|trunk twist|` above this is "twisted" (+1). Default 10.
+    pub trunk_twist_deg: f64,
+}
+
+impl Default for PostureSettings {
+    fn default() -> Self {
+        Self {
+            neck_neutral_tolerance_deg: 5.0,
+            neck_side_bend_deg: 10.0,
+            neck_twist_deg: 15.0,
+            trunk_side_bend_deg: 10.0,
+            trunk_twist_deg: 10.0,
+        }
+    }
+}
+
+impl PostureSettings {
+    fn validate(&self) -> Result<(), DepthPoseError> {
+        check_setting("posture.neck_neutral_tolerance_deg", self.neck_neutral_tolerance_deg, 0.0, 10.0, "[0, 10] deg")?;
+        for (field, v) in [
+            ("posture.neck_side_bend_deg", self.neck_side_bend_deg),
+            ("posture.neck_twist_deg", self.neck_twist_deg),
+            ("posture.trunk_side_bend_deg", self.trunk_side_bend_deg),
+            ("posture.trunk_twist_deg", self.trunk_twist_deg),
+        ] {
+            check_setting(field, v, 0.0, 90.0, "[0, 90] deg")?;
+        }
+        Ok(())
+    }
+}
+
+/// The worksheet answers a camera cannot see, given by the observer. Defaults describe a
+/// seated teleoperator holding a light handle: nothing raised, supported or deviated, legs
+/// supported, loads light and intermittent.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WorksheetInputs {
+    /// Shoulder raised (+1 upper arm). Default false.
+    pub shoulder_raised: bool,
+    /// Arm supported or person leaning (−1 upper arm). Default false.
+    pub arm_supported_or_leaning: bool,
+    /// Wrist deviated (+1 wrist). Default false.
+    pub wrist_deviated: bool,
+    /// Sitting with the trunk well supported (trunk 1). Default false.
+    pub trunk_well_supported_sitting: bool,
+    /// Legs. Default supported.
+    pub legs: RulaLegs,
+    /// Muscle use and force of the arm group. Default none.
+    pub arm_load: RulaLoad,
+    /// Muscle use and force of the body group. Default none.
+    pub body_load: RulaLoad,
+}
+
+impl Default for WorksheetInputs {
+    fn default() -> Self {
+        Self {
+            shoulder_raised: false,
+            arm_supported_or_leaning: false,
+            wrist_deviated: false,
+            trunk_well_supported_sitting: false,
+            legs: RulaLegs::Supported,
+            arm_load: RulaLoad::default(),
+            body_load: RulaLoad::default(),
+        }
+    }
+}
+
+/// Everything [`LiveRula`] needs besides the intrinsics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LiveSettings {
+    /// Keypoints with a lower detector score are missing. Default 0.3 (MMPose's demo `kpt_thr`).
+    pub confidence_threshold: f64,
+    /// The librealsense deprojection to mirror. Default [`DeprojectionVariant::Iterative`].
+    pub deprojection: DeprojectionVariant,
+    /// Robust patch depth.
+    pub depth: PatchDepthSettings,
+    /// Surface-to-joint-centre offsets.
+    pub offsets: JointDepthOffsets,
+    /// One Euro filter of the 3D keypoints; `None` scores each frame on its own. Default on.
+    pub filter: Option<OneEuroSettings>,
+    /// Stick model.
+    pub body: BodySettings,
+    /// Neck and trunk thresholds.
+    pub posture: PostureSettings,
+    /// The arm-only RULA (thesis defaults).
+    pub arm: ArmRulaSettings,
+    /// The full RULA. Default: 5° wrist-neutral tolerance (the thesis's ±5° handle yaw) and
+    /// 5° trunk-upright tolerance (measured data never reads exactly 0°).
+    pub rula: RulaSettings,
+    /// The observer's worksheet answers for the full RULA.
+    pub worksheet: WorksheetInputs,
+}
+
+impl Default for LiveSettings {
+    fn default() -> Self {
+        Self {
+            confidence_threshold: 0.3,
+            deprojection: DeprojectionVariant::Iterative,
+            depth: PatchDepthSettings::default(),
+            offsets: JointDepthOffsets::default(),
+            filter: Some(OneEuroSettings::default()),
+            body: BodySettings::default(),
+            posture: PostureSettings::default(),
+            arm: ArmRulaSettings::default(),
+            rula: RulaSettings { wrist_neutral_tolerance_deg: 5.0, trunk_upright_tolerance_deg: 5.0 },
+            worksheet: WorksheetInputs::default(),
+        }
+    }
+}
+
+impl LiveSettings {
+    /// Checks every setting.
+    ///
+    /// # Errors
+    /// [`DepthPoseError::InvalidSetting`] naming the first bad field (rula-core's errors are
+    /// reported under `arm` or `rula`).
+    pub fn validate(&self) -> Result<(), DepthPoseError> {
+        check_setting("confidence_threshold", self.confidence_threshold, 0.0, 1e3, "[0, 1000]")?;
+        self.depth.validate()?;
+        self.offsets.validate()?;
+        if let Some(f) = &self.filter {
+            f.validate()?;
+        }
+        self.body.validate()?;
+        self.posture.validate()?;
+        self.arm.validate().map_err(|_| DepthPoseError::InvalidSetting {
+            field: "arm",
+            value: f64::NAN,
+            allowed: "rula-core's ArmRulaSettings::validate (ordered, finite thresholds)",
+        })?;
+        self.rula.validate().map_err(|_| DepthPoseError::InvalidSetting {
+            field: "rula",
+            value: f64::NAN,
+            allowed: "rula-core's RulaSettings::validate (tolerances in range)",
+        })?;
+        Ok(())
+    }
+}
+
+/// The leader handle's rotation against its neutral, degrees (the thesis's wrist input).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HandleRotation {
+    /// Yaw: the wrist flexion/extension proxy.
+    pub yaw_deg: f64,
+    /// Roll: the wrist twist proxy.
+    pub roll_deg: f64,
+}
+
+/// One frame of input.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame<'a> {
+    /// Capture time, seconds (any epoch; must increase for the filter).
+    pub time_s: f64,
+    /// The operator's keypoints (`None`: nobody detected).
+    pub keypoints: Option<&'a Keypoints2d>,
+    /// The depth image aligned to the keypoints' image.
+    pub depth: DepthView<'a>,
+    /// The handle's rotation, for the wrist terms (`None`: the RULA scores are unknown, the
+    /// arm angles and upper/lower-arm scores are still given).
+    pub handle: Option<HandleRotation>,
+}
+
+/// The arm angles the arm-only RULA uses.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ArmAngles {
+    /// Shoulder pitch `atan2(y, -z)` of the elbow, degrees.
+    pub pitch_deg: f64,
+    /// Shoulder abduction `atan2(x, -z)` of the elbow, degrees.
+    pub abduction_deg: f64,
+    /// Elbow bend (0 = straight), degrees.
+    pub elbow_bend_deg: f64,
+    /// The wrist's lateral coordinate in the shoulder frame, metres.
+    pub wrist_x_m: f64,
+}
+
+/// The result for one arm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmResult {
+    /// Which arm.
+    pub side: Side,
+    /// The shoulder's pose in the camera frame: the EW's placement before the camera-to-device
+    /// calibration (`device_from_shoulder = device_from_camera * camera_from_shoulder`).
+    pub camera_from_shoulder: Estimate<Isometry3<f64>>,
+    /// The elbow in the arm-only RULA frame.
+    pub elbow_in_shoulder_m: Estimate<Point3<f64>>,
+    /// The wrist in the arm-only RULA frame.
+    pub wrist_in_shoulder_m: Estimate<Point3<f64>>,
+    /// The angles.
+    pub angles: Estimate<ArmAngles>,
+    /// Upper-arm score (needs no handle).
+    pub upper_arm: Estimate<UpperArmScore>,
+    /// Lower-arm score (needs no handle).
+    pub lower_arm: Estimate<LowerArmScore>,
+    /// The thesis's arm-only RULA (Table A, 1..9).
+    pub arm_rula: Estimate<ArmRula>,
+    /// The full RULA (1..7) with this arm as group A.
+    pub full_rula: Estimate<RulaScore>,
+}
+
+/// Everything computed for one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameResult {
+    /// The frame's time, seconds.
+    pub time_s: f64,
+    /// Joint centres in the camera frame (filtered when the filter is on), metres.
+    pub joints: [Estimate<Point3<f64>>; 17],
+    /// The torso frame, `camera_from_torso`.
+    pub camera_from_torso: Estimate<Isometry3<f64>>,
+    /// The right arm.
+    pub right: ArmResult,
+    /// The left arm.
+    pub left: ArmResult,
+    /// Trunk angles.
+    pub trunk: Estimate<TrunkAngles>,
+    /// Neck angles.
+    pub neck: Estimate<NeckAngles>,
+}
+
+impl FrameResult {
+    /// The arm of a side.
+    #[must_use]
+    pub fn arm(&self, side: Side) -> &ArmResult {
+        match side {
+            Side::Left => &self.left,
+            Side::Right => &self.right,
+        }
+    }
+
+    /// A result where everything is unknown for one reason (for example a frame whose input
+    /// files could not be read).
+    #[must_use]
+    pub fn all_unknown(time_s: f64, reason: &Unknown) -> Self {
+        fn u<T>(reason: &Unknown) -> Estimate<T> {
+            Estimate::Unknown(reason.clone())
+        }
+        let arm = |side| ArmResult {
+            side,
+            camera_from_shoulder: u(reason),
+            elbow_in_shoulder_m: u(reason),
+            wrist_in_shoulder_m: u(reason),
+            angles: u(reason),
+            upper_arm: u(reason),
+            lower_arm: u(reason),
+            arm_rula: u(reason),
+            full_rula: u(reason),
+        };
+        Self {
+            time_s,
+            joints: std::array::from_fn(|_| u(reason)),
+            camera_from_torso: u(reason),
+            right: arm(Side::Right),
+            left: arm(Side::Left),
+            trunk: u(reason),
+            neck: u(reason),
+        }
+    }
+}
+
+/// Live RULA from RGB-D keypoints: holds the intrinsics, the settings and the filters.
+#[derive(Debug, Clone)]
+pub struct LiveRula {
+    intrinsics: Intrinsics,
+    settings: LiveSettings,
+    filters: [PointFilter; 17],
+}
+
+impl LiveRula {
+    /// A processor for one camera stream.
+    ///
+    /// # Errors
+    /// [`DepthPoseError::InvalidSetting`] when a setting is out of range.
+    pub fn new(intrinsics: Intrinsics, settings: LiveSettings) -> Result<Self, DepthPoseError> {
+        settings.validate()?;
+        let filter = PointFilter::new(settings.filter.unwrap_or_default());
+        Ok(Self { intrinsics, settings, filters: [filter; 17] })
+    }
+
+    /// The intrinsics.
+    #[must_use]
+    pub fn intrinsics(&self) -> &Intrinsics {
+        &self.intrinsics
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &LiveSettings {
+        &self.settings
+    }
+
+    /// Forgets the filters' history (call after a pause or a change of operator).
+    pub fn reset(&mut self) {
+        for f in &mut self.filters {
+            f.reset();
+        }
+    }
+
+    /// Lifts the keypoints to 3D without filtering (joint centres in the camera frame).
+    #[must_use]
+    pub fn lift(&self, keypoints: &Keypoints2d, depth: &DepthView<'_>) -> Skeleton3d {
+        Skeleton3d::new(Joint::ALL.map(|joint| self.lift_joint(keypoints, depth, joint)))
+    }
+
+    fn lift_joint(&self, keypoints: &Keypoints2d, depth: &DepthView<'_>, joint: Joint) -> Result<Point3<f64>, KeypointMiss> {
+        let s = &self.settings;
+        let k = keypoints.get(joint).ok_or(KeypointMiss::NotDetected)?;
+        if !(k.score >= s.confidence_threshold) {
+            return Err(KeypointMiss::LowConfidence { score: k.score, threshold: s.confidence_threshold });
+        }
+        let pixel: Point2<f64> = k.pixel;
+        if !(pixel.x.is_finite() && pixel.y.is_finite()) || !self.intrinsics.contains(pixel) {
+            return Err(KeypointMiss::OutsideImage);
+        }
+        let z = patch_depth_m(depth, pixel, &s.depth).map_err(|m| match m {
+            DepthMiss::OutsideImage => KeypointMiss::OutsideImage,
+            DepthMiss::TooFewValid { inliers, required } => KeypointMiss::NoDepth { inliers, required },
+        })?;
+        let surface = self.intrinsics.deproject(pixel, z, s.deprojection);
+        let offset = s.offsets.of(joint);
+        let range = surface.coords.norm();
+        Ok(if offset > 0.0 && range > 0.0 { Point3::from(surface.coords * ((range + offset) / range)) } else { surface })
+    }
+
+    /// Processes one frame. Never fails: what the frame lacks is [`Estimate::Unknown`].
+    pub fn process(&mut self, frame: &Frame<'_>) -> FrameResult {
+        if !frame.time_s.is_finite() {
+            return FrameResult::all_unknown(frame.time_s, &Unknown::InvalidFrame { what: "time is not finite" });
+        }
+        if frame.depth.width() != self.intrinsics.width || frame.depth.height() != self.intrinsics.height {
+            return FrameResult::all_unknown(frame.time_s, &Unknown::InvalidFrame {
+                what: "depth image size differs from the intrinsics",
+            });
+        }
+        let Some(keypoints) = frame.keypoints else {
+            return FrameResult::all_unknown(frame.time_s, &Unknown::InvalidFrame { what: "no person detected" });
+        };
+        let mut points = [Err(KeypointMiss::NotDetected); 17];
+        for joint in Joint::ALL {
+            let lifted = self.lift_joint(keypoints, &frame.depth, joint);
+            points[joint.index()] = match (lifted, self.settings.filter.is_some()) {
+                (Ok(p), true) => Ok(self.filters[joint.index()].filter(frame.time_s, p)),
+                (other, _) => other,
+            };
+        }
+        let skeleton = Skeleton3d::new(points);
+        evaluate(&skeleton, frame.time_s, frame.handle, &self.settings)
+    }
+}
+
+/// Scores a 3D skeleton (camera frame): stick model, angles, arm-only and full RULA.
+#[must_use]
+pub fn evaluate(skeleton: &Skeleton3d, time_s: f64, handle: Option<HandleRotation>, settings: &LiveSettings) -> FrameResult {
+    let joints = Joint::ALL.map(|j| Estimate::from(skeleton.get(j)));
+    let torso = body::torso_frame(skeleton, &settings.body);
+    let trunk = body::trunk_angles(skeleton, &settings.body);
+    let neck = torso.as_ref().map_err(Clone::clone).and_then(|t| body::neck_angles(skeleton, t));
+    let body_group = body_group(trunk.as_ref(), neck.as_ref(), settings);
+    let arm = |side| arm_result(skeleton, torso.as_ref(), side, handle, body_group.as_ref(), settings);
+    FrameResult {
+        time_s,
+        joints,
+        camera_from_torso: torso.clone().into(),
+        right: arm(Side::Right),
+        left: arm(Side::Left),
+        trunk: trunk.into(),
+        neck: neck.into(),
+    }
+}
+
+/// The neck and trunk inputs of the full RULA.
+fn body_group(
+    trunk: Result<&TrunkAngles, &Unknown>,
+    neck: Result<&NeckAngles, &Unknown>,
+    settings: &LiveSettings,
+) -> Result<(RulaNeck, RulaTrunk), Unknown> {
+    let p = &settings.posture;
+    let trunk = trunk.map_err(Clone::clone)?;
+    let neck = neck.map_err(Clone::clone)?;
+    let neck_flexion =
+        if neck.flexion_deg < 0.0 && neck.flexion_deg >= -p.neck_neutral_tolerance_deg { 0.0 } else { neck.flexion_deg };
+    Ok((
+        RulaNeck {
+            flexion_deg: neck_flexion,
+            twisted: neck.twist_deg.abs() > p.neck_twist_deg,
+            side_bent: neck.side_bend_deg.abs() > p.neck_side_bend_deg,
+        },
+        RulaTrunk {
+            flexion_deg: trunk.flexion_deg,
+            twisted: trunk.twist_deg.abs() > p.trunk_twist_deg,
+            side_bent: trunk.side_bend_deg.abs() > p.trunk_side_bend_deg,
+            well_supported_sitting: settings.worksheet.trunk_well_supported_sitting,
+        },
+    ))
+}
+
+fn arm_result(
+    skeleton: &Skeleton3d,
+    torso: Result<&Isometry3<f64>, &Unknown>,
+    side: Side,
+    handle: Option<HandleRotation>,
+    body_group: Result<&(RulaNeck, RulaTrunk), &Unknown>,
+    settings: &LiveSettings,
+) -> ArmResult {
+    let pose = torso.map_err(Clone::clone).and_then(|t| body::camera_from_shoulder(skeleton, t, side));
+    let geometry = torso.map_err(Clone::clone).and_then(|t| body::arm_geometry(skeleton, t, side, &settings.body));
+    let angles = geometry.as_ref().map_err(Clone::clone).map(|g| {
+        let a = arm::shoulder_angles(&g.elbow_in_shoulder_m);
+        ArmAngles {
+            pitch_deg: a.pitch_deg,
+            abduction_deg: a.abduction_deg,
+            elbow_bend_deg: arm::elbow_bend_deg(&g.elbow_in_shoulder_m, &g.wrist_in_shoulder_m),
+            wrist_x_m: g.wrist_in_shoulder_m.x,
+        }
+    });
+    let s = &settings.arm;
+    let upper = angles.as_ref().map_err(Clone::clone).map(|a| {
+        s.upper_arm(arm::ShoulderAngles { pitch_deg: a.pitch_deg, abduction_deg: a.abduction_deg })
+    });
+    let lower = angles.as_ref().map_err(Clone::clone).map(|a| s.lower_arm(a.elbow_bend_deg, a.wrist_x_m));
+    let handle = handle.ok_or(Unknown::HandleRotationNotSupplied);
+    let arm_rula = geometry.as_ref().map_err(Clone::clone).and_then(|g| {
+        let h = handle.clone()?;
+        let posture = ArmPosture::try_new(g.elbow_in_shoulder_m, g.wrist_in_shoulder_m, h.yaw_deg, h.roll_deg)
+            .map_err(Unknown::Rejected)?;
+        Ok(arm::score_arm(&posture, s))
+    });
+    let full_rula = angles.as_ref().map_err(Clone::clone).and_then(|a| {
+        let h = handle.clone()?;
+        let (neck, trunk) = *body_group.map_err(Clone::clone)?;
+        let w = &settings.worksheet;
+        let posture = RulaPosture {
+            upper_arm: RulaUpperArm {
+                flexion_deg: a.pitch_deg,
+                shoulder_raised: w.shoulder_raised,
+                abducted: a.abduction_deg >= s.abduction_deg,
+                supported_or_leaning: w.arm_supported_or_leaning,
+            },
+            lower_arm: RulaLowerArm {
+                flexion_deg: a.elbow_bend_deg,
+                across_midline_or_out_to_side: a.wrist_x_m < s.wrist_x_min_m || a.wrist_x_m > s.wrist_x_max_m,
+            },
+            wrist: RulaWrist {
+                flexion_deg: h.yaw_deg,
+                deviated: w.wrist_deviated,
+                twist: if h.roll_deg.abs() <= s.wrist_roll_limit_deg { WristTwist::MidRange } else { WristTwist::EndOfRange },
+            },
+            neck,
+            trunk,
+            legs: w.legs,
+            arm_load: w.arm_load,
+            body_load: w.body_load,
+        };
+        score_rula(&posture, &settings.rula).map_err(Unknown::Rejected)
+    });
+    ArmResult {
+        side,
+        camera_from_shoulder: pose.into(),
+        elbow_in_shoulder_m: geometry.as_ref().map(|g| g.elbow_in_shoulder_m).map_err(Clone::clone).into(),
+        wrist_in_shoulder_m: geometry.as_ref().map(|g| g.wrist_in_shoulder_m).map_err(Clone::clone).into(),
+        angles: angles.into(),
+        upper_arm: upper.into(),
+        lower_arm: lower.into(),
+        arm_rula: arm_rula.into(),
+        full_rula: full_rula.into(),
+    }
+}
+
+/// `device_from_shoulder = device_from_camera * camera_from_shoulder`: the EW's placement in
+/// the leader device's frame, given the camera-to-device calibration.
+#[must_use]
+pub fn device_from_shoulder(device_from_camera: &Isometry3<f64>, camera_from_shoulder: &Isometry3<f64>) -> Isometry3<f64> {
+    device_from_camera * camera_from_shoulder
+}

@@ -1,0 +1,499 @@
+//! Synthetic RGB-D frames from known 3D skeletons, for validation without a camera.
+//!
+//! An [`Operator`] (a seated stick figure with set arm, trunk and neck angles) is placed in
+//! front of a camera ([`Scene`]); [`Scene::render`] projects its joint centres to keypoints
+//! (with Gaussian pixel noise and random scores) and ray-casts a depth image of its body
+//! (capsules and spheres of the radii [`crate::JointDepthOffsets::default`] assumes), with
+//! depth noise growing as `z²` like a stereo camera's, 1 mm quantisation, dropped pixels and
+//! holes. The true joint centres and whether each is visible come with the frame.
+//!
+//! Rays through distorted pixels are found by Newton's method on the forward projection,
+//! a different algorithm from the fixed-point iteration the deprojection uses.
+
+use nalgebra::{Isometry3, Point2, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+
+use crate::camera::{DistortionModel, Intrinsics};
+use crate::coco::{Joint, Keypoint2d, Keypoints2d};
+use crate::depth::DepthImage;
+use crate::error::DepthPoseError;
+use crate::live::LiveSettings;
+
+/// A small deterministic random number generator (SplitMix64), so synthetic data are
+/// reproducible without a dependency.
+#[derive(Debug, Clone)]
+pub struct Rng(u64);
+
+impl Rng {
+    /// A generator from a seed.
+    #[must_use]
+    pub fn new(seed: u64) -> Self {
+        Self(seed ^ 0x9E37_79B9_7F4A_7C15)
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`.
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1_u64 << 53) as f64
+    }
+
+    /// Uniform in `[lo, hi)`.
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+
+    /// Standard normal (Box–Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = self.uniform().max(1e-300);
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// One arm's posture, relative to the trunk.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmPose {
+    /// Forward raise of the upper arm from hanging, degrees (the shoulder pitch).
+    pub flexion_deg: f64,
+    /// Sideways raise away from the body, degrees, applied after the flexion.
+    pub abduction_deg: f64,
+    /// Elbow bend, degrees (0 = straight).
+    pub elbow_bend_deg: f64,
+    /// Rotation of the forearm's plane about the upper arm, degrees (0: the forearm points
+    /// as far forward as the bend allows; positive turns it toward the body's midline).
+    pub humeral_rotation_deg: f64,
+}
+
+impl Default for ArmPose {
+    fn default() -> Self {
+        Self { flexion_deg: 0.0, abduction_deg: 0.0, elbow_bend_deg: 80.0, humeral_rotation_deg: 0.0 }
+    }
+}
+
+/// A seated operator. Body frame: origin at the hips' midpoint, `x` to the operator's right,
+/// `y` forward, `z` up (gravity), metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Operator {
+    /// Shoulder to elbow. Default 0.30 (the thesis's author).
+    pub upper_arm_m: f64,
+    /// Elbow to wrist. Default 0.29.
+    pub forearm_m: f64,
+    /// Between the shoulder joints. Default 0.38.
+    pub shoulder_width_m: f64,
+    /// Between the hip joints. Default 0.30.
+    pub hip_width_m: f64,
+    /// Hips' midpoint to shoulders' midpoint. Default 0.50.
+    pub trunk_m: f64,
+    /// Forward lean of the trunk about the hip axis, degrees. Default 0.
+    pub trunk_flexion_deg: f64,
+    /// Forward bend of the head and neck against the trunk, degrees. Default 0.
+    pub neck_flexion_deg: f64,
+    /// The right arm.
+    pub right: ArmPose,
+    /// The left arm.
+    pub left: ArmPose,
+}
+
+impl Default for Operator {
+    fn default() -> Self {
+        Self {
+            upper_arm_m: 0.30,
+            forearm_m: 0.29,
+            shoulder_width_m: 0.38,
+            hip_width_m: 0.30,
+            trunk_m: 0.50,
+            trunk_flexion_deg: 0.0,
+            neck_flexion_deg: 0.0,
+            right: ArmPose::default(),
+            left: ArmPose::default(),
+        }
+    }
+}
+
+/// A body part for the depth render, in the body frame.
+#[derive(Debug, Clone, Copy)]
+enum Part {
+    Capsule(Point3<f64>, Point3<f64>, f64),
+    Sphere(Point3<f64>, f64),
+}
+
+impl Operator {
+    /// The torso's axes in the body frame: right, forward, up.
+    fn torso_axes(&self) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let b = self.trunk_flexion_deg.to_radians();
+        (Vector3::x(), Vector3::new(0.0, b.cos(), -b.sin()), Vector3::new(0.0, b.sin(), b.cos()))
+    }
+
+    fn arm(&self, side_sign: f64, pose: &ArmPose, shoulder: Point3<f64>) -> (Point3<f64>, Point3<f64>) {
+        let (x, y, z) = self.torso_axes();
+        let lateral = side_sign * x;
+        let (f, a) = (pose.flexion_deg.to_radians(), pose.abduction_deg.to_radians());
+        // Hanging (-z), raised forward by f in the sagittal plane, then outward by a.
+        let u = unit(a.sin() * lateral + a.cos() * f.sin() * y - a.cos() * f.cos() * z);
+        let elbow = shoulder + self.upper_arm_m * u;
+        // The forearm's bend direction: perpendicular to u, as far forward as possible.
+        let v0 = (y - y.dot(&u) * u).try_normalize(1e-9).unwrap_or_else(|| unit(z - z.dot(&u) * u));
+        let toward_midline = -side_sign * pose.humeral_rotation_deg.to_radians();
+        let v = UnitQuaternion::from_axis_angle(&Unit::new_normalize(u), toward_midline) * v0;
+        let t = pose.elbow_bend_deg.to_radians();
+        let wrist = elbow + self.forearm_m * (t.cos() * u + t.sin() * v);
+        (elbow, wrist)
+    }
+
+    /// The 17 COCO joint centres in the body frame.
+    #[must_use]
+    pub fn joints(&self) -> [Point3<f64>; 17] {
+        let (x, y, z) = self.torso_axes();
+        let mid_hip = Point3::origin();
+        let mid_sh = mid_hip + self.trunk_m * z;
+        let rs = mid_sh + self.shoulder_width_m / 2.0 * x;
+        let ls = mid_sh - self.shoulder_width_m / 2.0 * x;
+        let (re, rw) = self.arm(1.0, &self.right, rs);
+        let (le, lw) = self.arm(-1.0, &self.left, ls);
+        let n = self.neck_flexion_deg.to_radians();
+        let head_up = n.cos() * z + n.sin() * y;
+        let head_fwd = n.cos() * y - n.sin() * z;
+        let head = mid_sh + 0.17 * head_up;
+        let rh = mid_hip + self.hip_width_m / 2.0 * Vector3::x();
+        let lh = mid_hip - self.hip_width_m / 2.0 * Vector3::x();
+        let knee = |h: Point3<f64>| h + Vector3::new(0.0, 0.45, 0.0);
+        let ankle = |h: Point3<f64>| knee(h) + Vector3::new(0.0, 0.05, -0.45);
+        [
+            head + 0.09 * head_fwd - 0.02 * head_up,
+            head - 0.03 * x + 0.075 * head_fwd + 0.02 * head_up,
+            head + 0.03 * x + 0.075 * head_fwd + 0.02 * head_up,
+            head - 0.075 * x,
+            head + 0.075 * x,
+            ls,
+            rs,
+            le,
+            re,
+            lw,
+            rw,
+            lh,
+            rh,
+            knee(lh),
+            knee(rh),
+            ankle(lh),
+            ankle(rh),
+        ]
+    }
+
+    /// The body's parts (radii as [`crate::JointDepthOffsets::default`]).
+    fn parts(&self, joints: &[Point3<f64>; 17]) -> Vec<Part> {
+        let (x, _, z) = self.torso_axes();
+        let j = |k: Joint| joints[k.index()];
+        let mid_sh = Point3::from((j(Joint::LeftShoulder).coords + j(Joint::RightShoulder).coords) / 2.0);
+        let head = Point3::from((j(Joint::LeftEar).coords + j(Joint::RightEar).coords) / 2.0);
+        let mut parts = Vec::with_capacity(24);
+        for dx in [-0.08, 0.0, 0.08] {
+            let bottom = Point3::origin() + dx * x + 0.05 * z;
+            parts.push(Part::Capsule(bottom, bottom + (self.trunk_m - 0.13) * z, 0.09));
+        }
+        parts.push(Part::Capsule(j(Joint::LeftHip), j(Joint::RightHip), 0.10));
+        parts.push(Part::Capsule(mid_sh, head, 0.05));
+        parts.push(Part::Sphere(head, 0.09));
+        for (s, e, w) in [
+            (Joint::LeftShoulder, Joint::LeftElbow, Joint::LeftWrist),
+            (Joint::RightShoulder, Joint::RightElbow, Joint::RightWrist),
+        ] {
+            parts.push(Part::Sphere(j(s), 0.05));
+            parts.push(Part::Capsule(j(s), j(e), 0.04));
+            parts.push(Part::Capsule(j(e), j(w), 0.03));
+            let dir = unit(j(w) - j(e));
+            parts.push(Part::Capsule(j(w), j(w) + 0.08 * dir, 0.025));
+        }
+        for (h, k, a) in [
+            (Joint::LeftHip, Joint::LeftKnee, Joint::LeftAnkle),
+            (Joint::RightHip, Joint::RightKnee, Joint::RightAnkle),
+        ] {
+            parts.push(Part::Capsule(j(h), j(k), 0.07));
+            parts.push(Part::Capsule(j(k), j(a), 0.05));
+        }
+        parts
+    }
+}
+
+/// Noise and holes of a render.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderSettings {
+    /// Standard deviation of the keypoints' pixel error, pixels. Default 1.5.
+    pub keypoint_noise_px: f64,
+    /// Keypoint scores are uniform in this range. Default `[0.7, 1.0]`.
+    pub score_range: [f64; 2],
+    /// Depth noise standard deviation at 1 m, metres; it grows as `z²`. Default 0.002.
+    pub depth_noise_m_at_1m: f64,
+    /// Fraction of pixels dropped to 0 at random. Default 0.03.
+    pub dropout_fraction: f64,
+    /// Number of round holes (radius 2–6 px) placed at random. Default 30.
+    pub holes: u32,
+    /// Metres per depth unit. Default 0.001.
+    pub depth_scale_m: f64,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self {
+            keypoint_noise_px: 1.5,
+            score_range: [0.7, 1.0],
+            depth_noise_m_at_1m: 0.002,
+            dropout_fraction: 0.03,
+            holes: 30,
+            depth_scale_m: 0.001,
+        }
+    }
+}
+
+impl RenderSettings {
+    /// No noise, no holes, scores 1 (depth still quantised to 1 mm).
+    #[must_use]
+    pub fn noiseless() -> Self {
+        Self { keypoint_noise_px: 0.0, score_range: [1.0, 1.0], depth_noise_m_at_1m: 0.0, dropout_fraction: 0.0, holes: 0, depth_scale_m: 0.001 }
+    }
+}
+
+/// A rendered frame with its ground truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SyntheticFrame {
+    /// The detector's output.
+    pub keypoints: Keypoints2d,
+    /// The depth image.
+    pub depth: DepthImage,
+    /// The true joint centres in the camera frame.
+    pub truth_in_camera: [Point3<f64>; 17],
+    /// Whether each joint's own surface is what the camera sees at its pixel.
+    pub visible: [bool; 17],
+}
+
+/// A camera looking at an operator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scene {
+    /// The camera.
+    pub intrinsics: Intrinsics,
+    /// The operator's body frame in the camera frame.
+    pub camera_from_body: Isometry3<f64>,
+    /// Depth of the wall behind the operator, metres (`None`: no depth beyond the body).
+    pub background_m: Option<f64>,
+}
+
+impl Scene {
+    /// D435 colour-stream intrinsics at 640 × 480 (inverse Brown–Conrady, zero coefficients,
+    /// as D435s report).
+    #[must_use]
+    pub fn d435_intrinsics() -> Intrinsics {
+        Intrinsics {
+            width: 640,
+            height: 480,
+            ppx: 320.5,
+            ppy: 239.5,
+            fx: 615.0,
+            fy: 615.0,
+            model: DistortionModel::InverseBrownConrady,
+            coeffs: [0.0; 5],
+        }
+    }
+
+    /// A camera `distance_m` from the operator's shoulders, in front of them and 0.15 m above,
+    /// turned `azimuth_deg` toward the operator's right (0 = straight in front), looking at the
+    /// chest (0.1 m below the shoulders), with a wall 1.5 m behind the operator.
+    #[must_use]
+    pub fn d435_oblique(distance_m: f64, azimuth_deg: f64) -> Self {
+        let target = Point3::new(0.0, 0.0, 0.40);
+        let az = azimuth_deg.to_radians();
+        let eye = Point3::new(distance_m * az.sin(), distance_m * az.cos(), 0.65);
+        let forward = unit(target - eye);
+        let down = unit(-Vector3::z() - (-Vector3::z()).dot(&forward) * forward);
+        let right = down.cross(&forward);
+        // body_from_camera has the camera's axes (right, down, forward) as columns.
+        let rot = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[right, down, forward]));
+        let body_from_camera = Isometry3::from_parts(Translation3::from(eye.coords), UnitQuaternion::from_rotation_matrix(&rot));
+        Self {
+            intrinsics: Self::d435_intrinsics(),
+            camera_from_body: body_from_camera.inverse(),
+            background_m: Some(distance_m + 1.5),
+        }
+    }
+
+    /// [`Scene::d435_oblique`] straight in front.
+    #[must_use]
+    pub fn d435_front(distance_m: f64) -> Self {
+        Self::d435_oblique(distance_m, 0.0)
+    }
+
+    /// Settings matching the scene: gravity's up in the camera frame.
+    #[must_use]
+    pub fn settings(&self) -> LiveSettings {
+        let mut s = LiveSettings::default();
+        s.body.up_in_camera = self.camera_from_body.rotation * Vector3::z();
+        s
+    }
+
+    /// The normalised ray `(x, y, 1)` through a pixel, by Newton's method on the projection.
+    fn ray(&self, u: f64, v: f64) -> Vector3<f64> {
+        let k = &self.intrinsics;
+        let mut x = (u - k.ppx) / k.fx;
+        let mut y = (v - k.ppy) / k.fy;
+        if k.model == DistortionModel::None || k.coeffs.iter().all(|c| *c == 0.0) {
+            return Vector3::new(x, y, 1.0);
+        }
+        let proj = |x: f64, y: f64| k.project(&Point3::new(x, y, 1.0)).unwrap_or(Point2::new(f64::NAN, f64::NAN));
+        for _ in 0..20 {
+            let p = proj(x, y);
+            let (ru, rv) = (p.x - u, p.y - v);
+            if ru.abs() < 1e-9 && rv.abs() < 1e-9 {
+                break;
+            }
+            let h = 1e-7;
+            let px = proj(x + h, y);
+            let py = proj(x, y + h);
+            let (a, b, c, d) = ((px.x - p.x) / h, (py.x - p.x) / h, (px.y - p.y) / h, (py.y - p.y) / h);
+            let det = a * d - b * c;
+            x -= (d * ru - b * rv) / det;
+            y -= (-c * ru + a * rv) / det;
+        }
+        Vector3::new(x, y, 1.0)
+    }
+
+    /// Renders the operator; `seed` fixes the noise.
+    ///
+    /// # Errors
+    /// [`DepthPoseError::InvalidSetting`] when `settings.depth_scale_m` is not in `[1e-6, 1]`.
+    pub fn render(&self, operator: &Operator, settings: &RenderSettings, seed: u64) -> Result<SyntheticFrame, DepthPoseError> {
+        let mut rng = Rng::new(seed);
+        let joints_body = operator.joints();
+        let to_cam = |p: &Point3<f64>| self.camera_from_body * p;
+        let truth = joints_body.map(|p| to_cam(&p));
+        let parts: Vec<Part> = operator
+            .parts(&joints_body)
+            .into_iter()
+            .map(|p| match p {
+                Part::Capsule(a, b, r) => Part::Capsule(to_cam(&a), to_cam(&b), r),
+                Part::Sphere(c, r) => Part::Sphere(to_cam(&c), r),
+            })
+            .collect();
+        let bounds: Vec<(Vector3<f64>, f64)> = parts
+            .iter()
+            .map(|p| match *p {
+                Part::Capsule(a, b, r) => (((a.coords + b.coords) / 2.0), (b - a).norm() / 2.0 + r),
+                Part::Sphere(c, r) => (c.coords, r),
+            })
+            .collect();
+        let hit = |ray: &Vector3<f64>| -> Option<f64> {
+            let d = unit(*ray);
+            let mut best = f64::INFINITY;
+            for (part, (c, r)) in parts.iter().zip(&bounds) {
+                let along = c.dot(&d);
+                if (c - along * d).norm_squared() > r * r {
+                    continue;
+                }
+                if let Some(t) = intersect(part, &d) {
+                    best = best.min(t);
+                }
+            }
+            best.is_finite().then_some(best * d.z)
+        };
+        let k = &self.intrinsics;
+        let (w, h) = (k.width, k.height);
+        let mut data = vec![0_u16; w as usize * h as usize];
+        for v in 0..h {
+            for u in 0..w {
+                let ray = self.ray(f64::from(u), f64::from(v));
+                let z = hit(&ray).or(self.background_m);
+                let Some(z) = z else { continue };
+                let noisy = z + settings.depth_noise_m_at_1m * z * z * rng.normal();
+                let raw = (noisy / settings.depth_scale_m).round();
+                data[(v * w + u) as usize] = raw.clamp(0.0, f64::from(u16::MAX)) as u16;
+            }
+        }
+        for value in &mut data {
+            if rng.uniform() < settings.dropout_fraction {
+                *value = 0;
+            }
+        }
+        for _ in 0..settings.holes {
+            let (cx, cy, r) = (rng.range(0.0, f64::from(w)), rng.range(0.0, f64::from(h)), rng.range(2.0, 6.0));
+            let (x0, x1) = ((cx - r).max(0.0) as u32, ((cx + r) as u32).min(w - 1));
+            let (y0, y1) = ((cy - r).max(0.0) as u32, ((cy + r) as u32).min(h - 1));
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    if (f64::from(x) - cx).powi(2) + (f64::from(y) - cy).powi(2) <= r * r {
+                        data[(y * w + x) as usize] = 0;
+                    }
+                }
+            }
+        }
+        let offsets = crate::JointDepthOffsets::default();
+        let mut keypoints = Keypoints2d::default();
+        let mut visible = [false; 17];
+        for joint in Joint::ALL {
+            let c = truth[joint.index()];
+            let Some(px) = k.project(&c) else { continue };
+            let surface_z = c.z * (c.coords.norm() - offsets.of(joint)) / c.coords.norm();
+            let seen = hit(&self.ray(px.x, px.y)).unwrap_or(f64::INFINITY);
+            visible[joint.index()] = k.contains(px) && seen > surface_z - 0.02;
+            let noisy = Point2::new(
+                px.x + settings.keypoint_noise_px * rng.normal(),
+                px.y + settings.keypoint_noise_px * rng.normal(),
+            );
+            let score = rng.range(settings.score_range[0], settings.score_range[1].max(settings.score_range[0] + 1e-12));
+            keypoints.set(joint, Some(Keypoint2d { pixel: noisy, score }));
+        }
+        let depth = DepthImage::try_new(w, h, data, settings.depth_scale_m)?;
+        Ok(SyntheticFrame { keypoints, depth, truth_in_camera: truth, visible })
+    }
+}
+
+/// `v / |v|`, or `v` itself when it is (nearly) zero.
+fn unit(v: Vector3<f64>) -> Vector3<f64> {
+    v.try_normalize(1e-12).unwrap_or(v)
+}
+
+/// Distance along the unit ray `d` from the origin to the first hit, if any.
+fn intersect(part: &Part, d: &Vector3<f64>) -> Option<f64> {
+    match *part {
+        Part::Sphere(c, r) => sphere(&c.coords, r, d),
+        Part::Capsule(a, b, r) => {
+            let ba = b - a;
+            let oa = -a.coords;
+            let baba = ba.dot(&ba);
+            let bard = ba.dot(d);
+            let baoa = ba.dot(&oa);
+            let rdoa = d.dot(&oa);
+            let oaoa = oa.dot(&oa);
+            let qa = baba - bard * bard;
+            let qb = baba * rdoa - baoa * bard;
+            let qc = baba * oaoa - baoa * baoa - r * r * baba;
+            let disc = qb * qb - qa * qc;
+            if disc >= 0.0 && qa > 1e-12 {
+                let t = (-qb - disc.sqrt()) / qa;
+                let y = baoa + t * bard;
+                if y > 0.0 && y < baba && t > 0.0 {
+                    return Some(t);
+                }
+            }
+            let ta = sphere(&a.coords, r, d);
+            let tb = sphere(&b.coords, r, d);
+            match (ta, tb) {
+                (Some(x), Some(y)) => Some(x.min(y)),
+                (x, y) => x.or(y),
+            }
+        }
+    }
+}
+
+fn sphere(c: &Vector3<f64>, r: f64, d: &Vector3<f64>) -> Option<f64> {
+    let b = c.dot(d);
+    let disc = b * b - (c.norm_squared() - r * r);
+    if disc < 0.0 {
+        return None;
+    }
+    let t = b - disc.sqrt();
+    (t > 0.0).then_some(t)
+}

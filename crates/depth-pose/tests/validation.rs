@@ -1,0 +1,278 @@
+//! Validation without a camera: synthetic frames rendered from known skeletons.
+//!
+//! The true arm angles come from the generator's parameters (analytically: the pitch is the
+//! flexion, the bend is the bend, the abduction is `atan2(sin a, cos a cos f)`), not from the
+//! code under test.
+
+use depth_pose::nalgebra::{Point2, Vector3};
+use depth_pose::synthetic::{ArmPose, Operator, RenderSettings, Rng, Scene, SyntheticFrame};
+use depth_pose::{
+    DistortionModel, Estimate, Frame, FrameResult, HandleRotation, Intrinsics, Joint, KeypointMiss, LiveRula,
+    LiveSettings, Side, Unknown,
+};
+
+const NEUTRAL: Option<HandleRotation> = Some(HandleRotation { yaw_deg: 0.0, roll_deg: 0.0 });
+
+fn truth(pose: &ArmPose) -> (f64, f64, f64) {
+    let (f, a) = (pose.flexion_deg.to_radians(), pose.abduction_deg.to_radians());
+    (pose.flexion_deg, a.sin().atan2(a.cos() * f.cos()).to_degrees(), pose.elbow_bend_deg)
+}
+
+fn random_pose(rng: &mut Rng) -> ArmPose {
+    ArmPose {
+        flexion_deg: rng.range(-30.0, 60.0),
+        abduction_deg: rng.range(0.0, 45.0),
+        elbow_bend_deg: rng.range(10.0, 130.0),
+        humeral_rotation_deg: rng.range(-40.0, 40.0),
+    }
+}
+
+fn process_once(scene: &Scene, settings: LiveSettings, frame: &SyntheticFrame) -> FrameResult {
+    let mut live = LiveRula::new(scene.intrinsics, settings).unwrap();
+    live.process(&Frame { time_s: 0.0, keypoints: Some(&frame.keypoints), depth: frame.depth.view(), handle: NEUTRAL })
+}
+
+fn arm_visible(frame: &SyntheticFrame, side: Side) -> bool {
+    let needed = match side {
+        Side::Right => [Joint::RightShoulder, Joint::RightElbow, Joint::RightWrist],
+        Side::Left => [Joint::LeftShoulder, Joint::LeftElbow, Joint::LeftWrist],
+    };
+    needed.iter().chain(&[Joint::LeftShoulder, Joint::RightShoulder, Joint::LeftHip, Joint::RightHip]).all(|j| frame.visible[j.index()])
+}
+
+/// Worst errors over a sweep of random postures, single frames, default noise.
+fn sweep(scene: &Scene, seed: u64, frames: u32) -> ([f64; 3], u32, u32) {
+    let mut rng = Rng::new(seed);
+    let settings = LiveSettings { filter: None, ..scene.settings() };
+    let mut worst = [0.0_f64; 3];
+    let (mut checked, mut total) = (0, 0);
+    for i in 0..frames {
+        let operator = Operator { right: random_pose(&mut rng), left: random_pose(&mut rng), ..Operator::default() };
+        let frame = scene.render(&operator, &RenderSettings::default(), seed * 1000 + u64::from(i)).unwrap();
+        let result = process_once(scene, settings, &frame);
+        for (side, pose) in [(Side::Right, operator.right), (Side::Left, operator.left)] {
+            total += 1;
+            if !arm_visible(&frame, side) {
+                continue;
+            }
+            let Estimate::Known(a) = &result.arm(side).angles else {
+                panic!("frame {i} {side:?}: all joints visible but angles unknown: {:?}", result.arm(side).angles);
+            };
+            checked += 1;
+            let (pitch, abduction, bend) = truth(&pose);
+            let errors = [(a.pitch_deg - pitch).abs(), (a.abduction_deg - abduction).abs(), (a.elbow_bend_deg - bend).abs()];
+            for k in 0..3 {
+                worst[k] = worst[k].max(errors[k]);
+            }
+        }
+    }
+    (worst, checked, total)
+}
+
+#[test]
+fn arm_angles_within_3_degrees_at_1_m() {
+    for (azimuth, seed) in [(0.0, 1), (25.0, 2), (-25.0, 3)] {
+        let scene = Scene::d435_oblique(1.0, azimuth);
+        let (worst, checked, total) = sweep(&scene, seed, 40);
+        println!(
+            "azimuth {azimuth}: worst pitch {:.2}, abduction {:.2}, elbow {:.2} deg over {checked}/{total} visible arms",
+            worst[0], worst[1], worst[2]
+        );
+        assert!(checked * 2 >= total, "too few visible arms: {checked}/{total}");
+        for (name, w) in ["pitch", "abduction", "elbow bend"].iter().zip(worst) {
+            assert!(w <= 3.0, "azimuth {azimuth}: {name} error {w:.2} deg > 3");
+        }
+    }
+}
+
+#[test]
+fn distorted_camera_is_undistorted_end_to_end() {
+    // Brown-Conrady with a strong radial term; the renderer inverts the projection by
+    // Newton's method, the pipeline by librealsense's fixed-point iteration.
+    let mut scene = Scene::d435_oblique(1.0, 15.0);
+    scene.intrinsics = Intrinsics::try_new(640, 480, 318.0, 242.0, 600.0, 602.0, DistortionModel::BrownConrady, [
+        0.15, -0.3, 0.001, -0.0015, 0.1,
+    ])
+    .unwrap();
+    let (worst, checked, _) = sweep(&scene, 11, 15);
+    assert!(checked >= 10);
+    assert!(worst.iter().all(|w| *w <= 3.0), "{worst:?}");
+    // Ignoring the distortion would be visibly wrong: the same frames through pinhole intrinsics.
+    let mut wrong = scene;
+    wrong.intrinsics.model = DistortionModel::None;
+    let operator = Operator {
+        right: ArmPose { flexion_deg: 0.0, abduction_deg: 40.0, elbow_bend_deg: 20.0, humeral_rotation_deg: 0.0 },
+        ..Operator::default()
+    };
+    let frame = scene.render(&operator, &RenderSettings::noiseless(), 5).unwrap();
+    let settings = LiveSettings { filter: None, ..scene.settings() };
+    let good = process_once(&scene, settings, &frame);
+    let bad = process_once(&wrong, settings, &frame);
+    let (_, abduction, _) = truth(&operator.right);
+    let ga = good.right.angles.known().unwrap().abduction_deg;
+    let ba = bad.right.angles.known().unwrap().abduction_deg;
+    assert!((ga - abduction).abs() < 1.0 && (ba - abduction).abs() > (ga - abduction).abs(), "{ga} {ba} {abduction}");
+}
+
+#[test]
+fn arm_rula_matches_the_truth_away_from_band_edges() {
+    let scene = Scene::d435_oblique(1.0, 20.0);
+    let settings = LiveSettings { filter: None, ..scene.settings() };
+    let arm_settings = settings.arm;
+    let mut rng = Rng::new(77);
+    let mut compared = 0;
+    for i in 0..40 {
+        let pose = random_pose(&mut rng);
+        let (pitch, abduction, bend) = truth(&pose);
+        let edges = [(pitch, [-20.0, 20.0, 45.0, 90.0].as_slice()), (abduction, &[20.0]), (bend, &[60.0, 100.0])];
+        if edges.iter().any(|(v, e)| e.iter().any(|edge| (v - edge).abs() < 4.0)) {
+            continue;
+        }
+        let operator = Operator { right: pose, ..Operator::default() };
+        let frame = scene.render(&operator, &RenderSettings::default(), 500 + i).unwrap();
+        if !arm_visible(&frame, Side::Right) {
+            continue;
+        }
+        let result = process_once(&scene, settings, &frame);
+        let got = result.right.arm_rula.known().expect("visible arm is scored");
+        // The truth's score from rula-core's component functions on the true angles.
+        let upper = arm_settings.upper_arm(depth_pose::rula_core::arm::ShoulderAngles { pitch_deg: pitch, abduction_deg: abduction });
+        assert_eq!(got.upper_arm.total, upper.total, "frame {i}: {pose:?}");
+        let bend_score = if (60.0..=100.0).contains(&bend) { 1 } else { 2 };
+        assert_eq!(got.lower_arm.bend, bend_score, "frame {i}: {pose:?}");
+        compared += 1;
+    }
+    assert!(compared >= 10, "{compared}");
+}
+
+#[test]
+fn filtering_reduces_the_error_of_a_held_posture() {
+    let scene = Scene::d435_oblique(1.0, 25.0);
+    let operator = Operator {
+        right: ArmPose { flexion_deg: 30.0, abduction_deg: 15.0, elbow_bend_deg: 90.0, humeral_rotation_deg: 10.0 },
+        ..Operator::default()
+    };
+    let (pitch, _, bend) = truth(&operator.right);
+    let mut filtered = LiveRula::new(scene.intrinsics, scene.settings()).unwrap();
+    let mut raw = LiveRula::new(scene.intrinsics, LiveSettings { filter: None, ..scene.settings() }).unwrap();
+    let (mut raw_sq, mut filt_sq, mut n) = (0.0, 0.0, 0.0);
+    for i in 0..60_u32 {
+        let frame = scene.render(&operator, &RenderSettings { keypoint_noise_px: 3.0, ..RenderSettings::default() }, 900 + u64::from(i)).unwrap();
+        let input = Frame { time_s: f64::from(i) / 30.0, keypoints: Some(&frame.keypoints), depth: frame.depth.view(), handle: NEUTRAL };
+        let r = raw.process(&input);
+        let f = filtered.process(&input);
+        if i >= 15 {
+            let (ra, fa) = (r.right.angles.known().unwrap(), f.right.angles.known().unwrap());
+            raw_sq += (ra.pitch_deg - pitch).powi(2) + (ra.elbow_bend_deg - bend).powi(2);
+            filt_sq += (fa.pitch_deg - pitch).powi(2) + (fa.elbow_bend_deg - bend).powi(2);
+            n += 2.0;
+        }
+    }
+    let (raw_rms, filt_rms) = ((raw_sq / n as f64).sqrt(), (filt_sq / n as f64).sqrt());
+    println!("held posture: rms error raw {raw_rms:.2} deg, filtered {filt_rms:.2} deg");
+    assert!(filt_rms < 0.6 * raw_rms, "{filt_rms} vs {raw_rms}");
+}
+
+#[test]
+fn shoulder_pose_is_the_true_shoulder_frame() {
+    let scene = Scene::d435_oblique(1.0, 25.0);
+    let operator = Operator { trunk_flexion_deg: 15.0, ..Operator::default() };
+    let frame = scene.render(&operator, &RenderSettings::default(), 4).unwrap();
+    let result = process_once(&scene, LiveSettings { filter: None, ..scene.settings() }, &frame);
+    let pose = result.right.camera_from_shoulder.known().unwrap();
+    let true_shoulder = frame.truth_in_camera[Joint::RightShoulder.index()];
+    assert!((pose.translation.vector - true_shoulder.coords).norm() < 0.015);
+    // The torso's up axis: the generator leans it 15 degrees forward from gravity.
+    let b = 15_f64.to_radians();
+    let true_up = scene.camera_from_body.rotation * Vector3::new(0.0, b.sin(), b.cos());
+    let up = pose.rotation * Vector3::z();
+    assert!(up.angle(&true_up).to_degrees() < 2.0, "{}", up.angle(&true_up).to_degrees());
+    let true_right = scene.camera_from_body.rotation * Vector3::x();
+    assert!((pose.rotation * Vector3::x()).angle(&true_right).to_degrees() < 2.0);
+    // device_from_shoulder composes the caller's calibration.
+    let device_from_camera = depth_pose::nalgebra::Isometry3::translation(0.1, 0.0, 0.0);
+    let d = depth_pose::device_from_shoulder(&device_from_camera, pose);
+    assert!((d.translation.vector - pose.translation.vector - Vector3::new(0.1, 0.0, 0.0)).norm() < 1e-12);
+}
+
+#[test]
+fn trunk_and_neck_feed_the_full_rula() {
+    let scene = Scene::d435_oblique(1.2, 20.0);
+    let operator = Operator { trunk_flexion_deg: 30.0, neck_flexion_deg: 15.0, ..Operator::default() };
+    let frame = scene.render(&operator, &RenderSettings::default(), 8).unwrap();
+    let result = process_once(&scene, LiveSettings { filter: None, ..scene.settings() }, &frame);
+    let trunk = result.trunk.known().expect("hips and shoulders visible");
+    assert!((trunk.flexion_deg - 30.0).abs() < 3.0, "{trunk:?}");
+    let neck = result.neck.known().expect("ears visible");
+    // The neck proxy (shoulders' midpoint to ears' midpoint) against the trunk: the generator
+    // puts the ears 0.17 m up the head axis, so the proxy's angle is the neck flexion.
+    assert!((neck.flexion_deg - 15.0).abs() < 4.0, "{neck:?}");
+    let full = result.right.full_rula.known().expect("every input present");
+    assert_eq!(full.trunk.base, 3); // (20, 60]
+    assert_eq!(full.neck.base, 2); // (10, 20]
+    assert!((1..=7).contains(&full.score));
+}
+
+#[test]
+fn holes_and_low_confidence_make_only_the_affected_scores_unknown() {
+    let scene = Scene::d435_oblique(1.0, 25.0);
+    let settings = LiveSettings { filter: None, ..scene.settings() };
+    let frame = scene.render(&Operator::default(), &RenderSettings::default(), 3).unwrap();
+
+    // A hole of radius 12 px around the right wrist.
+    let w = frame.keypoints.get(Joint::RightWrist).unwrap().pixel;
+    let (width, height) = (frame.depth.width(), frame.depth.height());
+    let mut data = frame.depth.view().data().to_vec();
+    for y in 0..height {
+        for x in 0..width {
+            if (Point2::new(f64::from(x), f64::from(y)) - w).norm() < 12.0 {
+                data[(y * width + x) as usize] = 0;
+            }
+        }
+    }
+    let holed = depth_pose::DepthImage::try_new(width, height, data, 0.001).unwrap();
+    let mut live = LiveRula::new(scene.intrinsics, settings).unwrap();
+    let r = live.process(&Frame { time_s: 0.0, keypoints: Some(&frame.keypoints), depth: holed.view(), handle: NEUTRAL });
+    match r.right.arm_rula.reason() {
+        Some(Unknown::Keypoint { joint: Joint::RightWrist, miss: KeypointMiss::NoDepth { .. } }) => {}
+        other => panic!("expected a missing right wrist, got {other:?}"),
+    }
+    assert!(r.right.upper_arm.is_known(), "the upper arm does not need the wrist");
+    assert!(r.left.arm_rula.is_known());
+
+    // A low-confidence left elbow.
+    let mut kp = frame.keypoints;
+    let mut e = kp.get(Joint::LeftElbow).unwrap();
+    e.score = 0.1;
+    kp.set(Joint::LeftElbow, Some(e));
+    let r = live.process(&Frame { time_s: 1.0, keypoints: Some(&kp), depth: frame.depth.view(), handle: NEUTRAL });
+    assert!(matches!(
+        r.left.arm_rula.reason(),
+        Some(Unknown::Keypoint { joint: Joint::LeftElbow, miss: KeypointMiss::LowConfidence { .. } })
+    ));
+    assert!(r.right.arm_rula.is_known());
+
+    // No handle: RULA unknown, angles known.
+    let r = live.process(&Frame { time_s: 2.0, keypoints: Some(&frame.keypoints), depth: frame.depth.view(), handle: None });
+    assert_eq!(r.right.arm_rula.reason(), Some(&Unknown::HandleRotationNotSupplied));
+    assert!(r.right.angles.is_known());
+
+    // Nobody, a NaN time, a NaN keypoint, a wrong-size depth image: unknown, no panic.
+    let r = live.process(&Frame { time_s: 3.0, keypoints: None, depth: frame.depth.view(), handle: NEUTRAL });
+    assert!(!r.right.arm_rula.is_known() && !r.left.angles.is_known());
+    let r = live.process(&Frame { time_s: f64::NAN, keypoints: Some(&kp), depth: frame.depth.view(), handle: NEUTRAL });
+    assert!(matches!(r.right.angles.reason(), Some(Unknown::InvalidFrame { .. })));
+    let mut nan = frame.keypoints;
+    let mut s = nan.get(Joint::RightShoulder).unwrap();
+    s.pixel.x = f64::NAN;
+    nan.set(Joint::RightShoulder, Some(s));
+    let r = live.process(&Frame { time_s: 4.0, keypoints: Some(&nan), depth: frame.depth.view(), handle: NEUTRAL });
+    assert!(matches!(r.right.angles.reason(), Some(Unknown::Keypoint { joint: Joint::RightShoulder, .. })));
+    let small = depth_pose::DepthImage::try_new(4, 4, vec![1000; 16], 0.001).unwrap();
+    let r = live.process(&Frame { time_s: 5.0, keypoints: Some(&kp), depth: small.view(), handle: NEUTRAL });
+    assert!(matches!(r.left.angles.reason(), Some(Unknown::InvalidFrame { .. })));
+    // A NaN handle is rejected by rula-core and reported, not scored.
+    let bad_handle = Some(HandleRotation { yaw_deg: f64::NAN, roll_deg: 0.0 });
+    let r = live.process(&Frame { time_s: 6.0, keypoints: Some(&frame.keypoints), depth: frame.depth.view(), handle: bad_handle });
+    assert!(matches!(r.right.arm_rula.reason(), Some(Unknown::Rejected(_))));
+}
