@@ -139,7 +139,7 @@ pub struct Diagnostics {
     /// Controller time since the last fresh sample, seconds (0 on a fresh sample).
     pub sample_age_s: f64,
     /// The controller re-anchored this cycle (first sample, recovery from a fault, clutch
-    /// release): the reference did not move.
+    /// release): no handle increment was passed on (in pose mode the reference did not move).
     pub reanchored: bool,
     /// The translational EW query in the device frame (`None` when held before the query).
     pub ew_query: Option<Query>,
