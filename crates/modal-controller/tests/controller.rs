@@ -599,6 +599,49 @@ fn settings_and_references_are_validated() {
     ));
 }
 
+#[test]
+fn controllers_are_send_and_object_safe() {
+    fn assert_send<T: Send + 'static>() {}
+    assert_send::<MultimodalController>();
+    assert_send::<ConventionalController>();
+    assert_send::<ClutchController>();
+    let c: Box<dyn Controller + Send> = Box::new(
+        ConventionalController::new(BaselineSettings::default(), &Isometry3::identity()).unwrap(),
+    );
+    assert!(c.follower_reference().translation.vector.norm() < 1e-15);
+}
+
+#[test]
+fn rotational_hysteresis_stops_the_flicker_at_the_box() {
+    let ew = cube(HALF);
+    let count_switches = |boundary: Boundary| {
+        let settings = MultimodalSettings {
+            boundary,
+            ..MultimodalSettings::default()
+        };
+        let mut c = MultimodalController::new(settings, &Isometry3::identity()).unwrap();
+        // The wrist rests at +15° yaw with ±0.2° tremor.
+        let path: Vec<_> = (0..2000)
+            .map(|k| {
+                let noise =
+                    0.2f64.to_radians() * (f64::from(k) * 1.3).sin() * (f64::from(k) * 0.23).cos();
+                (Vector3::zeros(), yaw(15f64.to_radians() + noise))
+            })
+            .collect();
+        let out = run(&mut c, &ew, &path);
+        out.windows(2)
+            .filter(|w| w[0].rotation_mode != w[1].rotation_mode)
+            .count()
+    };
+    let sharp = count_switches(Boundary::Sharp);
+    let band = count_switches(Boundary::Hysteresis {
+        band_m: 0.003,
+        band_rad: 1f64.to_radians(),
+    });
+    assert!(sharp > 100, "the thesis's box flickers: {sharp}");
+    assert!(band <= 1, "hysteresis: {band}");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
@@ -638,6 +681,42 @@ proptest! {
         prop_assert!((f1 - (closest - p1) * K).norm() < 1e-9);
         prop_assert!(f1.dot(&(closest - p1)) > 0.0, "toward the EW");
         prop_assert!(f2.norm() > f1.norm(), "grows with distance");
+    }
+
+    #[test]
+    fn follower_velocity_is_proportional_to_the_push_through_the_offset(
+        n in 1usize..400, excess_deg in 1.0f64..10.0, sign in prop::bool::ANY,
+        p in (-0.11f64..0.11, -0.11f64..0.11, -0.11f64..0.11)) {
+        // Within 6 cm of the cube on each axis: at most 10.4 N, below the 12 N saturation.
+        let p = Vector3::new(p.0, p.1, p.2);
+        prop_assume!(p.amax() > HALF + 1e-3);
+        let ew = cube(HALF);
+        let ws = workspaces(&ew);
+        for law in [RotationLaw::So3, RotationLaw::ThesisEuler] {
+            let mut c = MultimodalController::new(law_only(law, ModeSwitch::Bumpless), &Isometry3::identity()).unwrap();
+            let mut k = 0;
+            let mut step = |p: Vector3<f64>, r: Vector3<f64>| {
+                let cmd = c.step(&sample(k, p, r), &ws, DT);
+                k += 1;
+                cmd
+            };
+            let _ = step(Vector3::zeros(), Vector3::zeros());
+            // Re-index yaw by pushing past the box (either side) for n cycles.
+            let side = if sign { 1.0 } else { -1.0 };
+            for _ in 0..n {
+                let _ = step(Vector3::zeros(), yaw(side * (15.0 + excess_deg).to_radians()));
+            }
+            let _ = step(Vector3::zeros(), Vector3::zeros());
+            #[allow(clippy::cast_precision_loss, reason = "small")]
+            let theta = side * n as f64 * DT * 2.5 * 0.5 * excess_deg.to_radians();
+            // Independent expectation: v = Rz(θ) s_p k (p − clamp(p)), i.e. along the push.
+            let cmd = step(p, Vector3::zeros());
+            prop_assert_eq!(cmd.translation_mode, Mode::Velocity);
+            let push = p - p.map(|x| x.clamp(-HALF, HALF));
+            let expected = UnitQuaternion::from_euler_angles(0.0, 0.0, theta) * (push * (S_P * K));
+            let v = cmd.diagnostics.commanded_velocity_m_per_s;
+            prop_assert!((v - expected).norm() < 1e-9, "{:?}: {:?} vs {:?}", law, v, expected);
+        }
     }
 
     #[test]
