@@ -112,9 +112,14 @@ impl Watchdog {
                     Admission::Repeat(last)
                 }
             }
-            (None, Some(_)) => Admission::Rejected(Fault::Stale {
-                age_s: self.age_s(),
-            }),
+            (None, Some(_)) => {
+                let age_s = self.age_s();
+                if age_s > self.settings.stale_after_s {
+                    Admission::Rejected(Fault::Stale { age_s })
+                } else {
+                    Admission::Rejected(Fault::AwaitingFreshSample)
+                }
+            }
             _ => Admission::Rejected(Fault::NoSample),
         }
     }

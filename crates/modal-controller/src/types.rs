@@ -93,6 +93,9 @@ pub enum Fault {
         /// Time since the last fresh sample, seconds.
         age_s: f64,
     },
+    /// After a fault, the controller holds until a sample with a later timestamp than any
+    /// before arrives; this cycle had none (a repeat, or no sample).
+    AwaitingFreshSample,
     /// The sample's timestamp is earlier than the previous one.
     TimestampBackwards {
         /// The previous timestamp, seconds.

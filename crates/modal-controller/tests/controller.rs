@@ -477,6 +477,13 @@ fn watchdog_rejects_backward_time_nan_and_bad_steps() {
     check(cmd, "backwards");
     let mut nan = sample(11, Vector3::new(f64::NAN, 0.0, 0.0), Vector3::zeros());
     check(c.step(&nan, &ws, DT), "nan position");
+    // The last timestamp seen again: held until a fresh one arrives.
+    let repeat = c.step(&sample(5, Vector3::zeros(), Vector3::zeros()), &ws, DT);
+    assert!(matches!(
+        repeat.diagnostics.fault,
+        Some(Fault::AwaitingFreshSample)
+    ));
+    check(repeat, "repeat after a fault");
     nan = sample(12, Vector3::zeros(), Vector3::zeros());
     nan.timestamp_s = f64::INFINITY;
     check(c.step(&nan, &ws, DT), "infinite timestamp");
