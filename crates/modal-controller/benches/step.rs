@@ -20,7 +20,7 @@ use modal_controller::{
 };
 
 const DT_S: f64 = 2.5e-4;
-const STEPS: usize = 400_000;
+const STEPS: usize = 200_000;
 
 /// A hand sweeping through and around the default blob EW (10,092 triangles), rotating in and
 /// out of the ±15° box: both channels keep switching modes.
@@ -73,89 +73,119 @@ fn time_each(samples: &[LeaderSample], mut step: impl FnMut(&LeaderSample)) -> V
     out
 }
 
+/// The configurations timed, in the order of the table.
+const ROWS: [&str; 6] = [
+    "timer overhead (empty body)",
+    "ew-query query_placed_cached alone (peer)",
+    "multimodal, defaults (SO(3), limits, slew)",
+    "multimodal, thesis preset (Euler, no limits)",
+    "multimodal, defaults + passivity + damping + hysteresis",
+    "conventional (reports the EW query too)",
+];
+
+/// Rounds of the whole table; the configurations are interleaved within each round so that a
+/// change of machine load hits all of them alike, and each percentile is the median over rounds.
+const ROUNDS: usize = 5;
+
+fn multimodal_settings(row: usize) -> MultimodalSettings {
+    match row {
+        2 => MultimodalSettings::default(),
+        3 => MultimodalSettings::thesis(),
+        _ => MultimodalSettings {
+            guidance: modal_controller::haptics::GuidanceSettings {
+                damping_n_s_per_m: 5.0,
+                passivity: Some(PassivitySettings::default()),
+                ..Default::default()
+            },
+            boundary: modal_controller::Boundary::Hysteresis {
+                band_m: 0.003,
+                band_rad: 0.0175,
+            },
+            ..MultimodalSettings::default()
+        },
+    }
+}
+
+fn time_row(
+    row: usize,
+    ew: &ErgonomicWorkspace,
+    ws: &Workspaces<'_>,
+    samples: &[LeaderSample],
+) -> Vec<u64> {
+    match row {
+        0 => time_each(samples, |s| {
+            black_box(s);
+        }),
+        1 => {
+            let mut cache = QueryCache::new();
+            time_each(samples, |s| {
+                black_box(ew.query_placed_cached(
+                    &ws.device_from_shoulder,
+                    &s.position_in_device_m,
+                    &mut cache,
+                ));
+            })
+        }
+        2..=4 => {
+            let mut c = MultimodalController::new(multimodal_settings(row), &Isometry3::identity())
+                .expect("valid");
+            time_each(samples, |s| {
+                black_box(c.step(s, ws, DT_S));
+            })
+        }
+        _ => {
+            let mut c =
+                ConventionalController::new(BaselineSettings::default(), &Isometry3::identity())
+                    .expect("valid");
+            time_each(samples, |s| {
+                black_box(c.step(s, ws, DT_S));
+            })
+        }
+    }
+}
+
 fn percentile_report(ew: &ErgonomicWorkspace, samples: &[LeaderSample]) {
     let ws = Workspaces {
         translational: ew,
         device_from_shoulder: Isometry3::identity(),
         rotational: RotationalWorkspace::default(),
     };
-    let timer = time_each(samples, |s| {
-        black_box(s);
-    });
-    let mut rows = Vec::new();
-    rows.push(("timer overhead (empty body)", percentiles(timer)));
-    let mut cache = QueryCache::new();
-    rows.push((
-        "ew-query query_placed_cached alone",
-        percentiles(time_each(samples, |s| {
-            black_box(ew.query_placed_cached(
-                &ws.device_from_shoulder,
-                &s.position_in_device_m,
-                &mut cache,
-            ));
-        })),
-    ));
-    let configs = [
-        (
-            "multimodal, defaults (SO(3), limits, slew)",
-            MultimodalSettings::default(),
-        ),
-        (
-            "multimodal, thesis preset (Euler, no limits)",
-            MultimodalSettings::thesis(),
-        ),
-        (
-            "multimodal, defaults + passivity + damping + hysteresis",
-            MultimodalSettings {
-                guidance: modal_controller::haptics::GuidanceSettings {
-                    damping_n_s_per_m: 5.0,
-                    passivity: Some(PassivitySettings::default()),
-                    ..Default::default()
-                },
-                boundary: modal_controller::Boundary::Hysteresis {
-                    band_m: 0.003,
-                    band_rad: 0.0175,
-                },
-                ..MultimodalSettings::default()
-            },
-        ),
-    ];
-    for (name, settings) in configs {
-        let mut c =
-            MultimodalController::new(settings, &Isometry3::identity()).expect("valid settings");
-        let mut velocity_steps = 0usize;
-        let ns = time_each(samples, |s| {
-            let cmd = c.step(s, &ws, DT_S);
-            velocity_steps += usize::from(cmd.translation_mode == modal_controller::Mode::Velocity);
-            black_box(cmd);
-        });
-        #[allow(clippy::cast_precision_loss, reason = "counts")]
-        let share = velocity_steps as f64 / samples.len() as f64;
-        println!(
-            "  ({name}: {:.0} % of steps in translational velocity mode)",
-            100.0 * share
-        );
-        rows.push((name, percentiles(ns)));
+    let mut c = MultimodalController::new(MultimodalSettings::default(), &Isometry3::identity())
+        .expect("valid");
+    let velocity = samples
+        .iter()
+        .filter(|s| c.step(s, &ws, DT_S).translation_mode == modal_controller::Mode::Velocity)
+        .count();
+    #[allow(clippy::cast_precision_loss, reason = "counts")]
+    let share = 100.0 * velocity as f64 / samples.len() as f64;
+    let mut results: Vec<Vec<(u64, u64, u64, u64)>> = vec![Vec::new(); ROWS.len()];
+    for _ in 0..ROUNDS {
+        for (row, out) in results.iter_mut().enumerate() {
+            out.push(percentiles(time_row(row, ew, &ws, samples)));
+        }
     }
-    let mut conventional =
-        ConventionalController::new(BaselineSettings::default(), &Isometry3::identity())
-            .expect("valid");
-    rows.push((
-        "conventional (reports the EW query too)",
-        percentiles(time_each(samples, |s| {
-            black_box(conventional.step(s, &ws, DT_S));
-        })),
-    ));
     println!(
-        "per-step timings over {} steps at a simulated 4 kHz (ns, timer overhead included):",
+        "per-step timings, {} steps at a simulated 4 kHz ({share:.0} % in translational velocity mode), \
+         median over {ROUNDS} interleaved rounds (ns, timer overhead included):",
         samples.len()
     );
     println!(
-        "{:<58} {:>7} {:>7} {:>7} {:>7}",
+        "{:<58} {:>7} {:>7} {:>7} {:>9}",
         "", "p50", "p99", "p99.9", "max"
     );
-    for (name, (p50, p99, p999, max)) in rows {
-        println!("{name:<58} {p50:>7} {p99:>7} {p999:>7} {max:>7}");
+    for (name, rounds) in ROWS.iter().zip(&results) {
+        let median = |f: fn(&(u64, u64, u64, u64)) -> u64| {
+            let mut v: Vec<u64> = rounds.iter().map(f).collect();
+            v.sort_unstable();
+            v[v.len() / 2]
+        };
+        println!(
+            "{name:<58} {:>7} {:>7} {:>7} {:>9}",
+            median(|r| r.0),
+            median(|r| r.1),
+            median(|r| r.2),
+            median(|r| r.3)
+        );
     }
 }
 
