@@ -9,7 +9,15 @@ use std::process::Command;
 const REAL_TIME: &[&str] = &["ew-query", "haptics", "modal-controller"];
 /// Dependencies the real-time crates must never have (threads, I/O stacks, ROS, the builder).
 const FORBIDDEN_IN_REAL_TIME: &[&str] = &[
-    "rayon", "ew-builder", "rosrust", "clap", "anyhow", "indicatif", "plotters", "mcap", "tokio",
+    "rayon",
+    "ew-builder",
+    "rosrust",
+    "clap",
+    "anyhow",
+    "indicatif",
+    "plotters",
+    "mcap",
+    "tokio",
 ];
 /// Only the CLI crates and xtask may use these.
 const CLI_ONLY: &[&str] = &["clap", "anyhow", "indicatif"];
@@ -17,7 +25,13 @@ const CLI_ONLY: &[&str] = &["clap", "anyhow", "indicatif"];
 /// Reads the workspace's dependency graph (normal dependencies only).
 fn workspace_dependencies() -> Result<BTreeMap<String, BTreeSet<String>>, String> {
     let output = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned()))
-        .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--no-deps",
+            "--offline",
+        ])
         .output()
         .map_err(|e| format!("cannot run cargo metadata: {e}"))?;
     if !output.status.success() {
@@ -67,7 +81,9 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
         let deps = reachable(&graph, crate_name);
         for &forbidden in FORBIDDEN_IN_REAL_TIME {
             if deps.contains(forbidden) {
-                errors.push(format!("{crate_name} must not depend on {forbidden} (real-time crate)"));
+                errors.push(format!(
+                    "{crate_name} must not depend on {forbidden} (real-time crate)"
+                ));
             }
         }
     }
@@ -76,15 +92,23 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
         if !is_cli {
             for &cli_only in CLI_ONLY {
                 if deps.contains(cli_only) {
-                    errors.push(format!("library {name} must not depend on {cli_only} (CLIs only)"));
+                    errors.push(format!(
+                        "library {name} must not depend on {cli_only} (CLIs only)"
+                    ));
                 }
             }
         }
         if name != "drivers-ros" && reachable(&graph, name).contains("rosrust") {
-            errors.push(format!("{name} must not depend on rosrust: only drivers-ros knows ROS"));
+            errors.push(format!(
+                "{name} must not depend on rosrust: only drivers-ros knows ROS"
+            ));
         }
     }
-    if errors.is_empty() { Ok(()) } else { Err(errors) }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(errors)
+    }
 }
 
 #[cfg(test)]
