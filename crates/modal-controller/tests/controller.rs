@@ -253,6 +253,22 @@ fn the_ew_moves_with_the_shoulder() {
     let cmd = c.step(&sample(1, p, Vector3::zeros()), &ws, DT);
     assert_eq!(cmd.translation_mode, Mode::Velocity);
     assert!((cmd.leader_wrench.force_n - Vector3::new(-K * 0.02, 0.0, 0.0)).norm() < 1e-9);
+    // Moving the EW while the hand is inside it does not move the follower (dVRK#124's bug
+    // class: a frame change must not drive the follower).
+    let mut c =
+        MultimodalController::new(MultimodalSettings::thesis(), &Isometry3::identity()).unwrap();
+    let p = Vector3::new(0.01, 0.0, 0.0);
+    let ws_a = workspaces(&ew);
+    let before = c
+        .step(&sample(0, p, Vector3::zeros()), &ws_a, DT)
+        .follower_reference;
+    let mut ws_b = ws_a;
+    ws_b.device_from_shoulder = Isometry3::translation(0.02, 0.01, -0.01);
+    let after = c.step(&sample(1, p, Vector3::zeros()), &ws_b, DT);
+    assert_eq!(after.translation_mode, Mode::Pose);
+    assert!(
+        (after.follower_reference.translation.vector - before.translation.vector).norm() < 1e-15
+    );
 }
 
 #[test]
@@ -647,6 +663,61 @@ fn rotational_hysteresis_stops_the_flicker_at_the_box() {
     });
     assert!(sharp > 100, "the thesis's box flickers: {sharp}");
     assert!(band <= 1, "hysteresis: {band}");
+}
+
+#[test]
+fn increments_are_in_the_base_frame_whatever_the_tool_orientation() {
+    // The frame-convention bug class of IsaacTeleop#769: with the tool pointing down (180° about
+    // x), a handle yaw must turn the tool about the base z axis and +x must stay +x.
+    let ew = cube(HALF);
+    let ws = workspaces(&ew);
+    let start = Isometry3::from_parts(
+        Translation3::new(0.4, 0.0, 0.3),
+        UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+    );
+    for law in [RotationLaw::So3, RotationLaw::ThesisEuler] {
+        let mut c = MultimodalController::new(law_only(law, ModeSwitch::Bumpless), &start).unwrap();
+        let first = c.step(&sample(0, Vector3::zeros(), Vector3::zeros()), &ws, DT);
+        assert!(rotation_angle(&first.follower_reference.rotation, &start.rotation) < 1e-12);
+        let cmd = c.step(
+            &sample(1, Vector3::new(0.01, 0.0, 0.0), yaw(10f64.to_radians())),
+            &ws,
+            DT,
+        );
+        let expected =
+            UnitQuaternion::from_euler_angles(0.0, 0.0, 10f64.to_radians()) * start.rotation;
+        assert!(
+            rotation_angle(&cmd.follower_reference.rotation, &expected) < 1e-9,
+            "{law:?}"
+        );
+        let dp = cmd.follower_reference.translation.vector - start.translation.vector;
+        assert!(
+            (dp - Vector3::new(0.01, 0.0, 0.0)).norm() < 1e-12,
+            "{law:?}: {dp:?}"
+        );
+    }
+}
+
+#[test]
+fn velocity_mode_reaches_beyond_the_leader_workspace_without_clutching() {
+    // The handle never leaves a 7.5 cm radius (the sigma.7's workspace); held 2 cm past the EW
+    // for 10 s it drives the follower 2 N × 0.02 m/(N·s) × 10 s = 0.4 m.
+    let ew = cube(HALF);
+    let ws = workspaces(&ew);
+    let mut c =
+        MultimodalController::new(MultimodalSettings::default(), &Isometry3::identity()).unwrap();
+    let _ = c.step(&sample(0, Vector3::zeros(), Vector3::zeros()), &ws, DT);
+    let mut last = None;
+    for k in 1..=10_000 {
+        last = Some(c.step(
+            &sample(k, Vector3::new(HALF + 0.02, 0.0, 0.0), Vector3::zeros()),
+            &ws,
+            DT,
+        ));
+    }
+    let x = last.unwrap().follower_reference.translation.vector.x;
+    // Less than 0.4 m by the acceleration ramp (0.04 m/s reached in 16 ms) and the force slew.
+    assert!(x > 0.39 && x < 0.4, "{x}");
 }
 
 proptest! {
