@@ -720,6 +720,34 @@ fn velocity_mode_reaches_beyond_the_leader_workspace_without_clutching() {
     assert!(x > 0.39 && x < 0.4, "{x}");
 }
 
+#[test]
+fn quaternion_sign_flips_do_not_move_the_follower() {
+    // q and −q are the same rotation; drivers hand out either.
+    let ew = cube(HALF);
+    let ws = workspaces(&ew);
+    for settings in [MultimodalSettings::default(), MultimodalSettings::thesis()] {
+        let mut c = MultimodalController::new(settings, &Isometry3::identity()).unwrap();
+        let q = UnitQuaternion::from_euler_angles(0.1, -0.05, 0.2);
+        let flipped = UnitQuaternion::new_unchecked(-q.into_inner());
+        let mut first = None;
+        for k in 0..50 {
+            let mut s = sample(k, Vector3::zeros(), Vector3::zeros());
+            s.rotation = if k % 2 == 0 { q } else { flipped };
+            let cmd = c.step(&s, &ws, DT);
+            assert!(cmd.diagnostics.fault.is_none());
+            let r = *first.get_or_insert(cmd.follower_reference);
+            assert!(
+                rotation_angle(&cmd.follower_reference.rotation, &r.rotation) < 1e-9,
+                "step {k}"
+            );
+            assert!(
+                cmd.diagnostics.reference_angular_velocity_rad_per_s.norm() < 1e-6,
+                "step {k}"
+            );
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
