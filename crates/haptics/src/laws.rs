@@ -28,7 +28,7 @@ pub fn spring_force(position_error_m: &Vector3<f64>, stiffness_n_per_m: f64) -> 
 /// `[lower, upper]`, with `r_bound` the *nearest violated* bound, and 0 on axes inside.
 ///
 /// This is the correction the specification makes to eqs. B.3–B.5, which write `r_min` for
-/// both sides (wrong sign above `r_max`).
+/// both sides (which makes the torque jump by `k_t (r_max − r_min)` at `r_max`).
 #[must_use]
 pub fn box_violation(
     rotation_rad: &Vector3<f64>,
@@ -150,7 +150,7 @@ mod tests {
     }
 
     #[test]
-    fn thesis_formula_has_the_wrong_sign_above_the_upper_bound() {
+    fn thesis_formula_jumps_at_the_upper_bound() {
         // Eq. B.3 as printed: t = k (r_min − r) for r > r_max. At r = 20°, with ±15°,
         // it gives k(−35°): correct sign, but a magnitude that jumps from 0 to k·30° at the
         // boundary. Our law is continuous at the boundary and equals k(r_max − r).

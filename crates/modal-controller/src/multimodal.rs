@@ -183,7 +183,7 @@ impl MultimodalController {
         let r_h = sample.rotation_angles_rad();
         let rq = workspaces.rotational.check(&r_h);
 
-        // Anchor on the first sample and after a fault: the reference does not move this cycle.
+        // Anchor on the first sample and after a fault: no handle increment is passed on.
         let reanchored = self.previous.is_none();
         let previous = match self.previous {
             Some(previous) => previous,
