@@ -74,13 +74,14 @@ fn time_each(samples: &[LeaderSample], mut step: impl FnMut(&LeaderSample)) -> V
 }
 
 /// The configurations timed, in the order of the table.
-const ROWS: [&str; 6] = [
+const ROWS: [&str; 7] = [
     "timer overhead (empty body)",
     "ew-query query_placed_cached alone (peer)",
     "multimodal, defaults (SO(3), limits, slew)",
     "multimodal, thesis preset (Euler, no limits)",
     "multimodal, defaults + passivity + damping + hysteresis",
     "conventional (reports the EW query too)",
+    "multimodal, defaults, 12-triangle box EW (controller alone)",
 ];
 
 /// Rounds of the whole table; the configurations are interleaved within each round so that a
@@ -133,12 +134,30 @@ fn time_row(
                 black_box(c.step(s, ws, DT_S));
             })
         }
-        _ => {
+        5 => {
             let mut c =
                 ConventionalController::new(BaselineSettings::default(), &Isometry3::identity())
                     .expect("valid");
             time_each(samples, |s| {
                 black_box(c.step(s, ws, DT_S));
+            })
+        }
+        _ => {
+            // The EW query made nearly free, to isolate the controller's own cost.
+            let (v, t) = shapes::axis_aligned_box(
+                Point3::new(0.0, 0.17, -0.25),
+                Point3::new(0.3, 0.43, 0.05),
+            );
+            let small = ErgonomicWorkspace::from_mesh(v, t).expect("valid box");
+            let ws = Workspaces {
+                translational: &small,
+                ..*ws
+            };
+            let mut c =
+                MultimodalController::new(MultimodalSettings::default(), &Isometry3::identity())
+                    .expect("valid");
+            time_each(samples, |s| {
+                black_box(c.step(s, &ws, DT_S));
             })
         }
     }
