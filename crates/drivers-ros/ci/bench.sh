@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Loop rate, period jitter and leader-message-to-reference latency of the commander on
+# loopback (docs/BENCHMARKS.md, "drivers-ros"). Called by ros-integration.sh with the node
+# directory and a work directory; it starts its own rosmaster and stops everything it started.
+#
+#     bash crates/drivers-ros/ci/bench.sh target/release /tmp/somewhere [duration_s]
+set -euo pipefail
+
+BIN_DIR="$1"
+WORK="$2"
+DURATION="${3:-10}"
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../../.." && pwd)"
+EW="$ROOT/crates/drivers-ros/tests/fixtures/ew_box.json"
+PORT="${ROS_BENCH_PORT:-11412}"
+export PATH="/usr/bin:$PATH"
+export ROS_MASTER_URI="http://127.0.0.1:$PORT" ROS_IP=127.0.0.1 ROS_HOSTNAME=127.0.0.1
+export ROS_HOME="$WORK/bench_home" ROS_LOG_DIR="$WORK/bench_log"
+mkdir -p "$ROS_HOME" "$ROS_LOG_DIR"
+
+PIDS=()
+cleanup() {
+  for pid in "${PIDS[@]}"; do
+    kill -INT "$pid" 2>/dev/null || true
+  done
+  sleep 1
+  for pid in "${PIDS[@]}"; do
+    kill -KILL "$pid" 2>/dev/null || true
+  done
+}
+trap cleanup EXIT
+
+/usr/bin/python3 /usr/bin/rosmaster --core -p "$PORT" >"$WORK/bench_master.log" 2>&1 &
+PIDS+=($!)
+for _ in $(seq 100); do
+  /usr/bin/python3 /usr/bin/rosparam list >/dev/null 2>&1 && break
+  sleep 0.1
+done
+
+echo "drivers-ros bench: $(nproc) cores, $(uname -r), load $(cut -d' ' -f1-3 /proc/loadavg), ${DURATION} s per run"
+for sync in timer leader; do
+  "$BIN_DIR/commander_node" __name:=commander "_ew_file:=$EW" "_sync:=$sync" \
+    "_initial_reference_xyz:=[0.0,0.0,0.0]" "_initial_reference_rpy_deg:=[0.0,0.0,0.0]" \
+    >"$WORK/bench_commander_$sync.log" 2>&1 &
+  CMD=$!
+  PIDS+=($CMD)
+  sleep 1
+  "$BIN_DIR/latency_probe" __name:=latency_probe "_duration_s:=$DURATION" >"$WORK/bench_probe_$sync.log" 2>&1 || true
+  kill -INT "$CMD"
+  wait "$CMD" || true
+  echo "sync=$sync commander: $(grep -o 'loop ran.*' "$WORK/bench_commander_$sync.log" | tail -n 1)"
+  echo "sync=$sync probe:     $(grep -o 'latency_probe: .*' "$WORK/bench_probe_$sync.log" | tail -n 1)"
+done

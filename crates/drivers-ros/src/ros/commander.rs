@@ -1,0 +1,319 @@
+//! The commander node: `leader/pose` in; `follower/reference`, `leader/wrench`, `~modes` and
+//! `diagnostics` out, at `~rate_hz`.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, TrySendError};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use modal_controller::LeaderSample;
+
+use super::msg::geometry_msgs::{PoseStamped, WrenchStamped};
+use super::msg::std_msgs;
+use super::{Level, MasterWatch, Monotonic, Rejections, RosParams, diagnostic_array, now_stamp, pose_input, pose_stamped, to_time};
+use crate::commander::{CommanderCore, CommanderParams, LeaderInput, SyncMode, WatchdogEvent, describe_fault, modes_line};
+use crate::gate::LogThrottle;
+use crate::timing::{Histogram, LoopStats, Pacer, sleep_until};
+
+/// Topic names (relative: remap them in a launch file).
+const LEADER_POSE: &str = "leader/pose";
+const REFERENCE: &str = "follower/reference";
+const WRENCH: &str = "leader/wrench";
+const MODES: &str = "~modes";
+const DIAGNOSTICS: &str = "/diagnostics";
+
+/// A fresh, validated leader sample and when it arrived.
+#[derive(Debug, Clone, Copy)]
+struct Fresh {
+    sample: LeaderSample,
+    arrived: Instant,
+}
+
+struct Publishers {
+    reference: rosrust::Publisher<PoseStamped>,
+    wrench: rosrust::Publisher<WrenchStamped>,
+    modes: rosrust::Publisher<std_msgs::String>,
+    diagnostics: rosrust::Publisher<super::msg::diagnostic_msgs::DiagnosticArray>,
+}
+
+impl Publishers {
+    fn advertise() -> Result<Self, rosrust::error::Error> {
+        Ok(Self {
+            reference: rosrust::publish(REFERENCE, 100)?,
+            wrench: rosrust::publish(WRENCH, 100)?,
+            modes: rosrust::publish(MODES, 100)?,
+            diagnostics: rosrust::publish(DIAGNOSTICS, 10)?,
+        })
+    }
+}
+
+/// Runs the commander node; returns the exit code (0 after a clean shutdown, 2 when it
+/// refuses to start).
+#[must_use]
+pub fn run() -> i32 {
+    super::init_node("commander");
+    let params = match CommanderParams::from_source(&RosParams) {
+        Ok(p) => p,
+        Err(e) => {
+            rosrust::ros_fatal!("commander refuses to start: {e}");
+            return 2;
+        }
+    };
+    let core = match CommanderCore::load(&params) {
+        Ok(c) => c,
+        Err(e) => {
+            rosrust::ros_fatal!("commander refuses to start: {e}");
+            return 2;
+        }
+    };
+    rosrust::ros_info!(
+        "commander: EW {} ({} triangles, {}), {:?} controller at {} Hz, sync {:?}, leader frame {:?}",
+        params.ew_file.display(),
+        core.ew_triangles(),
+        core.ew_checksum(),
+        params.controller,
+        params.rate_hz,
+        params.sync,
+        params.leader_frame
+    );
+    let publishers = match Publishers::advertise() {
+        Ok(p) => p,
+        Err(e) => {
+            rosrust::ros_fatal!("commander cannot advertise its topics: {e}");
+            return 1;
+        }
+    };
+    let (tx, rx) = mpsc::sync_channel::<Fresh>(1024);
+    let rejections = Arc::new(Rejections::default());
+    let clock = Monotonic::start();
+    let subscribe = {
+        let input = Arc::new(Mutex::new((LeaderInput::new(params.gate_settings()), LogThrottle::default())));
+        let rejections = Arc::clone(&rejections);
+        move || {
+            let input = Arc::clone(&input);
+            let rejections = Arc::clone(&rejections);
+            let tx = tx.clone();
+            rosrust::subscribe(LEADER_POSE, 100, move |m: PoseStamped| {
+                let arrived = Instant::now();
+                let received = now_stamp();
+                let Ok(mut guard) = input.lock() else { return };
+                let (input, throttle) = &mut *guard;
+                match input.accept(&pose_input(&m), received) {
+                    Ok((_, sample)) => {
+                        rejections.accepted();
+                        match tx.try_send(Fresh { sample, arrived }) {
+                            Ok(()) | Err(TrySendError::Disconnected(_)) => {}
+                            Err(TrySendError::Full(_)) => {
+                                rosrust::ros_warn!("commander: control loop is not keeping up; leader sample dropped");
+                            }
+                        }
+                    }
+                    Err(rejection) => rejections.rejected(LEADER_POSE, &rejection, throttle, clock.ns()),
+                }
+            })
+        }
+    };
+    let subscriber = match subscribe() {
+        Ok(s) => s,
+        Err(e) => {
+            rosrust::ros_fatal!("commander cannot subscribe to {LEADER_POSE}: {e}");
+            return 1;
+        }
+    };
+    let running = Arc::new(AtomicBool::new(true));
+    let loop_thread = {
+        let running = Arc::clone(&running);
+        let rejections = Arc::clone(&rejections);
+        let params = params.clone();
+        std::thread::Builder::new()
+            .name("commander-loop".into())
+            .spawn(move || control_loop(core, &params, &rx, &publishers, &rejections, &running, clock))
+    };
+    let loop_thread = match loop_thread {
+        Ok(t) => t,
+        Err(e) => {
+            rosrust::ros_fatal!("commander cannot start its loop thread: {e}");
+            return 1;
+        }
+    };
+    let mut watch = MasterWatch::new();
+    watch.run(
+        Duration::from_millis(500),
+        || {
+            let p = Publishers::advertise()?;
+            // A second subscription shares the first one's connections and callback list; its
+            // own callback does nothing, so each message is still handled once.
+            let s = rosrust::subscribe(LEADER_POSE, 1, |_: PoseStamped| {})?;
+            Ok(vec![Box::new(p.reference), Box::new(p.wrench), Box::new(p.modes), Box::new(p.diagnostics), Box::new(s)])
+        },
+        || !loop_thread.is_finished(),
+    );
+    running.store(false, Ordering::Relaxed);
+    drop(subscriber);
+    match loop_thread.join() {
+        Ok(()) => 0,
+        Err(_) => {
+            rosrust::ros_err!("commander: the control loop panicked");
+            1
+        }
+    }
+}
+
+#[allow(clippy::too_many_lines, reason = "one loop, read top to bottom")]
+fn control_loop(
+    mut core: CommanderCore,
+    params: &CommanderParams,
+    rx: &Receiver<Fresh>,
+    publishers: &Publishers,
+    rejections: &Rejections,
+    running: &AtomicBool,
+    clock: Monotonic,
+) {
+    let period_ns = params.period_ns();
+    #[allow(clippy::cast_precision_loss, reason = "period below 1 s")]
+    let period_s = period_ns as f64 * 1e-9;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "spin within the period")]
+    let spin = Duration::from_nanos((params.spin_us * 1e3) as u64);
+    let mut pacer = Pacer::new(period_ns, clock.ns());
+    let mut window = LoopStats::new(period_ns);
+    let mut total = LoopStats::new(period_ns);
+    let mut latency = Histogram::new(20_000);
+    let mut latency_window = Histogram::new(20_000);
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "rate in [0.1, 100] Hz")]
+    let diagnostics_every_ns = (1e9 / params.diagnostics_rate_hz) as u64;
+    let mut next_diagnostics_ns = clock.ns() + diagnostics_every_ns;
+    // Controller time already integrated, on the leader's clock (sync = leader).
+    let mut integrated_s: Option<f64> = None;
+    let max_dt_s = params.settings.watchdog.stale_after_s;
+    let mut last_command = None;
+    while running.load(Ordering::Relaxed) && rosrust::is_ok() {
+        let mut fresh: Option<Fresh> = None;
+        let mut early = false;
+        match params.sync {
+            SyncMode::Timer => sleep_until(clock.instant(pacer.deadline_ns()), spin),
+            SyncMode::Leader => {
+                let wait = Duration::from_nanos(pacer.deadline_ns().saturating_sub(clock.ns()));
+                match rx.recv_timeout(wait) {
+                    Ok(f) => {
+                        fresh = Some(f);
+                        early = true;
+                    }
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => break,
+                }
+            }
+        }
+        while let Ok(f) = rx.try_recv() {
+            fresh = Some(f);
+        }
+        let tick_ns = clock.ns();
+        let dt_s = match (params.sync, &fresh) {
+            (SyncMode::Leader, Some(f)) => {
+                let t = f.sample.timestamp_s;
+                let dt = integrated_s.map_or(period_s, |done| (t - done).clamp(1e-6, max_dt_s));
+                integrated_s = Some(integrated_s.map_or(t, |done| done.max(t)));
+                dt
+            }
+            (SyncMode::Leader, None) => {
+                integrated_s = integrated_s.map(|done| done + period_s);
+                period_s
+            }
+            (SyncMode::Timer, _) => period_s,
+        };
+        let step = core.step(fresh.as_ref().map(|f| &f.sample), dt_s);
+        let stamp = now_stamp();
+        let c = &step.command;
+        // Publishing fails only once rosrust shuts down; the loop then ends on `is_ok`.
+        let _ = publishers.reference.send(pose_stamped(&c.follower_reference, &params.follower_frame, stamp));
+        let mut wrench = WrenchStamped::default();
+        wrench.header.stamp = to_time(stamp);
+        wrench.header.frame_id.clone_from(&params.leader_frame);
+        let (f, t) = crate::commander::wrench_fields(&c.leader_wrench.force_n, &c.leader_wrench.torque_n_m);
+        (wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z) = (f[0], f[1], f[2]);
+        (wrench.wrench.torque.x, wrench.wrench.torque.y, wrench.wrench.torque.z) = (t[0], t[1], t[2]);
+        let _ = publishers.wrench.send(wrench);
+        let _ = publishers.modes.send(std_msgs::String { data: modes_line(c) });
+        if let Some(f) = &fresh {
+            let ns = clock.ns().saturating_sub(clock.ns_at(f.arrived));
+            latency.record(ns);
+            latency_window.record(ns);
+        }
+        match step.event {
+            Some(event @ WatchdogEvent::Holding(_)) => rosrust::ros_warn!("{event}"),
+            Some(event @ WatchdogEvent::Resumed) => rosrust::ros_info!("{event}"),
+            None => {}
+        }
+        window.tick(tick_ns);
+        total.tick(tick_ns);
+        if early {
+            pacer.rephase(tick_ns);
+        } else {
+            pacer.advance(clock.ns());
+        }
+        if tick_ns >= next_diagnostics_ns {
+            next_diagnostics_ns = tick_ns + diagnostics_every_ns;
+            let _ = publishers.diagnostics.send(diagnostics(&core, params, c, &window, &latency_window, rejections, pacer.overruns()));
+            window.clear();
+            latency_window.clear();
+        }
+        last_command = Some(step.command);
+    }
+    let _ = last_command;
+    rosrust::ros_info!("commander: {}", summary(&total, &latency, pacer.overruns(), rejections));
+}
+
+fn us(ns: Option<u64>) -> String {
+    #[allow(clippy::cast_precision_loss, reason = "display")]
+    ns.map_or_else(|| "-".to_owned(), |ns| format!("{:.1}", ns as f64 / 1e3))
+}
+
+fn summary(total: &LoopStats, latency: &Histogram, overruns: u64, rejections: &Rejections) -> String {
+    format!(
+        "loop ran {} ticks at {:.2} Hz; |period error| p50 {} us, p99 {} us, max {} us; overruns {}; \
+         leader arrival to reference sent p50 {} us, p99 {} us, max {} us over {} samples; {} accepted, {} rejected",
+        total.ticks(),
+        total.rate_hz().unwrap_or(0.0),
+        us(total.jitter().quantile_ns(0.5)),
+        us(total.jitter().quantile_ns(0.99)),
+        us(Some(total.jitter().max_ns())),
+        overruns,
+        us(latency.quantile_ns(0.5)),
+        us(latency.quantile_ns(0.99)),
+        us(Some(latency.max_ns())),
+        latency.count(),
+        rejections.accepted_count(),
+        crate::gate::RejectionKind::ALL.iter().map(|k| rejections.count(*k)).sum::<u64>(),
+    )
+}
+
+fn diagnostics(
+    core: &CommanderCore,
+    params: &CommanderParams,
+    c: &modal_controller::Command,
+    window: &LoopStats,
+    latency: &Histogram,
+    rejections: &Rejections,
+    overruns: u64,
+) -> super::msg::diagnostic_msgs::DiagnosticArray {
+    let (level, message) = match &c.diagnostics.fault {
+        None => (Level::Ok, modes_line(c)),
+        Some(fault) => (Level::Warn, format!("holding: {}", describe_fault(fault))),
+    };
+    let mut values = vec![
+        ("modes".to_owned(), modes_line(c)),
+        ("sample_age_s".to_owned(), format!("{:.6}", c.diagnostics.sample_age_s)),
+        ("loop_rate_hz".to_owned(), format!("{:.2}", window.rate_hz().unwrap_or(0.0))),
+        ("period_error_p50_us".to_owned(), us(window.jitter().quantile_ns(0.5))),
+        ("period_error_p99_us".to_owned(), us(window.jitter().quantile_ns(0.99))),
+        ("period_error_max_us".to_owned(), us(Some(window.jitter().max_ns()))),
+        ("overruns".to_owned(), overruns.to_string()),
+        ("latency_p50_us".to_owned(), us(latency.quantile_ns(0.5))),
+        ("latency_p99_us".to_owned(), us(latency.quantile_ns(0.99))),
+        ("ew_file".to_owned(), params.ew_file.display().to_string()),
+        ("ew_checksum".to_owned(), core.ew_checksum().to_owned()),
+        ("rate_hz".to_owned(), params.rate_hz.to_string()),
+        ("sync".to_owned(), format!("{:?}", params.sync).to_lowercase()),
+    ];
+    values.extend(rejections.key_values("leader_"));
+    diagnostic_array("commander", level, message, values)
+}

@@ -1,0 +1,645 @@
+#!/usr/bin/python3
+"""ROS1 integration tests of the drivers-ros nodes against a real rosmaster on loopback.
+
+Run by ci/ros-integration.sh (which installs Debian's ROS packages and builds the nodes).
+The checks use ROS's own clients, which nobody here wrote: rostopic (echo, pub, hz), rospy
+and rosbag. Every process this script starts is stopped by its PID when it ends.
+
+Prints one line per test and closes with "N passed, N failed".
+"""
+
+import argparse
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+import traceback
+
+import rosbag
+import rospy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped, WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String, UInt8
+
+ARGS = None
+STARTED = []  # every Popen this script started, stopped at exit
+
+
+# --------------------------------------------------------------------------- processes
+
+
+class Proc:
+    """A child process with its output in a log file, in its own process group."""
+
+    def __init__(self, name, argv, env=None):
+        self.name = name
+        self.log_path = os.path.join(ARGS.work, f"{name}-{len(STARTED)}.log")
+        self.log = open(self.log_path, "w")
+        self.popen = subprocess.Popen(
+            argv,
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+            env=env or os.environ.copy(),
+            start_new_session=True,
+        )
+        STARTED.append(self)
+
+    def output(self):
+        self.log.flush()
+        with open(self.log_path, errors="replace") as f:
+            return f.read()
+
+    def count(self, needle):
+        return self.output().count(needle)
+
+    def alive(self):
+        return self.popen.poll() is None
+
+    def stop(self, timeout=10.0):
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGINT)
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait(5)
+        self.log.flush()
+        return self.popen.returncode
+
+
+def yaml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple)):
+        return "[" + ",".join(yaml_value(x) for x in v) + "]"
+    if isinstance(v, str):
+        return v
+    return repr(float(v)) if isinstance(v, float) else str(v)
+
+
+def node(binary, name, params=None, remaps=None):
+    argv = [os.path.join(ARGS.bin_dir, binary), f"__name:={name}"]
+    for k, v in (params or {}).items():
+        argv.append(f"_{k}:={yaml_value(v)}")
+    for k, v in (remaps or {}).items():
+        argv.append(f"{k}:={v}")
+    return Proc(name, argv)
+
+
+def start_master():
+    master = Proc("rosmaster", ["/usr/bin/python3", "/usr/bin/rosmaster", "--core", "-p", str(ARGS.port)])
+    wait_for(lambda: subprocess.run(["/usr/bin/python3", "/usr/bin/rosparam", "list"],
+                                    capture_output=True, timeout=10).returncode == 0,
+             20, "rosmaster answers")
+    return master
+
+
+def tool(*argv, timeout=30):
+    """Runs a ROS command-line tool with Debian's python3; returns its stdout."""
+    r = subprocess.run(["/usr/bin/python3", f"/usr/bin/{argv[0]}", *argv[1:]],
+                       capture_output=True, text=True, timeout=timeout)
+    if r.returncode != 0:
+        raise AssertionError(f"{' '.join(argv)} failed ({r.returncode}): {r.stderr[-2000:]}")
+    return r.stdout
+
+
+def wait_for(predicate, timeout, what):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            if predicate():
+                return
+        except Exception:  # noqa: BLE001 -- keep polling until the deadline
+            pass
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout} s waiting for: {what}")
+
+
+def check(condition, message):
+    if not condition:
+        raise AssertionError(message)
+
+
+# --------------------------------------------------------------------------- rospy helpers
+
+
+class Collector:
+    """Keeps every message of a topic with its arrival time."""
+
+    def __init__(self, topic, msg_type):
+        self.lock = threading.Lock()
+        self.items = []
+        self.sub = rospy.Subscriber(topic, msg_type, self._on, queue_size=10000, tcp_nodelay=True)
+
+    def _on(self, msg):
+        with self.lock:
+            self.items.append((time.time(), msg))
+
+    def clear(self):
+        with self.lock:
+            self.items = []
+
+    def msgs(self):
+        with self.lock:
+            return [m for _, m in self.items]
+
+    def last(self):
+        with self.lock:
+            return self.items[-1][1] if self.items else None
+
+    def wait_count(self, n, timeout):
+        wait_for(lambda: len(self.msgs()) >= n, timeout, f"{n} messages on {self.sub.name}")
+
+    def close(self):
+        self.sub.unregister()
+
+
+def leader_pose(x=0.0, y=0.0, z=0.0, yaw_deg=0.0, stamp=None, frame="leader_base"):
+    m = PoseStamped()
+    m.header.stamp = stamp if stamp is not None else rospy.Time.now()
+    m.header.frame_id = frame
+    m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, z
+    half = math.radians(yaw_deg) / 2
+    m.pose.orientation.z, m.pose.orientation.w = math.sin(half), math.cos(half)
+    return m
+
+
+def stream(pub, poses, rate_hz):
+    """Publishes poses (callables of the time) at a fixed rate."""
+    period = 1.0 / rate_hz
+    t0 = time.time()
+    for i, make in enumerate(poses):
+        due = t0 + i * period
+        delay = due - time.time()
+        if delay > 0:
+            time.sleep(delay)
+        pub.publish(make())
+
+
+def wait_connected(pub, timeout=10):
+    wait_for(lambda: pub.get_num_connections() > 0, timeout, f"a subscriber on {pub.name}")
+
+
+def stamp_rate(msgs):
+    stamps = [m.header.stamp.to_sec() for m in msgs]
+    return (len(stamps) - 1) / (stamps[-1] - stamps[0])
+
+
+def diag_values(array):
+    return {kv.key: kv.value for kv in array.status[0].values}
+
+
+def commander(name="commander", **params):
+    p = {"ew_file": os.path.join(ARGS.fixtures, "ew_box.json")}
+    p.update(params)
+    return node("commander_node", name, p)
+
+
+# --------------------------------------------------------------------------- iiwa forward kinematics
+
+
+# Standard DH of the iiwa 14 R820 (a = 0; d and alpha from the Drake URDF's joint origins),
+# written here independently of the kinematics crate's URDF chain.
+IIWA_D = [0.36, 0.0, 0.42, 0.0, 0.40, 0.0, 0.126]
+IIWA_ALPHA = [-math.pi / 2, math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, math.pi / 2, 0.0]
+
+
+def matmul(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(4)) for j in range(4)] for i in range(4)]
+
+
+def iiwa_flange(q):
+    t = [[1.0 if i == j else 0.0 for j in range(4)] for i in range(4)]
+    for qi, d, al in zip(q, IIWA_D, IIWA_ALPHA):
+        ct, st, ca, sa = math.cos(qi), math.sin(qi), math.cos(al), math.sin(al)
+        t = matmul(t, [[ct, -st * ca, st * sa, 0.0], [st, ct * ca, -ct * sa, 0.0], [0.0, sa, ca, d], [0, 0, 0, 1.0]])
+    return (t[0][3], t[1][3], t[2][3])
+
+
+# --------------------------------------------------------------------------- tests
+
+
+def test_refuses_to_start_without_a_valid_ew_file():
+    cases = [
+        ({}, "parameter `~ew_file` is required"),
+        ({"ew_file": "/nonexistent/ew.json"}, "ew file /nonexistent/ew.json"),
+    ]
+    corrupt = os.path.join(ARGS.work, "ew_corrupt.json")
+    with open(os.path.join(ARGS.fixtures, "ew_box.json")) as f:
+        text = f.read()
+    # Move one vertex without updating the checksum.
+    with open(corrupt, "w") as f:
+        f.write(text.replace("-0.05", "-0.06", 1))
+    cases.append(({"ew_file": corrupt}, "checksum mismatch"))
+    for i, (params, needle) in enumerate(cases):
+        argv = [os.path.join(ARGS.bin_dir, "commander_node"), f"__name:=refuse{i}"]
+        argv += [f"_{k}:={v}" for k, v in params.items()]
+        p = Proc(f"refuse{i}", argv)
+        try:
+            p.popen.wait(20)
+        except subprocess.TimeoutExpired:
+            p.stop()
+            raise AssertionError(f"commander with {params} did not exit")
+        out = p.output()
+        check(p.popen.returncode == 2, f"exit code {p.popen.returncode}, expected 2: {out[-500:]}")
+        check("commander refuses to start" in out and needle in out, f"missing {needle!r} in: {out[-800:]}")
+
+
+def test_rates_frames_and_modes_with_the_leader_simulator():
+    cmd = commander()
+    sim = node("leader_sim_node", "leader_sim", {"period_s": 2.0})
+    refs = Collector("/follower/reference", PoseStamped)
+    wrenches = Collector("/leader/wrench", WrenchStamped)
+    modes = Collector("/commander/modes", String)
+    diags = Collector("/diagnostics", DiagnosticArray)
+    try:
+        refs.wait_count(100, 20)
+        time.sleep(4.5)  # two periods of the script: out past the EW and back, both ways
+        got = refs.msgs()
+        rate = stamp_rate(got[-2000:])
+        check(950 < rate < 1050, f"reference rate {rate:.1f} Hz from stamps, expected 1000")
+        check(all(m.header.frame_id == "iiwa_link_0" for m in got), "reference frame_id")
+        ws = wrenches.msgs()
+        check(all(w.header.frame_id == "leader_base" for w in ws), "wrench frame_id")
+        forces = [math.sqrt(w.wrench.force.x ** 2 + w.wrench.force.y ** 2 + w.wrench.force.z ** 2) for w in ws]
+        check(max(forces) > 1.0, f"no guidance force seen (max {max(forces):.3f} N)")
+        check(max(forces) <= 12.0 + 1e-9, f"force above the 12 N saturation: {max(forces)}")
+        check(any(f == 0.0 for f in forces), "no zero force in pose mode")
+        lines = set(m.data for m in modes.msgs())
+        check("translation=pose rotation=pose" in lines, f"modes seen: {sorted(lines)[:10]}")
+        check(any(line.startswith("translation=velocity") for line in lines), f"no translation velocity mode: {sorted(lines)[:10]}")
+        check(any("rotation=velocity" in line for line in lines), f"no rotation velocity mode: {sorted(lines)[:10]}")
+        # ROS's own tools: rostopic echo and rostopic hz.
+        echo = tool("rostopic", "echo", "-n", "1", "/follower/reference")
+        check('frame_id: "iiwa_link_0"' in echo, echo)
+        d = [a for a in diags.msgs() if a.status and a.status[0].name == "commander"]
+        check(d, "no commander diagnostics")
+        values = diag_values(d[-1])
+        check(abs(float(values["loop_rate_hz"]) - 1000) < 50, f"diagnostics loop rate {values['loop_rate_hz']}")
+        check(values["ew_checksum"].startswith("fnv1a64:"), str(values))
+    finally:
+        for c in (refs, wrenches, modes, diags):
+            c.close()
+        sim.stop()
+        cmd.stop()
+
+
+def test_rostopic_hz_sees_one_kilohertz():
+    cmd = commander()
+    sim = node("leader_sim_node", "leader_sim", {"amplitude_xyz": [0.01, 0, 0], "yaw_amplitude_deg": 0.0})
+    try:
+        time.sleep(2)
+        p = subprocess.Popen(["/usr/bin/python3", "/usr/bin/rostopic", "hz", "-w", "2000", "/follower/reference"],
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        time.sleep(6)
+        p.send_signal(signal.SIGINT)
+        out, _ = p.communicate(timeout=10)
+        rates = [float(x) for x in re.findall(r"average rate: ([0-9.]+)", out)]
+        check(rates, f"rostopic hz printed no rate: {out[-500:]}")
+        # rostopic hz is a Python subscriber: on a loaded 2-core machine it may fall behind a
+        # little, never ahead.
+        check(800 < rates[-1] < 1050, f"rostopic hz says {rates[-1]} Hz")
+    finally:
+        sim.stop()
+        cmd.stop()
+
+
+def test_pose_mode_velocity_mode_and_the_watchdog():
+    cmd = commander()
+    pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=1000, tcp_nodelay=True)
+    refs = Collector("/follower/reference", PoseStamped)
+    wrenches = Collector("/leader/wrench", WrenchStamped)
+    modes = Collector("/commander/modes", String)
+    try:
+        wait_connected(pub)
+        refs.wait_count(10, 20)
+        start = refs.last().pose.position
+        # Hold at the centre, then move 2 cm along x in 200 ms, inside the EW: 1:1.
+        stream(pub, [lambda: leader_pose()] * 100, 500)
+        stream(pub, [lambda i=i: leader_pose(x=0.02 * i / 100) for i in range(101)], 500)
+        # The output catches up with the 1:1 law within the 2.5 m/s² acceleration limit.
+        stream(pub, [lambda: leader_pose(x=0.02)] * 250, 500)
+        r = refs.last().pose.position
+        check(abs(r.x - start.x - 0.02) < 1e-6 and abs(r.y - start.y) < 1e-9 and abs(r.z - start.z) < 1e-9,
+              f"pose mode not 1:1: {start} -> {r}")
+        check(modes.last().data == "translation=pose rotation=pose", modes.last().data)
+        # 3 cm past the +x face for 0.6 s: 3 N back along -x, the follower moves on along +x.
+        stream(pub, [lambda: leader_pose(x=0.08)] * 300, 500)
+        w = wrenches.last().wrench.force
+        check(abs(w.x + 3.0) < 1e-6 and abs(w.y) < 1e-9, f"wrench {w}")
+        check(modes.last().data.startswith("translation=velocity"), modes.last().data)
+        moved = refs.last().pose.position.x - r.x
+        check(moved > 0.01, f"velocity mode moved the follower only {moved} m")
+        # The leader goes silent: hold, zero wrench, said once.
+        before = cmd.count("watchdog: no fresh leader sample")
+        time.sleep(0.3)
+        check(modes.last().data == "translation=held rotation=held fault=stale", modes.last().data)
+        w = wrenches.last().wrench
+        check((w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z) == (0,) * 6, f"wrench not zero: {w}")
+        held = refs.last().pose.position
+        time.sleep(0.3)
+        later = refs.last().pose.position
+        check((held.x, held.y, held.z) == (later.x, later.y, later.z), "the reference moved while held")
+        check(cmd.count("watchdog: no fresh leader sample") == before + 1, cmd.output()[-1000:])
+        check("holding the follower reference and zeroing the leader wrench" in cmd.output(), "hold not said")
+        # It comes back elsewhere: re-anchored, no jump.
+        refs.clear()
+        stream(pub, [lambda: leader_pose(x=-0.02)] * 50, 500)
+        first = refs.msgs()[0].pose.position
+        check(abs(first.x - held.x) < 1e-12, f"jump on resume: {held.x} -> {first.x}")
+        check(abs(refs.last().pose.position.x - held.x) < 1e-12, "resumed reference moved without handle motion")
+        check("fresh leader samples again" in cmd.output(), "resume not said")
+    finally:
+        for c in (refs, wrenches, modes):
+            c.close()
+        pub.unregister()
+        cmd.stop()
+
+
+def test_malformed_nan_and_out_of_order_messages_are_rejected_with_one_line_each():
+    cmd = commander()
+    refs = Collector("/follower/reference", PoseStamped)
+    diags = Collector("/diagnostics", DiagnosticArray)
+    try:
+        refs.wait_count(10, 20)
+        good = "{header: {stamp: {secs: 100, nsecs: 0}, frame_id: leader_base}, pose: {position: {x: 0.01}, orientation: {w: 1.0}}}"
+        bad = [
+            ("{header: {stamp: {secs: 101, nsecs: 0}, frame_id: leader_base}, pose: {position: {x: .nan}, orientation: {w: 1.0}}}",
+             "pose.position.x is not finite"),
+            ("{header: {stamp: {secs: 102, nsecs: 0}, frame_id: world}, pose: {orientation: {w: 1.0}}}",
+             'header.frame_id is "world", expected "leader_base"'),
+            ("{header: {stamp: {secs: 50, nsecs: 0}, frame_id: leader_base}, pose: {orientation: {w: 1.0}}}",
+             "header.stamp 50.000000000 is not later than the last accepted 100.000000000"),
+            ("{header: {stamp: {secs: 103, nsecs: 0}, frame_id: leader_base}, pose: {orientation: {w: 0.0}}}",
+             "orientation quaternion has norm 0"),
+            ("{header: {stamp: {secs: 0, nsecs: 0}, frame_id: leader_base}, pose: {orientation: {w: 1.0}}}",
+             "header.stamp is zero"),
+            ("{header: {stamp: {secs: 104, nsecs: 0}, frame_id: leader_base}, pose: {position: {y: .inf}, orientation: {w: 1.0}}}",
+             "pose.position.y is not finite"),
+        ]
+        tool("rostopic", "pub", "-1", "/leader/pose", "geometry_msgs/PoseStamped", good)
+        for text, _ in bad:
+            tool("rostopic", "pub", "-1", "/leader/pose", "geometry_msgs/PoseStamped", text)
+        time.sleep(0.5)
+        out = cmd.output()
+        for _, reason in bad:
+            n = sum(1 for line in out.splitlines() if "rejected message on leader/pose" in line and reason in line)
+            check(n == 1, f"{n} log lines for {reason!r}:\n{out[-2000:]}")
+        check(out.count("rejected message on leader/pose") == len(bad), "extra rejection lines")
+        for m in refs.msgs():
+            p = m.pose.position
+            check(all(math.isfinite(v) for v in (p.x, p.y, p.z)), "a non-finite reference was published")
+        values = diag_values([a for a in diags.msgs() if a.status[0].name == "commander"][-1])
+        counts = (values["leader_accepted"], values["leader_rejected_non_finite"],
+                  values["leader_rejected_malformed"], values["leader_rejected_out_of_order"])
+        check(counts == ("1", "2", "3", "1"), f"diagnostic counts {counts}")
+    finally:
+        refs.close()
+        diags.close()
+        cmd.stop()
+
+
+def read_refs(bag_path, topic="/follower/reference"):
+    with rosbag.Bag(bag_path) as bag:
+        return [(m.pose.position.x, m.pose.position.y, m.pose.position.z,
+                 m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w)
+                for _, m, _ in bag.read_messages(topics=[topic])]
+
+
+def distinct(seq):
+    out = []
+    for v in seq:
+        if not out or v != out[-1]:
+            out.append(v)
+    return out
+
+
+def test_rosbag_record_plays_back_into_the_commander_with_the_same_output():
+    bag1 = os.path.join(ARGS.work, "session.bag")
+    bag2 = os.path.join(ARGS.work, "replay.bag")
+    cmd = commander(sync="leader")
+    rec = Proc("rosbag-record", ["/usr/bin/python3", "/usr/bin/rosbag", "record", "-O", bag1,
+                                 "/leader/pose", "/follower/reference", "/commander/modes"])
+    time.sleep(2.0)
+    sim = node("leader_sim_node", "leader_sim",
+               {"log_file": os.path.join(ARGS.fixtures, "leader_log.csv"), "at_end": "exit"})
+    sim.popen.wait(30)
+    time.sleep(0.5)
+    rec.stop()
+    cmd.stop()
+    check("replaying" in sim.output() and "published 2000 poses" in sim.output(), sim.output()[-500:])
+    with rosbag.Bag(bag1) as bag:
+        n_leader = bag.get_message_count(topic_filters=["/leader/pose"])
+    check(n_leader == 2000, f"the bag holds {n_leader} leader poses, expected 2000")
+    # A fresh commander, fed by the bag alone.
+    cmd = commander(sync="leader")
+    rec = Proc("rosbag-record", ["/usr/bin/python3", "/usr/bin/rosbag", "record", "-O", bag2, "/follower/reference"])
+    time.sleep(2.0)
+    tool("rosbag", "play", "--quiet", bag1, "--topics", "/leader/pose", timeout=60)
+    time.sleep(0.5)
+    rec.stop()
+    cmd.stop()
+    a, b = distinct(read_refs(bag1)), distinct(read_refs(bag2))
+    check(len(a) > 1900, f"only {len(a)} distinct references in the session")
+    check(len(a) == len(b), f"{len(a)} distinct references in the session, {len(b)} in the replay")
+    worst = max(max(abs(x - y) for x, y in zip(u, v)) for u, v in zip(a, b))
+    check(worst < 1e-12, f"replay differs from the session by {worst}")
+
+
+def test_follower_turns_references_into_iiwa_joint_commands():
+    fol = node("follower_node", "follower")
+    wait_for(lambda: "flange at" in fol.output(), 20, "the follower's start line")
+    flange = [float(x) for x in re.search(r"flange at \[([^\]]+)\]", fol.output()).group(1).split(",")]
+    home = [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0]
+    # The independent DH model agrees with the node's URDF chain at the start posture.
+    fk = iiwa_flange(home)
+    check(max(abs(u - v) for u, v in zip(fk, flange)) < 1e-9, f"DH {fk} vs node {flange}")
+    joints = Collector("/follower/joint_command", JointState)
+    flanges = Collector("/follower/flange_pose", PoseStamped)
+    refs = Collector("/follower/reference", PoseStamped)
+    # The commander starts its reference at the follower's flange pose.
+    flange_msg = rospy.wait_for_message("/follower/flange_pose", PoseStamped, timeout=20)
+    q = flange_msg.pose.orientation
+    roll = math.degrees(math.atan2(2 * (q.w * q.x + q.y * q.z), 1 - 2 * (q.x * q.x + q.y * q.y)))
+    pitch = math.degrees(math.asin(max(-1.0, min(1.0, 2 * (q.w * q.y - q.z * q.x)))))
+    yaw = math.degrees(math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z)))
+    cmd = commander(initial_reference_xyz=flange, initial_reference_rpy_deg=[roll, pitch, yaw])
+    sim = node("leader_sim_node", "leader_sim", {"amplitude_xyz": [0.03, 0.0, 0.0], "yaw_amplitude_deg": 0.0, "period_s": 2.0})
+    try:
+        refs.wait_count(200, 20)
+        time.sleep(3)
+        js = joints.msgs()
+        check(js[-1].name == [f"iiwa_joint_{i}" for i in range(1, 8)], f"names {js[-1].name}")
+        check(len(js[-1].position) == 7 and len(js[-1].velocity) == 7, "7 positions and velocities")
+        rate = stamp_rate(js[-2000:])
+        check(950 < rate < 1050, f"joint command rate {rate:.1f} Hz")
+        check("braking" not in fol.output().split("tracking the reference")[-1], fol.output()[-800:])
+        # The commanded joints put the flange (independent DH) on the reference, within the
+        # tracker's lag at the reference's speed.
+        worst = 0.0
+        for m in js[-500:]:
+            p = iiwa_flange(m.position)
+            r = refs.last().pose.position
+            worst = max(worst, math.dist(p, (r.x, r.y, r.z)))
+        check(worst < 0.02, f"flange {worst:.4f} m from the reference")
+        f = flanges.last().pose.position
+        check(math.dist(iiwa_flange(joints.last().position), (f.x, f.y, f.z)) < 1e-3, "flange_pose vs DH FK")
+        sim.stop()
+        wait_for(lambda: "no fresh reference" in fol.output() or "braking" in fol.output().split("tracking the reference")[-1], 5,
+                 "the follower brakes when the references stop")
+    finally:
+        for c in (joints, flanges, refs):
+            c.close()
+        sim.stop()
+        cmd.stop()
+        fol.stop()
+
+
+def keypoints(points, stamp=None, frame="operator_body"):
+    m = PoseArray()
+    m.header.stamp = stamp if stamp is not None else rospy.Time.now()
+    m.header.frame_id = frame
+    for x, y, z in points:
+        p = Pose()
+        p.position.x, p.position.y, p.position.z = x, y, z
+        p.orientation.w = 1.0
+        m.poses.append(p)
+    return m
+
+
+def test_rula_node_scores_the_arm_with_its_components():
+    rula = node("rula_node", "rula")
+    handle = rospy.Publisher("/leader/pose", PoseStamped, queue_size=10)
+    kp = rospy.Publisher("/operator/arm_keypoints", PoseArray, queue_size=10)
+    scores = Collector("/operator/rula_score", UInt8)
+    details = Collector("/operator/rula", DiagnosticArray)
+    try:
+        wait_connected(handle)
+        wait_connected(kp)
+        # Without a handle pose the wrist is unknown: no score, said.
+        kp.publish(keypoints([(0.2, 0.1, 1.4), (0.2, 0.1, 1.1), (0.2, 0.39, 1.1)]))
+        wait_for(lambda: "wrist scores unknown" in rula.output(), 10, "unknown wrist said")
+        check(not scores.msgs(), "a score was published without a handle pose")
+        handle.publish(leader_pose(yaw_deg=0.0))
+        time.sleep(0.2)
+        # Upper arm down, forearm forward and level: 1 in every component.
+        kp.publish(keypoints([(0.2, 0.1, 1.4), (0.2, 0.1, 1.1), (0.2, 0.39, 1.1)]))
+        scores.wait_count(1, 10)
+        check(scores.last().data == 1, f"score {scores.last().data}")
+        wait_for(lambda: any(diag_values(a).get("score") == "1" for a in details.msgs() if a.status[0].values), 5, "details")
+        v = [diag_values(a) for a in details.msgs() if a.status[0].values][-1]
+        check((v["upper_arm"], v["lower_arm"], v["wrist"], v["wrist_twist"]) == ("1", "1", "1", "1"), str(v))
+        check(abs(float(v["elbow_bend_deg"]) - 90.0) < 1e-3, str(v))
+        # Arm 60° forward, straight, handle yawed 20°: upper 3, lower 2, wrist 3 -> Table A 4.
+        handle.publish(leader_pose(yaw_deg=20.0))
+        time.sleep(0.2)
+        s, c = math.sin(math.radians(60)), math.cos(math.radians(60))
+        kp.publish(keypoints([(0, 0, 0), (0, 0.3 * s, -0.3 * c), (0, 0.59 * s, -0.59 * c)]))
+        scores.wait_count(2, 10)
+        check(scores.last().data == 4, f"score {scores.last().data}")
+        # Two keypoints instead of three: rejected, one line.
+        kp.publish(keypoints([(0, 0, 0), (0, 0, -0.3)]))
+        wait_for(lambda: "poses has 2 elements, expected 3" in rula.output(), 10, "rejection line")
+        check(rula.count("rejected message on operator/arm_keypoints") == 1, rula.output()[-800:])
+    finally:
+        scores.close()
+        details.close()
+        handle.unregister()
+        kp.unregister()
+        rula.stop()
+
+
+def test_master_restart_keeps_the_graph_running_and_nodes_reregister(master):
+    cmd = commander()
+    sim = node("leader_sim_node", "leader_sim", {"amplitude_xyz": [0.01, 0, 0], "yaw_amplitude_deg": 0.0})
+    refs = Collector("/follower/reference", PoseStamped)
+    modes = Collector("/commander/modes", String)
+    try:
+        refs.wait_count(500, 20)
+        master.stop()
+        time.sleep(1.5)
+        n = len(refs.msgs())
+        time.sleep(1.0)
+        check(len(refs.msgs()) > n + 500, "references stopped flowing without the master")
+        check(modes.last().data == "translation=pose rotation=pose", f"commander lost its leader: {modes.last().data}")
+        wait_for(lambda: "ROS master not reachable" in cmd.output(), 5, "the commander says the master is gone")
+        master = start_master()
+        wait_for(lambda: "ROS master restarted: re-registered" in cmd.output(), 10, "the commander re-registers")
+        wait_for(lambda: "ROS master restarted: re-registered" in sim.output(), 10, "the leader simulator re-registers")
+        # A subscriber that only the new master can introduce.
+        echo = tool("rostopic", "echo", "-n", "1", "/follower/reference", timeout=30)
+        check('frame_id: "iiwa_link_0"' in echo, echo)
+        echo = tool("rostopic", "echo", "-n", "1", "/leader/pose", timeout=30)
+        check('frame_id: "leader_base"' in echo, echo)
+    finally:
+        refs.close()
+        modes.close()
+        sim.stop()
+        cmd.stop()
+    return master
+
+
+# --------------------------------------------------------------------------- driver
+
+
+def main():
+    global ARGS
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--bin-dir", required=True)
+    ap.add_argument("--fixtures", required=True)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--port", type=int, default=11411)
+    ap.add_argument("--only", default="")
+    ARGS = ap.parse_args()
+    os.makedirs(ARGS.work, exist_ok=True)
+    passed, failed = 0, 0
+    master = start_master()
+    try:
+        rospy.init_node("drivers_ros_itest", anonymous=True, disable_signals=True)
+        tests = [
+            test_refuses_to_start_without_a_valid_ew_file,
+            test_rates_frames_and_modes_with_the_leader_simulator,
+            test_rostopic_hz_sees_one_kilohertz,
+            test_pose_mode_velocity_mode_and_the_watchdog,
+            test_malformed_nan_and_out_of_order_messages_are_rejected_with_one_line_each,
+            test_rosbag_record_plays_back_into_the_commander_with_the_same_output,
+            test_follower_turns_references_into_iiwa_joint_commands,
+            test_rula_node_scores_the_arm_with_its_components,
+        ]
+        for test in tests:
+            if ARGS.only and ARGS.only not in test.__name__:
+                continue
+            t0 = time.time()
+            try:
+                test()
+                passed += 1
+                print(f"ok   {test.__name__} ({time.time() - t0:.1f} s)", flush=True)
+            except Exception:  # noqa: BLE001 -- report every failure and go on
+                failed += 1
+                print(f"FAIL {test.__name__} ({time.time() - t0:.1f} s)\n{traceback.format_exc()}", flush=True)
+        # Last: it replaces the master, which rospy's own registrations do not survive.
+        if not ARGS.only or ARGS.only in "test_master_restart":
+            t0 = time.time()
+            try:
+                master = test_master_restart_keeps_the_graph_running_and_nodes_reregister(master)
+                passed += 1
+                print(f"ok   test_master_restart_keeps_the_graph_running_and_nodes_reregister ({time.time() - t0:.1f} s)", flush=True)
+            except Exception:  # noqa: BLE001
+                failed += 1
+                print(f"FAIL test_master_restart_keeps_the_graph_running_and_nodes_reregister\n{traceback.format_exc()}", flush=True)
+    finally:
+        for p in reversed(STARTED):
+            p.stop()
+        rospy.signal_shutdown("done")
+    print(f"ros-integration: {passed} passed, {failed} failed", flush=True)
+    return 0 if failed == 0 and passed > 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
