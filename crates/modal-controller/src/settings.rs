@@ -47,8 +47,12 @@ pub enum ModeSwitch {
     /// The default.
     #[default]
     Bumpless,
-    /// As Fig. 4: the first pose-mode increment is taken from the last velocity-mode handle
-    /// pose (`p_h,t − p_h,t−1`), which moves the reference by that one increment.
+    /// No re-anchoring, as the thesis. Translation: Fig. 4's first pose-mode increment
+    /// `p_h,t − p_h,t−1` is taken from the last velocity-mode sample, which moves the reference
+    /// by that increment. Rotation: the pose law `r_ref = r_h + r_offset` with the accumulated
+    /// offset (the specification's reading of Fig. 4), which moves the reference by the
+    /// handle's rotation between leaving and re-entering the box (about one sample's rotation
+    /// at a sharp boundary).
     Thesis,
 }
 
