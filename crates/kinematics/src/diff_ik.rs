@@ -91,8 +91,8 @@ pub struct DiffIkSettings {
     /// Gain of the posture task (1/s): the desired joint velocity is `gain · (posture − q)`
     /// before projection into the null space. Default 1.
     pub posture_gain_per_s: f64,
-    /// Weight of the posture task against the Cartesian task. Default 1e-3: small, so it barely
-    /// damps the main task, which it cannot disturb anyway (its target lies in the null space).
+    /// Weight of the posture task (measured in the Jacobian's null space, so it cannot disturb
+    /// the Cartesian task). Default 1e-3.
     pub posture_weight: f64,
     /// Fraction of each joint's URDF velocity limit that is allowed, in (0, 1]. Default 1.
     pub velocity_scale: f64,
@@ -246,7 +246,8 @@ impl TaskBuilder {
         })
     }
 
-    /// Fills `p` and `q` for `min ½|W½(J x − task)|² + ½λ²|x|² + ½w|x − N·posture_rate|²` where
+    /// Fills `p` and `q` for `min ½|W½(J x − task)|² + ½λ²|x|² + ½w (x − r)ᵀ N (x − r)` (`r` the
+    /// posture rate, `N` the null-space metric) where
     /// `self.jacobian` is already set for `positions`. `posture_scale` turns the posture rate
     /// (1/s) into the unit of `x` (1 for velocities, `dt` for position steps).
     pub(crate) fn build(&mut self, positions: &[f64], task: &Vector6<f64>, posture_scale: f64) {
@@ -274,8 +275,9 @@ impl TaskBuilder {
             0.0
         };
         self.damping = damping_sq.sqrt();
-        // Null-space projection of the posture rate: N = μ (H + μI)⁻¹ has eigenvalue ≈ 1 on the
-        // Jacobian's null space and ≈ μ/σ² ≪ 1 on the task space.
+        // Null-space metric N = μ (H + μI)⁻¹: eigenvalue ≈ 1 on the Jacobian's null space and
+        // ≈ μ/σ² ≪ 1 on the task space. The posture term ½w (x − r)ᵀ N (x − r) thus pulls only
+        // within the null space and adds (almost) no damping to the main task.
         let mu = damping_sq + 1e-6;
         let mut shifted = self.p.clone();
         for i in 0..n {
@@ -287,15 +289,16 @@ impl TaskBuilder {
                 self.posture_gain_per_s * (self.posture[i] - positions[i]) * posture_scale
             }),
         );
-        let null_space_rate = match shifted.cholesky() {
-            Some(chol) => chol.solve(&posture_rate) * mu,
-            None => DVector::zeros(n),
-        };
-        // Linear term: −Jᵀ W task − w · N posture_rate.
+        // Linear term of the task: −Jᵀ W task.
         self.q.gemv_tr(-1.0, &self.weighted, &weighted_task, 0.0);
-        self.q.axpy(-self.posture_weight, &null_space_rate, 1.0);
+        if let Some(chol) = shifted.cholesky() {
+            let null_space = chol.inverse() * mu;
+            self.q
+                .gemv(-self.posture_weight, &null_space, &posture_rate, 1.0);
+            self.p += null_space * self.posture_weight;
+        }
         for i in 0..n {
-            self.p[(i, i)] += damping_sq + self.posture_weight;
+            self.p[(i, i)] += damping_sq;
         }
     }
 }
@@ -347,7 +350,8 @@ pub(crate) fn check_time_step(dt_s: f64, max_dt_s: f64) -> Result<(), Kinematics
 /// Differential IK: one QP per control step, the solver reused between steps.
 ///
 /// Each step finds joint velocities `q̇` minimising
-/// `½|W½(J q̇ − v)|² + ½λ²|q̇|² + ½w|q̇ − N k (q_posture − q)|²` subject to, per joint,
+/// `½|W½(J q̇ − v)|² + ½λ²|q̇|² + ½w (q̇ − r)ᵀ N (q̇ − r)` with `r = k (q_posture − q)` and
+/// `N = μ (JᵀWJ + μI)⁻¹` (≈ the projector onto the null space) subject to, per joint,
 /// the velocity limit, the position limits reached within the step, a braking bound that keeps
 /// every joint able to stop before its position limit, and the acceleration limit from the
 /// previous velocity. Limits are constraints, never clamps after the fact: what they leave

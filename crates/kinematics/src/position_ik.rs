@@ -256,7 +256,11 @@ impl PositionIk {
                 e.angular_rad.y,
                 e.angular_rad.z,
             );
-            self.task.build(current.positions.as_slice(), &task, 1.0);
+            // The posture pull shrinks with the error: a null-space step of size s adds a
+            // second-order error ~s², so s ∝ error keeps the Gauss–Newton iteration quadratic.
+            let posture_scale = 0.5 * (current.cost.sqrt() / 0.05).min(1.0);
+            self.task
+                .build(current.positions.as_slice(), &task, posture_scale);
             for (i, joint) in self.chain.joints().iter().enumerate() {
                 let q = current.positions[i];
                 self.lower[i] = (joint.limits.lower - q).max(-radius).min(0.0);

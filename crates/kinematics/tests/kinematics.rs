@@ -144,8 +144,8 @@ fn finite_difference_jacobian(chain: &Chain, q: &[f64]) -> kinematics::nalgebra:
         plus[i] += h;
         minus[i] -= h;
         let (tp, tm) = (
-            chain.tip_pose(&plus).unwrap(),
-            chain.tip_pose(&minus).unwrap(),
+            chain.tip_pose(&plus).expect("valid positions"),
+            chain.tip_pose(&minus).expect("valid positions"),
         );
         let linear = (tp.translation.vector - tm.translation.vector) / (2.0 * h);
         let angular = (tp.rotation * tm.rotation.inverse()).scaled_axis() / (2.0 * h);
@@ -247,7 +247,7 @@ fn mixed_chain_forward_kinematics_by_hand() {
 }
 
 fn urdf_error(urdf: &str, base: &str, tip: &str) -> KinematicsError {
-    Chain::from_urdf_str(urdf, base, tip).unwrap_err()
+    Chain::from_urdf_str(urdf, base, tip).expect_err("the urdf is invalid")
 }
 
 #[test]
@@ -469,17 +469,28 @@ fn a_target_behind_a_joint_limit_is_reported_as_such() {
 #[test]
 fn differential_ik_follows_a_feasible_twist_exactly() {
     let chain = robots::iiwa14().unwrap();
-    let mut ik = DifferentialIk::new(chain.clone(), &DiffIkSettings::default()).unwrap();
+    // Without a posture rate the null-space term pulls towards zero null-space motion, so the
+    // QP's answer is the minimum-norm solution.
+    let settings = DiffIkSettings {
+        posture_gain_per_s: 0.0,
+        ..DiffIkSettings::default()
+    };
+    let mut ik = DifferentialIk::new(chain.clone(), &settings).unwrap();
     let q = [0.2, 0.6, -0.3, -1.3, 0.2, 0.9, 0.1];
     let twist = Twist {
         linear_m_per_s: Vector3::new(0.05, -0.02, 0.03),
         angular_rad_per_s: Vector3::new(0.0, 0.1, -0.05),
     };
-    let step = ik.step(&q, &[0.0; 7], &twist, 0.001).unwrap();
-    assert!(!step.active_limits.any());
+    // Start at the minimum-norm velocities (an independent pseudo-inverse), so that the
+    // acceleration limit does not bind.
+    let jacobian = chain.jacobian(&q).unwrap();
+    let minimum_norm = jacobian.clone().pseudo_inverse(1e-12).unwrap() * twist.to_vector();
+    let step = ik.step(&q, minimum_norm.as_slice(), &twist, 0.001).unwrap();
+    assert!(!step.active_limits.any(), "{:?}", step.active_limits);
     assert!(step.linear_residual_m_per_s < 1e-6 && step.angular_residual_rad_per_s < 1e-6);
     let realised = chain.jacobian(&q).unwrap() * &step.velocities;
     assert_relative_eq!(realised, twist.to_vector(), epsilon = 1e-6);
+    assert_relative_eq!(step.velocities, minimum_norm, epsilon = 1e-5);
 }
 
 #[test]
@@ -593,8 +604,8 @@ fn tracker_follows_a_moving_reference_within_all_limits() {
                 * centre.rotation,
         );
         let command = tracker.track(&reference, dt).unwrap();
-        for i in 0..7 {
-            let limits = chain.joints()[i].limits;
+        for (i, joint) in chain.joints().iter().enumerate() {
+            let limits = joint.limits;
             assert!(command.positions[i] >= limits.lower && command.positions[i] <= limits.upper);
             assert!(command.velocities[i].abs() <= limits.velocity * (1.0 + 1e-9));
             assert!(

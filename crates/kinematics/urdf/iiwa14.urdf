@@ -3,11 +3,12 @@
   KUKA LBR iiwa 14 R820: kinematic model (no meshes, no inertia).
   Joint origins, axes and position/velocity/effort limits from the Drake model
   (RobotLocomotion/drake manipulation/models/iiwa_description/urdf/iiwa14_no_collision.urdf),
-  identical to IFL-CAMP/iiwa_stack; acceleration limits are Drake's (URDF 1.2 attribute).
+  identical to IFL-CAMP/iiwa_stack; acceleration limits are Drake's (a URDF 1.2 attribute, hence
+  version="1.2": parsers of URDF 1.0 ignore it).
   iiwa_link_ee is the media flange, 0.045 m beyond iiwa_link_7; at q = 0 it is at (0, 0, 1.306) m.
   Written for the kinematics crate from the published table in docs/kinematics.md.
 -->
-<robot name="iiwa14">
+<robot name="iiwa14" version="1.2">
   <link name="iiwa_link_0"/>
   <link name="iiwa_link_1"/>
   <link name="iiwa_link_2"/>
