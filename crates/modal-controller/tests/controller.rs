@@ -748,6 +748,59 @@ fn quaternion_sign_flips_do_not_move_the_follower() {
     }
 }
 
+#[test]
+fn passivity_layer_pays_for_a_retreating_ew_in_the_full_loop() {
+    // The hand oscillates outside the EW while the operator's shoulder (and the EW) drifts away:
+    // the spring stretches without work by the hand, so the bare spring gives out more energy
+    // than it took. Net energy from the true hand velocity, independent of the observer.
+    let ew = cube(HALF);
+    let run_energy = |passivity: Option<modal_controller::haptics::PassivitySettings>| {
+        let settings = MultimodalSettings {
+            guidance: modal_controller::haptics::GuidanceSettings {
+                passivity,
+                ..modal_controller::haptics::GuidanceSettings::thesis()
+            },
+            ..law_only(RotationLaw::So3, ModeSwitch::Bumpless)
+        };
+        let mut c = MultimodalController::new(settings, &Isometry3::identity()).unwrap();
+        let mut ws = workspaces(&ew);
+        let w = 2.0 * std::f64::consts::PI * 2.0;
+        let (mut work_in, mut first_u, mut last_u, mut max_alpha) = (0.0, None, 0.0, 0.0f64);
+        for k in 0..4000 {
+            #[allow(clippy::cast_precision_loss, reason = "small")]
+            let t = k as f64 * DT;
+            ws.device_from_shoulder = Isometry3::translation(-0.005 * t, 0.0, 0.0);
+            let x = HALF + 0.03 + 0.01 * (w * t).sin();
+            let v = 0.01 * w * (w * t).cos();
+            let cmd = c.step(
+                &sample(k, Vector3::new(x, 0.0, 0.0), Vector3::zeros()),
+                &ws,
+                DT,
+            );
+            assert_eq!(cmd.translation_mode, Mode::Velocity);
+            work_in += -cmd.leader_wrench.force_n.x * v * DT;
+            let d = x - (HALF - 0.005 * t);
+            let u = 0.5 * K * d * d;
+            first_u.get_or_insert(u);
+            last_u = u;
+            max_alpha = max_alpha.max(cmd.diagnostics.passivity.damping_n_s_per_m);
+        }
+        (work_in - (last_u - first_u.unwrap()), max_alpha)
+    };
+    let (net_off, _) = run_energy(None);
+    let (net_on, max_alpha) =
+        run_energy(Some(modal_controller::haptics::PassivitySettings::default()));
+    assert!(
+        net_off < -1e-3,
+        "the retreating EW makes the bare spring active: {net_off}"
+    );
+    assert!(
+        net_on > 0.2 * net_off,
+        "the passivity layer removes at least 80 % of the excess (92 % measured): {net_on} vs {net_off}"
+    );
+    assert!(max_alpha > 0.0 && max_alpha <= 30.0);
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
