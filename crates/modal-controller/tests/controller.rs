@@ -151,6 +151,10 @@ fn clutch_controller_reindexes_while_the_pedal_is_pressed() {
     );
     let c1 = step(0.0, ClutchPedal::Released);
     assert!(c1.diagnostics.reanchored);
+    assert!(
+        (c1.follower_reference.translation.vector.x - 0.03).abs() < 1e-12,
+        "no jump on release"
+    );
     let c2 = step(0.03, ClutchPedal::Released);
     assert!(
         (c2.follower_reference.translation.vector.x - 0.06).abs() < 1e-12,
