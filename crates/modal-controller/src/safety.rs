@@ -315,6 +315,10 @@ pub(crate) struct VelocityFilter {
     cutoff_hz: f64,
     linear: Vector3<f64>,
     angular: Vector3<f64>,
+    /// The last sample interval and its smoothing factor (the `exp` is skipped while the
+    /// interval repeats, which it does at a fixed device rate).
+    last_interval_s: f64,
+    last_beta: f64,
 }
 
 impl VelocityFilter {
@@ -323,6 +327,8 @@ impl VelocityFilter {
             cutoff_hz,
             linear: Vector3::zeros(),
             angular: Vector3::zeros(),
+            last_interval_s: 0.0,
+            last_beta: 0.0,
         }
     }
 
@@ -336,7 +342,16 @@ impl VelocityFilter {
         if !(interval_s.is_finite() && interval_s > 0.0) {
             return;
         }
-        let beta = 1.0 - (-2.0 * std::f64::consts::PI * self.cutoff_hz * interval_s).exp();
+        #[allow(
+            clippy::float_cmp,
+            reason = "an exact repeat of the interval is what the cache is for"
+        )]
+        if interval_s != self.last_interval_s {
+            self.last_interval_s = interval_s;
+            self.last_beta =
+                1.0 - (-2.0 * std::f64::consts::PI * self.cutoff_hz * interval_s).exp();
+        }
+        let beta = self.last_beta;
         self.linear += (dp / interval_s - self.linear) * beta;
         self.angular += (dr / interval_s - self.angular) * beta;
     }
