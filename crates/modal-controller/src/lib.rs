@@ -67,8 +67,8 @@ pub use baselines::{ClutchController, ConventionalController};
 pub use error::ControllerError;
 pub use multimodal::MultimodalController;
 pub use settings::{
-    BaselineSettings, Boundary, ModeSwitch, MotionLimits, MultimodalSettings, RotationLaw,
-    WatchdogSettings,
+    BaselineSettings, Boundary, EwQueryPolicy, ModeSwitch, MotionLimits, MultimodalSettings,
+    RotationLaw, WatchdogSettings,
 };
 pub use types::{
     ClutchPedal, Command, Diagnostics, Fault, LeaderSample, LimitFlags, Mode, Workspaces,

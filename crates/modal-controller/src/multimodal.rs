@@ -1,14 +1,17 @@
 //! The thesis's Fig. 4 controller.
 
-use ew_query::QueryCache;
+use ew_query::{ErgonomicWorkspace, QueryCache};
 use haptics::{GuidanceInput, Renderer, Wrench};
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 
 use crate::Controller;
 use crate::error::ControllerError;
 use crate::safety::{Admission, Limiter, VelocityFilter, Watchdog, wrapped_difference};
-use crate::settings::{Boundary, ModeSwitch, MultimodalSettings, RotationLaw};
+use crate::settings::{Boundary, EwQueryPolicy, ModeSwitch, MultimodalSettings, RotationLaw};
 use crate::types::{Command, Diagnostics, Fault, LeaderSample, Mode, Workspaces};
+
+/// Safety margin on the inside bound against rounding in the transform and the distance, m.
+const INSIDE_BOUND_MARGIN_M: f64 = 1e-9;
 
 /// The rotation state of the mode law.
 #[derive(Debug, Clone, Copy)]
@@ -27,6 +30,24 @@ enum RotationState {
         offset_rad: Vector3<f64>,
         alignment_rad: Vector3<f64>,
     },
+}
+
+/// A ball in the shoulder frame that lies inside the EW (from the last exact query), and the
+/// EW it belongs to (address, vertex and triangle counts).
+#[derive(Debug, Clone, Copy)]
+struct InsideBound {
+    centre: Point3<f64>,
+    radius_m: f64,
+    ew_key: (usize, usize, usize),
+}
+
+/// Identifies an EW for [`InsideBound`].
+fn ew_key(ew: &ErgonomicWorkspace) -> (usize, usize, usize) {
+    (
+        std::ptr::from_ref(ew) as usize,
+        ew.vertices().len(),
+        ew.triangles().len(),
+    )
 }
 
 /// The previous handle sample the increments are taken from.
@@ -48,6 +69,7 @@ pub struct MultimodalController {
     settings: MultimodalSettings,
     renderer: Renderer,
     cache: QueryCache,
+    inside_bound: Option<InsideBound>,
     watchdog: Watchdog,
     limiter: Limiter,
     filter: VelocityFilter,
@@ -92,6 +114,7 @@ impl MultimodalController {
             settings,
             renderer,
             cache: QueryCache::new(),
+            inside_bound: None,
             watchdog: Watchdog::new(settings.watchdog),
             limiter: Limiter::new(settings.limits, initial_reference),
             filter: VelocityFilter::new(settings.velocity_filter_cutoff_hz),
@@ -174,12 +197,35 @@ impl MultimodalController {
             return self.hold(Fault::NonFiniteWorkspace, dt_s);
         }
         let p_h = sample.position_in_device_m;
-        let ew = workspaces
-            .translational
-            .query_placed_cached(placement, &p_h, &mut self.cache);
-        if !ew.is_valid() {
-            return self.hold(Fault::NonFiniteWorkspace, dt_s);
-        }
+        let p_in_shoulder = placement.inverse_transform_point(&p_h);
+        let key = ew_key(workspaces.translational);
+        let provably_inside = self.settings.ew_query == EwQueryPolicy::SkipWhileProvablyInside
+            && self.inside_bound.is_some_and(|b| {
+                b.ew_key == key
+                    && (p_in_shoulder - b.centre).norm() < b.radius_m - INSIDE_BOUND_MARGIN_M
+            });
+        let ew = if provably_inside {
+            None
+        } else {
+            let q = workspaces
+                .translational
+                .query_placed_cached(placement, &p_h, &mut self.cache);
+            if !q.is_valid() {
+                return self.hold(Fault::NonFiniteWorkspace, dt_s);
+            }
+            self.inside_bound = (q.inside && q.signed_distance_m < 0.0).then_some(InsideBound {
+                centre: p_in_shoulder,
+                radius_m: -q.signed_distance_m,
+                ew_key: key,
+            });
+            Some(q)
+        };
+        let ew_inside = ew.is_none_or(|q| q.inside);
+        let ew_distance_m = ew.map_or(0.0, |q| q.distance_m);
+        let position_error_m = match ew {
+            Some(q) if !q.inside => q.closest_point - p_h,
+            _ => Vector3::zeros(),
+        };
         let r_h = sample.rotation_angles_rad();
         let rq = workspaces.rotational.check(&r_h);
 
@@ -210,12 +256,12 @@ impl MultimodalController {
         // Modes, each channel on its own.
         let translation_mode = match (self.settings.boundary, self.translation_mode) {
             (Boundary::Hysteresis { band_m, .. }, Mode::Pose)
-                if !ew.inside && ew.distance_m <= band_m =>
+                if !ew_inside && ew_distance_m <= band_m =>
             {
                 Mode::Pose
             }
-            (Boundary::Hysteresis { .. }, Mode::Velocity) if !ew.inside => Mode::Velocity,
-            _ if ew.inside => Mode::Pose,
+            (Boundary::Hysteresis { .. }, Mode::Velocity) if !ew_inside => Mode::Velocity,
+            _ if ew_inside => Mode::Pose,
             _ => Mode::Velocity,
         };
         let rotation_mode = match (self.settings.boundary, self.rotation_mode) {
@@ -231,11 +277,7 @@ impl MultimodalController {
 
         // Guidance (Appendix B): spring toward the closest EW point, box torque.
         let guidance = GuidanceInput {
-            position_error_m: if ew.inside {
-                Vector3::zeros()
-            } else {
-                ew.closest_point - p_h
-            },
+            position_error_m,
             rotation_error_rad: -rq.violation_rad,
             velocity_m_per_s: self.filter.linear(),
             rotation_rate_rad_per_s: self.filter.angular(),
@@ -339,7 +381,7 @@ impl MultimodalController {
                 fault: None,
                 sample_age_s: self.watchdog.age_s(),
                 reanchored,
-                ew_query: Some(ew),
+                ew_query: ew,
                 rotation_query: Some(rq),
                 handle_rotation_rad: r_h,
                 desired_reference: Isometry3::from_parts(desired_position.into(), desired_rotation),
@@ -397,6 +439,7 @@ impl Controller for MultimodalController {
     fn reset(&mut self, follower_reference: &Isometry3<f64>) -> Result<(), ControllerError> {
         check_reference(follower_reference)?;
         self.limiter.reset(follower_reference);
+        self.inside_bound = None;
         self.renderer.reset();
         self.filter.reset();
         self.watchdog.restart();

@@ -56,6 +56,23 @@ pub enum ModeSwitch {
     Thesis,
 }
 
+/// How the translational EW is queried each cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EwQueryPolicy {
+    /// An exact query every cycle; [`crate::Diagnostics::ew_query`] is always set. The default.
+    #[default]
+    EveryCycle,
+    /// Skip the query while the handle is provably inside the EW. The distance to the EW
+    /// surface is 1-Lipschitz, so a point (in the shoulder frame, where the EW is rigid) within
+    /// `|sd|` of the last queried point, which was inside at signed distance `sd < 0`, is
+    /// inside too. The mode (pose) and the force (zero) are exactly those of a query; only
+    /// [`crate::Diagnostics::ew_query`] is `None` on skipped cycles. Deep inside the EW the
+    /// closest-point search is the slowest (see `docs/BENCHMARKS.md`), and there it is not
+    /// needed. The bound is keyed to the EW's address and size, so passing another EW
+    /// re-queries.
+    SkipWhileProvablyInside,
+}
+
 /// Limits on the follower reference (not on the mode law's desired reference: the output
 /// tracks the desired reference within these limits and catches up, so pose mode stays 1:1).
 /// `None` disables a limit.
@@ -178,6 +195,8 @@ pub struct MultimodalSettings {
     pub limits: MotionLimits,
     /// The sample watchdog. Default [`WatchdogSettings::default`].
     pub watchdog: WatchdogSettings,
+    /// How the translational EW is queried. Default [`EwQueryPolicy::EveryCycle`].
+    pub ew_query: EwQueryPolicy,
     /// Cut-off of the first-order low-pass on the finite-difference handle velocity that feeds
     /// damping and the passivity observer. Default 50 Hz (the sigma.7's 1.5 µm resolution
     /// differentiated at 4 kHz is 6 mm/s of quantisation noise).
@@ -195,6 +214,7 @@ impl Default for MultimodalSettings {
             guidance: GuidanceSettings::default(),
             limits: MotionLimits::default(),
             watchdog: WatchdogSettings::default(),
+            ew_query: EwQueryPolicy::EveryCycle,
             velocity_filter_cutoff_hz: 50.0,
         }
     }

@@ -144,7 +144,8 @@ pub struct Diagnostics {
     /// The controller re-anchored this cycle (first sample, recovery from a fault, clutch
     /// release): no handle increment was passed on (in pose mode the reference did not move).
     pub reanchored: bool,
-    /// The translational EW query in the device frame (`None` when held before the query).
+    /// The translational EW query in the device frame (`None` when held before the query, or
+    /// skipped by [`crate::EwQueryPolicy::SkipWhileProvablyInside`]).
     pub ew_query: Option<Query>,
     /// The rotational EW check (`None` when held before the check).
     pub rotation_query: Option<RotationalQuery>,

@@ -7,8 +7,8 @@ use modal_controller::ew_query::{ErgonomicWorkspace, RotationalWorkspace, shapes
 use modal_controller::nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use modal_controller::{
     BaselineSettings, Boundary, ClutchController, ClutchPedal, Command, Controller,
-    ControllerError, ConventionalController, Fault, LeaderSample, Mode, ModeSwitch, MotionLimits,
-    MultimodalController, MultimodalSettings, RotationLaw, Workspaces,
+    ControllerError, ConventionalController, EwQueryPolicy, Fault, LeaderSample, Mode, ModeSwitch,
+    MotionLimits, MultimodalController, MultimodalSettings, RotationLaw, Workspaces,
 };
 use proptest::prelude::*;
 
@@ -880,6 +880,32 @@ proptest! {
             let v = cmd.diagnostics.commanded_velocity_m_per_s;
             prop_assert!((v - expected).norm() < 1e-9, "{:?}: {:?} vs {:?}", law, v, expected);
         }
+    }
+
+    #[test]
+    fn skipping_the_query_while_provably_inside_changes_nothing(path in walk(), drift in -0.02f64..0.02) {
+        let ew_a = cube(HALF);
+        let ew_b = cube(HALF * 0.8);
+        let exact = law_only(RotationLaw::So3, ModeSwitch::Bumpless);
+        let skipping = MultimodalSettings { ew_query: EwQueryPolicy::SkipWhileProvablyInside, ..exact };
+        let mut a = MultimodalController::new(exact, &Isometry3::identity()).unwrap();
+        let mut b = MultimodalController::new(skipping, &Isometry3::identity()).unwrap();
+        let mut skipped = 0;
+        for (k, (p, y)) in path.iter().enumerate() {
+            // The shoulder drifts, and halfway the EW itself is replaced by a smaller one.
+            let ew = if k < path.len() / 2 { &ew_a } else { &ew_b };
+            #[allow(clippy::cast_precision_loss, reason = "small")]
+            let shift = drift * k as f64 / path.len() as f64;
+            let ws = Workspaces { device_from_shoulder: Isometry3::translation(shift, 0.0, 0.0), ..workspaces(ew) };
+            let s = sample(k, *p, yaw(*y));
+            let (x, z) = (a.step(&s, &ws, DT), b.step(&s, &ws, DT));
+            skipped += usize::from(z.diagnostics.ew_query.is_none());
+            prop_assert_eq!(x.translation_mode, z.translation_mode, "step {}", k);
+            prop_assert!((x.leader_wrench.force_n - z.leader_wrench.force_n).norm() < 1e-12);
+            prop_assert!((x.follower_reference.translation.vector - z.follower_reference.translation.vector).norm() < 1e-12);
+            prop_assert!(rotation_angle(&x.follower_reference.rotation, &z.follower_reference.rotation) < 1e-12);
+        }
+        prop_assert!(skipped > 0 || path.iter().all(|(p, _)| p.amax() > 0.03), "the skip is exercised");
     }
 
     #[test]
