@@ -164,8 +164,16 @@ impl ExactSet {
             let e = at(0.0);
             return self.elbow_ok(&e, wrist_m, lower).then_some(e);
         }
-        // A straight arm has no rotation to honour and a single elbow direction.
         let _ = bend_deg;
+        // Fast path: the lowest elbow on the circle (the arm hanging as low as it can) is
+        // the most likely RULA-1 elbow; most inside points stop here.
+        let lowest = (-q.z).atan2(-p.z);
+        for offset in [0.0, 1.0, -1.0] {
+            let e = at(lowest + offset);
+            if self.elbow_ok(&e, wrist_m, lower) {
+                return Some(e);
+            }
+        }
         let mut events = [0.0f64; 2 * MAX_PLANES];
         let mut count = 0;
         for plane in &self.planes {

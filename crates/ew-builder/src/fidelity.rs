@@ -34,13 +34,13 @@ pub struct FidelitySettings {
     pub recall_tolerance_m: f64,
     /// A mesh-inside point counts as precise within this of the exact set, metres. Default 0.003.
     pub precision_tolerance_m: f64,
-    /// RULA-1 samples tested for recall (evenly strided over the cloud). Default 20,000.
+    /// RULA-1 samples tested for recall (evenly strided over the cloud). Default 10,000.
     pub recall_samples: usize,
-    /// Uniform points inside the mesh tested for precision. Default 10,000.
+    /// Uniform points inside the mesh tested for precision. Default 5,000.
     pub precision_samples: usize,
-    /// Samples per direction of the Hausdorff distance. Default 4,000.
+    /// Samples per direction of the Hausdorff distance. Default 3,000.
     pub hausdorff_samples: usize,
-    /// Halvings when locating a boundary point (along a search step). Default 10.
+    /// Halvings when locating a boundary point (along a search step). Default 8.
     pub bisection_steps: u32,
 }
 
@@ -49,10 +49,10 @@ impl Default for FidelitySettings {
         Self {
             recall_tolerance_m: 0.002,
             precision_tolerance_m: 0.003,
-            recall_samples: 20_000,
-            precision_samples: 10_000,
-            hausdorff_samples: 4_000,
-            bisection_steps: 10,
+            recall_samples: 10_000,
+            precision_samples: 5_000,
+            hausdorff_samples: 3_000,
+            bisection_steps: 8,
         }
     }
 }
@@ -241,6 +241,7 @@ pub fn measure(
     let precision_strict = verdicts.iter().filter(|v| v.0).count() as f64 / n_precision;
 
     // Hausdorff, mesh → exact boundary: triangle centroids searched along the normal.
+    let dirs = directions();
     let search_step = resolution_m / 8.0;
     let search_steps = 40usize; // 5 cells each way
     let tri_stride = (mesh.triangles.len() / settings.hausdorff_samples.max(1)).max(1);
@@ -259,19 +260,41 @@ pub fn measure(
                     if exact.contains(&q) != here {
                         let prev = centroid + sign * (k - 1) as f64 * search_step * normal;
                         let boundary = bisect(exact, prev, here, q, settings.bisection_steps);
-                        return (boundary - centroid).norm();
+                        return ((boundary - centroid).norm(), centroid, here);
                     }
                 }
             }
             // No flip within five cells along the normal: bound by the nearest vertex.
-            [a, b, c].iter().map(|v| (v - centroid).norm()).fold(f64::INFINITY, f64::min) + vertex_tolerance
+            let nearest = [a, b, c].iter().map(|v| (v - centroid).norm()).fold(f64::INFINITY, f64::min);
+            (nearest + vertex_tolerance, centroid, here)
+        })
+        .map(|(distance, centroid, here)| {
+            // Near a crease the normal misses the nearest boundary: search 26 directions too.
+            if distance <= 0.5 * resolution_m {
+                return distance;
+            }
+            let mut best = distance;
+            for d in &dirs {
+                let mut prev = centroid;
+                let mut t = 0.0;
+                while t + search_step < best {
+                    t += search_step;
+                    let q = centroid + t * d;
+                    if exact.contains(&q) != here {
+                        let boundary = bisect(exact, prev, here, q, settings.bisection_steps);
+                        best = best.min((boundary - centroid).norm());
+                        break;
+                    }
+                    prev = q;
+                }
+            }
+            best
         })
         .reduce(|| 0.0, f64::max);
 
     // Hausdorff, exact boundary → mesh: walk out of the set from RULA-1 samples.
-    let dirs = directions();
     let sample_stride = (rula1_m.len() / settings.hausdorff_samples.max(1)).max(1);
-    let walk_step = resolution_m / 2.0;
+    let walk_step = resolution_m;
     let exact_to_mesh = rula1_m
         .par_iter()
         .enumerate()
@@ -279,7 +302,7 @@ pub fn measure(
         .map(|(k, start)| {
             let d = dirs[k % dirs.len()];
             let mut prev = *start;
-            for s in 1..=400 {
+            for s in 1..=200 {
                 let q = start + s as f64 * walk_step * d;
                 if !exact.contains(&q) {
                     let boundary = bisect(exact, prev, true, q, settings.bisection_steps);

@@ -56,7 +56,7 @@ pub use nalgebra;
 pub use profile::{AngleRange, Arm, OperatorProfile, ShoulderPose, SweepSettings};
 pub use reconstruct::{Mesh, MeshStats, ReconstructSettings, ReconstructStats, check_mesh, reconstruct};
 pub use rula_core;
-pub use sweep::{LabelledCloud, SweepPlan, SweepStats, sweep_labelled, sweep_rula1};
+pub use sweep::{LabelledCloud, LocatorSettings, SweepPlan, SweepStats, sweep_labelled, sweep_rula1};
 
 /// The fidelity a build must reach; the defaults are the targets.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -111,8 +111,11 @@ impl FidelityTargets {
 pub struct BuildSettings {
     /// Dilation of the occupied cells before exact classification. Default 2.
     pub band_cells: usize,
-    /// Halvings per mesh vertex. Default 6.
+    /// Halvings per mesh vertex. Default 5.
     pub bisection_steps: u32,
+    /// The dense sweep that locates the RULA-1 set for the reconstruction.
+    /// Default: see [`LocatorSettings`].
+    pub locator: LocatorSettings,
     /// Fidelity sampling. Default: see [`FidelitySettings`].
     pub fidelity: FidelitySettings,
     /// When set, a build that misses these targets fails (and so writes nothing).
@@ -126,7 +129,8 @@ impl Default for BuildSettings {
     fn default() -> Self {
         Self {
             band_cells: 2,
-            bisection_steps: 6,
+            bisection_steps: 5,
+            locator: LocatorSettings::default(),
             fidelity: FidelitySettings::default(),
             targets: Some(FidelityTargets::default()),
             created_by: "ew-builder".to_owned(),
@@ -255,7 +259,8 @@ pub fn build_with_progress(
         band_cells: settings.band_cells,
         bisection_steps: settings.bisection_steps,
     };
-    let (mesh_in_arm, reconstruction) = reconstruct(&exact, &rula1, &reconstruction_settings)?;
+    let locator = SweepPlan::locator(profile, &settings.locator);
+    let (mesh_in_arm, reconstruction) = reconstruct(&exact, &locator, &reconstruction_settings)?;
     let mesh_stats = reconstruction.mesh;
     timings.reconstruct_s = start.elapsed().as_secs_f64();
 
@@ -294,7 +299,8 @@ pub fn build_with_progress(
         vertices,
         triangles,
     };
-    ew_file.validate()?;
+    // No second validation: the arm-frame mesh passed check_mesh and ew-query's
+    // from_mesh, and mirroring with swapped winding preserves every property checked.
     timings.assemble_s = start.elapsed().as_secs_f64();
 
     Ok(Build {

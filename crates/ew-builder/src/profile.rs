@@ -219,7 +219,9 @@ pub struct OperatorProfile {
     /// wrist–palm distance but printed no value, so the default is `[0, 0, 0]` (the EW of
     /// the wrist, as the thesis's Appendix A computes it).
     pub palm_offset_m: [f64; 3],
-    /// Grid spacing of the surface reconstruction, metres. Default 0.005.
+    /// Grid spacing of the surface reconstruction, metres. Default 0.0075: the coarsest
+    /// spacing measured to meet every fidelity target (recall, precision, Hausdorff) with
+    /// margin; see `docs/ew-builder.md` for how the figures move with it.
     pub resolution_m: f64,
     /// The sweep's sampling. Default: see [`SweepSettings`].
     pub sweep: SweepSettings,
@@ -236,7 +238,7 @@ impl Default for OperatorProfile {
             arm: Arm::Right,
             shoulder_in_device: ShoulderPose::default(),
             palm_offset_m: [0.0; 3],
-            resolution_m: 0.005,
+            resolution_m: 0.0075,
             sweep: SweepSettings::default(),
             rula: ArmRulaSettings::default(),
         }

@@ -1,9 +1,10 @@
 //! Surface reconstruction: from the RULA-1 cloud and the exact set to a closed, manifold,
 //! outward-oriented triangle mesh.
 //!
-//! 1. **Occupancy.** Grid cells (spacing `resolution_m`) that hold a RULA-1 sweep point are
-//!    occupied; a dilation by `band_cells` (a morphological closing's first half) marks
-//!    the cells that can touch the workspace. The sweep locates the set cheaply.
+//! 1. **Occupancy.** Grid cells (spacing `resolution_m`) that hold a RULA-1 wrist of a
+//!    dense locator sweep ([`SweepPlan::locator`]: only configurations that can score 1)
+//!    are occupied; a dilation by `band_cells` (a morphological closing's first half)
+//!    marks the cells that can touch the workspace. The sweep locates the set cheaply.
 //! 2. **Exact classification.** Every grid vertex of a marked cell is classified with the
 //!    exact membership test ([`ExactSet::contains`]); all other vertices are outside.
 //!    Because the field is exact there are no sampling holes to close, so the erosion
@@ -27,23 +28,25 @@ use serde::Serialize;
 
 use crate::EwBuilderError;
 use crate::exact::ExactSet;
+use crate::sweep::SweepPlan;
 
 /// Settings of the reconstruction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReconstructSettings {
-    /// Grid spacing, metres. Default 0.005 (the profile's `resolution_m`).
+    /// Grid spacing, metres. Default 0.0075 (the profile's default `resolution_m`).
     pub resolution_m: f64,
-    /// Dilation of the occupied cells, in cells. Default 2: the sweep's default sampling
-    /// leaves no gap wider than about one cell in the RULA-1 cloud.
+    /// Dilation of the occupied cells, in cells. Default 2: the default locator sampling
+    /// leaves no gap wider than about one cell in the RULA-1 cloud at 5 mm and coarser
+    /// (`inside_vertices_at_band_edge` in [`ReconstructStats`] reports any shortfall).
     pub band_cells: usize,
-    /// Halvings of each crossing edge. Default 6 (vertex within 1/128 of an edge of the
-    /// exact boundary: 0.07 mm on the longest edge at 5 mm spacing).
+    /// Halvings of each crossing edge. Default 5 (vertex within 1/64 of an edge of the
+    /// exact boundary: 0.2 mm on the longest edge at 7.5 mm spacing).
     pub bisection_steps: u32,
 }
 
 impl Default for ReconstructSettings {
     fn default() -> Self {
-        Self { resolution_m: 0.005, band_cells: 2, bisection_steps: 6 }
+        Self { resolution_m: 0.0075, band_cells: 2, bisection_steps: 5 }
     }
 }
 
@@ -88,6 +91,9 @@ pub struct ReconstructStats {
     pub classified_vertices: usize,
     /// Grid vertices found inside.
     pub inside_vertices: usize,
+    /// Inside vertices next to a cell outside the band: where the exact set may reach
+    /// beyond what the sweep located (0 when the sweep's coverage is enough).
+    pub inside_vertices_at_band_edge: usize,
     /// Exact-test calls spent on vertex bisection.
     pub bisection_tests: usize,
     /// What [`check_mesh`] proved about the result.
@@ -136,25 +142,35 @@ struct Polygon {
     len: u8,
 }
 
-/// Reconstructs the boundary of `exact` around the RULA-1 cloud `rula1_m` (arm frame).
+/// Reconstructs the boundary of `exact`, located by the RULA-1 wrists of `locator`
+/// (usually [`SweepPlan::locator`]; any plan works, a sparse one leaves band-edge cells).
 ///
 /// # Errors
-/// [`EwBuilderError::EmptyWorkspace`] when the cloud is empty;
+/// [`EwBuilderError::EmptyWorkspace`] when the plan has no RULA-1 configuration;
 /// [`EwBuilderError::InvalidMesh`] when the result fails [`check_mesh`] (never expected).
 pub fn reconstruct(
     exact: &ExactSet,
-    rula1_m: &[Point3<f64>],
+    locator: &SweepPlan,
     settings: &ReconstructSettings,
 ) -> Result<(Mesh, ReconstructStats), EwBuilderError> {
     let h = settings.resolution_m;
-    let Some(first) = rula1_m.first() else {
-        return Err(EwBuilderError::EmptyWorkspace { configurations: 0 });
+    type Bounds = Option<(Point3<f64>, Point3<f64>)>;
+    let bounds: Bounds = locator.fold_rula1(
+        || None,
+        |acc: &mut Bounds, p| {
+            *acc = Some(match *acc {
+                None => (p, p),
+                Some((lo, hi)) => (lo.inf(&p), hi.sup(&p)),
+            });
+        },
+        |a, b| match (a, b) {
+            (Some((l1, h1)), Some((l2, h2))) => Some((l1.inf(&l2), h1.sup(&h2))),
+            (x, None) | (None, x) => x,
+        },
+    );
+    let Some((lo, hi)) = bounds else {
+        return Err(EwBuilderError::EmptyWorkspace { configurations: locator.configurations() });
     };
-    let (mut lo, mut hi) = (*first, *first);
-    for p in rula1_m {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
     let margin = (settings.band_cells + 2) as f64 * h;
     let origin = Point3::from(((lo.coords.add_scalar(-margin)) / h).map(f64::floor) * h);
     let extent = hi - origin;
@@ -163,15 +179,28 @@ pub fn reconstruct(
     let [cx, cy, cz] = grid.cells();
     let cell_index = |i: usize, j: usize, k: usize| i + cx * (j + cy * k);
 
-    // 1. Occupancy and dilation (separable: one pass per axis, Chebyshev radius).
-    let mut cells = vec![false; cx * cy * cz];
-    for p in rula1_m {
-        let c = (p - origin) / h;
-        let (i, j, k) = (c.x as usize, c.y as usize, c.z as usize);
-        if i < cx && j < cy && k < cz {
-            cells[cell_index(i, j, k)] = true;
-        }
-    }
+    // 1. Occupancy (a bit per cell, or-merged: thread-independent) and dilation
+    //    (separable: one pass per axis, Chebyshev radius).
+    let words = (cx * cy * cz).div_ceil(64);
+    let bits: Vec<u64> = locator.fold_rula1(
+        || vec![0u64; words],
+        |acc: &mut Vec<u64>, p| {
+            let c = (p - origin) / h;
+            let (i, j, k) = (c.x as usize, c.y as usize, c.z as usize);
+            if i < cx && j < cy && k < cz {
+                let cell = cell_index(i, j, k);
+                acc[cell / 64] |= 1 << (cell % 64);
+            }
+        },
+        |mut a, b| {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x |= y;
+            }
+            a
+        },
+    );
+    let mut cells: Vec<bool> = (0..cx * cy * cz).map(|c| bits[c / 64] >> (c % 64) & 1 == 1).collect();
+    drop(bits);
     let radius = settings.band_cells;
     for axis in 0..3 {
         let mut next = cells.clone();
@@ -217,6 +246,16 @@ pub fn reconstruct(
         inside[v] = is_in;
     }
     drop(needed);
+    let mut band_edge_inside = 0usize;
+    for (&v, _) in candidates.iter().zip(&verdicts).filter(|(_, is_in)| **is_in) {
+        let (i, j, k) = (v % n[0], (v / n[0]) % n[1], v / (n[0] * n[1]));
+        let touches_unmarked = (0..8).any(|c| {
+            let (ci, cj, ck) = (i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2));
+            // Cell (ci-1, cj-1, ck-1) .. (ci, cj, ck) around the vertex.
+            ci == 0 || cj == 0 || ck == 0 || ci > cx || cj > cy || ck > cz || !cells[cell_index(ci - 1, cj - 1, ck - 1)]
+        });
+        band_edge_inside += usize::from(touches_unmarked);
+    }
 
     // 3. Marching tetrahedra, slab by slab in z (deterministic concatenation).
     let slabs: Vec<Vec<Polygon>> = (0..cz)
@@ -225,9 +264,8 @@ pub fn reconstruct(
             let mut polygons = Vec::new();
             for j in 0..cy {
                 for i in 0..cx {
-                    if !cells[cell_index(i, j, k)] {
-                        continue;
-                    }
+                    // Every cell with an inside corner, marked or not: a cell just outside
+                    // the band can share an inside vertex with a marked one.
                     let corners: [usize; 8] =
                         std::array::from_fn(|c| grid.index(i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2)));
                     let states: [bool; 8] = corners.map(|v| inside[v]);
@@ -300,6 +338,7 @@ pub fn reconstruct(
         band_cells,
         classified_vertices: candidates.len(),
         inside_vertices: verdicts.iter().filter(|v| **v).count(),
+        inside_vertices_at_band_edge: band_edge_inside,
         bisection_tests: edges.len() * steps as usize,
         mesh: mesh_stats,
     };

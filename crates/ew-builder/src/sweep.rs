@@ -18,7 +18,7 @@ use rula_core::tables::rula_table_a;
 use serde::Serialize;
 
 use crate::kinematics::{ElbowFrame, fibonacci_sphere, thesis_elbow_filter};
-use crate::profile::{OperatorProfile, SweepSettings};
+use crate::profile::{AngleRange, OperatorProfile, SweepSettings};
 
 /// Elbows per rayon task: large enough to amortise scheduling, small enough to balance.
 const ELBOWS_PER_TASK: usize = 32;
@@ -122,6 +122,55 @@ impl SweepPlan {
                 visit(wrist, row[usize::from(lower).min(3)]);
             }
         }
+    }
+
+    /// A dense plan for locating the RULA-1 set: `locator`'s finer sampling, keeping only the
+    /// elbows and bends that can score 1 (decided with rula-core's own functions: an elbow
+    /// whose upper-arm score has a 1 in its Table A row, a bend whose lower-arm score at a
+    /// wrist inside the midline band has one).
+    #[must_use]
+    pub fn locator(profile: &OperatorProfile, locator: &LocatorSettings) -> Self {
+        let sweep = SweepSettings {
+            elbow_points: locator.elbow_points,
+            elbow_bend_deg: AngleRange { step_deg: locator.step_deg, ..profile.sweep.elbow_bend_deg },
+            upper_arm_rotation_deg: AngleRange { step_deg: locator.step_deg, ..profile.sweep.upper_arm_rotation_deg },
+            ..profile.sweep
+        };
+        let mut plan = Self::new(profile, &sweep);
+        let table = plan.table;
+        let can_score_1 = |upper: u8| (1..=3).any(|lower| table[usize::from(upper).min(6)][lower] == 1);
+        plan.elbows.retain(|(_, upper)| can_score_1(*upper));
+        let mid_x = 0.5 * (plan.rula.wrist_x_min_m + plan.rula.wrist_x_max_m);
+        let rula = plan.rula;
+        plan.bends.retain(|(deg, _, _)| {
+            let lower = usize::from(rula.lower_arm(*deg, mid_x).total).min(3);
+            (1..=6).any(|upper| table[upper][lower] == 1)
+        });
+        plan
+    }
+
+    /// Folds `visit` over every RULA-1 wrist of the plan, in parallel; `merge` must be
+    /// commutative and associative (min, max, bitwise or) for a thread-independent result.
+    pub fn fold_rula1<T: Send>(
+        &self,
+        init: impl Fn() -> T + Sync + Send,
+        visit: impl Fn(&mut T, Point3<f64>) + Sync + Send,
+        merge: impl Fn(T, T) -> T + Sync + Send,
+    ) -> T {
+        self.elbows
+            .par_chunks(ELBOWS_PER_TASK)
+            .map(|chunk| {
+                let mut acc = init();
+                for elbow in chunk {
+                    self.sweep_elbow(elbow, |wrist, score| {
+                        if score == 1 {
+                            visit(&mut acc, wrist);
+                        }
+                    });
+                }
+                acc
+            })
+            .reduce(&init, &merge)
     }
 
     fn stats(&self, per_score: [u64; 10]) -> SweepStats {
@@ -237,6 +286,22 @@ fn neutral_wrist_table() -> [[u8; 4]; 7] {
         }
     }
     table
+}
+
+/// The dense sampling that locates the RULA-1 set for the reconstruction (only
+/// configurations that can score 1 are visited, so it is cheap).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocatorSettings {
+    /// Fibonacci elbow points on the whole sphere. Default 48,000 (about 0.9° apart).
+    pub elbow_points: u32,
+    /// Bend and rotation step, degrees. Default 1.25 (under 6.5 mm at the wrist).
+    pub step_deg: f64,
+}
+
+impl Default for LocatorSettings {
+    fn default() -> Self {
+        Self { elbow_points: 48_000, step_deg: 1.25 }
+    }
 }
 
 /// The RULA-1 cloud of `profile`'s own sweep.
