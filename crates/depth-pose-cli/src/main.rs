@@ -1,6 +1,9 @@
 //! `depth-pose`: RULA over a recorded sequence of RGB-D keypoint frames, and synthetic
 //! sequences to try it on.
-#![allow(clippy::print_stderr, reason = "a CLI reports warnings and its summary on stderr")]
+#![allow(
+    clippy::print_stderr,
+    reason = "a CLI reports warnings and its summary on stderr"
+)]
 
 use std::collections::HashMap;
 use std::ffi::OsStr;
@@ -12,13 +15,17 @@ use clap::{Parser, Subcommand, ValueEnum};
 use depth_pose::mmpose::{MmposeFrame, read_mmpose, to_inferencer_json};
 use depth_pose::synthetic::{Operator, RenderSettings, Scene};
 use depth_pose::{
-    DepthImage, Frame, FrameResult, HandleRotation, Instance, Intrinsics, LiveRula, LiveSettings, OperatorSelection,
-    Unknown, report,
+    DepthImage, Frame, FrameResult, HandleRotation, Instance, Intrinsics, LiveRula, LiveSettings,
+    OperatorSelection, Unknown, report,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Parser, Debug)]
-#[command(name = "depth-pose", version, about = "Live RULA from RGB-D keypoints, offline: a sequence in, a CSV of RULA over time out")]
+#[command(
+    name = "depth-pose",
+    version,
+    about = "Live RULA from RGB-D keypoints, offline: a sequence in, a CSV of RULA over time out"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -115,7 +122,9 @@ fn main() -> Result<()> {
 
 /// Writes a file through a temporary file and a rename.
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path.file_name().with_context(|| format!("{} has no file name", path.display()))?;
+    let name = path
+        .file_name()
+        .with_context(|| format!("{} has no file name", path.display()))?;
     let mut tmp_name = std::ffi::OsString::from(".");
     tmp_name.push(name);
     tmp_name.push(format!(".{}.tmp", std::process::id()));
@@ -137,24 +146,42 @@ fn sorted_files(dir: &Path, extensions: &[&str]) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("cannot list {}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_file() && p.extension().and_then(OsStr::to_str).is_some_and(|x| extensions.contains(&x)))
+        .filter(|p| {
+            p.is_file()
+                && p.extension()
+                    .and_then(OsStr::to_str)
+                    .is_some_and(|x| extensions.contains(&x))
+        })
         .collect();
     files.sort();
     Ok(files)
 }
 
 fn stem(path: &Path) -> String {
-    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 /// A `frame,...` CSV keyed by the frame column.
 fn read_keyed_csv(path: &Path, columns: &[&str]) -> Result<HashMap<String, Vec<f64>>> {
-    let mut reader = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let headers = reader.headers().with_context(|| format!("{}: no header line", path.display()))?.clone();
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let headers = reader
+        .headers()
+        .with_context(|| format!("{}: no header line", path.display()))?
+        .clone();
     let index = |name: &str| {
-        headers.iter().position(|h| h.trim() == name).with_context(|| {
-            format!("{}: missing column {name:?} (expected columns frame,{})", path.display(), columns.join(","))
-        })
+        headers
+            .iter()
+            .position(|h| h.trim() == name)
+            .with_context(|| {
+                format!(
+                    "{}: missing column {name:?} (expected columns frame,{})",
+                    path.display(),
+                    columns.join(",")
+                )
+            })
     };
     let frame_col = index("frame")?;
     let cols: Vec<usize> = columns.iter().map(|c| index(c)).collect::<Result<_>>()?;
@@ -168,11 +195,17 @@ fn read_keyed_csv(path: &Path, columns: &[&str]) -> Result<HashMap<String, Vec<f
             .zip(columns)
             .map(|(&c, name)| {
                 let cell = record.get(c).unwrap_or_default().trim();
-                let v: f64 = cell
-                    .parse()
-                    .with_context(|| format!("{}: line {line}, column {name}: {cell:?} is not a number", path.display()))?;
+                let v: f64 = cell.parse().with_context(|| {
+                    format!(
+                        "{}: line {line}, column {name}: {cell:?} is not a number",
+                        path.display()
+                    )
+                })?;
                 if !v.is_finite() {
-                    bail!("{}: line {line}, column {name}: {v} is not finite", path.display());
+                    bail!(
+                        "{}: line {line}, column {name}: {v} is not finite",
+                        path.display()
+                    );
                 }
                 Ok(v)
             })
@@ -192,7 +225,8 @@ struct Item {
 fn pair_inputs(args: &ScoreArgs) -> Result<Vec<Item>> {
     let depth_files = sorted_files(&args.depth, &["png", "raw", "z16"])?;
     if args.keypoints.is_file() {
-        let frames = read_mmpose(&args.keypoints).with_context(|| format!("{}", args.keypoints.display()))?;
+        let frames = read_mmpose(&args.keypoints)
+            .with_context(|| format!("{}", args.keypoints.display()))?;
         if frames.len() != depth_files.len() {
             eprintln!(
                 "warning: {} keypoint frames but {} depth images; pairing the first {}",
@@ -205,10 +239,15 @@ fn pair_inputs(args: &ScoreArgs) -> Result<Vec<Item>> {
             .into_iter()
             .zip(depth_files)
             .enumerate()
-            .map(|(i, (frame, depth))| Item { name: i.to_string(), frame: Ok(frame), depth: Some(depth) })
+            .map(|(i, (frame, depth))| Item {
+                name: i.to_string(),
+                frame: Ok(frame),
+                depth: Some(depth),
+            })
             .collect());
     }
-    let by_stem: HashMap<String, PathBuf> = depth_files.into_iter().map(|p| (stem(&p), p)).collect();
+    let by_stem: HashMap<String, PathBuf> =
+        depth_files.into_iter().map(|p| (stem(&p), p)).collect();
     let keypoint_files = sorted_files(&args.keypoints, &["json"])?;
     if keypoint_files.is_empty() {
         bail!("no .json keypoint files in {}", args.keypoints.display());
@@ -218,8 +257,14 @@ fn pair_inputs(args: &ScoreArgs) -> Result<Vec<Item>> {
         .map(|path| {
             let name = stem(&path);
             let frame = match read_mmpose(&path) {
-                Ok(frames) if frames.len() == 1 => Ok(frames.into_iter().next().unwrap_or_default()),
-                Ok(frames) => Err(format!("{}: holds {} frames, expected one", path.display(), frames.len())),
+                Ok(frames) if frames.len() == 1 => {
+                    Ok(frames.into_iter().next().unwrap_or_default())
+                }
+                Ok(frames) => Err(format!(
+                    "{}: holds {} frames, expected one",
+                    path.display(),
+                    frames.len()
+                )),
                 Err(e) => Err(format!("{}: {e}", path.display())),
             };
             let depth = by_stem.get(&name).cloned();
@@ -237,13 +282,16 @@ fn read_depth(path: &Path, intrinsics: &Intrinsics, scale: f64) -> Result<DepthI
 }
 
 fn score(args: &ScoreArgs) -> Result<()> {
-    let intrinsics_text =
-        std::fs::read_to_string(&args.intrinsics).with_context(|| format!("cannot read {}", args.intrinsics.display()))?;
-    let intrinsics = Intrinsics::from_json_str(&intrinsics_text).with_context(|| args.intrinsics.display().to_string())?;
+    let intrinsics_text = std::fs::read_to_string(&args.intrinsics)
+        .with_context(|| format!("cannot read {}", args.intrinsics.display()))?;
+    let intrinsics = Intrinsics::from_json_str(&intrinsics_text)
+        .with_context(|| args.intrinsics.display().to_string())?;
     let mut settings = match &args.settings {
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-            serde_json::from_str::<LiveSettings>(&text).with_context(|| format!("{}: invalid settings", path.display()))?
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            serde_json::from_str::<LiveSettings>(&text)
+                .with_context(|| format!("{}: invalid settings", path.display()))?
         }
         None => LiveSettings::default(),
     };
@@ -254,8 +302,16 @@ fn score(args: &ScoreArgs) -> Result<()> {
         bail!("--fps {} must be a positive number", args.fps);
     }
     let mut live = LiveRula::new(intrinsics, settings).context("invalid settings")?;
-    let timestamps = args.timestamps.as_deref().map(|p| read_keyed_csv(p, &["time_s"])).transpose()?;
-    let handles = args.handle.as_deref().map(|p| read_keyed_csv(p, &["yaw_deg", "roll_deg"])).transpose()?;
+    let timestamps = args
+        .timestamps
+        .as_deref()
+        .map(|p| read_keyed_csv(p, &["time_s"]))
+        .transpose()?;
+    let handles = args
+        .handle
+        .as_deref()
+        .map(|p| read_keyed_csv(p, &["yaw_deg", "roll_deg"]))
+        .transpose()?;
     let selection = match args.select {
         Select::HighestScore => OperatorSelection::HighestMeanScore,
         Select::LargestBox => OperatorSelection::LargestBox,
@@ -265,41 +321,75 @@ fn score(args: &ScoreArgs) -> Result<()> {
 
     let bar = ProgressBar::new(items.len() as u64);
     bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} frames {per_sec} {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template("{bar:40} {pos}/{len} frames {per_sec} {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut writer = csv::Writer::from_writer(Vec::new());
     writer.write_record(report::csv_header())?;
     let (mut bad, mut scored) = (0_usize, 0_usize);
     for (index, item) in items.iter().enumerate() {
-        let lookup = |map: &HashMap<String, Vec<f64>>| map.get(&item.name).or_else(|| map.get(&index.to_string())).cloned();
+        let lookup = |map: &HashMap<String, Vec<f64>>| {
+            map.get(&item.name)
+                .or_else(|| map.get(&index.to_string()))
+                .cloned()
+        };
         let time_s = match &timestamps {
             Some(map) => match lookup(map) {
                 Some(v) => v[0],
                 None => {
-                    bail!("{}: no time for frame {:?}", args.timestamps.as_deref().unwrap_or(Path::new("")).display(), item.name)
+                    bail!(
+                        "{}: no time for frame {:?}",
+                        args.timestamps
+                            .as_deref()
+                            .unwrap_or(Path::new(""))
+                            .display(),
+                        item.name
+                    )
                 }
             },
             None => index as f64 / args.fps,
         };
         let handle = if args.neutral_handle {
-            Some(HandleRotation { yaw_deg: 0.0, roll_deg: 0.0 })
+            Some(HandleRotation {
+                yaw_deg: 0.0,
+                roll_deg: 0.0,
+            })
         } else {
-            handles.as_ref().and_then(lookup).map(|v| HandleRotation { yaw_deg: v[0], roll_deg: v[1] })
+            handles.as_ref().and_then(lookup).map(|v| HandleRotation {
+                yaw_deg: v[0],
+                roll_deg: v[1],
+            })
         };
         let inputs = item.frame.clone().and_then(|frame| {
-            let depth_path = item.depth.as_ref().ok_or_else(|| format!("no depth image for frame {:?}", item.name))?;
-            Ok((frame, read_depth(depth_path, &intrinsics, args.depth_scale)?))
+            let depth_path = item
+                .depth
+                .as_ref()
+                .ok_or_else(|| format!("no depth image for frame {:?}", item.name))?;
+            Ok((
+                frame,
+                read_depth(depth_path, &intrinsics, args.depth_scale)?,
+            ))
         });
         let result = match inputs {
             Ok((frame, depth)) => {
                 let person: Option<&Instance> = selection.select(&frame.instances);
                 scored += 1;
-                live.process(&Frame { time_s, keypoints: person.map(|p| &p.keypoints), depth: depth.view(), handle })
+                live.process(&Frame {
+                    time_s,
+                    keypoints: person.map(|p| &p.keypoints),
+                    depth: depth.view(),
+                    handle,
+                })
             }
             Err(message) => {
                 bar.suspend(|| eprintln!("warning: frame {:?} skipped: {message}", item.name));
                 bad += 1;
-                FrameResult::all_unknown(time_s, &Unknown::InvalidFrame { what: "input files unreadable (see the warnings)" })
+                FrameResult::all_unknown(
+                    time_s,
+                    &Unknown::InvalidFrame {
+                        what: "input files unreadable (see the warnings)",
+                    },
+                )
             }
         };
         writer.write_record(report::csv_record(&item.name, &result))?;
@@ -308,7 +398,10 @@ fn score(args: &ScoreArgs) -> Result<()> {
     bar.finish_and_clear();
     let bytes = writer.into_inner().context("cannot finish the csv")?;
     write_atomically(&args.output, &bytes)?;
-    eprintln!("{scored} frames scored, {bad} unreadable; wrote {}", args.output.display());
+    eprintln!(
+        "{scored} frames scored, {bad} unreadable; wrote {}",
+        args.output.display()
+    );
     Ok(())
 }
 
@@ -318,18 +411,27 @@ fn synth(args: &SynthArgs) -> Result<()> {
     }
     let kp_dir = args.out.join("keypoints");
     let depth_dir = args.out.join("depth");
-    std::fs::create_dir_all(&kp_dir).with_context(|| format!("cannot create {}", kp_dir.display()))?;
-    std::fs::create_dir_all(&depth_dir).with_context(|| format!("cannot create {}", depth_dir.display()))?;
+    std::fs::create_dir_all(&kp_dir)
+        .with_context(|| format!("cannot create {}", kp_dir.display()))?;
+    std::fs::create_dir_all(&depth_dir)
+        .with_context(|| format!("cannot create {}", depth_dir.display()))?;
     let scene = Scene::d435_oblique(args.distance_m, args.azimuth_deg);
     let k = scene.intrinsics;
     let intrinsics = serde_json::json!({
         "width": k.width, "height": k.height, "ppx": k.ppx, "ppy": k.ppy, "fx": k.fx, "fy": k.fy,
         "model": k.model.name(), "coeffs": k.coeffs,
     });
-    write_atomically(&args.out.join("intrinsics.json"), serde_json::to_string_pretty(&intrinsics)?.as_bytes())?;
+    write_atomically(
+        &args.out.join("intrinsics.json"),
+        serde_json::to_string_pretty(&intrinsics)?.as_bytes(),
+    )?;
     let settings = scene.settings();
-    write_atomically(&args.out.join("settings.json"), serde_json::to_string_pretty(&settings)?.as_bytes())?;
-    let mut truth = String::from("frame,time_s,right_pitch_deg,right_abduction_deg,right_elbow_bend_deg\n");
+    write_atomically(
+        &args.out.join("settings.json"),
+        serde_json::to_string_pretty(&settings)?.as_bytes(),
+    )?;
+    let mut truth =
+        String::from("frame,time_s,right_pitch_deg,right_abduction_deg,right_elbow_bend_deg\n");
     let mut handle = String::from("frame,yaw_deg,roll_deg\n");
     let bar = ProgressBar::new(u64::from(args.frames));
     for i in 0..args.frames {
@@ -341,10 +443,21 @@ fn synth(args: &SynthArgs) -> Result<()> {
         op.right.elbow_bend_deg = 85.0 + 25.0 * (0.7 * phase).sin();
         op.left.flexion_deg = 10.0;
         op.left.elbow_bend_deg = 70.0;
-        let frame = scene.render(&op, &RenderSettings::default(), args.seed.wrapping_mul(1_000_003).wrapping_add(u64::from(i)))?;
+        let frame = scene.render(
+            &op,
+            &RenderSettings::default(),
+            args.seed.wrapping_mul(1_000_003).wrapping_add(u64::from(i)),
+        )?;
         let name = format!("frame_{i:06}");
-        let instance = Instance { keypoints: frame.keypoints, bbox: None, bbox_score: Some(0.99) };
-        write_atomically(&kp_dir.join(format!("{name}.json")), to_inferencer_json(&[instance]).as_bytes())?;
+        let instance = Instance {
+            keypoints: frame.keypoints,
+            bbox: None,
+            bbox_score: Some(0.99),
+        };
+        write_atomically(
+            &kp_dir.join(format!("{name}.json")),
+            to_inferencer_json(&[instance]).as_bytes(),
+        )?;
         let (file, bytes) = if args.z16 {
             (format!("{name}.raw"), frame.depth.to_z16_bytes())
         } else {
@@ -354,14 +467,22 @@ fn synth(args: &SynthArgs) -> Result<()> {
         let truth_skeleton = depth_pose::Skeleton3d::from_points(frame.truth_in_camera);
         let truth_result = depth_pose::evaluate(&truth_skeleton, t, None, &settings);
         let a = truth_result.right.angles.known().copied();
-        let cell = |f: fn(&depth_pose::ArmAngles) -> f64| a.as_ref().map(|a| format!("{:.3}", f(a))).unwrap_or_default();
+        let cell = |f: fn(&depth_pose::ArmAngles) -> f64| {
+            a.as_ref()
+                .map(|a| format!("{:.3}", f(a)))
+                .unwrap_or_default()
+        };
         truth.push_str(&format!(
             "{name},{t:.6},{},{},{}\n",
             cell(|a| a.pitch_deg),
             cell(|a| a.abduction_deg),
             cell(|a| a.elbow_bend_deg)
         ));
-        handle.push_str(&format!("{name},{:.2},{:.2}\n", 8.0 * (0.3 * phase).sin(), 20.0 * (0.2 * phase).sin()));
+        handle.push_str(&format!(
+            "{name},{:.2},{:.2}\n",
+            8.0 * (0.3 * phase).sin(),
+            20.0 * (0.2 * phase).sin()
+        ));
         bar.inc(1);
     }
     bar.finish_and_clear();

@@ -11,7 +11,9 @@
 //!   (positive away from the body, the spec's convention), which is a reflection, so the
 //!   published pose stays right-handed and the mirror is applied to the arm's points only.
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{
+    Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::coco::Joint;
@@ -34,7 +36,9 @@ impl Skeleton3d {
     /// A skeleton where every joint is known (synthetic data, tests).
     #[must_use]
     pub fn from_points(points: [Point3<f64>; 17]) -> Self {
-        Self { points: points.map(Ok) }
+        Self {
+            points: points.map(Ok),
+        }
     }
 
     /// The joint's position, or why it is unknown.
@@ -46,7 +50,6 @@ impl Skeleton3d {
     }
 
     /// All joints in COCO order.
-    #[must_use]
     pub fn as_array(&self) -> &[Result<Point3<f64>, KeypointMiss>; 17] {
         &self.points
     }
@@ -138,7 +141,13 @@ impl BodySettings {
             ("body.forearm_m", self.forearm_m),
         ] {
             check_setting(field, lo, 0.0, 3.0, "[min, max] with 0 <= min < max <= 3 m")?;
-            check_setting(field, hi, lo + 1e-6, 3.0, "[min, max] with 0 <= min < max <= 3 m")?;
+            check_setting(
+                field,
+                hi,
+                lo + 1e-6,
+                3.0,
+                "[min, max] with 0 <= min < max <= 3 m",
+            )?;
         }
         Ok(())
     }
@@ -148,12 +157,22 @@ fn midpoint(a: &Point3<f64>, b: &Point3<f64>) -> Point3<f64> {
     Point3::from((a.coords + b.coords) / 2.0)
 }
 
-fn check_length(segment: &'static str, a: &Point3<f64>, b: &Point3<f64>, [min_m, max_m]: [f64; 2]) -> Result<(), Unknown> {
+fn check_length(
+    segment: &'static str,
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+    [min_m, max_m]: [f64; 2],
+) -> Result<(), Unknown> {
     let length_m = (a - b).norm();
     if length_m >= min_m && length_m <= max_m {
         Ok(())
     } else {
-        Err(Unknown::ImplausibleSegment { segment, length_m, min_m, max_m })
+        Err(Unknown::ImplausibleSegment {
+            segment,
+            length_m,
+            min_m,
+            max_m,
+        })
     }
 }
 
@@ -162,7 +181,10 @@ fn check_length(segment: &'static str, a: &Point3<f64>, b: &Point3<f64>, [min_m,
 /// # Errors
 /// [`Unknown`] when a shoulder (or, with [`UpAxis::Trunk`], a hip) is missing, the shoulder
 /// width is implausible, or the up axis is parallel to the shoulder line.
-pub fn torso_frame(skeleton: &Skeleton3d, settings: &BodySettings) -> Result<Isometry3<f64>, Unknown> {
+pub fn torso_frame(
+    skeleton: &Skeleton3d,
+    settings: &BodySettings,
+) -> Result<Isometry3<f64>, Unknown> {
     let ls = skeleton.get(Joint::LeftShoulder)?;
     let rs = skeleton.get(Joint::RightShoulder)?;
     check_length("shoulder line", &ls, &rs, settings.shoulder_width_m)?;
@@ -175,14 +197,21 @@ pub fn torso_frame(skeleton: &Skeleton3d, settings: &BodySettings) -> Result<Iso
         }
         UpAxis::Gravity => settings.up_in_camera,
     };
-    let z = up.try_normalize(1e-6).ok_or(Unknown::Degenerate { what: "hips and shoulders coincide" })?;
+    let z = up.try_normalize(1e-6).ok_or(Unknown::Degenerate {
+        what: "hips and shoulders coincide",
+    })?;
     let right = rs - ls;
     let x = (right - right.dot(&z) * z)
         .try_normalize(1e-3)
-        .ok_or(Unknown::Degenerate { what: "shoulder line parallel to the up axis" })?;
+        .ok_or(Unknown::Degenerate {
+            what: "shoulder line parallel to the up axis",
+        })?;
     let y = z.cross(&x);
     let rotation = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-    Ok(Isometry3::from_parts(Translation3::from(mid.coords), UnitQuaternion::from_rotation_matrix(&rotation)))
+    Ok(Isometry3::from_parts(
+        Translation3::from(mid.coords),
+        UnitQuaternion::from_rotation_matrix(&rotation),
+    ))
 }
 
 /// One arm in its shoulder frame.
@@ -207,7 +236,51 @@ pub fn camera_from_shoulder(
 ) -> Result<Isometry3<f64>, Unknown> {
     let (shoulder, _, _) = side.joints();
     let s = skeleton.get(shoulder)?;
-    Ok(Isometry3::from_parts(Translation3::from(s.coords), camera_from_torso.rotation))
+    Ok(Isometry3::from_parts(
+        Translation3::from(s.coords),
+        camera_from_torso.rotation,
+    ))
+}
+
+fn to_shoulder_frame(
+    camera_from_shoulder: &Isometry3<f64>,
+    side: Side,
+    p: &Point3<f64>,
+) -> Point3<f64> {
+    let q = camera_from_shoulder.inverse_transform_point(p);
+    match side {
+        Side::Right => q,
+        Side::Left => Point3::new(-q.x, q.y, q.z),
+    }
+}
+
+fn segment_names(side: Side) -> (&'static str, &'static str) {
+    match side {
+        Side::Left => ("left upper arm", "left forearm"),
+        Side::Right => ("right upper arm", "right forearm"),
+    }
+}
+
+/// The elbow in the arm's shoulder frame (needs the shoulder and the elbow, not the wrist).
+///
+/// # Errors
+/// [`Unknown`] when a joint is missing or the upper arm's length is implausible.
+pub fn elbow_in_shoulder(
+    skeleton: &Skeleton3d,
+    camera_from_torso: &Isometry3<f64>,
+    side: Side,
+    settings: &BodySettings,
+) -> Result<Point3<f64>, Unknown> {
+    let (_, elbow, _) = side.joints();
+    let pose = camera_from_shoulder(skeleton, camera_from_torso, side)?;
+    let e = skeleton.get(elbow)?;
+    check_length(
+        segment_names(side).0,
+        &Point3::from(pose.translation.vector),
+        &e,
+        settings.upper_arm_m,
+    )?;
+    Ok(to_shoulder_frame(&pose, side, &e))
 }
 
 /// The arm's elbow and wrist in its shoulder frame.
@@ -222,24 +295,14 @@ pub fn arm_geometry(
 ) -> Result<ArmGeometry, Unknown> {
     let (_, elbow, wrist) = side.joints();
     let camera_from_shoulder = camera_from_shoulder(skeleton, camera_from_torso, side)?;
+    let elbow_in_shoulder_m = elbow_in_shoulder(skeleton, camera_from_torso, side, settings)?;
     let e = skeleton.get(elbow)?;
     let w = skeleton.get(wrist)?;
-    let s = Point3::from(camera_from_shoulder.translation.vector);
-    let (upper, fore) = match side {
-        Side::Left => ("left upper arm", "left forearm"),
-        Side::Right => ("right upper arm", "right forearm"),
-    };
-    check_length(upper, &s, &e, settings.upper_arm_m)?;
-    check_length(fore, &e, &w, settings.forearm_m)?;
-    let mirror = |p: Point3<f64>| match side {
-        Side::Right => p,
-        Side::Left => Point3::new(-p.x, p.y, p.z),
-    };
-    let inv = camera_from_shoulder.inverse();
+    check_length(segment_names(side).1, &e, &w, settings.forearm_m)?;
     Ok(ArmGeometry {
         camera_from_shoulder,
-        elbow_in_shoulder_m: mirror(inv * e),
-        wrist_in_shoulder_m: mirror(inv * w),
+        elbow_in_shoulder_m,
+        wrist_in_shoulder_m: to_shoulder_frame(&camera_from_shoulder, side, &w),
     })
 }
 
@@ -276,16 +339,23 @@ fn signed_angle_about(axis: &Unit<Vector3<f64>>, from: &Vector3<f64>, to: &Vecto
 ///
 /// # Errors
 /// [`Unknown`] when a shoulder or hip is missing or the hip line is vertical.
-pub fn trunk_angles(skeleton: &Skeleton3d, settings: &BodySettings) -> Result<TrunkAngles, Unknown> {
+pub fn trunk_angles(
+    skeleton: &Skeleton3d,
+    settings: &BodySettings,
+) -> Result<TrunkAngles, Unknown> {
     let ls = skeleton.get(Joint::LeftShoulder)?;
     let rs = skeleton.get(Joint::RightShoulder)?;
     let lh = skeleton.get(Joint::LeftHip)?;
     let rh = skeleton.get(Joint::RightHip)?;
-    let g = Unit::try_new(settings.up_in_camera, 1e-9).ok_or(Unknown::Degenerate { what: "up_in_camera is zero" })?;
+    let g = Unit::try_new(settings.up_in_camera, 1e-9).ok_or(Unknown::Degenerate {
+        what: "up_in_camera is zero",
+    })?;
     let hip_right = rh - lh;
     let x = (hip_right - hip_right.dot(&g) * g.as_ref())
         .try_normalize(1e-3)
-        .ok_or(Unknown::Degenerate { what: "hip line is vertical" })?;
+        .ok_or(Unknown::Degenerate {
+            what: "hip line is vertical",
+        })?;
     let y = g.cross(&x);
     let t = midpoint(&ls, &rs) - midpoint(&lh, &rh);
     Ok(TrunkAngles {
@@ -299,7 +369,10 @@ pub fn trunk_angles(skeleton: &Skeleton3d, settings: &BodySettings) -> Result<Tr
 ///
 /// # Errors
 /// [`Unknown`] when an ear is missing (or the torso frame is unknown).
-pub fn neck_angles(skeleton: &Skeleton3d, camera_from_torso: &Isometry3<f64>) -> Result<NeckAngles, Unknown> {
+pub fn neck_angles(
+    skeleton: &Skeleton3d,
+    camera_from_torso: &Isometry3<f64>,
+) -> Result<NeckAngles, Unknown> {
     let le = skeleton.get(Joint::LeftEar)?;
     let re = skeleton.get(Joint::RightEar)?;
     let torso_from_camera = camera_from_torso.inverse();
@@ -333,7 +406,9 @@ mod tests {
             Joint::LeftHip => Vector3::new(-0.15, 0.0, 0.0),
             Joint::RightElbow => Vector3::new(0.19, 0.0, 0.2),
             Joint::RightWrist => Vector3::new(0.19, 0.29, 0.2),
-            Joint::LeftElbow => Vector3::new(-0.19 - 0.3 * 0.5_f64.sin(), 0.0, 0.5 - 0.3 * 0.5_f64.cos()),
+            Joint::LeftElbow => {
+                Vector3::new(-0.19 - 0.3 * 0.5_f64.sin(), 0.0, 0.5 - 0.3 * 0.5_f64.cos())
+            }
             Joint::LeftWrist => Vector3::new(-0.19, 0.0, 0.5 - 0.59),
             Joint::RightEar => Vector3::new(0.07, 0.02, 0.67),
             Joint::LeftEar => Vector3::new(-0.07, 0.02, 0.67),
@@ -345,10 +420,26 @@ mod tests {
     fn torso_frame_axes_follow_the_operator() {
         let sk = facing_camera(upright);
         let t = torso_frame(&sk, &BodySettings::default()).unwrap();
-        assert_relative_eq!(t.rotation * Vector3::x(), Vector3::new(-1.0, 0.0, 0.0), epsilon = 1e-12);
-        assert_relative_eq!(t.rotation * Vector3::y(), Vector3::new(0.0, 0.0, -1.0), epsilon = 1e-12);
-        assert_relative_eq!(t.rotation * Vector3::z(), Vector3::new(0.0, -1.0, 0.0), epsilon = 1e-12);
-        assert_relative_eq!(t.translation.vector, Vector3::new(0.0, -0.5, 1.2), epsilon = 1e-12);
+        assert_relative_eq!(
+            t.rotation * Vector3::x(),
+            Vector3::new(-1.0, 0.0, 0.0),
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(
+            t.rotation * Vector3::y(),
+            Vector3::new(0.0, 0.0, -1.0),
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(
+            t.rotation * Vector3::z(),
+            Vector3::new(0.0, -1.0, 0.0),
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(
+            t.translation.vector,
+            Vector3::new(0.0, -0.5, 1.2),
+            epsilon = 1e-12
+        );
     }
 
     #[test]
@@ -357,8 +448,16 @@ mod tests {
         let s = BodySettings::default();
         let t = torso_frame(&sk, &s).unwrap();
         let right = arm_geometry(&sk, &t, Side::Right, &s).unwrap();
-        assert_relative_eq!(right.elbow_in_shoulder_m, Point3::new(0.0, 0.0, -0.3), epsilon = 1e-12);
-        assert_relative_eq!(right.wrist_in_shoulder_m, Point3::new(0.0, 0.29, -0.3), epsilon = 1e-12);
+        assert_relative_eq!(
+            right.elbow_in_shoulder_m,
+            Point3::new(0.0, 0.0, -0.3),
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(
+            right.wrist_in_shoulder_m,
+            Point3::new(0.0, 0.29, -0.3),
+            epsilon = 1e-12
+        );
         let angles = rula_core::arm::shoulder_angles(&right.elbow_in_shoulder_m);
         assert_relative_eq!(angles.pitch_deg, 0.0, epsilon = 1e-9);
         assert_relative_eq!(
@@ -372,7 +471,11 @@ mod tests {
         let a = rula_core::arm::shoulder_angles(&left.elbow_in_shoulder_m);
         assert_relative_eq!(a.abduction_deg, 0.5_f64.to_degrees(), epsilon = 1e-9);
         // The published pose is a proper rotation at the left shoulder.
-        assert_relative_eq!(left.camera_from_shoulder.translation.vector, Vector3::new(0.19, -0.5, 1.2), epsilon = 1e-12);
+        assert_relative_eq!(
+            left.camera_from_shoulder.translation.vector,
+            Vector3::new(0.19, -0.5, 1.2),
+            epsilon = 1e-12
+        );
     }
 
     #[test]
@@ -384,7 +487,11 @@ mod tests {
             if matches!(j, Joint::LeftHip | Joint::RightHip) {
                 b
             } else {
-                Vector3::new(b.x, b.y * lean.cos() + b.z * lean.sin(), -b.y * lean.sin() + b.z * lean.cos())
+                Vector3::new(
+                    b.x,
+                    b.y * lean.cos() + b.z * lean.sin(),
+                    -b.y * lean.sin() + b.z * lean.cos(),
+                )
             }
         });
         let s = BodySettings::default();
@@ -396,7 +503,11 @@ mod tests {
         // atan2(0.02, 0.17) from the upright skeleton.
         let t = torso_frame(&sk, &s).unwrap();
         let neck = neck_angles(&sk, &t).unwrap();
-        assert_relative_eq!(neck.flexion_deg, 0.02_f64.atan2(0.17).to_degrees(), epsilon = 1e-9);
+        assert_relative_eq!(
+            neck.flexion_deg,
+            0.02_f64.atan2(0.17).to_degrees(),
+            epsilon = 1e-9
+        );
     }
 
     #[test]
@@ -407,10 +518,16 @@ mod tests {
         let s = BodySettings::default();
         assert_eq!(
             torso_frame(&sk, &s),
-            Err(Unknown::Keypoint { joint: Joint::LeftHip, miss: KeypointMiss::NotDetected })
+            Err(Unknown::Keypoint {
+                joint: Joint::LeftHip,
+                miss: KeypointMiss::NotDetected
+            })
         );
         // With the gravity axis the hips are not needed.
-        let g = BodySettings { up_axis: UpAxis::Gravity, ..s };
+        let g = BodySettings {
+            up_axis: UpAxis::Gravity,
+            ..s
+        };
         assert!(torso_frame(&sk, &g).is_ok());
         assert!(trunk_angles(&sk, &g).is_err());
         // Shoulders 5 cm apart: implausible.
@@ -419,10 +536,22 @@ mod tests {
             Joint::LeftShoulder => Vector3::new(-0.025, 0.0, 0.5),
             _ => upright(j),
         });
-        assert!(matches!(torso_frame(&narrow, &s), Err(Unknown::ImplausibleSegment { .. })));
+        assert!(matches!(
+            torso_frame(&narrow, &s),
+            Err(Unknown::ImplausibleSegment { .. })
+        ));
         // A wrist 1 m from the elbow (background depth): implausible forearm.
-        let far = facing_camera(|j| if j == Joint::RightWrist { Vector3::new(0.19, -1.0, 0.2) } else { upright(j) });
+        let far = facing_camera(|j| {
+            if j == Joint::RightWrist {
+                Vector3::new(0.19, -1.0, 0.2)
+            } else {
+                upright(j)
+            }
+        });
         let t = torso_frame(&far, &s).unwrap();
-        assert!(matches!(arm_geometry(&far, &t, Side::Right, &s), Err(Unknown::ImplausibleSegment { .. })));
+        assert!(matches!(
+            arm_geometry(&far, &t, Side::Right, &s),
+            Err(Unknown::ImplausibleSegment { .. })
+        ));
     }
 }

@@ -132,7 +132,10 @@ impl Intrinsics {
     /// [`DepthPoseError::InvalidIntrinsics`] naming the field when a size is zero, a focal
     /// length is not positive and finite, a principal point or coefficient is not finite, or
     /// the model is [`DistortionModel::ModifiedBrownConrady`] (it cannot be deprojected).
-    #[allow(clippy::too_many_arguments, reason = "mirrors rs2_intrinsics field by field")]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "mirrors rs2_intrinsics field by field"
+    )]
     pub fn try_new(
         width: u32,
         height: u32,
@@ -143,9 +146,15 @@ impl Intrinsics {
         model: DistortionModel,
         coeffs: [f64; 5],
     ) -> Result<Self, DepthPoseError> {
-        let bad = |field: &'static str, reason: String| DepthPoseError::InvalidIntrinsics { field, reason };
+        let bad = |field: &'static str, reason: String| DepthPoseError::InvalidIntrinsics {
+            field,
+            reason,
+        };
         if width == 0 || height == 0 {
-            return Err(bad("width/height", format!("image size {width}x{height} must be at least 1x1")));
+            return Err(bad(
+                "width/height",
+                format!("image size {width}x{height} must be at least 1x1"),
+            ));
         }
         for (field, value) in [("fx", fx), ("fy", fy)] {
             if !(value.is_finite() && value > 0.0) {
@@ -158,7 +167,10 @@ impl Intrinsics {
             }
         }
         if let Some(i) = coeffs.iter().position(|c| !c.is_finite()) {
-            return Err(bad("coeffs", format!("coeffs[{i}] = {} must be finite", coeffs[i])));
+            return Err(bad(
+                "coeffs",
+                format!("coeffs[{i}] = {} must be finite", coeffs[i]),
+            ));
         }
         if model == DistortionModel::ModifiedBrownConrady {
             return Err(bad(
@@ -169,17 +181,45 @@ impl Intrinsics {
             ));
         }
         if model == DistortionModel::Ftheta && coeffs[0].abs() < 1e-12 {
-            return Err(bad("coeffs", "ftheta needs a non-zero coeffs[0]".to_owned()));
+            return Err(bad(
+                "coeffs",
+                "ftheta needs a non-zero coeffs[0]".to_owned(),
+            ));
         }
-        Ok(Self { width, height, ppx, ppy, fx, fy, model, coeffs })
+        Ok(Self {
+            width,
+            height,
+            ppx,
+            ppy,
+            fx,
+            fy,
+            model,
+            coeffs,
+        })
     }
 
     /// Pinhole intrinsics without distortion (model `none`).
     ///
     /// # Errors
     /// As [`Intrinsics::try_new`].
-    pub fn pinhole(width: u32, height: u32, ppx: f64, ppy: f64, fx: f64, fy: f64) -> Result<Self, DepthPoseError> {
-        Self::try_new(width, height, ppx, ppy, fx, fy, DistortionModel::None, [0.0; 5])
+    pub fn pinhole(
+        width: u32,
+        height: u32,
+        ppx: f64,
+        ppy: f64,
+        fx: f64,
+        fy: f64,
+    ) -> Result<Self, DepthPoseError> {
+        Self::try_new(
+            width,
+            height,
+            ppx,
+            ppy,
+            fx,
+            fy,
+            DistortionModel::None,
+            [0.0; 5],
+        )
     }
 
     /// Reads intrinsics from JSON with RealSense's field names, for example
@@ -208,18 +248,25 @@ impl Intrinsics {
             reason: format!(
                 "unknown distortion model {}; allowed: none, brown_conrady, inverse_brown_conrady, \
                  kannala_brandt4, ftheta (or the rs2_distortion number)",
-                raw.model.as_ref().map_or_else(String::new, ToString::to_string)
+                raw.model
+                    .as_ref()
+                    .map_or_else(String::new, ToString::to_string)
             ),
         })?;
         if raw.coeffs.len() > 5 {
             return Err(DepthPoseError::InvalidIntrinsics {
                 field: "coeffs",
-                reason: format!("{} coefficients given, at most 5 allowed ([k1, k2, p1, p2, k3])", raw.coeffs.len()),
+                reason: format!(
+                    "{} coefficients given, at most 5 allowed ([k1, k2, p1, p2, k3])",
+                    raw.coeffs.len()
+                ),
             });
         }
         let mut coeffs = [0.0; 5];
         coeffs[..raw.coeffs.len()].copy_from_slice(&raw.coeffs);
-        Self::try_new(raw.width, raw.height, raw.ppx, raw.ppy, raw.fx, raw.fy, model, coeffs)
+        Self::try_new(
+            raw.width, raw.height, raw.ppx, raw.ppy, raw.fx, raw.fy, model, coeffs,
+        )
     }
 
     /// Deprojects a pixel with a depth (the point's `z`, metres) to a point in the camera frame,
@@ -228,7 +275,12 @@ impl Intrinsics {
     /// Brown–Conrady (standard) always uses the iterative inversion: the old `rsutil.h`
     /// asserted on it and otherwise ignored the coefficients, which no one should mirror.
     #[must_use]
-    pub fn deproject(&self, pixel: Point2<f64>, depth_m: f64, variant: DeprojectionVariant) -> Point3<f64> {
+    pub fn deproject(
+        &self,
+        pixel: Point2<f64>,
+        depth_m: f64,
+        variant: DeprojectionVariant,
+    ) -> Point3<f64> {
         let ray = self.ray(pixel, variant);
         Point3::new(depth_m * ray.0, depth_m * ray.1, depth_m)
     }
@@ -283,13 +335,13 @@ impl Intrinsics {
                 // librealsense's deprojection divides by atan(2 tan(w/2)) instead of
                 // 2 tan(w/2), which does not invert its own projection; we do not mirror that
                 // (F-theta is a T265 fisheye model, no D400 stream uses it).
-                let rd = (x * x + y * y).sqrt().max(f64::EPSILON);
+                let rd = x.hypot(y).max(f64::EPSILON);
                 let w = k1;
                 let r = (w * rd).tan() / (2.0 * (w / 2.0).tan());
                 (x * r / rd, y * r / rd)
             }
             DistortionModel::KannalaBrandt4 => {
-                let rd = (x * x + y * y).sqrt().max(f64::EPSILON);
+                let rd = x.hypot(y).max(f64::EPSILON);
                 let [c1, c2, c3, c4, _] = self.coeffs;
                 let mut theta = rd;
                 for _ in 0..4 {
@@ -298,7 +350,8 @@ impl Intrinsics {
                     if f.abs() < f64::EPSILON {
                         break;
                     }
-                    let df = 1.0 + t2 * (3.0 * c1 + t2 * (5.0 * c2 + t2 * (7.0 * c3 + 9.0 * t2 * c4)));
+                    let df =
+                        1.0 + t2 * (3.0 * c1 + t2 * (5.0 * c2 + t2 * (7.0 * c3 + 9.0 * t2 * c4)));
                     theta -= f / df;
                 }
                 let r = theta.tan();
@@ -314,7 +367,7 @@ impl Intrinsics {
     /// Returns `None` for points at or behind the camera (`z <= 0`).
     #[must_use]
     pub fn project(&self, point: &Point3<f64>) -> Option<Point2<f64>> {
-        if !(point.z > 0.0) {
+        if point.z.is_nan() || point.z <= 0.0 {
             return None;
         }
         let mut x = point.x / point.z;
@@ -341,14 +394,14 @@ impl Intrinsics {
                 y = dy;
             }
             DistortionModel::Ftheta => {
-                let r = (x * x + y * y).sqrt().max(f64::EPSILON);
+                let r = x.hypot(y).max(f64::EPSILON);
                 let w = k1;
                 let rd = (1.0 / w) * (2.0 * r * (w / 2.0).tan()).atan();
                 x *= rd / r;
                 y *= rd / r;
             }
             DistortionModel::KannalaBrandt4 => {
-                let r = (x * x + y * y).sqrt().max(f64::EPSILON);
+                let r = x.hypot(y).max(f64::EPSILON);
                 let [c1, c2, c3, c4, _] = self.coeffs;
                 let theta = r.atan();
                 let t2 = theta * theta;
@@ -391,7 +444,11 @@ mod tests {
     #[test]
     fn pinhole_deprojection_matches_the_formula() {
         let k = d435_like(DistortionModel::None, [0.0; 5]);
-        let p = k.deproject(Point2::new(400.0, 100.0), 1.25, DeprojectionVariant::Iterative);
+        let p = k.deproject(
+            Point2::new(400.0, 100.0),
+            1.25,
+            DeprojectionVariant::Iterative,
+        );
         assert_relative_eq!(p.x, 1.25 * (400.0 - 321.5) / 615.0, epsilon = 1e-12);
         assert_relative_eq!(p.y, 1.25 * (100.0 - 238.25) / 616.0, epsilon = 1e-12);
         assert_relative_eq!(p.z, 1.25, epsilon = 1e-12);
@@ -400,9 +457,15 @@ mod tests {
     #[test]
     fn zero_coefficients_give_the_pinhole_result_for_every_model_and_variant() {
         let pinhole = d435_like(DistortionModel::None, [0.0; 5]);
-        for model in [DistortionModel::BrownConrady, DistortionModel::InverseBrownConrady] {
+        for model in [
+            DistortionModel::BrownConrady,
+            DistortionModel::InverseBrownConrady,
+        ] {
             let k = d435_like(model, [0.0; 5]);
-            for variant in [DeprojectionVariant::Iterative, DeprojectionVariant::ClosedForm] {
+            for variant in [
+                DeprojectionVariant::Iterative,
+                DeprojectionVariant::ClosedForm,
+            ] {
                 let a = k.deproject(Point2::new(17.0, 460.0), 0.9, variant);
                 let b = pinhole.deproject(Point2::new(17.0, 460.0), 0.9, variant);
                 assert_relative_eq!(a, b, epsilon = 1e-12);
@@ -413,9 +476,16 @@ mod tests {
     /// The old rsutil.h closed form, evaluated by hand for one pixel.
     #[test]
     fn closed_form_inverse_brown_conrady_matches_a_hand_computation() {
-        let k = Intrinsics::try_new(640, 480, 320.0, 240.0, 600.0, 600.0, DistortionModel::InverseBrownConrady, [
-            0.1, -0.05, 0.001, -0.002, 0.01,
-        ])
+        let k = Intrinsics::try_new(
+            640,
+            480,
+            320.0,
+            240.0,
+            600.0,
+            600.0,
+            DistortionModel::InverseBrownConrady,
+            [0.1, -0.05, 0.001, -0.002, 0.01],
+        )
         .unwrap();
         // x = (500 - 320) / 600 = 0.3, y = (90 - 240) / 600 = -0.25.
         // r2 = 0.09 + 0.0625 = 0.1525; f = 1 + 0.01525 - 0.05 * 0.023256 + 0.01 * 0.003547 = 1.0141227.
@@ -423,7 +493,11 @@ mod tests {
         let f = 1.0 + 0.1 * r2 - 0.05 * r2.powi(2) + 0.01 * r2.powi(3);
         let ux = x * f + 2.0 * 0.001 * x * y + (-0.002) * (r2 + 2.0 * x * x);
         let uy = y * f + 2.0 * (-0.002) * x * y + 0.001 * (r2 + 2.0 * y * y);
-        let p = k.deproject(Point2::new(500.0, 90.0), 2.0, DeprojectionVariant::ClosedForm);
+        let p = k.deproject(
+            Point2::new(500.0, 90.0),
+            2.0,
+            DeprojectionVariant::ClosedForm,
+        );
         assert_relative_eq!(p.x, 2.0 * ux, epsilon = 1e-12);
         assert_relative_eq!(p.y, 2.0 * uy, epsilon = 1e-12);
         // Spelled out: ux = 0.3042368 - 0.00015 - 0.000665, uy = -0.2535307 + 0.0003 + 0.0002775.
@@ -434,19 +508,34 @@ mod tests {
     /// The iterative variants invert the projection (a second formulation: the forward model).
     #[test]
     fn iterative_deprojection_inverts_the_projection() {
-        for model in [DistortionModel::BrownConrady, DistortionModel::InverseBrownConrady] {
+        for model in [
+            DistortionModel::BrownConrady,
+            DistortionModel::InverseBrownConrady,
+        ] {
             let k = d435_like(model, [0.12, -0.21, 0.0012, -0.0008, 0.09]);
-            for &(u, v) in &[(320.0, 240.0), (10.0, 12.0), (630.0, 470.0), (100.0, 400.0), (500.0, 50.0)] {
+            for &(u, v) in &[
+                (320.0, 240.0),
+                (10.0, 12.0),
+                (630.0, 470.0),
+                (100.0, 400.0),
+                (500.0, 50.0),
+            ] {
                 let p = k.deproject(Point2::new(u, v), 1.0, DeprojectionVariant::Iterative);
                 let back = k.project(&p).unwrap();
-                assert!((back.x - u).abs() < 0.02 && (back.y - v).abs() < 0.02, "{model:?} ({u}, {v}) -> {back}");
+                assert!(
+                    (back.x - u).abs() < 0.02 && (back.y - v).abs() < 0.02,
+                    "{model:?} ({u}, {v}) -> {back}"
+                );
             }
         }
     }
 
     #[test]
     fn fisheye_models_round_trip() {
-        let kb = d435_like(DistortionModel::KannalaBrandt4, [-0.01, 0.04, -0.04, 0.007, 0.0]);
+        let kb = d435_like(
+            DistortionModel::KannalaBrandt4,
+            [-0.01, 0.04, -0.04, 0.007, 0.0],
+        );
         let ft = d435_like(DistortionModel::Ftheta, [0.92, 0.0, 0.0, 0.0, 0.0]);
         for k in [kb, ft] {
             for &(x, y) in &[(0.1, -0.2), (0.4, 0.3), (-0.6, 0.05)] {
@@ -460,9 +549,16 @@ mod tests {
 
     #[test]
     fn the_two_variants_differ_for_nonzero_inverse_coefficients() {
-        let k = d435_like(DistortionModel::InverseBrownConrady, [0.12, -0.21, 0.0012, -0.0008, 0.09]);
+        let k = d435_like(
+            DistortionModel::InverseBrownConrady,
+            [0.12, -0.21, 0.0012, -0.0008, 0.09],
+        );
         let a = k.deproject(Point2::new(20.0, 20.0), 1.0, DeprojectionVariant::Iterative);
-        let b = k.deproject(Point2::new(20.0, 20.0), 1.0, DeprojectionVariant::ClosedForm);
+        let b = k.deproject(
+            Point2::new(20.0, 20.0),
+            1.0,
+            DeprojectionVariant::ClosedForm,
+        );
         assert!((a - b).norm() > 1e-3);
     }
 
@@ -475,29 +571,45 @@ mod tests {
         .unwrap();
         assert_eq!(k.model, DistortionModel::InverseBrownConrady);
         assert_relative_eq!(k.coeffs[0], 0.1);
-        assert_eq!(DistortionModel::from_name("distortion.brown_conrady"), Some(DistortionModel::BrownConrady));
-        assert_eq!(DistortionModel::from_name("Inverse Brown Conrady"), Some(DistortionModel::InverseBrownConrady));
-        assert_eq!(DistortionModel::from_name("4"), Some(DistortionModel::BrownConrady));
-        let numeric =
-            Intrinsics::from_json_str(r#"{"width": 2, "height": 2, "ppx": 1, "ppy": 1, "fx": 1, "fy": 1, "model": 2}"#)
-                .unwrap();
+        assert_eq!(
+            DistortionModel::from_name("distortion.brown_conrady"),
+            Some(DistortionModel::BrownConrady)
+        );
+        assert_eq!(
+            DistortionModel::from_name("Inverse Brown Conrady"),
+            Some(DistortionModel::InverseBrownConrady)
+        );
+        assert_eq!(
+            DistortionModel::from_name("4"),
+            Some(DistortionModel::BrownConrady)
+        );
+        let numeric = Intrinsics::from_json_str(
+            r#"{"width": 2, "height": 2, "ppx": 1, "ppy": 1, "fx": 1, "fy": 1, "model": 2}"#,
+        )
+        .unwrap();
         assert_eq!(numeric.model, DistortionModel::InverseBrownConrady);
     }
 
     #[test]
     fn bad_intrinsics_are_errors_naming_the_field() {
-        let err = Intrinsics::from_json_str(r#"{"width": 640, "height": 480, "ppx": 1, "ppy": 1, "fx": -3, "fy": 1}"#)
-            .unwrap_err();
+        let err = Intrinsics::from_json_str(
+            r#"{"width": 640, "height": 480, "ppx": 1, "ppy": 1, "fx": -3, "fy": 1}"#,
+        )
+        .unwrap_err();
         assert!(err.to_string().contains("fx"), "{err}");
         let err = Intrinsics::from_json_str(
             r#"{"width": 640, "height": 480, "ppx": 1, "ppy": 1, "fx": 3, "fy": 1, "model": "modified_brown_conrady"}"#,
         )
         .unwrap_err();
         assert!(err.to_string().contains("model"), "{err}");
-        let err =
-            Intrinsics::from_json_str(r#"{"width": 640, "height": 480, "ppx": 1, "ppy": 1, "fx": 3, "fy": 1, "model": "x"}"#)
-                .unwrap_err();
-        assert!(err.to_string().contains("unknown distortion model"), "{err}");
+        let err = Intrinsics::from_json_str(
+            r#"{"width": 640, "height": 480, "ppx": 1, "ppy": 1, "fx": 3, "fy": 1, "model": "x"}"#,
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string().contains("unknown distortion model"),
+            "{err}"
+        );
         assert!(Intrinsics::from_json_str("{").is_err());
     }
 }

@@ -129,7 +129,11 @@ impl Keypoints2d {
     /// Mean confidence over the 17 joints (a missing joint counts as 0).
     #[must_use]
     pub fn mean_score(&self) -> f64 {
-        self.points.iter().map(|k| k.map_or(0.0, |k| k.score)).sum::<f64>() / 17.0
+        self.points
+            .iter()
+            .map(|k| k.map_or(0.0, |k| k.score))
+            .sum::<f64>()
+            / 17.0
     }
 
     /// Area of the axis-aligned box around the detected keypoints, in square pixels.
@@ -141,7 +145,11 @@ impl Keypoints2d {
             lo = lo.inf(&k.pixel);
             hi = hi.sup(&k.pixel);
         }
-        if lo.x <= hi.x { (hi.x - lo.x) * (hi.y - lo.y) } else { 0.0 }
+        if lo.x <= hi.x {
+            (hi.x - lo.x) * (hi.y - lo.y)
+        } else {
+            0.0
+        }
     }
 }
 
@@ -173,13 +181,15 @@ impl OperatorSelection {
     /// The selected person, or `None` for an empty frame (or an index past the end).
     #[must_use]
     pub fn select<'a>(&self, instances: &'a [Instance]) -> Option<&'a Instance> {
-        let by = |f: &dyn Fn(&Instance) -> f64| {
-            instances.iter().max_by(|a, b| f(a).total_cmp(&f(b)))
-        };
+        let by =
+            |f: &dyn Fn(&Instance) -> f64| instances.iter().max_by(|a, b| f(a).total_cmp(&f(b)));
         match *self {
             Self::HighestMeanScore => by(&|i| i.keypoints.mean_score()),
             Self::LargestBox => by(&|i| {
-                i.bbox.map_or_else(|| i.keypoints.extent_area_px2(), |b| (b[2] - b[0]).abs() * (b[3] - b[1]).abs())
+                i.bbox.map_or_else(
+                    || i.keypoints.extent_area_px2(),
+                    |b| (b[2] - b[0]).abs() * (b[3] - b[1]).abs(),
+                )
             }),
             Self::Index(n) => instances.get(n),
         }

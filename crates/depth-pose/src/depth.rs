@@ -9,7 +9,8 @@ use crate::error::{DepthPoseError, check_setting};
 
 /// The largest patch radius [`PatchDepthSettings::patch_radius_px`] allows (a 15 × 15 patch).
 pub const MAX_PATCH_RADIUS_PX: u32 = 7;
-const MAX_PATCH_PIXELS: usize = ((2 * MAX_PATCH_RADIUS_PX + 1) * (2 * MAX_PATCH_RADIUS_PX + 1)) as usize;
+const MAX_PATCH_PIXELS: usize =
+    ((2 * MAX_PATCH_RADIUS_PX + 1) * (2 * MAX_PATCH_RADIUS_PX + 1)) as usize;
 
 /// An owned depth image: raw 16-bit values, row-major, and the metres per unit.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,7 +31,13 @@ pub struct DepthView<'a> {
 }
 
 fn check_scale(depth_scale_m: f64) -> Result<(), DepthPoseError> {
-    check_setting("depth_scale_m", depth_scale_m, 1e-6, 1.0, "metres per depth unit in [1e-6, 1] (D400 default 0.001)")?;
+    check_setting(
+        "depth_scale_m",
+        depth_scale_m,
+        1e-6,
+        1.0,
+        "metres per depth unit in [1e-6, 1] (D400 default 0.001)",
+    )?;
     Ok(())
 }
 
@@ -40,7 +47,12 @@ impl<'a> DepthView<'a> {
     /// # Errors
     /// [`DepthPoseError::Z16Length`] when the length does not match, [`DepthPoseError::InvalidSetting`]
     /// when the depth scale is not in `[1e-6, 1]` metres per unit.
-    pub fn try_new(width: u32, height: u32, data: &'a [u16], depth_scale_m: f64) -> Result<Self, DepthPoseError> {
+    pub fn try_new(
+        width: u32,
+        height: u32,
+        data: &'a [u16],
+        depth_scale_m: f64,
+    ) -> Result<Self, DepthPoseError> {
         check_scale(depth_scale_m)?;
         let expected = width as usize * height as usize;
         if data.len() != expected || expected == 0 {
@@ -51,7 +63,12 @@ impl<'a> DepthView<'a> {
                 got_bytes: 2 * data.len(),
             });
         }
-        Ok(Self { width, height, data, depth_scale_m })
+        Ok(Self {
+            width,
+            height,
+            data,
+            depth_scale_m,
+        })
     }
 
     /// Width in pixels.
@@ -75,7 +92,8 @@ impl<'a> DepthView<'a> {
     /// The raw value at a pixel (0 = no depth), `None` outside the image.
     #[must_use]
     pub fn raw(&self, x: u32, y: u32) -> Option<u16> {
-        (x < self.width && y < self.height).then(|| self.data[y as usize * self.width as usize + x as usize])
+        (x < self.width && y < self.height)
+            .then(|| self.data[y as usize * self.width as usize + x as usize])
     }
 
     /// The raw values, row-major.
@@ -90,9 +108,19 @@ impl DepthImage {
     ///
     /// # Errors
     /// As [`DepthView::try_new`].
-    pub fn try_new(width: u32, height: u32, data: Vec<u16>, depth_scale_m: f64) -> Result<Self, DepthPoseError> {
+    pub fn try_new(
+        width: u32,
+        height: u32,
+        data: Vec<u16>,
+        depth_scale_m: f64,
+    ) -> Result<Self, DepthPoseError> {
         DepthView::try_new(width, height, &data, depth_scale_m)?;
-        Ok(Self { width, height, data, depth_scale_m })
+        Ok(Self {
+            width,
+            height,
+            data,
+            depth_scale_m,
+        })
     }
 
     /// Decodes a raw Z16 buffer: little-endian `u16`, row-major, as librealsense and the
@@ -100,12 +128,25 @@ impl DepthImage {
     ///
     /// # Errors
     /// [`DepthPoseError::Z16Length`] when `bytes.len() != 2 * width * height`.
-    pub fn from_z16_bytes(width: u32, height: u32, bytes: &[u8], depth_scale_m: f64) -> Result<Self, DepthPoseError> {
+    pub fn from_z16_bytes(
+        width: u32,
+        height: u32,
+        bytes: &[u8],
+        depth_scale_m: f64,
+    ) -> Result<Self, DepthPoseError> {
         let expected = 2 * width as usize * height as usize;
         if bytes.len() != expected || expected == 0 {
-            return Err(DepthPoseError::Z16Length { width, height, expected_bytes: expected, got_bytes: bytes.len() });
+            return Err(DepthPoseError::Z16Length {
+                width,
+                height,
+                expected_bytes: expected,
+                got_bytes: bytes.len(),
+            });
         }
-        let data = bytes.chunks_exact(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect();
+        let data = bytes
+            .chunks_exact(2)
+            .map(|b| u16::from_le_bytes([b[0], b[1]]))
+            .collect();
         Self::try_new(width, height, data, depth_scale_m)
     }
 
@@ -126,14 +167,22 @@ impl DepthImage {
                 "expected a 16-bit grayscale image, got {color:?} with {depth:?} bits per sample"
             )));
         }
-        let size = reader.output_buffer_size().ok_or_else(|| png_err("image too large".to_owned()))?;
+        let size = reader
+            .output_buffer_size()
+            .ok_or_else(|| png_err("image too large".to_owned()))?;
         let mut buf = vec![0; size];
-        let info = reader.next_frame(&mut buf).map_err(|e| png_err(e.to_string()))?;
+        let info = reader
+            .next_frame(&mut buf)
+            .map_err(|e| png_err(e.to_string()))?;
         let (width, height) = (info.width, info.height);
         let row_bytes = info.line_size;
         let mut data = Vec::with_capacity(width as usize * height as usize);
         for row in buf.chunks_exact(row_bytes).take(height as usize) {
-            data.extend(row[..2 * width as usize].chunks_exact(2).map(|b| u16::from_be_bytes([b[0], b[1]])));
+            data.extend(
+                row[..2 * width as usize]
+                    .chunks_exact(2)
+                    .map(|b| u16::from_be_bytes([b[0], b[1]])),
+            );
         }
         Self::try_new(width, height, data, depth_scale_m)
     }
@@ -143,7 +192,10 @@ impl DepthImage {
     /// # Errors
     /// [`DepthPoseError::Io`] when the file cannot be read, else as [`DepthImage::from_png_bytes`].
     pub fn read_png(path: &Path, depth_scale_m: f64) -> Result<Self, DepthPoseError> {
-        let bytes = std::fs::read(path).map_err(|source| DepthPoseError::Io { path: path.to_owned(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| DepthPoseError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
         Self::from_png_bytes(&bytes, depth_scale_m)
     }
 
@@ -151,8 +203,16 @@ impl DepthImage {
     ///
     /// # Errors
     /// [`DepthPoseError::Io`] when the file cannot be read, else as [`DepthImage::from_z16_bytes`].
-    pub fn read_z16(path: &Path, width: u32, height: u32, depth_scale_m: f64) -> Result<Self, DepthPoseError> {
-        let bytes = std::fs::read(path).map_err(|source| DepthPoseError::Io { path: path.to_owned(), source })?;
+    pub fn read_z16(
+        path: &Path,
+        width: u32,
+        height: u32,
+        depth_scale_m: f64,
+    ) -> Result<Self, DepthPoseError> {
+        let bytes = std::fs::read(path).map_err(|source| DepthPoseError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
         Self::from_z16_bytes(width, height, &bytes, depth_scale_m)
     }
 
@@ -161,7 +221,9 @@ impl DepthImage {
     /// # Errors
     /// [`DepthPoseError::Png`] if the encoder fails.
     pub fn to_png_bytes(&self) -> Result<Vec<u8>, DepthPoseError> {
-        let png_err = |e: png::EncodingError| DepthPoseError::Png { reason: e.to_string() };
+        let png_err = |e: png::EncodingError| DepthPoseError::Png {
+            reason: e.to_string(),
+        };
         let mut out = Vec::new();
         {
             let mut encoder = png::Encoder::new(&mut out, self.width, self.height);
@@ -185,7 +247,12 @@ impl DepthImage {
     /// A borrowed view.
     #[must_use]
     pub fn view(&self) -> DepthView<'_> {
-        DepthView { width: self.width, height: self.height, data: &self.data, depth_scale_m: self.depth_scale_m }
+        DepthView {
+            width: self.width,
+            height: self.height,
+            data: &self.data,
+            depth_scale_m: self.depth_scale_m,
+        }
     }
 
     /// Width in pixels.
@@ -222,7 +289,13 @@ pub struct PatchDepthSettings {
 
 impl Default for PatchDepthSettings {
     fn default() -> Self {
-        Self { patch_radius_px: 3, min_depth_m: 0.1, max_depth_m: 6.0, inlier_tolerance_m: 0.05, min_inlier_fraction: 0.3 }
+        Self {
+            patch_radius_px: 3,
+            min_depth_m: 0.1,
+            max_depth_m: 6.0,
+            inlier_tolerance_m: 0.05,
+            min_inlier_fraction: 0.3,
+        }
     }
 }
 
@@ -232,11 +305,41 @@ impl PatchDepthSettings {
     /// # Errors
     /// [`DepthPoseError::InvalidSetting`] naming the field.
     pub fn validate(&self) -> Result<(), DepthPoseError> {
-        check_setting("depth.patch_radius_px", f64::from(self.patch_radius_px), 0.0, f64::from(MAX_PATCH_RADIUS_PX), "0..=7 pixels")?;
-        check_setting("depth.min_depth_m", self.min_depth_m, 0.0, 100.0, "[0, 100] m")?;
-        check_setting("depth.max_depth_m", self.max_depth_m, self.min_depth_m + 1e-6, 100.0, "(min_depth_m, 100] m")?;
-        check_setting("depth.inlier_tolerance_m", self.inlier_tolerance_m, 1e-4, 1.0, "[0.0001, 1] m")?;
-        check_setting("depth.min_inlier_fraction", self.min_inlier_fraction, 1e-6, 1.0, "(0, 1]")?;
+        check_setting(
+            "depth.patch_radius_px",
+            f64::from(self.patch_radius_px),
+            0.0,
+            f64::from(MAX_PATCH_RADIUS_PX),
+            "0..=7 pixels",
+        )?;
+        check_setting(
+            "depth.min_depth_m",
+            self.min_depth_m,
+            0.0,
+            100.0,
+            "[0, 100] m",
+        )?;
+        check_setting(
+            "depth.max_depth_m",
+            self.max_depth_m,
+            self.min_depth_m + 1e-6,
+            100.0,
+            "(min_depth_m, 100] m",
+        )?;
+        check_setting(
+            "depth.inlier_tolerance_m",
+            self.inlier_tolerance_m,
+            1e-4,
+            1.0,
+            "[0.0001, 1] m",
+        )?;
+        check_setting(
+            "depth.min_inlier_fraction",
+            self.min_inlier_fraction,
+            1e-6,
+            1.0,
+            "(0, 1]",
+        )?;
         Ok(())
     }
 }
@@ -264,7 +367,11 @@ pub enum DepthMiss {
 ///
 /// # Errors
 /// [`DepthMiss`] when the pixel is outside the image or too few pixels agree.
-pub fn patch_depth_m(view: &DepthView<'_>, pixel: Point2<f64>, settings: &PatchDepthSettings) -> Result<f64, DepthMiss> {
+pub fn patch_depth_m(
+    view: &DepthView<'_>,
+    pixel: Point2<f64>,
+    settings: &PatchDepthSettings,
+) -> Result<f64, DepthMiss> {
     let cx = pixel.x.round();
     let cy = pixel.y.round();
     if !(cx >= 0.0 && cy >= 0.0 && cx < f64::from(view.width) && cy < f64::from(view.height)) {
@@ -276,7 +383,9 @@ pub fn patch_depth_m(view: &DepthView<'_>, pixel: Point2<f64>, settings: &PatchD
     let scale = view.depth_scale_m;
     // Raw bounds of the valid range; raw 0 is always invalid.
     let lo = ((settings.min_depth_m / scale).ceil().max(1.0)).min(f64::from(u16::MAX)) as u16;
-    let hi = (settings.max_depth_m / scale).floor().clamp(0.0, f64::from(u16::MAX)) as u16;
+    let hi = (settings.max_depth_m / scale)
+        .floor()
+        .clamp(0.0, f64::from(u16::MAX)) as u16;
     let mut values = [0_u16; MAX_PATCH_PIXELS];
     let mut n_valid = 0;
     let mut n_inside = 0_u32;
@@ -295,7 +404,10 @@ pub fn patch_depth_m(view: &DepthView<'_>, pixel: Point2<f64>, settings: &PatchD
     }
     let required = ((settings.min_inlier_fraction * f64::from(n_inside)).ceil() as u32).max(1);
     if n_valid == 0 {
-        return Err(DepthMiss::TooFewValid { inliers: 0, required });
+        return Err(DepthMiss::TooFewValid {
+            inliers: 0,
+            required,
+        });
     }
     let valid = &mut values[..n_valid];
     let mid = n_valid / 2;
@@ -320,7 +432,10 @@ mod tests {
     use super::*;
 
     fn image(width: u32, height: u32, f: impl Fn(u32, u32) -> u16) -> DepthImage {
-        let data = (0..height).flat_map(|y| (0..width).map(move |x| (x, y))).map(|(x, y)| f(x, y)).collect();
+        let data = (0..height)
+            .flat_map(|y| (0..width).map(move |x| (x, y)))
+            .map(|(x, y)| f(x, y))
+            .collect();
         DepthImage::try_new(width, height, data, 0.001).unwrap()
     }
 
@@ -336,7 +451,12 @@ mod tests {
             }
         });
         let view = img.view();
-        let d = patch_depth_m(&view, Point2::new(10.0, 10.0), &PatchDepthSettings::default()).unwrap();
+        let d = patch_depth_m(
+            &view,
+            Point2::new(10.0, 10.0),
+            &PatchDepthSettings::default(),
+        )
+        .unwrap();
         // Independent expectation: the mean of the foreground values in the patch.
         let mut sum = 0.0;
         let mut n = 0.0;
@@ -355,14 +475,32 @@ mod tests {
     #[test]
     fn mostly_holes_is_unknown_not_a_guess() {
         let img = image(20, 20, |x, y| if x == 10 && y == 10 { 1000 } else { 0 });
-        let r = patch_depth_m(&img.view(), Point2::new(10.2, 9.8), &PatchDepthSettings::default());
-        assert_eq!(r, Err(DepthMiss::TooFewValid { inliers: 1, required: 15 }));
+        let r = patch_depth_m(
+            &img.view(),
+            Point2::new(10.2, 9.8),
+            &PatchDepthSettings::default(),
+        );
         assert_eq!(
-            patch_depth_m(&img.view(), Point2::new(-3.0, 5.0), &PatchDepthSettings::default()),
+            r,
+            Err(DepthMiss::TooFewValid {
+                inliers: 1,
+                required: 15
+            })
+        );
+        assert_eq!(
+            patch_depth_m(
+                &img.view(),
+                Point2::new(-3.0, 5.0),
+                &PatchDepthSettings::default()
+            ),
             Err(DepthMiss::OutsideImage)
         );
         assert_eq!(
-            patch_depth_m(&img.view(), Point2::new(f64::NAN, 5.0), &PatchDepthSettings::default()),
+            patch_depth_m(
+                &img.view(),
+                Point2::new(f64::NAN, 5.0),
+                &PatchDepthSettings::default()
+            ),
             Err(DepthMiss::OutsideImage)
         );
     }
@@ -370,13 +508,25 @@ mod tests {
     #[test]
     fn out_of_range_depths_are_missing() {
         let img = image(9, 9, |_, _| 50); // 5 cm: below the 0.1 m minimum
-        assert!(patch_depth_m(&img.view(), Point2::new(4.0, 4.0), &PatchDepthSettings::default()).is_err());
+        assert!(
+            patch_depth_m(
+                &img.view(),
+                Point2::new(4.0, 4.0),
+                &PatchDepthSettings::default()
+            )
+            .is_err()
+        );
     }
 
     #[test]
     fn patch_is_clipped_at_the_border() {
         let img = image(10, 10, |_, _| 1234);
-        let d = patch_depth_m(&img.view(), Point2::new(0.0, 9.0), &PatchDepthSettings::default()).unwrap();
+        let d = patch_depth_m(
+            &img.view(),
+            Point2::new(0.0, 9.0),
+            &PatchDepthSettings::default(),
+        )
+        .unwrap();
         assert!((d - 1.234).abs() < 1e-12);
     }
 
@@ -393,7 +543,10 @@ mod tests {
 
     #[test]
     fn bad_depth_inputs_are_errors() {
-        assert!(matches!(DepthImage::from_z16_bytes(4, 4, &[0; 31], 0.001), Err(DepthPoseError::Z16Length { .. })));
+        assert!(matches!(
+            DepthImage::from_z16_bytes(4, 4, &[0; 31], 0.001),
+            Err(DepthPoseError::Z16Length { .. })
+        ));
         assert!(DepthImage::from_png_bytes(b"not a png", 0.001).is_err());
         assert!(DepthImage::try_new(2, 2, vec![0; 4], 0.0).is_err());
         assert!(DepthImage::try_new(2, 2, vec![0; 4], f64::NAN).is_err());

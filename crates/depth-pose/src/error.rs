@@ -44,7 +44,9 @@ pub enum DepthPoseError {
         reason: String,
     },
     /// A raw Z16 buffer has the wrong length for the image size.
-    #[error("raw z16 depth of {got_bytes} bytes does not match {width}x{height} (expected {expected_bytes} bytes)")]
+    #[error(
+        "raw z16 depth of {got_bytes} bytes does not match {width}x{height} (expected {expected_bytes} bytes)"
+    )]
     Z16Length {
         /// Image width in pixels.
         width: u32,
@@ -56,7 +58,9 @@ pub enum DepthPoseError {
         got_bytes: usize,
     },
     /// A depth image and the intrinsics disagree on the image size.
-    #[error("depth image is {depth_width}x{depth_height} but the intrinsics describe {width}x{height}")]
+    #[error(
+        "depth image is {depth_width}x{depth_height} but the intrinsics describe {width}x{height}"
+    )]
     SizeMismatch {
         /// Width from the intrinsics.
         width: u32,
@@ -98,6 +102,10 @@ pub(crate) fn check_setting(
     if value.is_finite() && value >= min && value <= max {
         Ok(())
     } else {
-        Err(DepthPoseError::InvalidSetting { field, value, allowed })
+        Err(DepthPoseError::InvalidSetting {
+            field,
+            value,
+            allowed,
+        })
     }
 }

@@ -76,12 +76,23 @@ impl std::fmt::Display for Unknown {
                 }
                 KeypointMiss::OutsideImage => write!(f, "{joint} outside the depth image"),
                 KeypointMiss::NoDepth { inliers, required } => {
-                    write!(f, "{joint} has no valid depth ({inliers} of {required} pixels)")
+                    write!(
+                        f,
+                        "{joint} has no valid depth ({inliers} of {required} pixels)"
+                    )
                 }
             },
             Self::Degenerate { what } => write!(f, "degenerate geometry: {what}"),
-            Self::ImplausibleSegment { segment, length_m, min_m, max_m } => {
-                write!(f, "{segment} length {length_m:.3} m outside [{min_m}, {max_m}] m (occlusion?)")
+            Self::ImplausibleSegment {
+                segment,
+                length_m,
+                min_m,
+                max_m,
+            } => {
+                write!(
+                    f,
+                    "{segment} length {length_m:.3} m outside [{min_m}, {max_m}] m (occlusion?)"
+                )
             }
             Self::HandleRotationNotSupplied => f.write_str("handle rotation not supplied"),
             Self::InvalidFrame { what } => write!(f, "invalid frame: {what}"),

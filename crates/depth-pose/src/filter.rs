@@ -36,7 +36,12 @@ pub struct OneEuroSettings {
 
 impl Default for OneEuroSettings {
     fn default() -> Self {
-        Self { min_cutoff_hz: 1.5, beta_per_m: 2.5, derivative_cutoff_hz: 1.0, max_gap_s: 0.5 }
+        Self {
+            min_cutoff_hz: 1.5,
+            beta_per_m: 2.5,
+            derivative_cutoff_hz: 1.0,
+            max_gap_s: 0.5,
+        }
     }
 }
 
@@ -46,17 +51,43 @@ impl OneEuroSettings {
     /// # Errors
     /// [`DepthPoseError::InvalidSetting`] naming the field.
     pub fn validate(&self) -> Result<(), DepthPoseError> {
-        check_setting("filter.min_cutoff_hz", self.min_cutoff_hz, 1e-3, 1e3, "[0.001, 1000] Hz")?;
-        check_setting("filter.beta_per_m", self.beta_per_m, 0.0, 1e4, "[0, 10000] Hz s/m")?;
-        check_setting("filter.derivative_cutoff_hz", self.derivative_cutoff_hz, 1e-3, 1e3, "[0.001, 1000] Hz")?;
-        check_setting("filter.max_gap_s", self.max_gap_s, 1e-4, 60.0, "[0.0001, 60] s")?;
+        check_setting(
+            "filter.min_cutoff_hz",
+            self.min_cutoff_hz,
+            1e-3,
+            1e3,
+            "[0.001, 1000] Hz",
+        )?;
+        check_setting(
+            "filter.beta_per_m",
+            self.beta_per_m,
+            0.0,
+            1e4,
+            "[0, 10000] Hz s/m",
+        )?;
+        check_setting(
+            "filter.derivative_cutoff_hz",
+            self.derivative_cutoff_hz,
+            1e-3,
+            1e3,
+            "[0.001, 1000] Hz",
+        )?;
+        check_setting(
+            "filter.max_gap_s",
+            self.max_gap_s,
+            1e-4,
+            60.0,
+            "[0.0001, 60] s",
+        )?;
         Ok(())
     }
 
     /// The steady-state lag (seconds) for a point moving at a constant `speed_m_per_s`.
     #[must_use]
     pub fn steady_lag_s(&self, speed_m_per_s: f64) -> f64 {
-        1.0 / (2.0 * std::f64::consts::PI * (self.min_cutoff_hz + self.beta_per_m * speed_m_per_s.abs()))
+        1.0 / (2.0
+            * std::f64::consts::PI
+            * (self.min_cutoff_hz + self.beta_per_m * speed_m_per_s.abs()))
     }
 }
 
@@ -84,7 +115,10 @@ impl PointFilter {
     /// A filter with no history.
     #[must_use]
     pub fn new(settings: OneEuroSettings) -> Self {
-        Self { settings, state: None }
+        Self {
+            settings,
+            state: None,
+        }
     }
 
     /// Forgets the history (the next sample passes through unchanged).
@@ -102,12 +136,23 @@ impl PointFilter {
                 let raw_velocity = (x - s.raw) / dt;
                 let a_d = alpha(dt, self.settings.derivative_cutoff_hz);
                 let velocity = s.velocity + a_d * (raw_velocity - s.velocity);
-                let cutoff = self.settings.min_cutoff_hz + self.settings.beta_per_m * velocity.norm();
+                let cutoff =
+                    self.settings.min_cutoff_hz + self.settings.beta_per_m * velocity.norm();
                 let a = alpha(dt, cutoff);
                 let filtered = s.filtered + a * (x - s.filtered);
-                State { t_s, raw: x, filtered, velocity }
+                State {
+                    t_s,
+                    raw: x,
+                    filtered,
+                    velocity,
+                }
             }
-            _ => State { t_s, raw: x, filtered: x, velocity: Vector3::zeros() },
+            _ => State {
+                t_s,
+                raw: x,
+                filtered: x,
+                velocity: Vector3::zeros(),
+            },
         };
         self.state = Some(next);
         next.filtered
@@ -134,7 +179,10 @@ mod tests {
             }
             let measured_lag = last.0 - last.1 / v;
             let predicted = settings.steady_lag_s(v);
-            assert!((measured_lag - predicted).abs() < 0.01 * predicted, "v {v}: {measured_lag} vs {predicted}");
+            assert!(
+                (measured_lag - predicted).abs() < 0.01 * predicted,
+                "v {v}: {measured_lag} vs {predicted}"
+            );
         }
         assert!((settings.steady_lag_s(0.0) - 0.1061).abs() < 1e-3);
         assert!((settings.steady_lag_s(0.3) - 0.0707).abs() < 1e-3);
@@ -148,7 +196,14 @@ mod tests {
         let mut out_sq = 0.0;
         for i in 0..3000_u32 {
             // Deterministic zero-mean jitter of +-3 mm.
-            let e = 0.003 * if (i * 7919) % 3 == 0 { 1.0 } else if (i * 7919) % 3 == 1 { -1.0 } else { 0.0 };
+            let e = 0.003
+                * if (i * 7919) % 3 == 0 {
+                    1.0
+                } else if (i * 7919) % 3 == 1 {
+                    -1.0
+                } else {
+                    0.0
+                };
             let y = f.filter(f64::from(i) / 30.0, Point3::new(1.0 + e, 0.0, 0.0));
             if i > 100 {
                 raw_sq += e * e;

@@ -9,13 +9,13 @@
 //! do not allow it.
 //!
 //! ```
-//! use depth_pose::synthetic::{Operator, Scene, RenderSettings};
+//! use depth_pose::synthetic::{Operator, RenderSettings, Scene, Stance};
 //! use depth_pose::{Frame, HandleRotation, LiveRula, LiveSettings, Side};
 //!
-//! // A synthetic operator 1 m in front of a D435-like camera, right arm hanging with the
-//! // elbow bent 80 degrees (RULA 1), rendered without noise.
-//! let scene = Scene::d435_front(1.0);
-//! let mut operator = Operator::default();
+//! // A synthetic operator 1 m from a D435-like camera that stands 35 degrees to the
+//! // operator's right; right upper arm hanging, elbow bent 80 degrees (RULA 1); no noise.
+//! let scene = Scene::d435_oblique(1.0, 35.0);
+//! let mut operator = Operator { stance: Stance::Standing, ..Operator::default() };
 //! operator.right.elbow_bend_deg = 80.0;
 //! let frame = scene.render(&operator, &RenderSettings::noiseless(), 1)?;
 //!
@@ -53,8 +53,8 @@ pub use error::DepthPoseError;
 pub use estimate::{Estimate, KeypointMiss, Unknown};
 pub use filter::OneEuroSettings;
 pub use live::{
-    ArmAngles, ArmResult, Frame, FrameResult, HandleRotation, JointDepthOffsets, LiveRula, LiveSettings,
-    PostureSettings, WorksheetInputs, device_from_shoulder, evaluate,
+    ArmAngles, ArmResult, Frame, FrameResult, HandleRotation, JointDepthOffsets, LiveRula,
+    LiveSettings, PostureSettings, WorksheetInputs, device_from_shoulder, evaluate,
 };
 pub use nalgebra;
 pub use rula_core;

@@ -7,8 +7,8 @@
 use nalgebra::{Isometry3, Point2, Point3};
 use rula_core::arm::{self, ArmPosture, ArmRula, ArmRulaSettings, LowerArmScore, UpperArmScore};
 use rula_core::rula::{
-    RulaLegs, RulaLoad, RulaLowerArm, RulaNeck, RulaPosture, RulaScore, RulaSettings, RulaTrunk, RulaUpperArm,
-    RulaWrist, WristTwist, score_rula,
+    RulaLegs, RulaLoad, RulaLowerArm, RulaNeck, RulaPosture, RulaScore, RulaSettings, RulaTrunk,
+    RulaUpperArm, RulaWrist, WristTwist, score_rula,
 };
 use serde::{Deserialize, Serialize};
 
@@ -48,7 +48,16 @@ pub struct JointDepthOffsets {
 
 impl Default for JointDepthOffsets {
     fn default() -> Self {
-        Self { face_m: 0.0, ear_m: 0.05, shoulder_m: 0.05, elbow_m: 0.04, wrist_m: 0.03, hip_m: 0.10, knee_m: 0.05, ankle_m: 0.04 }
+        Self {
+            face_m: 0.0,
+            ear_m: 0.05,
+            shoulder_m: 0.05,
+            elbow_m: 0.04,
+            wrist_m: 0.03,
+            hip_m: 0.10,
+            knee_m: 0.05,
+            ankle_m: 0.04,
+        }
     }
 }
 
@@ -56,7 +65,16 @@ impl JointDepthOffsets {
     /// No correction: keypoints stay on the visible surface.
     #[must_use]
     pub fn none() -> Self {
-        Self { face_m: 0.0, ear_m: 0.0, shoulder_m: 0.0, elbow_m: 0.0, wrist_m: 0.0, hip_m: 0.0, knee_m: 0.0, ankle_m: 0.0 }
+        Self {
+            face_m: 0.0,
+            ear_m: 0.0,
+            shoulder_m: 0.0,
+            elbow_m: 0.0,
+            wrist_m: 0.0,
+            hip_m: 0.0,
+            knee_m: 0.0,
+            ankle_m: 0.0,
+        }
     }
 
     /// The offset of one joint.
@@ -123,7 +141,13 @@ impl Default for PostureSettings {
 
 impl PostureSettings {
     fn validate(&self) -> Result<(), DepthPoseError> {
-        check_setting("posture.neck_neutral_tolerance_deg", self.neck_neutral_tolerance_deg, 0.0, 10.0, "[0, 10] deg")?;
+        check_setting(
+            "posture.neck_neutral_tolerance_deg",
+            self.neck_neutral_tolerance_deg,
+            0.0,
+            10.0,
+            "[0, 10] deg",
+        )?;
         for (field, v) in [
             ("posture.neck_side_bend_deg", self.neck_side_bend_deg),
             ("posture.neck_twist_deg", self.neck_twist_deg),
@@ -210,7 +234,10 @@ impl Default for LiveSettings {
             body: BodySettings::default(),
             posture: PostureSettings::default(),
             arm: ArmRulaSettings::default(),
-            rula: RulaSettings { wrist_neutral_tolerance_deg: 5.0, trunk_upright_tolerance_deg: 5.0 },
+            rula: RulaSettings {
+                wrist_neutral_tolerance_deg: 5.0,
+                trunk_upright_tolerance_deg: 5.0,
+            },
             worksheet: WorksheetInputs::default(),
         }
     }
@@ -223,7 +250,13 @@ impl LiveSettings {
     /// [`DepthPoseError::InvalidSetting`] naming the first bad field (rula-core's errors are
     /// reported under `arm` or `rula`).
     pub fn validate(&self) -> Result<(), DepthPoseError> {
-        check_setting("confidence_threshold", self.confidence_threshold, 0.0, 1e3, "[0, 1000]")?;
+        check_setting(
+            "confidence_threshold",
+            self.confidence_threshold,
+            0.0,
+            1e3,
+            "[0, 1000]",
+        )?;
         self.depth.validate()?;
         self.offsets.validate()?;
         if let Some(f) = &self.filter {
@@ -231,16 +264,20 @@ impl LiveSettings {
         }
         self.body.validate()?;
         self.posture.validate()?;
-        self.arm.validate().map_err(|_| DepthPoseError::InvalidSetting {
-            field: "arm",
-            value: f64::NAN,
-            allowed: "rula-core's ArmRulaSettings::validate (ordered, finite thresholds)",
-        })?;
-        self.rula.validate().map_err(|_| DepthPoseError::InvalidSetting {
-            field: "rula",
-            value: f64::NAN,
-            allowed: "rula-core's RulaSettings::validate (tolerances in range)",
-        })?;
+        self.arm
+            .validate()
+            .map_err(|_| DepthPoseError::InvalidSetting {
+                field: "arm",
+                value: f64::NAN,
+                allowed: "rula-core's ArmRulaSettings::validate (ordered, finite thresholds)",
+            })?;
+        self.rula
+            .validate()
+            .map_err(|_| DepthPoseError::InvalidSetting {
+                field: "rula",
+                value: f64::NAN,
+                allowed: "rula-core's RulaSettings::validate (tolerances in range)",
+            })?;
         Ok(())
     }
 }
@@ -295,7 +332,7 @@ pub struct ArmResult {
     pub wrist_in_shoulder_m: Estimate<Point3<f64>>,
     /// The angles.
     pub angles: Estimate<ArmAngles>,
-    /// Upper-arm score (needs no handle).
+    /// Upper-arm score (needs no handle and no wrist).
     pub upper_arm: Estimate<UpperArmScore>,
     /// Lower-arm score (needs no handle).
     pub lower_arm: Estimate<LowerArmScore>,
@@ -380,7 +417,11 @@ impl LiveRula {
     pub fn new(intrinsics: Intrinsics, settings: LiveSettings) -> Result<Self, DepthPoseError> {
         settings.validate()?;
         let filter = PointFilter::new(settings.filter.unwrap_or_default());
-        Ok(Self { intrinsics, settings, filters: [filter; 17] })
+        Ok(Self {
+            intrinsics,
+            settings,
+            filters: [filter; 17],
+        })
     }
 
     /// The intrinsics.
@@ -408,38 +449,67 @@ impl LiveRula {
         Skeleton3d::new(Joint::ALL.map(|joint| self.lift_joint(keypoints, depth, joint)))
     }
 
-    fn lift_joint(&self, keypoints: &Keypoints2d, depth: &DepthView<'_>, joint: Joint) -> Result<Point3<f64>, KeypointMiss> {
+    fn lift_joint(
+        &self,
+        keypoints: &Keypoints2d,
+        depth: &DepthView<'_>,
+        joint: Joint,
+    ) -> Result<Point3<f64>, KeypointMiss> {
         let s = &self.settings;
         let k = keypoints.get(joint).ok_or(KeypointMiss::NotDetected)?;
-        if !(k.score >= s.confidence_threshold) {
-            return Err(KeypointMiss::LowConfidence { score: k.score, threshold: s.confidence_threshold });
+        if k.score.is_nan() || k.score < s.confidence_threshold {
+            return Err(KeypointMiss::LowConfidence {
+                score: k.score,
+                threshold: s.confidence_threshold,
+            });
         }
         let pixel: Point2<f64> = k.pixel;
-        if !(pixel.x.is_finite() && pixel.y.is_finite()) || !self.intrinsics.contains(pixel) {
+        if !(pixel.x.is_finite() && pixel.y.is_finite() && self.intrinsics.contains(pixel)) {
             return Err(KeypointMiss::OutsideImage);
         }
         let z = patch_depth_m(depth, pixel, &s.depth).map_err(|m| match m {
             DepthMiss::OutsideImage => KeypointMiss::OutsideImage,
-            DepthMiss::TooFewValid { inliers, required } => KeypointMiss::NoDepth { inliers, required },
+            DepthMiss::TooFewValid { inliers, required } => {
+                KeypointMiss::NoDepth { inliers, required }
+            }
         })?;
         let surface = self.intrinsics.deproject(pixel, z, s.deprojection);
         let offset = s.offsets.of(joint);
         let range = surface.coords.norm();
-        Ok(if offset > 0.0 && range > 0.0 { Point3::from(surface.coords * ((range + offset) / range)) } else { surface })
+        Ok(if offset > 0.0 && range > 0.0 {
+            Point3::from(surface.coords * ((range + offset) / range))
+        } else {
+            surface
+        })
     }
 
     /// Processes one frame. Never fails: what the frame lacks is [`Estimate::Unknown`].
     pub fn process(&mut self, frame: &Frame<'_>) -> FrameResult {
         if !frame.time_s.is_finite() {
-            return FrameResult::all_unknown(frame.time_s, &Unknown::InvalidFrame { what: "time is not finite" });
+            return FrameResult::all_unknown(
+                frame.time_s,
+                &Unknown::InvalidFrame {
+                    what: "time is not finite",
+                },
+            );
         }
-        if frame.depth.width() != self.intrinsics.width || frame.depth.height() != self.intrinsics.height {
-            return FrameResult::all_unknown(frame.time_s, &Unknown::InvalidFrame {
-                what: "depth image size differs from the intrinsics",
-            });
+        if frame.depth.width() != self.intrinsics.width
+            || frame.depth.height() != self.intrinsics.height
+        {
+            return FrameResult::all_unknown(
+                frame.time_s,
+                &Unknown::InvalidFrame {
+                    what: "depth image size differs from the intrinsics",
+                },
+            );
         }
         let Some(keypoints) = frame.keypoints else {
-            return FrameResult::all_unknown(frame.time_s, &Unknown::InvalidFrame { what: "no person detected" });
+            return FrameResult::all_unknown(
+                frame.time_s,
+                &Unknown::InvalidFrame {
+                    what: "no person detected",
+                },
+            );
         };
         let mut points = [Err(KeypointMiss::NotDetected); 17];
         for joint in Joint::ALL {
@@ -456,13 +526,30 @@ impl LiveRula {
 
 /// Scores a 3D skeleton (camera frame): stick model, angles, arm-only and full RULA.
 #[must_use]
-pub fn evaluate(skeleton: &Skeleton3d, time_s: f64, handle: Option<HandleRotation>, settings: &LiveSettings) -> FrameResult {
+pub fn evaluate(
+    skeleton: &Skeleton3d,
+    time_s: f64,
+    handle: Option<HandleRotation>,
+    settings: &LiveSettings,
+) -> FrameResult {
     let joints = Joint::ALL.map(|j| Estimate::from(skeleton.get(j)));
     let torso = body::torso_frame(skeleton, &settings.body);
     let trunk = body::trunk_angles(skeleton, &settings.body);
-    let neck = torso.as_ref().map_err(Clone::clone).and_then(|t| body::neck_angles(skeleton, t));
+    let neck = torso
+        .as_ref()
+        .map_err(Clone::clone)
+        .and_then(|t| body::neck_angles(skeleton, t));
     let body_group = body_group(trunk.as_ref(), neck.as_ref(), settings);
-    let arm = |side| arm_result(skeleton, torso.as_ref(), side, handle, body_group.as_ref(), settings);
+    let arm = |side| {
+        arm_result(
+            skeleton,
+            torso.as_ref(),
+            side,
+            handle,
+            body_group.as_ref(),
+            settings,
+        )
+    };
     FrameResult {
         time_s,
         joints,
@@ -484,7 +571,11 @@ fn body_group(
     let trunk = trunk.map_err(Clone::clone)?;
     let neck = neck.map_err(Clone::clone)?;
     let neck_flexion =
-        if neck.flexion_deg < 0.0 && neck.flexion_deg >= -p.neck_neutral_tolerance_deg { 0.0 } else { neck.flexion_deg };
+        if neck.flexion_deg < 0.0 && neck.flexion_deg >= -p.neck_neutral_tolerance_deg {
+            0.0
+        } else {
+            neck.flexion_deg
+        };
     Ok((
         RulaNeck {
             flexion_deg: neck_flexion,
@@ -508,8 +599,12 @@ fn arm_result(
     body_group: Result<&(RulaNeck, RulaTrunk), &Unknown>,
     settings: &LiveSettings,
 ) -> ArmResult {
-    let pose = torso.map_err(Clone::clone).and_then(|t| body::camera_from_shoulder(skeleton, t, side));
-    let geometry = torso.map_err(Clone::clone).and_then(|t| body::arm_geometry(skeleton, t, side, &settings.body));
+    let pose = torso
+        .map_err(Clone::clone)
+        .and_then(|t| body::camera_from_shoulder(skeleton, t, side));
+    let geometry = torso
+        .map_err(Clone::clone)
+        .and_then(|t| body::arm_geometry(skeleton, t, side, &settings.body));
     let angles = geometry.as_ref().map_err(Clone::clone).map(|g| {
         let a = arm::shoulder_angles(&g.elbow_in_shoulder_m);
         ArmAngles {
@@ -520,15 +615,27 @@ fn arm_result(
         }
     });
     let s = &settings.arm;
-    let upper = angles.as_ref().map_err(Clone::clone).map(|a| {
-        s.upper_arm(arm::ShoulderAngles { pitch_deg: a.pitch_deg, abduction_deg: a.abduction_deg })
-    });
-    let lower = angles.as_ref().map_err(Clone::clone).map(|a| s.lower_arm(a.elbow_bend_deg, a.wrist_x_m));
+    let elbow = torso
+        .map_err(Clone::clone)
+        .and_then(|t| body::elbow_in_shoulder(skeleton, t, side, &settings.body));
+    let upper = elbow
+        .as_ref()
+        .map_err(Clone::clone)
+        .map(|e| s.upper_arm(arm::shoulder_angles(e)));
+    let lower = angles
+        .as_ref()
+        .map_err(Clone::clone)
+        .map(|a| s.lower_arm(a.elbow_bend_deg, a.wrist_x_m));
     let handle = handle.ok_or(Unknown::HandleRotationNotSupplied);
     let arm_rula = geometry.as_ref().map_err(Clone::clone).and_then(|g| {
         let h = handle.clone()?;
-        let posture = ArmPosture::try_new(g.elbow_in_shoulder_m, g.wrist_in_shoulder_m, h.yaw_deg, h.roll_deg)
-            .map_err(Unknown::Rejected)?;
+        let posture = ArmPosture::try_new(
+            g.elbow_in_shoulder_m,
+            g.wrist_in_shoulder_m,
+            h.yaw_deg,
+            h.roll_deg,
+        )
+        .map_err(Unknown::Rejected)?;
         Ok(arm::score_arm(&posture, s))
     });
     let full_rula = angles.as_ref().map_err(Clone::clone).and_then(|a| {
@@ -544,12 +651,17 @@ fn arm_result(
             },
             lower_arm: RulaLowerArm {
                 flexion_deg: a.elbow_bend_deg,
-                across_midline_or_out_to_side: a.wrist_x_m < s.wrist_x_min_m || a.wrist_x_m > s.wrist_x_max_m,
+                across_midline_or_out_to_side: a.wrist_x_m < s.wrist_x_min_m
+                    || a.wrist_x_m > s.wrist_x_max_m,
             },
             wrist: RulaWrist {
                 flexion_deg: h.yaw_deg,
                 deviated: w.wrist_deviated,
-                twist: if h.roll_deg.abs() <= s.wrist_roll_limit_deg { WristTwist::MidRange } else { WristTwist::EndOfRange },
+                twist: if h.roll_deg.abs() <= s.wrist_roll_limit_deg {
+                    WristTwist::MidRange
+                } else {
+                    WristTwist::EndOfRange
+                },
             },
             neck,
             trunk,
@@ -562,8 +674,12 @@ fn arm_result(
     ArmResult {
         side,
         camera_from_shoulder: pose.into(),
-        elbow_in_shoulder_m: geometry.as_ref().map(|g| g.elbow_in_shoulder_m).map_err(Clone::clone).into(),
-        wrist_in_shoulder_m: geometry.as_ref().map(|g| g.wrist_in_shoulder_m).map_err(Clone::clone).into(),
+        elbow_in_shoulder_m: elbow.into(),
+        wrist_in_shoulder_m: geometry
+            .as_ref()
+            .map(|g| g.wrist_in_shoulder_m)
+            .map_err(Clone::clone)
+            .into(),
         angles: angles.into(),
         upper_arm: upper.into(),
         lower_arm: lower.into(),
@@ -575,6 +691,9 @@ fn arm_result(
 /// `device_from_shoulder = device_from_camera * camera_from_shoulder`: the EW's placement in
 /// the leader device's frame, given the camera-to-device calibration.
 #[must_use]
-pub fn device_from_shoulder(device_from_camera: &Isometry3<f64>, camera_from_shoulder: &Isometry3<f64>) -> Isometry3<f64> {
+pub fn device_from_shoulder(
+    device_from_camera: &Isometry3<f64>,
+    camera_from_shoulder: &Isometry3<f64>,
+) -> Isometry3<f64> {
     device_from_camera * camera_from_shoulder
 }

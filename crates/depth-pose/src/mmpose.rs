@@ -61,12 +61,22 @@ pub fn parse_mmpose(text: &str) -> Result<Vec<MmposeFrame>, DepthPoseError> {
 /// # Errors
 /// [`DepthPoseError::Io`] when the file cannot be read; otherwise as [`parse_mmpose`].
 pub fn read_mmpose(path: &Path) -> Result<Vec<MmposeFrame>, DepthPoseError> {
-    let text = std::fs::read_to_string(path).map_err(|source| DepthPoseError::Io { path: path.to_owned(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| DepthPoseError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
     parse_mmpose(&text)
 }
 
 fn err(at: &str, reason: impl Into<String>) -> DepthPoseError {
-    DepthPoseError::Keypoints { at: if at.is_empty() { "$".to_owned() } else { at.to_owned() }, reason: reason.into() }
+    DepthPoseError::Keypoints {
+        at: if at.is_empty() {
+            "$".to_owned()
+        } else {
+            at.to_owned()
+        },
+        reason: reason.into(),
+    }
 }
 
 fn parse_value(value: &Value) -> Result<Vec<MmposeFrame>, DepthPoseError> {
@@ -84,7 +94,10 @@ fn parse_value(value: &Value) -> Result<Vec<MmposeFrame>, DepthPoseError> {
                 };
                 parse_list(items, "predictions")
             } else if map.contains_key("keypoints") {
-                Ok(vec![MmposeFrame { frame_id: None, instances: vec![parse_instance(value, "")?] }])
+                Ok(vec![MmposeFrame {
+                    frame_id: None,
+                    instances: vec![parse_instance(value, "")?],
+                }])
             } else {
                 Err(err(
                     "",
@@ -114,10 +127,15 @@ fn parse_list(items: &[Value], at: &str) -> Result<Vec<MmposeFrame>, DepthPoseEr
                 };
                 let frame_id = match item.get("frame_id") {
                     None | Some(Value::Null) => None,
-                    Some(v) => Some(v.as_u64().ok_or_else(|| err(&format!("{here}.frame_id"), "expected an integer >= 0"))?),
+                    Some(v) => Some(v.as_u64().ok_or_else(|| {
+                        err(&format!("{here}.frame_id"), "expected an integer >= 0")
+                    })?),
                 };
                 let instances = parse_instances(instances, &format!("{here}.instances"))?;
-                Ok(MmposeFrame { frame_id, instances })
+                Ok(MmposeFrame {
+                    frame_id,
+                    instances,
+                })
             })
             .collect()
     } else if first.is_array() {
@@ -129,22 +147,35 @@ fn parse_list(items: &[Value], at: &str) -> Result<Vec<MmposeFrame>, DepthPoseEr
                 let Value::Array(instances) = item else {
                     return Err(err(&here, "expected a list of instances"));
                 };
-                Ok(MmposeFrame { frame_id: None, instances: parse_instances(instances, &here)? })
+                Ok(MmposeFrame {
+                    frame_id: None,
+                    instances: parse_instances(instances, &here)?,
+                })
             })
             .collect()
     } else {
-        Ok(vec![MmposeFrame { frame_id: None, instances: parse_instances(items, at)? }])
+        Ok(vec![MmposeFrame {
+            frame_id: None,
+            instances: parse_instances(items, at)?,
+        }])
     }
 }
 
 fn parse_instances(items: &[Value], at: &str) -> Result<Vec<Instance>, DepthPoseError> {
-    items.iter().enumerate().map(|(i, item)| parse_instance(item, &format!("{at}[{i}]"))).collect()
+    items
+        .iter()
+        .enumerate()
+        .map(|(i, item)| parse_instance(item, &format!("{at}[{i}]")))
+        .collect()
 }
 
 fn number(value: &Value, at: &str) -> Result<Option<f64>, DepthPoseError> {
     match value {
         Value::Null => Ok(None),
-        Value::Number(n) => n.as_f64().map(Some).ok_or_else(|| err(at, "number out of range")),
+        Value::Number(n) => n
+            .as_f64()
+            .map(Some)
+            .ok_or_else(|| err(at, "number out of range")),
         _ => Err(err(at, format!("expected a number, got {value}"))),
     }
 }
@@ -161,11 +192,21 @@ fn parse_instance(value: &Value, at: &str) -> Result<Instance, DepthPoseError> {
     let mut triples: Vec<(Option<f64>, Option<f64>, Option<f64>)> = Vec::with_capacity(raw.len());
     if raw.iter().all(|v| v.is_number() || v.is_null()) && !raw.is_empty() {
         if raw.len() % 3 != 0 {
-            return Err(err(&kp_at, format!("a flat list must hold x, y, score triples; got {} numbers", raw.len())));
+            return Err(err(
+                &kp_at,
+                format!(
+                    "a flat list must hold x, y, score triples; got {} numbers",
+                    raw.len()
+                ),
+            ));
         }
         for (i, chunk) in raw.chunks(3).enumerate() {
             let here = format!("{kp_at}[{}]", 3 * i);
-            triples.push((number(&chunk[0], &here)?, number(&chunk[1], &here)?, number(&chunk[2], &here)?));
+            triples.push((
+                number(&chunk[0], &here)?,
+                number(&chunk[1], &here)?,
+                number(&chunk[2], &here)?,
+            ));
         }
     } else {
         for (i, point) in raw.iter().enumerate() {
@@ -175,7 +216,11 @@ fn parse_instance(value: &Value, at: &str) -> Result<Instance, DepthPoseError> {
             };
             match xy.len() {
                 2 => triples.push((number(&xy[0], &here)?, number(&xy[1], &here)?, None)),
-                3 => triples.push((number(&xy[0], &here)?, number(&xy[1], &here)?, number(&xy[2], &here)?)),
+                3 => triples.push((
+                    number(&xy[0], &here)?,
+                    number(&xy[1], &here)?,
+                    number(&xy[2], &here)?,
+                )),
                 n => return Err(err(&here, format!("expected 2 or 3 values, got {n}"))),
             }
         }
@@ -194,11 +239,24 @@ fn parse_instance(value: &Value, at: &str) -> Result<Instance, DepthPoseError> {
         Some(Value::Array(s)) => {
             let here = format!("{at}.keypoint_scores");
             if s.len() != triples.len() {
-                return Err(err(&here, format!("{} scores for {} keypoints", s.len(), triples.len())));
+                return Err(err(
+                    &here,
+                    format!("{} scores for {} keypoints", s.len(), triples.len()),
+                ));
             }
-            Some(s.iter().enumerate().map(|(i, v)| number(v, &format!("{here}[{i}]"))).collect::<Result<_, _>>()?)
+            Some(
+                s.iter()
+                    .enumerate()
+                    .map(|(i, v)| number(v, &format!("{here}[{i}]")))
+                    .collect::<Result<_, _>>()?,
+            )
         }
-        Some(_) => return Err(err(&format!("{at}.keypoint_scores"), "expected a list of numbers")),
+        Some(_) => {
+            return Err(err(
+                &format!("{at}.keypoint_scores"),
+                "expected a list of numbers",
+            ));
+        }
     };
     let mut keypoints = Keypoints2d::default();
     for (i, joint) in crate::Joint::ALL.iter().enumerate() {
@@ -217,7 +275,13 @@ fn parse_instance(value: &Value, at: &str) -> Result<Instance, DepthPoseError> {
             continue;
         };
         if let (Some(x), Some(y)) = (x, y) {
-            keypoints.set(*joint, Some(Keypoint2d { pixel: Point2::new(x, y), score }));
+            keypoints.set(
+                *joint,
+                Some(Keypoint2d {
+                    pixel: Point2::new(x, y),
+                    score,
+                }),
+            );
         }
     }
     let bbox = match map.get("bbox") {
@@ -229,7 +293,11 @@ fn parse_instance(value: &Value, at: &str) -> Result<Instance, DepthPoseError> {
         Some(Value::Array(a)) if a.len() == 1 => number(&a[0], &format!("{at}.bbox_score"))?,
         Some(v) => number(v, &format!("{at}.bbox_score"))?,
     };
-    Ok(Instance { keypoints, bbox: bbox.map(|(b, _)| b), bbox_score })
+    Ok(Instance {
+        keypoints,
+        bbox: bbox.map(|(b, _)| b),
+        bbox_score,
+    })
 }
 
 /// `[x1, y1, x2, y2]`, `[x1, y1, x2, y2, score]` or `[[x1, y1, x2, y2]]`.
@@ -241,13 +309,24 @@ fn parse_bbox(value: &Value, at: &str) -> Result<([f64; 4], Option<f64>), DepthP
         return parse_bbox(&items[0], &format!("{at}[0]"));
     }
     if items.len() != 4 && items.len() != 5 {
-        return Err(err(at, format!("expected [x1, y1, x2, y2] or [x1, y1, x2, y2, score], got {} values", items.len())));
+        return Err(err(
+            at,
+            format!(
+                "expected [x1, y1, x2, y2] or [x1, y1, x2, y2, score], got {} values",
+                items.len()
+            ),
+        ));
     }
     let mut b = [0.0; 4];
     for (i, slot) in b.iter_mut().enumerate() {
-        *slot = number(&items[i], &format!("{at}[{i}]"))?.ok_or_else(|| err(&format!("{at}[{i}]"), "null corner"))?;
+        *slot = number(&items[i], &format!("{at}[{i}]"))?
+            .ok_or_else(|| err(&format!("{at}[{i}]"), "null corner"))?;
     }
-    let score = if items.len() == 5 { number(&items[4], &format!("{at}[4]"))? } else { None };
+    let score = if items.len() == 5 {
+        number(&items[4], &format!("{at}[4]"))?
+    } else {
+        None
+    };
     Ok((b, score))
 }
 
@@ -266,7 +345,10 @@ pub fn to_inferencer_json(instances: &[Instance]) -> String {
                     None => serde_json::json!([null, null]),
                 })
                 .collect();
-            let scores: Vec<Value> = points.iter().map(|k| k.map_or(Value::Null, |k| serde_json::json!(k.score))).collect();
+            let scores: Vec<Value> = points
+                .iter()
+                .map(|k| k.map_or(Value::Null, |k| serde_json::json!(k.score)))
+                .collect();
             let mut obj = serde_json::Map::new();
             obj.insert("keypoints".to_owned(), Value::Array(keypoints));
             obj.insert("keypoint_scores".to_owned(), Value::Array(scores));
@@ -288,12 +370,18 @@ mod tests {
     use crate::Joint;
 
     fn seventeen_pairs() -> String {
-        (0..17).map(|i| format!("[{}, {}]", 100 + i, 200 + i)).collect::<Vec<_>>().join(", ")
+        (0..17)
+            .map(|i| format!("[{}, {}]", 100 + i, 200 + i))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     #[test]
     fn inferencer_layout_with_separate_scores() {
-        let scores = (0..17).map(|i| format!("{}", 0.5 + f64::from(i) / 100.0)).collect::<Vec<_>>().join(", ");
+        let scores = (0..17)
+            .map(|i| format!("{}", 0.5 + f64::from(i) / 100.0))
+            .collect::<Vec<_>>()
+            .join(", ");
         let text = format!(
             r#"[{{"keypoints": [{}], "keypoint_scores": [{scores}], "bbox": [[1.0, 2.0, 300.0, 400.0]], "bbox_score": 0.97}}]"#,
             seventeen_pairs()
@@ -310,28 +398,50 @@ mod tests {
 
     #[test]
     fn old_top_down_triples_and_flat_coco_results() {
-        let triples = (0..17).map(|i| format!("[{}, {}, 0.9]", i, 2 * i)).collect::<Vec<_>>().join(", ");
+        let triples = (0..17)
+            .map(|i| format!("[{}, {}, 0.9]", i, 2 * i))
+            .collect::<Vec<_>>()
+            .join(", ");
         let text = format!(r#"[{{"bbox": [0, 0, 10, 20, 0.8], "keypoints": [{triples}]}}]"#);
         let frames = parse_mmpose(&text).unwrap();
         let inst = &frames[0].instances[0];
-        assert_eq!(inst.keypoints.get(Joint::LeftWrist).unwrap().pixel, Point2::new(9.0, 18.0));
+        assert_eq!(
+            inst.keypoints.get(Joint::LeftWrist).unwrap().pixel,
+            Point2::new(9.0, 18.0)
+        );
         assert_eq!(inst.bbox_score, Some(0.8));
-        let flat = (0..17).map(|i| format!("{i}, {}, 0.7", 2 * i)).collect::<Vec<_>>().join(", ");
-        let text = format!(r#"[{{"image_id": 1, "category_id": 1, "keypoints": [{flat}], "score": 0.6}}]"#);
+        let flat = (0..17)
+            .map(|i| format!("{i}, {}, 0.7", 2 * i))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let text = format!(
+            r#"[{{"image_id": 1, "category_id": 1, "keypoints": [{flat}], "score": 0.6}}]"#
+        );
         let inst = parse_mmpose(&text).unwrap()[0].instances[0];
-        assert_eq!(inst.keypoints.get(Joint::RightAnkle).unwrap().pixel, Point2::new(16.0, 32.0));
+        assert_eq!(
+            inst.keypoints.get(Joint::RightAnkle).unwrap().pixel,
+            Point2::new(16.0, 32.0)
+        );
         assert_eq!(inst.bbox_score, Some(0.6));
     }
 
     #[test]
     fn video_layouts_give_one_frame_each() {
-        let inst = format!(r#"{{"keypoints": [{}], "keypoint_scores": [{}]}}"#, seventeen_pairs(), vec!["1"; 17].join(","));
-        let text = format!(r#"[{{"frame_id": 0, "instances": [{inst}]}}, {{"frame_id": 1, "instances": []}}]"#);
+        let inst = format!(
+            r#"{{"keypoints": [{}], "keypoint_scores": [{}]}}"#,
+            seventeen_pairs(),
+            vec!["1"; 17].join(",")
+        );
+        let text = format!(
+            r#"[{{"frame_id": 0, "instances": [{inst}]}}, {{"frame_id": 1, "instances": []}}]"#
+        );
         let frames = parse_mmpose(&text).unwrap();
         assert_eq!(frames.len(), 2);
         assert_eq!(frames[1].frame_id, Some(1));
         assert!(frames[1].instances.is_empty());
-        let demo = format!(r#"{{"meta_info": {{}}, "instance_info": [{{"frame_id": 1, "instances": [{inst}, {inst}]}}]}}"#);
+        let demo = format!(
+            r#"{{"meta_info": {{}}, "instance_info": [{{"frame_id": 1, "instances": [{inst}, {inst}]}}]}}"#
+        );
         assert_eq!(parse_mmpose(&demo).unwrap()[0].instances.len(), 2);
         let result = format!(r#"{{"predictions": [[{inst}]], "visualization": []}}"#);
         assert_eq!(parse_mmpose(&result).unwrap()[0].instances.len(), 1);
@@ -339,17 +449,30 @@ mod tests {
 
     #[test]
     fn halpe_26_keeps_the_first_17() {
-        let pairs = (0..26).map(|i| format!("[{i}, {i}]")).collect::<Vec<_>>().join(", ");
-        let text = format!(r#"{{"keypoints": [{pairs}], "keypoint_scores": [{}]}}"#, vec!["0.9"; 26].join(","));
+        let pairs = (0..26)
+            .map(|i| format!("[{i}, {i}]"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let text = format!(
+            r#"{{"keypoints": [{pairs}], "keypoint_scores": [{}]}}"#,
+            vec!["0.9"; 26].join(",")
+        );
         let inst = parse_mmpose(&text).unwrap()[0].instances[0];
-        assert_eq!(inst.keypoints.get(Joint::RightAnkle).unwrap().pixel, Point2::new(16.0, 16.0));
+        assert_eq!(
+            inst.keypoints.get(Joint::RightAnkle).unwrap().pixel,
+            Point2::new(16.0, 16.0)
+        );
     }
 
     #[test]
     fn null_keypoints_are_not_detected() {
         let mut pairs: Vec<String> = (0..17).map(|i| format!("[{i}, {i}]")).collect();
         pairs[9] = "[null, null]".to_owned();
-        let text = format!(r#"[{{"keypoints": [{}], "keypoint_scores": [{}]}}]"#, pairs.join(","), vec!["0.9"; 17].join(","));
+        let text = format!(
+            r#"[{{"keypoints": [{}], "keypoint_scores": [{}]}}]"#,
+            pairs.join(","),
+            vec!["0.9"; 17].join(",")
+        );
         let inst = parse_mmpose(&text).unwrap()[0].instances[0];
         assert!(inst.keypoints.get(Joint::LeftWrist).is_none());
         assert!(inst.keypoints.get(Joint::RightWrist).is_some());
@@ -358,24 +481,51 @@ mod tests {
     #[test]
     fn inferencer_json_round_trips() {
         let mut keypoints = Keypoints2d::default();
-        keypoints.set(Joint::RightElbow, Some(Keypoint2d { pixel: Point2::new(12.5, 99.25), score: 0.875 }));
-        let inst = Instance { keypoints, bbox: Some([1.0, 2.0, 3.0, 4.0]), bbox_score: Some(0.5) };
+        keypoints.set(
+            Joint::RightElbow,
+            Some(Keypoint2d {
+                pixel: Point2::new(12.5, 99.25),
+                score: 0.875,
+            }),
+        );
+        let inst = Instance {
+            keypoints,
+            bbox: Some([1.0, 2.0, 3.0, 4.0]),
+            bbox_score: Some(0.5),
+        };
         let back = parse_mmpose(&to_inferencer_json(&[inst])).unwrap();
         assert_eq!(back[0].instances, vec![inst]);
     }
 
     #[test]
     fn errors_name_the_json_path() {
-        let pairs = (0..16).map(|i| format!("[{i}, {i}]")).collect::<Vec<_>>().join(", ");
-        let e = parse_mmpose(&format!(r#"[{{"keypoints": [{pairs}], "keypoint_scores": []}}]"#)).unwrap_err();
-        assert!(e.to_string().contains("[0].keypoints") && e.to_string().contains("16 keypoints"), "{e}");
-        let e = parse_mmpose(&format!(r#"[{{"keypoints": [{}]}}]"#, seventeen_pairs())).unwrap_err();
+        let pairs = (0..16)
+            .map(|i| format!("[{i}, {i}]"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let e = parse_mmpose(&format!(
+            r#"[{{"keypoints": [{pairs}], "keypoint_scores": []}}]"#
+        ))
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("[0].keypoints") && e.to_string().contains("16 keypoints"),
+            "{e}"
+        );
+        let e =
+            parse_mmpose(&format!(r#"[{{"keypoints": [{}]}}]"#, seventeen_pairs())).unwrap_err();
         assert!(e.to_string().contains("no score"), "{e}");
         let e = parse_mmpose(r#"[{"keypoints": [[1, "a"]]}]"#).unwrap_err();
         assert!(e.to_string().contains("[0].keypoints[0]"), "{e}");
-        let e = parse_mmpose(&format!(r#"[{{"keypoints": [{}], "keypoint_scores": [1]}}]"#, seventeen_pairs())).unwrap_err();
+        let e = parse_mmpose(&format!(
+            r#"[{{"keypoints": [{}], "keypoint_scores": [1]}}]"#,
+            seventeen_pairs()
+        ))
+        .unwrap_err();
         assert!(e.to_string().contains("keypoint_scores"), "{e}");
-        assert!(matches!(parse_mmpose("[1, 2"), Err(DepthPoseError::Json { .. })));
+        assert!(matches!(
+            parse_mmpose("[1, 2"),
+            Err(DepthPoseError::Json { .. })
+        ));
         assert!(parse_mmpose(r#"{"foo": 1}"#).is_err());
         assert_eq!(parse_mmpose("[]").unwrap(), vec![MmposeFrame::default()]);
     }

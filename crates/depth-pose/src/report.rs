@@ -57,21 +57,54 @@ fn reason<T>(e: &Estimate<T>) -> String {
 
 fn arm_cells(arm: &ArmResult, out: &mut Vec<String>) {
     match arm.angles.known() {
-        Some(a) => out.extend([num(a.pitch_deg, 2), num(a.abduction_deg, 2), num(a.elbow_bend_deg, 2), num(a.wrist_x_m, 4)]),
+        Some(a) => out.extend([
+            num(a.pitch_deg, 2),
+            num(a.abduction_deg, 2),
+            num(a.elbow_bend_deg, 2),
+            num(a.wrist_x_m, 4),
+        ]),
         None => out.extend(std::iter::repeat_n(String::new(), 4)),
     }
     out.push(reason(&arm.angles));
-    out.push(arm.upper_arm.known().map(|s| s.total.to_string()).unwrap_or_default());
-    out.push(arm.lower_arm.known().map(|s| s.total.to_string()).unwrap_or_default());
-    out.push(arm.arm_rula.known().map(|s| s.score.to_string()).unwrap_or_default());
+    out.push(
+        arm.upper_arm
+            .known()
+            .map(|s| s.total.to_string())
+            .unwrap_or_default(),
+    );
+    out.push(
+        arm.lower_arm
+            .known()
+            .map(|s| s.total.to_string())
+            .unwrap_or_default(),
+    );
+    out.push(
+        arm.arm_rula
+            .known()
+            .map(|s| s.score.to_string())
+            .unwrap_or_default(),
+    );
     out.push(reason(&arm.arm_rula));
-    out.push(arm.full_rula.known().map(|s| s.score.to_string()).unwrap_or_default());
+    out.push(
+        arm.full_rula
+            .known()
+            .map(|s| s.score.to_string())
+            .unwrap_or_default(),
+    );
     out.push(reason(&arm.full_rula));
     match arm.camera_from_shoulder.known() {
         Some(p) => {
             let t = p.translation.vector;
             let q = p.rotation.quaternion();
-            out.extend([num(t.x, 4), num(t.y, 4), num(t.z, 4), num(q.w, 6), num(q.i, 6), num(q.j, 6), num(q.k, 6)]);
+            out.extend([
+                num(t.x, 4),
+                num(t.y, 4),
+                num(t.z, 4),
+                num(q.w, 6),
+                num(q.i, 6),
+                num(q.j, 6),
+                num(q.k, 6),
+            ]);
         }
         None => out.extend(std::iter::repeat_n(String::new(), 7)),
     }
@@ -86,12 +119,20 @@ pub fn csv_record(frame: &str, result: &FrameResult) -> Vec<String> {
     arm_cells(&result.right, &mut out);
     arm_cells(&result.left, &mut out);
     match result.trunk.known() {
-        Some(t) => out.extend([num(t.flexion_deg, 2), num(t.side_bend_deg, 2), num(t.twist_deg, 2)]),
+        Some(t) => out.extend([
+            num(t.flexion_deg, 2),
+            num(t.side_bend_deg, 2),
+            num(t.twist_deg, 2),
+        ]),
         None => out.extend(std::iter::repeat_n(String::new(), 3)),
     }
     out.push(reason(&result.trunk));
     match result.neck.known() {
-        Some(n) => out.extend([num(n.flexion_deg, 2), num(n.side_bend_deg, 2), num(n.twist_deg, 2)]),
+        Some(n) => out.extend([
+            num(n.flexion_deg, 2),
+            num(n.side_bend_deg, 2),
+            num(n.twist_deg, 2),
+        ]),
         None => out.extend(std::iter::repeat_n(String::new(), 3)),
     }
     out.push(reason(&result.neck));

@@ -73,11 +73,27 @@ pub struct ArmPose {
 
 impl Default for ArmPose {
     fn default() -> Self {
-        Self { flexion_deg: 0.0, abduction_deg: 0.0, elbow_bend_deg: 80.0, humeral_rotation_deg: 0.0 }
+        Self {
+            flexion_deg: 0.0,
+            abduction_deg: 0.0,
+            elbow_bend_deg: 80.0,
+            humeral_rotation_deg: 0.0,
+        }
     }
 }
 
-/// A seated operator. Body frame: origin at the hips' midpoint, `x` to the operator's right,
+/// Seated or standing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Stance {
+    /// Thighs forward and horizontal, shins down (the thesis's operator). From a camera above
+    /// hip height the thighs hide the hip joints' own surface.
+    #[default]
+    Seated,
+    /// Legs straight down: the hips' surface faces the camera.
+    Standing,
+}
+
+/// An operator, seated by default. Body frame: origin at the hips' midpoint, `x` to the operator's right,
 /// `y` forward, `z` up (gravity), metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Operator {
@@ -99,6 +115,8 @@ pub struct Operator {
     pub right: ArmPose,
     /// The left arm.
     pub left: ArmPose,
+    /// Seated (default) or standing.
+    pub stance: Stance,
 }
 
 impl Default for Operator {
@@ -113,6 +131,7 @@ impl Default for Operator {
             neck_flexion_deg: 0.0,
             right: ArmPose::default(),
             left: ArmPose::default(),
+            stance: Stance::Seated,
         }
     }
 }
@@ -128,18 +147,32 @@ impl Operator {
     /// The torso's axes in the body frame: right, forward, up.
     fn torso_axes(&self) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
         let b = self.trunk_flexion_deg.to_radians();
-        (Vector3::x(), Vector3::new(0.0, b.cos(), -b.sin()), Vector3::new(0.0, b.sin(), b.cos()))
+        (
+            Vector3::x(),
+            Vector3::new(0.0, b.cos(), -b.sin()),
+            Vector3::new(0.0, b.sin(), b.cos()),
+        )
     }
 
-    fn arm(&self, side_sign: f64, pose: &ArmPose, shoulder: Point3<f64>) -> (Point3<f64>, Point3<f64>) {
+    fn arm(
+        &self,
+        side_sign: f64,
+        pose: &ArmPose,
+        shoulder: Point3<f64>,
+    ) -> (Point3<f64>, Point3<f64>) {
         let (x, y, z) = self.torso_axes();
         let lateral = side_sign * x;
-        let (f, a) = (pose.flexion_deg.to_radians(), pose.abduction_deg.to_radians());
+        let (f, a) = (
+            pose.flexion_deg.to_radians(),
+            pose.abduction_deg.to_radians(),
+        );
         // Hanging (-z), raised forward by f in the sagittal plane, then outward by a.
         let u = unit(a.sin() * lateral + a.cos() * f.sin() * y - a.cos() * f.cos() * z);
         let elbow = shoulder + self.upper_arm_m * u;
         // The forearm's bend direction: perpendicular to u, as far forward as possible.
-        let v0 = (y - y.dot(&u) * u).try_normalize(1e-9).unwrap_or_else(|| unit(z - z.dot(&u) * u));
+        let v0 = (y - y.dot(&u) * u)
+            .try_normalize(1e-9)
+            .unwrap_or_else(|| unit(z - z.dot(&u) * u));
         let toward_midline = -side_sign * pose.humeral_rotation_deg.to_radians();
         let v = UnitQuaternion::from_axis_angle(&Unit::new_normalize(u), toward_midline) * v0;
         let t = pose.elbow_bend_deg.to_radians();
@@ -163,7 +196,11 @@ impl Operator {
         let head = mid_sh + 0.17 * head_up;
         let rh = mid_hip + self.hip_width_m / 2.0 * Vector3::x();
         let lh = mid_hip - self.hip_width_m / 2.0 * Vector3::x();
-        let knee = |h: Point3<f64>| h + Vector3::new(0.0, 0.45, 0.0);
+        let thigh = match self.stance {
+            Stance::Seated => Vector3::new(0.0, 0.45, 0.0),
+            Stance::Standing => Vector3::new(0.0, 0.0, -0.45),
+        };
+        let knee = |h: Point3<f64>| h + thigh;
         let ankle = |h: Point3<f64>| knee(h) + Vector3::new(0.0, 0.05, -0.45);
         [
             head + 0.09 * head_fwd - 0.02 * head_up,
@@ -186,36 +223,50 @@ impl Operator {
         ]
     }
 
-    /// The body's parts (radii as [`crate::JointDepthOffsets::default`]).
-    fn parts(&self, joints: &[Point3<f64>; 17]) -> Vec<Part> {
+    /// The body's parts (radii as [`crate::JointDepthOffsets::default`]), each with the joints
+    /// whose own surface it is.
+    fn parts(&self, joints: &[Point3<f64>; 17]) -> Vec<(Part, [Option<Joint>; 2])> {
         let (x, _, z) = self.torso_axes();
         let j = |k: Joint| joints[k.index()];
-        let mid_sh = Point3::from((j(Joint::LeftShoulder).coords + j(Joint::RightShoulder).coords) / 2.0);
+        let mid_sh =
+            Point3::from((j(Joint::LeftShoulder).coords + j(Joint::RightShoulder).coords) / 2.0);
         let head = Point3::from((j(Joint::LeftEar).coords + j(Joint::RightEar).coords) / 2.0);
         let mut parts = Vec::with_capacity(24);
         for dx in [-0.08, 0.0, 0.08] {
             let bottom = Point3::origin() + dx * x + 0.05 * z;
-            parts.push(Part::Capsule(bottom, bottom + (self.trunk_m - 0.13) * z, 0.09));
+            parts.push((
+                Part::Capsule(bottom, bottom + (self.trunk_m - 0.13) * z, 0.09),
+                [None, None],
+            ));
         }
-        parts.push(Part::Capsule(j(Joint::LeftHip), j(Joint::RightHip), 0.10));
-        parts.push(Part::Capsule(mid_sh, head, 0.05));
-        parts.push(Part::Sphere(head, 0.09));
+        parts.push((
+            Part::Capsule(j(Joint::LeftHip), j(Joint::RightHip), 0.10),
+            [Some(Joint::LeftHip), Some(Joint::RightHip)],
+        ));
+        parts.push((Part::Capsule(mid_sh, head, 0.05), [None, None]));
+        parts.push((
+            Part::Sphere(head, 0.09),
+            [Some(Joint::LeftEar), Some(Joint::RightEar)],
+        ));
         for (s, e, w) in [
             (Joint::LeftShoulder, Joint::LeftElbow, Joint::LeftWrist),
             (Joint::RightShoulder, Joint::RightElbow, Joint::RightWrist),
         ] {
-            parts.push(Part::Sphere(j(s), 0.05));
-            parts.push(Part::Capsule(j(s), j(e), 0.04));
-            parts.push(Part::Capsule(j(e), j(w), 0.03));
+            parts.push((Part::Sphere(j(s), 0.05), [Some(s), None]));
+            parts.push((Part::Capsule(j(s), j(e), 0.04), [Some(s), Some(e)]));
+            parts.push((Part::Capsule(j(e), j(w), 0.03), [Some(e), Some(w)]));
             let dir = unit(j(w) - j(e));
-            parts.push(Part::Capsule(j(w), j(w) + 0.08 * dir, 0.025));
+            parts.push((
+                Part::Capsule(j(w), j(w) + 0.08 * dir, 0.025),
+                [Some(w), None],
+            ));
         }
         for (h, k, a) in [
             (Joint::LeftHip, Joint::LeftKnee, Joint::LeftAnkle),
             (Joint::RightHip, Joint::RightKnee, Joint::RightAnkle),
         ] {
-            parts.push(Part::Capsule(j(h), j(k), 0.07));
-            parts.push(Part::Capsule(j(k), j(a), 0.05));
+            parts.push((Part::Capsule(j(h), j(k), 0.07), [Some(h), Some(k)]));
+            parts.push((Part::Capsule(j(k), j(a), 0.05), [Some(k), Some(a)]));
         }
         parts
     }
@@ -255,7 +306,14 @@ impl RenderSettings {
     /// No noise, no holes, scores 1 (depth still quantised to 1 mm).
     #[must_use]
     pub fn noiseless() -> Self {
-        Self { keypoint_noise_px: 0.0, score_range: [1.0, 1.0], depth_noise_m_at_1m: 0.0, dropout_fraction: 0.0, holes: 0, depth_scale_m: 0.001 }
+        Self {
+            keypoint_noise_px: 0.0,
+            score_range: [1.0, 1.0],
+            depth_noise_m_at_1m: 0.0,
+            dropout_fraction: 0.0,
+            holes: 0,
+            depth_scale_m: 0.001,
+        }
     }
 }
 
@@ -300,20 +358,27 @@ impl Scene {
         }
     }
 
-    /// A camera `distance_m` from the operator's shoulders, in front of them and 0.15 m above,
-    /// turned `azimuth_deg` toward the operator's right (0 = straight in front), looking at the
-    /// chest (0.1 m below the shoulders), with a wall 1.5 m behind the operator.
+    /// A camera `distance_m` (horizontally) from the operator's trunk, 5 cm below shoulder
+    /// height, turned `azimuth_deg` toward the operator's right (0 = straight in front),
+    /// looking at the middle of the trunk, with a wall 1.5 m behind the operator. At 1 m the
+    /// D435's 42° vertical field of view spans the hips to the shoulders and arms; the ears
+    /// enter it from about 1.2 m.
     #[must_use]
     pub fn d435_oblique(distance_m: f64, azimuth_deg: f64) -> Self {
-        let target = Point3::new(0.0, 0.0, 0.40);
+        let target = Point3::new(0.0, 0.0, 0.27);
         let az = azimuth_deg.to_radians();
-        let eye = Point3::new(distance_m * az.sin(), distance_m * az.cos(), 0.65);
+        let eye = Point3::new(distance_m * az.sin(), distance_m * az.cos(), 0.45);
         let forward = unit(target - eye);
         let down = unit(-Vector3::z() - (-Vector3::z()).dot(&forward) * forward);
         let right = down.cross(&forward);
         // body_from_camera has the camera's axes (right, down, forward) as columns.
-        let rot = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[right, down, forward]));
-        let body_from_camera = Isometry3::from_parts(Translation3::from(eye.coords), UnitQuaternion::from_rotation_matrix(&rot));
+        let rot = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
+            right, down, forward,
+        ]));
+        let body_from_camera = Isometry3::from_parts(
+            Translation3::from(eye.coords),
+            UnitQuaternion::from_rotation_matrix(&rot),
+        );
         Self {
             intrinsics: Self::d435_intrinsics(),
             camera_from_body: body_from_camera.inverse(),
@@ -343,7 +408,10 @@ impl Scene {
         if k.model == DistortionModel::None || k.coeffs.iter().all(|c| *c == 0.0) {
             return Vector3::new(x, y, 1.0);
         }
-        let proj = |x: f64, y: f64| k.project(&Point3::new(x, y, 1.0)).unwrap_or(Point2::new(f64::NAN, f64::NAN));
+        let proj = |x: f64, y: f64| {
+            k.project(&Point3::new(x, y, 1.0))
+                .unwrap_or(Point2::new(f64::NAN, f64::NAN))
+        };
         for _ in 0..20 {
             let p = proj(x, y);
             let (ru, rv) = (p.x - u, p.y - v);
@@ -353,7 +421,12 @@ impl Scene {
             let h = 1e-7;
             let px = proj(x + h, y);
             let py = proj(x, y + h);
-            let (a, b, c, d) = ((px.x - p.x) / h, (py.x - p.x) / h, (px.y - p.y) / h, (py.y - p.y) / h);
+            let (a, b, c, d) = (
+                (px.x - p.x) / h,
+                (py.x - p.x) / h,
+                (px.y - p.y) / h,
+                (py.y - p.y) / h,
+            );
             let det = a * d - b * c;
             x -= (d * ru - b * rv) / det;
             y -= (-c * ru + a * rv) / det;
@@ -365,19 +438,27 @@ impl Scene {
     ///
     /// # Errors
     /// [`DepthPoseError::InvalidSetting`] when `settings.depth_scale_m` is not in `[1e-6, 1]`.
-    pub fn render(&self, operator: &Operator, settings: &RenderSettings, seed: u64) -> Result<SyntheticFrame, DepthPoseError> {
+    pub fn render(
+        &self,
+        operator: &Operator,
+        settings: &RenderSettings,
+        seed: u64,
+    ) -> Result<SyntheticFrame, DepthPoseError> {
         let mut rng = Rng::new(seed);
         let joints_body = operator.joints();
         let to_cam = |p: &Point3<f64>| self.camera_from_body * p;
         let truth = joints_body.map(|p| to_cam(&p));
-        let parts: Vec<Part> = operator
+        let (parts, owners): (Vec<Part>, Vec<[Option<Joint>; 2]>) = operator
             .parts(&joints_body)
             .into_iter()
-            .map(|p| match p {
-                Part::Capsule(a, b, r) => Part::Capsule(to_cam(&a), to_cam(&b), r),
-                Part::Sphere(c, r) => Part::Sphere(to_cam(&c), r),
+            .map(|(p, owner)| {
+                let p = match p {
+                    Part::Capsule(a, b, r) => Part::Capsule(to_cam(&a), to_cam(&b), r),
+                    Part::Sphere(c, r) => Part::Sphere(to_cam(&c), r),
+                };
+                (p, owner)
             })
-            .collect();
+            .unzip();
         let bounds: Vec<(Vector3<f64>, f64)> = parts
             .iter()
             .map(|p| match *p {
@@ -385,20 +466,24 @@ impl Scene {
                 Part::Sphere(c, r) => (c.coords, r),
             })
             .collect();
-        let hit = |ray: &Vector3<f64>| -> Option<f64> {
+        // The depth of the first surface along a ray, and the index of its part.
+        let hit_part = |ray: &Vector3<f64>| -> Option<(f64, usize)> {
             let d = unit(*ray);
-            let mut best = f64::INFINITY;
-            for (part, (c, r)) in parts.iter().zip(&bounds) {
+            let mut best = (f64::INFINITY, usize::MAX);
+            for (i, (part, (c, r))) in parts.iter().zip(&bounds).enumerate() {
                 let along = c.dot(&d);
                 if (c - along * d).norm_squared() > r * r {
                     continue;
                 }
                 if let Some(t) = intersect(part, &d) {
-                    best = best.min(t);
+                    if t < best.0 {
+                        best = (t, i);
+                    }
                 }
             }
-            best.is_finite().then_some(best * d.z)
+            best.0.is_finite().then_some((best.0 * d.z, best.1))
         };
+        let hit = |ray: &Vector3<f64>| hit_part(ray).map(|(z, _)| z);
         let k = &self.intrinsics;
         let (w, h) = (k.width, k.height);
         let mut data = vec![0_u16; w as usize * h as usize];
@@ -418,7 +503,11 @@ impl Scene {
             }
         }
         for _ in 0..settings.holes {
-            let (cx, cy, r) = (rng.range(0.0, f64::from(w)), rng.range(0.0, f64::from(h)), rng.range(2.0, 6.0));
+            let (cx, cy, r) = (
+                rng.range(0.0, f64::from(w)),
+                rng.range(0.0, f64::from(h)),
+                rng.range(2.0, 6.0),
+            );
             let (x0, x1) = ((cx - r).max(0.0) as u32, ((cx + r) as u32).min(w - 1));
             let (y0, y1) = ((cy - r).max(0.0) as u32, ((cy + r) as u32).min(h - 1));
             for y in y0..=y1 {
@@ -436,17 +525,35 @@ impl Scene {
             let c = truth[joint.index()];
             let Some(px) = k.project(&c) else { continue };
             let surface_z = c.z * (c.coords.norm() - offsets.of(joint)) / c.coords.norm();
-            let seen = hit(&self.ray(px.x, px.y)).unwrap_or(f64::INFINITY);
-            visible[joint.index()] = k.contains(px) && seen > surface_z - 0.02;
+            // Visible: the first surface on the joint's ray belongs to the joint (its sphere or
+            // a segment attached to it) and lies within 1.5 cm of where the offset expects it.
+            visible[joint.index()] = k.contains(px)
+                && hit_part(&self.ray(px.x, px.y)).is_some_and(|(z, i)| {
+                    owners[i].contains(&Some(joint)) && (z - surface_z).abs() < 0.015
+                });
             let noisy = Point2::new(
                 px.x + settings.keypoint_noise_px * rng.normal(),
                 px.y + settings.keypoint_noise_px * rng.normal(),
             );
-            let score = rng.range(settings.score_range[0], settings.score_range[1].max(settings.score_range[0] + 1e-12));
-            keypoints.set(joint, Some(Keypoint2d { pixel: noisy, score }));
+            let score = rng.range(
+                settings.score_range[0],
+                settings.score_range[1].max(settings.score_range[0] + 1e-12),
+            );
+            keypoints.set(
+                joint,
+                Some(Keypoint2d {
+                    pixel: noisy,
+                    score,
+                }),
+            );
         }
         let depth = DepthImage::try_new(w, h, data, settings.depth_scale_m)?;
-        Ok(SyntheticFrame { keypoints, depth, truth_in_camera: truth, visible })
+        Ok(SyntheticFrame {
+            keypoints,
+            depth,
+            truth_in_camera: truth,
+            visible,
+        })
     }
 }
 
