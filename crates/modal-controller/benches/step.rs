@@ -74,7 +74,7 @@ fn time_each(samples: &[LeaderSample], mut step: impl FnMut(&LeaderSample)) -> V
 }
 
 /// The configurations timed, in the order of the table.
-const ROWS: [&str; 7] = [
+const ROWS: [&str; 8] = [
     "timer overhead (empty body)",
     "ew-query query_placed_cached alone (peer)",
     "multimodal, defaults (SO(3), limits, slew)",
@@ -82,6 +82,7 @@ const ROWS: [&str; 7] = [
     "multimodal, defaults + passivity + damping + hysteresis",
     "conventional (reports the EW query too)",
     "multimodal, defaults, 12-triangle box EW (controller alone)",
+    "multimodal, defaults + EwQueryPolicy::SkipWhileProvablyInside",
 ];
 
 /// Rounds of the whole table; the configurations are interleaved within each round so that a
@@ -138,6 +139,16 @@ fn time_row(
             let mut c =
                 ConventionalController::new(BaselineSettings::default(), &Isometry3::identity())
                     .expect("valid");
+            time_each(samples, |s| {
+                black_box(c.step(s, ws, DT_S));
+            })
+        }
+        7 => {
+            let settings = MultimodalSettings {
+                ew_query: modal_controller::EwQueryPolicy::SkipWhileProvablyInside,
+                ..MultimodalSettings::default()
+            };
+            let mut c = MultimodalController::new(settings, &Isometry3::identity()).expect("valid");
             time_each(samples, |s| {
                 black_box(c.step(s, ws, DT_S));
             })
