@@ -2,8 +2,9 @@
 //! exact point–triangle distance, traversed nearest child first with a fixed-size stack.
 //!
 //! Exactness does not depend on the traversal order or on a warm-start hint: a subtree is skipped
-//! only when its box is strictly farther than the best triangle found so far, and among equally
-//! near triangles the one with the lowest leaf index wins. The answer is therefore the
+//! only when a lower bound on its distance (box and slab) exceeds the best triangle found so far
+//! by more than every rounding error ([`prune_threshold`]), and among equally near triangles the
+//! one with the lowest leaf index wins. The answer is therefore the
 //! lexicographic minimum of (squared distance, leaf index) over all triangles, the same value a
 //! brute-force loop computes.
 
@@ -128,26 +129,138 @@ impl Triangle {
     }
 }
 
-/// A node of the flattened tree. Inner nodes (`count == 0`) have their two children at
-/// `first` and `first + 1`; leaves hold triangles `first .. first + count` in leaf order.
+/// A node of the flattened tree, one cache line. Inner nodes (`count == 0`) have their two
+/// children at `first` and `first + 1`; leaves hold triangles `first .. first + count` in leaf
+/// order.
+///
+/// Two lower bounds on the distance from a point to any triangle below the node are stored: the
+/// bounding box (f32, rounded outward, so it still contains every vertex), and a slab
+/// `lo <= n · x <= hi` along the node's mean normal (zero where the triangles face too many ways
+/// to make it useful). Near-planar leaves have very thin slabs, which is what prunes the leaves
+/// next to the closest one: the ball around a query point touches the surface only there.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 pub(crate) struct Node {
-    min: [f64; 3],
-    max: [f64; 3],
+    min: [f32; 3],
+    max: [f32; 3],
+    normal: [f32; 3],
+    slab_lo: f32,
+    slab_hi: f32,
     first: u32,
     count: u32,
 }
 
-impl Node {
-    /// Squared distance from `p` to the box (0 inside).
-    #[inline(always)]
-    fn distance_sq(&self, p: [f64; 3]) -> f64 {
-        let dx = (self.min[0] - p[0]).max(p[0] - self.max[0]).max(0.0);
-        let dy = (self.min[1] - p[1]).max(p[1] - self.max[1]).max(0.0);
-        let dz = (self.min[2] - p[2]).max(p[2] - self.max[2]).max(0.0);
-        dx * dx + dy * dy + dz * dz
+/// `|n|` of an f32-rounded unit normal is within `1 ± 2^-23`; dividing the slab distance by it
+/// is replaced by this safe factor.
+const SLAB_SCALE: f64 = 1.0 - 2.5e-7;
+
+/// Largest f32 not above `x` (finite `x` within f32 range).
+fn f32_down(x: f64) -> f32 {
+    let f = x as f32;
+    if f64::from(f) > x {
+        next_toward_neg_infinity(f)
+    } else {
+        f
     }
+}
+
+/// Smallest f32 not below `x`.
+fn f32_up(x: f64) -> f32 {
+    -f32_down(-x)
+}
+
+fn next_toward_neg_infinity(f: f32) -> f32 {
+    if f == 0.0 {
+        -f32::from_bits(1)
+    } else if f > 0.0 {
+        f32::from_bits(f.to_bits() - 1)
+    } else {
+        f32::from_bits(f.to_bits() + 1)
+    }
+}
+
+impl Node {
+    const EMPTY: Node = Node {
+        min: [0.0; 3],
+        max: [0.0; 3],
+        normal: [0.0; 3],
+        slab_lo: 0.0,
+        slab_hi: 0.0,
+        first: 0,
+        count: 0,
+    };
+
+    /// A lower bound on the squared distance from `p` to the node's triangles.
+    #[inline(always)]
+    fn lower_bound_sq(&self, p: [f64; 3]) -> f64 {
+        let dx = (f64::from(self.min[0]) - p[0])
+            .max(p[0] - f64::from(self.max[0]))
+            .max(0.0);
+        let dy = (f64::from(self.min[1]) - p[1])
+            .max(p[1] - f64::from(self.max[1]))
+            .max(0.0);
+        let dz = (f64::from(self.min[2]) - p[2])
+            .max(p[2] - f64::from(self.max[2]))
+            .max(0.0);
+        let s = f64::from(self.normal[0]) * p[0]
+            + f64::from(self.normal[1]) * p[1]
+            + f64::from(self.normal[2]) * p[2];
+        let slab = (f64::from(self.slab_lo) - s)
+            .max(s - f64::from(self.slab_hi))
+            .max(0.0)
+            * SLAB_SCALE;
+        (dx * dx + dy * dy + dz * dz).max(slab * slab)
+    }
+}
+
+/// The mean-normal slab of a set of triangles: the unit normal rounded to f32 and the range of
+/// `n · v` over their vertices, rounded outward. A zero normal (no pruning) when the normals
+/// cancel so much that the slab would be no thinner than the box.
+fn slab(triangles: &[u32], corner: &impl Fn(usize, usize) -> [f64; 3]) -> ([f32; 3], f32, f32) {
+    let mut sum = [0.0f64; 3];
+    let mut total = 0.0;
+    for &t in triangles {
+        let (a, b, c) = (
+            corner(t as usize, 0),
+            corner(t as usize, 1),
+            corner(t as usize, 2),
+        );
+        let (u, v) = (sub(b, a), sub(c, a));
+        let n = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
+        for axis in 0..3 {
+            sum[axis] += n[axis];
+        }
+        total += dot(n, n).sqrt();
+    }
+    let length = dot(sum, sum).sqrt();
+    if length.partial_cmp(&(0.5 * total)) != Some(std::cmp::Ordering::Greater) {
+        return ([0.0; 3], 0.0, 0.0);
+    }
+    let normal = sum.map(|x| (x / length) as f32);
+    let n = normal.map(f64::from);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &t in triangles {
+        for i in 0..3 {
+            let s = dot(n, corner(t as usize, i));
+            lo = lo.min(s);
+            hi = hi.max(s);
+        }
+    }
+    (normal, f32_down(lo), f32_up(hi))
+}
+
+/// The pruning threshold for a best squared distance: a node is skipped only when its lower
+/// bound exceeds this. The margins (absolute, scaled by the coordinates involved, and relative)
+/// exceed every rounding error of the bounds, so a triangle whose computed distance ties or beats
+/// the best is never pruned, and the result equals the brute-force minimum bit for bit.
+#[inline(always)]
+fn prune_threshold(best_sq: f64, margin: f64) -> f64 {
+    let r = best_sq.sqrt() + margin;
+    r * r * (1.0 + 1e-12)
 }
 
 /// The nearest triangle found by a traversal.
@@ -167,6 +280,8 @@ pub(crate) struct Bvh {
     pub(crate) original: Vec<u32>,
     /// Unit pseudo-normals per leaf-order triangle, indexed by [`Feature`].
     pub(crate) pseudo_normals: Vec<[[f64; 3]; 7]>,
+    /// Largest coordinate magnitude of the mesh, for the rounding margin.
+    scale: f64,
 }
 
 impl Bvh {
@@ -192,12 +307,7 @@ impl Bvh {
             .collect();
         let mut order: Vec<u32> = (0..triangles.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * triangles.len() / LEAF_SIZE + 2);
-        nodes.push(Node {
-            min: [0.0; 3],
-            max: [0.0; 3],
-            first: 0,
-            count: 0,
-        });
+        nodes.push(Node::EMPTY);
         let mut work = vec![(0usize, 0usize, triangles.len())];
         while let Some((node, start, end)) = work.pop() {
             let mut min = [f64::INFINITY; 3];
@@ -218,8 +328,12 @@ impl Bvh {
                     cmax[axis] = cmax[axis].max(c[axis]);
                 }
             }
-            nodes[node].min = min;
-            nodes[node].max = max;
+            nodes[node].min = min.map(f32_down);
+            nodes[node].max = max.map(f32_up);
+            let (normal, slab_lo, slab_hi) = slab(&order[start..end], &corner);
+            nodes[node].normal = normal;
+            nodes[node].slab_lo = slab_lo;
+            nodes[node].slab_hi = slab_hi;
             if end - start <= LEAF_SIZE {
                 nodes[node].first = start as u32;
                 nodes[node].count = (end - start) as u32;
@@ -239,18 +353,8 @@ impl Bvh {
                 cx.total_cmp(&cy).then(x.cmp(&y))
             });
             let left = nodes.len();
-            nodes.push(Node {
-                min: [0.0; 3],
-                max: [0.0; 3],
-                first: 0,
-                count: 0,
-            });
-            nodes.push(Node {
-                min: [0.0; 3],
-                max: [0.0; 3],
-                first: 0,
-                count: 0,
-            });
+            nodes.push(Node::EMPTY);
+            nodes.push(Node::EMPTY);
             nodes[node].first = left as u32;
             nodes[node].count = 0;
             work.push((left + 1, mid, end));
@@ -267,11 +371,16 @@ impl Bvh {
             })
             .collect();
         let normals = order.iter().map(|&t| pseudo_normals[t as usize]).collect();
+        let scale = vertices
+            .iter()
+            .flat_map(|p| p.iter().map(|c| c.abs()))
+            .fold(0.0, f64::max);
         Bvh {
             nodes,
             triangles: prepared,
             original: order,
             pseudo_normals: normals,
+            scale,
         }
     }
 
@@ -291,6 +400,8 @@ impl Bvh {
             best = triangle.closest(p);
             best_index = hint;
         }
+        let margin = 1e-12 * (1.0 + p[0].abs().max(p[1].abs()).max(p[2].abs()) + self.scale);
+        let mut threshold = prune_threshold(best.distance_sq, margin);
         let mut stack = [(0u32, 0.0f64); STACK_DEPTH];
         let mut depth = 0usize;
         let mut node = &self.nodes[0];
@@ -306,21 +417,22 @@ impl Bvh {
                     {
                         best = candidate;
                         best_index = index;
+                        threshold = prune_threshold(best.distance_sq, margin);
                     }
                 }
             } else {
                 let left_index = node.first as usize;
                 let left = &self.nodes[left_index];
                 let right = &self.nodes[left_index + 1];
-                let dl = left.distance_sq(p);
-                let dr = right.distance_sq(p);
+                let dl = left.lower_bound_sq(p);
+                let dr = right.lower_bound_sq(p);
                 let (near, near_d, far, far_d) = if dl <= dr {
                     (left_index, dl, left_index + 1, dr)
                 } else {
                     (left_index + 1, dr, left_index, dl)
                 };
-                if near_d <= best.distance_sq {
-                    if far_d <= best.distance_sq {
+                if near_d <= threshold {
+                    if far_d <= threshold {
                         stack[depth] = (far as u32, far_d);
                         depth += 1;
                     }
@@ -333,7 +445,7 @@ impl Bvh {
             while depth > 0 {
                 depth -= 1;
                 let (index, d) = stack[depth];
-                if d <= best.distance_sq {
+                if d <= threshold {
                     next = Some(index);
                     break;
                 }

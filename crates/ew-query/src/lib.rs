@@ -61,3 +61,8 @@ pub use file::{
 pub use mesh::{MAX_COORDINATE_M, MAX_TRIANGLES};
 pub use rotational::{RotationalQuery, RotationalWorkspace};
 pub use workspace::{ErgonomicWorkspace, MAX_QUERY_COORDINATE_M, Query, QueryCache};
+
+/// The README's example, compiled and run as a doc test.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -1,0 +1,283 @@
+//! Latency of the full EW query on one thread: p50 and p99 per query on a haptic-like trajectory
+//! (1 mm steps crossing the boundary) and on uniform points, against parry3d-f64's
+//! `TriMesh::project_point` and brute force over all triangles, measured in the same run.
+//!
+//! Run: `cargo bench -p ew-query --bench query -- --warm-up-time 1 --measurement-time 3`.
+//! The percentile table is printed first; criterion's throughput benchmarks follow.
+//!
+//! The mesh is `benches/data/default-ew.json` (the default EW written by ew-builder) when that
+//! file exists, else the crate's 10,092-triangle blob (`shapes::blob` with default settings),
+//! a representative closed, non-convex EW-sized mesh.
+
+#![allow(clippy::print_stdout, reason = "a benchmark reports its numbers")]
+#![allow(clippy::unwrap_used, reason = "a benchmark fails loudly on bad setup")]
+#![allow(
+    missing_docs,
+    reason = "criterion's macros generate undocumented items"
+)]
+
+#[path = "../tests/support/mod.rs"]
+mod support;
+
+use std::hint::black_box;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use criterion::{Criterion, Throughput};
+use ew_query::nalgebra::{Point3, Vector3};
+use ew_query::shapes::{self, BlobSettings};
+use ew_query::{ErgonomicWorkspace, EwFile, QueryCache};
+use parry3d_f64::math::{Pose, Vector as PVector};
+use parry3d_f64::query::PointQuery;
+use parry3d_f64::shape::{TriMesh, TriMeshFlags};
+use support::Rng;
+
+const TRAJECTORY_STEPS: usize = 200_000;
+const UNIFORM_POINTS: usize = 200_000;
+const BRUTE_FORCE_POINTS: usize = 2_000;
+
+fn load_mesh() -> (String, Vec<Point3<f64>>, Vec<[u32; 3]>) {
+    let path = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/benches/data/default-ew.json"
+    ));
+    if path.exists() {
+        let file = EwFile::read(path).unwrap();
+        let name = format!(
+            "default EW from {} ({})",
+            file.metadata.builder,
+            path.display()
+        );
+        return (name, file.vertices, file.triangles);
+    }
+    let (vertices, triangles) = shapes::blob(&BlobSettings::default());
+    (
+        "shapes::blob default (stand-in for the default EW)".to_owned(),
+        vertices,
+        triangles,
+    )
+}
+
+/// A haptic-like path: 1 mm steps with a slowly turning heading, steered back whenever it is
+/// more than 3 cm from the surface, so that it crosses the boundary again and again.
+fn trajectory(ew: &ErgonomicWorkspace, rng: &mut Rng, steps: usize) -> (Vec<Point3<f64>>, usize) {
+    let (min, max) = ew.aabb();
+    let mut p = ew.closest_point(&Point3::from(
+        (min.coords + max.coords) * 0.5 + Vector3::new(0.0, 0.0, 1.0),
+    ));
+    let mut heading = rng.direction();
+    let mut points = Vec::with_capacity(steps);
+    let mut crossings = 0;
+    let mut was_inside = ew.inside(&p);
+    for _ in 0..steps {
+        let q = ew.query(&p);
+        if q.distance_m > 0.03 {
+            // Turn toward the surface: inward if outside, outward if inside.
+            let toward = if q.inside {
+                q.outward_normal.into_inner()
+            } else {
+                -q.outward_normal.into_inner()
+            };
+            heading = (heading + toward * 0.3)
+                .try_normalize(0.0)
+                .unwrap_or(toward);
+        }
+        heading = (heading + rng.direction() * 0.05)
+            .try_normalize(0.0)
+            .unwrap_or(heading);
+        p += heading * 0.001;
+        points.push(p);
+        let inside = ew.inside(&p);
+        if inside != was_inside {
+            crossings += 1;
+            was_inside = inside;
+        }
+    }
+    (points, crossings)
+}
+
+fn uniform(ew: &ErgonomicWorkspace, rng: &mut Rng, n: usize) -> Vec<Point3<f64>> {
+    let (min, max) = ew.aabb();
+    (0..n)
+        .map(|_| {
+            Point3::new(
+                rng.range(min.x - 0.1, max.x + 0.1),
+                rng.range(min.y - 0.1, max.y + 0.1),
+                rng.range(min.z - 0.1, max.z + 0.1),
+            )
+        })
+        .collect()
+}
+
+/// Per-call latencies in nanoseconds (timer included), one `Instant` pair around each call.
+fn per_call(points: &[Point3<f64>], mut f: impl FnMut(&Point3<f64>)) -> Vec<f64> {
+    // Warm the caches and the branch predictors on a prefix.
+    for p in points.iter().take(1000) {
+        f(p);
+    }
+    let mut times = Vec::with_capacity(points.len());
+    for p in points {
+        let start = Instant::now();
+        f(black_box(p));
+        times.push(start.elapsed().as_nanos() as f64);
+    }
+    times
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    let index = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[index]
+}
+
+struct Stats {
+    p50: f64,
+    p99: f64,
+    mean: f64,
+}
+
+fn stats(mut times: Vec<f64>) -> Stats {
+    times.sort_by(f64::total_cmp);
+    let mean = times.iter().sum::<f64>() / times.len() as f64;
+    Stats {
+        p50: percentile(&times, 0.5),
+        p99: percentile(&times, 0.99),
+        mean,
+    }
+}
+
+fn timer_overhead_ns() -> f64 {
+    let mut times = Vec::with_capacity(100_000);
+    for _ in 0..100_000 {
+        let start = Instant::now();
+        times.push(black_box(start).elapsed().as_nanos() as f64);
+    }
+    stats(times).p50
+}
+
+fn parry_mesh(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> TriMesh {
+    let points = vertices
+        .iter()
+        .map(|p| PVector::new(p.x, p.y, p.z))
+        .collect();
+    let mut mesh = TriMesh::with_flags(points, triangles.to_vec(), TriMeshFlags::ORIENTED).unwrap();
+    mesh.set_flags(TriMeshFlags::HALF_EDGE_TOPOLOGY | TriMeshFlags::ORIENTED)
+        .unwrap();
+    mesh
+}
+
+fn percentile_report(ew: &ErgonomicWorkspace, parry: &TriMesh, name: &str) {
+    let mut rng = Rng::new(7);
+    let (path, crossings) = trajectory(ew, &mut rng, TRAJECTORY_STEPS);
+    let cloud = uniform(ew, &mut rng, UNIFORM_POINTS);
+    let overhead = timer_overhead_ns();
+    let pose = Pose::IDENTITY;
+    println!();
+    println!(
+        "ew-query latency, one thread: {name}, {} triangles",
+        ew.triangles().len()
+    );
+    println!(
+        "trajectory: {TRAJECTORY_STEPS} steps of 1 mm, {crossings} boundary crossings; uniform: {UNIFORM_POINTS} points in the box + 10 cm"
+    );
+    println!("per-call times include the timer (Instant pair, median {overhead:.0} ns)");
+    println!("| workload | method | p50 ns | p99 ns | mean ns |");
+    println!("|---|---|---|---|---|");
+    for (workload, points) in [("trajectory", &path), ("uniform", &cloud)] {
+        let mut cache = QueryCache::new();
+        let warm = stats(per_call(points, |p| {
+            black_box(ew.query_cached(p, &mut cache));
+        }));
+        let cold = stats(per_call(points, |p| {
+            black_box(ew.query(p));
+        }));
+        let parry_stats = stats(per_call(points, |p| {
+            black_box(parry.project_point(&pose, PVector::new(p.x, p.y, p.z), true));
+        }));
+        let brute = stats(per_call(&points[..BRUTE_FORCE_POINTS], |p| {
+            black_box(support::brute_force_closest(
+                ew.vertices(),
+                ew.triangles(),
+                p,
+            ));
+        }));
+        let rows = [
+            ("ew-query query_cached (warm start)", &warm),
+            ("ew-query query (cold)", &cold),
+            ("parry3d-f64 TriMesh::project_point", &parry_stats),
+            (
+                "brute force over all triangles (closest point only)",
+                &brute,
+            ),
+        ];
+        for (method, s) in rows {
+            println!(
+                "| {workload} | {method} | {:.0} | {:.0} | {:.0} |",
+                s.p50, s.p99, s.mean
+            );
+        }
+        println!(
+            "| {workload} | ratio parry / ew-query cached (p50) | {:.1}x | {:.1}x (p99) | |",
+            parry_stats.p50 / warm.p50,
+            parry_stats.p99 / warm.p99
+        );
+        println!(
+            "| {workload} | ratio brute force / ew-query cached (p50) | {:.0}x | {:.0}x (p99) | |",
+            brute.p50 / warm.p50,
+            brute.p99 / warm.p99
+        );
+    }
+    println!();
+}
+
+fn criterion_benches(c: &mut Criterion, ew: &ErgonomicWorkspace, parry: &TriMesh) {
+    let mut rng = Rng::new(11);
+    let (path, _) = trajectory(ew, &mut rng, 4_000);
+    let cloud = uniform(ew, &mut rng, 4_000);
+    let pose = Pose::IDENTITY;
+    for (workload, points) in [("trajectory", &path), ("uniform", &cloud)] {
+        let mut group = c.benchmark_group(format!("ew-query/{workload}"));
+        group.throughput(Throughput::Elements(points.len() as u64));
+        group.bench_function("query_cached", |b| {
+            b.iter(|| {
+                let mut cache = QueryCache::new();
+                for p in points.iter() {
+                    black_box(ew.query_cached(black_box(p), &mut cache));
+                }
+            });
+        });
+        group.bench_function("query", |b| {
+            b.iter(|| {
+                for p in points.iter() {
+                    black_box(ew.query(black_box(p)));
+                }
+            });
+        });
+        group.bench_function("parry_project_point", |b| {
+            b.iter(|| {
+                for p in points.iter() {
+                    black_box(parry.project_point(&pose, PVector::new(p.x, p.y, p.z), true));
+                }
+            });
+        });
+        group.finish();
+    }
+}
+
+fn main() {
+    let (name, vertices, triangles) = load_mesh();
+    let start = Instant::now();
+    let ew = ErgonomicWorkspace::from_mesh(vertices.clone(), triangles.clone()).unwrap();
+    let build = start.elapsed();
+    let parry = parry_mesh(&vertices, &triangles);
+    println!(
+        "build (validation + BVH): {:.1} ms",
+        build.as_secs_f64() * 1e3
+    );
+    percentile_report(&ew, &parry, &name);
+    let mut c = Criterion::default()
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3))
+        .configure_from_args();
+    criterion_benches(&mut c, &ew, &parry);
+    c.final_summary();
+}
