@@ -12,8 +12,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use modal_controller::ew_query::{ErgonomicWorkspace, RotationalWorkspace, shapes};
 use modal_controller::nalgebra::{Isometry3, Point3, UnitQuaternion};
 use modal_controller::{
-    BaselineSettings, ClutchController, Controller, ConventionalController, LeaderSample,
-    MultimodalController, MultimodalSettings, Workspaces,
+    BaselineSettings, ClutchController, Controller, ConventionalController, EwQueryPolicy,
+    LeaderSample, MultimodalController, MultimodalSettings, Workspaces,
 };
 
 struct Counting;
@@ -52,7 +52,17 @@ fn steps_allocate_nothing() {
         device_from_shoulder: Isometry3::identity(),
         rotational: RotationalWorkspace::default(),
     };
-    let mut controllers: [Box<dyn Controller>; 3] = [
+    let skipping = MultimodalSettings {
+        ew_query: EwQueryPolicy::SkipWhileProvablyInside,
+        guidance: modal_controller::haptics::GuidanceSettings {
+            passivity: Some(modal_controller::haptics::PassivitySettings::default()),
+            damping_n_s_per_m: 5.0,
+            ..Default::default()
+        },
+        ..MultimodalSettings::thesis()
+    };
+    let mut controllers: [Box<dyn Controller>; 4] = [
+        Box::new(MultimodalController::new(skipping, &Isometry3::identity()).unwrap()),
         Box::new(
             MultimodalController::new(MultimodalSettings::default(), &Isometry3::identity())
                 .unwrap(),
