@@ -221,6 +221,9 @@ pub struct LeaderSimParams {
     pub at_end: AtEnd,
     /// `~duration_s`: stop after this long (0: run until shut down). Default 0; allowed 0 to 1e6.
     pub duration_s: f64,
+    /// `~wait_for_subscribers`: before the first pose, wait (up to 30 s) until this many
+    /// subscribers are connected, so that a recorder misses nothing. Default 0; allowed 0 to 100.
+    pub wait_for_subscribers: usize,
 }
 
 impl LeaderSimParams {
@@ -254,6 +257,8 @@ impl LeaderSimParams {
             source,
             at_end,
             duration_s: params::f64_in(p, "~duration_s", 0.0, 0.0, 1e6)?,
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "in [0, 100]")]
+            wait_for_subscribers: params::f64_in(p, "~wait_for_subscribers", 0.0, 0.0, 100.0)?.round() as usize,
         })
     }
 }

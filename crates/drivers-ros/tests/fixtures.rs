@@ -33,15 +33,17 @@ fn box_ew() -> EwFile {
     }
 }
 
-/// 2 s at 1 kHz inside the cube and the ±15° box: x = 3 cm sin(πt), yaw = 10° sin(πt).
+/// 2.2 s at 500 Hz inside the cube and the ±15° box: 0.2 s at rest, then x = 3 cm sin(πt),
+/// y = 1 cm sin(πt), yaw = 10° sin(πt) for t from 0 to 2 s.
 fn leader_log_csv() -> String {
     let mut out = String::from("time_s,x_m,y_m,z_m,qx,qy,qz,qw\n");
-    for i in 0..2000_u32 {
-        let t = f64::from(i) * 1e-3;
-        let s = (std::f64::consts::PI * t).sin();
+    for i in 0..1100_u32 {
+        let t = f64::from(i) * 2e-3 - 0.2;
+        let s = (std::f64::consts::PI * t.max(0.0)).sin();
         let half_yaw = 0.5 * 10f64.to_radians() * s;
         out.push_str(&format!(
-            "{t:.3},{:.9},{:.9},0,0,0,{:.12},{:.12}\n",
+            "{:.3},{:.9},{:.9},0,0,0,{:.12},{:.12}\n",
+            t + 0.2,
             0.03 * s,
             0.01 * s,
             half_yaw.sin(),
@@ -73,6 +75,6 @@ fn the_leader_log_fixture_is_the_formula() {
     }
     assert_eq!(std::fs::read_to_string(&path).unwrap(), leader_log_csv());
     let log = LeaderLog::read(&path).unwrap();
-    assert_eq!(log.samples().len(), 2000);
-    assert!((log.duration_s() - 1.999).abs() < 1e-12);
+    assert_eq!(log.samples().len(), 1100);
+    assert!((log.duration_s() - 2.198).abs() < 1e-12);
 }

@@ -93,7 +93,7 @@ pub fn run() -> i32 {
             let input = Arc::clone(&input);
             let rejections = Arc::clone(&rejections);
             let tx = tx.clone();
-            rosrust::subscribe(LEADER_POSE, 100, move |m: PoseStamped| {
+            rosrust::subscribe(LEADER_POSE, 1000, move |m: PoseStamped| {
                 let arrived = Instant::now();
                 let received = now_stamp();
                 let Ok(mut guard) = input.lock() else { return };
@@ -191,9 +191,11 @@ fn control_loop(
         let mut early = false;
         match params.sync {
             SyncMode::Timer => sleep_until(clock.instant(pacer.deadline_ns()), spin),
+            // One step per leader message, in order (queued ones right away), so that a
+            // recorded stream replays into the same sequence of steps.
             SyncMode::Leader => {
                 let wait = Duration::from_nanos(pacer.deadline_ns().saturating_sub(clock.ns()));
-                match rx.recv_timeout(wait) {
+                match rx.try_recv().map_err(|_| RecvTimeoutError::Timeout).or_else(|_| rx.recv_timeout(wait)) {
                     Ok(f) => {
                         fresh = Some(f);
                         early = true;
@@ -203,8 +205,11 @@ fn control_loop(
                 }
             }
         }
-        while let Ok(f) = rx.try_recv() {
-            fresh = Some(f);
+        if params.sync == SyncMode::Timer {
+            // The newest sample wins: pose-mode increments telescope, nothing is lost.
+            while let Ok(f) = rx.try_recv() {
+                fresh = Some(f);
+            }
         }
         let tick_ns = clock.ns();
         let dt_s = match (params.sync, &fresh) {
@@ -239,8 +244,12 @@ fn control_loop(
             latency_window.record(ns);
         }
         match step.event {
-            Some(event @ WatchdogEvent::Holding(_)) => rosrust::ros_warn!("{event}"),
-            Some(event @ WatchdogEvent::Resumed) => rosrust::ros_info!("{event}"),
+            Some(event @ WatchdogEvent::Holding(_)) => {
+                rosrust::ros_warn!("{event}");
+            }
+            Some(event @ WatchdogEvent::Resumed) => {
+                rosrust::ros_info!("{event}");
+            }
             None => {}
         }
         window.tick(tick_ns);

@@ -99,8 +99,12 @@ pub fn run() -> i32 {
                 let _ = joints.send(js);
                 let _ = flange.send(pose_stamped(&tip, &frame, stamp));
                 match step.event {
-                    Some(e @ FollowerEvent::Braking(_)) => rosrust::ros_warn!("{e}"),
-                    Some(e @ FollowerEvent::Tracking) => rosrust::ros_info!("{e}"),
+                    Some(e @ FollowerEvent::Braking(_)) => {
+                rosrust::ros_warn!("{e}");
+            }
+                    Some(e @ FollowerEvent::Tracking) => {
+                rosrust::ros_info!("{e}");
+            }
                     None => {}
                 }
                 pacer.advance(clock.ns());

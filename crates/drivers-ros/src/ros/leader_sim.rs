@@ -70,6 +70,15 @@ pub fn run() -> i32 {
 }
 
 fn publish_loop(params: &LeaderSimParams, log: Option<&LeaderLog>, publisher: &rosrust::Publisher<PoseStamped>) -> i32 {
+    if params.wait_for_subscribers > 0 {
+        rosrust::ros_info!("leader_sim: waiting for {} subscribers on {LEADER_POSE}", params.wait_for_subscribers);
+        let give_up = std::time::Instant::now() + Duration::from_secs(30);
+        while publisher.subscriber_count() < params.wait_for_subscribers && std::time::Instant::now() < give_up && rosrust::is_ok() {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        // Let the new connections settle before the first message.
+        std::thread::sleep(Duration::from_millis(200));
+    }
     let clock = Monotonic::start();
     let spin = Duration::from_micros(50);
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "duration in [0, 1e6] s")]

@@ -333,6 +333,8 @@ impl MasterWatch {
                         "ROS master not reachable: running on, established connections keep flowing"
                     );
                 }
+                // Shutting down unregisters the node: not a restart.
+                MasterEvent::Reregister if !rosrust::is_ok() => break,
                 MasterEvent::Reregister => match reregister() {
                     Ok(handles) => {
                         rosrust::ros_warn!(

@@ -41,6 +41,8 @@ class Proc:
         self.name = name
         self.log_path = os.path.join(ARGS.work, f"{name}-{len(STARTED)}.log")
         self.log = open(self.log_path, "w")
+        self.log.write("$ " + " ".join(argv) + "\n")
+        self.log.flush()
         self.popen = subprocess.Popen(
             argv,
             stdout=self.log,
@@ -84,12 +86,17 @@ def yaml_value(v):
 
 
 def node(binary, name, params=None, remaps=None):
+    # A fresh node name each time: private parameters persist on the parameter server, so a
+    # reused name would inherit the previous test's settings.
+    name = f"{name}_{len(STARTED)}"
     argv = [os.path.join(ARGS.bin_dir, binary), f"__name:={name}"]
     for k, v in (params or {}).items():
         argv.append(f"_{k}:={yaml_value(v)}")
     for k, v in (remaps or {}).items():
         argv.append(f"{k}:={v}")
-    return Proc(name, argv)
+    proc = Proc(name, argv)
+    proc.node_name = name
+    return proc
 
 
 def start_master():
@@ -256,7 +263,7 @@ def test_rates_frames_and_modes_with_the_leader_simulator():
     sim = node("leader_sim_node", "leader_sim", {"period_s": 2.0})
     refs = Collector("/follower/reference", PoseStamped)
     wrenches = Collector("/leader/wrench", WrenchStamped)
-    modes = Collector("/commander/modes", String)
+    modes = Collector(f"/{cmd.node_name}/modes", String)
     diags = Collector("/diagnostics", DiagnosticArray)
     try:
         refs.wait_count(100, 20)
@@ -302,9 +309,10 @@ def test_rostopic_hz_sees_one_kilohertz():
         out, _ = p.communicate(timeout=10)
         rates = [float(x) for x in re.findall(r"average rate: ([0-9.]+)", out)]
         check(rates, f"rostopic hz printed no rate: {out[-500:]}")
-        # rostopic hz is a Python subscriber: on a loaded 2-core machine it may fall behind a
-        # little, never ahead.
-        check(800 < rates[-1] < 1050, f"rostopic hz says {rates[-1]} Hz")
+        # rostopic hz is a Python subscriber timing arrivals: on a loaded 2-core machine it falls
+        # behind a 1 kHz stream (about 570 Hz seen while four builds ran), never ahead; the exact
+        # rate is checked from the stamps in the test above.
+        check(400 < rates[-1] < 1050, f"rostopic hz says {rates[-1]} Hz")
     finally:
         sim.stop()
         cmd.stop()
@@ -315,7 +323,7 @@ def test_pose_mode_velocity_mode_and_the_watchdog():
     pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=1000, tcp_nodelay=True)
     refs = Collector("/follower/reference", PoseStamped)
     wrenches = Collector("/leader/wrench", WrenchStamped)
-    modes = Collector("/commander/modes", String)
+    modes = Collector(f"/{cmd.node_name}/modes", String)
     try:
         wait_connected(pub)
         refs.wait_count(10, 20)
@@ -423,30 +431,42 @@ def distinct(seq):
 def test_rosbag_record_plays_back_into_the_commander_with_the_same_output():
     bag1 = os.path.join(ARGS.work, "session.bag")
     bag2 = os.path.join(ARGS.work, "replay.bag")
-    cmd = commander(sync="leader")
+    # sync=leader steps once per leader message, in order. The follower limits are off: with
+    # them the reference's catch-up depends on when timer steps fall between messages, which
+    # no replay reproduces; without them each reference is a function of the messages so far.
+    unlimited = {"sync": "leader", "max_linear_velocity_m_per_s": 0.0, "max_linear_acceleration_m_per_s2": 0.0,
+                 "max_angular_velocity_rad_per_s": 0.0, "max_angular_acceleration_rad_per_s2": 0.0}
+    cmd = commander(**unlimited)
     rec = Proc("rosbag-record", ["/usr/bin/python3", "/usr/bin/rosbag", "record", "-O", bag1,
-                                 "/leader/pose", "/follower/reference", "/commander/modes"])
+                                 "/leader/pose", "/follower/reference"])
     time.sleep(2.0)
     sim = node("leader_sim_node", "leader_sim",
-               {"log_file": os.path.join(ARGS.fixtures, "leader_log.csv"), "at_end": "exit"})
+               {"log_file": os.path.join(ARGS.fixtures, "leader_log.csv"), "at_end": "exit",
+                "wait_for_subscribers": 2})
     sim.popen.wait(30)
     time.sleep(0.5)
     rec.stop()
     cmd.stop()
-    check("replaying" in sim.output() and "published 2000 poses" in sim.output(), sim.output()[-500:])
+    session_log = cmd.output()
+    check("replaying" in sim.output() and "published 1100 poses" in sim.output(), sim.output()[-500:])
     with rosbag.Bag(bag1) as bag:
         n_leader = bag.get_message_count(topic_filters=["/leader/pose"])
-    check(n_leader == 2000, f"the bag holds {n_leader} leader poses, expected 2000")
+    check(n_leader == 1100, f"the bag holds {n_leader} leader poses, expected 1100")
     # A fresh commander, fed by the bag alone.
-    cmd = commander(sync="leader")
+    cmd = commander(**unlimited)
     rec = Proc("rosbag-record", ["/usr/bin/python3", "/usr/bin/rosbag", "record", "-O", bag2, "/follower/reference"])
     time.sleep(2.0)
-    tool("rosbag", "play", "--quiet", bag1, "--topics", "/leader/pose", timeout=60)
+    # At half speed: with sync=leader the controller's time comes from the stamps in the bag, so
+    # the output does not depend on the playback rate.
+    tool("rosbag", "play", "--quiet", "--wait-for-subscribers", "--queue=2000", "--rate=0.5", bag1,
+         "--topics", "/leader/pose", timeout=60)
     time.sleep(0.5)
     rec.stop()
     cmd.stop()
+    accepted = re.findall(r"([0-9]+) accepted, ([0-9]+) rejected", session_log + cmd.output())
+    check(accepted == [("1100", "0"), ("1100", "0")], f"commanders accepted/rejected {accepted}")
     a, b = distinct(read_refs(bag1)), distinct(read_refs(bag2))
-    check(len(a) > 1900, f"only {len(a)} distinct references in the session")
+    check(len(a) > 900, f"only {len(a)} distinct references in the session")
     check(len(a) == len(b), f"{len(a)} distinct references in the session, {len(b)} in the replay")
     worst = max(max(abs(x - y) for x, y in zip(u, v)) for u, v in zip(a, b))
     check(worst < 1e-12, f"replay differs from the session by {worst}")
@@ -559,10 +579,12 @@ def test_master_restart_keeps_the_graph_running_and_nodes_reregister(master):
     cmd = commander()
     sim = node("leader_sim_node", "leader_sim", {"amplitude_xyz": [0.01, 0, 0], "yaw_amplitude_deg": 0.0})
     refs = Collector("/follower/reference", PoseStamped)
-    modes = Collector("/commander/modes", String)
+    modes = Collector(f"/{cmd.node_name}/modes", String)
     try:
         refs.wait_count(500, 20)
-        master.stop()
+        # A crash: rosmaster takes its time over SIGINT.
+        master.popen.kill()
+        master.popen.wait(10)
         time.sleep(1.5)
         n = len(refs.msgs())
         time.sleep(1.0)
@@ -598,6 +620,12 @@ def main():
     ap.add_argument("--only", default="")
     ARGS = ap.parse_args()
     os.makedirs(ARGS.work, exist_ok=True)
+    # Everything here talks to the master this script starts, on loopback only.
+    os.environ["ROS_MASTER_URI"] = f"http://127.0.0.1:{ARGS.port}"
+    os.environ["ROS_IP"] = "127.0.0.1"
+    os.environ["ROS_HOSTNAME"] = "127.0.0.1"
+    os.environ.setdefault("ROS_HOME", os.path.join(ARGS.work, "ros_home"))
+    os.environ.setdefault("ROS_LOG_DIR", os.path.join(ARGS.work, "ros_log"))
     passed, failed = 0, 0
     master = start_master()
     try:
