@@ -5,7 +5,7 @@
 ///
 /// `edges = [e1, e2, ...]` gives `[.., e1] → first`, `(e1, e2] → first + 1`, … and
 /// `> e_last → first + edges.len()`. NaN falls into the last (worst) band.
-#[inline]
+#[inline(always)]
 pub(crate) fn above(value: f64, edges: &[f64], first: u8) -> u8 {
     let mut score = first;
     for &edge in edges {

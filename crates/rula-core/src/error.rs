@@ -48,20 +48,32 @@ pub enum RulaError {
     },
 }
 
-/// Checks that `value` is finite and within `[min, max]`.
+/// Checks that `value` is finite and within `[min, max]` (finite bounds).
+///
+/// One comparison pair on the hot path: NaN fails both comparisons and infinities lie
+/// outside any finite range, so only the cold path tells them apart.
+#[inline(always)]
 pub(crate) fn check(field: &'static str, value: f64, min: f64, max: f64) -> Result<f64, RulaError> {
-    if !value.is_finite() {
-        return Err(RulaError::NotFinite { field, value });
+    if value >= min && value <= max {
+        Ok(value)
+    } else {
+        Err(range_error(field, value, min, max))
     }
-    if value < min || value > max {
-        return Err(RulaError::OutOfRange {
+}
+
+#[cold]
+#[inline(never)]
+fn range_error(field: &'static str, value: f64, min: f64, max: f64) -> RulaError {
+    if value.is_finite() {
+        RulaError::OutOfRange {
             field,
             value,
             min,
             max,
-        });
+        }
+    } else {
+        RulaError::NotFinite { field, value }
     }
-    Ok(value)
 }
 
 /// Checks that `value` is finite and strictly greater than `other`.

@@ -335,6 +335,7 @@ pub struct PartScore {
 }
 
 impl PartScore {
+    #[inline(always)]
     pub(crate) fn new(base: u8, adjustment: i8) -> Self {
         let total = (i16::from(base) + i16::from(adjustment)).max(1);
         Self {

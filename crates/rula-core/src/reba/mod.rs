@@ -389,6 +389,7 @@ pub struct RebaScore {
     pub risk: RebaRisk,
 }
 
+#[inline(always)]
 fn score_arm(arm: &RebaArm, coupling: u8) -> RebaArmScore {
     let ua_base = if arm.upper_arm_flexion_deg < -20.0 {
         2
