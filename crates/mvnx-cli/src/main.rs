@@ -1,3 +1,992 @@
-//! Score Xsens MVNX recordings with REBA frame by frame.
+//! `mvnx`: score Xsens MVNX recordings with REBA frame by frame.
+//!
+//! A thin shell over the `mvnx` library: argument parsing, files, progress
+//! bars and parallelism across files. See `crates/mvnx-cli/README.md`.
+#![allow(
+    clippy::print_stdout,
+    clippy::print_stderr,
+    reason = "a command-line tool reports on stdout and stderr"
+)]
 
-fn main() {}
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use mvnx::figure::RebaTrace;
+use mvnx::idle::{IdleFilter, IdleSettings};
+use mvnx::rula_core::reba::profile::TaskInputs;
+use mvnx::rula_core::reba::{Activity, Coupling, LegSupport, RebaLoad, WorseSide};
+use mvnx::summary::{RISK_BANDS, Summary, SummaryBuilder, risk_name};
+use mvnx::synthetic;
+use mvnx::{
+    AnteroposteriorAxis, Configuration, Frame, FrameKind, FrameScore, FrameScorer, Handedness,
+    OptimalFrame, OptimalRule, OptimalSearch, OptimalSettings, Reader, ReaderSettings,
+    ScoringSettings, Writer, WriterSettings,
+};
+use rayon::prelude::*;
+
+/// `println!` that reports a failed write (a closed pipe) instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        writeln!(std::io::stdout().lock(), $($arg)*)?
+    };
+}
+
+/// Files above this size get a progress bar.
+const PROGRESS_MIN_BYTES: u64 = 8 << 20;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "mvnx",
+    version,
+    about = "REBA over Xsens MVN recordings (MVNX 3 and 4, gzip)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Score every frame of one or many recordings (in parallel across files).
+    Score(ScoreArgs),
+    /// The ergonomically optimal frame of a recording: dominant-hand position, h and d.
+    Optimal(OptimalArgs),
+    /// Print a recording's header: subject, segments, joints, sensors.
+    Info {
+        /// The recording (.mvnx or .mvnx.gz).
+        file: PathBuf,
+    },
+    /// Write a synthetic recording of a pick-and-place task (demos, benchmarks).
+    Generate(GenerateArgs),
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Profile {
+    /// The published REBA with thresholds for measured data, sagittal trunk angle.
+    Standard,
+    /// The IMU thesis's thresholds and its trunk angle from the vertical.
+    ImuThesis,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum CouplingArg {
+    Good,
+    Fair,
+    Poor,
+    Unacceptable,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Hand {
+    Right,
+    Left,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Rule {
+    /// Centre of the longest run at the lowest median-filtered score (robust).
+    LongestRun,
+    /// The thesis's rule: the first frame with the lowest score.
+    FirstMinimum,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Axis {
+    /// The pelvis's forward axis in that frame.
+    Pelvis,
+    /// Global x.
+    X,
+    /// Global y (the thesis's code).
+    Y,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum Format {
+    /// Comma-separated values with a header row.
+    Csv,
+    /// One JSON object per frame with the full breakdown.
+    Jsonl,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum ConfigurationArg {
+    FullBody,
+    UpperBody,
+}
+
+/// The user's REBA inputs.
+#[derive(Debug, Clone, Args)]
+struct TaskArgs {
+    /// Scoring profile.
+    #[arg(long, value_enum, default_value_t = Profile::Standard)]
+    profile: Profile,
+    /// Load handled, kg (REBA: < 5 → 0, 5–10 → 1, > 10 → 2).
+    #[arg(long, default_value_t = 0.0)]
+    load_kg: f64,
+    /// Shock or rapid build-up of force (+1).
+    #[arg(long)]
+    shock: bool,
+    /// Coupling (grip) quality.
+    #[arg(long, value_enum, default_value_t = CouplingArg::Good)]
+    coupling: CouplingArg,
+    /// A body part is held static for longer than a minute (+1).
+    #[arg(long)]
+    static_posture: bool,
+    /// Small-range actions repeated more than 4 times a minute (+1).
+    #[arg(long)]
+    repeated: bool,
+    /// Rapid large changes of posture or an unstable base (+1).
+    #[arg(long)]
+    rapid_change: bool,
+    /// Unilateral or unstable weight bearing (standard profile's legs score 2).
+    #[arg(long)]
+    unilateral: bool,
+    /// The worker sits.
+    #[arg(long)]
+    sitting: bool,
+}
+
+impl TaskArgs {
+    fn scoring(&self) -> Result<ScoringSettings> {
+        if !(self.load_kg.is_finite() && self.load_kg >= 0.0) {
+            bail!(
+                "--load-kg {} is invalid: expected a non-negative number of kilograms",
+                self.load_kg
+            );
+        }
+        let task = TaskInputs {
+            load: RebaLoad {
+                load_kg: self.load_kg,
+                shock: self.shock,
+            },
+            coupling: match self.coupling {
+                CouplingArg::Good => Coupling::Good,
+                CouplingArg::Fair => Coupling::Fair,
+                CouplingArg::Poor => Coupling::Poor,
+                CouplingArg::Unacceptable => Coupling::Unacceptable,
+            },
+            activity: Activity {
+                static_posture: self.static_posture,
+                repeated_small_range: self.repeated,
+                rapid_large_change: self.rapid_change,
+            },
+            leg_support: if self.unilateral {
+                LegSupport::Unilateral
+            } else {
+                LegSupport::Bilateral
+            },
+            sitting: self.sitting,
+        };
+        Ok(match self.profile {
+            Profile::Standard => ScoringSettings::standard(task),
+            Profile::ImuThesis => ScoringSettings::imu_thesis(task),
+        })
+    }
+}
+
+/// Which frames count.
+#[derive(Debug, Clone, Args)]
+struct WindowArgs {
+    /// Ignore frames before this time, seconds since the recording's start.
+    #[arg(long, value_name = "SECONDS")]
+    from: Option<f64>,
+    /// Ignore frames after this time, seconds.
+    #[arg(long, value_name = "SECONDS")]
+    to: Option<f64>,
+    /// Drop idle standing periods (trunk upright, pelvis and hands still) before summarising.
+    #[arg(long)]
+    drop_idle: bool,
+    /// Shortest stillness that counts as idle, seconds.
+    #[arg(long, default_value_t = 2.0)]
+    idle_min_s: f64,
+    /// How far pelvis and hands may drift while idle, metres.
+    #[arg(long, default_value_t = 0.05)]
+    idle_radius_m: f64,
+}
+
+impl WindowArgs {
+    fn check(&self) -> Result<()> {
+        let (from, to) = (
+            self.from.unwrap_or(f64::NEG_INFINITY),
+            self.to.unwrap_or(f64::INFINITY),
+        );
+        if from.is_nan() || to.is_nan() || from > to {
+            bail!("--from {from} --to {to} is not a time window: expected from <= to");
+        }
+        Ok(())
+    }
+
+    fn contains(&self, time_s: f64) -> bool {
+        self.from.is_none_or(|f| time_s >= f) && self.to.is_none_or(|t| time_s <= t)
+    }
+
+    fn idle(&self) -> Result<Option<IdleFilter>> {
+        if !self.drop_idle {
+            return Ok(None);
+        }
+        Ok(Some(IdleFilter::new(IdleSettings {
+            min_duration_s: self.idle_min_s,
+            radius_m: self.idle_radius_m,
+            ..IdleSettings::default()
+        })?))
+    }
+}
+
+/// How the optimal frame is found.
+#[derive(Debug, Clone, Args)]
+struct OptimalChoice {
+    /// The worker's dominant hand.
+    #[arg(long, value_enum, default_value_t = Hand::Right)]
+    handedness: Hand,
+    /// How the optimal frame is chosen.
+    #[arg(long, value_enum, default_value_t = Rule::LongestRun)]
+    rule: Rule,
+    /// Median filter window for the longest-run rule, frames (odd).
+    #[arg(long, default_value_t = 5)]
+    median_window: usize,
+    /// Axis along which d is measured.
+    #[arg(long, value_enum, default_value_t = Axis::Pelvis)]
+    axis: Axis,
+}
+
+impl OptimalChoice {
+    fn settings(&self) -> OptimalSettings {
+        let handedness = match self.handedness {
+            Hand::Right => Handedness::Right,
+            Hand::Left => Handedness::Left,
+        };
+        let mut settings = OptimalSettings::new(handedness);
+        settings.rule = match self.rule {
+            Rule::LongestRun => OptimalRule::LongestRunCentre {
+                median_window_frames: self.median_window,
+            },
+            Rule::FirstMinimum => OptimalRule::FirstMinimum,
+        };
+        settings.axis = match self.axis {
+            Axis::Pelvis => AnteroposteriorAxis::PelvisHeading,
+            Axis::X => AnteroposteriorAxis::GlobalX,
+            Axis::Y => AnteroposteriorAxis::GlobalY,
+        };
+        settings
+    }
+}
+
+#[derive(Debug, Args)]
+struct ScoreArgs {
+    /// Recordings (.mvnx or .mvnx.gz).
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    #[command(flatten)]
+    task: TaskArgs,
+    #[command(flatten)]
+    window: WindowArgs,
+    #[command(flatten)]
+    optimal: OptimalChoice,
+    /// Folder for the outputs: <name>.frames.csv|jsonl, <name>.summary.json, <name>.reba.svg|png.
+    #[arg(long, short, default_value = ".")]
+    output_dir: PathBuf,
+    /// Per-frame output format.
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    format: Format,
+    /// Do not write the per-frame file.
+    #[arg(long)]
+    no_frames: bool,
+    /// Draw the REBA trace (SVG and PNG).
+    #[arg(long)]
+    figure: bool,
+    /// Keep the results of a truncated or malformed file (frames read before the error).
+    #[arg(long)]
+    allow_truncated: bool,
+    /// Files processed at once (default: all cores).
+    #[arg(long, short)]
+    jobs: Option<usize>,
+}
+
+#[derive(Debug, Args)]
+struct OptimalArgs {
+    /// The practice recording.
+    file: PathBuf,
+    #[command(flatten)]
+    task: TaskArgs,
+    #[command(flatten)]
+    window: WindowArgs,
+    #[command(flatten)]
+    optimal: OptimalChoice,
+}
+
+#[derive(Debug, Args)]
+struct GenerateArgs {
+    /// Output file; a name ending in .gz is gzip-compressed.
+    output: PathBuf,
+    /// Normal frames to write.
+    #[arg(long, default_value_t = 3600)]
+    frames: u64,
+    /// Frame rate, Hz.
+    #[arg(long, default_value_t = 60.0)]
+    frame_rate: f64,
+    /// Suit configuration.
+    #[arg(long, value_enum, default_value_t = ConfigurationArg::FullBody)]
+    configuration: ConfigurationArg,
+    /// MVNX version to write (3 or 4).
+    #[arg(long, default_value_t = 4)]
+    mvnx_version: u32,
+    /// Digits after the decimal point (MVN Studio writes 6).
+    #[arg(long, default_value_t = 6)]
+    decimals: usize,
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Score(args) => score(&args),
+        Command::Optimal(args) => optimal(&args),
+        Command::Info { file } => info(&file),
+        Command::Generate(args) => generate(&args),
+    };
+    if let Err(error) = result {
+        // `mvnx ... | head` closes the pipe early: that is not a failure.
+        if error
+            .chain()
+            .filter_map(|e| e.downcast_ref::<std::io::Error>())
+            .any(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+        {
+            return;
+        }
+        eprintln!("error: {error:#}");
+        std::process::exit(1);
+    }
+}
+
+/// A temporary-file builder whose files end up readable by everyone, like files the shell creates.
+fn temp_builder(prefix: &str) -> tempfile::Builder<'_, 'static> {
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(prefix);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        builder.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    builder
+}
+
+/// The file name without `.mvnx`/`.mvnx.gz`.
+fn stem(path: &Path) -> String {
+    let name = path.file_name().map_or_else(
+        || "recording".to_owned(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let name = name.strip_suffix(".gz").unwrap_or(&name);
+    name.strip_suffix(".mvnx").unwrap_or(name).to_owned()
+}
+
+/// What one file produced.
+#[derive(Debug, serde::Serialize)]
+struct FileReport {
+    file: PathBuf,
+    configuration: String,
+    frame_rate_hz: f64,
+    profile: String,
+    frames_read: u64,
+    frames_scored: u64,
+    frames_in_window: u64,
+    idle_frames_dropped: u64,
+    frames_with_errors: u64,
+    first_errors: Vec<String>,
+    truncated: Option<String>,
+    legs_assumed: bool,
+    summary: Summary,
+    optimal: Option<OptimalFrame>,
+    outputs: Vec<PathBuf>,
+}
+
+/// The per-frame writer: a temporary file renamed into place on success.
+struct FrameSink {
+    file: BufWriter<tempfile::NamedTempFile>,
+    format: Format,
+    path: PathBuf,
+}
+
+impl FrameSink {
+    fn create(path: PathBuf, format: Format) -> Result<Self> {
+        let dir = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let tmp = temp_builder(".mvnx-frames-")
+            .tempfile_in(dir)
+            .with_context(|| format!("cannot create a file in {}", dir.display()))?;
+        let mut sink = Self {
+            file: BufWriter::with_capacity(1 << 20, tmp),
+            format,
+            path,
+        };
+        if format == Format::Csv {
+            writeln!(sink.file, "{}", CSV_HEADER)?;
+        }
+        Ok(sink)
+    }
+
+    fn write(&mut self, s: &FrameScore) -> Result<()> {
+        match self.format {
+            Format::Jsonl => {
+                serde_json::to_writer(&mut self.file, s)?;
+                self.file.write_all(b"\n")?;
+            }
+            Format::Csv => write_csv_row(&mut self.file, s)?,
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> Result<PathBuf> {
+        let tmp = self.file.into_inner().map_err(|e| e.into_error())?;
+        tmp.as_file().sync_all()?;
+        tmp.persist(&self.path)
+            .with_context(|| format!("cannot write {}", self.path.display()))?;
+        Ok(self.path)
+    }
+}
+
+const CSV_HEADER: &str = "frame_index,time_s,reba,risk,worse_side,left_reba,right_reba,\
+score_a,table_a,load,neck,neck_base,trunk,trunk_base,legs,legs_base,legs_source,\
+left_upper_arm,left_lower_arm,left_wrist,left_table_b,left_score_b,\
+right_upper_arm,right_lower_arm,right_wrist,right_table_b,right_score_b,table_c,activity,\
+neck_flexion_deg,neck_lateral_bend_deg,neck_twist_deg,trunk_flexion_deg,trunk_lateral_bend_deg,\
+trunk_twist_deg,left_knee_flexion_deg,right_knee_flexion_deg,\
+left_shoulder_flexion_deg,left_shoulder_abduction_deg,left_elbow_flexion_deg,left_wrist_flexion_deg,\
+left_wrist_deviation_deg,left_wrist_twist_deg,right_shoulder_flexion_deg,right_shoulder_abduction_deg,\
+right_elbow_flexion_deg,right_wrist_flexion_deg,right_wrist_deviation_deg,right_wrist_twist_deg";
+
+fn side_name(side: WorseSide) -> &'static str {
+    match side {
+        WorseSide::Left => "left",
+        WorseSide::Right => "right",
+        WorseSide::Equal => "equal",
+    }
+}
+
+fn write_csv_row(out: &mut impl Write, s: &FrameScore) -> std::io::Result<()> {
+    let r = &s.reba;
+    let m = &s.measured;
+    write!(
+        out,
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        s.frame_index,
+        s.time_s,
+        r.score,
+        risk_name(r.risk),
+        side_name(r.worse_side),
+        mvnx::summary::side_score(r, WorseSide::Left),
+        mvnx::summary::side_score(r, WorseSide::Right),
+        r.score_a,
+        r.table_a,
+        r.load,
+        r.neck.total,
+        r.neck.base,
+        r.trunk.total,
+        r.trunk.base,
+        r.legs.total,
+        r.legs.base,
+        s.legs.as_str()
+    )?;
+    for arm in [&r.left, &r.right] {
+        write!(
+            out,
+            ",{},{},{},{},{}",
+            arm.upper_arm.total, arm.lower_arm.total, arm.wrist.total, arm.table_b, arm.score_b
+        )?;
+    }
+    write!(out, ",{},{}", r.table_c, r.activity)?;
+    for v in [
+        m.neck_flexion_deg,
+        m.neck_lateral_bend_deg,
+        m.neck_twist_deg,
+        m.trunk_flexion_deg,
+        m.trunk_lateral_bend_deg,
+        m.trunk_twist_deg,
+        m.left_knee_flexion_deg,
+        m.right_knee_flexion_deg,
+    ] {
+        write!(out, ",{v}")?;
+    }
+    for a in [&m.left_arm, &m.right_arm] {
+        for v in [
+            a.shoulder_flexion_deg,
+            a.shoulder_abduction_deg,
+            a.elbow_flexion_deg,
+            a.wrist_flexion_deg,
+            a.wrist_deviation_deg,
+            a.wrist_twist_deg,
+        ] {
+            write!(out, ",{v}")?;
+        }
+    }
+    writeln!(out)
+}
+
+/// Options shared by `score` and `optimal` for one pass over a file.
+struct Pass<'a> {
+    scoring: &'a ScoringSettings,
+    window: &'a WindowArgs,
+    optimal: OptimalSettings,
+    allow_truncated: bool,
+}
+
+/// Everything a pass over one file yields besides the per-frame rows.
+struct PassResult {
+    report: FileReport,
+    trace: Vec<(f32, u8)>,
+}
+
+/// Reads, scores, filters and summarises one file, handing each kept frame to `row`.
+fn run_pass(
+    path: &Path,
+    pass: &Pass<'_>,
+    bar: Option<&ProgressBar>,
+    mut row: impl FnMut(&FrameScore) -> Result<()>,
+    keep_trace: bool,
+) -> Result<PassResult> {
+    let scorer_channels = FrameScorer::channels_for(pass.scoring);
+    let mut reader = Reader::open_with(
+        path,
+        ReaderSettings {
+            channels: scorer_channels,
+            ..ReaderSettings::default()
+        },
+    )?;
+    let header = reader.header().clone();
+    let scorer = FrameScorer::new(&header, pass.scoring.clone())?;
+    let progress = reader.progress();
+    let mut idle = pass.window.idle()?;
+    let mut summary = SummaryBuilder::new();
+    let mut search = OptimalSearch::new(pass.optimal)?;
+    let mut trace = Vec::new();
+    let mut frame = Frame::default();
+    let mut report = FileReport {
+        file: path.to_owned(),
+        configuration: header.subject.configuration.as_str().to_owned(),
+        frame_rate_hz: header.subject.frame_rate_hz,
+        profile: pass.scoring.profile.name.clone(),
+        frames_read: 0,
+        frames_scored: 0,
+        frames_in_window: 0,
+        idle_frames_dropped: 0,
+        frames_with_errors: 0,
+        first_errors: Vec::new(),
+        truncated: None,
+        legs_assumed: !header.subject.configuration.legs_measured(),
+        summary: Summary::default(),
+        optimal: None,
+        outputs: Vec::new(),
+    };
+    let mut row_error: Option<anyhow::Error> = None;
+    let mut keep = |s: FrameScore,
+                    summary: &mut SummaryBuilder,
+                    search: &mut OptimalSearch,
+                    trace: &mut Vec<(f32, u8)>| {
+        summary.push(&s);
+        search.push(&s);
+        if keep_trace {
+            #[allow(clippy::cast_possible_truncation, reason = "plot coordinates")]
+            trace.push((s.time_s as f32, s.reba.score));
+        }
+        if row_error.is_none()
+            && let Err(e) = row(&s)
+        {
+            row_error = Some(e);
+        }
+    };
+    loop {
+        match reader.read_frame(&mut frame) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) if e.is_frame_local() => {
+                report.frames_with_errors += 1;
+                if report.first_errors.len() < 10 {
+                    report.first_errors.push(e.to_string());
+                }
+                continue;
+            }
+            Err(e) => {
+                if pass.allow_truncated {
+                    report.truncated = Some(e.to_string());
+                    break;
+                }
+                return Err(e).with_context(|| format!("reading {}", path.display()));
+            }
+        }
+        report.frames_read += 1;
+        if report.frames_read % 512 == 0
+            && let Some(bar) = bar
+        {
+            bar.set_position(progress.bytes_read());
+        }
+        if frame.kind != FrameKind::Normal || !pass.window.contains(frame.time_s()) {
+            continue;
+        }
+        report.frames_in_window += 1;
+        let s = match scorer.score(&frame) {
+            Ok(s) => s,
+            Err(e) => {
+                report.frames_with_errors += 1;
+                if report.first_errors.len() < 10 {
+                    report.first_errors.push(e.to_string());
+                }
+                continue;
+            }
+        };
+        report.frames_scored += 1;
+        match idle.as_mut() {
+            Some(filter) => {
+                filter.push(s, &mut |s| keep(s, &mut summary, &mut search, &mut trace));
+            }
+            None => keep(s, &mut summary, &mut search, &mut trace),
+        }
+    }
+    if let Some(filter) = idle.as_mut() {
+        filter.finish(&mut |s| keep(s, &mut summary, &mut search, &mut trace));
+        report.idle_frames_dropped = filter.idle_frames();
+    }
+    if let Some(e) = row_error {
+        return Err(e).with_context(|| format!("writing the frames of {}", path.display()));
+    }
+    report.summary = summary.summary();
+    report.optimal = if search.frames() > 0 {
+        Some(search.finish()?)
+    } else {
+        None
+    };
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    Ok(PassResult { report, trace })
+}
+
+fn progress_bar(bars: &MultiProgress, path: &Path) -> Option<ProgressBar> {
+    let size = std::fs::metadata(path).ok()?.len();
+    if size < PROGRESS_MIN_BYTES {
+        return None;
+    }
+    let bar = bars.add(ProgressBar::new(size));
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{msg:30!} [{bar:30}] {bytes}/{total_bytes} {bytes_per_sec} {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar.set_message(stem(path));
+    Some(bar)
+}
+
+fn score_file(
+    args: &ScoreArgs,
+    scoring: &ScoringSettings,
+    path: &Path,
+    bars: &MultiProgress,
+) -> Result<FileReport> {
+    let name = stem(path);
+    let frames_path = args.output_dir.join(format!(
+        "{name}.frames.{}",
+        if args.format == Format::Csv {
+            "csv"
+        } else {
+            "jsonl"
+        }
+    ));
+    let mut sink = if args.no_frames {
+        None
+    } else {
+        Some(FrameSink::create(frames_path, args.format)?)
+    };
+    let pass = Pass {
+        scoring,
+        window: &args.window,
+        optimal: args.optimal.settings(),
+        allow_truncated: args.allow_truncated,
+    };
+    let bar = progress_bar(bars, path);
+    let PassResult { mut report, trace } = run_pass(
+        path,
+        &pass,
+        bar.as_ref(),
+        |s| match sink.as_mut() {
+            Some(sink) => sink.write(s),
+            None => Ok(()),
+        },
+        args.figure,
+    )?;
+    if let Some(sink) = sink {
+        report.outputs.push(sink.finish()?);
+    }
+    if args.figure {
+        let figure = RebaTrace {
+            title: format!("REBA, {name} ({})", scoring.profile.name),
+            points: trace,
+        };
+        let (svg, png) = figures::save_svg_and_png(
+            &figure,
+            &args.output_dir.join(format!("{name}.reba")),
+            (1200, 500),
+        )?;
+        report.outputs.push(svg);
+        report.outputs.push(png);
+    }
+    let summary_path = args.output_dir.join(format!("{name}.summary.json"));
+    let json = serde_json::to_vec_pretty(&report)?;
+    figures::write_atomically(&summary_path, &json)?;
+    report.outputs.push(summary_path);
+    Ok(report)
+}
+
+fn score(args: &ScoreArgs) -> Result<()> {
+    let scoring = args.task.scoring()?;
+    args.window.check()?;
+    args.optimal.settings().validate()?;
+    std::fs::create_dir_all(&args.output_dir)
+        .with_context(|| format!("cannot create {}", args.output_dir.display()))?;
+    let mut stems = std::collections::HashMap::new();
+    for file in &args.files {
+        if let Some(other) = stems.insert(stem(file), file) {
+            bail!(
+                "{} and {} would write the same outputs ({}.*): rename one or score them separately",
+                other.display(),
+                file.display(),
+                stem(file)
+            );
+        }
+    }
+    let bars = MultiProgress::new();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .thread_name(|i| format!("mvnx-score-{i}"))
+        .build()?;
+    let reports: Vec<(PathBuf, Result<FileReport>)> = pool.install(|| {
+        args.files
+            .par_iter()
+            .map(|file| (file.clone(), score_file(args, &scoring, file, &bars)))
+            .collect()
+    });
+    print_table(&reports)?;
+    let failed = reports.iter().filter(|(_, r)| r.is_err()).count();
+    if failed > 0 {
+        bail!("{failed} of {} files failed", reports.len());
+    }
+    Ok(())
+}
+
+fn print_table(reports: &[(PathBuf, Result<FileReport>)]) -> Result<()> {
+    outln!(
+        "{:<28} {:>8} {:>6} {:>6} {:>4}  {:>6} {:>6} {:>6} {:>6} {:>6}  {:>6} {:>6}  optimal",
+        "file",
+        "frames",
+        "mean",
+        "median",
+        "max",
+        "negl%",
+        "low%",
+        "med%",
+        "high%",
+        "vhigh%",
+        "L mean",
+        "R mean",
+    );
+    for (file, report) in reports {
+        match report {
+            Ok(r) => {
+                let s = &r.summary.reba;
+                let bands: Vec<String> = (0..RISK_BANDS.len())
+                    .map(|i| format!("{:>6.1}", 100.0 * s.band_share[i]))
+                    .collect();
+                let optimal = r.optimal.as_ref().map_or_else(
+                    || "-".to_owned(),
+                    |o| {
+                        format!(
+                            "frame {} t={:.2}s REBA {} h={:.3} m d={:.3} m{}",
+                            o.frame_index,
+                            o.time_s,
+                            o.reba,
+                            o.h_m,
+                            o.d_m,
+                            if o.d_clamped { " (clamped)" } else { "" }
+                        )
+                    },
+                );
+                outln!(
+                    "{:<28} {:>8} {:>6.2} {:>6} {:>4}  {}  {:>6.2} {:>6.2}  {}",
+                    stem(file),
+                    s.frames,
+                    s.mean,
+                    s.median,
+                    s.max,
+                    bands.join(" "),
+                    r.summary.left.mean,
+                    r.summary.right.mean,
+                    optimal
+                );
+                if r.legs_assumed {
+                    outln!(
+                        "{:<28} legs not tracked (UpperBody): legs scored as assumed, not measured",
+                        ""
+                    );
+                }
+                if r.frames_with_errors > 0 {
+                    eprintln!(
+                        "warning: {}: {} frames skipped, first: {}",
+                        file.display(),
+                        r.frames_with_errors,
+                        r.first_errors.first().map_or("", String::as_str)
+                    );
+                }
+                if let Some(t) = &r.truncated {
+                    eprintln!("warning: {}: read stopped early: {t}", file.display());
+                }
+            }
+            Err(e) => eprintln!("error: {}: {e:#}", file.display()),
+        }
+    }
+    Ok(())
+}
+
+fn optimal(args: &OptimalArgs) -> Result<()> {
+    let scoring = args.task.scoring()?;
+    args.window.check()?;
+    let pass = Pass {
+        scoring: &scoring,
+        window: &args.window,
+        optimal: args.optimal.settings(),
+        allow_truncated: false,
+    };
+    let bar = progress_bar(&MultiProgress::new(), &args.file);
+    let result = run_pass(&args.file, &pass, bar.as_ref(), |_| Ok(()), false)?;
+    let Some(optimal) = result.report.optimal else {
+        bail!(
+            "{}: no normal frame in the window to search",
+            args.file.display()
+        );
+    };
+    outln!("{}", serde_json::to_string_pretty(&optimal)?);
+    if optimal.legs.assumed() {
+        eprintln!("note: the legs of this recording are not measured; their REBA score is assumed");
+    }
+    Ok(())
+}
+
+fn info(file: &Path) -> Result<()> {
+    let reader = Reader::open(file)?;
+    let h = reader.header();
+    outln!("mvnx version    {}", h.mvnx_version);
+    if let Some(mvn) = &h.mvn {
+        outln!("mvn             {} ({})", mvn.version, mvn.build);
+    }
+    outln!("subject         {}", h.subject.label);
+    outln!("configuration   {}", h.subject.configuration.as_str());
+    outln!("frame rate      {} Hz", h.subject.frame_rate_hz);
+    outln!("recorded        {}", h.subject.rec_date);
+    let names = |v: Vec<&str>| v.join(", ");
+    outln!(
+        "segments ({})   {}",
+        h.segments.len(),
+        names(h.segments.iter().map(|s| s.label.as_str()).collect())
+    );
+    outln!(
+        "joints ({})     {}",
+        h.joints.len(),
+        names(h.joints.iter().map(|j| j.label.as_str()).collect())
+    );
+    outln!(
+        "sensors ({})    {}",
+        h.sensors.len(),
+        names(h.sensors.iter().map(String::as_str).collect())
+    );
+    outln!(
+        "ergonomic ({})   {}",
+        h.ergonomic_joint_angles.len(),
+        names(
+            h.ergonomic_joint_angles
+                .iter()
+                .map(|e| e.label.as_str())
+                .collect()
+        )
+    );
+    outln!(
+        "foot contacts   {}",
+        names(h.foot_contacts.iter().map(|c| c.label.as_str()).collect())
+    );
+    if !h.finger_segments_left.is_empty() || !h.finger_segments_right.is_empty() {
+        outln!(
+            "finger tracking {} left, {} right segments",
+            h.finger_segments_left.len(),
+            h.finger_segments_right.len()
+        );
+    }
+    Ok(())
+}
+
+fn write_recording<W: Write>(out: W, header: &mvnx::Header, args: &GenerateArgs) -> Result<W> {
+    let settings = WriterSettings {
+        decimals: Some(args.decimals),
+    };
+    let mut writer = Writer::new(out, header, settings)?;
+    for kind in [FrameKind::Identity, FrameKind::TPose, FrameKind::TPoseIsb] {
+        writer.write_frame(&synthetic::special_frame(header, kind))?;
+    }
+    for i in 0..args.frames {
+        #[allow(
+            clippy::cast_precision_loss,
+            reason = "frame counts are far below 2^52"
+        )]
+        let time_s = i as f64 / args.frame_rate;
+        let pose = synthetic::task_cycle_pose(time_s);
+        writer.write_frame(&synthetic::frame(
+            header,
+            &pose,
+            i,
+            (time_s * 1000.0).round(),
+        ))?;
+    }
+    Ok(writer.finish()?)
+}
+
+fn generate(args: &GenerateArgs) -> Result<()> {
+    if !(args.frame_rate.is_finite() && args.frame_rate > 0.0) {
+        bail!(
+            "--frame-rate {} is invalid: expected a positive number of Hz",
+            args.frame_rate
+        );
+    }
+    let configuration = match args.configuration {
+        ConfigurationArg::FullBody => Configuration::FullBody,
+        ConfigurationArg::UpperBody => Configuration::UpperBody,
+    };
+    let header = synthetic::header(configuration, args.frame_rate, args.mvnx_version);
+    let dir = args
+        .output
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let tmp = temp_builder(".mvnx-generate-")
+        .tempfile_in(dir)
+        .with_context(|| format!("cannot create a file in {}", dir.display()))?;
+    let gzip = args.output.extension().is_some_and(|e| e == "gz");
+    let file = BufWriter::with_capacity(1 << 20, tmp.reopen()?);
+    let file = if gzip {
+        let encoder = flate2::write::GzEncoder::new(file, flate2::Compression::fast());
+        write_recording(encoder, &header, args)?.finish()?
+    } else {
+        write_recording(file, &header, args)?
+    };
+    file.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+    tmp.persist(&args.output)
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    let size = std::fs::metadata(&args.output)?.len();
+    outln!(
+        "wrote {} ({} frames, {:.1} MB)",
+        args.output.display(),
+        args.frames,
+        size as f64 / 1e6
+    );
+    Ok(())
+}

@@ -40,12 +40,16 @@
 //! ```
 
 mod error;
+#[cfg(feature = "figure")]
+pub mod figure;
 mod frame;
 mod header;
+pub mod idle;
 mod numbers;
 pub mod optimal;
 mod reader;
 pub mod scoring;
+pub mod summary;
 pub mod synthetic;
 mod writer;
 

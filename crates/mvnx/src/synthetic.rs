@@ -497,3 +497,41 @@ fn fill(frame: &mut Frame, header: &Header, pose: &SyntheticPose) {
     let com: Point3<f64> = pose.pelvis_m + 0.1 * Vector3::<f64>::z();
     frame.set_channel(Channel::CenterOfMass, vec![com.x, com.y, com.z]);
 }
+
+/// Smooth step from 0 to 1 over `[a, b]`.
+fn ramp(t: f64, a: f64, b: f64) -> f64 {
+    let x = ((t - a) / (b - a)).clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// A pick-and-place task cycle of 8 s, for demos and benchmarks.
+///
+/// 0–2 s standing still (idle; a 2 mm sway), 2–4 s bending to pick up
+/// (trunk 45°, right shoulder 70°, elbow 100°, knees 40°), 4–6 s placing
+/// overhead (shoulder 110° and 25° abducted, neck −15°, trunk twisted 12°),
+/// 6–8 s back to standing. The right hand follows the stick model.
+#[must_use]
+pub fn task_cycle_pose(time_s: f64) -> SyntheticPose {
+    let t = time_s.rem_euclid(8.0);
+    let pick = ramp(t, 2.0, 3.0) - ramp(t, 4.0, 4.5);
+    let place = ramp(t, 4.0, 5.0) - ramp(t, 6.0, 7.0);
+    let mut pose = SyntheticPose::default();
+    let m = &mut pose.measured;
+    m.trunk_flexion_deg = 45.0 * pick;
+    m.left_knee_flexion_deg = 3.0 + 37.0 * pick;
+    m.right_knee_flexion_deg = 3.0 + 37.0 * pick;
+    m.neck_flexion_deg = 10.0 * pick - 15.0 * place;
+    m.trunk_twist_deg = 12.0 * place;
+    m.right_arm.shoulder_flexion_deg = 70.0 * pick + 110.0 * place;
+    m.right_arm.shoulder_abduction_deg = 25.0 * place;
+    m.right_arm.elbow_flexion_deg = 80.0 + 20.0 * pick - 40.0 * place;
+    m.right_arm.wrist_flexion_deg = 10.0 * pick;
+    m.left_arm.shoulder_flexion_deg = 30.0 * pick;
+    let sway = 0.002 * (2.0 * std::f64::consts::PI * 0.5 * time_s).sin();
+    pose.pelvis_m = Point3::new(sway, 0.0, 0.95 - 0.15 * pick);
+    // The right hand reaches forward and down, then up.
+    let reach = Point3::new(0.45 * pick + 0.35 * place, -0.25, 0.0);
+    let height = 0.75 - 0.35 * pick + 0.85 * place;
+    pose.right_hand_m = Some(Point3::new(reach.x + sway, reach.y, height));
+    pose
+}
