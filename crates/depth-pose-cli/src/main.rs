@@ -425,13 +425,17 @@ fn synth(args: &SynthArgs) -> Result<()> {
         &args.out.join("intrinsics.json"),
         serde_json::to_string_pretty(&intrinsics)?.as_bytes(),
     )?;
-    let settings = scene.settings();
+    // The synthetic operator sits: the thighs hide the hips from a camera above hip height,
+    // so the torso's up axis is taken from gravity (the trunk is upright in this sequence).
+    let mut settings = scene.settings();
+    settings.body.up_axis = depth_pose::UpAxis::Gravity;
     write_atomically(
         &args.out.join("settings.json"),
         serde_json::to_string_pretty(&settings)?.as_bytes(),
     )?;
-    let mut truth =
-        String::from("frame,time_s,right_pitch_deg,right_abduction_deg,right_elbow_bend_deg\n");
+    let mut truth = String::from(
+        "frame,time_s,right_pitch_deg,right_abduction_deg,right_elbow_bend_deg,right_arm_visible\n",
+    );
     let mut handle = String::from("frame,yaw_deg,roll_deg\n");
     let bar = ProgressBar::new(u64::from(args.frames));
     for i in 0..args.frames {
@@ -472,8 +476,18 @@ fn synth(args: &SynthArgs) -> Result<()> {
                 .map(|a| format!("{:.3}", f(a)))
                 .unwrap_or_default()
         };
+        // Whether the camera sees the right arm's and both shoulders' own surfaces (not hidden
+        // behind another body part): only then is the recovered angle expected to be accurate.
+        let visible = [
+            depth_pose::Joint::LeftShoulder,
+            depth_pose::Joint::RightShoulder,
+            depth_pose::Joint::RightElbow,
+            depth_pose::Joint::RightWrist,
+        ]
+        .iter()
+        .all(|j| frame.visible[j.index()]);
         truth.push_str(&format!(
-            "{name},{t:.6},{},{},{}\n",
+            "{name},{t:.6},{},{},{},{visible}\n",
             cell(|a| a.pitch_deg),
             cell(|a| a.abduction_deg),
             cell(|a| a.elbow_bend_deg)

@@ -653,3 +653,58 @@ fn holes_and_low_confidence_make_only_the_affected_scores_unknown() {
         Some(Unknown::Rejected(_))
     ));
 }
+
+/// The committed example files of every accepted MMPose layout (README, "Keypoint files").
+mod fixtures {
+    use depth_pose::mmpose::read_mmpose;
+    use depth_pose::{Intrinsics, Joint, OperatorSelection};
+    use std::path::PathBuf;
+
+    fn fixture(name: &str) -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures")
+            .join(name)
+    }
+
+    #[test]
+    fn every_documented_layout_reads_the_same_operator() {
+        for (file, frames) in [
+            ("mmpose/inferencer_image.json", 1),
+            ("mmpose/inferencer_video.json", 3),
+            ("mmpose/inferencer_result.json", 1),
+            ("mmpose/demo_save_predictions.json", 1),
+            ("mmpose/topdown_0x.json", 1),
+            ("mmpose/coco_results.json", 1),
+        ] {
+            let read = read_mmpose(&fixture(file)).unwrap();
+            assert_eq!(read.len(), frames, "{file}");
+            let operator = OperatorSelection::HighestMeanScore
+                .select(&read[0].instances)
+                .unwrap();
+            let rs = operator.keypoints.get(Joint::RightShoulder).unwrap();
+            assert_eq!(
+                (rs.pixel.x, rs.pixel.y, rs.score),
+                (248.0, 176.0, 0.92),
+                "{file}"
+            );
+            let la = operator.keypoints.get(Joint::LeftAnkle).unwrap();
+            assert!((la.score - 0.05).abs() < 1e-12, "{file}");
+        }
+        let video = read_mmpose(&fixture("mmpose/inferencer_video.json")).unwrap();
+        assert_eq!(video[1].instances.len(), 2);
+        assert!(video[2].instances.is_empty());
+        assert!(
+            OperatorSelection::HighestMeanScore
+                .select(&video[2].instances)
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn intrinsics_example_reads() {
+        let text = std::fs::read_to_string(fixture("intrinsics_d435_color.json")).unwrap();
+        let k = Intrinsics::from_json_str(&text).unwrap();
+        assert_eq!((k.width, k.height), (640, 480));
+        assert_eq!(k.model, depth_pose::DistortionModel::InverseBrownConrady);
+    }
+}
