@@ -1,3 +1,219 @@
-//! Plan REBA-driven cobot handover targets from an MVNX recording.
+//! `handover`: plan REBA-driven cobot handover targets from an MVNX recording.
+//!
+//! `handover plan --task TASK.toml --mvnx PRACTICE.mvnx --hand right` scores the recording with
+//! REBA, takes the worker's optimal point `(h, d)`, turns it into the task's robot targets,
+//! solves IK for each on the Sawyer and plans the moves. The report (optimal frame, targets,
+//! joint solutions, reachability, plan) is printed as JSON; `--output` also writes the plan.
+//! A target beyond a safety bound or out of reach is an error (exit status 1): no plan is
+//! written. `handover example-task` prints the thesis's task file to start from.
 
-fn main() {}
+#![allow(
+    clippy::print_stdout,
+    reason = "a CLI prints its JSON report on stdout"
+)]
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+use handover::mvnx::{
+    AnteroposteriorAxis, Handedness, OptimalFrame, OptimalRule, OptimalSettings, ScoringSettings,
+};
+use handover::{HandoverPlanner, Plan, TargetSet, TargetSolution, TaskDescription, WorkerPoint};
+use serde::Serialize;
+
+/// Plan cobot handover targets from a worker's practice recording.
+#[derive(Debug, Parser)]
+#[command(version, about, long_about = None)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Targets, IK solutions, reachability and the plan, as JSON on stdout.
+    Plan(PlanArgs),
+    /// Print a shipped task file (the thesis's trials) to start a new one from.
+    ExampleTask {
+        /// Which of the thesis's trials.
+        #[arg(long, value_enum, default_value_t = Trial::Collaborative)]
+        trial: Trial,
+    },
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Trial {
+    /// Trial type 3: the board follows the worker's optimal point (bottom, center, top, exchange).
+    Collaborative,
+    /// Trial type 2: fixed board pose and exchange pose.
+    Fixed,
+}
+
+#[derive(Debug, clap::Args)]
+struct PlanArgs {
+    /// Task description (TOML); see `handover example-task`.
+    #[arg(long)]
+    task: PathBuf,
+    /// Practice recording (MVNX, plain or gzip).
+    #[arg(long, required_unless_present = "h_m", conflicts_with_all = ["h_m", "d_m"])]
+    mvnx: Option<PathBuf>,
+    /// The worker's dominant hand.
+    #[arg(long, value_enum, default_value_t = Hand::Right)]
+    hand: Hand,
+    /// How the optimal frame is chosen.
+    #[arg(long, value_enum, default_value_t = Rule::LongestRun)]
+    rule: Rule,
+    /// Median window of the longest-run rule, frames (odd).
+    #[arg(long, default_value_t = 5)]
+    median_window: usize,
+    /// Axis along which d is measured.
+    #[arg(long, value_enum, default_value_t = Axis::PelvisHeading)]
+    axis: Axis,
+    /// REBA method for the recording.
+    #[arg(long, value_enum, default_value_t = Scoring::ImuThesis)]
+    scoring: Scoring,
+    /// Give h directly (m) instead of a recording.
+    #[arg(long = "h", requires = "d_m")]
+    h_m: Option<f64>,
+    /// Give d directly (m) instead of a recording.
+    #[arg(long = "d", requires = "h_m")]
+    d_m: Option<f64>,
+    /// Also write the plan (JSON) to this file, atomically, only when every target is reachable.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Hand {
+    Left,
+    Right,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Rule {
+    /// The centre of the longest run at the lowest median-filtered score (recommended).
+    LongestRun,
+    /// The first frame with the lowest score (the thesis).
+    FirstMinimum,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Axis {
+    /// The pelvis's forward axis, made horizontal (recommended).
+    PelvisHeading,
+    /// Global x.
+    GlobalX,
+    /// Global y (the thesis's code).
+    GlobalY,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Scoring {
+    /// The IMU thesis's REBA profile.
+    ImuThesis,
+    /// The published REBA method.
+    Standard,
+}
+
+/// The JSON report.
+#[derive(Debug, Serialize)]
+struct Report<'a> {
+    task: &'a str,
+    /// The optimal frame of the recording (absent when h and d were given).
+    optimal_frame: Option<OptimalFrame>,
+    targets: &'a TargetSet,
+    solutions: &'a [TargetSolution],
+    all_reachable: bool,
+    /// The plan (absent when a target is unreachable).
+    plan: Option<&'a Plan>,
+}
+
+fn main() -> std::process::ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            // Every cause, outermost first, on stderr.
+            let mut stderr = std::io::stderr().lock();
+            let _ = writeln!(stderr, "error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: Args) -> Result<()> {
+    match args.command {
+        Command::ExampleTask { trial } => {
+            let text = match trial {
+                Trial::Collaborative => handover::THESIS_TRIAL_TYPE_3_TOML,
+                Trial::Fixed => handover::THESIS_TRIAL_TYPE_2_TOML,
+            };
+            print!("{text}");
+            Ok(())
+        }
+        Command::Plan(plan) => run_plan(&plan),
+    }
+}
+
+fn run_plan(args: &PlanArgs) -> Result<()> {
+    let task = TaskDescription::read(&args.task)?;
+    let (optimal_frame, worker) = match (&args.mvnx, args.h_m, args.d_m) {
+        (Some(path), _, _) => {
+            let handedness = match args.hand {
+                Hand::Left => Handedness::Left,
+                Hand::Right => Handedness::Right,
+            };
+            let rule = match args.rule {
+                Rule::LongestRun => OptimalRule::LongestRunCentre {
+                    median_window_frames: args.median_window,
+                },
+                Rule::FirstMinimum => OptimalRule::FirstMinimum,
+            };
+            let settings = OptimalSettings {
+                rule,
+                axis: match args.axis {
+                    Axis::PelvisHeading => AnteroposteriorAxis::PelvisHeading,
+                    Axis::GlobalX => AnteroposteriorAxis::GlobalX,
+                    Axis::GlobalY => AnteroposteriorAxis::GlobalY,
+                },
+                ..OptimalSettings::new(handedness)
+            };
+            let scoring = match args.scoring {
+                Scoring::ImuThesis => ScoringSettings::imu_thesis(task.reba),
+                Scoring::Standard => ScoringSettings::standard(task.reba),
+            };
+            let spinner = indicatif::ProgressBar::new_spinner()
+                .with_message(format!("scoring {}", path.display()));
+            spinner.enable_steady_tick(Duration::from_millis(120));
+            let result = handover::optimal_worker_point(path, &scoring, &settings, &task);
+            spinner.finish_and_clear();
+            let (frame, point) = result?;
+            (Some(frame), point)
+        }
+        (None, Some(h_m), Some(d_m)) => (None, WorkerPoint { h_m, d_m }),
+        _ => bail!("give either --mvnx or both --h and --d"),
+    };
+    let targets = handover::targets(&task, worker)?;
+    let mut planner = HandoverPlanner::sawyer(task)?;
+    let solutions = planner.solve(&targets)?;
+    let plan = planner.plan(&targets, &solutions);
+    let report = Report {
+        task: &planner.task().name,
+        optimal_frame,
+        targets: &targets,
+        solutions: &solutions,
+        all_reachable: plan.is_ok(),
+        plan: plan.as_ref().ok(),
+    };
+    let json = serde_json::to_string_pretty(&report).context("cannot serialise the report")?;
+    println!("{json}");
+    let plan = plan?;
+    if let Some(path) = &args.output {
+        let bytes = serde_json::to_vec_pretty(&plan).context("cannot serialise the plan")?;
+        figures::write_atomically(path, &bytes)
+            .with_context(|| format!("cannot write the plan to {}", path.display()))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,109 @@
+//! The `handover` binary: a plan from (h, d) and the shipped task, and the failure path that
+//! writes no plan.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn task_file(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../handover/tasks")
+        .join(name)
+}
+
+fn handover() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_handover"))
+}
+
+#[test]
+fn plans_the_thesis_task_and_writes_the_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("plan.json");
+    let run = handover()
+        .args(["plan", "--task"])
+        .arg(task_file("thesis_trial_type_3.toml"))
+        .args(["--h", "1.05", "--d", "0.6", "--output"])
+        .arg(&output)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(report["all_reachable"], true);
+    assert_eq!(report["targets"]["targets"][0]["name"], "bottom");
+    let z = report["targets"]["targets"][0]["position_m"][2]
+        .as_f64()
+        .unwrap();
+    assert!((z - 0.605).abs() < 1e-12);
+    assert_eq!(report["solutions"].as_array().unwrap().len(), 4);
+    assert_eq!(
+        report["solutions"][3]["joint_positions_rad"]
+            .as_array()
+            .unwrap()
+            .len(),
+        7
+    );
+    let plan: serde_json::Value = serde_json::from_slice(&std::fs::read(&output).unwrap()).unwrap();
+    assert_eq!(plan["steps"].as_array().unwrap().len(), 20);
+    assert_eq!(plan["steps"][0]["then"]["kind"], "dwell");
+}
+
+#[test]
+fn a_target_beyond_the_safety_bound_is_an_error_and_writes_no_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("plan.json");
+    // z_bottom = 2.5 - 0.92 + 0.475 = 2.055 m, above the task's 1.0 m workspace bound.
+    let run = handover()
+        .args(["plan", "--task"])
+        .arg(task_file("thesis_trial_type_3.toml"))
+        .args(["--h", "2.5", "--d", "0.6", "--output"])
+        .arg(&output)
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("target bottom") && stderr.contains("safety workspace"),
+        "{stderr}"
+    );
+    assert!(!output.exists());
+}
+
+#[test]
+fn an_unreachable_target_prints_the_report_but_writes_no_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(task_file("thesis_trial_type_3.toml"))
+        .unwrap()
+        .replace("workspace_x_m = [0.0, 0.85]", "workspace_x_m = [0.0, 3.0]")
+        .replace(
+            "position_m = [0.198, -0.419, 0.275]",
+            "position_m = [2.0, 0.0, 0.3]",
+        )
+        .replace("seed_rad", "restarts = 2\nseed_rad");
+    let task = dir.path().join("far.toml");
+    std::fs::write(&task, text).unwrap();
+    let output = dir.path().join("plan.json");
+    let run = handover()
+        .args(["plan", "--task"])
+        .arg(&task)
+        .args(["--h", "1.05", "--d", "0.6", "--output"])
+        .arg(&output)
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(report["all_reachable"], false);
+    assert_eq!(report["solutions"][3]["reachable"], false);
+    assert!(report["plan"].is_null());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("target exchange is unreachable"));
+    assert!(!output.exists());
+}
+
+#[test]
+fn prints_the_example_task() {
+    let run = handover().args(["example-task"]).output().unwrap();
+    assert!(run.status.success());
+    assert!(String::from_utf8_lossy(&run.stdout).contains("z_offset_m = 0.475"));
+}
