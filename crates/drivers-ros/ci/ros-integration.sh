@@ -9,7 +9,8 @@
 #
 # Environment:
 #   ROS_TEST_PORT       master port (default 11411, away from a developer's 11311)
-#   DRIVERS_ROS_PROFILE cargo profile of the nodes (default release: the timings are real)
+#   DRIVERS_ROS_PROFILE cargo profile of the nodes (default test: opt-level 2, and it reuses
+#                       the dependencies that the plain `cargo test` run of .ci/run built)
 #   DRIVERS_ROS_SKIP_APT=1  skip apt-get (packages already installed)
 #   DRIVERS_ROS_ONLY    run only the tests whose name contains this
 set -euo pipefail
@@ -33,11 +34,11 @@ fi
 export PATH="/usr/bin:$PATH"
 export ROSRUST_MSG_PATH=/usr/share/geometry_msgs:/usr/share/std_msgs:/usr/share/sensor_msgs:/usr/share/diagnostic_msgs
 
-PROFILE="${DRIVERS_ROS_PROFILE:-release}"
+PROFILE="${DRIVERS_ROS_PROFILE:-test}"
 echo "ros-integration: building the nodes (profile $PROFILE)"
 cargo build --locked -p drivers-ros --features ros --bins --profile "$PROFILE"
 TARGET_DIR="$(cargo metadata --format-version 1 --no-deps | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')"
-case "$PROFILE" in dev) BIN_DIR="$TARGET_DIR/debug" ;; *) BIN_DIR="$TARGET_DIR/$PROFILE" ;; esac
+case "$PROFILE" in dev | test) BIN_DIR="$TARGET_DIR/debug" ;; bench) BIN_DIR="$TARGET_DIR/release" ;; *) BIN_DIR="$TARGET_DIR/$PROFILE" ;; esac
 
 WORK="$(mktemp -d /tmp/drivers-ros-itest.XXXXXX)"
 PORT="${ROS_TEST_PORT:-11411}"

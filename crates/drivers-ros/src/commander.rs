@@ -9,15 +9,15 @@ use std::path::PathBuf;
 
 use ew_query::{ErgonomicWorkspace, EwFile, RotationalWorkspace};
 use modal_controller::{
-    BaselineSettings, Boundary, Command, ConventionalController, Controller, Fault, LeaderSample,
+    BaselineSettings, Boundary, Command, Controller, ConventionalController, Fault, LeaderSample,
     Mode, MotionLimits, MultimodalController, MultimodalSettings, RotationLaw, WatchdogSettings,
     Workspaces,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
+use crate::Error;
 use crate::gate::{PoseGate, PoseGateSettings, PoseInput, Rejection, Stamp, StampSource};
 use crate::params::{self, ParamSource};
-use crate::Error;
 
 /// Which controller the commander runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,18 +110,21 @@ impl CommanderParams {
             "leader" => SyncMode::Leader,
             _ => SyncMode::Timer,
         };
-        let controller = match params::choice(p, "~controller", &["multimodal", "thesis", "conventional"])? {
-            "thesis" => ControllerKind::Thesis,
-            "conventional" => ControllerKind::Conventional,
-            _ => ControllerKind::Multimodal,
-        };
+        let controller =
+            match params::choice(p, "~controller", &["multimodal", "thesis", "conventional"])? {
+                "thesis" => ControllerKind::Thesis,
+                "conventional" => ControllerKind::Conventional,
+                _ => ControllerKind::Multimodal,
+            };
         let stamp_source = match params::choice(p, "~stamp_source", &["header", "receive"])? {
             "receive" => StampSource::Receive,
             _ => StampSource::Header,
         };
         let base = match controller {
             ControllerKind::Thesis => MultimodalSettings::thesis(),
-            ControllerKind::Multimodal | ControllerKind::Conventional => MultimodalSettings::default(),
+            ControllerKind::Multimodal | ControllerKind::Conventional => {
+                MultimodalSettings::default()
+            }
         };
         let settings = settings_from(p, base)?;
         let period_us = 1e6 / rate_hz;
@@ -135,9 +138,20 @@ impl CommanderParams {
             stamp_source,
             quaternion_tolerance: params::f64_in(p, "~quaternion_tolerance", 1e-3, 0.0, 0.1)?,
             settings,
-            rotational_half_width_deg: params::f64_in(p, "~rotational_half_width_deg", 15.0, 0.1, 90.0)?,
+            rotational_half_width_deg: params::f64_in(
+                p,
+                "~rotational_half_width_deg",
+                15.0,
+                0.1,
+                90.0,
+            )?,
             device_from_shoulder: pose_param(p, "~shoulder_in_device", [0.0; 3], [0.0; 3])?,
-            initial_reference: pose_param(p, "~initial_reference", [0.5, 0.0, 0.5], [180.0, 0.0, 0.0])?,
+            initial_reference: pose_param(
+                p,
+                "~initial_reference",
+                [0.5, 0.0, 0.5],
+                [180.0, 0.0, 0.0],
+            )?,
             diagnostics_rate_hz: params::f64_in(p, "~diagnostics_rate_hz", 10.0, 0.1, 100.0)?,
             spin_us: params::f64_in(p, "~spin_us", 100.0_f64.min(period_us), 0.0, period_us)?,
         })
@@ -146,7 +160,11 @@ impl CommanderParams {
     /// The control period, ns.
     #[must_use]
     pub fn period_ns(&self) -> u64 {
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "rate in [1, 1e4] Hz")]
+        #[allow(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            reason = "rate in [1, 1e4] Hz"
+        )]
         let ns = (1e9 / self.rate_hz).round() as u64;
         ns
     }
@@ -162,12 +180,25 @@ impl CommanderParams {
     }
 }
 
-fn settings_from(p: &dyn ParamSource, base: MultimodalSettings) -> Result<MultimodalSettings, Error> {
+fn settings_from(
+    p: &dyn ParamSource,
+    base: MultimodalSettings,
+) -> Result<MultimodalSettings, Error> {
     let mut s = base;
-    s.position_scale_m_per_n_s =
-        params::f64_in(p, "~position_scale_m_per_n_s", s.position_scale_m_per_n_s, 0.0, 10.0)?;
-    s.rotation_scale_rad_per_n_m_s =
-        params::f64_in(p, "~rotation_scale_rad_per_n_m_s", s.rotation_scale_rad_per_n_m_s, 0.0, 1000.0)?;
+    s.position_scale_m_per_n_s = params::f64_in(
+        p,
+        "~position_scale_m_per_n_s",
+        s.position_scale_m_per_n_s,
+        0.0,
+        10.0,
+    )?;
+    s.rotation_scale_rad_per_n_m_s = params::f64_in(
+        p,
+        "~rotation_scale_rad_per_n_m_s",
+        s.rotation_scale_rad_per_n_m_s,
+        0.0,
+        1000.0,
+    )?;
     let law_default = match s.rotation_law {
         RotationLaw::ThesisEuler => "thesis_euler",
         RotationLaw::So3 => "so3",
@@ -176,15 +207,29 @@ fn settings_from(p: &dyn ParamSource, base: MultimodalSettings) -> Result<Multim
     s.rotation_law = match law.as_str() {
         "so3" => RotationLaw::So3,
         "thesis_euler" => RotationLaw::ThesisEuler,
-        other => return Err(Error::invalid("~rotation_law", format!("{other:?}"), "one of [\"so3\", \"thesis_euler\"]")),
+        other => {
+            return Err(Error::invalid(
+                "~rotation_law",
+                format!("{other:?}"),
+                "one of [\"so3\", \"thesis_euler\"]",
+            ));
+        }
     };
     let band_m = params::f64_in(p, "~hysteresis_band_m", 0.0, 0.0, 0.1)?;
     let band_deg = params::f64_in(p, "~hysteresis_band_deg", 0.0, 0.0, 30.0)?;
     if band_m > 0.0 || band_deg > 0.0 {
-        s.boundary = Boundary::Hysteresis { band_m, band_rad: band_deg.to_radians() };
+        s.boundary = Boundary::Hysteresis {
+            band_m,
+            band_rad: band_deg.to_radians(),
+        };
     }
-    s.guidance.stiffness_n_per_m =
-        params::f64_in(p, "~stiffness_n_per_m", s.guidance.stiffness_n_per_m, 0.0, 10_000.0)?;
+    s.guidance.stiffness_n_per_m = params::f64_in(
+        p,
+        "~stiffness_n_per_m",
+        s.guidance.stiffness_n_per_m,
+        0.0,
+        10_000.0,
+    )?;
     s.guidance.max_force_n = params::f64_in(p, "~max_force_n", s.guidance.max_force_n, 0.0, 100.0)?;
     s.watchdog = WatchdogSettings {
         stale_after_s: params::f64_in(p, "~stale_after_s", s.watchdog.stale_after_s, 1e-4, 10.0)?,
@@ -236,7 +281,11 @@ pub fn pose_param(
     let rpy = params::f64_array(p, &format!("{prefix}_rpy_deg"), default_rpy_deg)?;
     Ok(Isometry3::from_parts(
         Translation3::new(xyz[0], xyz[1], xyz[2]),
-        UnitQuaternion::from_euler_angles(rpy[0].to_radians(), rpy[1].to_radians(), rpy[2].to_radians()),
+        UnitQuaternion::from_euler_angles(
+            rpy[0].to_radians(),
+            rpy[1].to_radians(),
+            rpy[2].to_radians(),
+        ),
     ))
 }
 
@@ -253,7 +302,10 @@ impl LeaderInput {
     /// A leader input with the commander's gate settings.
     #[must_use]
     pub fn new(settings: PoseGateSettings) -> Self {
-        Self { gate: PoseGate::new(settings), epoch: None }
+        Self {
+            gate: PoseGate::new(settings),
+            epoch: None,
+        }
     }
 
     /// Validates one message received at `received`.
@@ -261,10 +313,17 @@ impl LeaderInput {
     /// # Errors
     ///
     /// The [`Rejection`]: the message is not forwarded and changes nothing.
-    pub fn accept(&mut self, msg: &PoseInput<'_>, received: Stamp) -> Result<(Stamp, LeaderSample), Rejection> {
+    pub fn accept(
+        &mut self,
+        msg: &PoseInput<'_>,
+        received: Stamp,
+    ) -> Result<(Stamp, LeaderSample), Rejection> {
         let accepted = self.gate.accept(msg, received)?;
         let epoch = *self.epoch.get_or_insert(accepted.stamp);
-        #[allow(clippy::cast_precision_loss, reason = "ns since the first sample, exact below 2^53 ns (104 days)")]
+        #[allow(
+            clippy::cast_precision_loss,
+            reason = "ns since the first sample, exact below 2^53 ns (104 days)"
+        )]
         let timestamp_s = (accepted.stamp.as_nanos() - epoch.as_nanos()) as f64 * 1e-9;
         let sample = LeaderSample::new(
             timestamp_s,
@@ -292,7 +351,9 @@ impl std::fmt::Display for WatchdogEvent {
                 "watchdog: {}: holding the follower reference and zeroing the leader wrench",
                 describe_fault(fault)
             ),
-            Self::Resumed => f.write_str("watchdog: fresh leader samples again: re-anchored, control resumed"),
+            Self::Resumed => {
+                f.write_str("watchdog: fresh leader samples again: re-anchored, control resumed")
+            }
         }
     }
 }
@@ -303,7 +364,10 @@ pub fn describe_fault(fault: &Fault) -> String {
     match fault {
         Fault::NoSample => "no leader sample received yet".to_owned(),
         Fault::Stale { age_s } => format!("no fresh leader sample for {:.1} ms", age_s * 1e3),
-        Fault::TimestampBackwards { previous_s, received_s } => {
+        Fault::TimestampBackwards {
+            previous_s,
+            received_s,
+        } => {
             format!("leader timestamp went backwards ({received_s} s after {previous_s} s)")
         }
         Fault::NonFiniteSample => "leader sample not finite".to_owned(),
@@ -400,7 +464,10 @@ impl CommanderCore {
     /// says which check failed), [`Error::Controller`] / [`Error::InvalidParameter`] for bad
     /// settings.
     pub fn load(params: &CommanderParams) -> Result<Self, Error> {
-        let ew_error = |source| Error::EwFile { path: params.ew_file.clone(), source };
+        let ew_error = |source| Error::EwFile {
+            path: params.ew_file.clone(),
+            source,
+        };
         let file = EwFile::read(&params.ew_file).map_err(ew_error)?;
         let checksum = file.checksum();
         let ew = ErgonomicWorkspace::from_file(&file).map_err(ew_error)?;
@@ -416,17 +483,25 @@ impl CommanderCore {
     /// [`Error::Controller`] / [`Error::InvalidParameter`] for bad settings.
     pub fn with_workspace(params: &CommanderParams, ew: ErgonomicWorkspace) -> Result<Self, Error> {
         let controller: Box<dyn Controller + Send> = match params.controller {
-            ControllerKind::Multimodal | ControllerKind::Thesis => {
-                Box::new(MultimodalController::new(params.settings, &params.initial_reference)?)
-            }
+            ControllerKind::Multimodal | ControllerKind::Thesis => Box::new(
+                MultimodalController::new(params.settings, &params.initial_reference)?,
+            ),
             ControllerKind::Conventional => Box::new(ConventionalController::new(
-                BaselineSettings { limits: params.settings.limits, watchdog: params.settings.watchdog },
+                BaselineSettings {
+                    limits: params.settings.limits,
+                    watchdog: params.settings.watchdog,
+                },
                 &params.initial_reference,
             )?),
         };
-        let rotational = RotationalWorkspace::symmetric_deg(params.rotational_half_width_deg).map_err(|e| {
-            Error::invalid("~rotational_half_width_deg", params.rotational_half_width_deg, e.to_string())
-        })?;
+        let rotational = RotationalWorkspace::symmetric_deg(params.rotational_half_width_deg)
+            .map_err(|e| {
+                Error::invalid(
+                    "~rotational_half_width_deg",
+                    params.rotational_half_width_deg,
+                    e.to_string(),
+                )
+            })?;
         let ew_triangles = ew.triangles().len();
         let ew_checksum = ew_query::checksum_string(ew.vertices(), ew.triangles());
         Ok(Self {
@@ -472,7 +547,9 @@ impl CommanderCore {
         let now_holding = command.diagnostics.fault.as_ref().map(fault_name);
         let event = match (self.holding, now_holding) {
             (None, Some(_)) => command.diagnostics.fault.map(WatchdogEvent::Holding),
-            (Some(before), Some(now)) if before != now => command.diagnostics.fault.map(WatchdogEvent::Holding),
+            (Some(before), Some(now)) if before != now => {
+                command.diagnostics.fault.map(WatchdogEvent::Holding)
+            }
             (Some(_), None) => Some(WatchdogEvent::Resumed),
             (None, None) if !self.started => None,
             _ => None,
@@ -500,7 +577,10 @@ pub fn pose_fields(pose: &Isometry3<f64>) -> ([f64; 3], [f64; 4]) {
 /// A wrench as `geometry_msgs/Wrench` fields: force (N) and torque (N·m).
 #[must_use]
 pub fn wrench_fields(force_n: &Vector3<f64>, torque_n_m: &Vector3<f64>) -> ([f64; 3], [f64; 3]) {
-    ([force_n.x, force_n.y, force_n.z], [torque_n_m.x, torque_n_m.y, torque_n_m.z])
+    (
+        [force_n.x, force_n.y, force_n.z],
+        [torque_n_m.x, torque_n_m.y, torque_n_m.z],
+    )
 }
 
 #[cfg(test)]
@@ -513,14 +593,26 @@ mod tests {
 
     fn params() -> MapParams {
         MapParams::new()
-            .with("~ew_file", ParamValue::String("/nonexistent/ew.json".into()))
+            .with(
+                "~ew_file",
+                ParamValue::String("/nonexistent/ew.json".into()),
+            )
             // Identity start so that positions compare directly.
-            .with("~initial_reference_xyz", ParamValue::List(vec![ParamValue::Double(0.0); 3]))
-            .with("~initial_reference_rpy_deg", ParamValue::List(vec![ParamValue::Double(0.0); 3]))
+            .with(
+                "~initial_reference_xyz",
+                ParamValue::List(vec![ParamValue::Double(0.0); 3]),
+            )
+            .with(
+                "~initial_reference_rpy_deg",
+                ParamValue::List(vec![ParamValue::Double(0.0); 3]),
+            )
     }
 
     fn cube() -> ErgonomicWorkspace {
-        let (v, t) = shapes::axis_aligned_box(Point3::new(-0.05, -0.05, -0.05), Point3::new(0.05, 0.05, 0.05));
+        let (v, t) = shapes::axis_aligned_box(
+            Point3::new(-0.05, -0.05, -0.05),
+            Point3::new(0.05, 0.05, 0.05),
+        );
         ErgonomicWorkspace::from_mesh(v, t).unwrap()
     }
 
@@ -530,8 +622,10 @@ mod tests {
 
     #[test]
     fn defaults_are_the_documented_ones() {
-        let p = CommanderParams::from_source(&MapParams::new().with("~ew_file", ParamValue::String("ew.json".into())))
-            .unwrap();
+        let p = CommanderParams::from_source(
+            &MapParams::new().with("~ew_file", ParamValue::String("ew.json".into())),
+        )
+        .unwrap();
         assert_eq!(p.rate_hz, 1000.0);
         assert_eq!(p.period_ns(), 1_000_000);
         assert_eq!(p.sync, SyncMode::Timer);
@@ -547,7 +641,11 @@ mod tests {
     #[test]
     fn a_missing_ew_file_parameter_or_file_refuses_to_start() {
         let e = CommanderParams::from_source(&MapParams::new()).unwrap_err();
-        assert!(e.to_string().starts_with("parameter `~ew_file` is required"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("parameter `~ew_file` is required"),
+            "{e}"
+        );
         let p = CommanderParams::from_source(&params()).unwrap();
         let e = CommanderCore::load(&p).unwrap_err().to_string();
         assert!(e.starts_with("ew file /nonexistent/ew.json: "), "{e}");
@@ -558,8 +656,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("ew.json");
         std::fs::write(&path, b"{\"format\": \"ergonomic-workspace\"").unwrap();
-        let p = CommanderParams::from_source(&params().with("~ew_file", ParamValue::String(path.display().to_string())))
-            .unwrap();
+        let p = CommanderParams::from_source(
+            &params().with("~ew_file", ParamValue::String(path.display().to_string())),
+        )
+        .unwrap();
         let e = CommanderCore::load(&p).unwrap_err().to_string();
         assert!(e.contains("invalid ew json"), "{e}");
     }
@@ -577,11 +677,19 @@ mod tests {
         .unwrap();
         assert_eq!(p.settings.rotation_law, RotationLaw::ThesisEuler);
         assert_eq!(p.settings.position_scale_m_per_n_s, 0.05);
-        assert_eq!(p.settings.boundary, Boundary::Hysteresis { band_m: 0.003, band_rad: 0.0 });
+        assert_eq!(
+            p.settings.boundary,
+            Boundary::Hysteresis {
+                band_m: 0.003,
+                band_rad: 0.0
+            }
+        );
         assert_eq!(p.settings.limits.max_linear_velocity_m_per_s, Some(0.1));
         assert_eq!(p.settings.watchdog.stale_after_s, 0.05);
-        let e = CommanderParams::from_source(&params().with("~rotation_law", ParamValue::String("quat".into())))
-            .unwrap_err();
+        let e = CommanderParams::from_source(
+            &params().with("~rotation_law", ParamValue::String("quat".into())),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("~rotation_law"), "{e}");
     }
 
@@ -593,23 +701,48 @@ mod tests {
         let dt = 1e-3;
         let mut sample = |nanos, x| {
             let (position_m, stamp) = msg(nanos, x);
-            let m = PoseInput { stamp, frame_id: "leader_base", position_m, orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+            let m = PoseInput {
+                stamp,
+                frame_id: "leader_base",
+                position_m,
+                orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+            };
             input.accept(&m, stamp).unwrap().1
         };
         // Before any sample: held, and that is said once.
         let s = core.step(None, dt);
         assert_eq!(s.command.translation_mode, Mode::Held);
-        assert!(matches!(s.event, Some(WatchdogEvent::Holding(Fault::NoSample))));
-        assert_eq!(modes_line(&s.command), "translation=held rotation=held fault=no_sample");
+        assert!(matches!(
+            s.event,
+            Some(WatchdogEvent::Holding(Fault::NoSample))
+        ));
+        assert_eq!(
+            modes_line(&s.command),
+            "translation=held rotation=held fault=no_sample"
+        );
         assert!(core.step(None, dt).event.is_none(), "said once");
         // Samples 1 ms apart, moving 0.1 mm each: 1:1 after the anchoring sample.
         let first = core.step(Some(&sample(1_000_000_000, 0.0)), dt);
         assert_eq!(first.event, Some(WatchdogEvent::Resumed));
         let mut last = first;
         for i in 1..=10 {
-            last = core.step(Some(&sample(1_000_000_000 + i * 1_000_000, i as f64 * 1e-4)), dt);
+            last = core.step(
+                Some(&sample(1_000_000_000 + i * 1_000_000, i as f64 * 1e-4)),
+                dt,
+            );
             // The mode law is 1:1 at once; the output follows within the acceleration limit.
-            assert!((last.command.diagnostics.desired_reference.translation.vector.x - i as f64 * 1e-4).abs() < 1e-12);
+            assert!(
+                (last
+                    .command
+                    .diagnostics
+                    .desired_reference
+                    .translation
+                    .vector
+                    .x
+                    - i as f64 * 1e-4)
+                    .abs()
+                    < 1e-12
+            );
         }
         for i in 11..=300 {
             last = core.step(Some(&sample(1_000_000_000 + i * 1_000_000, 1e-3)), dt);
@@ -629,7 +762,13 @@ mod tests {
             }
         }
         assert_eq!(events.len(), 1, "{events:?}");
-        assert!(events[0].to_string().starts_with("watchdog: no fresh leader sample for 2"), "{}", events[0]);
+        assert!(
+            events[0]
+                .to_string()
+                .starts_with("watchdog: no fresh leader sample for 2"),
+            "{}",
+            events[0]
+        );
         // It comes back somewhere else: re-anchored, no jump.
         let back = core.step(Some(&sample(2_000_000_000, 0.02)), dt);
         assert_eq!(back.event, Some(WatchdogEvent::Resumed));
@@ -645,14 +784,23 @@ mod tests {
         for i in 0..200_u64 {
             let x = if i < 10 { 0.0 } else { 0.08 };
             let stamp = Stamp::from_nanos(1_000_000_000 + i * 1_000_000);
-            let m = PoseInput { stamp, frame_id: "leader_base", position_m: [x, 0.0, 0.0], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+            let m = PoseInput {
+                stamp,
+                frame_id: "leader_base",
+                position_m: [x, 0.0, 0.0],
+                orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+            };
             let (_, s) = input.accept(&m, stamp).unwrap();
             last = Some(core.step(Some(&s), 1e-3));
         }
         let c = last.unwrap().command;
         assert_eq!(c.translation_mode, Mode::Velocity);
         // 3 cm past the +x face at 100 N/m: 3 N back along −x once the slew limit has settled.
-        assert!((c.leader_wrench.force_n.x + 3.0).abs() < 1e-6, "{:?}", c.leader_wrench);
+        assert!(
+            (c.leader_wrench.force_n.x + 3.0).abs() < 1e-6,
+            "{:?}",
+            c.leader_wrench
+        );
         assert!(c.diagnostics.commanded_velocity_m_per_s.x > 0.0);
     }
 
@@ -670,8 +818,19 @@ mod tests {
             orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
         };
         let now = Stamp::from_nanos(0);
-        assert_eq!(input.accept(&m(1_765_000_000_000_000_000), now).unwrap().1.timestamp_s, 0.0);
-        let t = input.accept(&m(1_765_000_000_000_000_001), now).unwrap().1.timestamp_s;
+        assert_eq!(
+            input
+                .accept(&m(1_765_000_000_000_000_000), now)
+                .unwrap()
+                .1
+                .timestamp_s,
+            0.0
+        );
+        let t = input
+            .accept(&m(1_765_000_000_000_000_001), now)
+            .unwrap()
+            .1
+            .timestamp_s;
         assert!((t - 1e-9).abs() < 1e-18);
     }
 }

@@ -58,7 +58,11 @@ pub enum Error {
 
 impl Error {
     /// An [`Error::InvalidParameter`].
-    pub(crate) fn invalid(name: &str, value: impl std::fmt::Display, allowed: impl Into<String>) -> Self {
+    pub(crate) fn invalid(
+        name: &str,
+        value: impl std::fmt::Display,
+        allowed: impl Into<String>,
+    ) -> Self {
         Self::InvalidParameter {
             name: name.to_owned(),
             value: value.to_string(),

@@ -12,9 +12,9 @@
 use kinematics::{FollowerTracker, JointCommand, TrackerSettings, robots};
 use nalgebra::Isometry3;
 
+use crate::Error;
 use crate::gate::{PoseGate, PoseGateSettings, PoseInput, Rejection, Stamp, StampSource};
 use crate::params::{self, ParamSource};
-use crate::Error;
 
 /// The follower's parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,11 +50,21 @@ impl FollowerParams {
         Ok(Self {
             rate_hz: params::f64_in(p, "~rate_hz", 1000.0, 1.0, 10_000.0)?,
             reference_frame: params::string(p, "~reference_frame", "iiwa_link_0")?,
-            initial_positions: params::f64_array(p, "~initial_positions", [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])?,
+            initial_positions: params::f64_array(
+                p,
+                "~initial_positions",
+                [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0],
+            )?,
             reference_timeout_s: params::f64_in(p, "~reference_timeout_s", 0.05, 0.001, 10.0)?,
             max_reference_jump_m: params::f64_in(p, "~max_reference_jump_m", 0.05, 0.001, 2.0)?,
             tracker: TrackerSettings {
-                error_gain_per_s: params::f64_in(p, "~error_gain_per_s", d.error_gain_per_s, 0.1, 10_000.0)?,
+                error_gain_per_s: params::f64_in(
+                    p,
+                    "~error_gain_per_s",
+                    d.error_gain_per_s,
+                    0.1,
+                    10_000.0,
+                )?,
                 max_linear_speed_m_per_s: params::f64_in(
                     p,
                     "~max_linear_speed_m_per_s",
@@ -107,8 +117,13 @@ impl std::fmt::Display for Hold {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::NoReference { age_s: None } => f.write_str("no reference received yet"),
-            Self::NoReference { age_s: Some(a) } => write!(f, "no fresh reference for {:.1} ms", a * 1e3),
-            Self::TooFar { distance_m, limit_m } => write!(
+            Self::NoReference { age_s: Some(a) } => {
+                write!(f, "no fresh reference for {:.1} ms", a * 1e3)
+            }
+            Self::TooFar {
+                distance_m,
+                limit_m,
+            } => write!(
                 f,
                 "reference is {distance_m:.3} m from the flange, more than the allowed {limit_m} m"
             ),
@@ -165,10 +180,14 @@ impl FollowerCore {
     ///
     /// [`Error::Kinematics`] when the initial positions are outside the joint limits.
     pub fn iiwa14(params: &FollowerParams) -> Result<Self, Error> {
-        let kin = |e: kinematics::KinematicsError| Error::Kinematics { reason: e.to_string() };
+        let kin = |e: kinematics::KinematicsError| Error::Kinematics {
+            reason: e.to_string(),
+        };
         let chain = robots::iiwa14().map_err(kin)?;
         let joint_names = chain.joints().iter().map(|j| j.name.clone()).collect();
-        let tracker = FollowerTracker::new(chain, params.tracker.clone(), &params.initial_positions).map_err(kin)?;
+        let tracker =
+            FollowerTracker::new(chain, params.tracker.clone(), &params.initial_positions)
+                .map_err(kin)?;
         Ok(Self {
             tracker,
             gate: PoseGate::new(PoseGateSettings {
@@ -201,7 +220,12 @@ impl FollowerCore {
     /// # Errors
     ///
     /// The [`Rejection`]; the message is ignored.
-    pub fn reference(&mut self, msg: &PoseInput<'_>, received: Stamp, arrived_ns: u64) -> Result<(), Rejection> {
+    pub fn reference(
+        &mut self,
+        msg: &PoseInput<'_>,
+        received: Stamp,
+        arrived_ns: u64,
+    ) -> Result<(), Rejection> {
         let accepted = self.gate.accept(msg, received)?;
         self.latest = Some((accepted.pose, arrived_ns));
         Ok(())
@@ -215,15 +239,22 @@ impl FollowerCore {
             Some((reference, arrived_ns)) => {
                 #[allow(clippy::cast_precision_loss, reason = "ages below days")]
                 let age_s = now_ns.saturating_sub(arrived_ns) as f64 * 1e-9;
-                let distance_m = (reference.translation.vector - self.tracker.tip_pose().translation.vector).norm();
+                let distance_m = (reference.translation.vector
+                    - self.tracker.tip_pose().translation.vector)
+                    .norm();
                 if age_s > self.params.reference_timeout_s {
                     Some(Hold::NoReference { age_s: Some(age_s) })
                 } else if distance_m > self.params.max_reference_jump_m {
-                    Some(Hold::TooFar { distance_m, limit_m: self.params.max_reference_jump_m })
+                    Some(Hold::TooFar {
+                        distance_m,
+                        limit_m: self.params.max_reference_jump_m,
+                    })
                 } else {
                     match self.tracker.track(&reference, dt_s) {
                         Ok(command) => return self.finish(command, None),
-                        Err(e) => Some(Hold::Tracking { reason: e.to_string() }),
+                        Err(e) => Some(Hold::Tracking {
+                            reason: e.to_string(),
+                        }),
                     }
                 }
             }
@@ -232,7 +263,9 @@ impl FollowerCore {
             Ok(c) => c,
             Err(e) => {
                 // Only an invalid time step fails, and the period is validated; hold still.
-                let hold = Hold::Tracking { reason: e.to_string() };
+                let hold = Hold::Tracking {
+                    reason: e.to_string(),
+                };
                 let n = self.joint_names.len();
                 let command = JointCommand {
                     positions: self.tracker.positions().clone(),
@@ -252,14 +285,20 @@ impl FollowerCore {
     fn finish(&mut self, command: JointCommand, hold: Option<Hold>) -> FollowerStep {
         let now = hold.as_ref().map(std::mem::discriminant);
         let event = match (&self.holding, &now, &hold) {
-            (before, Some(d), Some(h)) if before.as_ref() != Some(d) => Some(FollowerEvent::Braking(h.clone())),
+            (before, Some(d), Some(h)) if before.as_ref() != Some(d) => {
+                Some(FollowerEvent::Braking(h.clone()))
+            }
             (Some(_), None, _) => Some(FollowerEvent::Tracking),
             (None, None, _) if !self.started => Some(FollowerEvent::Tracking),
             _ => None,
         };
         self.started = true;
         self.holding = now;
-        FollowerStep { command, hold, event }
+        FollowerStep {
+            command,
+            hold,
+            event,
+        }
     }
 }
 
@@ -286,7 +325,12 @@ mod tests {
         let mut last = None;
         for i in 0..300_u64 {
             let (p, q, stamp) = msg(&target, 1_000_000_000 + i * 1_000_000);
-            let m = PoseInput { stamp, frame_id: "iiwa_link_0", position_m: p, orientation_xyzw: q };
+            let m = PoseInput {
+                stamp,
+                frame_id: "iiwa_link_0",
+                position_m: p,
+                orientation_xyzw: q,
+            };
             f.reference(&m, stamp, i * 1_000_000).unwrap();
             last = Some(f.step(i * 1_000_000));
         }
@@ -303,7 +347,13 @@ mod tests {
             events.extend(s.event);
         }
         assert_eq!(events.len(), 1, "{events:?}");
-        assert!(events[0].to_string().starts_with("follower: no fresh reference for 5"), "{}", events[0]);
+        assert!(
+            events[0]
+                .to_string()
+                .starts_with("follower: no fresh reference for 5"),
+            "{}",
+            events[0]
+        );
     }
 
     #[test]
@@ -314,8 +364,17 @@ mod tests {
         let mut far = before;
         far.translation.vector.x += 0.3;
         let (p, q, stamp) = msg(&far, 5);
-        f.reference(&PoseInput { stamp, frame_id: "iiwa_link_0", position_m: p, orientation_xyzw: q }, stamp, 0)
-            .unwrap();
+        f.reference(
+            &PoseInput {
+                stamp,
+                frame_id: "iiwa_link_0",
+                position_m: p,
+                orientation_xyzw: q,
+            },
+            stamp,
+            0,
+        )
+        .unwrap();
         let s = f.step(0);
         assert!(matches!(s.hold, Some(Hold::TooFar { .. })), "{:?}", s.hold);
         assert!((f.tip_pose().translation.vector - before.translation.vector).norm() < 1e-12);
@@ -326,7 +385,15 @@ mod tests {
         let params = FollowerParams::from_source(&MapParams::new()).unwrap();
         let mut f = FollowerCore::iiwa14(&params).unwrap();
         let stamp = Stamp::from_nanos(5);
-        let m = PoseInput { stamp, frame_id: "world", position_m: [0.0; 3], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
-        assert!(matches!(f.reference(&m, stamp, 0), Err(Rejection::WrongFrame { .. })));
+        let m = PoseInput {
+            stamp,
+            frame_id: "world",
+            position_m: [0.0; 3],
+            orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+        };
+        assert!(matches!(
+            f.reference(&m, stamp, 0),
+            Err(Rejection::WrongFrame { .. })
+        ));
     }
 }

@@ -153,7 +153,11 @@ impl std::fmt::Display for Rejection {
                 "header.stamp {stamp} is not later than the last accepted {last} (out of order or repeated)"
             ),
             Self::Implausible { reason } => write!(f, "not a plausible posture: {reason}"),
-            Self::WrongLength { field, found, expected } => {
+            Self::WrongLength {
+                field,
+                found,
+                expected,
+            } => {
                 write!(f, "{field} has {found} elements, expected {expected}")
             }
         }
@@ -240,7 +244,10 @@ impl PoseGate {
     /// A gate that has accepted nothing yet.
     #[must_use]
     pub fn new(settings: PoseGateSettings) -> Self {
-        Self { settings, last: None }
+        Self {
+            settings,
+            last: None,
+        }
     }
 
     /// The settings.
@@ -255,7 +262,11 @@ impl PoseGate {
     ///
     /// The first check that fails, in the order: finite fields, quaternion norm, frame,
     /// stamp, order. A rejected message changes nothing.
-    pub fn accept(&mut self, msg: &PoseInput<'_>, received: Stamp) -> Result<AcceptedPose, Rejection> {
+    pub fn accept(
+        &mut self,
+        msg: &PoseInput<'_>,
+        received: Stamp,
+    ) -> Result<AcceptedPose, Rejection> {
         const POSITION: [&str; 3] = ["pose.position.x", "pose.position.y", "pose.position.z"];
         const ORIENTATION: [&str; 4] = [
             "pose.orientation.x",
@@ -277,7 +288,10 @@ impl PoseGate {
         let q = Quaternion::new(w, x, y, z);
         let norm = q.norm();
         if (norm - 1.0).abs() > self.settings.quaternion_tolerance {
-            return Err(Rejection::NonUnitQuaternion { norm, tolerance: self.settings.quaternion_tolerance });
+            return Err(Rejection::NonUnitQuaternion {
+                norm,
+                tolerance: self.settings.quaternion_tolerance,
+            });
         }
         if msg.frame_id != self.settings.frame_id {
             return Err(Rejection::WrongFrame {
@@ -381,7 +395,13 @@ impl LogThrottle {
     /// `burst` lines per `window_ns` nanoseconds.
     #[must_use]
     pub fn new(burst: u32, window_ns: u64) -> Self {
-        Self { burst, window_ns, window_start_ns: None, in_window: 0, suppressed: 0 }
+        Self {
+            burst,
+            window_ns,
+            window_start_ns: None,
+            in_window: 0,
+            suppressed: 0,
+        }
     }
 
     /// Decides about a line at `now_ns` (monotonic nanoseconds).
@@ -436,6 +456,7 @@ mod tests {
     const NOW: Stamp = Stamp { sec: 100, nsec: 0 };
 
     #[test]
+    #[allow(clippy::approx_constant, reason = "a quaternion hand-typed to four digits, as rostopic users type it")]
     fn a_good_pose_is_accepted_and_converted() {
         let mut g = gate();
         let mut m = pose(10, 5);
@@ -445,7 +466,10 @@ mod tests {
         assert_eq!(a.stamp, Stamp { sec: 10, nsec: 5 });
         assert!((a.pose.translation.vector.y - 0.02).abs() < 1e-15);
         let x_axis = a.pose.rotation * nalgebra::Vector3::x();
-        assert!((x_axis - nalgebra::Vector3::y()).norm() < 1e-12, "renormalised quaternion");
+        assert!(
+            (x_axis - nalgebra::Vector3::y()).norm() < 1e-12,
+            "renormalised quaternion"
+        );
     }
 
     #[test]
@@ -453,23 +477,37 @@ mod tests {
         let mut g = gate();
         let mut m = pose(1, 0);
         m.position_m[1] = f64::NAN;
-        assert_eq!(g.accept(&m, NOW).unwrap_err().to_string(), "pose.position.y is not finite");
+        assert_eq!(
+            g.accept(&m, NOW).unwrap_err().to_string(),
+            "pose.position.y is not finite"
+        );
         let mut m = pose(1, 0);
         m.orientation_xyzw[3] = f64::INFINITY;
-        assert_eq!(g.accept(&m, NOW).unwrap_err().kind(), RejectionKind::NonFinite);
+        assert_eq!(
+            g.accept(&m, NOW).unwrap_err().kind(),
+            RejectionKind::NonFinite
+        );
         let mut m = pose(1, 0);
         m.orientation_xyzw = [0.0; 4];
-        assert!(matches!(g.accept(&m, NOW), Err(Rejection::NonUnitQuaternion { .. })));
+        assert!(matches!(
+            g.accept(&m, NOW),
+            Err(Rejection::NonUnitQuaternion { .. })
+        ));
         let mut m = pose(1, 0);
         m.frame_id = "world";
         assert_eq!(
             g.accept(&m, NOW).unwrap_err().to_string(),
             "header.frame_id is \"world\", expected \"leader_base\""
         );
-        assert_eq!(g.accept(&pose(0, 0), NOW).unwrap_err(), Rejection::Unstamped);
+        assert_eq!(
+            g.accept(&pose(0, 0), NOW).unwrap_err(),
+            Rejection::Unstamped
+        );
         assert_eq!(
             g.accept(&pose(1, 1_000_000_000), NOW).unwrap_err(),
-            Rejection::MalformedStamp { nsec: 1_000_000_000 }
+            Rejection::MalformedStamp {
+                nsec: 1_000_000_000
+            }
         );
         // Nothing was accepted: the first good message still passes.
         assert!(g.accept(&pose(1, 0), NOW).is_ok());
@@ -491,17 +529,35 @@ mod tests {
 
     #[test]
     fn receive_time_replaces_missing_stamps_when_asked() {
-        let mut g = PoseGate::new(PoseGateSettings { stamp_source: StampSource::Receive, ..gate().settings().clone() });
+        let mut g = PoseGate::new(PoseGateSettings {
+            stamp_source: StampSource::Receive,
+            ..gate().settings().clone()
+        });
         assert_eq!(g.accept(&pose(0, 0), NOW).unwrap().stamp, NOW);
-        assert!(g.accept(&pose(0, 0), NOW).is_err(), "the same receive time twice is a repeat");
+        assert!(
+            g.accept(&pose(0, 0), NOW).is_err(),
+            "the same receive time twice is a repeat"
+        );
     }
 
     #[test]
     fn stamps_convert_exactly() {
         let s = Stamp::from_nanos(1_700_000_000_123_456_789);
-        assert_eq!(s, Stamp { sec: 1_700_000_000, nsec: 123_456_789 });
+        assert_eq!(
+            s,
+            Stamp {
+                sec: 1_700_000_000,
+                nsec: 123_456_789
+            }
+        );
         assert_eq!(s.as_nanos(), 1_700_000_000_123_456_789);
-        assert!(Stamp { sec: 1, nsec: 0 } > Stamp { sec: 0, nsec: 999_999_999 });
+        assert!(
+            Stamp { sec: 1, nsec: 0 }
+                > Stamp {
+                    sec: 0,
+                    nsec: 999_999_999
+                }
+        );
     }
 
     #[test]
@@ -511,7 +567,10 @@ mod tests {
         assert_eq!(t.decide(1), LogDecision::Write);
         assert_eq!(t.decide(2), LogDecision::Suppress);
         assert_eq!(t.decide(3), LogDecision::Suppress);
-        assert_eq!(t.decide(1000), LogDecision::WriteAfterSuppressed { suppressed: 2 });
+        assert_eq!(
+            t.decide(1000),
+            LogDecision::WriteAfterSuppressed { suppressed: 2 }
+        );
         assert_eq!(t.decide(1001), LogDecision::Write);
     }
 

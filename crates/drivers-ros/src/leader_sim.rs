@@ -16,8 +16,8 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
 
-use crate::params::{self, ParamSource};
 use crate::Error;
+use crate::params::{self, ParamSource};
 
 /// One recorded leader sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,7 +46,11 @@ impl LeaderLog {
             line: 0,
             reason: e.to_string(),
         })?;
-        Self::parse(&text).map_err(|(line, reason)| Error::LeaderLog { path: path.to_owned(), line, reason })
+        Self::parse(&text).map_err(|(line, reason)| Error::LeaderLog {
+            path: path.to_owned(),
+            line,
+            reason,
+        })
     }
 
     /// Parses a CSV log held in memory; errors are `(line, reason)`.
@@ -55,24 +59,49 @@ impl LeaderLog {
     ///
     /// The first bad line (1-based) and what is wrong with it.
     pub fn parse(text: &str) -> Result<Self, (usize, String)> {
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
         let Some((_, header)) = lines.next() else {
             return Err((0, "the log is empty (a header row is required)".to_owned()));
         };
         let columns: Vec<&str> = header.split(',').map(str::trim).collect();
         let find = |name: &str| columns.iter().position(|c| *c == name);
-        let layout = if let (Some(t), Some(x), Some(y), Some(z)) =
-            (find("time_s"), find("leader_x_m"), find("leader_y_m"), find("leader_z_m"))
+        let layout = if let (Some(t), Some(x), Some(y), Some(z)) = (
+            find("time_s"),
+            find("leader_x_m"),
+            find("leader_y_m"),
+            find("leader_z_m"),
+        ) {
+            let angles = [
+                find("leader_pitch_rad"),
+                find("leader_roll_rad"),
+                find("leader_yaw_rad"),
+            ];
+            Layout::TeleopSim {
+                t,
+                xyz: [x, y, z],
+                angles,
+            }
+        } else if let (Some(t), Some(x), Some(y), Some(z)) =
+            (find("time_s"), find("x_m"), find("y_m"), find("z_m"))
         {
-            let angles = [find("leader_pitch_rad"), find("leader_roll_rad"), find("leader_yaw_rad")];
-            Layout::TeleopSim { t, xyz: [x, y, z], angles }
-        } else if let (Some(t), Some(x), Some(y), Some(z)) = (find("time_s"), find("x_m"), find("y_m"), find("z_m")) {
             let q = match (find("qx"), find("qy"), find("qz"), find("qw")) {
                 (Some(a), Some(b), Some(c), Some(d)) => Some([a, b, c, d]),
                 (None, None, None, None) => None,
-                _ => return Err((1, "columns qx, qy, qz, qw must all be present or all absent".to_owned())),
+                _ => {
+                    return Err((
+                        1,
+                        "columns qx, qy, qz, qw must all be present or all absent".to_owned(),
+                    ));
+                }
             };
-            Layout::Plain { t, xyz: [x, y, z], q }
+            Layout::Plain {
+                t,
+                xyz: [x, y, z],
+                q,
+            }
         } else {
             return Err((
                 1,
@@ -86,14 +115,22 @@ impl LeaderLog {
             let line_no = index + 1;
             let fields: Vec<&str> = line.split(',').map(str::trim).collect();
             let number = |col: usize| -> Result<f64, (usize, String)> {
-                let raw = fields.get(col).ok_or_else(|| (line_no, format!("column {} is missing", columns[col])))?;
-                let x: f64 = raw
-                    .parse()
-                    .map_err(|_| (line_no, format!("column {} is {raw:?}, not a number", columns[col])))?;
+                let raw = fields
+                    .get(col)
+                    .ok_or_else(|| (line_no, format!("column {} is missing", columns[col])))?;
+                let x: f64 = raw.parse().map_err(|_| {
+                    (
+                        line_no,
+                        format!("column {} is {raw:?}, not a number", columns[col]),
+                    )
+                })?;
                 if x.is_finite() {
                     Ok(x)
                 } else {
-                    Err((line_no, format!("column {} is {raw}, allowed a finite number", columns[col])))
+                    Err((
+                        line_no,
+                        format!("column {} is {raw}, allowed a finite number", columns[col]),
+                    ))
                 }
             };
             let (t, position, rotation) = match &layout {
@@ -104,15 +141,27 @@ impl LeaderLog {
                             *slot = number(*col)?;
                         }
                     }
-                    (number(*t)?, xyz_of(&number, xyz)?, UnitQuaternion::from_euler_angles(a[0], a[1], a[2]))
+                    (
+                        number(*t)?,
+                        xyz_of(&number, xyz)?,
+                        UnitQuaternion::from_euler_angles(a[0], a[1], a[2]),
+                    )
                 }
                 Layout::Plain { t, xyz, q } => {
                     let rotation = match q {
                         None => UnitQuaternion::identity(),
                         Some([qx, qy, qz, qw]) => {
-                            let q = Quaternion::new(number(*qw)?, number(*qx)?, number(*qy)?, number(*qz)?);
+                            let q = Quaternion::new(
+                                number(*qw)?,
+                                number(*qx)?,
+                                number(*qy)?,
+                                number(*qz)?,
+                            );
                             if (q.norm() - 1.0).abs() > 1e-3 {
-                                return Err((line_no, format!("quaternion has norm {}, allowed 1 ± 0.001", q.norm())));
+                                return Err((
+                                    line_no,
+                                    format!("quaternion has norm {}, allowed 1 ± 0.001", q.norm()),
+                                ));
                             }
                             Unit::new_normalize(q)
                         }
@@ -125,9 +174,15 @@ impl LeaderLog {
             if let Some(prev) = samples.last()
                 && time_s <= prev.time_s
             {
-                return Err((line_no, format!("time_s {t} is not later than the previous row's")));
+                return Err((
+                    line_no,
+                    format!("time_s {t} is not later than the previous row's"),
+                ));
             }
-            samples.push(LogSample { time_s, pose: Isometry3::from_parts(Translation3::from(position.coords), rotation) });
+            samples.push(LogSample {
+                time_s,
+                pose: Isometry3::from_parts(Translation3::from(position.coords), rotation),
+            });
         }
         if samples.is_empty() {
             return Err((0, "the log has a header but no samples".to_owned()));
@@ -149,15 +204,27 @@ impl LeaderLog {
 }
 
 enum Layout {
-    TeleopSim { t: usize, xyz: [usize; 3], angles: [Option<usize>; 3] },
-    Plain { t: usize, xyz: [usize; 3], q: Option<[usize; 4]> },
+    TeleopSim {
+        t: usize,
+        xyz: [usize; 3],
+        angles: [Option<usize>; 3],
+    },
+    Plain {
+        t: usize,
+        xyz: [usize; 3],
+        q: Option<[usize; 4]>,
+    },
 }
 
 fn xyz_of(
     number: &dyn Fn(usize) -> Result<f64, (usize, String)>,
     cols: &[usize; 3],
 ) -> Result<Point3<f64>, (usize, String)> {
-    Ok(Point3::new(number(cols[0])?, number(cols[1])?, number(cols[2])?))
+    Ok(Point3::new(
+        number(cols[0])?,
+        number(cols[1])?,
+        number(cols[2])?,
+    ))
 }
 
 /// A built-in trajectory for running the graph without hardware or logs.
@@ -240,7 +307,8 @@ impl LeaderSimParams {
             LeaderSource::Script(ScriptedTrajectory {
                 centre_m: Point3::new(c[0], c[1], c[2]),
                 amplitude_m: Vector3::new(a[0], a[1], a[2]),
-                yaw_amplitude_rad: params::f64_in(p, "~yaw_amplitude_deg", 25.0, -90.0, 90.0)?.to_radians(),
+                yaw_amplitude_rad: params::f64_in(p, "~yaw_amplitude_deg", 25.0, -90.0, 90.0)?
+                    .to_radians(),
                 period_s: params::f64_in(p, "~period_s", 8.0, 0.01, 1e6)?,
             })
         } else {
@@ -257,8 +325,13 @@ impl LeaderSimParams {
             source,
             at_end,
             duration_s: params::f64_in(p, "~duration_s", 0.0, 0.0, 1e6)?,
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "in [0, 100]")]
-            wait_for_subscribers: params::f64_in(p, "~wait_for_subscribers", 0.0, 0.0, 100.0)?.round() as usize,
+            #[allow(
+                clippy::cast_possible_truncation,
+                clippy::cast_sign_loss,
+                reason = "in [0, 100]"
+            )]
+            wait_for_subscribers: params::f64_in(p, "~wait_for_subscribers", 0.0, 0.0, 100.0)?
+                .round() as usize,
         })
     }
 }
@@ -292,7 +365,10 @@ mod tests {
     #[test]
     fn bad_rows_name_their_line_and_column() {
         let e = LeaderLog::parse("time_s,x_m,y_m,z_m\n0,0,0,0\n0.001,nan,0,0\n").unwrap_err();
-        assert_eq!(e, (3, "column x_m is nan, allowed a finite number".to_owned()));
+        assert_eq!(
+            e,
+            (3, "column x_m is nan, allowed a finite number".to_owned())
+        );
         let e = LeaderLog::parse("time_s,x_m,y_m,z_m\n0,0,0,0\n0,0,0,0\n").unwrap_err();
         assert_eq!(e.0, 3);
         let e = LeaderLog::parse("time_s,x_m,y_m\n0,0,0\n").unwrap_err();

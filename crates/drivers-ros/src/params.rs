@@ -108,7 +108,11 @@ pub fn f64_in(
     if x.is_finite() && x >= min && x <= max {
         Ok(x)
     } else {
-        Err(Error::invalid(name, x, format!("a finite number in [{min}, {max}]")))
+        Err(Error::invalid(
+            name,
+            x,
+            format!("a finite number in [{min}, {max}]"),
+        ))
     }
 }
 
@@ -163,10 +167,14 @@ pub fn required_string(
     hint: &'static str,
 ) -> Result<String, Error> {
     match source.get(name)? {
-        None => Err(Error::MissingParameter { name: name.to_owned(), hint }),
-        Some(ParamValue::String(s)) if s.trim().is_empty() => {
-            Err(Error::MissingParameter { name: name.to_owned(), hint })
-        }
+        None => Err(Error::MissingParameter {
+            name: name.to_owned(),
+            hint,
+        }),
+        Some(ParamValue::String(s)) if s.trim().is_empty() => Err(Error::MissingParameter {
+            name: name.to_owned(),
+            hint,
+        }),
         Some(ParamValue::String(s)) => Ok(s),
         Some(other) => Err(Error::invalid(name, other, "a string")),
     }
@@ -262,17 +270,29 @@ mod tests {
     #[test]
     fn unset_parameters_give_their_defaults() {
         let p = MapParams::new();
-        assert_eq!(f64_in(&p, "~rate_hz", 1000.0, 1.0, 10_000.0).unwrap(), 1000.0);
+        assert_eq!(
+            f64_in(&p, "~rate_hz", 1000.0, 1.0, 10_000.0).unwrap(),
+            1000.0
+        );
         assert_eq!(string(&p, "~frame", "world").unwrap(), "world");
         assert_eq!(choice(&p, "~sync", &["timer", "leader"]).unwrap(), "timer");
-        assert_eq!(f64_array(&p, "~xyz", [1.0, 2.0, 3.0]).unwrap(), [1.0, 2.0, 3.0]);
-        assert_eq!(optional_limit(&p, "~v", Some(0.25), 10.0).unwrap(), Some(0.25));
+        assert_eq!(
+            f64_array(&p, "~xyz", [1.0, 2.0, 3.0]).unwrap(),
+            [1.0, 2.0, 3.0]
+        );
+        assert_eq!(
+            optional_limit(&p, "~v", Some(0.25), 10.0).unwrap(),
+            Some(0.25)
+        );
     }
 
     #[test]
     fn integers_are_accepted_as_numbers() {
         let p = MapParams::new().with("~rate_hz", ParamValue::Int(500));
-        assert_eq!(f64_in(&p, "~rate_hz", 1000.0, 1.0, 10_000.0).unwrap(), 500.0);
+        assert_eq!(
+            f64_in(&p, "~rate_hz", 1000.0, 1.0, 10_000.0).unwrap(),
+            500.0
+        );
     }
 
     #[test]
@@ -283,14 +303,27 @@ mod tests {
             .with("~sync", ParamValue::String("fast".into()))
             .with("~xyz", ParamValue::List(vec![ParamValue::Double(1.0)]))
             .with("~nan", ParamValue::Double(f64::NAN));
-        let e = f64_in(&p, "~rate_hz", 1000.0, 1.0, 10_000.0).unwrap_err().to_string();
-        assert_eq!(e, "parameter `~rate_hz` is 0, allowed a finite number in [1, 10000]");
+        let e = f64_in(&p, "~rate_hz", 1000.0, 1.0, 10_000.0)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "parameter `~rate_hz` is 0, allowed a finite number in [1, 10000]"
+        );
         let e = string(&p, "~frame", "world").unwrap_err().to_string();
         assert_eq!(e, "parameter `~frame` is 3, allowed a string");
-        let e = choice(&p, "~sync", &["timer", "leader"]).unwrap_err().to_string();
-        assert_eq!(e, "parameter `~sync` is \"fast\", allowed one of [\"timer\", \"leader\"]");
+        let e = choice(&p, "~sync", &["timer", "leader"])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "parameter `~sync` is \"fast\", allowed one of [\"timer\", \"leader\"]"
+        );
         let e = f64_array(&p, "~xyz", [0.0; 3]).unwrap_err().to_string();
-        assert_eq!(e, "parameter `~xyz` is [1], allowed a list of 3 finite numbers");
+        assert_eq!(
+            e,
+            "parameter `~xyz` is [1], allowed a list of 3 finite numbers"
+        );
         assert!(f64_in(&p, "~nan", 1.0, 0.0, 2.0).is_err());
     }
 
@@ -303,7 +336,9 @@ mod tests {
     #[test]
     fn required_strings_must_be_set_and_non_empty() {
         let p = MapParams::new().with("~empty", ParamValue::String("  ".into()));
-        let e = required_string(&p, "~ew_file", "the EW file").unwrap_err().to_string();
+        let e = required_string(&p, "~ew_file", "the EW file")
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "parameter `~ew_file` is required: the EW file");
         assert!(required_string(&p, "~empty", "x").is_err());
     }

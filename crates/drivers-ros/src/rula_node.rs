@@ -11,9 +11,11 @@
 use nalgebra::Point3;
 use rula_core::arm::{ArmPosture, ArmRula, ArmRulaSettings, score_arm};
 
-use crate::gate::{PoseGate, PoseGateSettings, PoseInput, Rejection, Stamp, StampOrder, StampSource, check_stamp};
-use crate::params::{self, ParamSource};
 use crate::Error;
+use crate::gate::{
+    PoseGate, PoseGateSettings, PoseInput, Rejection, Stamp, StampOrder, StampSource, check_stamp,
+};
+use crate::params::{self, ParamSource};
 
 /// Which arm the keypoints belong to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -99,7 +101,10 @@ impl RulaCore {
     ///
     /// [`Error::InvalidParameter`] when the RULA thresholds are inconsistent.
     pub fn new(params: &RulaParams) -> Result<Self, Error> {
-        params.settings.validate().map_err(|e| Error::invalid("rula settings", "inconsistent", e.to_string()))?;
+        params
+            .settings
+            .validate()
+            .map_err(|e| Error::invalid("rula settings", "inconsistent", e.to_string()))?;
         Ok(Self {
             params: params.clone(),
             handle_gate: PoseGate::new(PoseGateSettings {
@@ -117,7 +122,12 @@ impl RulaCore {
     /// # Errors
     ///
     /// The [`Rejection`]; the message is ignored.
-    pub fn handle(&mut self, msg: &PoseInput<'_>, received: Stamp, arrived_ns: u64) -> Result<(), Rejection> {
+    pub fn handle(
+        &mut self,
+        msg: &PoseInput<'_>,
+        received: Stamp,
+        arrived_ns: u64,
+    ) -> Result<(), Rejection> {
         let accepted = self.handle_gate.accept(msg, received)?;
         // The handle's angles (pitch about x, roll about y, yaw about z) as the controller reads
         // them (`LeaderSample::rotation_angles_rad`).
@@ -132,7 +142,11 @@ impl RulaCore {
     ///
     /// The [`Rejection`]: wrong frame, not three points, non-finite values, a stamp not later
     /// than the last, or a posture rula-core refuses (coincident points, segments over 2 m).
-    pub fn keypoints(&mut self, msg: &KeypointsInput<'_>, now_ns: u64) -> Result<RulaOutcome, Rejection> {
+    pub fn keypoints(
+        &mut self,
+        msg: &KeypointsInput<'_>,
+        now_ns: u64,
+    ) -> Result<RulaOutcome, Rejection> {
         const FIELDS: [&str; 9] = [
             "poses[0].position.x",
             "poses[0].position.y",
@@ -145,12 +159,18 @@ impl RulaCore {
             "poses[2].position.z",
         ];
         if msg.points_m.len() != 3 {
-            return Err(Rejection::WrongLength { field: "poses", found: msg.points_m.len(), expected: 3 });
+            return Err(Rejection::WrongLength {
+                field: "poses",
+                found: msg.points_m.len(),
+                expected: 3,
+            });
         }
         for (i, point) in msg.points_m.iter().enumerate() {
             for (j, v) in point.iter().enumerate() {
                 if !v.is_finite() {
-                    return Err(Rejection::NonFinite { field: FIELDS[3 * i + j] });
+                    return Err(Rejection::NonFinite {
+                        field: FIELDS[3 * i + j],
+                    });
                 }
             }
         }
@@ -173,13 +193,19 @@ impl RulaCore {
         };
         #[allow(clippy::cast_precision_loss, reason = "ages below days")]
         let age_s = now_ns.saturating_sub(arrived_ns) as f64 * 1e-9;
-        let posture = ArmPosture::try_new(rel(e), rel(w), yaw_deg, roll_deg)
-            .map_err(|err| Rejection::Implausible { reason: err.to_string() })?;
+        let posture = ArmPosture::try_new(rel(e), rel(w), yaw_deg, roll_deg).map_err(|err| {
+            Rejection::Implausible {
+                reason: err.to_string(),
+            }
+        })?;
         self.keypoint_order.accept(stamp)?;
         if age_s > self.params.handle_timeout_s {
             return Ok(RulaOutcome::HandleUnknown { age_s: Some(age_s) });
         }
-        Ok(RulaOutcome::Scored(score_arm(&posture, &self.params.settings)))
+        Ok(RulaOutcome::Scored(score_arm(
+            &posture,
+            &self.params.settings,
+        )))
     }
 }
 
@@ -190,15 +216,30 @@ pub fn components(r: &ArmRula) -> Vec<(String, String)> {
         ("score".to_owned(), r.score.to_string()),
         ("upper_arm".to_owned(), r.upper_arm.total.to_string()),
         ("upper_arm_pitch".to_owned(), r.upper_arm.pitch.to_string()),
-        ("upper_arm_abduction".to_owned(), r.upper_arm.abduction.to_string()),
+        (
+            "upper_arm_abduction".to_owned(),
+            r.upper_arm.abduction.to_string(),
+        ),
         ("lower_arm".to_owned(), r.lower_arm.total.to_string()),
         ("lower_arm_bend".to_owned(), r.lower_arm.bend.to_string()),
-        ("lower_arm_midline".to_owned(), r.lower_arm.midline.to_string()),
+        (
+            "lower_arm_midline".to_owned(),
+            r.lower_arm.midline.to_string(),
+        ),
         ("wrist".to_owned(), r.wrist.to_string()),
         ("wrist_twist".to_owned(), r.wrist_twist.to_string()),
-        ("shoulder_pitch_deg".to_owned(), format!("{:.3}", r.angles.pitch_deg)),
-        ("shoulder_abduction_deg".to_owned(), format!("{:.3}", r.angles.abduction_deg)),
-        ("elbow_bend_deg".to_owned(), format!("{:.3}", r.elbow_bend_deg)),
+        (
+            "shoulder_pitch_deg".to_owned(),
+            format!("{:.3}", r.angles.pitch_deg),
+        ),
+        (
+            "shoulder_abduction_deg".to_owned(),
+            format!("{:.3}", r.angles.abduction_deg),
+        ),
+        (
+            "elbow_bend_deg".to_owned(),
+            format!("{:.3}", r.elbow_bend_deg),
+        ),
     ]
 }
 
@@ -215,7 +256,12 @@ mod tests {
         let q = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_deg.to_radians());
         let q = q.quaternion();
         let stamp = Stamp::from_nanos(nanos);
-        let m = PoseInput { stamp, frame_id: "leader_base", position_m: [0.0; 3], orientation_xyzw: [q.i, q.j, q.k, q.w] };
+        let m = PoseInput {
+            stamp,
+            frame_id: "leader_base",
+            position_m: [0.0; 3],
+            orientation_xyzw: [q.i, q.j, q.k, q.w],
+        };
         core.handle(&m, stamp, nanos).unwrap();
     }
 
@@ -226,9 +272,24 @@ mod tests {
         // Shoulder at (0.2, 0.1, 1.4) in the body frame; upper arm straight down 0.30 m,
         // forearm forward and level 0.29 m: every component 1 (RULA worksheet, step by step).
         let points = [[0.2, 0.1, 1.4], [0.2, 0.1, 1.1], [0.2, 0.39, 1.1]];
-        let m = KeypointsInput { stamp: Stamp::from_nanos(2), frame_id: "operator_body", points_m: &points };
-        let RulaOutcome::Scored(r) = c.keypoints(&m, 2).unwrap() else { panic!("no score") };
-        assert_eq!((r.score, r.upper_arm.total, r.lower_arm.total, r.wrist, r.wrist_twist), (1, 1, 1, 1, 1));
+        let m = KeypointsInput {
+            stamp: Stamp::from_nanos(2),
+            frame_id: "operator_body",
+            points_m: &points,
+        };
+        let RulaOutcome::Scored(r) = c.keypoints(&m, 2).unwrap() else {
+            panic!("no score")
+        };
+        assert_eq!(
+            (
+                r.score,
+                r.upper_arm.total,
+                r.lower_arm.total,
+                r.wrist,
+                r.wrist_twist
+            ),
+            (1, 1, 1, 1, 1)
+        );
         assert!((r.elbow_bend_deg - 90.0).abs() < 1e-9);
         assert_eq!(components(&r)[0], ("score".to_owned(), "1".to_owned()));
     }
@@ -240,9 +301,19 @@ mod tests {
         handle(&mut c, 20.0, 1);
         // Upper arm 60° forward (pitch band 45–90°: 3), elbow straight (bend 0°: 2).
         let (s60, c60) = (60f64.to_radians().sin(), 60f64.to_radians().cos());
-        let points = [[0.0, 0.0, 0.0], [0.0, 0.3 * s60, -0.3 * c60], [0.0, 0.59 * s60, -0.59 * c60]];
-        let m = KeypointsInput { stamp: Stamp::from_nanos(2), frame_id: "operator_body", points_m: &points };
-        let RulaOutcome::Scored(r) = c.keypoints(&m, 2).unwrap() else { panic!("no score") };
+        let points = [
+            [0.0, 0.0, 0.0],
+            [0.0, 0.3 * s60, -0.3 * c60],
+            [0.0, 0.59 * s60, -0.59 * c60],
+        ];
+        let m = KeypointsInput {
+            stamp: Stamp::from_nanos(2),
+            frame_id: "operator_body",
+            points_m: &points,
+        };
+        let RulaOutcome::Scored(r) = c.keypoints(&m, 2).unwrap() else {
+            panic!("no score")
+        };
         assert_eq!(r.upper_arm.pitch, 3);
         assert_eq!(r.lower_arm.bend, 2);
         assert_eq!(r.wrist, 3);
@@ -254,11 +325,24 @@ mod tests {
     fn without_a_recent_handle_pose_the_score_is_unknown() {
         let mut c = core();
         let points = [[0.0, 0.0, 0.0], [0.0, 0.0, -0.3], [0.0, 0.29, -0.3]];
-        let m = KeypointsInput { stamp: Stamp::from_nanos(2), frame_id: "operator_body", points_m: &points };
-        assert_eq!(c.keypoints(&m, 0).unwrap(), RulaOutcome::HandleUnknown { age_s: None });
+        let m = KeypointsInput {
+            stamp: Stamp::from_nanos(2),
+            frame_id: "operator_body",
+            points_m: &points,
+        };
+        assert_eq!(
+            c.keypoints(&m, 0).unwrap(),
+            RulaOutcome::HandleUnknown { age_s: None }
+        );
         handle(&mut c, 0.0, 1);
-        let m = KeypointsInput { stamp: Stamp::from_nanos(3), ..m };
-        assert!(matches!(c.keypoints(&m, 2_000_000_000).unwrap(), RulaOutcome::HandleUnknown { age_s: Some(_) }));
+        let m = KeypointsInput {
+            stamp: Stamp::from_nanos(3),
+            ..m
+        };
+        assert!(matches!(
+            c.keypoints(&m, 2_000_000_000).unwrap(),
+            RulaOutcome::HandleUnknown { age_s: Some(_) }
+        ));
     }
 
     #[test]
@@ -266,29 +350,63 @@ mod tests {
         let mut c = core();
         handle(&mut c, 0.0, 1);
         let two = [[0.0; 3], [0.0, 0.0, -0.3]];
-        let m = KeypointsInput { stamp: Stamp::from_nanos(2), frame_id: "operator_body", points_m: &two };
-        assert_eq!(c.keypoints(&m, 2).unwrap_err().to_string(), "poses has 2 elements, expected 3");
+        let m = KeypointsInput {
+            stamp: Stamp::from_nanos(2),
+            frame_id: "operator_body",
+            points_m: &two,
+        };
+        assert_eq!(
+            c.keypoints(&m, 2).unwrap_err().to_string(),
+            "poses has 2 elements, expected 3"
+        );
         let nan = [[0.0; 3], [0.0, f64::NAN, -0.3], [0.0, 0.29, -0.3]];
-        let m = KeypointsInput { points_m: &nan, ..m };
-        assert_eq!(c.keypoints(&m, 2).unwrap_err().to_string(), "poses[1].position.y is not finite");
+        let m = KeypointsInput {
+            points_m: &nan,
+            ..m
+        };
+        assert_eq!(
+            c.keypoints(&m, 2).unwrap_err().to_string(),
+            "poses[1].position.y is not finite"
+        );
         let same = [[0.0; 3], [0.0; 3], [0.0, 0.29, -0.3]];
-        let m = KeypointsInput { points_m: &same, ..m };
-        assert!(matches!(c.keypoints(&m, 2), Err(Rejection::Implausible { .. })));
+        let m = KeypointsInput {
+            points_m: &same,
+            ..m
+        };
+        assert!(matches!(
+            c.keypoints(&m, 2),
+            Err(Rejection::Implausible { .. })
+        ));
         let good = [[0.0; 3], [0.0, 0.0, -0.3], [0.0, 0.29, -0.3]];
-        let m = KeypointsInput { points_m: &good, ..m };
+        let m = KeypointsInput {
+            points_m: &good,
+            ..m
+        };
         assert!(c.keypoints(&m, 2).is_ok());
-        assert!(matches!(c.keypoints(&m, 2), Err(Rejection::NotNewer { .. })), "repeat");
+        assert!(
+            matches!(c.keypoints(&m, 2), Err(Rejection::NotNewer { .. })),
+            "repeat"
+        );
     }
 
     #[test]
     fn the_left_arm_is_mirrored() {
-        let params = RulaParams { side: Side::Left, ..RulaParams::from_source(&MapParams::new()).unwrap() };
+        let params = RulaParams {
+            side: Side::Left,
+            ..RulaParams::from_source(&MapParams::new()).unwrap()
+        };
         let mut c = RulaCore::new(&params).unwrap();
         handle(&mut c, 0.0, 1);
         // Elbow out to the left side (−x) by 30°: abduction for the left arm.
         let points = [[0.0; 3], [-0.15, 0.0, -0.26], [-0.15, 0.29, -0.26]];
-        let m = KeypointsInput { stamp: Stamp::from_nanos(2), frame_id: "operator_body", points_m: &points };
-        let RulaOutcome::Scored(r) = c.keypoints(&m, 2).unwrap() else { panic!("no score") };
+        let m = KeypointsInput {
+            stamp: Stamp::from_nanos(2),
+            frame_id: "operator_body",
+            points_m: &points,
+        };
+        let RulaOutcome::Scored(r) = c.keypoints(&m, 2).unwrap() else {
+            panic!("no score")
+        };
         assert!(r.angles.abduction_deg > 20.0, "{:?}", r.angles);
         assert_eq!(r.upper_arm.abduction, 1);
     }

@@ -25,7 +25,13 @@ impl Histogram {
     /// counted and their maximum kept).
     #[must_use]
     pub fn new(max_us: usize) -> Self {
-        Self { bins: vec![0; max_us.max(1)], overflow: 0, count: 0, sum_ns: 0, max_ns: 0 }
+        Self {
+            bins: vec![0; max_us.max(1)],
+            overflow: 0,
+            count: 0,
+            sum_ns: 0,
+            max_ns: 0,
+        }
     }
 
     /// Records one duration.
@@ -55,7 +61,10 @@ impl Histogram {
     /// The mean, ns (`None` when empty).
     #[must_use]
     pub fn mean_ns(&self) -> Option<f64> {
-        #[allow(clippy::cast_precision_loss, reason = "statistics, not exact arithmetic")]
+        #[allow(
+            clippy::cast_precision_loss,
+            reason = "statistics, not exact arithmetic"
+        )]
         (self.count > 0).then(|| self.sum_ns as f64 / self.count as f64)
     }
 
@@ -109,7 +118,11 @@ impl Pacer {
     #[must_use]
     pub fn new(period_ns: u64, start_ns: u64) -> Self {
         let period_ns = period_ns.max(1);
-        Self { period_ns, next_ns: start_ns + period_ns, overruns: 0 }
+        Self {
+            period_ns,
+            next_ns: start_ns + period_ns,
+            overruns: 0,
+        }
     }
 
     /// The period, ns.
@@ -163,7 +176,9 @@ impl LoopStats {
     /// Statistics for a loop of the given period.
     #[must_use]
     pub fn new(period_ns: u64) -> Self {
-        let max_us = usize::try_from((period_ns / 1000) * 20).unwrap_or(100_000).max(10_000);
+        let max_us = usize::try_from((period_ns / 1000) * 20)
+            .unwrap_or(100_000)
+            .max(10_000);
         Self {
             period_ns,
             intervals: Histogram::new(max_us),
@@ -255,7 +270,9 @@ mod tests {
         let mut values = Vec::new();
         let mut h = Histogram::new(5_000);
         for _ in 0..10_000 {
-            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
             let u = (state >> 11) as f64 / (1u64 << 53) as f64;
             let ns = (u * u * 3_000_000.0) as u64;
             values.push(ns);
@@ -265,7 +282,10 @@ mod tests {
         for q in [0.0, 0.1, 0.5, 0.9, 0.99, 0.999, 1.0] {
             let exact = nearest_rank(&values, q);
             let got = h.quantile_ns(q).unwrap();
-            assert!(got >= exact && got - exact <= 1_000, "q={q}: {got} vs {exact}");
+            assert!(
+                got >= exact && got - exact <= 1_000,
+                "q={q}: {got} vs {exact}"
+            );
         }
         assert_eq!(h.max_ns(), *values.last().unwrap());
         let mean = values.iter().sum::<u64>() as f64 / values.len() as f64;

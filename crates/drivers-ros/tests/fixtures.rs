@@ -9,7 +9,9 @@ use ew_query::nalgebra::Point3;
 use ew_query::{ErgonomicWorkspace, EwFile, EwMetadata, shapes};
 
 fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name)
 }
 
 fn write_requested() -> bool {
@@ -19,7 +21,10 @@ fn write_requested() -> bool {
 /// A 10 cm cube centred on the shoulder frame's origin: the EW of the integration tests (with
 /// the default identity `~shoulder_in_device`, centred on the device's origin too).
 fn box_ew() -> EwFile {
-    let (vertices, triangles) = shapes::axis_aligned_box(Point3::new(-0.05, -0.05, -0.05), Point3::new(0.05, 0.05, 0.05));
+    let (vertices, triangles) = shapes::axis_aligned_box(
+        Point3::new(-0.05, -0.05, -0.05),
+        Point3::new(0.05, 0.05, 0.05),
+    );
     EwFile {
         metadata: EwMetadata {
             builder: "drivers-ros tests/fixtures.rs".to_owned(),

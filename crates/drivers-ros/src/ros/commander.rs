@@ -10,8 +10,14 @@ use modal_controller::LeaderSample;
 
 use super::msg::geometry_msgs::{PoseStamped, WrenchStamped};
 use super::msg::std_msgs;
-use super::{Level, MasterWatch, Monotonic, Rejections, RosParams, diagnostic_array, now_stamp, pose_input, pose_stamped, to_time};
-use crate::commander::{CommanderCore, CommanderParams, LeaderInput, SyncMode, WatchdogEvent, describe_fault, modes_line};
+use super::{
+    Level, MasterWatch, Monotonic, Rejections, RosParams, diagnostic_array, now_stamp, pose_input,
+    pose_stamped, to_time,
+};
+use crate::commander::{
+    CommanderCore, CommanderParams, LeaderInput, SyncMode, WatchdogEvent, describe_fault,
+    modes_line,
+};
 use crate::gate::LogThrottle;
 use crate::timing::{Histogram, LoopStats, Pacer, sleep_until};
 
@@ -87,7 +93,10 @@ pub fn run() -> i32 {
     let rejections = Arc::new(Rejections::default());
     let clock = Monotonic::start();
     let subscribe = {
-        let input = Arc::new(Mutex::new((LeaderInput::new(params.gate_settings()), LogThrottle::default())));
+        let input = Arc::new(Mutex::new((
+            LeaderInput::new(params.gate_settings()),
+            LogThrottle::default(),
+        )));
         let rejections = Arc::clone(&rejections);
         move || {
             let input = Arc::clone(&input);
@@ -104,11 +113,15 @@ pub fn run() -> i32 {
                         match tx.try_send(Fresh { sample, arrived }) {
                             Ok(()) | Err(TrySendError::Disconnected(_)) => {}
                             Err(TrySendError::Full(_)) => {
-                                rosrust::ros_warn!("commander: control loop is not keeping up; leader sample dropped");
+                                rosrust::ros_warn!(
+                                    "commander: control loop is not keeping up; leader sample dropped"
+                                );
                             }
                         }
                     }
-                    Err(rejection) => rejections.rejected(LEADER_POSE, &rejection, throttle, clock.ns()),
+                    Err(rejection) => {
+                        rejections.rejected(LEADER_POSE, &rejection, throttle, clock.ns())
+                    }
                 }
             })
         }
@@ -127,7 +140,17 @@ pub fn run() -> i32 {
         let params = params.clone();
         std::thread::Builder::new()
             .name("commander-loop".into())
-            .spawn(move || control_loop(core, &params, &rx, &publishers, &rejections, &running, clock))
+            .spawn(move || {
+                control_loop(
+                    core,
+                    &params,
+                    &rx,
+                    &publishers,
+                    &rejections,
+                    &running,
+                    clock,
+                )
+            })
     };
     let loop_thread = match loop_thread {
         Ok(t) => t,
@@ -144,7 +167,13 @@ pub fn run() -> i32 {
             // A second subscription shares the first one's connections and callback list; its
             // own callback does nothing, so each message is still handled once.
             let s = rosrust::subscribe(LEADER_POSE, 1, |_: PoseStamped| {})?;
-            Ok(vec![Box::new(p.reference), Box::new(p.wrench), Box::new(p.modes), Box::new(p.diagnostics), Box::new(s)])
+            Ok(vec![
+                Box::new(p.reference),
+                Box::new(p.wrench),
+                Box::new(p.modes),
+                Box::new(p.diagnostics),
+                Box::new(s),
+            ])
         },
         || !loop_thread.is_finished(),
     );
@@ -172,14 +201,22 @@ fn control_loop(
     let period_ns = params.period_ns();
     #[allow(clippy::cast_precision_loss, reason = "period below 1 s")]
     let period_s = period_ns as f64 * 1e-9;
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "spin within the period")]
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "spin within the period"
+    )]
     let spin = Duration::from_nanos((params.spin_us * 1e3) as u64);
     let mut pacer = Pacer::new(period_ns, clock.ns());
     let mut window = LoopStats::new(period_ns);
     let mut total = LoopStats::new(period_ns);
     let mut latency = Histogram::new(20_000);
     let mut latency_window = Histogram::new(20_000);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "rate in [0.1, 100] Hz")]
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "rate in [0.1, 100] Hz"
+    )]
     let diagnostics_every_ns = (1e9 / params.diagnostics_rate_hz) as u64;
     let mut next_diagnostics_ns = clock.ns() + diagnostics_every_ns;
     // Controller time already integrated, on the leader's clock (sync = leader).
@@ -195,7 +232,11 @@ fn control_loop(
             // recorded stream replays into the same sequence of steps.
             SyncMode::Leader => {
                 let wait = Duration::from_nanos(pacer.deadline_ns().saturating_sub(clock.ns()));
-                match rx.try_recv().map_err(|_| RecvTimeoutError::Timeout).or_else(|_| rx.recv_timeout(wait)) {
+                match rx
+                    .try_recv()
+                    .map_err(|_| RecvTimeoutError::Timeout)
+                    .or_else(|_| rx.recv_timeout(wait))
+                {
                     Ok(f) => {
                         fresh = Some(f);
                         early = true;
@@ -229,15 +270,30 @@ fn control_loop(
         let stamp = now_stamp();
         let c = &step.command;
         // Publishing fails only once rosrust shuts down; the loop then ends on `is_ok`.
-        let _ = publishers.reference.send(pose_stamped(&c.follower_reference, &params.follower_frame, stamp));
+        let _ = publishers.reference.send(pose_stamped(
+            &c.follower_reference,
+            &params.follower_frame,
+            stamp,
+        ));
         let mut wrench = WrenchStamped::default();
         wrench.header.stamp = to_time(stamp);
         wrench.header.frame_id.clone_from(&params.leader_frame);
-        let (f, t) = crate::commander::wrench_fields(&c.leader_wrench.force_n, &c.leader_wrench.torque_n_m);
-        (wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z) = (f[0], f[1], f[2]);
-        (wrench.wrench.torque.x, wrench.wrench.torque.y, wrench.wrench.torque.z) = (t[0], t[1], t[2]);
+        let (f, t) =
+            crate::commander::wrench_fields(&c.leader_wrench.force_n, &c.leader_wrench.torque_n_m);
+        (
+            wrench.wrench.force.x,
+            wrench.wrench.force.y,
+            wrench.wrench.force.z,
+        ) = (f[0], f[1], f[2]);
+        (
+            wrench.wrench.torque.x,
+            wrench.wrench.torque.y,
+            wrench.wrench.torque.z,
+        ) = (t[0], t[1], t[2]);
         let _ = publishers.wrench.send(wrench);
-        let _ = publishers.modes.send(std_msgs::String { data: modes_line(c) });
+        let _ = publishers.modes.send(std_msgs::String {
+            data: modes_line(c),
+        });
         if let Some(f) = &fresh {
             let ns = clock.ns().saturating_sub(clock.ns_at(f.arrived));
             latency.record(ns);
@@ -261,14 +317,25 @@ fn control_loop(
         }
         if tick_ns >= next_diagnostics_ns {
             next_diagnostics_ns = tick_ns + diagnostics_every_ns;
-            let _ = publishers.diagnostics.send(diagnostics(&core, params, c, &window, &latency_window, rejections, pacer.overruns()));
+            let _ = publishers.diagnostics.send(diagnostics(
+                &core,
+                params,
+                c,
+                &window,
+                &latency_window,
+                rejections,
+                pacer.overruns(),
+            ));
             window.clear();
             latency_window.clear();
         }
         last_command = Some(step.command);
     }
     let _ = last_command;
-    rosrust::ros_info!("commander: {}", summary(&total, &latency, pacer.overruns(), rejections));
+    rosrust::ros_info!(
+        "commander: {}",
+        summary(&total, &latency, pacer.overruns(), rejections)
+    );
 }
 
 fn us(ns: Option<u64>) -> String {
@@ -276,7 +343,12 @@ fn us(ns: Option<u64>) -> String {
     ns.map_or_else(|| "-".to_owned(), |ns| format!("{:.1}", ns as f64 / 1e3))
 }
 
-fn summary(total: &LoopStats, latency: &Histogram, overruns: u64, rejections: &Rejections) -> String {
+fn summary(
+    total: &LoopStats,
+    latency: &Histogram,
+    overruns: u64,
+    rejections: &Rejections,
+) -> String {
     format!(
         "loop ran {} ticks at {:.2} Hz; |period error| p50 {} us, p99 {} us, max {} us; overruns {}; \
          leader arrival to reference sent p50 {} us, p99 {} us, max {} us over {} samples; {} accepted, {} rejected",
@@ -291,7 +363,10 @@ fn summary(total: &LoopStats, latency: &Histogram, overruns: u64, rejections: &R
         us(Some(latency.max_ns())),
         latency.count(),
         rejections.accepted_count(),
-        crate::gate::RejectionKind::ALL.iter().map(|k| rejections.count(*k)).sum::<u64>(),
+        crate::gate::RejectionKind::ALL
+            .iter()
+            .map(|k| rejections.count(*k))
+            .sum::<u64>(),
     )
 }
 
@@ -310,18 +385,36 @@ fn diagnostics(
     };
     let mut values = vec![
         ("modes".to_owned(), modes_line(c)),
-        ("sample_age_s".to_owned(), format!("{:.6}", c.diagnostics.sample_age_s)),
-        ("loop_rate_hz".to_owned(), format!("{:.2}", window.rate_hz().unwrap_or(0.0))),
-        ("period_error_p50_us".to_owned(), us(window.jitter().quantile_ns(0.5))),
-        ("period_error_p99_us".to_owned(), us(window.jitter().quantile_ns(0.99))),
-        ("period_error_max_us".to_owned(), us(Some(window.jitter().max_ns()))),
+        (
+            "sample_age_s".to_owned(),
+            format!("{:.6}", c.diagnostics.sample_age_s),
+        ),
+        (
+            "loop_rate_hz".to_owned(),
+            format!("{:.2}", window.rate_hz().unwrap_or(0.0)),
+        ),
+        (
+            "period_error_p50_us".to_owned(),
+            us(window.jitter().quantile_ns(0.5)),
+        ),
+        (
+            "period_error_p99_us".to_owned(),
+            us(window.jitter().quantile_ns(0.99)),
+        ),
+        (
+            "period_error_max_us".to_owned(),
+            us(Some(window.jitter().max_ns())),
+        ),
         ("overruns".to_owned(), overruns.to_string()),
         ("latency_p50_us".to_owned(), us(latency.quantile_ns(0.5))),
         ("latency_p99_us".to_owned(), us(latency.quantile_ns(0.99))),
         ("ew_file".to_owned(), params.ew_file.display().to_string()),
         ("ew_checksum".to_owned(), core.ew_checksum().to_owned()),
         ("rate_hz".to_owned(), params.rate_hz.to_string()),
-        ("sync".to_owned(), format!("{:?}", params.sync).to_lowercase()),
+        (
+            "sync".to_owned(),
+            format!("{:?}", params.sync).to_lowercase(),
+        ),
     ];
     values.extend(rejections.key_values("leader_"));
     diagnostic_array("commander", level, message, values)

@@ -7,7 +7,9 @@ use std::time::Duration;
 
 use super::msg::geometry_msgs::PoseStamped;
 use super::msg::sensor_msgs::JointState;
-use super::{MasterWatch, Monotonic, Rejections, RosParams, now_stamp, pose_input, pose_stamped, to_time};
+use super::{
+    MasterWatch, Monotonic, Rejections, RosParams, now_stamp, pose_input, pose_stamped, to_time,
+};
 use crate::follower::{FollowerCore, FollowerEvent, FollowerParams};
 use crate::gate::LogThrottle;
 use crate::timing::{Pacer, sleep_until};
@@ -79,37 +81,46 @@ pub fn run() -> i32 {
     let worker = {
         let core = Arc::clone(&core);
         let frame = params.reference_frame.clone();
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "rate in [1, 1e4] Hz")]
+        #[allow(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            reason = "rate in [1, 1e4] Hz"
+        )]
         let period_ns = (1e9 / params.rate_hz).round() as u64;
-        std::thread::Builder::new().name("follower-loop".into()).spawn(move || {
-            let mut pacer = Pacer::new(period_ns, clock.ns());
-            while rosrust::is_ok() {
-                sleep_until(clock.instant(pacer.deadline_ns()), Duration::from_micros(50));
-                let Ok(mut core) = core.lock() else { return };
-                let step = core.step(clock.ns());
-                let tip = core.tip_pose();
-                let names = core.joint_names().to_vec();
-                drop(core);
-                let stamp = now_stamp();
-                let mut js = JointState::default();
-                js.header.stamp = to_time(stamp);
-                js.name = names;
-                js.position = step.command.positions.iter().copied().collect();
-                js.velocity = step.command.velocities.iter().copied().collect();
-                let _ = joints.send(js);
-                let _ = flange.send(pose_stamped(&tip, &frame, stamp));
-                match step.event {
-                    Some(e @ FollowerEvent::Braking(_)) => {
-                rosrust::ros_warn!("{e}");
-            }
-                    Some(e @ FollowerEvent::Tracking) => {
-                rosrust::ros_info!("{e}");
-            }
-                    None => {}
+        std::thread::Builder::new()
+            .name("follower-loop".into())
+            .spawn(move || {
+                let mut pacer = Pacer::new(period_ns, clock.ns());
+                while rosrust::is_ok() {
+                    sleep_until(
+                        clock.instant(pacer.deadline_ns()),
+                        Duration::from_micros(50),
+                    );
+                    let Ok(mut core) = core.lock() else { return };
+                    let step = core.step(clock.ns());
+                    let tip = core.tip_pose();
+                    let names = core.joint_names().to_vec();
+                    drop(core);
+                    let stamp = now_stamp();
+                    let mut js = JointState::default();
+                    js.header.stamp = to_time(stamp);
+                    js.name = names;
+                    js.position = step.command.positions.iter().copied().collect();
+                    js.velocity = step.command.velocities.iter().copied().collect();
+                    let _ = joints.send(js);
+                    let _ = flange.send(pose_stamped(&tip, &frame, stamp));
+                    match step.event {
+                        Some(e @ FollowerEvent::Braking(_)) => {
+                            rosrust::ros_warn!("{e}");
+                        }
+                        Some(e @ FollowerEvent::Tracking) => {
+                            rosrust::ros_info!("{e}");
+                        }
+                        None => {}
+                    }
+                    pacer.advance(clock.ns());
                 }
-                pacer.advance(clock.ns());
-            }
-        })
+            })
     };
     let Ok(worker) = worker else {
         rosrust::ros_fatal!("follower cannot start its loop thread");

@@ -13,9 +13,9 @@ pub mod rula;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
+use crate::Error;
 use crate::gate::{LogDecision, LogThrottle, PoseInput, Rejection, RejectionKind, Stamp};
 use crate::params::{ParamSource, ParamValue};
-use crate::Error;
 
 /// The ROS message types the nodes use, generated at build time by `rosmsg_include!` from the
 /// `.msg` files found through `ROSRUST_MSG_PATH`.
@@ -77,7 +77,8 @@ impl ParamSource for RosParams {
             value: "unreadable".to_owned(),
             allowed: why,
         };
-        let param = rosrust::param(name).ok_or_else(|| unreadable("a valid ROS name".to_owned()))?;
+        let param =
+            rosrust::param(name).ok_or_else(|| unreadable("a valid ROS name".to_owned()))?;
         match param.exists() {
             Ok(false) => return Ok(None),
             Ok(true) => {}
@@ -105,7 +106,10 @@ pub fn init_node(name: &str) {
     }
 }
 
-#[allow(clippy::print_stderr, reason = "before rosrust is initialised its logger is unavailable")]
+#[allow(
+    clippy::print_stderr,
+    reason = "before rosrust is initialised its logger is unavailable"
+)]
 fn eprintln_once(line: &str) {
     eprintln!("{line}");
 }
@@ -114,13 +118,19 @@ fn eprintln_once(line: &str) {
 #[must_use]
 pub fn now_stamp() -> Stamp {
     let t = rosrust::now();
-    Stamp { sec: t.sec, nsec: t.nsec }
+    Stamp {
+        sec: t.sec,
+        nsec: t.nsec,
+    }
 }
 
 /// A rosrust time from a stamp.
 #[must_use]
 pub fn to_time(stamp: Stamp) -> rosrust::Time {
-    rosrust::Time { sec: stamp.sec, nsec: stamp.nsec }
+    rosrust::Time {
+        sec: stamp.sec,
+        nsec: stamp.nsec,
+    }
 }
 
 /// A `PoseStamped` as the core's [`PoseInput`].
@@ -129,7 +139,10 @@ pub fn pose_input(m: &PoseStamped) -> PoseInput<'_> {
     let p = &m.pose.position;
     let q = &m.pose.orientation;
     PoseInput {
-        stamp: Stamp { sec: m.header.stamp.sec, nsec: m.header.stamp.nsec },
+        stamp: Stamp {
+            sec: m.header.stamp.sec,
+            nsec: m.header.stamp.nsec,
+        },
         frame_id: &m.header.frame_id,
         position_m: [p.x, p.y, p.z],
         orientation_xyzw: [q.x, q.y, q.z, q.w],
@@ -163,7 +176,9 @@ impl Monotonic {
     /// Starts now.
     #[must_use]
     pub fn start() -> Self {
-        Self { start: Instant::now() }
+        Self {
+            start: Instant::now(),
+        }
     }
 
     /// Nanoseconds since the start.
@@ -200,14 +215,22 @@ impl Rejections {
     }
 
     /// Counts and logs a rejected message on `topic`.
-    pub fn rejected(&self, topic: &str, rejection: &Rejection, throttle: &mut LogThrottle, now_ns: u64) {
+    pub fn rejected(
+        &self,
+        topic: &str,
+        rejection: &Rejection,
+        throttle: &mut LogThrottle,
+        now_ns: u64,
+    ) {
         self.counts[rejection.kind().index()].fetch_add(1, Ordering::Relaxed);
         match throttle.decide(now_ns) {
             LogDecision::Write => {
                 rosrust::ros_warn!("rejected message on {topic}: {rejection}");
             }
             LogDecision::WriteAfterSuppressed { suppressed } => {
-                rosrust::ros_warn!("{suppressed} more messages on {topic} were rejected (lines suppressed)");
+                rosrust::ros_warn!(
+                    "{suppressed} more messages on {topic} were rejected (lines suppressed)"
+                );
                 rosrust::ros_warn!("rejected message on {topic}: {rejection}");
             }
             LogDecision::Suppress => {}
@@ -229,9 +252,15 @@ impl Rejections {
     /// `(key, value)` pairs for diagnostics.
     #[must_use]
     pub fn key_values(&self, prefix: &str) -> Vec<(String, String)> {
-        let mut out = vec![(format!("{prefix}accepted"), self.accepted_count().to_string())];
+        let mut out = vec![(
+            format!("{prefix}accepted"),
+            self.accepted_count().to_string(),
+        )];
         for kind in RejectionKind::ALL {
-            out.push((format!("{prefix}rejected_{}", kind.name()), self.count(kind).to_string()));
+            out.push((
+                format!("{prefix}rejected_{}", kind.name()),
+                self.count(kind).to_string(),
+            ));
         }
         out
     }
@@ -250,7 +279,12 @@ pub enum Level {
 
 /// A one-status `DiagnosticArray`.
 #[must_use]
-pub fn diagnostic_array(name: &str, level: Level, message: String, values: Vec<(String, String)>) -> DiagnosticArray {
+pub fn diagnostic_array(
+    name: &str,
+    level: Level,
+    message: String,
+    values: Vec<(String, String)>,
+) -> DiagnosticArray {
     let mut array = DiagnosticArray::default();
     array.header.stamp = rosrust::now();
     let level = match level {
@@ -263,7 +297,10 @@ pub fn diagnostic_array(name: &str, level: Level, message: String, values: Vec<(
         name: name.to_owned(),
         message,
         hardware_id: rosrust::name(),
-        values: values.into_iter().map(|(key, value)| KeyValue { key, value }).collect(),
+        values: values
+            .into_iter()
+            .map(|(key, value)| KeyValue { key, value })
+            .collect(),
     });
     array
 }
@@ -292,7 +329,10 @@ impl MasterWatch {
     /// A watch for this node.
     #[must_use]
     pub fn new() -> Self {
-        Self { node: rosrust::name(), up: true }
+        Self {
+            node: rosrust::name(),
+            up: true,
+        }
     }
 
     /// Asks the master for the system state once.
@@ -300,7 +340,11 @@ impl MasterWatch {
         match rosrust::state() {
             Err(_) => {
                 let was_up = std::mem::replace(&mut self.up, false);
-                if was_up { MasterEvent::Lost } else { MasterEvent::None }
+                if was_up {
+                    MasterEvent::Lost
+                } else {
+                    MasterEvent::None
+                }
             }
             Ok(state) => {
                 self.up = true;
@@ -309,7 +353,11 @@ impl MasterWatch {
                     .iter()
                     .chain(state.subscribers.iter())
                     .any(|t| t.connections.iter().any(|c| *c == self.node));
-                if known { MasterEvent::None } else { MasterEvent::Reregister }
+                if known {
+                    MasterEvent::None
+                } else {
+                    MasterEvent::Reregister
+                }
             }
         }
     }

@@ -37,15 +37,25 @@ pub fn run() -> i32 {
             return 2;
         }
     };
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "bounded parameters")]
-    let (n, warmup_n, period_ns) =
-        ((duration_s * rate_hz) as usize, (warmup_s * rate_hz) as usize, (1e9 / rate_hz).round() as u64);
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "bounded parameters"
+    )]
+    let (n, warmup_n, period_ns) = (
+        (duration_s * rate_hz) as usize,
+        (warmup_s * rate_hz) as usize,
+        (1e9 / rate_hz).round() as u64,
+    );
     let clock = Monotonic::start();
     // Publication time of ramp step k (ns + 1; 0 = not yet sent), and the reference's x at rest.
     let sent: Arc<Vec<AtomicU64>> = Arc::new((0..=n).map(|_| AtomicU64::new(0)).collect());
     let base_x = Arc::new(AtomicU64::new(f64::NAN.to_bits()));
     let covered = Arc::new(AtomicU64::new(0));
-    let latency = Arc::new(std::sync::Mutex::new((Histogram::new(100_000), LoopStats::new(period_ns))));
+    let latency = Arc::new(std::sync::Mutex::new((
+        Histogram::new(100_000),
+        LoopStats::new(period_ns),
+    )));
     let ramp_started = Arc::new(std::sync::atomic::AtomicBool::new(false));
     let publisher = match rosrust::publish::<PoseStamped>("leader/pose", 1000) {
         Ok(p) => p,
@@ -55,11 +65,18 @@ pub fn run() -> i32 {
         }
     };
     let subscriber = {
-        let (sent, base_x, covered, latency, ramp_started) =
-            (Arc::clone(&sent), Arc::clone(&base_x), Arc::clone(&covered), Arc::clone(&latency), Arc::clone(&ramp_started));
+        let (sent, base_x, covered, latency, ramp_started) = (
+            Arc::clone(&sent),
+            Arc::clone(&base_x),
+            Arc::clone(&covered),
+            Arc::clone(&latency),
+            Arc::clone(&ramp_started),
+        );
         rosrust::subscribe("follower/reference", 1000, move |m: PoseStamped| {
             let now = clock.ns();
-            let Ok(mut guard) = latency.lock() else { return };
+            let Ok(mut guard) = latency.lock() else {
+                return;
+            };
             let (hist, stats) = &mut *guard;
             stats.tick(now);
             let x = m.pose.position.x;
@@ -68,7 +85,11 @@ pub fn run() -> i32 {
                 return;
             }
             let base = f64::from_bits(base_x.load(Ordering::Acquire));
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "non-negative, below n")]
+            #[allow(
+                clippy::cast_possible_truncation,
+                clippy::cast_sign_loss,
+                reason = "non-negative, below n"
+            )]
             let k = (((x - base) / step_m).round().max(0.0) as usize).min(n);
             let done = usize::try_from(covered.load(Ordering::Relaxed)).unwrap_or(0);
             for j in (done + 1)..=k {

@@ -7,7 +7,9 @@ use std::time::Duration;
 
 use super::msg::geometry_msgs::{PoseArray, PoseStamped};
 use super::msg::std_msgs::UInt8;
-use super::{Level, MasterWatch, Monotonic, Rejections, RosParams, diagnostic_array, now_stamp, pose_input};
+use super::{
+    Level, MasterWatch, Monotonic, Rejections, RosParams, diagnostic_array, now_stamp, pose_input,
+};
 use crate::gate::{LogThrottle, Stamp};
 use crate::rula_node::{KeypointsInput, RulaCore, RulaOutcome, RulaParams, components};
 
@@ -27,7 +29,10 @@ pub fn run() -> i32 {
             return 2;
         }
     };
-    let (rula_pub, score_pub) = match (rosrust::publish::<super::msg::diagnostic_msgs::DiagnosticArray>(RULA, 100), rosrust::publish::<UInt8>(SCORE, 100)) {
+    let (rula_pub, score_pub) = match (
+        rosrust::publish::<super::msg::diagnostic_msgs::DiagnosticArray>(RULA, 100),
+        rosrust::publish::<UInt8>(SCORE, 100),
+    ) {
         (Ok(r), Ok(s)) => (r, s),
         (Err(e), _) | (_, Err(e)) => {
             rosrust::ros_fatal!("rula cannot advertise its topics: {e}");
@@ -57,9 +62,16 @@ pub fn run() -> i32 {
         let unknown_said = std::sync::atomic::AtomicBool::new(false);
         rosrust::subscribe(KEYPOINTS, 10, move |m: PoseArray| {
             let now = clock.ns();
-            let points: Vec<[f64; 3]> = m.poses.iter().map(|p| [p.position.x, p.position.y, p.position.z]).collect();
+            let points: Vec<[f64; 3]> = m
+                .poses
+                .iter()
+                .map(|p| [p.position.x, p.position.y, p.position.z])
+                .collect();
             let input = KeypointsInput {
-                stamp: Stamp { sec: m.header.stamp.sec, nsec: m.header.stamp.nsec },
+                stamp: Stamp {
+                    sec: m.header.stamp.sec,
+                    nsec: m.header.stamp.nsec,
+                },
                 frame_id: &m.header.frame_id,
                 points_m: &points,
             };
@@ -75,7 +87,12 @@ pub fn run() -> i32 {
                         3..=4 => Level::Warn,
                         _ => Level::Error,
                     };
-                    let mut array = diagnostic_array("rula_arm", level, format!("arm-only RULA {}", r.score), components(&r));
+                    let mut array = diagnostic_array(
+                        "rula_arm",
+                        level,
+                        format!("arm-only RULA {}", r.score),
+                        components(&r),
+                    );
                     array.header.stamp = m.header.stamp;
                     array.header.frame_id = m.header.frame_id.clone();
                     let _ = rula_pub.send(array);
@@ -87,9 +104,16 @@ pub fn run() -> i32 {
                         |a| format!("newest leader pose is {a:.3} s old"),
                     );
                     if !unknown_said.swap(true, std::sync::atomic::Ordering::Relaxed) {
-                        rosrust::ros_warn!("rula: wrist scores unknown ({why}): no score published");
+                        rosrust::ros_warn!(
+                            "rula: wrist scores unknown ({why}): no score published"
+                        );
                     }
-                    let mut array = diagnostic_array("rula_arm", Level::Warn, format!("score unknown: {why}"), Vec::new());
+                    let mut array = diagnostic_array(
+                        "rula_arm",
+                        Level::Warn,
+                        format!("score unknown: {why}"),
+                        Vec::new(),
+                    );
                     array.header.stamp = m.header.stamp;
                     let _ = rula_pub.send(array);
                 }
