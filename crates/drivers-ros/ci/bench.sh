@@ -36,17 +36,27 @@ for _ in $(seq 100); do
   sleep 0.1
 done
 
+# Each configuration twice: as an ordinary process, and under SCHED_FIFO priority 40 (how a
+# lab runs a control node; MoveIt Servo's default thread priority), where chrt is allowed.
+SCHEDULERS=(plain)
+if chrt -f 40 true 2>/dev/null; then SCHEDULERS+=(fifo40); fi
 echo "drivers-ros bench: $(nproc) cores, $(uname -r), load $(cut -d' ' -f1-3 /proc/loadavg), ${DURATION} s per run"
-for sync in timer leader; do
-  "$BIN_DIR/commander_node" __name:=commander "_ew_file:=$EW" "_sync:=$sync" \
-    "_initial_reference_xyz:=[0.0,0.0,0.0]" "_initial_reference_rpy_deg:=[0.0,0.0,0.0]" \
-    >"$WORK/bench_commander_$sync.log" 2>&1 &
-  CMD=$!
-  PIDS+=($CMD)
-  sleep 1
-  "$BIN_DIR/latency_probe" __name:=latency_probe "_duration_s:=$DURATION" >"$WORK/bench_probe_$sync.log" 2>&1 || true
-  kill -INT "$CMD"
-  wait "$CMD" || true
-  echo "sync=$sync commander: $(grep -o 'loop ran.*' "$WORK/bench_commander_$sync.log" | tail -n 1)"
-  echo "sync=$sync probe:     $(grep -o 'latency_probe: .*' "$WORK/bench_probe_$sync.log" | tail -n 1)"
+for sched in "${SCHEDULERS[@]}"; do
+  RUN=()
+  [[ "$sched" == fifo40 ]] && RUN=(chrt -f 40)
+  for sync in timer leader; do
+    tag="${sched}_$sync"
+    "${RUN[@]}" "$BIN_DIR/commander_node" "__name:=commander_$tag" "_ew_file:=$EW" "_sync:=$sync" \
+      "_initial_reference_xyz:=[0.0,0.0,0.0]" "_initial_reference_rpy_deg:=[0.0,0.0,0.0]" \
+      >"$WORK/bench_commander_$tag.log" 2>&1 &
+    CMD=$!
+    PIDS+=($CMD)
+    sleep 1
+    "${RUN[@]}" "$BIN_DIR/latency_probe" "__name:=latency_probe_$tag" "_duration_s:=$DURATION" \
+      >"$WORK/bench_probe_$tag.log" 2>&1 || true
+    kill -INT "$CMD"
+    wait "$CMD" || true
+    echo "$sched sync=$sync commander: $(grep -o 'loop ran.*' "$WORK/bench_commander_$tag.log" | tail -n 1)"
+    echo "$sched sync=$sync probe:     $(grep -o 'latency_probe: .*' "$WORK/bench_probe_$tag.log" | tail -n 1)"
+  done
 done

@@ -456,7 +456,10 @@ mod tests {
     const NOW: Stamp = Stamp { sec: 100, nsec: 0 };
 
     #[test]
-    #[allow(clippy::approx_constant, reason = "a quaternion hand-typed to four digits, as rostopic users type it")]
+    #[allow(
+        clippy::approx_constant,
+        reason = "a quaternion hand-typed to four digits, as rostopic users type it"
+    )]
     fn a_good_pose_is_accepted_and_converted() {
         let mut g = gate();
         let mut m = pose(10, 5);

@@ -33,6 +33,9 @@ const DIAGNOSTICS: &str = "/diagnostics";
 struct Fresh {
     sample: LeaderSample,
     arrived: Instant,
+    /// ROS time at arrival minus the message's stamp, ns: the transport from the sender (one
+    /// clock on one machine).
+    transport_ns: u64,
 }
 
 struct Publishers {
@@ -108,9 +111,14 @@ pub fn run() -> i32 {
                 let Ok(mut guard) = input.lock() else { return };
                 let (input, throttle) = &mut *guard;
                 match input.accept(&pose_input(&m), received) {
-                    Ok((_, sample)) => {
+                    Ok((stamp, sample)) => {
                         rejections.accepted();
-                        match tx.try_send(Fresh { sample, arrived }) {
+                        let transport_ns = received.as_nanos().saturating_sub(stamp.as_nanos());
+                        match tx.try_send(Fresh {
+                            sample,
+                            arrived,
+                            transport_ns,
+                        }) {
                             Ok(()) | Err(TrySendError::Disconnected(_)) => {}
                             Err(TrySendError::Full(_)) => {
                                 rosrust::ros_warn!(
@@ -120,7 +128,7 @@ pub fn run() -> i32 {
                         }
                     }
                     Err(rejection) => {
-                        rejections.rejected(LEADER_POSE, &rejection, throttle, clock.ns())
+                        rejections.rejected(LEADER_POSE, &rejection, throttle, clock.ns());
                     }
                 }
             })
@@ -149,7 +157,7 @@ pub fn run() -> i32 {
                     &rejections,
                     &running,
                     clock,
-                )
+                );
             })
     };
     let loop_thread = match loop_thread {
@@ -212,6 +220,7 @@ fn control_loop(
     let mut total = LoopStats::new(period_ns);
     let mut latency = Histogram::new(20_000);
     let mut latency_window = Histogram::new(20_000);
+    let mut transport = Histogram::new(100_000);
     #[allow(
         clippy::cast_possible_truncation,
         clippy::cast_sign_loss,
@@ -298,6 +307,7 @@ fn control_loop(
             let ns = clock.ns().saturating_sub(clock.ns_at(f.arrived));
             latency.record(ns);
             latency_window.record(ns);
+            transport.record(f.transport_ns);
         }
         match step.event {
             Some(event @ WatchdogEvent::Holding(_)) => {
@@ -335,6 +345,12 @@ fn control_loop(
     rosrust::ros_info!(
         "commander: {}",
         summary(&total, &latency, pacer.overruns(), rejections)
+    );
+    rosrust::ros_info!(
+        "commander: leader stamp to arrival (sender to this node) p50 {} us, p99 {} us, max {} us",
+        us(transport.quantile_ns(0.5)),
+        us(transport.quantile_ns(0.99)),
+        us(Some(transport.max_ns()))
     );
 }
 

@@ -106,7 +106,7 @@ fn publish_loop(
         clippy::cast_sign_loss,
         reason = "duration in [0, 1e6] s"
     )]
-    let stop_after_ns = (params.duration_s > 0.0).then(|| (params.duration_s * 1e9) as u64);
+    let stop_after_ns = (params.duration_s > 0.0).then_some((params.duration_s * 1e9) as u64);
     let within = |ns: u64| stop_after_ns.is_none_or(|stop| ns < stop);
     let mut sent: u64 = 0;
     match (&params.source, log) {

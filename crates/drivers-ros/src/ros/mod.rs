@@ -352,7 +352,7 @@ impl MasterWatch {
                     .publishers
                     .iter()
                     .chain(state.subscribers.iter())
-                    .any(|t| t.connections.iter().any(|c| *c == self.node));
+                    .any(|t| t.connections.contains(&self.node));
                 if known {
                     MasterEvent::None
                 } else {
