@@ -291,8 +291,12 @@ impl Intrinsics {
         let x = (pixel.x - self.ppx) / self.fx;
         let y = (pixel.y - self.ppy) / self.fy;
         let [k1, k2, p1, p2, k3] = self.coeffs;
+        // All-zero coefficients (what D435 streams report) are the pinhole model in every
+        // variant of the Brown-Conrady family: skip the iterations.
+        let zero = self.coeffs.iter().all(|c| *c == 0.0);
         match self.model {
             DistortionModel::None | DistortionModel::ModifiedBrownConrady => (x, y),
+            DistortionModel::InverseBrownConrady | DistortionModel::BrownConrady if zero => (x, y),
             DistortionModel::InverseBrownConrady => match variant {
                 DeprojectionVariant::ClosedForm => {
                     let r2 = x * x + y * y;

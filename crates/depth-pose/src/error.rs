@@ -81,6 +81,14 @@ pub enum DepthPoseError {
         /// The allowed range.
         allowed: &'static str,
     },
+    /// A rula-core setting is invalid.
+    #[error("invalid {group} setting: {source}")]
+    InvalidRulaSetting {
+        /// `arm` (the arm-only RULA) or `rula` (the full RULA).
+        group: &'static str,
+        /// rula-core's error, naming the field and its range.
+        source: rula_core::RulaError,
+    },
     /// A file cannot be read.
     #[error("cannot read {}: {source}", path.display())]
     Io {

@@ -247,8 +247,8 @@ impl LiveSettings {
     /// Checks every setting.
     ///
     /// # Errors
-    /// [`DepthPoseError::InvalidSetting`] naming the first bad field (rula-core's errors are
-    /// reported under `arm` or `rula`).
+    /// [`DepthPoseError::InvalidSetting`] naming the first bad field, or
+    /// [`DepthPoseError::InvalidRulaSetting`] for rula-core's settings.
     pub fn validate(&self) -> Result<(), DepthPoseError> {
         check_setting(
             "confidence_threshold",
@@ -266,17 +266,15 @@ impl LiveSettings {
         self.posture.validate()?;
         self.arm
             .validate()
-            .map_err(|_| DepthPoseError::InvalidSetting {
-                field: "arm",
-                value: f64::NAN,
-                allowed: "rula-core's ArmRulaSettings::validate (ordered, finite thresholds)",
+            .map_err(|source| DepthPoseError::InvalidRulaSetting {
+                group: "arm",
+                source,
             })?;
         self.rula
             .validate()
-            .map_err(|_| DepthPoseError::InvalidSetting {
-                field: "rula",
-                value: f64::NAN,
-                allowed: "rula-core's RulaSettings::validate (tolerances in range)",
+            .map_err(|source| DepthPoseError::InvalidRulaSetting {
+                group: "rula",
+                source,
             })?;
         Ok(())
     }

@@ -138,3 +138,30 @@ pub fn csv_record(frame: &str, result: &FrameResult) -> Vec<String> {
     out.push(reason(&result.neck));
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::Unknown;
+
+    #[test]
+    fn a_record_has_a_cell_per_column_and_unknowns_are_empty_with_a_reason() {
+        let r = FrameResult::all_unknown(
+            1.5,
+            &Unknown::InvalidFrame {
+                what: "no person detected",
+            },
+        );
+        let header = csv_header();
+        let row = csv_record("frame_000001", &r);
+        assert_eq!(header.len(), row.len());
+        let at = |name: &str| row[header.iter().position(|h| h == name).unwrap()].clone();
+        assert_eq!(at("time_s"), "1.500000");
+        assert_eq!(at("right_arm_rula"), "");
+        assert_eq!(
+            at("right_arm_rula_reason"),
+            "invalid frame: no person detected"
+        );
+        assert_eq!(at("neck_reason"), "invalid frame: no person detected");
+    }
+}

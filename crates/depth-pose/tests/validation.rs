@@ -708,3 +708,84 @@ mod fixtures {
         assert_eq!(k.model, depth_pose::DistortionModel::InverseBrownConrady);
     }
 }
+
+#[test]
+fn invalid_settings_are_errors_naming_the_field() {
+    let scene = Scene::d435_front(1.0);
+    let mut s = scene.settings();
+    s.depth.patch_radius_px = 40;
+    let e = LiveRula::new(scene.intrinsics, s).unwrap_err();
+    assert!(e.to_string().contains("depth.patch_radius_px"), "{e}");
+    let mut s = scene.settings();
+    s.arm.pitch_moderate_deg = 10.0; // below the neutral band's 20
+    let e = LiveRula::new(scene.intrinsics, s).unwrap_err();
+    assert!(e.to_string().starts_with("invalid arm setting"), "{e}");
+    let mut s = scene.settings();
+    s.body.up_in_camera = Vector3::new(0.0, 0.0, 0.0);
+    assert!(LiveRula::new(scene.intrinsics, s).is_err());
+    let json = r#"{"confidence_threshold": 0.5, "filter": null, "body": {"up_axis": "gravity"}}"#;
+    let parsed: LiveSettings = serde_json::from_str(json).unwrap();
+    assert!(parsed.filter.is_none() && parsed.body.up_axis == UpAxis::Gravity);
+    assert!(serde_json::from_str::<LiveSettings>(r#"{"confidence": 0.5}"#).is_err());
+}
+
+mod robustness {
+    use depth_pose::nalgebra::Point2;
+    use depth_pose::{
+        DepthImage, Frame, HandleRotation, Intrinsics, Joint, Keypoint2d, Keypoints2d, LiveRula,
+        LiveSettings,
+    };
+    use proptest::prelude::*;
+
+    fn coordinate() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -50.0..100.0_f64,
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(-1e300),
+            0.0..64.0_f64
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Whatever the keypoints, depth and handle, `process` returns, and every score it
+        /// reports is in its range.
+        #[test]
+        fn process_never_panics_and_scores_stay_in_range(
+            points in proptest::collection::vec((coordinate(), coordinate(), -1.0..2.0_f64, any::<bool>()), 17),
+            depth in proptest::collection::vec(prop_oneof![Just(0_u16), 0_u16..3000, Just(u16::MAX)], 64 * 48),
+            yaw in prop_oneof![-90.0..90.0_f64, Just(f64::NAN)],
+            time in prop_oneof![0.0..10.0_f64, Just(f64::NAN)],
+        ) {
+            let k = Intrinsics::pinhole(64, 48, 31.5, 23.5, 60.0, 60.0).unwrap();
+            let mut live = LiveRula::new(k, LiveSettings::default()).unwrap();
+            let mut kp = Keypoints2d::default();
+            for (joint, (x, y, score, present)) in Joint::ALL.iter().zip(points) {
+                if present {
+                    kp.set(*joint, Some(Keypoint2d { pixel: Point2::new(x, y), score }));
+                }
+            }
+            let image = DepthImage::try_new(64, 48, depth, 0.001).unwrap();
+            for t in [time, time + 0.03] {
+                let r = live.process(&Frame {
+                    time_s: t,
+                    keypoints: Some(&kp),
+                    depth: image.view(),
+                    handle: Some(HandleRotation { yaw_deg: yaw, roll_deg: 0.0 }),
+                });
+                for arm in [&r.right, &r.left] {
+                    if let Some(s) = arm.arm_rula.known() {
+                        prop_assert!((1..=9).contains(&s.score));
+                    }
+                    if let Some(s) = arm.full_rula.known() {
+                        prop_assert!((1..=7).contains(&s.score));
+                    }
+                    if let Some(a) = arm.angles.known() {
+                        prop_assert!(a.pitch_deg.is_finite() && a.elbow_bend_deg.is_finite());
+                    }
+                }
+            }
+        }
+    }
+}
