@@ -18,7 +18,11 @@ use ew_builder::{BuildSettings, BuildStage, OperatorProfile, SweepSettings};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Debug, Parser)]
-#[command(name = "ew-builder", version, about = "Build and check per-operator Ergonomic Workspace files")]
+#[command(
+    name = "ew-builder",
+    version,
+    about = "Build and check per-operator Ergonomic Workspace files"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -53,9 +57,12 @@ enum Command {
 
 fn main() -> Result<()> {
     match Cli::parse().command {
-        Command::Build { profile, out, no_preview, allow_low_fidelity } => {
-            build(profile, &out, no_preview, allow_low_fidelity)
-        }
+        Command::Build {
+            profile,
+            out,
+            no_preview,
+            allow_low_fidelity,
+        } => build(profile.as_deref(), &out, no_preview, allow_low_fidelity),
         Command::Check { file } => check(&file),
         Command::Profile => {
             print!("{}", OperatorProfile::default().to_toml_string());
@@ -64,7 +71,12 @@ fn main() -> Result<()> {
     }
 }
 
-fn build(profile_path: Option<PathBuf>, out: &std::path::Path, no_preview: bool, allow_low_fidelity: bool) -> Result<()> {
+fn build(
+    profile_path: Option<&std::path::Path>,
+    out: &std::path::Path,
+    no_preview: bool,
+    allow_low_fidelity: bool,
+) -> Result<()> {
     let profile = match &profile_path {
         Some(path) => OperatorProfile::read(path)?,
         None => OperatorProfile::default(),
@@ -72,7 +84,10 @@ fn build(profile_path: Option<PathBuf>, out: &std::path::Path, no_preview: bool,
     let mut settings = BuildSettings {
         created_by: format!(
             "ew-builder build{}",
-            profile_path.as_ref().map(|p| format!(" --profile {}", p.display())).unwrap_or_default()
+            profile_path
+                .as_ref()
+                .map(|p| format!(" --profile {}", p.display()))
+                .unwrap_or_default()
         ),
         ..BuildSettings::default()
     };
@@ -110,7 +125,8 @@ fn build(profile_path: Option<PathBuf>, out: &std::path::Path, no_preview: bool,
             bail!("{e} (rerun with --allow-low-fidelity to write it anyway)");
         }
     }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create output folder {}", out.display()))?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output folder {}", out.display()))?;
     let written = ew_builder::export::write_outputs(&built, labelled.as_ref(), out)?;
     bar.set_position(5);
     bar.finish_with_message("done");
@@ -158,11 +174,19 @@ fn check(path: &std::path::Path) -> Result<()> {
         .with_context(|| format!("{} is not a valid workspace mesh", path.display()))?;
     let (lo, hi) = ew.aabb();
     let meta = &file.metadata;
-    println!("{}: valid EW file (checksum, closed, manifold, outward orientation)", path.display());
+    println!(
+        "{}: valid EW file (checksum, closed, manifold, outward orientation)",
+        path.display()
+    );
     println!("builder: {}", meta.builder);
     println!("created by: {}", meta.created_by);
     println!("resolution: {} mm", meta.resolution_m * 1e3);
-    println!("mesh: {} vertices, {} triangles, volume {:.5} m³", file.vertices.len(), file.triangles.len(), ew.volume_m3());
+    println!(
+        "mesh: {} vertices, {} triangles, volume {:.5} m³",
+        file.vertices.len(),
+        file.triangles.len(),
+        ew.volume_m3()
+    );
     println!(
         "bounds: [{:.3}, {:.3}, {:.3}] .. [{:.3}, {:.3}, {:.3}] m",
         lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
@@ -177,7 +201,10 @@ fn check(path: &std::path::Path) -> Result<()> {
         None => println!("fidelity: not recorded"),
     }
     if !meta.profile.is_null() {
-        println!("profile: {}", serde_json::to_string(&meta.profile).context("profile JSON")?);
+        println!(
+            "profile: {}",
+            serde_json::to_string(&meta.profile).context("profile JSON")?
+        );
     }
     Ok(())
 }

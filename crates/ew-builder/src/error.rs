@@ -79,7 +79,11 @@ pub enum EwBuilderError {
 }
 
 impl EwBuilderError {
-    pub(crate) fn invalid(field: impl Into<String>, value: impl ToString, allowed: impl Into<String>) -> Self {
+    pub(crate) fn invalid(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        allowed: impl Into<String>,
+    ) -> Self {
         Self::InvalidProfile {
             field: field.into(),
             value: value.to_string(),

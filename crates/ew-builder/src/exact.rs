@@ -39,6 +39,9 @@ struct Plane {
     offset: f64,
 }
 
+/// A circle of elbows: centre, radius and two orthonormal vectors spanning its plane.
+type Circle = (Point3<f64>, f64, Vector3<f64>, Vector3<f64>);
+
 /// The exact RULA-1 set of one profile (arm frame: x lateral, y forward, z up).
 #[derive(Debug, Clone)]
 pub struct ExactSet {
@@ -67,15 +70,30 @@ impl ExactSet {
         ] {
             // atan2(y, −z) = α on the plane y cos α + z sin α = 0.
             let (s, c) = alpha_deg.to_radians().sin_cos();
-            planes.push(Plane { normal: Vector3::new(0.0, c, s), offset: 0.0 });
+            planes.push(Plane {
+                normal: Vector3::new(0.0, c, s),
+                offset: 0.0,
+            });
         }
         let (s, c) = rula.abduction_deg.to_radians().sin_cos();
-        planes.push(Plane { normal: Vector3::new(c, 0.0, s), offset: 0.0 });
+        planes.push(Plane {
+            normal: Vector3::new(c, 0.0, s),
+            offset: 0.0,
+        });
         for axis in [Vector3::x(), Vector3::y(), Vector3::z()] {
-            planes.push(Plane { normal: axis, offset: 0.0 });
+            planes.push(Plane {
+                normal: axis,
+                offset: 0.0,
+            });
         }
-        planes.push(Plane { normal: Vector3::new(1.0, 1.0, 0.0), offset: 0.0 });
-        planes.push(Plane { normal: Vector3::y(), offset: profile.sweep.elbow_filter_y_min_m });
+        planes.push(Plane {
+            normal: Vector3::new(1.0, 1.0, 0.0),
+            offset: 0.0,
+        });
+        planes.push(Plane {
+            normal: Vector3::y(),
+            offset: profile.sweep.elbow_filter_y_min_m,
+        });
         let mut table = [[9u8; 4]; 7];
         for (upper, row) in table.iter_mut().enumerate().skip(1) {
             for (lower, cell) in row.iter_mut().enumerate().skip(1) {
@@ -116,7 +134,7 @@ impl ExactSet {
     }
 
     /// The circle of elbows that reach `w`: centre, radius and two unit vectors spanning it.
-    fn elbow_circle(&self, wrist_m: &Point3<f64>) -> Option<(Point3<f64>, f64, Vector3<f64>, Vector3<f64>)> {
+    fn elbow_circle(&self, wrist_m: &Point3<f64>) -> Option<Circle> {
         let (l1, l2) = (self.upper_arm_m, self.forearm_m);
         let r = wrist_m.coords.norm();
         let axis = wrist_m.coords.try_normalize(f64::MIN_POSITIVE)?;
@@ -125,7 +143,11 @@ impl ExactSet {
         let p = axis
             .cross(&Vector3::z())
             .try_normalize(1e-9)
-            .unwrap_or_else(|| axis.cross(&Vector3::x()).try_normalize(1e-9).unwrap_or_else(Vector3::y));
+            .unwrap_or_else(|| {
+                axis.cross(&Vector3::x())
+                    .try_normalize(1e-9)
+                    .unwrap_or_else(Vector3::y)
+            });
         let q = axis.cross(&p);
         Some((Point3::from(a * axis), radius, p, q))
     }
@@ -143,14 +165,15 @@ impl ExactSet {
         if self.rotation.is_full_circle() {
             return true;
         }
-        ElbowFrame::new(*elbow_m).is_some_and(|frame| self.rotation.contains_deg(frame.rotation_deg(wrist_m)))
+        ElbowFrame::new(*elbow_m)
+            .is_some_and(|frame| self.rotation.contains_deg(frame.rotation_deg(wrist_m)))
     }
 
     /// An elbow position that reaches `w` with arm-only RULA 1 within the sweep's ranges,
     /// or `None` when `w` is not in the exact set.
     #[must_use]
     pub fn witness(&self, wrist_m: &Point3<f64>) -> Option<Point3<f64>> {
-        let (lower, bend_deg) = self.lower_arm(wrist_m)?;
+        let (lower, _) = self.lower_arm(wrist_m)?;
         // A cheap necessary condition: some upper-arm score must give Table A = 1.
         if (1..=6).all(|upper| self.table[upper][usize::from(lower).min(3)] != 1) {
             return None;
@@ -164,7 +187,6 @@ impl ExactSet {
             let e = at(0.0);
             return self.elbow_ok(&e, wrist_m, lower).then_some(e);
         }
-        let _ = bend_deg;
         // Fast path: the lowest elbow on the circle (the arm hanging as low as it can) is
         // the most likely RULA-1 elbow; most inside points stop here.
         let lowest = (-q.z).atan2(-p.z);
@@ -199,7 +221,11 @@ impl ExactSet {
         } else {
             for i in 0..events.len() {
                 let start = events[i];
-                let end = if i + 1 < events.len() { events[i + 1] } else { events[0] + std::f64::consts::TAU };
+                let end = if i + 1 < events.len() {
+                    events[i + 1]
+                } else {
+                    events[0] + std::f64::consts::TAU
+                };
                 if end - start < 1e-12 {
                     continue;
                 }
@@ -255,6 +281,10 @@ impl ExactSet {
 }
 
 #[cfg(test)]
+#[allow(
+    clippy::field_reassign_with_default,
+    reason = "tests read better as default-then-tweak"
+)]
 mod tests {
     use super::*;
     use crate::profile::SweepSettings;
@@ -264,11 +294,19 @@ mod tests {
     fn points(count: usize, seed: u64) -> Vec<Point3<f64>> {
         let mut state = seed;
         let mut next = move || {
-            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
         (0..count)
-            .map(|_| Point3::new(-0.2 + 0.35 * next(), -0.55 + 1.1 * next(), -0.6 + 0.9 * next()))
+            .map(|_| {
+                Point3::new(
+                    -0.2 + 0.35 * next(),
+                    -0.55 + 1.1 * next(),
+                    -0.6 + 0.9 * next(),
+                )
+            })
             .collect()
     }
 
@@ -285,7 +323,10 @@ mod tests {
                 disagreements += 1;
                 // Brute force can only miss arcs shorter than its step; the event search
                 // must never claim a point brute force rejects with a big margin.
-                assert!(fast, "brute force found an elbow the event search missed at {w}");
+                assert!(
+                    fast,
+                    "brute force found an elbow the event search missed at {w}"
+                );
             }
         }
         assert!(inside > 40, "{inside}");
@@ -328,7 +369,11 @@ mod tests {
     fn partial_rotation_range_is_honoured() {
         let mut profile = OperatorProfile::default();
         profile.sweep = SweepSettings {
-            upper_arm_rotation_deg: AngleRange { min_deg: -30.0, max_deg: 30.0, step_deg: 5.0 },
+            upper_arm_rotation_deg: AngleRange {
+                min_deg: -30.0,
+                max_deg: 30.0,
+                step_deg: 5.0,
+            },
             ..SweepSettings::default()
         };
         let partial = ExactSet::new(&profile);
@@ -336,7 +381,10 @@ mod tests {
         let mut fewer = 0;
         for w in points(5_000, 3) {
             let p = partial.contains(&w);
-            assert!(!p || full.contains(&w), "partial range must be a subset at {w}");
+            assert!(
+                !p || full.contains(&w),
+                "partial range must be a subset at {w}"
+            );
             if let Some(e) = partial.witness(&w) {
                 let phi = ElbowFrame::new(e).unwrap().rotation_deg(&w);
                 assert!(phi.abs() <= 30.0 + 1e-9, "{phi}");

@@ -69,7 +69,10 @@ pub fn mesh_to_stl(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<u8> 
     bytes.extend_from_slice(&(triangles.len() as u32).to_le_bytes());
     for t in triangles {
         let [a, b, c] = t.map(|i| vertices[i as usize]);
-        let normal = (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_default();
+        let normal = (b - a)
+            .cross(&(c - a))
+            .try_normalize(0.0)
+            .unwrap_or_default();
         for v in [normal, a.coords, b.coords, c.coords] {
             for c in v.iter() {
                 push_f32(&mut bytes, *c);
@@ -132,9 +135,13 @@ pub fn write_outputs(
     let report = serde_json::to_vec_pretty(&build.summary_json()).unwrap_or_default();
     written.push(write(&dir.join("report.json"), &report)?);
     if let Some(cloud) = labelled {
-        written.push(write(&dir.join("cloud.ply"), &cloud_to_ply(cloud, &build.profile))?);
+        written.push(write(
+            &dir.join("cloud.ply"),
+            &cloud_to_ply(cloud, &build.profile),
+        )?);
         let figure = crate::preview::Preview::new(cloud, build);
-        let (svg, png) = figures::save_svg_and_png(&figure, &dir.join("preview"), crate::preview::SIZE_PX)?;
+        let (svg, png) =
+            figures::save_svg_and_png(&figure, &dir.join("preview"), crate::preview::SIZE_PX)?;
         written.push(svg);
         written.push(png);
     }

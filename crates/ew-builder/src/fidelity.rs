@@ -86,7 +86,11 @@ impl FidelityReport {
     /// The three figures stored in an EW file.
     #[must_use]
     pub fn to_ew(&self) -> ew_query::Fidelity {
-        ew_query::Fidelity { recall: self.recall, precision: self.precision, hausdorff_m: self.hausdorff_m }
+        ew_query::Fidelity {
+            recall: self.recall,
+            precision: self.precision,
+            hausdorff_m: self.hausdorff_m,
+        }
     }
 }
 
@@ -110,7 +114,9 @@ fn directions() -> Vec<Vector3<f64>> {
     for x in -1i32..=1 {
         for y in -1i32..=1 {
             for z in -1i32..=1 {
-                if let Some(v) = Vector3::new(f64::from(x), f64::from(y), f64::from(z)).try_normalize(1e-9) {
+                if let Some(v) =
+                    Vector3::new(f64::from(x), f64::from(y), f64::from(z)).try_normalize(1e-9)
+                {
                     d.push(v);
                 }
             }
@@ -129,11 +135,19 @@ struct VertexGrid<'a> {
 
 impl<'a> VertexGrid<'a> {
     fn new(vertices: &'a [Point3<f64>], cell_m: f64) -> Self {
-        let mut cells: std::collections::HashMap<(i64, i64, i64), Vec<u32>> = std::collections::HashMap::new();
+        let mut cells: std::collections::HashMap<(i64, i64, i64), Vec<u32>> =
+            std::collections::HashMap::new();
         for (i, v) in vertices.iter().enumerate() {
-            cells.entry(Self::key(v, cell_m)).or_default().push(i as u32);
+            cells
+                .entry(Self::key(v, cell_m))
+                .or_default()
+                .push(i as u32);
         }
-        Self { vertices, cell_m, cells }
+        Self {
+            vertices,
+            cell_m,
+            cells,
+        }
     }
     fn key(p: &Point3<f64>, cell_m: f64) -> (i64, i64, i64) {
         let c = p.coords / cell_m;
@@ -146,7 +160,12 @@ impl<'a> VertexGrid<'a> {
         for di in -1..=1 {
             for dj in -1..=1 {
                 for dk in -1..=1 {
-                    for &v in self.cells.get(&(i + di, j + dj, k + dk)).into_iter().flatten() {
+                    for &v in self
+                        .cells
+                        .get(&(i + di, j + dj, k + dk))
+                        .into_iter()
+                        .flatten()
+                    {
                         best = best.min((self.vertices[v as usize] - p).norm());
                     }
                 }
@@ -158,10 +177,20 @@ impl<'a> VertexGrid<'a> {
 
 /// Bisects between a point `a` with membership `a_in` and a point `b` with the other
 /// membership; returns the midpoint of the final interval (within |b − a| / 2^(steps+1)).
-fn bisect(exact: &ExactSet, mut a: Point3<f64>, a_in: bool, mut b: Point3<f64>, steps: u32) -> Point3<f64> {
+fn bisect(
+    exact: &ExactSet,
+    mut a: Point3<f64>,
+    a_in: bool,
+    mut b: Point3<f64>,
+    steps: u32,
+) -> Point3<f64> {
     for _ in 0..steps {
         let m = nalgebra::center(&a, &b);
-        if exact.contains(&m) == a_in { a = m } else { b = m }
+        if exact.contains(&m) == a_in {
+            a = m;
+        } else {
+            b = m;
+        }
     }
     nalgebra::center(&a, &b)
 }
@@ -181,9 +210,14 @@ pub fn measure(
     // Recall.
     let stride = (rula1_m.len() / settings.recall_samples.max(1)).max(1);
     let recall_points: Vec<Point3<f64>> = rula1_m.iter().step_by(stride).copied().collect();
-    let recall_distances: Vec<f64> =
-        recall_points.par_iter().map(|p| if ew.inside(p) { 0.0 } else { ew.distance(p) }).collect();
-    let recalled = recall_distances.iter().filter(|d| **d <= settings.recall_tolerance_m).count();
+    let recall_distances: Vec<f64> = recall_points
+        .par_iter()
+        .map(|p| if ew.inside(p) { 0.0 } else { ew.distance(p) })
+        .collect();
+    let recalled = recall_distances
+        .iter()
+        .filter(|d| **d <= settings.recall_tolerance_m)
+        .count();
     let recall = recalled as f64 / recall_points.len().max(1) as f64;
     let worst_recall_distance_m = recall_distances.iter().copied().fold(0.0, f64::max);
 
@@ -210,7 +244,8 @@ pub fn measure(
     };
     // Bisection tolerance of the mesh vertices: the longest grid edge (a cube diagonal)
     // over 2^(halvings + 1) (the vertex is the midpoint of the last interval).
-    let vertex_tolerance = resolution_m * 3f64.sqrt() / 2f64.powi(reconstruction.bisection_steps as i32 + 1);
+    let vertex_tolerance =
+        resolution_m * 3f64.sqrt() / 2f64.powi(reconstruction.bisection_steps as i32 + 1);
     let mut inside_points = Vec::with_capacity(settings.precision_samples);
     let mut i = 0usize;
     let max_draws = settings.precision_samples.saturating_mul(200).max(1000);
@@ -230,7 +265,10 @@ pub fn measure(
             if exact.contains(p) {
                 return (true, true);
             }
-            if vertex_grid.nearest_within_cell(p).is_some_and(|d| d + vertex_tolerance <= tolerance) {
+            if vertex_grid
+                .nearest_within_cell(p)
+                .is_some_and(|d| d + vertex_tolerance <= tolerance)
+            {
                 return (false, true);
             }
             (false, offsets.iter().any(|o| exact.contains(&(p + o))))
@@ -252,7 +290,10 @@ pub fn measure(
         .map(|t| {
             let [a, b, c] = t.map(|v| mesh.vertices[v as usize]);
             let centroid = Point3::from((a.coords + b.coords + c.coords) / 3.0);
-            let normal = (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_else(Vector3::z);
+            let normal = (b - a)
+                .cross(&(c - a))
+                .try_normalize(0.0)
+                .unwrap_or_else(Vector3::z);
             let here = exact.contains(&centroid);
             for k in 1..=search_steps {
                 for sign in [1.0, -1.0] {
@@ -265,7 +306,10 @@ pub fn measure(
                 }
             }
             // No flip within five cells along the normal: bound by the nearest vertex.
-            let nearest = [a, b, c].iter().map(|v| (v - centroid).norm()).fold(f64::INFINITY, f64::min);
+            let nearest = [a, b, c]
+                .iter()
+                .map(|v| (v - centroid).norm())
+                .fold(f64::INFINITY, f64::min);
             (nearest + vertex_tolerance, centroid, here)
         })
         .map(|(distance, centroid, here)| {

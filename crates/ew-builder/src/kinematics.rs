@@ -53,8 +53,16 @@ impl ElbowFrame {
     /// The wrist for elbow bend θ and upper-arm rotation φ, given as cosines and sines.
     #[inline]
     #[must_use]
-    pub fn wrist(&self, forearm_m: f64, cos_bend: f64, sin_bend: f64, cos_rot: f64, sin_rot: f64) -> Point3<f64> {
-        self.elbow_m + forearm_m * (cos_bend * self.u + sin_bend * (cos_rot * self.v + sin_rot * self.n))
+    pub fn wrist(
+        &self,
+        forearm_m: f64,
+        cos_bend: f64,
+        sin_bend: f64,
+        cos_rot: f64,
+        sin_rot: f64,
+    ) -> Point3<f64> {
+        self.elbow_m
+            + forearm_m * (cos_bend * self.u + sin_bend * (cos_rot * self.v + sin_rot * self.n))
     }
 
     /// The upper-arm rotation φ (degrees, in (−180, 180]) that puts the forearm through
@@ -130,10 +138,13 @@ mod tests {
         for (i, e) in fibonacci_sphere(200, 0.3).into_iter().enumerate() {
             let frame = ElbowFrame::new(e).unwrap();
             let theta = (i as f64 * 0.37).rem_euclid(2.6);
-            let phi = (i as f64 * 1.13).rem_euclid(6.28) - 3.14;
+            let phi = (i as f64 * 1.13).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
             let w = frame.wrist(0.29, theta.cos(), theta.sin(), phi.cos(), phi.sin());
             let reference = thesis_wrist(e, 0.29, theta, phi);
-            assert!((w - reference).norm() < 1e-12, "elbow {e}: {w} vs {reference}");
+            assert!(
+                (w - reference).norm() < 1e-12,
+                "elbow {e}: {w} vs {reference}"
+            );
             // The forearm keeps its length and the bend is θ.
             assert!(((w - e).norm() - 0.29).abs() < 1e-12);
             let bend = rula_core::arm::elbow_bend_deg(&e, &w);

@@ -54,9 +54,13 @@ pub use exact::ExactSet;
 pub use fidelity::{FidelityReport, FidelitySettings};
 pub use nalgebra;
 pub use profile::{AngleRange, Arm, OperatorProfile, ShoulderPose, SweepSettings};
-pub use reconstruct::{Mesh, MeshStats, ReconstructSettings, ReconstructStats, check_mesh, reconstruct};
+pub use reconstruct::{
+    Mesh, MeshStats, ReconstructSettings, ReconstructStats, check_mesh, reconstruct,
+};
 pub use rula_core;
-pub use sweep::{LabelledCloud, LocatorSettings, SweepPlan, SweepStats, sweep_labelled, sweep_rula1};
+pub use sweep::{
+    LabelledCloud, LocatorSettings, SweepPlan, SweepStats, sweep_labelled, sweep_rula1,
+};
 
 /// The fidelity a build must reach; the defaults are the targets.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -71,7 +75,11 @@ pub struct FidelityTargets {
 
 impl Default for FidelityTargets {
     fn default() -> Self {
-        Self { min_recall: 0.995, min_precision: 0.99, max_hausdorff_m: 0.005 }
+        Self {
+            min_recall: 0.995,
+            min_precision: 0.99,
+            max_hausdorff_m: 0.005,
+        }
     }
 }
 
@@ -113,9 +121,9 @@ pub struct BuildSettings {
     pub band_cells: usize,
     /// Halvings per mesh vertex. Default 5.
     pub bisection_steps: u32,
-    /// The dense sweep that locates the RULA-1 set for the reconstruction.
-    /// Default: see [`LocatorSettings`].
-    pub locator: LocatorSettings,
+    /// The dense sweep that locates the RULA-1 set for the reconstruction. Default `None`:
+    /// [`LocatorSettings::for_resolution`] of the profile's resolution.
+    pub locator: Option<LocatorSettings>,
     /// Fidelity sampling. Default: see [`FidelitySettings`].
     pub fidelity: FidelitySettings,
     /// When set, a build that misses these targets fails (and so writes nothing).
@@ -130,7 +138,7 @@ impl Default for BuildSettings {
         Self {
             band_cells: 2,
             bisection_steps: 5,
-            locator: LocatorSettings::default(),
+            locator: None,
             fidelity: FidelitySettings::default(),
             targets: Some(FidelityTargets::default()),
             created_by: "ew-builder".to_owned(),
@@ -248,7 +256,9 @@ pub fn build_with_progress(
     let (rula1, sweep) = sweep_rula1(profile);
     timings.sweep_s = start.elapsed().as_secs_f64();
     if rula1.is_empty() {
-        return Err(EwBuilderError::EmptyWorkspace { configurations: sweep.configurations });
+        return Err(EwBuilderError::EmptyWorkspace {
+            configurations: sweep.configurations,
+        });
     }
 
     progress(BuildStage::Reconstruct);
@@ -259,14 +269,17 @@ pub fn build_with_progress(
         band_cells: settings.band_cells,
         bisection_steps: settings.bisection_steps,
     };
-    let locator = SweepPlan::locator(profile, &settings.locator);
+    let locator_settings =
+        settings.locator.unwrap_or_else(|| LocatorSettings::for_resolution(profile.resolution_m));
+    let locator = SweepPlan::locator(profile, &locator_settings);
     let (mesh_in_arm, reconstruction) = reconstruct(&exact, &locator, &reconstruction_settings)?;
     let mesh_stats = reconstruction.mesh;
     timings.reconstruct_s = start.elapsed().as_secs_f64();
 
     progress(BuildStage::Fidelity);
     let start = Instant::now();
-    let ew_in_arm = ErgonomicWorkspace::from_mesh(mesh_in_arm.vertices.clone(), mesh_in_arm.triangles.clone())?;
+    let ew_in_arm =
+        ErgonomicWorkspace::from_mesh(mesh_in_arm.vertices.clone(), mesh_in_arm.triangles.clone())?;
     let fidelity = fidelity::measure(
         &ew_in_arm,
         &mesh_in_arm,
@@ -282,11 +295,19 @@ pub fn build_with_progress(
 
     progress(BuildStage::Assemble);
     let start = Instant::now();
-    let vertices = mesh_in_arm.vertices.iter().map(|p| profile.output_from_arm(p)).collect();
+    let vertices = mesh_in_arm
+        .vertices
+        .iter()
+        .map(|p| profile.output_from_arm(p))
+        .collect();
     let triangles = match profile.arm {
         Arm::Right => mesh_in_arm.triangles.clone(),
         // A mirror turns the winding inside out: swap two corners to keep normals outward.
-        Arm::Left => mesh_in_arm.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect(),
+        Arm::Left => mesh_in_arm
+            .triangles
+            .iter()
+            .map(|t| [t[0], t[2], t[1]])
+            .collect(),
     };
     let ew_file = EwFile {
         metadata: EwMetadata {

@@ -29,9 +29,27 @@ struct View {
 }
 
 const VIEWS: [View; 3] = [
-    View { name: "front (from +y)", horizontal: 0, vertical: 2, toward_viewer: 1, axis_labels: ("x [m]", "z [m]") },
-    View { name: "side (from +x)", horizontal: 1, vertical: 2, toward_viewer: 0, axis_labels: ("y [m]", "z [m]") },
-    View { name: "top (from +z)", horizontal: 0, vertical: 1, toward_viewer: 2, axis_labels: ("x [m]", "y [m]") },
+    View {
+        name: "front (from +y)",
+        horizontal: 0,
+        vertical: 2,
+        toward_viewer: 1,
+        axis_labels: ("x [m]", "z [m]"),
+    },
+    View {
+        name: "side (from +x)",
+        horizontal: 1,
+        vertical: 2,
+        toward_viewer: 0,
+        axis_labels: ("y [m]", "z [m]"),
+    },
+    View {
+        name: "top (from +z)",
+        horizontal: 0,
+        vertical: 1,
+        toward_viewer: 2,
+        axis_labels: ("x [m]", "y [m]"),
+    },
 ];
 
 /// A raster of one panel: colour per cell, `None` for background.
@@ -66,26 +84,35 @@ fn ranges(points: &[Point3<f64>]) -> [(f64, f64); 3] {
 
 fn cell_of(value: f64, range: (f64, f64)) -> Option<usize> {
     let t = (value - range.0) / (range.1 - range.0);
-    (0.0..1.0).contains(&t).then(|| (t * CELLS as f64) as usize)
+    (0.0..1.0)
+        .contains(&t)
+        .then_some((t * CELLS as f64) as usize)
 }
 
 impl Preview {
     /// Rasterises the cloud (output frame) and the build's EW mesh.
     #[must_use]
     pub fn new(cloud: &LabelledCloud, build: &Build) -> Self {
-        let points: Vec<Point3<f64>> = cloud.points_m.iter().map(|p| build.profile.output_from_arm(p)).collect();
+        let points: Vec<Point3<f64>> = cloud
+            .points_m
+            .iter()
+            .map(|p| build.profile.output_from_arm(p))
+            .collect();
         let ranges = ranges(&points);
         let cloud_rasters = VIEWS.map(|view| {
             let mut best = vec![u8::MAX; CELLS * CELLS];
             for (p, &score) in points.iter().zip(&cloud.scores) {
-                if let (Some(u), Some(v)) =
-                    (cell_of(p[view.horizontal], ranges[view.horizontal]), cell_of(p[view.vertical], ranges[view.vertical]))
-                {
+                if let (Some(u), Some(v)) = (
+                    cell_of(p[view.horizontal], ranges[view.horizontal]),
+                    cell_of(p[view.vertical], ranges[view.vertical]),
+                ) {
                     let cell = &mut best[v * CELLS + u];
                     *cell = (*cell).min(score);
                 }
             }
-            best.into_iter().map(|s| (s != u8::MAX).then(|| figures::palette::rula(s))).collect()
+            best.into_iter()
+                .map(|s| (s != u8::MAX).then(|| figures::palette::rula(s)))
+                .collect()
         });
         let vertices = &build.ew_file.vertices;
         let triangles = &build.ew_file.triangles;
@@ -97,17 +124,42 @@ impl Preview {
             };
             for t in triangles {
                 let [a, b, c] = t.map(|i| vertices[i as usize]);
-                let Some(normal) = (b - a).cross(&(c - a)).try_normalize(0.0) else { continue };
+                let Some(normal) = (b - a).cross(&(c - a)).try_normalize(0.0) else {
+                    continue;
+                };
                 // Lambert shading with the light at the viewer, slightly from above-left.
                 let facing = normal[view.toward_viewer].abs();
                 let shade = (0.25 + 0.75 * facing).min(1.0);
-                let rgb = RGBColor((46.0 * shade) as u8 + 20, (160.0 * shade) as u8 + 20, (67.0 * shade) as u8 + 20);
-                let q = [a, b, c].map(|p| (to_cell(&p, view.horizontal), to_cell(&p, view.vertical), p[view.toward_viewer]));
-                let (u0, u1) = (q.iter().map(|p| p.0).fold(f64::INFINITY, f64::min), q.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max));
-                let (v0, v1) = (q.iter().map(|p| p.1).fold(f64::INFINITY, f64::min), q.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max));
-                let det = (q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[2].0 - q[0].0) * (q[1].1 - q[0].1);
-                let (ui0, ui1) = (u0.floor().max(0.0) as usize, (u1.ceil() as usize).min(CELLS));
-                let (vi0, vi1) = (v0.floor().max(0.0) as usize, (v1.ceil() as usize).min(CELLS));
+                let rgb = RGBColor(
+                    (46.0 * shade) as u8 + 20,
+                    (160.0 * shade) as u8 + 20,
+                    (67.0 * shade) as u8 + 20,
+                );
+                let q = [a, b, c].map(|p| {
+                    (
+                        to_cell(&p, view.horizontal),
+                        to_cell(&p, view.vertical),
+                        p[view.toward_viewer],
+                    )
+                });
+                let (u0, u1) = (
+                    q.iter().map(|p| p.0).fold(f64::INFINITY, f64::min),
+                    q.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max),
+                );
+                let (v0, v1) = (
+                    q.iter().map(|p| p.1).fold(f64::INFINITY, f64::min),
+                    q.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max),
+                );
+                let det =
+                    (q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[2].0 - q[0].0) * (q[1].1 - q[0].1);
+                let (ui0, ui1) = (
+                    u0.floor().max(0.0) as usize,
+                    (u1.ceil() as usize).min(CELLS),
+                );
+                let (vi0, vi1) = (
+                    v0.floor().max(0.0) as usize,
+                    (v1.ceil() as usize).min(CELLS),
+                );
                 for v in vi0..vi1 {
                     for u in ui0..ui1 {
                         let (x, y) = (u as f64 + 0.5, v as f64 + 0.5);
@@ -115,12 +167,18 @@ impl Preview {
                             (0.0, 0.0)
                         } else {
                             (
-                                ((x - q[0].0) * (q[2].1 - q[0].1) - (q[2].0 - q[0].0) * (y - q[0].1)) / det,
-                                ((q[1].0 - q[0].0) * (y - q[0].1) - (x - q[0].0) * (q[1].1 - q[0].1)) / det,
+                                ((x - q[0].0) * (q[2].1 - q[0].1)
+                                    - (q[2].0 - q[0].0) * (y - q[0].1))
+                                    / det,
+                                ((q[1].0 - q[0].0) * (y - q[0].1)
+                                    - (x - q[0].0) * (q[1].1 - q[0].1))
+                                    / det,
                             )
                         };
                         let w0 = 1.0 - w1 - w2;
-                        let thin = det.abs() < 1e-12 && (x - q[0].0).abs() < 0.5 && (y - q[0].1).abs() < 0.5;
+                        let thin = det.abs() < 1e-12
+                            && (x - q[0].0).abs() < 0.5
+                            && (y - q[0].1).abs() < 0.5;
                         if (w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0) || thin {
                             let z = w0 * q[0].2 + w1 * q[1].2 + w2 * q[2].2;
                             let cell = v * CELLS + u;
@@ -188,7 +246,10 @@ impl Preview {
                     u += 1;
                 }
                 rects.push(Rectangle::new(
-                    [(h0 + start as f64 * dh, v0 + v as f64 * dv), (h0 + u as f64 * dh, v0 + (v + 1) as f64 * dv)],
+                    [
+                        (h0 + start as f64 * dh, v0 + v as f64 * dv),
+                        (h0 + u as f64 * dh, v0 + (v + 1) as f64 * dv),
+                    ],
                     c.filled(),
                 ));
             }
@@ -201,7 +262,9 @@ impl Preview {
 impl Figure for Preview {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), FigureError> {
         root.fill(&WHITE).map_err(draw_error)?;
-        let root = root.titled(&self.title, ("sans-serif", 18)).map_err(draw_error)?;
+        let root = root
+            .titled(&self.title, ("sans-serif", 18))
+            .map_err(draw_error)?;
         let (body, legend) = root.split_vertically(root.dim_in_pixel().1 - 40);
         let panels = body.split_evenly((2, 3));
         for (i, view) in VIEWS.iter().enumerate() {
@@ -216,12 +279,20 @@ impl Figure for Preview {
             ("5-6", figures::palette::rula(5)),
             ("7+", figures::palette::rula(7)),
         ] {
-            legend.draw(&Rectangle::new([(x, 10), (x + 18, 28)], colour.filled())).map_err(draw_error)?;
-            legend.draw(&Text::new(label, (x + 24, 12), ("sans-serif", 15))).map_err(draw_error)?;
+            legend
+                .draw(&Rectangle::new([(x, 10), (x + 18, 28)], colour.filled()))
+                .map_err(draw_error)?;
+            legend
+                .draw(&Text::new(label, (x + 24, 12), ("sans-serif", 15)))
+                .map_err(draw_error)?;
             x += 110;
         }
         legend
-            .draw(&Text::new("shoulder frame: x right, y forward, z up (metres)", (x + 20, 12), ("sans-serif", 15)))
+            .draw(&Text::new(
+                "shoulder frame: x right, y forward, z up (metres)",
+                (x + 20, 12),
+                ("sans-serif", 15),
+            ))
             .map_err(draw_error)?;
         Ok(())
     }

@@ -52,16 +52,30 @@ impl AngleRange {
         let steps = ((self.max_deg - self.min_deg) / self.step_deg).round();
         // Validated profiles keep this small and positive; the cast saturates otherwise.
         let n = steps.max(0.0) as usize + 1;
-        if self.is_full_circle() { (n - 1).max(1) } else { n }
+        if self.is_full_circle() {
+            (n - 1).max(1)
+        } else {
+            n
+        }
     }
 
     /// The sampled angles in degrees, evenly spaced from `min_deg` to `max_deg`.
     #[must_use]
     pub fn samples_deg(&self) -> Vec<f64> {
         let n = self.count();
-        let width = if self.is_full_circle() { 360.0 } else { self.max_deg - self.min_deg };
-        let denominator = if self.is_full_circle() { n } else { n.saturating_sub(1).max(1) };
-        (0..n).map(|i| self.min_deg + width * i as f64 / denominator as f64).collect()
+        let width = if self.is_full_circle() {
+            360.0
+        } else {
+            self.max_deg - self.min_deg
+        };
+        let denominator = if self.is_full_circle() {
+            n
+        } else {
+            n.saturating_sub(1).max(1)
+        };
+        (0..n)
+            .map(|i| self.min_deg + width * i as f64 / denominator as f64)
+            .collect()
     }
 
     /// True when `angle_deg` lies in the range (for rotations, on the circle).
@@ -102,8 +116,16 @@ impl Default for SweepSettings {
         Self {
             elbow_points: 6000,
             elbow_filter_y_min_m: -0.2,
-            elbow_bend_deg: AngleRange { min_deg: 0.0, max_deg: 150.0, step_deg: 2.5 },
-            upper_arm_rotation_deg: AngleRange { min_deg: -180.0, max_deg: 180.0, step_deg: 5.0 },
+            elbow_bend_deg: AngleRange {
+                min_deg: 0.0,
+                max_deg: 150.0,
+                step_deg: 2.5,
+            },
+            upper_arm_rotation_deg: AngleRange {
+                min_deg: -180.0,
+                max_deg: 180.0,
+                step_deg: 5.0,
+            },
         }
     }
 }
@@ -115,8 +137,16 @@ impl SweepSettings {
     pub fn preview() -> Self {
         Self {
             elbow_points: 1500,
-            elbow_bend_deg: AngleRange { min_deg: 0.0, max_deg: 150.0, step_deg: 5.0 },
-            upper_arm_rotation_deg: AngleRange { min_deg: -180.0, max_deg: 180.0, step_deg: 10.0 },
+            elbow_bend_deg: AngleRange {
+                min_deg: 0.0,
+                max_deg: 150.0,
+                step_deg: 5.0,
+            },
+            upper_arm_rotation_deg: AngleRange {
+                min_deg: -180.0,
+                max_deg: 180.0,
+                step_deg: 10.0,
+            },
             ..Self::default()
         }
     }
@@ -137,20 +167,40 @@ impl SweepSettings {
                 "16..=10000000",
             ));
         }
-        finite_in("sweep.elbow_filter_y_min_m", self.elbow_filter_y_min_m, -10.0, 10.0)?;
+        finite_in(
+            "sweep.elbow_filter_y_min_m",
+            self.elbow_filter_y_min_m,
+            -10.0,
+            10.0,
+        )?;
         let bend = &self.elbow_bend_deg;
         finite_in("sweep.elbow_bend_deg.min_deg", bend.min_deg, 0.0, 180.0)?;
-        finite_in("sweep.elbow_bend_deg.max_deg", bend.max_deg, bend.min_deg, 180.0)?;
+        finite_in(
+            "sweep.elbow_bend_deg.max_deg",
+            bend.max_deg,
+            bend.min_deg,
+            180.0,
+        )?;
         finite_in("sweep.elbow_bend_deg.step_deg", bend.step_deg, 0.01, 180.0)?;
         let rot = &self.upper_arm_rotation_deg;
-        finite_in("sweep.upper_arm_rotation_deg.min_deg", rot.min_deg, -360.0, 360.0)?;
+        finite_in(
+            "sweep.upper_arm_rotation_deg.min_deg",
+            rot.min_deg,
+            -360.0,
+            360.0,
+        )?;
         finite_in(
             "sweep.upper_arm_rotation_deg.max_deg",
             rot.max_deg,
             rot.min_deg,
             rot.min_deg + 360.0,
         )?;
-        finite_in("sweep.upper_arm_rotation_deg.step_deg", rot.step_deg, 0.01, 360.0)?;
+        finite_in(
+            "sweep.upper_arm_rotation_deg.step_deg",
+            rot.step_deg,
+            0.01,
+            360.0,
+        )?;
         let total = self.configurations_before_filter();
         if total > 4_000_000_000 {
             return Err(EwBuilderError::invalid(
@@ -249,7 +299,11 @@ fn finite_in(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), EwBuilderE
     if value.is_finite() && value >= lo && value <= hi {
         Ok(())
     } else {
-        Err(EwBuilderError::invalid(field, value, format!("finite, {lo}..={hi}")))
+        Err(EwBuilderError::invalid(
+            field,
+            value,
+            format!("finite, {lo}..={hi}"),
+        ))
     }
 }
 
@@ -262,17 +316,29 @@ impl OperatorProfile {
         finite_in("upper_arm_m", self.upper_arm_m, 0.05, 1.0)?;
         finite_in("forearm_m", self.forearm_m, 0.05, 1.0)?;
         for (i, v) in self.shoulder_in_device.translation_m.iter().enumerate() {
-            finite_in(&format!("shoulder_in_device.translation_m[{i}]"), *v, -10.0, 10.0)?;
+            finite_in(
+                &format!("shoulder_in_device.translation_m[{i}]"),
+                *v,
+                -10.0,
+                10.0,
+            )?;
         }
         for (i, v) in self.shoulder_in_device.rotation_rpy_deg.iter().enumerate() {
-            finite_in(&format!("shoulder_in_device.rotation_rpy_deg[{i}]"), *v, -360.0, 360.0)?;
+            finite_in(
+                &format!("shoulder_in_device.rotation_rpy_deg[{i}]"),
+                *v,
+                -360.0,
+                360.0,
+            )?;
         }
         for (i, v) in self.palm_offset_m.iter().enumerate() {
             finite_in(&format!("palm_offset_m[{i}]"), *v, -0.5, 0.5)?;
         }
         finite_in("resolution_m", self.resolution_m, 0.001, 0.05)?;
         self.sweep.validate()?;
-        self.rula.validate().map_err(|source| EwBuilderError::InvalidRula { source })?;
+        self.rula
+            .validate()
+            .map_err(|source| EwBuilderError::InvalidRula { source })?;
         Ok(())
     }
 
@@ -314,10 +380,17 @@ impl OperatorProfile {
             path: path.to_owned(),
             source,
         })?;
-        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
             Some("toml") => Self::parse_toml(&text, path),
             Some("json") => Self::parse_json(&text, path),
-            _ => Err(EwBuilderError::ProfileFormat { path: path.to_owned() }),
+            _ => Err(EwBuilderError::ProfileFormat {
+                path: path.to_owned(),
+            }),
         }
     }
 
@@ -353,10 +426,11 @@ impl OperatorProfile {
     }
 
     fn parse_json(text: &str, path: &Path) -> Result<Self, EwBuilderError> {
-        let profile: Self = serde_json::from_str(text).map_err(|e| EwBuilderError::ProfileParse {
-            path: path.to_owned(),
-            message: e.to_string(),
-        })?;
+        let profile: Self =
+            serde_json::from_str(text).map_err(|e| EwBuilderError::ProfileParse {
+                path: path.to_owned(),
+                message: e.to_string(),
+            })?;
         profile.validate()?;
         Ok(profile)
     }
@@ -370,6 +444,10 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
 }
 
 #[cfg(test)]
+#[allow(
+    clippy::field_reassign_with_default,
+    reason = "tests read better as default-then-tweak"
+)]
 mod tests {
     use super::*;
 
@@ -396,7 +474,8 @@ mod tests {
 
     #[test]
     fn partial_toml_takes_defaults() {
-        let p = OperatorProfile::from_toml_str("forearm_m = 0.25\n[sweep]\nelbow_points = 100\n").unwrap();
+        let p = OperatorProfile::from_toml_str("forearm_m = 0.25\n[sweep]\nelbow_points = 100\n")
+            .unwrap();
         assert!((p.forearm_m - 0.25).abs() < 1e-12);
         assert_eq!(p.sweep.elbow_points, 100);
         assert!((p.upper_arm_m - 0.30).abs() < 1e-12);
@@ -404,44 +483,76 @@ mod tests {
 
     #[test]
     fn invalid_fields_are_named_with_value_and_range() {
-        let e = OperatorProfile::from_toml_str("upper_arm_m = -0.3").unwrap_err().to_string();
-        assert!(e.contains("upper_arm_m") && e.contains("-0.3") && e.contains("0.05..=1"), "{e}");
-        let e = OperatorProfile::from_toml_str("[sweep.elbow_bend_deg]\nmin_deg = 0\nmax_deg = 150\nstep_deg = 0")
+        let e = OperatorProfile::from_toml_str("upper_arm_m = -0.3")
             .unwrap_err()
             .to_string();
+        assert!(
+            e.contains("upper_arm_m") && e.contains("-0.3") && e.contains("0.05..=1"),
+            "{e}"
+        );
+        let e = OperatorProfile::from_toml_str(
+            "[sweep.elbow_bend_deg]\nmin_deg = 0\nmax_deg = 150\nstep_deg = 0",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("sweep.elbow_bend_deg.step_deg"), "{e}");
-        let e = OperatorProfile::from_toml_str("[rula]\nelbow_min_deg = 120").unwrap_err().to_string();
+        let e = OperatorProfile::from_toml_str("[rula]\nelbow_min_deg = 120")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("elbow"), "{e}");
-        let e = OperatorProfile::from_json_str("{\"resolution_m\": 1e9}").unwrap_err().to_string();
+        let e = OperatorProfile::from_json_str("{\"resolution_m\": 1e9}")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("resolution_m"), "{e}");
     }
 
     #[test]
     fn parse_errors_give_line_and_column() {
-        let e = OperatorProfile::from_toml_str("name = \"a\"\nforearm_m = \"long\"\n").unwrap_err().to_string();
+        let e = OperatorProfile::from_toml_str("name = \"a\"\nforearm_m = \"long\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 2"), "{e}");
-        let e = OperatorProfile::from_toml_str("unknown_field = 1\n").unwrap_err().to_string();
+        let e = OperatorProfile::from_toml_str("unknown_field = 1\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("unknown_field"), "{e}");
-        let e = OperatorProfile::from_json_str("{\n\"forearm_m\": }").unwrap_err().to_string();
+        let e = OperatorProfile::from_json_str("{\n\"forearm_m\": }")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 2"), "{e}");
     }
 
     #[test]
     fn angle_ranges_sample_evenly_and_drop_the_duplicate_end_of_a_circle() {
-        let bend = AngleRange { min_deg: 0.0, max_deg: 150.0, step_deg: 2.5 };
+        let bend = AngleRange {
+            min_deg: 0.0,
+            max_deg: 150.0,
+            step_deg: 2.5,
+        };
         assert_eq!(bend.count(), 61);
         let s = bend.samples_deg();
         assert!((s[60] - 150.0).abs() < 1e-12 && (s[1] - 2.5).abs() < 1e-12);
-        let circle = AngleRange { min_deg: -180.0, max_deg: 180.0, step_deg: 5.0 };
+        let circle = AngleRange {
+            min_deg: -180.0,
+            max_deg: 180.0,
+            step_deg: 5.0,
+        };
         assert_eq!(circle.count(), 72);
         assert!((circle.samples_deg()[71] - 175.0).abs() < 1e-12);
-        let arc = AngleRange { min_deg: 150.0, max_deg: 210.0, step_deg: 5.0 };
+        let arc = AngleRange {
+            min_deg: 150.0,
+            max_deg: 210.0,
+            step_deg: 5.0,
+        };
         assert!(arc.contains_deg(-170.0) && arc.contains_deg(170.0) && !arc.contains_deg(0.0));
     }
 
     #[test]
     fn left_arm_mirrors_x_and_palm_offset_shifts() {
-        let mut p = OperatorProfile { arm: Arm::Left, ..OperatorProfile::default() };
+        let mut p = OperatorProfile {
+            arm: Arm::Left,
+            ..OperatorProfile::default()
+        };
         p.palm_offset_m = [0.0, 0.05, 0.0];
         let q = p.output_from_arm(&Point3::new(0.1, 0.2, -0.3));
         assert!((q - Point3::new(-0.1, 0.25, -0.3)).norm() < 1e-12);
@@ -450,7 +561,11 @@ mod tests {
     #[test]
     fn default_shoulder_pose_puts_the_neutral_wrist_at_the_device_origin() {
         let p = OperatorProfile::default();
-        let wrist = Point3::new(0.0, 0.29 * 80f64.to_radians().sin(), -0.30 - 0.29 * 80f64.to_radians().cos());
+        let wrist = Point3::new(
+            0.0,
+            0.29 * 80f64.to_radians().sin(),
+            -0.30 - 0.29 * 80f64.to_radians().cos(),
+        );
         let in_device = p.shoulder_in_device.device_from_shoulder() * wrist;
         assert!(in_device.coords.norm() < 1e-3, "{in_device}");
     }

@@ -46,7 +46,11 @@ pub struct ReconstructSettings {
 
 impl Default for ReconstructSettings {
     fn default() -> Self {
-        Self { resolution_m: 0.0075, band_cells: 2, bisection_steps: 5 }
+        Self {
+            resolution_m: 0.0075,
+            band_cells: 2,
+            bisection_steps: 5,
+        }
     }
 }
 
@@ -169,13 +173,19 @@ pub fn reconstruct(
         },
     );
     let Some((lo, hi)) = bounds else {
-        return Err(EwBuilderError::EmptyWorkspace { configurations: locator.configurations() });
+        return Err(EwBuilderError::EmptyWorkspace {
+            configurations: locator.configurations(),
+        });
     };
     let margin = (settings.band_cells + 2) as f64 * h;
     let origin = Point3::from(((lo.coords.add_scalar(-margin)) / h).map(f64::floor) * h);
     let extent = hi - origin;
     let n = [0, 1, 2].map(|a| ((extent[a] + margin) / h).ceil() as usize + 1);
-    let grid = Grid { origin, spacing: h, n };
+    let grid = Grid {
+        origin,
+        spacing: h,
+        n,
+    };
     let [cx, cy, cz] = grid.cells();
     let cell_index = |i: usize, j: usize, k: usize| i + cx * (j + cy * k);
 
@@ -199,7 +209,9 @@ pub fn reconstruct(
             a
         },
     );
-    let mut cells: Vec<bool> = (0..cx * cy * cz).map(|c| bits[c / 64] >> (c % 64) & 1 == 1).collect();
+    let mut cells: Vec<bool> = (0..cx * cy * cz)
+        .map(|c| bits[c / 64] >> (c % 64) & 1 == 1)
+        .collect();
     drop(bits);
     let radius = settings.band_cells;
     for axis in 0..3 {
@@ -233,26 +245,43 @@ pub fn reconstruct(
             for i in 0..cx {
                 if cells[cell_index(i, j, k)] {
                     for corner in 0..8 {
-                        needed[grid.index(i + (corner & 1), j + ((corner >> 1) & 1), k + (corner >> 2))] = true;
+                        needed[grid.index(
+                            i + (corner & 1),
+                            j + ((corner >> 1) & 1),
+                            k + (corner >> 2),
+                        )] = true;
                     }
                 }
             }
         }
     }
     let candidates: Vec<usize> = (0..needed.len()).filter(|&v| needed[v]).collect();
-    let verdicts: Vec<bool> = candidates.par_iter().map(|&v| exact.contains(&grid.position(v))).collect();
+    let verdicts: Vec<bool> = candidates
+        .par_iter()
+        .map(|&v| exact.contains(&grid.position(v)))
+        .collect();
     let mut inside = vec![false; needed.len()];
     for (&v, &is_in) in candidates.iter().zip(&verdicts) {
         inside[v] = is_in;
     }
     drop(needed);
     let mut band_edge_inside = 0usize;
-    for (&v, _) in candidates.iter().zip(&verdicts).filter(|(_, is_in)| **is_in) {
+    for (&v, _) in candidates
+        .iter()
+        .zip(&verdicts)
+        .filter(|(_, is_in)| **is_in)
+    {
         let (i, j, k) = (v % n[0], (v / n[0]) % n[1], v / (n[0] * n[1]));
         let touches_unmarked = (0..8).any(|c| {
             let (ci, cj, ck) = (i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2));
             // Cell (ci-1, cj-1, ck-1) .. (ci, cj, ck) around the vertex.
-            ci == 0 || cj == 0 || ck == 0 || ci > cx || cj > cy || ck > cz || !cells[cell_index(ci - 1, cj - 1, ck - 1)]
+            ci == 0
+                || cj == 0
+                || ck == 0
+                || ci > cx
+                || cj > cy
+                || ck > cz
+                || !cells[cell_index(ci - 1, cj - 1, ck - 1)]
         });
         band_edge_inside += usize::from(touches_unmarked);
     }
@@ -266,14 +295,19 @@ pub fn reconstruct(
                 for i in 0..cx {
                     // Every cell with an inside corner, marked or not: a cell just outside
                     // the band can share an inside vertex with a marked one.
-                    let corners: [usize; 8] =
-                        std::array::from_fn(|c| grid.index(i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2)));
+                    let corners: [usize; 8] = std::array::from_fn(|c| {
+                        grid.index(i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2))
+                    });
                     let states: [bool; 8] = corners.map(|v| inside[v]);
                     if states.iter().all(|s| *s) || states.iter().all(|s| !*s) {
                         continue;
                     }
                     for tet in KUHN_TETRAHEDRA {
-                        if let Some(polygon) = tetrahedron_polygon(&grid, tet.map(|c| corners[c]), tet.map(|c| states[c])) {
+                        if let Some(polygon) = tetrahedron_polygon(
+                            &grid,
+                            tet.map(|c| corners[c]),
+                            tet.map(|c| states[c]),
+                        ) {
                             polygons.push(polygon);
                         }
                     }
@@ -301,7 +335,11 @@ pub fn reconstruct(
             let (mut p_in, mut p_out) = (grid.position(a as usize), grid.position(b as usize));
             for _ in 0..steps {
                 let mid = nalgebra::center(&p_in, &p_out);
-                if exact.contains(&mid) { p_in = mid } else { p_out = mid }
+                if exact.contains(&mid) {
+                    p_in = mid;
+                } else {
+                    p_out = mid;
+                }
             }
             nalgebra::center(&p_in, &p_out)
         })
@@ -331,7 +369,10 @@ pub fn reconstruct(
             triangles.push([ids[1], ids[3], ids[0]]);
         }
     }
-    let mesh = Mesh { vertices, triangles };
+    let mesh = Mesh {
+        vertices,
+        triangles,
+    };
     let mesh_stats = check_mesh(&mesh).map_err(|reason| EwBuilderError::InvalidMesh { reason })?;
     let stats = ReconstructStats {
         grid: n,
@@ -356,8 +397,8 @@ fn tetrahedron_polygon(grid: &Grid, corners: [usize; 4], inside: [bool; 4]) -> O
     let mut ins = [0usize; 4];
     let mut outs = [0usize; 4];
     let (mut n_in, mut n_out) = (0, 0);
-    for c in 0..4 {
-        if inside[c] {
+    for (c, &is_inside) in inside.iter().enumerate() {
+        if is_inside {
             ins[n_in] = c;
             n_in += 1;
         } else {
@@ -369,7 +410,12 @@ fn tetrahedron_polygon(grid: &Grid, corners: [usize; 4], inside: [bool; 4]) -> O
         return None;
     }
     let position = |c: usize| grid.position(corners[c]);
-    let centroid = |set: &[usize]| set.iter().map(|&c| position(c).coords).sum::<Vector3<f64>>() / set.len() as f64;
+    let centroid = |set: &[usize]| {
+        set.iter()
+            .map(|&c| position(c).coords)
+            .sum::<Vector3<f64>>()
+            / set.len() as f64
+    };
     let outward = centroid(&outs[..n_out]) - centroid(&ins[..n_in]);
     let edge = |a: usize, b: usize| (corners[a] as u32, corners[b] as u32);
     let mut local = [(0usize, 0usize); 4];
@@ -402,7 +448,10 @@ fn tetrahedron_polygon(grid: &Grid, corners: [usize; 4], inside: [bool; 4]) -> O
     for k in 0..len {
         edges[k] = edge(local[k].0, local[k].1);
     }
-    Some(Polygon { edges, len: len as u8 })
+    Some(Polygon {
+        edges,
+        len: len as u8,
+    })
 }
 
 /// Proves that a mesh is closed (every edge shared by exactly two triangles), consistently
@@ -417,7 +466,12 @@ pub fn check_mesh(mesh: &Mesh) -> Result<MeshStats, String> {
     if mesh.triangles.is_empty() {
         return Err("mesh has no triangles".to_owned());
     }
-    if let Some((i, v)) = mesh.vertices.iter().enumerate().find(|(_, v)| !v.coords.iter().all(|c| c.is_finite())) {
+    if let Some((i, v)) = mesh
+        .vertices
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !v.coords.iter().all(|c| c.is_finite()))
+    {
         return Err(format!("vertex {i} is not finite: {v}"));
     }
     let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.triangles.len() * 3);
@@ -425,7 +479,9 @@ pub fn check_mesh(mesh: &Mesh) -> Result<MeshStats, String> {
     let (mut area, mut volume) = (0.0, 0.0);
     for (t, tri) in mesh.triangles.iter().enumerate() {
         if let Some(v) = tri.iter().find(|v| **v as usize >= nv) {
-            return Err(format!("triangle {t} uses vertex {v}, but there are only {nv}"));
+            return Err(format!(
+                "triangle {t} uses vertex {v}, but there are only {nv}"
+            ));
         }
         if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
             return Err(format!("triangle {t} repeats a vertex: {tri:?}"));
@@ -451,7 +507,9 @@ pub fn check_mesh(mesh: &Mesh) -> Result<MeshStats, String> {
     }
     for (&(a, b), &t) in &directed {
         if !directed.contains_key(&(b, a)) {
-            return Err(format!("edge {a}-{b} of triangle {t} has no opposite triangle: the mesh is not closed"));
+            return Err(format!(
+                "edge {a}-{b} of triangle {t} has no opposite triangle: the mesh is not closed"
+            ));
         }
     }
     // Vertex fans: walk around each vertex through the opposite half-edges.
@@ -499,7 +557,9 @@ pub fn check_mesh(mesh: &Mesh) -> Result<MeshStats, String> {
         return Err(format!("vertex {v} is used by no triangle"));
     }
     if volume <= 0.0 {
-        return Err(format!("enclosed volume is {volume} m³: the mesh is oriented inward"));
+        return Err(format!(
+            "enclosed volume is {volume} m³: the mesh is oriented inward"
+        ));
     }
     // Components by union-find over shared edges.
     let mut parent: Vec<usize> = (0..mesh.triangles.len()).collect();
@@ -518,7 +578,9 @@ pub fn check_mesh(mesh: &Mesh) -> Result<MeshStats, String> {
             }
         }
     }
-    let components = (0..parent.len()).filter(|&t| find(&mut parent, t) == t).count();
+    let components = (0..parent.len())
+        .filter(|&t| find(&mut parent, t) == t)
+        .count();
     let edges = directed.len() / 2;
     Ok(MeshStats {
         vertices: nv,

@@ -132,13 +132,20 @@ impl SweepPlan {
     pub fn locator(profile: &OperatorProfile, locator: &LocatorSettings) -> Self {
         let sweep = SweepSettings {
             elbow_points: locator.elbow_points,
-            elbow_bend_deg: AngleRange { step_deg: locator.step_deg, ..profile.sweep.elbow_bend_deg },
-            upper_arm_rotation_deg: AngleRange { step_deg: locator.step_deg, ..profile.sweep.upper_arm_rotation_deg },
+            elbow_bend_deg: AngleRange {
+                step_deg: locator.step_deg,
+                ..profile.sweep.elbow_bend_deg
+            },
+            upper_arm_rotation_deg: AngleRange {
+                step_deg: locator.step_deg,
+                ..profile.sweep.upper_arm_rotation_deg
+            },
             ..profile.sweep
         };
         let mut plan = Self::new(profile, &sweep);
         let table = plan.table;
-        let can_score_1 = |upper: u8| (1..=3).any(|lower| table[usize::from(upper).min(6)][lower] == 1);
+        let can_score_1 =
+            |upper: u8| (1..=3).any(|lower| table[usize::from(upper).min(6)][lower] == 1);
         plan.elbows.retain(|(_, upper)| can_score_1(*upper));
         let mid_x = 0.5 * (plan.rula.wrist_x_min_m + plan.rula.wrist_x_max_m);
         let rula = plan.rula;
@@ -210,12 +217,6 @@ impl SweepPlan {
                 let mut counts = [0u64; 10];
                 let mut points = Vec::new();
                 for elbow in chunk {
-                    if elbow.1 != 1 {
-                        // Upper-arm score above 1: no configuration of this elbow can
-                        // score 1, but every one is still scored and counted.
-                        self.sweep_elbow(elbow, |_, score| counts[usize::from(score).min(9)] += 1);
-                        continue;
-                    }
                     self.sweep_elbow(elbow, |wrist, score| {
                         counts[usize::from(score).min(9)] += 1;
                         if score == 1 {
@@ -300,7 +301,25 @@ pub struct LocatorSettings {
 
 impl Default for LocatorSettings {
     fn default() -> Self {
-        Self { elbow_points: 48_000, step_deg: 1.25 }
+        Self {
+            elbow_points: 48_000,
+            step_deg: 1.25,
+        }
+    }
+}
+
+impl LocatorSettings {
+    /// The default sampling, refined for grids finer than 5 mm so that the RULA-1 wrists
+    /// stay closer together than the band (elbow points × (5 mm / resolution)², steps ×
+    /// resolution / 5 mm).
+    #[must_use]
+    pub fn for_resolution(resolution_m: f64) -> Self {
+        let scale = (0.005 / resolution_m).max(1.0);
+        let default = Self::default();
+        Self {
+            elbow_points: (f64::from(default.elbow_points) * scale * scale).min(2.0e6) as u32,
+            step_deg: default.step_deg / scale,
+        }
     }
 }
 
@@ -312,11 +331,18 @@ pub fn sweep_rula1(profile: &OperatorProfile) -> (Vec<Point3<f64>>, SweepStats) 
 
 /// The labelled cloud of `profile`'s arm sampled with `sweep`.
 #[must_use]
-pub fn sweep_labelled(profile: &OperatorProfile, sweep: &SweepSettings) -> (LabelledCloud, SweepStats) {
+pub fn sweep_labelled(
+    profile: &OperatorProfile,
+    sweep: &SweepSettings,
+) -> (LabelledCloud, SweepStats) {
     SweepPlan::new(profile, sweep).labelled_cloud()
 }
 
 #[cfg(test)]
+#[allow(
+    clippy::field_reassign_with_default,
+    reason = "tests read better as default-then-tweak"
+)]
 mod tests {
     use super::*;
     use rula_core::arm::{ArmPosture, score_arm};
@@ -336,7 +362,13 @@ mod tests {
         let (cloud, stats) = plan.labelled_cloud();
         assert_eq!(cloud.points_m.len() as u64, stats.configurations);
         let per_elbow = plan.bends.len() * plan.rotations.len();
-        for (i, (w, &score)) in cloud.points_m.iter().zip(&cloud.scores).enumerate().step_by(7) {
+        for (i, (w, &score)) in cloud
+            .points_m
+            .iter()
+            .zip(&cloud.scores)
+            .enumerate()
+            .step_by(7)
+        {
             let elbow = plan.elbows[i / per_elbow].0.elbow_m;
             let bend = plan.bends[(i % per_elbow) / plan.rotations.len()].0;
             if bend < 1e-9 {
@@ -345,10 +377,15 @@ mod tests {
             let posture = ArmPosture::try_new(elbow, *w, 0.0, 0.0).unwrap();
             let reference = score_arm(&posture, &p.rula);
             // Exactly at a band edge (60°, 100°) the recomputed bend may differ by rounding.
-            if (reference.elbow_bend_deg - 60.0).abs() < 1e-6 || (reference.elbow_bend_deg - 100.0).abs() < 1e-6 {
+            if (reference.elbow_bend_deg - 60.0).abs() < 1e-6
+                || (reference.elbow_bend_deg - 100.0).abs() < 1e-6
+            {
                 continue;
             }
-            assert_eq!(score, reference.score, "configuration {i}: elbow {elbow}, wrist {w}");
+            assert_eq!(
+                score, reference.score,
+                "configuration {i}: elbow {elbow}, wrist {w}"
+            );
         }
     }
 
@@ -360,8 +397,13 @@ mod tests {
         let (rula1, stats) = plan.rula1_cloud();
         assert_eq!(stats, labelled_stats);
         assert_eq!(plan.count(), stats);
-        let expected: Vec<_> =
-            cloud.points_m.iter().zip(&cloud.scores).filter(|(_, s)| **s == 1).map(|(w, _)| *w).collect();
+        let expected: Vec<_> = cloud
+            .points_m
+            .iter()
+            .zip(&cloud.scores)
+            .filter(|(_, s)| **s == 1)
+            .map(|(w, _)| *w)
+            .collect();
         assert_eq!(rula1, expected);
         assert_eq!(stats.per_score[1], rula1.len() as u64);
         assert_eq!(stats.per_score.iter().sum::<u64>(), stats.configurations);
@@ -371,10 +413,24 @@ mod tests {
     }
 
     #[test]
+    fn default_sweep_histogram_matches_the_numpy_peer() {
+        // Reference: benches/numpy_sweep.py, an independent vectorised implementation of
+        // the same sweep with RULA Table A transcribed from the published worksheet.
+        let p = OperatorProfile::default();
+        let stats = SweepPlan::new(&p, &p.sweep).count();
+        assert_eq!(stats.configurations, 13_729_392);
+        assert_eq!(stats.per_score, [0, 46_077, 573_258, 4_163_403, 5_652_654, 1_686_513, 1_607_487, 0, 0, 0]);
+    }
+
+    #[test]
     fn result_is_identical_whatever_the_number_of_threads() {
         let p = small_profile();
         let run = |threads| {
-            rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| sweep_rula1(&p))
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| sweep_rula1(&p))
         };
         let one = run(1);
         assert_eq!(one, run(2));
@@ -385,8 +441,11 @@ mod tests {
     fn rula1_wrists_respect_the_elbow_band_and_the_midline() {
         let p = small_profile();
         let (rula1, _) = sweep_rula1(&p);
-        let r_min = (0.3f64.powi(2) + 0.29f64.powi(2) + 2.0 * 0.3 * 0.29 * 100f64.to_radians().cos()).sqrt();
-        let r_max = (0.3f64.powi(2) + 0.29f64.powi(2) + 2.0 * 0.3 * 0.29 * 60f64.to_radians().cos()).sqrt();
+        let r_min =
+            (0.3f64.powi(2) + 0.29f64.powi(2) + 2.0 * 0.3 * 0.29 * 100f64.to_radians().cos())
+                .sqrt();
+        let r_max =
+            (0.3f64.powi(2) + 0.29f64.powi(2) + 2.0 * 0.3 * 0.29 * 60f64.to_radians().cos()).sqrt();
         for w in &rula1 {
             let r = w.coords.norm();
             assert!(r >= r_min - 1e-9 && r <= r_max + 1e-9, "{r}");

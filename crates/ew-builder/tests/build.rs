@@ -2,13 +2,18 @@
 //! targets, its files are read back by ew-query and by independent parsers, and failures
 //! leave no EW file behind.
 
+#![allow(
+    clippy::field_reassign_with_default,
+    reason = "tests read better as default-then-tweak"
+)]
+
 use std::sync::OnceLock;
 
 use ew_builder::export::{cloud_to_ply, mesh_to_obj, mesh_to_ply, mesh_to_stl, write_outputs};
 use ew_builder::nalgebra::{Point3, Vector3};
 use ew_builder::{
-    Arm, Build, BuildSettings, EwBuilderError, ExactSet, FidelityTargets, Mesh, OperatorProfile, SweepSettings,
-    build, build_default, check_mesh, sweep_labelled,
+    Arm, Build, BuildSettings, EwBuilderError, ExactSet, FidelityTargets, Mesh, OperatorProfile,
+    SweepSettings, build, build_default, check_mesh, sweep_labelled,
 };
 
 fn default_build() -> &'static Build {
@@ -18,7 +23,10 @@ fn default_build() -> &'static Build {
 
 fn coarse(profile: &mut OperatorProfile) -> BuildSettings {
     profile.resolution_m = 0.01;
-    BuildSettings { targets: None, ..BuildSettings::default() }
+    BuildSettings {
+        targets: None,
+        ..BuildSettings::default()
+    }
 }
 
 #[test]
@@ -42,7 +50,10 @@ fn mesh_volume_agrees_with_a_monte_carlo_estimate_of_the_exact_set() {
     let b = default_build();
     let exact = ExactSet::new(&b.profile);
     let (lo, hi) = b.ew_file.vertices.iter().fold(
-        (Point3::from(Vector3::repeat(f64::INFINITY)), Point3::from(Vector3::repeat(f64::NEG_INFINITY))),
+        (
+            Point3::from(Vector3::repeat(f64::INFINITY)),
+            Point3::from(Vector3::repeat(f64::NEG_INFINITY)),
+        ),
         |(lo, hi), p| (lo.inf(p), hi.sup(p)),
     );
     let step = 0.006;
@@ -59,7 +70,12 @@ fn mesh_volume_agrees_with_a_monte_carlo_estimate_of_the_exact_set() {
     }
     let lattice_volume = inside as f64 * step.powi(3);
     let relative = (b.mesh.volume_m3 - lattice_volume).abs() / lattice_volume;
-    assert!(relative < 0.03, "mesh {} m³ vs lattice {} m³", b.mesh.volume_m3, lattice_volume);
+    assert!(
+        relative < 0.03,
+        "mesh {} m³ vs lattice {} m³",
+        b.mesh.volume_m3,
+        lattice_volume
+    );
 }
 
 #[test]
@@ -71,7 +87,10 @@ fn ew_file_round_trips_through_ew_query_and_answers_queries() {
     let back = ew_builder::ew_query::EwFile::read(&path).unwrap();
     assert_eq!(back.vertices.len(), b.ew_file.vertices.len());
     assert_eq!(back.triangles, b.ew_file.triangles);
-    assert_eq!(back.metadata.builder, format!("ew-builder {}", env!("CARGO_PKG_VERSION")));
+    assert_eq!(
+        back.metadata.builder,
+        format!("ew-builder {}", env!("CARGO_PKG_VERSION"))
+    );
     let profile: OperatorProfile = serde_json::from_value(back.metadata.profile.clone()).unwrap();
     assert_eq!(profile, b.profile);
     let ew = ew_builder::ew_query::ErgonomicWorkspace::from_file(&back).unwrap();
@@ -93,11 +112,15 @@ fn the_files_parse_with_independent_readers() {
     assert!(header.contains(&format!("element face {}", t.len())));
     assert_eq!(ply.len() - header_end, v.len() * 12 + t.len() * 13);
     // First vertex and first face decode to the mesh's.
-    let f = |o: usize| f32::from_le_bytes(ply[header_end + o..header_end + o + 4].try_into().unwrap());
+    let f =
+        |o: usize| f32::from_le_bytes(ply[header_end + o..header_end + o + 4].try_into().unwrap());
     assert!((f64::from(f(0)) - v[0].x).abs() < 1e-6);
     let face = header_end + v.len() * 12;
     assert_eq!(ply[face], 3);
-    assert_eq!(i32::from_le_bytes(ply[face + 1..face + 5].try_into().unwrap()) as u32, t[0][0]);
+    assert_eq!(
+        i32::from_le_bytes(ply[face + 1..face + 5].try_into().unwrap()) as u32,
+        t[0][0]
+    );
 
     let obj = String::from_utf8(mesh_to_obj(v, t)).unwrap();
     let mut parsed_v = Vec::new();
@@ -105,8 +128,14 @@ fn the_files_parse_with_independent_readers() {
     for line in obj.lines() {
         let mut parts = line.split_whitespace();
         match parts.next() {
-            Some("v") => parsed_v.push(parts.map(|x| x.parse::<f64>().unwrap()).collect::<Vec<_>>()),
-            Some("f") => parsed_f.push(parts.map(|x| x.parse::<u32>().unwrap() - 1).collect::<Vec<_>>()),
+            Some("v") => {
+                parsed_v.push(parts.map(|x| x.parse::<f64>().unwrap()).collect::<Vec<_>>());
+            }
+            Some("f") => parsed_f.push(
+                parts
+                    .map(|x| x.parse::<u32>().unwrap() - 1)
+                    .collect::<Vec<_>>(),
+            ),
             _ => {}
         }
     }
@@ -115,7 +144,10 @@ fn the_files_parse_with_independent_readers() {
     assert_eq!(parsed_f[5], t[5].to_vec());
 
     let stl = mesh_to_stl(v, t);
-    assert_eq!(u32::from_le_bytes(stl[80..84].try_into().unwrap()) as usize, t.len());
+    assert_eq!(
+        u32::from_le_bytes(stl[80..84].try_into().unwrap()) as usize,
+        t.len()
+    );
     assert_eq!(stl.len(), 84 + 50 * t.len());
     // The stored normal of the first triangle points the same way as its winding.
     let g = |o: usize| f64::from(f32::from_le_bytes(stl[84 + o..88 + o].try_into().unwrap()));
@@ -152,14 +184,31 @@ fn write_outputs_writes_every_file_and_the_preview() {
     let (cloud, _) = sweep_labelled(&profile, &preview);
     let dir = tempfile::tempdir().unwrap();
     let written = write_outputs(&built, Some(&cloud), dir.path()).unwrap();
-    let names: Vec<String> =
-        written.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
-    for expected in ["ew.json", "ew.ply", "ew.obj", "ew.stl", "cloud.ply", "preview.svg", "preview.png", "report.json"] {
-        assert!(names.iter().any(|n| n == expected), "{expected} missing from {names:?}");
+    let names: Vec<String> = written
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    for expected in [
+        "ew.json",
+        "ew.ply",
+        "ew.obj",
+        "ew.stl",
+        "cloud.ply",
+        "preview.svg",
+        "preview.png",
+        "report.json",
+    ] {
+        assert!(
+            names.iter().any(|n| n == expected),
+            "{expected} missing from {names:?}"
+        );
     }
     let svg = std::fs::read_to_string(dir.path().join("preview.svg")).unwrap();
     assert!(svg.contains("<svg") && svg.contains("EW mesh"));
-    assert_eq!(&std::fs::read(dir.path().join("preview.png")).unwrap()[1..4], b"PNG");
+    assert_eq!(
+        &std::fs::read(dir.path().join("preview.png")).unwrap()[1..4],
+        b"PNG"
+    );
     // Nothing else (no temporary files) is left in the folder.
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), names.len());
 }
@@ -181,20 +230,33 @@ fn missed_targets_fail_the_build() {
     let mut profile = OperatorProfile::default();
     profile.resolution_m = 0.01;
     let settings = BuildSettings {
-        targets: Some(FidelityTargets { max_hausdorff_m: 1e-4, ..FidelityTargets::default() }),
+        targets: Some(FidelityTargets {
+            max_hausdorff_m: 1e-4,
+            ..FidelityTargets::default()
+        }),
         ..BuildSettings::default()
     };
     match build(&profile, &settings) {
-        Err(EwBuilderError::FidelityBelowTarget { figure, .. }) => assert_eq!(figure, "hausdorff_m"),
+        Err(EwBuilderError::FidelityBelowTarget { figure, .. }) => {
+            assert_eq!(figure, "hausdorff_m");
+        }
         other => panic!("expected a fidelity failure, got {other:?}"),
     }
 }
 
 #[test]
 fn invalid_profiles_are_rejected_before_any_work() {
-    let profile = OperatorProfile { forearm_m: f64::NAN, ..OperatorProfile::default() };
-    let error = build(&profile, &BuildSettings::default()).unwrap_err().to_string();
-    assert!(error.contains("forearm_m") && error.contains("NaN"), "{error}");
+    let profile = OperatorProfile {
+        forearm_m: f64::NAN,
+        ..OperatorProfile::default()
+    };
+    let error = build(&profile, &BuildSettings::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("forearm_m") && error.contains("NaN"),
+        "{error}"
+    );
 }
 
 #[test]
@@ -206,7 +268,10 @@ fn left_arm_is_the_mirror_image_and_stays_outward() {
     let r = build(&right, &settings).unwrap();
     let l = build(&left, &settings).unwrap();
     assert!((r.mesh.volume_m3 - l.mesh.volume_m3).abs() < 1e-12);
-    let mirrored = Mesh { vertices: l.ew_file.vertices.clone(), triangles: l.ew_file.triangles.clone() };
+    let mirrored = Mesh {
+        vertices: l.ew_file.vertices.clone(),
+        triangles: l.ew_file.triangles.clone(),
+    };
     let stats = check_mesh(&mirrored).unwrap();
     assert!(stats.volume_m3 > 0.0);
     let ew = l.workspace().unwrap();
@@ -227,24 +292,50 @@ fn mesh_check_rejects_open_inverted_and_non_manifold_meshes() {
         Point3::new(0.0, 0.0, 1.0),
     ];
     let good = vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
-    let tet = Mesh { vertices: vertices.clone(), triangles: good.clone() };
+    let tet = Mesh {
+        vertices: vertices.clone(),
+        triangles: good.clone(),
+    };
     let stats = check_mesh(&tet).unwrap();
     assert!((stats.volume_m3 - 1.0 / 6.0).abs() < 1e-12);
     assert_eq!(stats.euler_characteristic, 2);
-    let open = Mesh { vertices: vertices.clone(), triangles: good[..3].to_vec() };
+    let open = Mesh {
+        vertices: vertices.clone(),
+        triangles: good[..3].to_vec(),
+    };
     assert!(check_mesh(&open).unwrap_err().contains("not closed"));
-    let inverted = Mesh { vertices: vertices.clone(), triangles: good.iter().map(|t| [t[0], t[2], t[1]]).collect() };
+    let inverted = Mesh {
+        vertices: vertices.clone(),
+        triangles: good.iter().map(|t| [t[0], t[2], t[1]]).collect(),
+    };
     assert!(check_mesh(&inverted).unwrap_err().contains("inward"));
     let mut flipped_one = good.clone();
     flipped_one[0] = [0, 1, 2];
-    assert!(check_mesh(&Mesh { vertices: vertices.clone(), triangles: flipped_one }).is_err());
+    assert!(
+        check_mesh(&Mesh {
+            vertices: vertices.clone(),
+            triangles: flipped_one
+        })
+        .is_err()
+    );
     // Two tetrahedra sharing only a vertex: closed and oriented, but not manifold there.
     let mut two = vertices.clone();
-    two.extend([Point3::new(-1.0, 0.0, 0.0), Point3::new(0.0, -1.0, 0.0), Point3::new(0.0, 0.0, -1.0)]);
+    two.extend([
+        Point3::new(-1.0, 0.0, 0.0),
+        Point3::new(0.0, -1.0, 0.0),
+        Point3::new(0.0, 0.0, -1.0),
+    ]);
     let mut tris = good.clone();
     tris.extend([[0, 4, 5], [0, 6, 4], [0, 5, 6], [4, 6, 5]]);
-    let error = check_mesh(&Mesh { vertices: two, triangles: tris }).unwrap_err();
+    let error = check_mesh(&Mesh {
+        vertices: two,
+        triangles: tris,
+    })
+    .unwrap_err();
     assert!(error.contains("not manifold"), "{error}");
-    let degenerate = Mesh { vertices: vec![Point3::origin(); 4], triangles: good };
+    let degenerate = Mesh {
+        vertices: vec![Point3::origin(); 4],
+        triangles: good,
+    };
     assert!(check_mesh(&degenerate).unwrap_err().contains("degenerate"));
 }
