@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, Throughput};
 use ew_query::nalgebra::{Point3, Vector3};
 use ew_query::shapes::{self, BlobSettings};
-use ew_query::{ErgonomicWorkspace, EwFile, QueryCache};
+use ew_query::{Acceleration, ErgonomicWorkspace, EwFile, QueryCache};
 use parry3d_f64::math::{Pose, Vector as PVector};
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::{TriMesh, TriMeshFlags};
@@ -165,7 +165,12 @@ fn parry_mesh(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> TriMesh {
     mesh
 }
 
-fn percentile_report(ew: &ErgonomicWorkspace, parry: &TriMesh, name: &str) {
+fn percentile_report(
+    ew: &ErgonomicWorkspace,
+    gridded: &ErgonomicWorkspace,
+    parry: &TriMesh,
+    name: &str,
+) {
     let mut rng = Rng::new(7);
     let (path, crossings) = trajectory(ew, &mut rng, TRAJECTORY_STEPS);
     let cloud = uniform(ew, &mut rng, UNIFORM_POINTS);
@@ -190,6 +195,10 @@ fn percentile_report(ew: &ErgonomicWorkspace, parry: &TriMesh, name: &str) {
         let cold = stats(per_call(points, |p| {
             black_box(ew.query(p));
         }));
+        let mut cache = QueryCache::new();
+        let grid = stats(per_call(points, |p| {
+            black_box(gridded.query_cached(p, &mut cache));
+        }));
         let parry_stats = stats(per_call(points, |p| {
             black_box(parry.project_point(&pose, PVector::new(p.x, p.y, p.z), true));
         }));
@@ -201,8 +210,9 @@ fn percentile_report(ew: &ErgonomicWorkspace, parry: &TriMesh, name: &str) {
             ));
         }));
         let rows = [
-            ("ew-query query_cached (warm start)", &warm),
-            ("ew-query query (cold)", &cold),
+            ("ew-query BVH, query_cached (warm start)", &warm),
+            ("ew-query BVH, query (cold)", &cold),
+            ("ew-query BVH + surface grid, query_cached", &grid),
             ("parry3d-f64 TriMesh::project_point", &parry_stats),
             (
                 "brute force over all triangles (closest point only)",
@@ -215,21 +225,28 @@ fn percentile_report(ew: &ErgonomicWorkspace, parry: &TriMesh, name: &str) {
                 s.p50, s.p99, s.mean
             );
         }
-        println!(
-            "| {workload} | ratio parry / ew-query cached (p50) | {:.1}x | {:.1}x (p99) | |",
-            parry_stats.p50 / warm.p50,
-            parry_stats.p99 / warm.p99
-        );
-        println!(
-            "| {workload} | ratio brute force / ew-query cached (p50) | {:.0}x | {:.0}x (p99) | |",
-            brute.p50 / warm.p50,
-            brute.p99 / warm.p99
-        );
+        for (label, s) in [("BVH cached", &warm), ("BVH + grid", &grid)] {
+            println!(
+                "| {workload} | ratio parry / ew-query {label} | {:.1}x (p50) | {:.1}x (p99) | |",
+                parry_stats.p50 / s.p50,
+                parry_stats.p99 / s.p99
+            );
+            println!(
+                "| {workload} | ratio brute force / ew-query {label} | {:.0}x (p50) | {:.0}x (p99) | |",
+                brute.p50 / s.p50,
+                brute.p99 / s.p99
+            );
+        }
     }
     println!();
 }
 
-fn criterion_benches(c: &mut Criterion, ew: &ErgonomicWorkspace, parry: &TriMesh) {
+fn criterion_benches(
+    c: &mut Criterion,
+    ew: &ErgonomicWorkspace,
+    gridded: &ErgonomicWorkspace,
+    parry: &TriMesh,
+) {
     let mut rng = Rng::new(11);
     let (path, _) = trajectory(ew, &mut rng, 4_000);
     let cloud = uniform(ew, &mut rng, 4_000);
@@ -242,6 +259,14 @@ fn criterion_benches(c: &mut Criterion, ew: &ErgonomicWorkspace, parry: &TriMesh
                 let mut cache = QueryCache::new();
                 for p in points.iter() {
                     black_box(ew.query_cached(black_box(p), &mut cache));
+                }
+            });
+        });
+        group.bench_function("query_cached_with_surface_grid", |b| {
+            b.iter(|| {
+                let mut cache = QueryCache::new();
+                for p in points.iter() {
+                    black_box(gridded.query_cached(black_box(p), &mut cache));
                 }
             });
         });
@@ -268,16 +293,25 @@ fn main() {
     let start = Instant::now();
     let ew = ErgonomicWorkspace::from_mesh(vertices.clone(), triangles.clone()).unwrap();
     let build = start.elapsed();
+    let start = Instant::now();
+    let gridded = ErgonomicWorkspace::from_mesh_with(
+        vertices.clone(),
+        triangles.clone(),
+        Acceleration::BvhAndSurfaceGrid,
+    )
+    .unwrap();
+    let build_grid = start.elapsed();
     let parry = parry_mesh(&vertices, &triangles);
     println!(
-        "build (validation + BVH): {:.1} ms",
-        build.as_secs_f64() * 1e3
+        "build: validation + BVH {:.1} ms; with the surface grid {:.0} ms",
+        build.as_secs_f64() * 1e3,
+        build_grid.as_secs_f64() * 1e3
     );
-    percentile_report(&ew, &parry, &name);
+    percentile_report(&ew, &gridded, &parry, &name);
     let mut c = Criterion::default()
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3))
         .configure_from_args();
-    criterion_benches(&mut c, &ew, &parry);
+    criterion_benches(&mut c, &ew, &gridded, &parry);
     c.final_summary();
 }

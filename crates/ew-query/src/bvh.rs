@@ -460,4 +460,28 @@ impl Bvh {
             closest: best,
         }
     }
+
+    /// Appends the leaf indices of every triangle whose computed distance to `p` is at most
+    /// `radius` (build-time helper; allocates).
+    pub(crate) fn within(&self, p: [f64; 3], radius: f64, out: &mut Vec<u32>) {
+        let radius_sq = radius * radius;
+        let mut stack = vec![0u32];
+        while let Some(index) = stack.pop() {
+            let node = &self.nodes[index as usize];
+            if node.lower_bound_sq(p) > radius_sq {
+                continue;
+            }
+            if node.count > 0 {
+                let first = node.first as usize;
+                for leaf in first..first + node.count as usize {
+                    if self.triangles[leaf].closest(p).distance_sq <= radius_sq {
+                        out.push(leaf as u32);
+                    }
+                }
+            } else {
+                stack.push(node.first);
+                stack.push(node.first + 1);
+            }
+        }
+    }
 }

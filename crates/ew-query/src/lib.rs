@@ -48,6 +48,7 @@ pub use nalgebra;
 mod bvh;
 mod error;
 mod file;
+mod grid;
 mod mesh;
 mod rotational;
 pub mod shapes;
@@ -60,7 +61,7 @@ pub use file::{
 };
 pub use mesh::{MAX_COORDINATE_M, MAX_TRIANGLES};
 pub use rotational::{RotationalQuery, RotationalWorkspace};
-pub use workspace::{ErgonomicWorkspace, MAX_QUERY_COORDINATE_M, Query, QueryCache};
+pub use workspace::{Acceleration, ErgonomicWorkspace, MAX_QUERY_COORDINATE_M, Query, QueryCache};
 
 /// The README's example, compiled and run as a doc test.
 #[cfg(doctest)]

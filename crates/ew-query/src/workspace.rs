@@ -4,6 +4,7 @@
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
 use crate::bvh::Bvh;
+use crate::grid::CandidateGrid;
 use crate::{EwError, EwFile, mesh};
 
 /// Query points farther than this from the origin (in metres, on any axis) are rejected like
@@ -13,6 +14,23 @@ pub const MAX_QUERY_COORDINATE_M: f64 = 1.0e9;
 /// Below this distance (metres) a query point counts as on the surface for the returned normal,
 /// which is then the surface's pseudo-normal rather than the direction to the point.
 const NORMAL_FROM_DIRECTION_MIN_M: f64 = 1.0e-12;
+
+/// What [`ErgonomicWorkspace::from_mesh_with`] precomputes. Every choice gives the same answers,
+/// bit for bit; they differ in build time, memory and query time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Acceleration {
+    /// The BVH only: builds in milliseconds (about 10 ms for 10k triangles) and answers a
+    /// trajectory query in well under a microsecond. The default, right for tests, offline use
+    /// and tools that build many workspaces.
+    #[default]
+    Bvh,
+    /// The BVH plus exact candidate lists on a grid (cell = half the mean edge) over the band of
+    /// eight cells around the surface, where the haptic loop spends its time; points elsewhere
+    /// fall back to the BVH. About 2.5× faster near the surface; builds in about a second and
+    /// holds tens of MB for a 10k-triangle EW. Meshes under 256 triangles get no grid.
+    BvhAndSurfaceGrid,
+}
 
 /// The answer to one query; every field in the frame the point was given in.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,6 +120,8 @@ pub struct ErgonomicWorkspace {
     vertices: Vec<Point3<f64>>,
     triangles: Vec<[u32; 3]>,
     bvh: Bvh,
+    /// Exact candidate lists near the surface (`None` for small meshes).
+    grid: Option<CandidateGrid>,
     aabb_min: Point3<f64>,
     aabb_max: Point3<f64>,
     volume_m3: f64,
@@ -187,6 +207,19 @@ impl ErgonomicWorkspace {
         vertices: Vec<Point3<f64>>,
         triangles: Vec<[u32; 3]>,
     ) -> Result<Self, EwError> {
+        ErgonomicWorkspace::from_mesh_with(vertices, triangles, Acceleration::Bvh)
+    }
+
+    /// As [`ErgonomicWorkspace::from_mesh`], choosing what to precompute.
+    ///
+    /// # Errors
+    ///
+    /// As [`ErgonomicWorkspace::from_mesh`].
+    pub fn from_mesh_with(
+        vertices: Vec<Point3<f64>>,
+        triangles: Vec<[u32; 3]>,
+        acceleration: Acceleration,
+    ) -> Result<Self, EwError> {
         let topology = mesh::validate(&vertices, &triangles)?;
         let normals = pseudo_normals(&vertices, &triangles, &topology.neighbors);
         let bvh = Bvh::build(&vertices, &triangles, &normals);
@@ -197,10 +230,29 @@ impl ErgonomicWorkspace {
             aabb_max = aabb_max.sup(p);
         }
         let volume_m3 = mesh::enclosed_volume_m3(&vertices, &triangles);
+        let edge_sum: f64 = triangles
+            .iter()
+            .map(|t| {
+                (0..3)
+                    .map(|i| (vertices[t[(i + 1) % 3] as usize] - vertices[t[i] as usize]).norm())
+                    .sum::<f64>()
+            })
+            .sum();
+        let mean_edge_m = edge_sum / (3 * triangles.len()) as f64;
+        let grid = match acceleration {
+            Acceleration::Bvh => None,
+            Acceleration::BvhAndSurfaceGrid => CandidateGrid::build(
+                &bvh,
+                mean_edge_m,
+                [aabb_min.x, aabb_min.y, aabb_min.z],
+                [aabb_max.x, aabb_max.y, aabb_max.z],
+            ),
+        };
         Ok(ErgonomicWorkspace {
             vertices,
             triangles,
             bvh,
+            grid,
             aabb_min,
             aabb_max,
             volume_m3,
@@ -214,6 +266,30 @@ impl ErgonomicWorkspace {
     /// As [`ErgonomicWorkspace::from_mesh`] (a file read with [`EwFile::read`] has already passed).
     pub fn from_file(file: &EwFile) -> Result<Self, EwError> {
         ErgonomicWorkspace::from_mesh(file.vertices.clone(), file.triangles.clone())
+    }
+
+    /// As [`ErgonomicWorkspace::from_file`], choosing what to precompute (for the haptic loop:
+    /// [`Acceleration::BvhAndSurfaceGrid`]).
+    ///
+    /// # Errors
+    ///
+    /// As [`ErgonomicWorkspace::from_mesh`].
+    pub fn from_file_with(file: &EwFile, acceleration: Acceleration) -> Result<Self, EwError> {
+        ErgonomicWorkspace::from_mesh_with(
+            file.vertices.clone(),
+            file.triangles.clone(),
+            acceleration,
+        )
+    }
+
+    /// What was precomputed: [`Acceleration::BvhAndSurfaceGrid`] only when a grid was built.
+    #[must_use]
+    pub fn acceleration(&self) -> Acceleration {
+        if self.grid.is_some() {
+            Acceleration::BvhAndSurfaceGrid
+        } else {
+            Acceleration::Bvh
+        }
     }
 
     /// Everything about one point in the shoulder frame: inside, closest point, distances and
@@ -356,7 +432,14 @@ impl ErgonomicWorkspace {
             return (Query::invalid(), u32::MAX);
         }
         let pa = [p.x, p.y, p.z];
-        let nearest = self.bvh.nearest(pa, hint);
+        let from_grid = self
+            .grid
+            .as_ref()
+            .and_then(|grid| grid.nearest(&self.bvh, pa));
+        let nearest = match from_grid {
+            Some(nearest) => nearest,
+            None => self.bvh.nearest(pa, hint),
+        };
         let leaf = nearest.leaf_index as usize;
         let triangle = &self.bvh.triangles[leaf];
         let c = triangle.point(nearest.closest.v, nearest.closest.w);

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use ew_query::nalgebra::{Point3, Rotation3, Vector3};
 use ew_query::shapes::{self, BlobSettings};
-use ew_query::{ErgonomicWorkspace, EwFile, EwMetadata, Query, QueryCache};
+use ew_query::{Acceleration, ErgonomicWorkspace, EwFile, EwMetadata, Query, QueryCache};
 use rayon::prelude::*;
 use support::Rng;
 
@@ -116,6 +116,19 @@ fn check_mesh(
     seed: u64,
 ) -> usize {
     let ew = ErgonomicWorkspace::from_mesh(vertices.to_vec(), triangles.to_vec()).unwrap();
+    let gridded = ErgonomicWorkspace::from_mesh_with(
+        vertices.to_vec(),
+        triangles.to_vec(),
+        Acceleration::BvhAndSurfaceGrid,
+    )
+    .unwrap();
+    if triangles.len() >= 256 {
+        assert_eq!(
+            gridded.acceleration(),
+            Acceleration::BvhAndSurfaceGrid,
+            "{name}: grid built"
+        );
+    }
     let (min, max) = ew.aabb();
     let mut rng = Rng::new(seed);
     let mut points = Vec::with_capacity(count);
@@ -180,6 +193,10 @@ fn check_mesh(
                 "hinted answer differs: {q:?} vs {warm:?} vs {:?}",
                 batch[i]
             ));
+        }
+        let from_grid = gridded.query(p);
+        if from_grid != q {
+            fail(format!("grid answer differs: {q:?} vs {from_grid:?}"));
         }
         if (q.distance_m - d_ref).abs() > TOLERANCE_M || q.distance_m.is_nan() {
             fail(format!("distance {} vs brute force {d_ref}", q.distance_m));

@@ -1,0 +1,131 @@
+//! Behaviour at the edges of the public API: bad points, batch lengths, thread safety.
+
+#![allow(clippy::unwrap_used, reason = "tests: a panic is the failure report")]
+
+use ew_query::nalgebra::{Isometry3, Point3, Vector3};
+use ew_query::shapes::{self, BlobSettings};
+use ew_query::{Acceleration, ErgonomicWorkspace, EwError, Query, QueryCache};
+
+fn cube() -> ErgonomicWorkspace {
+    let (v, t) =
+        shapes::axis_aligned_box(Point3::new(-0.1, 0.2, -0.3), Point3::new(0.1, 0.4, -0.1));
+    ErgonomicWorkspace::from_mesh(v, t).unwrap()
+}
+
+#[test]
+fn the_structure_is_send_and_sync() {
+    fn check<T: Send + Sync>() {}
+    check::<ErgonomicWorkspace>();
+    check::<Query>();
+    check::<QueryCache>();
+    let ew = std::sync::Arc::new(cube());
+    let handles: Vec<_> = (0..2)
+        .map(|i| {
+            let ew = std::sync::Arc::clone(&ew);
+            std::thread::Builder::new()
+                .name(format!("query-{i}"))
+                .spawn(move || ew.query(&Point3::new(0.0, 0.3, -0.2)).inside)
+                .unwrap()
+        })
+        .collect();
+    for h in handles {
+        assert!(h.join().unwrap());
+    }
+}
+
+#[test]
+fn non_finite_and_absurd_points_are_rejected() {
+    let ew = cube();
+    for p in [
+        Point3::new(f64::NAN, 0.0, 0.0),
+        Point3::new(0.0, f64::INFINITY, 0.0),
+        Point3::new(0.0, 0.0, 1e12),
+    ] {
+        let q = ew.query(&p);
+        assert!(!q.inside && !q.is_valid() && q.distance_m.is_nan(), "{q:?}");
+        assert!(matches!(ew.try_query(&p), Err(EwError::BadPoint { .. })));
+        assert_eq!(ew.nearest_triangle(&p), None);
+    }
+    let mut cache = QueryCache::new();
+    assert!(
+        !ew.query_cached(&Point3::new(f64::NAN, 0.0, 0.0), &mut cache)
+            .is_valid()
+    );
+    assert!(
+        ew.query_cached(&Point3::new(0.0, 0.3, -0.2), &mut cache)
+            .inside
+    );
+}
+
+#[test]
+fn batch_checks_lengths() {
+    let ew = cube();
+    let points = [Point3::new(0.0, 0.3, -0.2), Point3::new(1.0, 1.0, 1.0)];
+    let mut out = vec![ew.query(&Point3::origin()); 1];
+    assert!(matches!(
+        ew.query_batch(&points, &mut out),
+        Err(EwError::BatchLength {
+            points: 2,
+            outputs: 1
+        })
+    ));
+    let mut out = vec![ew.query(&Point3::origin()); 2];
+    ew.query_batch(&points, &mut out).unwrap();
+    assert!(out[0].inside && !out[1].inside);
+    assert_eq!(out[1], ew.query(&points[1]));
+}
+
+#[test]
+fn single_field_calls_agree_with_query() {
+    let (v, t) = shapes::blob(&BlobSettings {
+        subdivisions: 12,
+        ..BlobSettings::default()
+    });
+    let ew = ErgonomicWorkspace::from_mesh_with(v, t, Acceleration::BvhAndSurfaceGrid).unwrap();
+    assert_eq!(ew.acceleration(), Acceleration::BvhAndSurfaceGrid);
+    let (min, max) = ew.aabb();
+    assert!(ew.volume_m3() > 0.0);
+    for i in 0..200 {
+        let f = f64::from(i) / 200.0;
+        let p = Point3::new(
+            min.x + f * (max.x - min.x),
+            0.3,
+            min.z + (1.0 - f) * (max.z - min.z),
+        );
+        let q = ew.query(&p);
+        assert_eq!(ew.inside(&p), q.inside);
+        assert_eq!(ew.distance(&p), q.distance_m);
+        assert_eq!(ew.signed_distance(&p), q.signed_distance_m);
+        assert_eq!(ew.closest_point(&p), q.closest_point);
+        // The closest point is no farther than the nearest vertex.
+        let nearest_vertex = ew
+            .vertices()
+            .iter()
+            .map(|v| (v - p).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(q.distance_m <= nearest_vertex + 1e-12);
+        // The closest point lies on the reported triangle.
+        let t = ew.triangles()[ew.nearest_triangle(&p).unwrap()];
+        let [a, b, c] = t.map(|i| ew.vertices()[i as usize]);
+        let n = (b - a).cross(&(c - a)).try_normalize(0.0).unwrap();
+        assert!((q.closest_point - a).dot(&n).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn placement_is_a_rigid_motion_of_the_answer() {
+    let ew = cube();
+    let device_from_shoulder =
+        Isometry3::new(Vector3::new(0.2, -0.1, 0.05), Vector3::new(0.3, -0.2, 1.0));
+    let p_in_shoulder = Point3::new(0.0, 0.5, -0.2);
+    let q = ew.query(&p_in_shoulder);
+    let placed = ew.query_placed(
+        &device_from_shoulder,
+        &(device_from_shoulder * p_in_shoulder),
+    );
+    assert_eq!(placed.inside, q.inside);
+    assert!((placed.distance_m - q.distance_m).abs() < 1e-12);
+    assert!((placed.closest_point - device_from_shoulder * q.closest_point).norm() < 1e-12);
+    let n = device_from_shoulder.rotation * q.outward_normal.into_inner();
+    assert!((placed.outward_normal.into_inner() - n).norm() < 1e-12);
+}
