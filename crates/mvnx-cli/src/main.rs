@@ -728,7 +728,8 @@ fn score_file(
         };
         let (svg, png) = figures::save_svg_and_png(
             &figure,
-            &args.output_dir.join(format!("{name}.reba")),
+            // `save_svg_and_png` replaces the extension: "x.reba.svg" → x.reba.svg, x.reba.png.
+            &args.output_dir.join(format!("{name}.reba.svg")),
             (1200, 500),
         )?;
         report.outputs.push(svg);

@@ -362,12 +362,37 @@ pub fn joint_angles(pose: &SyntheticPose) -> Vec<f64> {
 #[must_use]
 pub fn frame(header: &Header, pose: &SyntheticPose, index: u64, time_ms: f64) -> Frame {
     let mut frame = Frame::new(FrameKind::Normal, Some(index), time_ms);
+    frame.timecode = Some(timecode(time_ms, header.subject.frame_rate_hz));
     frame.ms_since_epoch = header
         .subject
         .rec_date_ms_since_epoch
         .map(|t| t + i64::try_from(index).unwrap_or(0) * 17);
     fill(&mut frame, header, pose);
     frame
+}
+
+/// MVN's timecode "hh:mm:ss:ff" of a time since the start.
+fn timecode(time_ms: f64, frame_rate_hz: f64) -> String {
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "times of a recording are small and non-negative"
+    )]
+    let total_frames = (time_ms / 1000.0 * frame_rate_hz).round().max(0.0) as u64;
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "frame rates are small and positive"
+    )]
+    let rate = frame_rate_hz.round().max(1.0) as u64;
+    let seconds = total_frames / rate;
+    format!(
+        "{:02}:{:02}:{:02}:{:02}",
+        seconds / 3600,
+        seconds / 60 % 60,
+        seconds % 60,
+        total_frames % rate
+    )
 }
 
 /// One of the special frames (identity, T-pose) for `header`, standing neutral.

@@ -133,7 +133,7 @@ fn a_truncated_file_yields_the_frames_so_far_then_an_error_with_its_place() {
     let bytes = recording(&h, &poses, WriterSettings { decimals: Some(6) });
     // Cut in the middle of the 11th normal frame's text.
     let text = String::from_utf8(bytes.clone()).unwrap();
-    let start = text.find("index=\"10\"").unwrap();
+    let start = frame_start(&text, 10);
     let cut = start + 2000;
     let (_, frames) = read_all(bytes[..cut].to_vec());
     let ok = frames.iter().take_while(|f| f.is_ok()).count();
@@ -159,10 +159,22 @@ fn a_truncated_file_yields_the_frames_so_far_then_an_error_with_its_place() {
     );
 }
 
+/// The byte position of the `<frame>` start tag with `index`.
+fn frame_start(text: &str, index: usize) -> usize {
+    let attribute = format!(" index=\"{index}\"");
+    text.match_indices("<frame ")
+        .map(|(at, _)| at)
+        .find(|&at| {
+            let end = at + text[at..].find('>').unwrap();
+            text[at..end].contains(&attribute)
+        })
+        .unwrap()
+}
+
 /// Replaces the first `<element>...</element>` of the frame with `index` by `replacement`.
 fn corrupt(bytes: &[u8], index: usize, element: &str, replacement: &str) -> Vec<u8> {
     let text = String::from_utf8(bytes.to_vec()).unwrap();
-    let frame_at = text.find(&format!("index=\"{index}\" ms=")).unwrap();
+    let frame_at = frame_start(&text, index);
     let open = format!("<{element}>");
     let close = format!("</{element}>");
     let start = frame_at + text[frame_at..].find(&open).unwrap() + open.len();
@@ -176,11 +188,8 @@ fn a_wrong_value_count_spoils_only_its_frame_and_names_line_element_and_counts()
     let poses: Vec<_> = (0..6).map(varied_pose).collect();
     let bytes = recording(&h, &poses, WriterSettings { decimals: Some(6) });
     let bad = corrupt(&bytes, 2, "jointAngle", "1 2 3");
-    let line_of_frame = String::from_utf8(bad.clone()).unwrap()[..]
-        .lines()
-        .position(|l| l.contains("index=\"2\" ms="))
-        .unwrap() as u64
-        + 1;
+    let bad_text = String::from_utf8(bad.clone()).unwrap();
+    let line_of_frame = bad_text[..frame_start(&bad_text, 2)].matches('\n').count() as u64 + 1;
     let (_, frames) = read_all(bad);
     assert_eq!(frames.len(), 9);
     assert_eq!(frames.iter().filter(|f| f.is_err()).count(), 1);
