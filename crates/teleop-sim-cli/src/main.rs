@@ -1,3 +1,152 @@
 //! Run the thesis's teleoperation validation task in simulation.
+//!
+//! `teleop-sim demo` builds the default EW, runs the thesis task with the proposed, the
+//! conventional and the clutch controller, and writes logs (CSV, MCAP), figures (thesis Figs. 7,
+//! 9, 10) and the summary table into one folder; `teleop-sim run` does the same for any
+//! scenario file.
+#![allow(clippy::print_stdout, reason = "the CLI prints the summary table")]
+#![allow(clippy::print_stderr, reason = "the CLI reports progress and errors")]
 
-fn main() {}
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use teleop_sim::output::{write_comparison, write_lean_figure};
+use teleop_sim::scenario::Scenario;
+use teleop_sim::sim::{ControllerKind, OperatorEw, Run, run};
+
+#[derive(Debug, Parser)]
+#[command(name = "teleop-sim", version, about = "Simulate the ergonomics-based multimodal teleoperation task")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Build the default EW, run the thesis task with every controller, write logs, figures and
+    /// the summary table into one folder, and print the table.
+    Demo {
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "teleop-sim-demo")]
+        out: PathBuf,
+        /// Use a coarse EW (1 cm grid) instead of ew-builder's default: faster, less exact.
+        #[arg(long)]
+        coarse: bool,
+        /// Also run the beyond-reach and the leaning-forward (Appendix E) scenarios.
+        #[arg(long)]
+        all: bool,
+    },
+    /// Run one scenario (a TOML file or a shipped name) with the chosen controllers.
+    Run {
+        /// Scenario file, or one of: thesis_task, leaning_forward, beyond_reach.
+        scenario: String,
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "teleop-sim-out")]
+        out: PathBuf,
+        /// Controllers to run, comma-separated: proposed, conventional, clutch.
+        #[arg(long, value_delimiter = ',', default_value = "proposed,conventional,clutch")]
+        controllers: Vec<String>,
+        /// Use a coarse EW (1 cm grid) instead of ew-builder's default.
+        #[arg(long)]
+        coarse: bool,
+    },
+}
+
+fn spinner(message: &str) -> ProgressBar {
+    let bar = ProgressBar::new_spinner();
+    bar.set_style(ProgressStyle::with_template("{spinner} {msg} ({elapsed})").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+    bar.set_message(message.to_owned());
+    bar.enable_steady_tick(Duration::from_millis(120));
+    bar
+}
+
+fn build_ew(coarse: bool) -> Result<OperatorEw> {
+    let bar = spinner(if coarse { "building the coarse EW" } else { "building the default EW (ew-builder)" });
+    let ew = if coarse { OperatorEw::build_coarse(0.01) } else { OperatorEw::build_default() };
+    bar.finish_and_clear();
+    ew.context("cannot build the ergonomic workspace")
+}
+
+fn load_scenario(name_or_path: &str) -> Result<Scenario> {
+    let path = Path::new(name_or_path);
+    if path.exists() {
+        Scenario::load(path).with_context(|| format!("cannot load scenario {}", path.display()))
+    } else {
+        Scenario::builtin(name_or_path).with_context(|| format!("no scenario file or shipped scenario named {name_or_path}"))
+    }
+}
+
+fn run_all(scenario: &Scenario, operator: &OperatorEw, kinds: &[ControllerKind]) -> Result<Vec<Run>> {
+    let mut runs = Vec::new();
+    for &kind in kinds {
+        let bar = spinner(&format!("{}: {} controller", scenario.name, kind.name()));
+        let start = Instant::now();
+        let result = run(scenario, operator, kind);
+        bar.finish_and_clear();
+        let r = result.with_context(|| format!("run {} with the {} controller failed", scenario.name, kind.name()))?;
+        eprintln!(
+            "{}: {} controller, {:.1} s simulated in {:.1} s",
+            scenario.name,
+            kind.name(),
+            r.records.last().map_or(0.0, |x| x.time_s),
+            start.elapsed().as_secs_f64()
+        );
+        runs.push(r);
+    }
+    Ok(runs)
+}
+
+fn write(out: &Path, scenario: &Scenario, operator: &OperatorEw, runs: &[Run]) -> Result<String> {
+    let (table, paths) = write_comparison(out, scenario, operator, runs)
+        .with_context(|| format!("cannot write the outputs into {}", out.display()))?;
+    eprintln!("wrote {} files into {}", paths.len(), out.display());
+    Ok(table)
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Demo { out, coarse, all } => {
+            let operator = build_ew(coarse)?;
+            let scenario = Scenario::builtin("thesis_task")?;
+            let runs = run_all(&scenario, &operator, &ControllerKind::ALL)?;
+            let table = write(&out, &scenario, &operator, &runs)?;
+            println!("{table}");
+            if all {
+                let scenario = Scenario::builtin("beyond_reach")?;
+                let runs = run_all(&scenario, &operator, &ControllerKind::ALL)?;
+                let table = write(&out.join("beyond_reach"), &scenario, &operator, &runs)?;
+                println!("beyond_reach:\n{table}");
+                let scenario = Scenario::builtin("leaning_forward")?;
+                let runs = run_all(&scenario, &operator, &[ControllerKind::Proposed])?;
+                let dir = out.join("leaning_forward");
+                let table = write(&dir, &scenario, &operator, &runs)?;
+                if let Some(r) = runs.first() {
+                    write_lean_figure(&dir, "leaning_forward", &scenario, &operator, r)?;
+                }
+                println!("leaning_forward:\n{table}");
+            }
+        }
+        Command::Run { scenario, out, controllers, coarse } => {
+            let scenario = load_scenario(&scenario)?;
+            let kinds = controllers
+                .iter()
+                .map(|c| ControllerKind::parse(c.trim()))
+                .collect::<Result<Vec<_>, _>>()
+                .context("bad --controllers")?;
+            let operator = build_ew(coarse)?;
+            let runs = run_all(&scenario, &operator, &kinds)?;
+            let table = write(&out, &scenario, &operator, &runs)?;
+            if scenario.steps.iter().any(|s| matches!(s, teleop_sim::policy::TaskStep::Lean { .. })) {
+                for r in &runs {
+                    write_lean_figure(&out, &format!("{}_{}", scenario.name, r.controller.name()), &scenario, &operator, r)?;
+                }
+            }
+            println!("{table}");
+        }
+    }
+    Ok(())
+}

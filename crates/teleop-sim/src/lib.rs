@@ -1,1 +1,53 @@
-//! Simulation of the thesis's validation task: leader device, virtual operator, follower, recording, figures.
+//! Simulation of the teleoperation thesis's validation task: a sigma.7-like leader device, a
+//! virtual seated operator, the proposed multimodal controller and its baselines
+//! (`modal-controller`), a kinematic follower, per-cycle recording (CSV, MCAP), the thesis's
+//! figures (Figs. 7, 9, 10) and a summary table.
+//!
+//! The operator is physics, not a script: the hand is a spring–damper pulling the handle toward
+//! where the operator intends it ([`operator::HandSettings`]), the device renders the
+//! controller's guidance force against it ([`device`]), and the controller switches modes from
+//! where the handle ends up. The [`policy`] only moves the hand's intention, using what a person
+//! perceives (the follower through a reaction delay, the force in the hand, their own comfort
+//! zone). The arm's posture follows the handle by analytic inverse kinematics of the 4-DoF arm
+//! with the RULA-minimising swivel angle, scored by `rula-core` ([`operator::ArmModel`]).
+//!
+//! Entry points: [`scenario::Scenario`] (TOML files, three shipped), [`sim::OperatorEw`] (the
+//! operator's EW from `ew-builder`), [`sim::run`], [`output::write_comparison`].
+//!
+//! ```
+//! use teleop_sim::nalgebra::Point3;
+//! use teleop_sim::operator::{ArmModel, ArmSettings, Seating};
+//!
+//! let arm = ArmModel::new(ArmSettings::default(), teleop_sim::rula_core::arm::ArmRulaSettings::default())?;
+//! // Upper arm hanging, forearm forward and level: the thesis's ideal posture, RULA 1.
+//! let pose = arm.solve(&Point3::new(0.0, 0.29, -0.30), 0.0, 0.0)?;
+//! assert_eq!(pose.rula.score, 1);
+//! assert!((pose.elbow_in_shoulder_m.coords.norm() - 0.30).abs() < 1e-9);
+//! // The same hand with the handle turned 30° in yaw: the wrist score rises.
+//! assert!(arm.solve(&Point3::new(0.0, 0.29, -0.30), 30.0, 0.0)?.rula.score > 1);
+//! // Leaning forward 15° about the hips carries the shoulder forward and down.
+//! let seating = Seating::default();
+//! let upright = seating.device_from_shoulder(0.0).translation.vector;
+//! let leaning = seating.device_from_shoulder(15f64.to_radians()).translation.vector;
+//! assert!(leaning.y > upright.y + 0.1 && leaning.z < upright.z);
+//! # Ok::<(), teleop_sim::SimError>(())
+//! ```
+
+pub use nalgebra;
+pub use rula_core;
+
+pub mod device;
+pub mod error;
+pub mod follower;
+pub mod operator;
+pub mod output;
+pub mod plots;
+pub mod policy;
+pub mod record;
+pub mod scenario;
+pub mod sim;
+pub mod smoothing;
+pub mod study;
+pub mod summary;
+
+pub use error::SimError;

@@ -1,0 +1,667 @@
+//! The virtual operator's policy: what the hand intends each cycle to perform the task.
+//!
+//! The policy sees what a person at the device sees and feels: the follower's pose (through a
+//! reaction delay), the handle's pose and the guidance wrench in the hand, and it knows its own
+//! comfort zone (the EW placed at its shoulder). It never sets a controller mode: it moves the
+//! hand's *intended* pose, and the hand's spring–damper ([`crate::operator::HandSettings`]) moves
+//! the handle. With the proposed controller the operator reindexes by pushing the handle out of
+//! the EW and holding a felt force there; the mode switch is the controller's reaction to where
+//! the handle is.
+//!
+//! A translation step works on `q = p_h + R⁻¹ (T − p_f)`, the handle position that would put the
+//! follower on the target `T` in pose control (`R` the leader-to-follower rotation the operator
+//! perceives, `p_f` the follower). Strategies:
+//!
+//! * [`Strategy::Direct`] (conventional controller): move the hand to `q`, as far as the device's
+//!   workspace allows.
+//! * [`Strategy::Reindex`] (proposed controller): while `q` lies inside the comfort zone (the EW
+//!   shrunk by a margin), move the hand to `q`; otherwise push: hold the hand outside the EW where
+//!   the felt guidance force equals `−F n`, with `n` the EW's outward normal nearest `q`, until `q`
+//!   is back inside the comfort zone. The push point is found by force feedback,
+//!   `ṗ_intent = g (f_felt − f_desired)`, as a person presses until the push feels right.
+//! * [`Strategy::Clutch`] (clutch baseline): move toward `q`; at the device's edge hold the clutch,
+//!   bring the hand back across the workspace, release, continue.
+//!
+//! Rotation steps work the same way on the handle angles, with the rotational EW (the box) and a
+//! comfort range well inside the RULA wrist's neutral band.
+
+use std::collections::VecDeque;
+
+use ew_query::ErgonomicWorkspace;
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+
+use crate::device::HandleState;
+use crate::error::{SimError, check_positive, check_range};
+use crate::record::OperatorPhase;
+
+/// How the operator goes about the task; chosen by the controller being used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strategy {
+    /// Move the hand where the follower should go (pose–pose teleoperation).
+    Direct,
+    /// Reindex by pushing out of the EW, interact from inside it (the proposed controller).
+    Reindex,
+    /// Clutch at the device's edge and recentre (clutch baseline).
+    Clutch,
+}
+
+/// One step of a task.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TaskStep {
+    /// Bring the follower's position to `target_m` (global frame) without rotating it, then
+    /// interact for `dwell_s`.
+    Translate {
+        /// Target position of the follower.
+        target_m: Point3<f64>,
+        /// Distance at which the target counts as reached.
+        tolerance_m: f64,
+        /// Interaction period once reached.
+        dwell_s: f64,
+        /// Give up after this long.
+        timeout_s: f64,
+    },
+    /// Turn the follower about the global z axis to `target_yaw_rad`, then interact for `dwell_s`.
+    Rotate {
+        /// Target yaw of the follower.
+        target_yaw_rad: f64,
+        /// Angle at which the target counts as reached.
+        tolerance_rad: f64,
+        /// Interaction period once reached.
+        dwell_s: f64,
+        /// Give up after this long.
+        timeout_s: f64,
+    },
+    /// Hold the hand at a fixed point of the device frame for `duration_s` (an interaction at a
+    /// fixed spot, as in the thesis's Appendix E).
+    HoldHand {
+        /// Where the hand goes.
+        hand_in_device_m: Point3<f64>,
+        /// How long it stays.
+        duration_s: f64,
+    },
+    /// Lean the trunk to `lean_forward_rad` (absolute, from upright) over `duration_s`, the hand
+    /// holding its place.
+    Lean {
+        /// Final lean.
+        lean_forward_rad: f64,
+        /// Time the lean takes.
+        duration_s: f64,
+    },
+    /// Rest for `duration_s`: the hand holds where it is.
+    Pause {
+        /// How long.
+        duration_s: f64,
+    },
+}
+
+impl TaskStep {
+    /// Checks the step's fields; `index` names it in the error.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidSetting`] naming `steps[index].field`.
+    pub fn validate(&self, index: usize) -> Result<(), SimError> {
+        let f = |name: &str| format!("steps[{index}].{name}");
+        match self {
+            Self::Translate { target_m, tolerance_m, dwell_s, timeout_s } => {
+                for (axis, v) in target_m.iter().enumerate() {
+                    check_range(&f(&format!("target_m[{axis}]")), *v, -10.0, 10.0)?;
+                }
+                check_positive(&f("tolerance_m"), *tolerance_m, 0.5)?;
+                check_range(&f("dwell_s"), *dwell_s, 0.0, 3600.0)?;
+                check_positive(&f("timeout_s"), *timeout_s, 36_000.0)
+            }
+            Self::Rotate { target_yaw_rad, tolerance_rad, dwell_s, timeout_s } => {
+                check_range(&f("target_yaw_deg"), target_yaw_rad.to_degrees(), -180.0, 180.0)?;
+                check_positive(&f("tolerance_deg"), tolerance_rad.to_degrees(), 45.0)?;
+                check_range(&f("dwell_s"), *dwell_s, 0.0, 3600.0)?;
+                check_positive(&f("timeout_s"), *timeout_s, 36_000.0)
+            }
+            Self::HoldHand { hand_in_device_m, duration_s } => {
+                for (axis, v) in hand_in_device_m.iter().enumerate() {
+                    check_range(&f(&format!("hand_in_device_m[{axis}]")), *v, -1.0, 1.0)?;
+                }
+                check_positive(&f("duration_s"), *duration_s, 3600.0)
+            }
+            Self::Lean { lean_forward_rad, duration_s } => {
+                check_range(&f("lean_forward_deg"), lean_forward_rad.to_degrees(), -30.0, 60.0)?;
+                check_positive(&f("duration_s"), *duration_s, 3600.0)
+            }
+            Self::Pause { duration_s } => check_positive(&f("duration_s"), *duration_s, 3600.0),
+        }
+    }
+}
+
+/// How the virtual operator moves; every default is documented at its field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicySettings {
+    /// Delay between the follower's motion and the operator's reaction to it. Default 0.15 s
+    /// (visual reaction to a moving target).
+    pub reaction_delay_s: f64,
+    /// Gain of the hand's reaching motion toward its goal. Default 4 1/s.
+    pub reach_gain_per_s: f64,
+    /// Highest speed of the intended hand motion. Default 0.15 m/s (unhurried reaching).
+    pub max_hand_speed_m_per_s: f64,
+    /// Gain of the handle-turning motion. Default 4 1/s.
+    pub turn_gain_per_s: f64,
+    /// Highest turning rate of the intended handle angles. Default 1 rad/s.
+    pub max_turn_rate_rad_per_s: f64,
+    /// Guidance force the operator holds while reindexing. Default 3 N (30 mm beyond the EW with
+    /// the thesis's 100 N/m spring; a light, sustainable push).
+    pub push_force_n: f64,
+    /// Guidance torque the operator holds while reindexing rotation. Default 0.04 N·m (about 4.6°
+    /// beyond the ±15° box with a 0.5 N·m/rad box spring).
+    pub push_torque_n_m: f64,
+    /// Gain of the force feedback that finds the push point. Default 0.05 m/(N·s).
+    pub push_gain_m_per_n_s: f64,
+    /// Gain of the torque feedback that finds the rotational push angle. Default 8 rad/(N·m·s).
+    pub push_gain_rad_per_n_m_s: f64,
+    /// Depth inside the EW the operator wants the hand at to interact. Default 0.015 m.
+    pub comfort_margin_m: f64,
+    /// Handle angle the operator accepts while interacting, per axis. Default 3° (inside the
+    /// RULA wrist's ±5° neutral band).
+    pub comfort_rotation_rad: f64,
+    /// Distance kept from the device's workspace boundary when aiming. Default 0.005 m.
+    pub device_margin_m: f64,
+    /// Handle speed below which the operator considers the hand settled. Default 0.01 m/s.
+    pub settle_speed_m_per_s: f64,
+}
+
+impl Default for PolicySettings {
+    fn default() -> Self {
+        Self {
+            reaction_delay_s: 0.15,
+            reach_gain_per_s: 4.0,
+            max_hand_speed_m_per_s: 0.15,
+            turn_gain_per_s: 4.0,
+            max_turn_rate_rad_per_s: 1.0,
+            push_force_n: 3.0,
+            push_torque_n_m: 0.04,
+            push_gain_m_per_n_s: 0.05,
+            push_gain_rad_per_n_m_s: 8.0,
+            comfort_margin_m: 0.015,
+            comfort_rotation_rad: 3f64.to_radians(),
+            device_margin_m: 0.005,
+            settle_speed_m_per_s: 0.01,
+        }
+    }
+}
+
+impl PolicySettings {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidSetting`] naming the bad field.
+    pub fn validate(&self) -> Result<(), SimError> {
+        check_range("operator.reaction_delay_s", self.reaction_delay_s, 0.0, 2.0)?;
+        check_positive("operator.reach_gain_per_s", self.reach_gain_per_s, 100.0)?;
+        check_positive("operator.max_hand_speed_m_per_s", self.max_hand_speed_m_per_s, 5.0)?;
+        check_positive("operator.turn_gain_per_s", self.turn_gain_per_s, 100.0)?;
+        check_positive("operator.max_turn_rate_rad_per_s", self.max_turn_rate_rad_per_s, 20.0)?;
+        check_positive("operator.push_force_n", self.push_force_n, 50.0)?;
+        check_positive("operator.push_torque_n_m", self.push_torque_n_m, 5.0)?;
+        check_positive("operator.push_gain_m_per_n_s", self.push_gain_m_per_n_s, 10.0)?;
+        check_positive("operator.push_gain_rad_per_n_m_s", self.push_gain_rad_per_n_m_s, 1000.0)?;
+        check_range("operator.comfort_margin_m", self.comfort_margin_m, 0.0, 0.1)?;
+        check_positive("operator.comfort_rotation_deg", self.comfort_rotation_rad.to_degrees(), 45.0)?;
+        check_range("operator.device_margin_m", self.device_margin_m, 0.0, 0.05)?;
+        check_positive("operator.settle_speed_m_per_s", self.settle_speed_m_per_s, 1.0)
+    }
+}
+
+/// What the operator perceives in a cycle.
+#[derive(Debug, Clone, Copy)]
+pub struct Perception<'a> {
+    /// Simulation time.
+    pub time_s: f64,
+    /// The handle, felt without delay.
+    pub handle: &'a HandleState,
+    /// The guidance force felt in the hand (device frame).
+    pub felt_force_n: Vector3<f64>,
+    /// The guidance torque felt in the hand (per handle axis).
+    pub felt_torque_n_m: Vector3<f64>,
+    /// The follower's pose as seen, `reaction_delay_s` ago.
+    pub follower_seen: Isometry3<f64>,
+    /// The handle orientation at the same past instant (to judge the leader-to-follower rotation).
+    pub handle_orientation_then: UnitQuaternion<f64>,
+    /// The operator's EW (in the shoulder frame).
+    pub ew: &'a ErgonomicWorkspace,
+    /// Where the shoulder is now.
+    pub device_from_shoulder: Isometry3<f64>,
+    /// Radius of the device's workspace.
+    pub device_radius_m: f64,
+    /// The device's rotation ranges.
+    pub rotation_lower_rad: Vector3<f64>,
+    /// The device's rotation ranges.
+    pub rotation_upper_rad: Vector3<f64>,
+}
+
+/// What the operator does in a cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intent {
+    /// Where the hand is headed (device frame).
+    pub position_m: Point3<f64>,
+    /// The handle angles the hand is turning to.
+    pub rotation_rad: Vector3<f64>,
+    /// Whether the clutch button is held.
+    pub clutch: bool,
+    /// The trunk's lean forward.
+    pub lean_forward_rad: f64,
+    /// What the operator is doing.
+    pub phase: OperatorPhase,
+    /// The current step (the step count once done).
+    pub step: usize,
+    /// Whether this is an interaction period.
+    pub interaction: bool,
+}
+
+/// The outcome of one task step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    /// Step index.
+    pub step: usize,
+    /// Whether the target was reached (always true for hold, lean and pause steps).
+    pub reached: bool,
+    /// When the step began.
+    pub start_s: f64,
+    /// When the target was reached (the dwell began), if it was.
+    pub reached_s: Option<f64>,
+    /// When the step ended.
+    pub end_s: f64,
+}
+
+/// The operator policy's state.
+#[derive(Debug, Clone)]
+pub struct OperatorPolicy {
+    settings: PolicySettings,
+    strategy: Strategy,
+    steps: Vec<TaskStep>,
+    index: usize,
+    step_start_s: f64,
+    dwell_start_s: Option<f64>,
+    phase: OperatorPhase,
+    intent_position: Point3<f64>,
+    intent_rotation: Vector3<f64>,
+    clutch: bool,
+    recentre_goal: Point3<f64>,
+    lean_rad: f64,
+    lean_from_rad: f64,
+    hold_position: Point3<f64>,
+    outcomes: Vec<StepOutcome>,
+}
+
+fn clamp_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
+    let n = v.norm();
+    if n > max && n > 0.0 { v * (max / n) } else { v }
+}
+
+fn clamp_to_sphere(p: Point3<f64>, radius: f64) -> Point3<f64> {
+    let n = p.coords.norm();
+    if n > radius && n > 0.0 { Point3::from(p.coords * (radius / n)) } else { p }
+}
+
+fn wrap_angle(a: f64) -> f64 {
+    wrap_angle_pub(a)
+}
+
+/// Wraps an angle to `[−π, π)`.
+#[must_use]
+pub fn wrap_angle_pub(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+/// Yaw (about global z) of a rotation, `Rz(yaw) Ry Rx` convention.
+#[must_use]
+pub fn yaw_of(rotation: &UnitQuaternion<f64>) -> f64 {
+    rotation.euler_angles().2
+}
+
+impl OperatorPolicy {
+    /// A policy that will perform `steps` with `strategy`, the hand starting at `start`.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidSetting`] when the settings or a step do not validate.
+    pub fn new(
+        settings: PolicySettings,
+        strategy: Strategy,
+        steps: Vec<TaskStep>,
+        start: &HandleState,
+    ) -> Result<Self, SimError> {
+        settings.validate()?;
+        for (i, s) in steps.iter().enumerate() {
+            s.validate(i)?;
+        }
+        Ok(Self {
+            settings,
+            strategy,
+            steps,
+            index: 0,
+            step_start_s: 0.0,
+            dwell_start_s: None,
+            phase: OperatorPhase::Reach,
+            intent_position: start.position_m,
+            intent_rotation: start.rotation_rad,
+            clutch: false,
+            recentre_goal: start.position_m,
+            lean_rad: 0.0,
+            lean_from_rad: 0.0,
+            hold_position: start.position_m,
+            outcomes: Vec::new(),
+        })
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &PolicySettings {
+        &self.settings
+    }
+
+    /// Whether every step is over.
+    #[must_use]
+    pub fn done(&self) -> bool {
+        self.index >= self.steps.len()
+    }
+
+    /// The outcome of each finished step.
+    #[must_use]
+    pub fn outcomes(&self) -> &[StepOutcome] {
+        &self.outcomes
+    }
+
+    fn finish_step(&mut self, time_s: f64, reached: bool, handle: &HandleState) {
+        self.outcomes.push(StepOutcome {
+            step: self.index,
+            reached,
+            start_s: self.step_start_s,
+            reached_s: self.dwell_start_s,
+            end_s: time_s,
+        });
+        self.index += 1;
+        self.step_start_s = time_s;
+        self.dwell_start_s = None;
+        self.phase = OperatorPhase::Reach;
+        self.clutch = false;
+        self.hold_position = handle.position_m;
+        self.lean_from_rad = self.lean_rad;
+    }
+
+    fn reach_toward(&mut self, goal: Point3<f64>, dt_s: f64) {
+        let s = &self.settings;
+        let v = clamp_norm((goal - self.intent_position) * s.reach_gain_per_s, s.max_hand_speed_m_per_s);
+        self.intent_position += v * dt_s;
+    }
+
+    fn turn_toward(&mut self, goal: Vector3<f64>, axes: [bool; 3], dt_s: f64) {
+        let s = &self.settings;
+        for axis in 0..3 {
+            if axes[axis] {
+                let rate = ((goal[axis] - self.intent_rotation[axis]) * s.turn_gain_per_s)
+                    .clamp(-s.max_turn_rate_rad_per_s, s.max_turn_rate_rad_per_s);
+                self.intent_rotation[axis] += rate * dt_s;
+            }
+        }
+    }
+
+    /// Whether the hand at `p` (device frame) would be comfortable: inside the EW by the margin
+    /// and inside the device's reach.
+    fn comfortable(&self, p: &Point3<f64>, view: &Perception<'_>) -> bool {
+        let q = view.ew.query_placed(&view.device_from_shoulder, p);
+        q.signed_distance_m <= -self.settings.comfort_margin_m
+            && p.coords.norm() <= view.device_radius_m - self.settings.device_margin_m
+    }
+
+    /// Advances the policy by one cycle and returns the intent.
+    pub fn step(&mut self, view: &Perception<'_>, dt_s: f64) -> Intent {
+        let t = view.time_s;
+        let h = view.handle;
+        let interaction = self.advance(view, dt_s);
+        let radius = view.device_radius_m - self.settings.device_margin_m;
+        self.intent_position = clamp_to_sphere(self.intent_position, radius);
+        for axis in 0..3 {
+            self.intent_rotation[axis] =
+                self.intent_rotation[axis].clamp(view.rotation_lower_rad[axis], view.rotation_upper_rad[axis]);
+        }
+        let _ = (t, h);
+        Intent {
+            position_m: self.intent_position,
+            rotation_rad: self.intent_rotation,
+            clutch: self.clutch,
+            lean_forward_rad: self.lean_rad,
+            phase: if self.done() { OperatorPhase::Done } else { self.phase },
+            step: self.index,
+            interaction,
+        }
+    }
+
+    /// The step logic; returns whether the cycle is an interaction period.
+    fn advance(&mut self, view: &Perception<'_>, dt_s: f64) -> bool {
+        let t = view.time_s;
+        let h = *view.handle;
+        let Some(step) = self.steps.get(self.index).cloned() else {
+            self.phase = OperatorPhase::Done;
+            let hold = self.hold_position;
+            self.reach_toward(hold, dt_s);
+            return false;
+        };
+        let elapsed = t - self.step_start_s;
+        // The leader-to-follower rotation as the operator judges it.
+        let mapping = view.follower_seen.rotation * view.handle_orientation_then.inverse();
+        match step {
+            TaskStep::Translate { target_m, tolerance_m, dwell_s, timeout_s } => {
+                let follower = Point3::from(view.follower_seen.translation.vector);
+                let error_global = target_m - follower;
+                let error_leader = mapping.inverse() * error_global;
+                let q = h.position_m + error_leader;
+                let hold_rotation = self.intent_rotation;
+                self.turn_toward(hold_rotation, [true; 3], dt_s);
+                self.translate(q, view, dt_s);
+                let reached = error_global.norm() <= tolerance_m
+                    && h.velocity_m_per_s.norm() <= self.settings.settle_speed_m_per_s
+                    && !self.clutch
+                    && (self.strategy != Strategy::Reindex || self.phase != OperatorPhase::Push);
+                self.dwell_or_timeout(t, elapsed, reached, dwell_s, timeout_s, &h)
+            }
+            TaskStep::Rotate { target_yaw_rad, tolerance_rad, dwell_s, timeout_s } => {
+                let follower_yaw = yaw_of(&view.follower_seen.rotation);
+                let error_global = Vector3::new(0.0, 0.0, wrap_angle(target_yaw_rad - follower_yaw));
+                let error_leader = mapping.inverse() * error_global;
+                let q = h.rotation_rad + error_leader;
+                let hold = self.hold_position;
+                self.reach_toward(hold, dt_s);
+                self.rotate(q, view, dt_s);
+                let reached = error_global.z.abs() <= tolerance_rad
+                    && h.rotation_rate_rad_per_s.norm() <= 0.05
+                    && !self.clutch
+                    && (self.strategy != Strategy::Reindex || self.phase != OperatorPhase::Push);
+                self.dwell_or_timeout(t, elapsed, reached, dwell_s, timeout_s, &h)
+            }
+            TaskStep::HoldHand { hand_in_device_m, duration_s } => {
+                self.phase = OperatorPhase::HoldHand;
+                self.reach_toward(hand_in_device_m, dt_s);
+                let rest = Vector3::zeros();
+                self.turn_toward(rest, [true; 3], dt_s);
+                if elapsed >= duration_s {
+                    self.dwell_start_s = Some(self.step_start_s);
+                    self.finish_step(t, true, &h);
+                }
+                true
+            }
+            TaskStep::Lean { lean_forward_rad, duration_s } => {
+                self.phase = OperatorPhase::Lean;
+                let u = (elapsed / duration_s).clamp(0.0, 1.0);
+                let blend = 0.5 - 0.5 * (std::f64::consts::PI * u).cos();
+                self.lean_rad = self.lean_from_rad + (lean_forward_rad - self.lean_from_rad) * blend;
+                let hold = self.hold_position;
+                self.reach_toward(hold, dt_s);
+                if elapsed >= duration_s {
+                    self.lean_rad = lean_forward_rad;
+                    self.finish_step(t, true, &h);
+                }
+                false
+            }
+            TaskStep::Pause { duration_s } => {
+                self.phase = OperatorPhase::Reach;
+                let hold = self.hold_position;
+                self.reach_toward(hold, dt_s);
+                if elapsed >= duration_s {
+                    self.finish_step(t, true, &h);
+                }
+                false
+            }
+        }
+    }
+
+    fn dwell_or_timeout(
+        &mut self,
+        t: f64,
+        elapsed: f64,
+        reached: bool,
+        dwell_s: f64,
+        timeout_s: f64,
+        h: &HandleState,
+    ) -> bool {
+        if let Some(start) = self.dwell_start_s {
+            self.phase = OperatorPhase::Interact;
+            if t - start >= dwell_s {
+                self.finish_step(t, true, h);
+            }
+            return true;
+        }
+        if reached {
+            self.dwell_start_s = Some(t);
+            self.phase = OperatorPhase::Interact;
+            if dwell_s <= 0.0 {
+                self.finish_step(t, true, h);
+                return false;
+            }
+            return true;
+        }
+        if elapsed >= timeout_s {
+            self.finish_step(t, false, h);
+        }
+        false
+    }
+
+    fn translate(&mut self, q: Point3<f64>, view: &Perception<'_>, dt_s: f64) {
+        let radius = view.device_radius_m - self.settings.device_margin_m;
+        if self.phase == OperatorPhase::Interact {
+            // Interacting: keep the follower on the target with small pose-mode corrections.
+            self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+            return;
+        }
+        match self.strategy {
+            Strategy::Direct => {
+                self.phase = OperatorPhase::Reach;
+                self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+            }
+            Strategy::Reindex => {
+                let query = view.ew.query_placed(&view.device_from_shoulder, &q);
+                let comfortable = self.comfortable(&q, view);
+                let must_push = query.signed_distance_m > -self.settings.comfort_margin_m / 3.0
+                    || q.coords.norm() > radius;
+                if self.phase == OperatorPhase::Push && comfortable {
+                    self.phase = OperatorPhase::Reach;
+                } else if self.phase != OperatorPhase::Push && must_push {
+                    self.phase = OperatorPhase::Push;
+                }
+                if self.phase == OperatorPhase::Push {
+                    let outward = query.outward_normal.into_inner();
+                    let desired = -outward * self.settings.push_force_n;
+                    let rate = (view.felt_force_n - desired) * self.settings.push_gain_m_per_n_s;
+                    self.intent_position += clamp_norm(rate, self.settings.max_hand_speed_m_per_s) * dt_s;
+                } else {
+                    self.reach_toward(q, dt_s);
+                }
+            }
+            Strategy::Clutch => {
+                let h = view.handle.position_m;
+                if self.clutch {
+                    self.phase = OperatorPhase::Recentre;
+                    let goal = self.recentre_goal;
+                    self.reach_toward(goal, dt_s);
+                    if (h - goal).norm() < 0.005 && view.handle.velocity_m_per_s.norm() < 0.02 {
+                        self.clutch = false;
+                        self.phase = OperatorPhase::Reach;
+                    }
+                } else {
+                    self.phase = OperatorPhase::Reach;
+                    self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+                    let at_edge = h.coords.norm() >= radius - 0.005;
+                    if at_edge && q.coords.norm() > radius {
+                        let direction = (q - h).try_normalize(1e-9).unwrap_or_else(Vector3::zeros);
+                        self.recentre_goal = clamp_to_sphere(Point3::from(-direction * radius * 0.8), radius);
+                        self.clutch = true;
+                        self.phase = OperatorPhase::Recentre;
+                    }
+                }
+            }
+        }
+    }
+
+    fn rotate(&mut self, q: Vector3<f64>, view: &Perception<'_>, dt_s: f64) {
+        let s = self.settings.clone();
+        if self.phase == OperatorPhase::Interact {
+            self.turn_toward(q, [true; 3], dt_s);
+            return;
+        }
+        let lo = view.rotation_lower_rad;
+        let hi = view.rotation_upper_rad;
+        let clamp = |v: Vector3<f64>| Vector3::from_fn(|i, _| v[i].clamp(lo[i] * 0.95, hi[i] * 0.95));
+        match self.strategy {
+            Strategy::Direct | Strategy::Clutch => {
+                self.phase = OperatorPhase::Reach;
+                self.turn_toward(clamp(q), [true; 3], dt_s);
+            }
+            Strategy::Reindex => {
+                let comfortable = q.iter().all(|a| a.abs() <= s.comfort_rotation_rad);
+                let must_push = q.iter().any(|a| a.abs() > s.comfort_rotation_rad * 1.5);
+                if self.phase == OperatorPhase::Push && comfortable {
+                    self.phase = OperatorPhase::Reach;
+                } else if self.phase != OperatorPhase::Push && must_push {
+                    self.phase = OperatorPhase::Push;
+                }
+                if self.phase == OperatorPhase::Push {
+                    for axis in 0..3 {
+                        if q[axis].abs() > s.comfort_rotation_rad {
+                            let desired = -q[axis].signum() * s.push_torque_n_m;
+                            let rate = ((view.felt_torque_n_m[axis] - desired) * s.push_gain_rad_per_n_m_s)
+                                .clamp(-s.max_turn_rate_rad_per_s, s.max_turn_rate_rad_per_s);
+                            self.intent_rotation[axis] += rate * dt_s;
+                        } else {
+                            self.turn_toward(q, [axis == 0, axis == 1, axis == 2], dt_s);
+                        }
+                    }
+                } else {
+                    self.turn_toward(q, [true; 3], dt_s);
+                }
+            }
+        }
+    }
+}
+
+/// A fixed-delay line for what the operator sees (allocated once).
+#[derive(Debug, Clone)]
+pub struct DelayLine<T: Copy> {
+    buffer: VecDeque<T>,
+    delay_cycles: usize,
+}
+
+impl<T: Copy> DelayLine<T> {
+    /// A delay of `delay_cycles` cycles, filled with `initial`.
+    #[must_use]
+    pub fn new(delay_cycles: usize, initial: T) -> Self {
+        let mut buffer = VecDeque::with_capacity(delay_cycles + 1);
+        for _ in 0..=delay_cycles {
+            buffer.push_back(initial);
+        }
+        Self { buffer, delay_cycles }
+    }
+
+    /// Pushes the newest value and returns the one `delay_cycles` old.
+    pub fn push(&mut self, value: T) -> T {
+        self.buffer.push_back(value);
+        while self.buffer.len() > self.delay_cycles + 1 {
+            self.buffer.pop_front();
+        }
+        self.buffer.front().copied().unwrap_or(value)
+    }
+}

@@ -1,0 +1,391 @@
+//! Per-cycle recording and its two file formats: CSV (one row per cycle) and MCAP (JSON messages
+//! on JSON-schema channels, readable by Foxglove and the `mcap` Python package).
+
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::error::SimError;
+
+/// What a controller channel (translation or rotation) did in a cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ChannelMode {
+    /// The follower follows the handle (inside the EW, or the conventional controller).
+    Pose,
+    /// The follower moves at a velocity set by the guidance force or torque (reindexing).
+    Velocity,
+    /// The clutch is held: the follower holds while the handle moves freely.
+    Clutched,
+    /// The controller holds a safe state (bad or stale input).
+    Hold,
+}
+
+impl ChannelMode {
+    /// The mode's name as written in the logs.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Pose => "pose",
+            Self::Velocity => "velocity",
+            Self::Clutched => "clutched",
+            Self::Hold => "hold",
+        }
+    }
+}
+
+/// The operator policy's phase in a cycle (what the virtual operator is doing, not a controller mode).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OperatorPhase {
+    /// Moving the handle toward where it brings the follower onto the target (pose control).
+    Reach,
+    /// Holding the handle outside the EW against the guidance to reindex.
+    Push,
+    /// Moving the handle back with the clutch held.
+    Recentre,
+    /// Interacting with the target: the step's dwell period.
+    Interact,
+    /// Holding the hand at a fixed device point (Appendix E scenario).
+    HoldHand,
+    /// Leaning the trunk.
+    Lean,
+    /// The task is over.
+    Done,
+}
+
+impl OperatorPhase {
+    /// The phase's name as written in the logs.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Reach => "reach",
+            Self::Push => "push",
+            Self::Recentre => "recentre",
+            Self::Interact => "interact",
+            Self::HoldHand => "hold_hand",
+            Self::Lean => "lean",
+            Self::Done => "done",
+        }
+    }
+}
+
+/// Everything recorded in one control cycle. Leader quantities are in the device frame, follower
+/// quantities in the follower's global frame, arm quantities in the shoulder frame.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct CycleRecord {
+    /// Simulation time.
+    pub time_s: f64,
+    /// Index of the task step being performed (the step count once the task is over).
+    pub step: usize,
+    /// The operator's phase.
+    pub phase: OperatorPhase,
+    /// Whether this cycle lies in an interaction (dwell) period.
+    pub interaction: bool,
+    /// Handle position x.
+    pub leader_x_m: f64,
+    /// Handle position y.
+    pub leader_y_m: f64,
+    /// Handle position z.
+    pub leader_z_m: f64,
+    /// Handle pitch (about x).
+    pub leader_pitch_rad: f64,
+    /// Handle roll (about y).
+    pub leader_roll_rad: f64,
+    /// Handle yaw (about z).
+    pub leader_yaw_rad: f64,
+    /// Distance from the handle to the EW (0 inside).
+    pub ew_distance_m: f64,
+    /// Error vector from the handle to the closest EW point, x (0 inside).
+    pub ew_error_x_m: f64,
+    /// Error vector y.
+    pub ew_error_y_m: f64,
+    /// Error vector z.
+    pub ew_error_z_m: f64,
+    /// Rotational EW violation, pitch (0 inside the box).
+    pub rot_error_pitch_rad: f64,
+    /// Rotational EW violation, roll.
+    pub rot_error_roll_rad: f64,
+    /// Rotational EW violation, yaw.
+    pub rot_error_yaw_rad: f64,
+    /// Rendered force on the handle, x.
+    pub force_x_n: f64,
+    /// Rendered force y.
+    pub force_y_n: f64,
+    /// Rendered force z.
+    pub force_z_n: f64,
+    /// Rendered torque about x.
+    pub torque_x_n_m: f64,
+    /// Rendered torque about y.
+    pub torque_y_n_m: f64,
+    /// Rendered torque about z.
+    pub torque_z_n_m: f64,
+    /// Follower reference position x.
+    pub reference_x_m: f64,
+    /// Follower reference position y.
+    pub reference_y_m: f64,
+    /// Follower reference position z.
+    pub reference_z_m: f64,
+    /// Follower reference yaw (about global z).
+    pub reference_yaw_rad: f64,
+    /// Follower reference velocity x.
+    pub reference_vx_m_per_s: f64,
+    /// Follower reference velocity y.
+    pub reference_vy_m_per_s: f64,
+    /// Follower reference velocity z.
+    pub reference_vz_m_per_s: f64,
+    /// Follower reference angular velocity about global z.
+    pub reference_wz_rad_per_s: f64,
+    /// Follower (tracked) position x.
+    pub follower_x_m: f64,
+    /// Follower position y.
+    pub follower_y_m: f64,
+    /// Follower position z.
+    pub follower_z_m: f64,
+    /// Follower yaw.
+    pub follower_yaw_rad: f64,
+    /// The translation channel's mode.
+    pub translation_mode: ChannelMode,
+    /// The rotation channel's mode.
+    pub rotation_mode: ChannelMode,
+    /// Whether the operator holds the clutch.
+    pub clutch_pressed: bool,
+    /// Arm-only RULA score (Table A, 1..=9).
+    pub rula: u8,
+    /// Upper-arm score.
+    pub rula_upper_arm: u8,
+    /// Lower-arm score.
+    pub rula_lower_arm: u8,
+    /// Wrist score.
+    pub rula_wrist: u8,
+    /// Wrist-twist score.
+    pub rula_wrist_twist: u8,
+    /// Shoulder pitch (flexion positive).
+    pub shoulder_pitch_deg: f64,
+    /// Shoulder abduction.
+    pub shoulder_abduction_deg: f64,
+    /// Elbow bend (0 = straight arm).
+    pub elbow_bend_deg: f64,
+    /// Elbow position in the shoulder frame, x.
+    pub elbow_x_m: f64,
+    /// Elbow y.
+    pub elbow_y_m: f64,
+    /// Elbow z.
+    pub elbow_z_m: f64,
+    /// Wrist position in the shoulder frame, x.
+    pub wrist_x_m: f64,
+    /// Wrist y.
+    pub wrist_y_m: f64,
+    /// Wrist z.
+    pub wrist_z_m: f64,
+    /// Whether the wrist lay within the arm's reach.
+    pub within_reach: bool,
+    /// Shoulder position in the device frame, x (where the EW is placed).
+    pub shoulder_x_m: f64,
+    /// Shoulder y.
+    pub shoulder_y_m: f64,
+    /// Shoulder z.
+    pub shoulder_z_m: f64,
+    /// Trunk lean forward.
+    pub lean_forward_rad: f64,
+}
+
+/// Writes `records` as CSV (a header row, then one row per cycle), atomically.
+///
+/// # Errors
+/// [`SimError::Write`] naming `path` when serialising or writing fails.
+pub fn write_csv(path: &Path, records: &[CycleRecord]) -> Result<(), SimError> {
+    let write_error = |message: String| SimError::Write { path: path.to_owned(), message };
+    let mut writer = csv::Writer::from_writer(Vec::with_capacity(records.len() * 600));
+    for r in records {
+        writer.serialize(r).map_err(|e| write_error(e.to_string()))?;
+    }
+    let bytes = writer.into_inner().map_err(|e| write_error(e.to_string()))?;
+    figures::write_atomically(path, &bytes)?;
+    Ok(())
+}
+
+/// Reads a CSV written by [`write_csv`] back as rows of named values (for checks and tools).
+///
+/// # Errors
+/// [`SimError::Write`] (with the path) when the file cannot be read or parsed.
+pub fn read_csv_columns(path: &Path) -> Result<BTreeMap<String, Vec<String>>, SimError> {
+    let read_error = |message: String| SimError::Write { path: path.to_owned(), message };
+    let mut reader = csv::Reader::from_path(path).map_err(|e| read_error(e.to_string()))?;
+    let headers: Vec<String> = reader
+        .headers()
+        .map_err(|e| read_error(e.to_string()))?
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let mut columns: BTreeMap<String, Vec<String>> = headers.iter().map(|h| (h.clone(), Vec::new())).collect();
+    for row in reader.records() {
+        let row = row.map_err(|e| read_error(e.to_string()))?;
+        for (h, v) in headers.iter().zip(row.iter()) {
+            if let Some(col) = columns.get_mut(h) {
+                col.push(v.to_owned());
+            }
+        }
+    }
+    Ok(columns)
+}
+
+/// The MCAP channels: topic, schema name and JSON schema.
+const CHANNELS: &[(&str, &str, &str)] = &[
+    (
+        "/leader/pose",
+        "teleop_sim.LeaderPose",
+        r##"{"type":"object","title":"LeaderPose","description":"Handle pose in the device frame","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"position_m":{"$ref":"#/$defs/vec3"},"rotation_rad":{"type":"object","description":"pitch about x, roll about y, yaw about z","properties":{"pitch":{"type":"number"},"roll":{"type":"number"},"yaw":{"type":"number"}}}},"$defs":{"vec3":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}}}"##,
+    ),
+    (
+        "/leader/ew_error",
+        "teleop_sim.EwError",
+        r##"{"type":"object","title":"EwError","description":"Error from the handle to the translational and rotational EW","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"distance_m":{"type":"number"},"error_m":{"$ref":"#/$defs/vec3"},"rotation_violation_rad":{"$ref":"#/$defs/vec3"}},"$defs":{"vec3":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}}}"##,
+    ),
+    (
+        "/leader/wrench",
+        "teleop_sim.Wrench",
+        r##"{"type":"object","title":"Wrench","description":"Guidance force and torque rendered on the handle","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"force_n":{"$ref":"#/$defs/vec3"},"torque_n_m":{"$ref":"#/$defs/vec3"}},"$defs":{"vec3":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}}}"##,
+    ),
+    (
+        "/follower/reference",
+        "teleop_sim.FollowerReference",
+        r##"{"type":"object","title":"FollowerReference","description":"Follower reference pose and velocity in the global frame, and the tracked follower","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"position_m":{"$ref":"#/$defs/vec3"},"yaw_rad":{"type":"number"},"velocity_m_per_s":{"$ref":"#/$defs/vec3"},"yaw_rate_rad_per_s":{"type":"number"},"follower_position_m":{"$ref":"#/$defs/vec3"},"follower_yaw_rad":{"type":"number"}},"$defs":{"vec3":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}}}"##,
+    ),
+    (
+        "/controller/mode",
+        "teleop_sim.Mode",
+        r##"{"type":"object","title":"Mode","description":"Each channel's control mode and the operator's phase","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"translation":{"type":"string","enum":["pose","velocity","clutched","hold"]},"rotation":{"type":"string","enum":["pose","velocity","clutched","hold"]},"clutch_pressed":{"type":"boolean"},"phase":{"type":"string"},"step":{"type":"integer"},"interaction":{"type":"boolean"}}}"##,
+    ),
+    (
+        "/operator/rula",
+        "teleop_sim.ArmRula",
+        r##"{"type":"object","title":"ArmRula","description":"Arm-only RULA of the virtual operator","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"score":{"type":"integer","minimum":1,"maximum":9},"upper_arm":{"type":"integer"},"lower_arm":{"type":"integer"},"wrist":{"type":"integer"},"wrist_twist":{"type":"integer"},"shoulder_pitch_deg":{"type":"number"},"shoulder_abduction_deg":{"type":"number"},"elbow_bend_deg":{"type":"number"},"elbow_in_shoulder_m":{"$ref":"#/$defs/vec3"},"wrist_in_shoulder_m":{"$ref":"#/$defs/vec3"},"within_reach":{"type":"boolean"}},"$defs":{"vec3":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}}}"##,
+    ),
+    (
+        "/operator/shoulder",
+        "teleop_sim.Shoulder",
+        r##"{"type":"object","title":"Shoulder","description":"Shoulder (EW origin) in the device frame","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"position_m":{"$ref":"#/$defs/vec3"},"lean_forward_rad":{"type":"number"}},"$defs":{"vec3":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}}}"##,
+    ),
+];
+
+/// The topics written by [`write_mcap`].
+#[must_use]
+pub fn mcap_topics() -> Vec<&'static str> {
+    CHANNELS.iter().map(|c| c.0).collect()
+}
+
+fn vec3(x: f64, y: f64, z: f64) -> serde_json::Value {
+    serde_json::json!({ "x": x, "y": y, "z": z })
+}
+
+fn messages(r: &CycleRecord) -> [serde_json::Value; 7] {
+    let ns = (r.time_s * 1e9).round().max(0.0) as u64;
+    let stamp = serde_json::json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 });
+    [
+        serde_json::json!({
+            "timestamp": stamp,
+            "position_m": vec3(r.leader_x_m, r.leader_y_m, r.leader_z_m),
+            "rotation_rad": { "pitch": r.leader_pitch_rad, "roll": r.leader_roll_rad, "yaw": r.leader_yaw_rad },
+        }),
+        serde_json::json!({
+            "timestamp": stamp,
+            "distance_m": r.ew_distance_m,
+            "error_m": vec3(r.ew_error_x_m, r.ew_error_y_m, r.ew_error_z_m),
+            "rotation_violation_rad": vec3(r.rot_error_pitch_rad, r.rot_error_roll_rad, r.rot_error_yaw_rad),
+        }),
+        serde_json::json!({
+            "timestamp": stamp,
+            "force_n": vec3(r.force_x_n, r.force_y_n, r.force_z_n),
+            "torque_n_m": vec3(r.torque_x_n_m, r.torque_y_n_m, r.torque_z_n_m),
+        }),
+        serde_json::json!({
+            "timestamp": stamp,
+            "position_m": vec3(r.reference_x_m, r.reference_y_m, r.reference_z_m),
+            "yaw_rad": r.reference_yaw_rad,
+            "velocity_m_per_s": vec3(r.reference_vx_m_per_s, r.reference_vy_m_per_s, r.reference_vz_m_per_s),
+            "yaw_rate_rad_per_s": r.reference_wz_rad_per_s,
+            "follower_position_m": vec3(r.follower_x_m, r.follower_y_m, r.follower_z_m),
+            "follower_yaw_rad": r.follower_yaw_rad,
+        }),
+        serde_json::json!({
+            "timestamp": stamp,
+            "translation": r.translation_mode.as_str(),
+            "rotation": r.rotation_mode.as_str(),
+            "clutch_pressed": r.clutch_pressed,
+            "phase": r.phase.as_str(),
+            "step": r.step,
+            "interaction": r.interaction,
+        }),
+        serde_json::json!({
+            "timestamp": stamp,
+            "score": r.rula,
+            "upper_arm": r.rula_upper_arm,
+            "lower_arm": r.rula_lower_arm,
+            "wrist": r.rula_wrist,
+            "wrist_twist": r.rula_wrist_twist,
+            "shoulder_pitch_deg": r.shoulder_pitch_deg,
+            "shoulder_abduction_deg": r.shoulder_abduction_deg,
+            "elbow_bend_deg": r.elbow_bend_deg,
+            "elbow_in_shoulder_m": vec3(r.elbow_x_m, r.elbow_y_m, r.elbow_z_m),
+            "wrist_in_shoulder_m": vec3(r.wrist_x_m, r.wrist_y_m, r.wrist_z_m),
+            "within_reach": r.within_reach,
+        }),
+        serde_json::json!({
+            "timestamp": stamp,
+            "position_m": vec3(r.shoulder_x_m, r.shoulder_y_m, r.shoulder_z_m),
+            "lean_forward_rad": r.lean_forward_rad,
+        }),
+    ]
+}
+
+/// Writes `records` as an MCAP file with one JSON-schema channel per quantity (see
+/// [`mcap_topics`]), every cycle on every channel, atomically. `metadata` goes into an MCAP
+/// metadata record named `teleop_sim`.
+///
+/// # Errors
+/// [`SimError::Write`] naming `path` when encoding or writing fails.
+pub fn write_mcap(path: &Path, records: &[CycleRecord], metadata: &BTreeMap<String, String>) -> Result<(), SimError> {
+    let write_error = |message: String| SimError::Write { path: path.to_owned(), message };
+    let mcap_error = |e: mcap::McapError| write_error(e.to_string());
+    let mut buffer = Cursor::new(Vec::with_capacity(records.len() * 256));
+    {
+        let mut writer = mcap::Writer::with_options(
+            &mut buffer,
+            mcap::WriteOptions::new().profile("").library("teleop-sim"),
+        )
+        .map_err(mcap_error)?;
+        let mut ids = [0u16; 7];
+        for (id, (topic, name, schema)) in ids.iter_mut().zip(CHANNELS) {
+            let schema_id = writer.add_schema(name, "jsonschema", schema.as_bytes()).map_err(mcap_error)?;
+            *id = writer
+                .add_channel(schema_id, topic, "json", &BTreeMap::new())
+                .map_err(mcap_error)?;
+        }
+        for (seq, r) in records.iter().enumerate() {
+            let ns = (r.time_s * 1e9).round().max(0.0) as u64;
+            for (id, message) in ids.iter().zip(messages(r)) {
+                let data = serde_json::to_vec(&message).map_err(|e| write_error(e.to_string()))?;
+                writer
+                    .write_to_known_channel(
+                        &mcap::records::MessageHeader {
+                            channel_id: *id,
+                            sequence: u32::try_from(seq).unwrap_or(u32::MAX),
+                            log_time: ns,
+                            publish_time: ns,
+                        },
+                        &data,
+                    )
+                    .map_err(mcap_error)?;
+            }
+        }
+        writer
+            .write_metadata(&mcap::records::Metadata { name: "teleop_sim".to_owned(), metadata: metadata.clone() })
+            .map_err(mcap_error)?;
+        writer.finish().map_err(mcap_error)?;
+    }
+    figures::write_atomically(path, buffer.get_ref())?;
+    Ok(())
+}

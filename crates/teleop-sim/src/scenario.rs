@@ -1,0 +1,468 @@
+//! Scenario files (TOML): the task, the seating, the operator, the device and controller settings.
+//!
+//! Every section and field but `name` and `steps` is optional; a missing field takes the default
+//! documented at the matching settings struct. Angles are in degrees in the file and radians
+//! inside. See `crates/teleop-sim/scenarios/*.toml` and the crate README for the schema.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Point3, Vector3};
+use serde::Deserialize;
+
+use crate::device::DeviceSettings;
+use crate::error::SimError;
+use crate::follower::FollowerSettings;
+use crate::operator::{ArmSettings, HandSettings, Seating};
+use crate::policy::{PolicySettings, TaskStep};
+
+/// The thesis's validation task (section II-C), as shipped in `scenarios/thesis_task.toml`.
+pub const THESIS_TASK_TOML: &str = include_str!("../scenarios/thesis_task.toml");
+/// The Appendix E scenario: the operator leans forward and the EW moves with the shoulder.
+pub const LEANING_FORWARD_TOML: &str = include_str!("../scenarios/leaning_forward.toml");
+/// Targets beyond the leader's 1:1 reach.
+pub const BEYOND_REACH_TOML: &str = include_str!("../scenarios/beyond_reach.toml");
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    name: String,
+    #[serde(default)]
+    description: String,
+    #[serde(default)]
+    simulation: SimulationSection,
+    #[serde(default)]
+    seating: SeatingSection,
+    #[serde(default)]
+    arm: ArmSection,
+    #[serde(default)]
+    hand: HandSection,
+    #[serde(default)]
+    operator: OperatorSection,
+    #[serde(default)]
+    device: DeviceSection,
+    #[serde(default)]
+    follower: FollowerSection,
+    #[serde(default)]
+    controller: ControllerSettings,
+    steps: Vec<StepSection>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SimulationSection {
+    rate_hz: Option<f64>,
+    max_duration_s: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SeatingSection {
+    shoulder_in_device_m: Option<[f64; 3]>,
+    shoulder_above_hip_m: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ArmSection {
+    swivel_samples: Option<usize>,
+    preferred_swivel_deg: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HandSection {
+    stiffness_n_per_m: Option<f64>,
+    damping_n_s_per_m: Option<f64>,
+    mass_kg: Option<f64>,
+    rotational_stiffness_n_m_per_rad: Option<f64>,
+    rotational_damping_n_m_s_per_rad: Option<f64>,
+    inertia_kg_m2: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OperatorSection {
+    reaction_delay_s: Option<f64>,
+    reach_gain_per_s: Option<f64>,
+    max_hand_speed_m_per_s: Option<f64>,
+    turn_gain_per_s: Option<f64>,
+    max_turn_rate_deg_per_s: Option<f64>,
+    push_force_n: Option<f64>,
+    push_torque_n_m: Option<f64>,
+    push_gain_m_per_n_s: Option<f64>,
+    push_gain_rad_per_n_m_s: Option<f64>,
+    comfort_margin_m: Option<f64>,
+    comfort_rotation_deg: Option<f64>,
+    device_margin_m: Option<f64>,
+    settle_speed_m_per_s: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DeviceSection {
+    workspace_radius_m: Option<f64>,
+    max_force_n: Option<f64>,
+    max_torque_n_m: Option<f64>,
+    rotation_lower_deg: Option<[f64; 3]>,
+    rotation_upper_deg: Option<[f64; 3]>,
+    handle_mass_kg: Option<f64>,
+    handle_inertia_kg_m2: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FollowerSection {
+    time_constant_s: Option<f64>,
+    max_speed_m_per_s: Option<f64>,
+    max_angular_speed_deg_per_s: Option<f64>,
+}
+
+/// Which controller settings a scenario starts from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerPreset {
+    /// The controller crate's recommended settings (SO(3) rotations, bumpless switching,
+    /// follower limits, slew-limited guidance).
+    #[default]
+    Default,
+    /// Fig. 4 exactly as published (Euler-vector rotations, the thesis's switching, bare spring,
+    /// no follower limits).
+    Thesis,
+}
+
+/// Controller settings a scenario may override; `None` keeps the controller crate's default.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSettings {
+    /// The settings the overrides start from. Default [`ControllerPreset::Default`].
+    #[serde(default)]
+    pub preset: ControllerPreset,
+    /// Translational velocity scale `s_p` (follower m/s per N of guidance force).
+    pub velocity_scale_m_per_s_per_n: Option<f64>,
+    /// Rotational velocity scale `s_r` (follower rad/s per N·m of guidance torque).
+    pub rotation_scale_rad_per_s_per_n_m: Option<f64>,
+    /// Translational guidance stiffness `k`.
+    pub stiffness_n_per_m: Option<f64>,
+    /// Rotational guidance stiffness `k_t`.
+    pub rotational_stiffness_n_m_per_rad: Option<f64>,
+    /// Half width of the rotational EW box.
+    pub rotational_half_width_deg: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+enum StepSection {
+    Translate {
+        target_m: [f64; 3],
+        #[serde(default = "default_tolerance_m")]
+        tolerance_m: f64,
+        #[serde(default)]
+        dwell_s: f64,
+        #[serde(default = "default_timeout_s")]
+        timeout_s: f64,
+    },
+    Rotate {
+        target_yaw_deg: f64,
+        #[serde(default = "default_tolerance_deg")]
+        tolerance_deg: f64,
+        #[serde(default)]
+        dwell_s: f64,
+        #[serde(default = "default_timeout_s")]
+        timeout_s: f64,
+    },
+    HoldHand {
+        hand_in_device_m: [f64; 3],
+        duration_s: f64,
+    },
+    Lean {
+        lean_forward_deg: f64,
+        duration_s: f64,
+    },
+    Pause {
+        duration_s: f64,
+    },
+}
+
+fn default_tolerance_m() -> f64 {
+    0.005
+}
+fn default_tolerance_deg() -> f64 {
+    1.0
+}
+fn default_timeout_s() -> f64 {
+    60.0
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Short name (used in file names).
+    pub name: String,
+    /// Free text.
+    pub description: String,
+    /// Control rate. Default 1000 Hz.
+    pub rate_hz: f64,
+    /// The run stops after this long even if steps remain. Default 300 s.
+    pub max_duration_s: f64,
+    /// Where the operator sits.
+    pub seating: Seating,
+    /// The operator's arm: the swivel choice from the scenario; lengths, palm offset, side and
+    /// elbow filter are replaced by the EW's operator profile when the run starts.
+    pub arm: ArmSettings,
+    /// The operator's hand.
+    pub hand: HandSettings,
+    /// How the operator moves.
+    pub policy: PolicySettings,
+    /// The leader device.
+    pub device: DeviceSettings,
+    /// The follower.
+    pub follower: FollowerSettings,
+    /// Controller overrides.
+    pub controller: ControllerSettings,
+    /// The task.
+    pub steps: Vec<TaskStep>,
+}
+
+fn set<T: Copy>(target: &mut T, value: Option<T>) {
+    if let Some(v) = value {
+        *target = v;
+    }
+}
+
+impl Scenario {
+    /// Parses and validates a scenario; `origin` names the file in errors.
+    ///
+    /// # Errors
+    /// [`SimError::ParseScenario`] with line and column for TOML or schema errors (unknown
+    /// fields included), [`SimError::ScenarioField`] for a value out of range.
+    pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self, SimError> {
+        let file: File = toml::from_str(text).map_err(|e| {
+            let (line, column) = e
+                .span()
+                .map(|span| line_column(text, span.start))
+                .unwrap_or((0, 0));
+            SimError::ParseScenario {
+                path: origin.to_owned(),
+                line,
+                column,
+                message: e.message().to_owned(),
+            }
+        })?;
+        let scenario = Self::from_file(file);
+        scenario.validate().map_err(|e| match e {
+            SimError::InvalidSetting { field, value, allowed } => SimError::ScenarioField {
+                path: origin.to_owned(),
+                field,
+                value,
+                allowed,
+            },
+            other => other,
+        })?;
+        Ok(scenario)
+    }
+
+    /// Reads, parses and validates a scenario file.
+    ///
+    /// # Errors
+    /// [`SimError::ReadScenario`] when the file cannot be read, else as [`Scenario::from_toml_str`].
+    pub fn load(path: &Path) -> Result<Self, SimError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::ReadScenario {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// One of the shipped scenarios by name: `thesis_task`, `leaning_forward`, `beyond_reach`.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidSetting`] for an unknown name.
+    pub fn builtin(name: &str) -> Result<Self, SimError> {
+        let text = match name {
+            "thesis_task" => THESIS_TASK_TOML,
+            "leaning_forward" => LEANING_FORWARD_TOML,
+            "beyond_reach" => BEYOND_REACH_TOML,
+            other => {
+                return Err(crate::error::invalid(
+                    "scenario",
+                    other,
+                    "one of thesis_task, leaning_forward, beyond_reach",
+                ));
+            }
+        };
+        Self::from_toml_str(text, &PathBuf::from(format!("<builtin {name}>")))
+    }
+
+    /// Checks every setting and step.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidSetting`] naming the field.
+    pub fn validate(&self) -> Result<(), SimError> {
+        crate::error::check_range("simulation.rate_hz", self.rate_hz, 50.0, 20_000.0)?;
+        crate::error::check_positive("simulation.max_duration_s", self.max_duration_s, 36_000.0)?;
+        self.seating.validate()?;
+        self.arm.validate()?;
+        self.hand.validate()?;
+        self.policy.validate()?;
+        self.device.validate()?;
+        self.follower.validate()?;
+        let c = &self.controller;
+        for (name, v) in [
+            ("controller.velocity_scale_m_per_s_per_n", c.velocity_scale_m_per_s_per_n),
+            ("controller.rotation_scale_rad_per_s_per_n_m", c.rotation_scale_rad_per_s_per_n_m),
+            ("controller.stiffness_n_per_m", c.stiffness_n_per_m),
+            ("controller.rotational_stiffness_n_m_per_rad", c.rotational_stiffness_n_m_per_rad),
+        ] {
+            if let Some(v) = v {
+                crate::error::check_positive(name, v, 1e4)?;
+            }
+        }
+        if let Some(v) = c.rotational_half_width_deg {
+            crate::error::check_positive("controller.rotational_half_width_deg", v, 90.0)?;
+        }
+        if self.steps.is_empty() {
+            return Err(crate::error::invalid("steps", "[]", "at least one step"));
+        }
+        for (i, s) in self.steps.iter().enumerate() {
+            s.validate(i)?;
+        }
+        Ok(())
+    }
+
+    fn from_file(f: File) -> Self {
+        let mut seating = Seating::default();
+        if let Some(p) = f.seating.shoulder_in_device_m {
+            seating.shoulder_in_device_m = Point3::from(p);
+        }
+        set(&mut seating.shoulder_above_hip_m, f.seating.shoulder_above_hip_m);
+        let mut arm = ArmSettings::default();
+        set(&mut arm.swivel_samples, f.arm.swivel_samples);
+        set(&mut arm.preferred_swivel_rad, f.arm.preferred_swivel_deg.map(f64::to_radians));
+        let mut hand = HandSettings::default();
+        set(&mut hand.stiffness_n_per_m, f.hand.stiffness_n_per_m);
+        set(&mut hand.damping_n_s_per_m, f.hand.damping_n_s_per_m);
+        set(&mut hand.mass_kg, f.hand.mass_kg);
+        set(&mut hand.rotational_stiffness_n_m_per_rad, f.hand.rotational_stiffness_n_m_per_rad);
+        set(&mut hand.rotational_damping_n_m_s_per_rad, f.hand.rotational_damping_n_m_s_per_rad);
+        set(&mut hand.inertia_kg_m2, f.hand.inertia_kg_m2);
+        let o = f.operator;
+        let mut policy = PolicySettings::default();
+        set(&mut policy.reaction_delay_s, o.reaction_delay_s);
+        set(&mut policy.reach_gain_per_s, o.reach_gain_per_s);
+        set(&mut policy.max_hand_speed_m_per_s, o.max_hand_speed_m_per_s);
+        set(&mut policy.turn_gain_per_s, o.turn_gain_per_s);
+        set(&mut policy.max_turn_rate_rad_per_s, o.max_turn_rate_deg_per_s.map(f64::to_radians));
+        set(&mut policy.push_force_n, o.push_force_n);
+        set(&mut policy.push_torque_n_m, o.push_torque_n_m);
+        set(&mut policy.push_gain_m_per_n_s, o.push_gain_m_per_n_s);
+        set(&mut policy.push_gain_rad_per_n_m_s, o.push_gain_rad_per_n_m_s);
+        set(&mut policy.comfort_margin_m, o.comfort_margin_m);
+        set(&mut policy.comfort_rotation_rad, o.comfort_rotation_deg.map(f64::to_radians));
+        set(&mut policy.device_margin_m, o.device_margin_m);
+        set(&mut policy.settle_speed_m_per_s, o.settle_speed_m_per_s);
+        let mut device = DeviceSettings::default();
+        set(&mut device.workspace_radius_m, f.device.workspace_radius_m);
+        set(&mut device.max_force_n, f.device.max_force_n);
+        set(&mut device.max_torque_n_m, f.device.max_torque_n_m);
+        if let Some(v) = f.device.rotation_lower_deg {
+            device.rotation_lower_rad = Vector3::from(v).map(f64::to_radians);
+        }
+        if let Some(v) = f.device.rotation_upper_deg {
+            device.rotation_upper_rad = Vector3::from(v).map(f64::to_radians);
+        }
+        set(&mut device.handle_mass_kg, f.device.handle_mass_kg);
+        set(&mut device.handle_inertia_kg_m2, f.device.handle_inertia_kg_m2);
+        let mut follower = FollowerSettings::default();
+        set(&mut follower.time_constant_s, f.follower.time_constant_s);
+        set(&mut follower.max_speed_m_per_s, f.follower.max_speed_m_per_s);
+        set(
+            &mut follower.max_angular_speed_rad_per_s,
+            f.follower.max_angular_speed_deg_per_s.map(f64::to_radians),
+        );
+        let steps = f
+            .steps
+            .into_iter()
+            .map(|s| match s {
+                StepSection::Translate { target_m, tolerance_m, dwell_s, timeout_s } => TaskStep::Translate {
+                    target_m: Point3::from(target_m),
+                    tolerance_m,
+                    dwell_s,
+                    timeout_s,
+                },
+                StepSection::Rotate { target_yaw_deg, tolerance_deg, dwell_s, timeout_s } => TaskStep::Rotate {
+                    target_yaw_rad: target_yaw_deg.to_radians(),
+                    tolerance_rad: tolerance_deg.to_radians(),
+                    dwell_s,
+                    timeout_s,
+                },
+                StepSection::HoldHand { hand_in_device_m, duration_s } => TaskStep::HoldHand {
+                    hand_in_device_m: Point3::from(hand_in_device_m),
+                    duration_s,
+                },
+                StepSection::Lean { lean_forward_deg, duration_s } => TaskStep::Lean {
+                    lean_forward_rad: lean_forward_deg.to_radians(),
+                    duration_s,
+                },
+                StepSection::Pause { duration_s } => TaskStep::Pause { duration_s },
+            })
+            .collect();
+        Self {
+            name: f.name,
+            description: f.description,
+            rate_hz: f.simulation.rate_hz.unwrap_or(1000.0),
+            max_duration_s: f.simulation.max_duration_s.unwrap_or(300.0),
+            seating,
+            arm,
+            hand,
+            policy,
+            device,
+            follower,
+            controller: f.controller,
+            steps,
+        }
+    }
+}
+
+/// One-based line and column of byte offset `at` in `text`.
+fn line_column(text: &str, at: usize) -> (usize, usize) {
+    let before = &text[..at.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1;
+    (line, column)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_scenarios_parse() {
+        for name in ["thesis_task", "leaning_forward", "beyond_reach"] {
+            let s = Scenario::builtin(name).unwrap();
+            assert!(!s.steps.is_empty(), "{name}");
+        }
+    }
+
+    #[test]
+    fn unknown_field_is_reported_with_line() {
+        let text = "name = \"x\"\n[operator]\npush_forse_n = 3.0\n[[steps]]\nkind = \"pause\"\nduration_s = 1.0\n";
+        let e = Scenario::from_toml_str(text, Path::new("bad.toml")).unwrap_err();
+        let m = e.to_string();
+        assert!(m.contains("bad.toml") && m.contains("line 3") && m.contains("push_forse_n"), "{m}");
+    }
+
+    #[test]
+    fn out_of_range_value_names_the_field() {
+        let text = "name = \"x\"\n[[steps]]\nkind = \"translate\"\ntarget_m = [0.0, 0.1, 0.0]\ndwell_s = -1.0\n";
+        let e = Scenario::from_toml_str(text, Path::new("bad.toml")).unwrap_err();
+        let m = e.to_string();
+        assert!(m.contains("steps[0].dwell_s") && m.contains("-1"), "{m}");
+    }
+
+    #[test]
+    fn unknown_step_kind_is_a_parse_error() {
+        let text = "name = \"x\"\n[[steps]]\nkind = \"jump\"\nduration_s = 1.0\n";
+        let e = Scenario::from_toml_str(text, Path::new("bad.toml")).unwrap_err();
+        assert!(matches!(e, SimError::ParseScenario { line: 2.., .. }), "{e}");
+    }
+}

@@ -1,0 +1,470 @@
+//! The simulation loop: device, operator, controller, follower, one control cycle at a time.
+//!
+//! Each cycle: the shoulder is placed (the trunk may lean), the controller steps on the leader
+//! sample, the device renders the saturated guidance wrench, the follower tracks the reference,
+//! the operator's arm is solved and scored, everything is recorded, the operator perceives and
+//! decides, and the handle is integrated under the hand's spring–damper and the guidance.
+
+use std::collections::BTreeMap;
+
+use ew_builder::{BuildSettings, OperatorProfile};
+use ew_query::{ErgonomicWorkspace, RotationalWorkspace};
+use modal_controller::{
+    BaselineSettings, ClutchController, ClutchPedal, Command, ConventionalController, Controller, LeaderSample,
+    Mode, MultimodalController, MultimodalSettings, Workspaces,
+};
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use rula_core::arm::ArmRulaSettings;
+
+use crate::device::{HandleState, LeaderDevice};
+use crate::error::SimError;
+use crate::follower::KinematicFollower;
+use crate::operator::{ArmModel, ArmSettings};
+use crate::policy::{DelayLine, OperatorPolicy, Perception, StepOutcome, Strategy, yaw_of};
+use crate::record::{ChannelMode, CycleRecord};
+use crate::scenario::{ControllerPreset, Scenario};
+use crate::summary::{RunSummary, summarize};
+
+/// Which controller a run uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ControllerKind {
+    /// The thesis's multimodal controller (pose inside the EW, force–velocity outside).
+    Proposed,
+    /// Pose–pose 1:1, the thesis's baseline.
+    Conventional,
+    /// Pose–pose 1:1 with clutch indexing.
+    Clutch,
+}
+
+impl ControllerKind {
+    /// All three, in the order the demo runs them.
+    pub const ALL: [ControllerKind; 3] = [Self::Proposed, Self::Conventional, Self::Clutch];
+
+    /// The name used in files and tables.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Proposed => "proposed",
+            Self::Conventional => "conventional",
+            Self::Clutch => "clutch",
+        }
+    }
+
+    /// The operator's strategy for this controller.
+    #[must_use]
+    pub fn strategy(self) -> Strategy {
+        match self {
+            Self::Proposed => Strategy::Reindex,
+            Self::Conventional => Strategy::Direct,
+            Self::Clutch => Strategy::Clutch,
+        }
+    }
+
+    /// Parses a name as written by [`ControllerKind::name`].
+    ///
+    /// # Errors
+    /// [`SimError::InvalidSetting`] for an unknown name.
+    pub fn parse(name: &str) -> Result<Self, SimError> {
+        match name {
+            "proposed" => Ok(Self::Proposed),
+            "conventional" => Ok(Self::Conventional),
+            "clutch" => Ok(Self::Clutch),
+            other => Err(crate::error::invalid("controller", other, "proposed, conventional or clutch")),
+        }
+    }
+}
+
+/// The multimodal controller's settings for a scenario: the preset with the scenario's overrides.
+#[must_use]
+pub fn multimodal_settings(scenario: &Scenario) -> MultimodalSettings {
+    let c = &scenario.controller;
+    let mut s = match c.preset {
+        ControllerPreset::Default => MultimodalSettings::default(),
+        ControllerPreset::Thesis => MultimodalSettings::thesis(),
+    };
+    if let Some(v) = c.velocity_scale_m_per_s_per_n {
+        s.position_scale_m_per_n_s = v;
+    }
+    if let Some(v) = c.rotation_scale_rad_per_s_per_n_m {
+        s.rotation_scale_rad_per_n_m_s = v;
+    }
+    if let Some(v) = c.stiffness_n_per_m {
+        s.guidance.stiffness_n_per_m = v;
+    }
+    if let Some(v) = c.rotational_stiffness_n_m_per_rad {
+        s.guidance.rotational_stiffness_n_m_per_rad = v;
+    }
+    s
+}
+
+/// The baselines' settings for a scenario.
+#[must_use]
+pub fn baseline_settings(scenario: &Scenario) -> BaselineSettings {
+    match scenario.controller.preset {
+        ControllerPreset::Default => BaselineSettings::default(),
+        ControllerPreset::Thesis => BaselineSettings::thesis(),
+    }
+}
+
+/// The rotational EW for a scenario.
+///
+/// # Errors
+/// [`SimError::InvalidSetting`] when the half width is rejected by ew-query.
+pub fn rotational_workspace(scenario: &Scenario) -> Result<RotationalWorkspace, SimError> {
+    match scenario.controller.rotational_half_width_deg {
+        None => Ok(RotationalWorkspace::default()),
+        Some(h) => RotationalWorkspace::symmetric_deg(h)
+            .map_err(|e| crate::error::invalid("controller.rotational_half_width_deg", h, &e.to_string())),
+    }
+}
+
+/// An operator's EW with the profile it was built from (the simulated arm must be the arm the
+/// EW was built for).
+#[derive(Debug, Clone)]
+pub struct OperatorEw {
+    /// The ew-builder profile (arm lengths, side, palm offset, RULA thresholds).
+    pub profile: OperatorProfile,
+    /// The query structure of its EW (shoulder frame).
+    pub workspace: ErgonomicWorkspace,
+}
+
+fn ew_error(e: &ew_builder::EwBuilderError) -> SimError {
+    SimError::Workspace { message: e.to_string() }
+}
+
+impl OperatorEw {
+    /// Builds the EW of `profile` with ew-builder.
+    ///
+    /// # Errors
+    /// [`SimError::Workspace`] when the build fails.
+    pub fn build(profile: &OperatorProfile, settings: &BuildSettings) -> Result<Self, SimError> {
+        let built = ew_builder::build(profile, settings).map_err(|e| ew_error(&e))?;
+        let workspace = built.workspace().map_err(|e| ew_error(&e))?;
+        Ok(Self { profile: built.profile, workspace })
+    }
+
+    /// ew-builder's default EW of the thesis's operator (full resolution, fidelity checked).
+    ///
+    /// # Errors
+    /// [`SimError::Workspace`] when the build fails.
+    pub fn build_default() -> Result<Self, SimError> {
+        let built = ew_builder::build_default().map_err(|e| ew_error(&e))?;
+        let workspace = built.workspace().map_err(|e| ew_error(&e))?;
+        Ok(Self { profile: built.profile, workspace })
+    }
+
+    /// The thesis operator's EW at a coarse resolution (`resolution_m`, 1500 elbow points, no
+    /// fidelity targets): seconds instead of tens of seconds, for tests and parameter studies.
+    ///
+    /// # Errors
+    /// [`SimError::Workspace`] when the build fails.
+    pub fn build_coarse(resolution_m: f64) -> Result<Self, SimError> {
+        let default = OperatorProfile::default();
+        let profile = OperatorProfile {
+            resolution_m,
+            sweep: ew_builder::SweepSettings { elbow_points: 1500, ..default.sweep },
+            ..default
+        };
+        Self::build(&profile, &BuildSettings { targets: None, ..BuildSettings::default() })
+    }
+
+    /// Wraps an EW built elsewhere (e.g. read from an EW file) with its profile.
+    #[must_use]
+    pub fn from_parts(profile: OperatorProfile, workspace: ErgonomicWorkspace) -> Self {
+        Self { profile, workspace }
+    }
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The controller used.
+    pub controller: ControllerKind,
+    /// One record per control cycle.
+    pub records: Vec<CycleRecord>,
+    /// The outcome of each task step.
+    pub outcomes: Vec<StepOutcome>,
+    /// The summary table row.
+    pub summary: RunSummary,
+    /// The control period.
+    pub dt_s: f64,
+}
+
+impl Run {
+    /// Metadata for the MCAP file.
+    #[must_use]
+    pub fn metadata(&self, scenario: &Scenario) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        m.insert("scenario".to_owned(), scenario.name.clone());
+        m.insert("controller".to_owned(), self.controller.name().to_owned());
+        m.insert("rate_hz".to_owned(), scenario.rate_hz.to_string());
+        m.insert("completed".to_owned(), self.summary.completed.to_string());
+        m.insert("generator".to_owned(), format!("teleop-sim {}", env!("CARGO_PKG_VERSION")));
+        m
+    }
+}
+
+enum AnyController {
+    Proposed(Box<MultimodalController>),
+    Conventional(Box<ConventionalController>),
+    Clutch(Box<ClutchController>),
+}
+
+impl AnyController {
+    fn step(&mut self, sample: &LeaderSample, ws: &Workspaces<'_>, dt_s: f64) -> Command {
+        match self {
+            Self::Proposed(c) => c.step(sample, ws, dt_s),
+            Self::Conventional(c) => c.step(sample, ws, dt_s),
+            Self::Clutch(c) => c.step(sample, ws, dt_s),
+        }
+    }
+}
+
+fn channel(mode: Mode) -> ChannelMode {
+    match mode {
+        Mode::Pose => ChannelMode::Pose,
+        Mode::Velocity => ChannelMode::Velocity,
+        Mode::Clutched => ChannelMode::Clutched,
+        Mode::Held => ChannelMode::Hold,
+    }
+}
+
+/// Runs `scenario` with controller `kind` for the operator `operator` (their EW and the arm it
+/// was built for; the arm is scored with the profile's RULA thresholds).
+///
+/// # Errors
+/// [`SimError::InvalidSetting`] / [`SimError::Controller`] for settings the parts reject,
+/// [`SimError::Posture`] if the arm cannot be scored in some cycle.
+pub fn run(scenario: &Scenario, operator: &OperatorEw, kind: ControllerKind) -> Result<Run, SimError> {
+    scenario.validate()?;
+    let ew = &operator.workspace;
+    let rula: ArmRulaSettings = operator.profile.rula;
+    let arm_settings = ArmSettings {
+        swivel_samples: scenario.arm.swivel_samples,
+        preferred_swivel_rad: scenario.arm.preferred_swivel_rad,
+        ..ArmSettings::from_profile(&operator.profile)
+    };
+    let dt_s = 1.0 / scenario.rate_hz;
+    let controller_error = |e: modal_controller::ControllerError| SimError::Controller {
+        controller: kind.name().to_owned(),
+        message: e.to_string(),
+    };
+    let start = Isometry3::identity();
+    let mut controller = match kind {
+        ControllerKind::Proposed => AnyController::Proposed(Box::new(
+            MultimodalController::new(multimodal_settings(scenario), &start).map_err(controller_error)?,
+        )),
+        ControllerKind::Conventional => AnyController::Conventional(Box::new(
+            ConventionalController::new(baseline_settings(scenario), &start).map_err(controller_error)?,
+        )),
+        ControllerKind::Clutch => AnyController::Clutch(Box::new(
+            ClutchController::new(baseline_settings(scenario), &start).map_err(controller_error)?,
+        )),
+    };
+    let rotational = rotational_workspace(scenario)?;
+    let mut device = LeaderDevice::new(scenario.device.clone())?;
+    let rest = HandleState::at_rest(Point3::origin());
+    device.reset(rest);
+    let mut follower = KinematicFollower::new(scenario.follower.clone())?;
+    let arm = ArmModel::new(arm_settings, rula)?;
+    scenario.hand.validate()?;
+    let mut policy = OperatorPolicy::new(scenario.policy.clone(), kind.strategy(), scenario.steps.clone(), &rest)?;
+    let delay_cycles = (scenario.policy.reaction_delay_s / dt_s).round() as usize;
+    let mut seen: DelayLine<(Isometry3<f64>, UnitQuaternion<f64>)> =
+        DelayLine::new(delay_cycles, (Isometry3::identity(), UnitQuaternion::identity()));
+    let max_cycles = (scenario.max_duration_s / dt_s).ceil() as usize;
+    let mut records = Vec::with_capacity(max_cycles.min(2_000_000));
+    let mut lean_rad = 0.0;
+    let mut clutch = ClutchPedal::Released;
+    let mut finished_at: Option<f64> = None;
+    let mut previous_reference = start;
+    let mut extra_cycles = 0usize;
+    for k in 0..max_cycles {
+        let t = k as f64 * dt_s;
+        let device_from_shoulder = scenario.seating.device_from_shoulder(lean_rad);
+        let workspaces = Workspaces {
+            translational: ew,
+            device_from_shoulder,
+            rotational,
+        };
+        let handle = *device.state();
+        let mut sample = LeaderSample::new(t, handle.position_m, handle.orientation());
+        sample.clutch = clutch;
+        let command = controller.step(&sample, &workspaces, dt_s);
+        let (force, torque) = device
+            .settings()
+            .saturate(command.leader_wrench.force_n, command.leader_wrench.torque_n_m);
+        follower.track(&command.follower_reference, dt_s);
+
+        // The operator's arm for this cycle's handle pose.
+        let handle_in_shoulder = device_from_shoulder.inverse_transform_point(&handle.position_m);
+        let wrist = arm.wrist_for_handle(&handle_in_shoulder);
+        let yaw_deg = handle.rotation_rad.z.to_degrees();
+        let roll_deg = handle.rotation_rad.y.to_degrees();
+        let pose = arm
+            .solve(&wrist, yaw_deg, roll_deg)
+            .map_err(|e| match e {
+                SimError::Posture { message, .. } => SimError::Posture { time_s: t, message },
+                other => other,
+            })?;
+
+        // Perception and decision.
+        let follower_seen = seen.push((*follower.pose(), handle.orientation()));
+        let view = Perception {
+            time_s: t,
+            handle: &handle,
+            felt_force_n: force,
+            felt_torque_n_m: torque,
+            follower_seen: follower_seen.0,
+            handle_orientation_then: follower_seen.1,
+            ew,
+            device_from_shoulder,
+            device_radius_m: device.settings().workspace_radius_m,
+            rotation_lower_rad: device.settings().rotation_lower_rad,
+            rotation_upper_rad: device.settings().rotation_upper_rad,
+        };
+        let intent = policy.step(&view, dt_s);
+
+        records.push(record(
+            t,
+            &handle,
+            &command,
+            force,
+            torque,
+            &previous_reference,
+            follower.pose(),
+            &pose,
+            &device_from_shoulder,
+            lean_rad,
+            clutch,
+            &intent,
+            dt_s,
+        ));
+        previous_reference = command.follower_reference;
+
+        // Act: the hand's spring–damper plus the rendered guidance move the handle.
+        let (hand_force, hand_torque) = scenario.hand.wrench(&intent.position_m, &intent.rotation_rad, &handle);
+        device.step(
+            hand_force + force,
+            hand_torque + torque,
+            scenario.hand.mass_kg,
+            scenario.hand.inertia_kg_m2,
+            dt_s,
+        );
+        lean_rad = intent.lean_forward_rad;
+        clutch = if intent.clutch { ClutchPedal::Pressed } else { ClutchPedal::Released };
+        if policy.done() && finished_at.is_none() {
+            finished_at = Some(t);
+        }
+        if finished_at.is_some() {
+            extra_cycles += 1;
+            // Record half a second after the task so the last transients show.
+            if extra_cycles as f64 * dt_s >= 0.5 {
+                break;
+            }
+        }
+    }
+    let outcomes = policy.outcomes().to_vec();
+    let reached = outcomes.iter().filter(|o| o.reached).count();
+    let task_duration_s = finished_at.unwrap_or_else(|| records.last().map_or(0.0, |r| r.time_s));
+    let summary = summarize(kind.name(), &records, dt_s, reached, scenario.steps.len(), task_duration_s);
+    Ok(Run {
+        controller: kind,
+        records,
+        outcomes,
+        summary,
+        dt_s,
+    })
+}
+
+#[allow(clippy::too_many_arguments, reason = "assembles one flat record from every part of the cycle")]
+fn record(
+    t: f64,
+    handle: &HandleState,
+    command: &Command,
+    force: Vector3<f64>,
+    torque: Vector3<f64>,
+    previous_reference: &Isometry3<f64>,
+    follower: &Isometry3<f64>,
+    pose: &crate::operator::ArmPose,
+    device_from_shoulder: &Isometry3<f64>,
+    lean_rad: f64,
+    clutch: ClutchPedal,
+    intent: &crate::policy::Intent,
+    dt_s: f64,
+) -> CycleRecord {
+    let d = &command.diagnostics;
+    let ew_error = d
+        .ew_query
+        .filter(|q| q.is_valid() && !q.inside)
+        .map_or(Vector3::zeros(), |q| q.closest_point - handle.position_m);
+    let ew_distance = d.ew_query.filter(|q| q.is_valid()).map_or(f64::NAN, |q| q.distance_m);
+    let rot_violation = d.rotation_query.map_or(Vector3::zeros(), |q| q.violation_rad);
+    let reference = &command.follower_reference;
+    let reference_yaw = yaw_of(&reference.rotation);
+    let yaw_rate = crate::policy::wrap_angle_pub(reference_yaw - yaw_of(&previous_reference.rotation)) / dt_s;
+    let v = d.reference_velocity_m_per_s;
+    let p = reference.translation.vector;
+    let f = follower.translation.vector;
+    let s = device_from_shoulder.translation.vector;
+    let r = handle.rotation_rad;
+    CycleRecord {
+        time_s: t,
+        step: intent.step,
+        phase: intent.phase,
+        interaction: intent.interaction,
+        leader_x_m: handle.position_m.x,
+        leader_y_m: handle.position_m.y,
+        leader_z_m: handle.position_m.z,
+        leader_pitch_rad: r.x,
+        leader_roll_rad: r.y,
+        leader_yaw_rad: r.z,
+        ew_distance_m: ew_distance,
+        ew_error_x_m: ew_error.x,
+        ew_error_y_m: ew_error.y,
+        ew_error_z_m: ew_error.z,
+        rot_error_pitch_rad: rot_violation.x,
+        rot_error_roll_rad: rot_violation.y,
+        rot_error_yaw_rad: rot_violation.z,
+        force_x_n: force.x,
+        force_y_n: force.y,
+        force_z_n: force.z,
+        torque_x_n_m: torque.x,
+        torque_y_n_m: torque.y,
+        torque_z_n_m: torque.z,
+        reference_x_m: p.x,
+        reference_y_m: p.y,
+        reference_z_m: p.z,
+        reference_yaw_rad: reference_yaw,
+        reference_vx_m_per_s: v.x,
+        reference_vy_m_per_s: v.y,
+        reference_vz_m_per_s: v.z,
+        reference_wz_rad_per_s: yaw_rate,
+        follower_x_m: f.x,
+        follower_y_m: f.y,
+        follower_z_m: f.z,
+        follower_yaw_rad: yaw_of(&follower.rotation),
+        translation_mode: channel(command.translation_mode),
+        rotation_mode: channel(command.rotation_mode),
+        clutch_pressed: clutch == ClutchPedal::Pressed,
+        rula: pose.rula.score,
+        rula_upper_arm: pose.rula.upper_arm.total,
+        rula_lower_arm: pose.rula.lower_arm.total,
+        rula_wrist: pose.rula.wrist,
+        rula_wrist_twist: pose.rula.wrist_twist,
+        shoulder_pitch_deg: pose.rula.angles.pitch_deg,
+        shoulder_abduction_deg: pose.rula.angles.abduction_deg,
+        elbow_bend_deg: pose.rula.elbow_bend_deg,
+        elbow_x_m: pose.elbow_in_shoulder_m.x,
+        elbow_y_m: pose.elbow_in_shoulder_m.y,
+        elbow_z_m: pose.elbow_in_shoulder_m.z,
+        wrist_x_m: pose.wrist_in_shoulder_m.x,
+        wrist_y_m: pose.wrist_in_shoulder_m.y,
+        wrist_z_m: pose.wrist_in_shoulder_m.z,
+        within_reach: pose.within_reach,
+        shoulder_x_m: s.x,
+        shoulder_y_m: s.y,
+        shoulder_z_m: s.z,
+        lean_forward_rad: lean_rad,
+    }
+}
