@@ -59,16 +59,16 @@ fn throughput(c: &mut Criterion) {
     group.throughput(Throughput::Bytes(bytes.len() as u64));
     group.sample_size(10);
     group.bench_function("parse_all_channels", |b| {
-        b.iter(|| read(&bytes, ChannelSet::ALL, false))
+        b.iter(|| read(&bytes, ChannelSet::ALL, false));
     });
     group.bench_function("parse_scoring_channels", |b| {
-        b.iter(|| read(&bytes, scoring, false))
+        b.iter(|| read(&bytes, scoring, false));
     });
     group.bench_function("parse_and_score", |b| {
-        b.iter(|| read(&bytes, scoring, true))
+        b.iter(|| read(&bytes, scoring, true));
     });
     group.bench_function("parse_all_and_score", |b| {
-        b.iter(|| read(&bytes, ChannelSet::ALL, true))
+        b.iter(|| read(&bytes, ChannelSet::ALL, true));
     });
     group.finish();
 }
