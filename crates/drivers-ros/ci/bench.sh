@@ -57,6 +57,7 @@ for sched in "${SCHEDULERS[@]}"; do
     kill -INT "$CMD"
     wait "$CMD" || true
     echo "$sched sync=$sync commander: $(grep -o 'loop ran.*' "$WORK/bench_commander_$tag.log" | tail -n 1)"
+    echo "$sched sync=$sync commander: $(grep -o 'leader stamp to arrival.*' "$WORK/bench_commander_$tag.log" | tail -n 1)"
     echo "$sched sync=$sync probe:     $(grep -o 'latency_probe: .*' "$WORK/bench_probe_$tag.log" | tail -n 1)"
   done
 done

@@ -36,7 +36,7 @@ export ROSRUST_MSG_PATH=/usr/share/geometry_msgs:/usr/share/std_msgs:/usr/share/
 
 PROFILE="${DRIVERS_ROS_PROFILE:-test}"
 echo "ros-integration: building the nodes (profile $PROFILE)"
-cargo build --locked -p drivers-ros --features ros --bins --profile "$PROFILE"
+cargo build -p drivers-ros --features ros --bins --profile "$PROFILE"
 TARGET_DIR="$(cargo metadata --format-version 1 --no-deps | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')"
 case "$PROFILE" in dev | test) BIN_DIR="$TARGET_DIR/debug" ;; bench) BIN_DIR="$TARGET_DIR/release" ;; *) BIN_DIR="$TARGET_DIR/$PROFILE" ;; esac
 

@@ -65,7 +65,11 @@ class Proc:
 
     def stop(self, timeout=10.0):
         if self.popen.poll() is None:
-            self.popen.send_signal(signal.SIGINT)
+            # The whole group: rosbag's wrapper forwards SIGINT badly to its recorder.
+            try:
+                os.killpg(self.popen.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
             try:
                 self.popen.wait(timeout)
             except subprocess.TimeoutExpired:
@@ -85,11 +89,21 @@ def yaml_value(v):
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
+def realtime_prefix():
+    """`chrt -f 40` where allowed: the nodes run under SCHED_FIFO, as a lab runs control nodes
+    (MoveIt Servo's default thread priority is 40), so that rates and message counts do not
+    depend on what else loads the machine."""
+    if not hasattr(realtime_prefix, "cached"):
+        ok = shutil.which("chrt") and subprocess.run(["chrt", "-f", "40", "true"], capture_output=True).returncode == 0
+        realtime_prefix.cached = ["chrt", "-f", "40"] if ok else []
+    return realtime_prefix.cached
+
+
 def node(binary, name, params=None, remaps=None):
     # A fresh node name each time: private parameters persist on the parameter server, so a
     # reused name would inherit the previous test's settings.
     name = f"{name}_{len(STARTED)}"
-    argv = [os.path.join(ARGS.bin_dir, binary), f"__name:={name}"]
+    argv = realtime_prefix() + [os.path.join(ARGS.bin_dir, binary), f"__name:={name}"]
     for k, v in (params or {}).items():
         argv.append(f"_{k}:={yaml_value(v)}")
     for k, v in (remaps or {}).items():
@@ -514,14 +528,17 @@ def test_follower_turns_references_into_iiwa_joint_commands():
         rate = stamp_rate(js[-2000:])
         check(900 < rate < 1050, f"joint command rate {rate:.1f} Hz")
         check("braking" not in fol.output().split("tracking the reference")[-1], fol.output()[-800:])
-        # The commanded joints put the flange (independent DH) on the reference, within the
-        # tracker's lag at the reference's speed.
+        # The commanded joints put the flange (independent DH) on the reference of the same
+        # moment, within the tracker's lag at the reference's speed (up to 9.4 cm/s here).
+        by_stamp = sorted((m.header.stamp.to_sec(), m.pose.position) for m in refs.msgs())
+        stamps = [t for t, _ in by_stamp]
         worst = 0.0
+        import bisect
         for m in js[-500:]:
-            p = iiwa_flange(m.position)
-            r = refs.last().pose.position
-            worst = max(worst, math.dist(p, (r.x, r.y, r.z)))
-        check(worst < 0.02, f"flange {worst:.4f} m from the reference")
+            i = max(0, bisect.bisect_right(stamps, m.header.stamp.to_sec()) - 1)
+            r = by_stamp[i][1]
+            worst = max(worst, math.dist(iiwa_flange(m.position), (r.x, r.y, r.z)))
+        check(worst < 0.005, f"flange {worst:.4f} m from the reference")
         f = flanges.last().pose.position
         check(math.dist(iiwa_flange(joints.last().position), (f.x, f.y, f.z)) < 1e-3, "flange_pose vs DH FK")
         # The commander stops (its reference stream with it): the follower brakes and says so.
