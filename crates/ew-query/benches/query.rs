@@ -311,6 +311,7 @@ fn main() {
     let mut c = Criterion::default()
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3))
+        .sample_size(20)
         .configure_from_args();
     criterion_benches(&mut c, &ew, &gridded, &parry);
     c.final_summary();

@@ -20,15 +20,15 @@ const NORMAL_FROM_DIRECTION_MIN_M: f64 = 1.0e-12;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Acceleration {
-    /// The BVH only: builds in milliseconds (about 10 ms for 10k triangles) and answers a
-    /// trajectory query in well under a microsecond. The default, right for tests, offline use
+    /// The BVH only: builds in milliseconds (about 30 ms for 10k triangles) and answers a
+    /// trajectory query in under a microsecond at the median. The default, right for tests, offline use
     /// and tools that build many workspaces.
     #[default]
     Bvh,
     /// The BVH plus exact candidate lists on a grid (cell = half the mean edge) over the band of
     /// eight cells around the surface, where the haptic loop spends its time; points elsewhere
-    /// fall back to the BVH. About 2.5× faster near the surface; builds in about a second and
-    /// holds tens of MB for a 10k-triangle EW. Meshes under 256 triangles get no grid.
+    /// fall back to the BVH. About 2.8× faster near the surface (p50); builds in seconds and
+    /// holds tens of MB for a 10k-triangle EW (see `docs/BENCHMARKS.md`). Meshes under 256 triangles get no grid.
     BvhAndSurfaceGrid,
 }
 
