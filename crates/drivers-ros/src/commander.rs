@@ -776,6 +776,46 @@ mod tests {
     }
 
     #[test]
+    fn each_reference_reflects_the_sample_of_its_own_step() {
+        // The latency probe's premise: in pose mode the k-th step's reference holds the k-th
+        // sample. At a steady 1 mm/s ramp (within every default limit once moving).
+        let p = CommanderParams::from_source(&params()).unwrap();
+        let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
+        let mut input = LeaderInput::new(p.gate_settings());
+        let mut lag_free_steps = 0;
+        for k in 0..1000_u64 {
+            let x = if k < 100 {
+                0.0
+            } else {
+                (k - 100) as f64 * 1e-6
+            };
+            let stamp = Stamp::from_nanos(1_000_000_000 + k * 1_000_000);
+            let m = PoseInput {
+                stamp,
+                frame_id: "leader_base",
+                position_m: [x, 0.0, 0.0],
+                orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+            };
+            let (_, sample) = input.accept(&m, stamp).unwrap();
+            let out = core
+                .step(Some(&sample), 1e-3)
+                .command
+                .follower_reference
+                .translation
+                .vector
+                .x;
+            if k > 500 {
+                assert!(
+                    (out - x).abs() < 1e-9,
+                    "step {k}: reference {out}, sample {x}"
+                );
+                lag_free_steps += 1;
+            }
+        }
+        assert_eq!(lag_free_steps, 499);
+    }
+
+    #[test]
     fn outside_the_ew_the_wrench_pulls_back() {
         let p = CommanderParams::from_source(&params()).unwrap();
         let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
