@@ -77,7 +77,7 @@ struct Tracked<R> {
     inner: R,
     consumed: u64,
     newlines: u64,
-    /// Bytes consumed since the last `>` (an upper bound until re-scanned).
+    /// Bytes consumed since the last `>` that ended a consumed chunk (an upper bound).
     run: usize,
     limit: usize,
     over_limit: bool,
@@ -105,7 +105,13 @@ impl<R: BufRead> BufRead for Tracked<R> {
         if let Ok(available) = self.inner.fill_buf() {
             let chunk = &available[..amount.min(available.len())];
             self.newlines += chunk.iter().filter(|&&b| b == b'\n').count() as u64;
-            self.run += chunk.len();
+            // quick-xml consumes a tag up to and including its `>`, and text up to the next
+            // `<`: a chunk ending in `>` ends a tag, so the run starts again.
+            if chunk.last() == Some(&b'>') {
+                self.run = 0;
+            } else {
+                self.run += chunk.len();
+            }
             if self.run > self.limit {
                 // Only now look where the last tag ended.
                 self.run = match chunk.iter().rposition(|&b| b == b'>') {

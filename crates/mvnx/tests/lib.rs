@@ -353,6 +353,21 @@ fn foreign_elements_are_skipped_and_unknown_frame_elements_kept() {
 }
 
 #[test]
+fn files_far_longer_than_the_element_limit_read_fine() {
+    // Many frames, a small limit: only single elements count against it.
+    let h = header(Configuration::FullBody);
+    let poses: Vec<_> = (0..200).map(varied_pose).collect();
+    let bytes = recording(&h, &poses, WriterSettings { decimals: Some(6) });
+    assert!(bytes.len() > 40 * 4096);
+    let settings = ReaderSettings {
+        max_element_bytes: 4096,
+        ..ReaderSettings::default()
+    };
+    let reader = Reader::from_read_with(std::io::Cursor::new(bytes), settings).unwrap();
+    assert_eq!(reader.frames().map(Result::unwrap).count(), 203);
+}
+
+#[test]
 fn an_element_longer_than_the_limit_is_an_error_not_an_allocation() {
     let h = header(Configuration::FullBody);
     let bytes = recording(&h, &[varied_pose(0)], WriterSettings::default());
