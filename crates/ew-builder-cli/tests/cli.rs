@@ -10,7 +10,11 @@ fn ew_builder() -> Command {
 fn build_then_check_with_a_profile_file() {
     let dir = tempfile::tempdir().unwrap();
     let profile = dir.path().join("operator.toml");
-    std::fs::write(&profile, "name = \"test operator\"\nforearm_m = 0.28\nresolution_m = 0.01\n").unwrap();
+    std::fs::write(
+        &profile,
+        "name = \"test operator\"\nforearm_m = 0.28\nresolution_m = 0.01\n",
+    )
+    .unwrap();
     let out = dir.path().join("out");
     let run = ew_builder()
         .args(["build", "--no-preview", "--allow-low-fidelity", "--profile"])
@@ -20,15 +24,31 @@ fn build_then_check_with_a_profile_file() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(run.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&run.stderr));
-    assert!(stdout.contains("recall") && stdout.contains("Hausdorff"), "{stdout}");
+    assert!(
+        run.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        stdout.contains("recall") && stdout.contains("Hausdorff"),
+        "{stdout}"
+    );
     for name in ["ew.json", "ew.ply", "ew.obj", "ew.stl", "report.json"] {
         assert!(out.join(name).exists(), "{name} missing");
     }
-    let check = ew_builder().arg("check").arg(out.join("ew.json")).output().unwrap();
+    let check = ew_builder()
+        .arg("check")
+        .arg(out.join("ew.json"))
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&check.stdout);
     assert!(check.status.success(), "{text}");
-    assert!(text.contains("valid EW file") && text.contains("test operator") && text.contains("fidelity: recall"), "{text}");
+    assert!(
+        text.contains("valid EW file")
+            && text.contains("test operator")
+            && text.contains("fidelity: recall"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -37,10 +57,19 @@ fn invalid_profile_fails_with_the_field_and_writes_nothing() {
     let profile = dir.path().join("bad.toml");
     std::fs::write(&profile, "upper_arm_m = 3.0\n").unwrap();
     let out = dir.path().join("out");
-    let run = ew_builder().args(["build", "--profile"]).arg(&profile).arg("--out").arg(&out).output().unwrap();
+    let run = ew_builder()
+        .args(["build", "--profile"])
+        .arg(&profile)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(!run.status.success());
     let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(stderr.contains("upper_arm_m") && stderr.contains('3'), "{stderr}");
+    assert!(
+        stderr.contains("upper_arm_m") && stderr.contains('3'),
+        "{stderr}"
+    );
     assert!(!out.join("ew.json").exists());
 }
 
@@ -48,7 +77,11 @@ fn invalid_profile_fails_with_the_field_and_writes_nothing() {
 fn check_rejects_a_corrupted_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("ew.json");
-    std::fs::write(&path, "{\"format\": \"ergonomic-workspace\", \"version\": 1}").unwrap();
+    std::fs::write(
+        &path,
+        "{\"format\": \"ergonomic-workspace\", \"version\": 1}",
+    )
+    .unwrap();
     let run = ew_builder().arg("check").arg(&path).output().unwrap();
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("ew.json"));
@@ -59,5 +92,8 @@ fn profile_prints_the_default_profile_as_toml() {
     let run = ew_builder().arg("profile").output().unwrap();
     let text = String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success());
-    assert!(text.contains("upper_arm_m = 0.3") && text.contains("[sweep]"), "{text}");
+    assert!(
+        text.contains("upper_arm_m = 0.3") && text.contains("[sweep]"),
+        "{text}"
+    );
 }

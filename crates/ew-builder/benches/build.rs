@@ -14,7 +14,12 @@ use ew_builder::{OperatorProfile, SweepPlan, build_default};
 
 fn numpy_peer(configurations: u64, per_score: [u64; 10]) {
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/numpy_sweep.py");
-    match Command::new("python3").arg(script).arg("6000").arg("5").output() {
+    match Command::new("python3")
+        .arg(script)
+        .arg("6000")
+        .arg("5")
+        .output()
+    {
         Ok(out) if out.status.success() => {
             let line = String::from_utf8_lossy(&out.stdout);
             println!("numpy peer: {}", line.trim());
@@ -26,7 +31,10 @@ fn numpy_peer(configurations: u64, per_score: [u64; 10]) {
                 println!("numpy peer scores the same configurations identically: {same}");
             }
         }
-        Ok(out) => println!("numpy peer failed: {}", String::from_utf8_lossy(&out.stderr)),
+        Ok(out) => println!(
+            "numpy peer failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        ),
         Err(e) => println!("numpy peer not run (python3: {e})"),
     }
 }
@@ -40,7 +48,9 @@ fn benches(c: &mut Criterion) {
     let mut group = c.benchmark_group("sweep");
     group.throughput(Throughput::Elements(stats.configurations));
     group.sample_size(10);
-    group.bench_function("score_every_configuration", |b| b.iter(|| black_box(plan.count())));
+    group.bench_function("score_every_configuration", |b| {
+        b.iter(|| black_box(plan.count()))
+    });
     group.bench_function("rula1_cloud", |b| b.iter(|| black_box(plan.rula1_cloud())));
     group.finish();
 

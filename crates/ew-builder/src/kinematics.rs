@@ -174,6 +174,27 @@ mod tests {
         assert!(ElbowFrame::new(Point3::origin()).is_none());
     }
 
+    proptest::proptest! {
+        #[test]
+        fn elbow_frames_are_orthonormal_and_finite_everywhere(
+            x in -0.3f64..0.3, y in -0.3f64..0.3, z in -0.3f64..0.3, tiny in 0u8..3,
+        ) {
+            // `tiny` pushes the elbow onto or next to the z axis, where the thesis's n degenerates.
+            let scale = [1.0, 1e-13, 0.0][usize::from(tiny)];
+            let e = Point3::new(x * scale, y * scale, if z.abs() < 1e-3 { 0.3 } else { z });
+            let frame = ElbowFrame::new(e).unwrap();
+            for (a, b) in [(frame.u, frame.v), (frame.v, frame.n), (frame.n, frame.u)] {
+                proptest::prop_assert!(a.dot(&b).abs() < 1e-9);
+            }
+            for w in [frame.u, frame.v, frame.n] {
+                proptest::prop_assert!((w.norm() - 1.0).abs() < 1e-9);
+            }
+            let wrist = frame.wrist(0.29, 0.3f64.cos(), 0.3f64.sin(), 2.0f64.cos(), 2.0f64.sin());
+            proptest::prop_assert!(wrist.coords.iter().all(|c| c.is_finite()));
+            proptest::prop_assert!(((wrist - e).norm() - 0.29).abs() < 1e-9);
+        }
+    }
+
     #[test]
     fn filter_follows_the_printed_expression() {
         let y_min = -0.2;

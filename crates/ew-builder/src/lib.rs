@@ -269,8 +269,9 @@ pub fn build_with_progress(
         band_cells: settings.band_cells,
         bisection_steps: settings.bisection_steps,
     };
-    let locator_settings =
-        settings.locator.unwrap_or_else(|| LocatorSettings::for_resolution(profile.resolution_m));
+    let locator_settings = settings
+        .locator
+        .unwrap_or_else(|| LocatorSettings::for_resolution(profile.resolution_m));
     let locator = SweepPlan::locator(profile, &locator_settings);
     let (mesh_in_arm, reconstruction) = reconstruct(&exact, &locator, &reconstruction_settings)?;
     let mesh_stats = reconstruction.mesh;

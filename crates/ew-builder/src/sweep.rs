@@ -419,7 +419,12 @@ mod tests {
         let p = OperatorProfile::default();
         let stats = SweepPlan::new(&p, &p.sweep).count();
         assert_eq!(stats.configurations, 13_729_392);
-        assert_eq!(stats.per_score, [0, 46_077, 573_258, 4_163_403, 5_652_654, 1_686_513, 1_607_487, 0, 0, 0]);
+        assert_eq!(
+            stats.per_score,
+            [
+                0, 46_077, 573_258, 4_163_403, 5_652_654, 1_686_513, 1_607_487, 0, 0, 0
+            ]
+        );
     }
 
     #[test]
