@@ -49,7 +49,7 @@ fn benches(c: &mut Criterion) {
     group.throughput(Throughput::Elements(stats.configurations));
     group.sample_size(10);
     group.bench_function("score_every_configuration", |b| {
-        b.iter(|| black_box(plan.count()))
+        b.iter(|| black_box(plan.count()));
     });
     group.bench_function("rula1_cloud", |b| b.iter(|| black_box(plan.rula1_cloud())));
     group.finish();
