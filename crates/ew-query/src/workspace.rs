@@ -27,7 +27,8 @@ pub enum Acceleration {
     Bvh,
     /// The BVH plus exact candidate lists on a grid (cell = half the mean edge) over the band of
     /// eight cells around the surface, where the haptic loop spends its time; points elsewhere
-    /// fall back to the BVH. About 2.8× faster near the surface (p50); builds in seconds and
+    /// fall back to the BVH. About 2.8× faster near the surface (p50) on a 10k-triangle mesh, no
+    /// gain on a 121k-triangle one (the cell cap coarsens the grid); builds in seconds and
     /// holds tens of MB for a 10k-triangle EW (see `docs/BENCHMARKS.md`). Meshes under 256 triangles get no grid.
     BvhAndSurfaceGrid,
 }
