@@ -18,7 +18,11 @@ use teleop_sim::scenario::Scenario;
 use teleop_sim::sim::{ControllerKind, OperatorEw, Run, run};
 
 #[derive(Debug, Parser)]
-#[command(name = "teleop-sim", version, about = "Simulate the ergonomics-based multimodal teleoperation task")]
+#[command(
+    name = "teleop-sim",
+    version,
+    about = "Simulate the ergonomics-based multimodal teleoperation task"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -47,7 +51,11 @@ enum Command {
         #[arg(long, default_value = "teleop-sim-out")]
         out: PathBuf,
         /// Controllers to run, comma-separated: proposed, conventional, clutch.
-        #[arg(long, value_delimiter = ',', default_value = "proposed,conventional,clutch")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "proposed,conventional,clutch"
+        )]
         controllers: Vec<String>,
         /// Use a coarse EW (1 cm grid) instead of ew-builder's default.
         #[arg(long)]
@@ -57,15 +65,26 @@ enum Command {
 
 fn spinner(message: &str) -> ProgressBar {
     let bar = ProgressBar::new_spinner();
-    bar.set_style(ProgressStyle::with_template("{spinner} {msg} ({elapsed})").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg} ({elapsed})")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+    );
     bar.set_message(message.to_owned());
     bar.enable_steady_tick(Duration::from_millis(120));
     bar
 }
 
 fn build_ew(coarse: bool) -> Result<OperatorEw> {
-    let bar = spinner(if coarse { "building the coarse EW" } else { "building the default EW (ew-builder)" });
-    let ew = if coarse { OperatorEw::build_coarse(0.01) } else { OperatorEw::build_default() };
+    let bar = spinner(if coarse {
+        "building the coarse EW"
+    } else {
+        "building the default EW (ew-builder)"
+    });
+    let ew = if coarse {
+        OperatorEw::build_coarse(0.01)
+    } else {
+        OperatorEw::build_default()
+    };
     bar.finish_and_clear();
     ew.context("cannot build the ergonomic workspace")
 }
@@ -75,18 +94,29 @@ fn load_scenario(name_or_path: &str) -> Result<Scenario> {
     if path.exists() {
         Scenario::load(path).with_context(|| format!("cannot load scenario {}", path.display()))
     } else {
-        Scenario::builtin(name_or_path).with_context(|| format!("no scenario file or shipped scenario named {name_or_path}"))
+        Scenario::builtin(name_or_path)
+            .with_context(|| format!("no scenario file or shipped scenario named {name_or_path}"))
     }
 }
 
-fn run_all(scenario: &Scenario, operator: &OperatorEw, kinds: &[ControllerKind]) -> Result<Vec<Run>> {
+fn run_all(
+    scenario: &Scenario,
+    operator: &OperatorEw,
+    kinds: &[ControllerKind],
+) -> Result<Vec<Run>> {
     let mut runs = Vec::new();
     for &kind in kinds {
         let bar = spinner(&format!("{}: {} controller", scenario.name, kind.name()));
         let start = Instant::now();
         let result = run(scenario, operator, kind);
         bar.finish_and_clear();
-        let r = result.with_context(|| format!("run {} with the {} controller failed", scenario.name, kind.name()))?;
+        let r = result.with_context(|| {
+            format!(
+                "run {} with the {} controller failed",
+                scenario.name,
+                kind.name()
+            )
+        })?;
         eprintln!(
             "{}: {} controller, {:.1} s simulated in {:.1} s",
             scenario.name,
@@ -130,7 +160,12 @@ fn main() -> Result<()> {
                 println!("leaning_forward:\n{table}");
             }
         }
-        Command::Run { scenario, out, controllers, coarse } => {
+        Command::Run {
+            scenario,
+            out,
+            controllers,
+            coarse,
+        } => {
             let scenario = load_scenario(&scenario)?;
             let kinds = controllers
                 .iter()
@@ -140,9 +175,19 @@ fn main() -> Result<()> {
             let operator = build_ew(coarse)?;
             let runs = run_all(&scenario, &operator, &kinds)?;
             let table = write(&out, &scenario, &operator, &runs)?;
-            if scenario.steps.iter().any(|s| matches!(s, teleop_sim::policy::TaskStep::Lean { .. })) {
+            if scenario
+                .steps
+                .iter()
+                .any(|s| matches!(s, teleop_sim::policy::TaskStep::Lean { .. }))
+            {
                 for r in &runs {
-                    write_lean_figure(&out, &format!("{}_{}", scenario.name, r.controller.name()), &scenario, &operator, r)?;
+                    write_lean_figure(
+                        &out,
+                        &format!("{}_{}", scenario.name, r.controller.name()),
+                        &scenario,
+                        &operator,
+                        r,
+                    )?;
                 }
             }
             println!("{table}");

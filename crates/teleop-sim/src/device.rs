@@ -59,10 +59,19 @@ impl DeviceSettings {
         check_positive("device.max_force_n", self.max_force_n, 1000.0)?;
         check_positive("device.max_torque_n_m", self.max_torque_n_m, 100.0)?;
         check_positive("device.handle_mass_kg", self.handle_mass_kg, 100.0)?;
-        check_positive("device.handle_inertia_kg_m2", self.handle_inertia_kg_m2, 1.0)?;
+        check_positive(
+            "device.handle_inertia_kg_m2",
+            self.handle_inertia_kg_m2,
+            1.0,
+        )?;
         for axis in 0..3 {
             let (lo, hi) = (self.rotation_lower_rad[axis], self.rotation_upper_rad[axis]);
-            if !(lo.is_finite() && hi.is_finite() && lo < 0.0 && hi > 0.0 && hi - lo < std::f64::consts::TAU) {
+            if !(lo.is_finite()
+                && hi.is_finite()
+                && lo < 0.0
+                && hi > 0.0
+                && hi - lo < std::f64::consts::TAU)
+            {
                 return Err(crate::error::invalid(
                     &format!("device.rotation_limits[{axis}]"),
                     format!("[{lo}, {hi}]"),
@@ -77,8 +86,15 @@ impl DeviceSettings {
     ///
     /// A non-finite component yields zero: a device never renders NaN.
     #[must_use]
-    pub fn saturate(&self, force_n: Vector3<f64>, torque_n_m: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        (clamp_norm(force_n, self.max_force_n), clamp_norm(torque_n_m, self.max_torque_n_m))
+    pub fn saturate(
+        &self,
+        force_n: Vector3<f64>,
+        torque_n_m: Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            clamp_norm(force_n, self.max_force_n),
+            clamp_norm(torque_n_m, self.max_torque_n_m),
+        )
     }
 }
 
@@ -177,7 +193,10 @@ impl LeaderDevice {
         extra_inertia_kg_m2: f64,
         dt_s: f64,
     ) {
-        let finite = force_n.iter().chain(torque_n_m.iter()).all(|c| c.is_finite())
+        let finite = force_n
+            .iter()
+            .chain(torque_n_m.iter())
+            .all(|c| c.is_finite())
             && dt_s.is_finite()
             && dt_s > 0.0;
         if !finite {
@@ -203,7 +222,10 @@ impl LeaderDevice {
         s.rotation_rate_rad_per_s += torque_n_m * (dt_s / inertia);
         s.rotation_rad += s.rotation_rate_rad_per_s * dt_s;
         for axis in 0..3 {
-            let (lo, hi) = (self.settings.rotation_lower_rad[axis], self.settings.rotation_upper_rad[axis]);
+            let (lo, hi) = (
+                self.settings.rotation_lower_rad[axis],
+                self.settings.rotation_upper_rad[axis],
+            );
             if s.rotation_rad[axis] > hi {
                 s.rotation_rad[axis] = hi;
                 s.rotation_rate_rad_per_s[axis] = s.rotation_rate_rad_per_s[axis].min(0.0);
@@ -217,7 +239,13 @@ impl LeaderDevice {
     /// Places the handle at `state` (clamped to the workspace and rotation ranges).
     pub fn reset(&mut self, state: HandleState) {
         self.state = state;
-        self.step(Vector3::zeros(), Vector3::zeros(), 0.0, 0.0, f64::MIN_POSITIVE);
+        self.step(
+            Vector3::zeros(),
+            Vector3::zeros(),
+            0.0,
+            0.0,
+            f64::MIN_POSITIVE,
+        );
     }
 }
 
@@ -242,13 +270,25 @@ mod tests {
         // 0.3 kg total under 0.6 N: a = 2 m/s²; after 0.1 s, x = a t²/2 = 0.01 m. Semi-implicit
         // Euler gives a dt² n(n+1)/2 = 0.0101 m after n = 100 steps (1 % ahead).
         for _ in 0..100 {
-            d.step(Vector3::new(0.6, 0.0, 0.0), Vector3::zeros(), 0.1, 0.0, 1e-3);
+            d.step(
+                Vector3::new(0.6, 0.0, 0.0),
+                Vector3::zeros(),
+                0.1,
+                0.0,
+                1e-3,
+            );
         }
         let x = d.state().position_m.x;
         assert!((x - 2.0 * 1e-6 * 100.0 * 101.0 / 2.0).abs() < 1e-12, "{x}");
         assert!((x - 0.01).abs() < 0.015 * 0.01, "{x}");
         for _ in 0..2000 {
-            d.step(Vector3::new(0.6, 0.0, 0.0), Vector3::zeros(), 0.1, 0.0, 1e-3);
+            d.step(
+                Vector3::new(0.6, 0.0, 0.0),
+                Vector3::zeros(),
+                0.1,
+                0.0,
+                1e-3,
+            );
         }
         assert!((d.state().position_m.coords.norm() - 0.075).abs() < 1e-12);
         assert!(d.at_workspace_limit());
@@ -259,14 +299,23 @@ mod tests {
     fn rotation_stops_at_its_range() {
         let mut d = LeaderDevice::new(DeviceSettings::default()).unwrap();
         for _ in 0..5000 {
-            d.step(Vector3::zeros(), Vector3::new(0.0, 0.0, 0.01), 0.0, 0.0, 1e-3);
+            d.step(
+                Vector3::zeros(),
+                Vector3::new(0.0, 0.0, 0.01),
+                0.0,
+                0.0,
+                1e-3,
+            );
         }
         assert!((d.state().rotation_rad.z - 100f64.to_radians()).abs() < 1e-12);
     }
 
     #[test]
     fn bad_settings_are_named() {
-        let s = DeviceSettings { workspace_radius_m: -1.0, ..DeviceSettings::default() };
+        let s = DeviceSettings {
+            workspace_radius_m: -1.0,
+            ..DeviceSettings::default()
+        };
         let e = s.validate().unwrap_err().to_string();
         assert!(e.contains("workspace_radius_m"), "{e}");
     }

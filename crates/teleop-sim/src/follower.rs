@@ -38,7 +38,11 @@ impl FollowerSettings {
     pub fn validate(&self) -> Result<(), SimError> {
         check_positive("follower.time_constant_s", self.time_constant_s, 10.0)?;
         check_positive("follower.max_speed_m_per_s", self.max_speed_m_per_s, 10.0)?;
-        check_positive("follower.max_angular_speed_rad_per_s", self.max_angular_speed_rad_per_s, 50.0)
+        check_positive(
+            "follower.max_angular_speed_rad_per_s",
+            self.max_angular_speed_rad_per_s,
+            50.0,
+        )
     }
 }
 
@@ -56,7 +60,10 @@ impl KinematicFollower {
     /// [`SimError::InvalidSetting`] when `settings` do not validate.
     pub fn new(settings: FollowerSettings) -> Result<Self, SimError> {
         settings.validate()?;
-        Ok(Self { settings, pose: Isometry3::identity() })
+        Ok(Self {
+            settings,
+            pose: Isometry3::identity(),
+        })
     }
 
     /// The follower's current pose in the global frame.

@@ -57,9 +57,18 @@ impl Seating {
     /// [`SimError::InvalidSetting`] naming the bad field.
     pub fn validate(&self) -> Result<(), SimError> {
         for (axis, v) in self.shoulder_in_device_m.iter().enumerate() {
-            check_range(&format!("seating.shoulder_in_device_m[{axis}]"), *v, -2.0, 2.0)?;
+            check_range(
+                &format!("seating.shoulder_in_device_m[{axis}]"),
+                *v,
+                -2.0,
+                2.0,
+            )?;
         }
-        check_positive("seating.shoulder_above_hip_m", self.shoulder_above_hip_m, 1.5)
+        check_positive(
+            "seating.shoulder_above_hip_m",
+            self.shoulder_above_hip_m,
+            1.5,
+        )
     }
 
     /// The shoulder frame's pose in the device frame with the trunk leaning forward by
@@ -139,12 +148,26 @@ impl ArmSettings {
         check_positive("arm.upper_arm_m", self.upper_arm_m, 1.0)?;
         check_positive("arm.forearm_m", self.forearm_m, 1.0)?;
         for (axis, v) in self.palm_from_wrist_in_shoulder_m.iter().enumerate() {
-            check_range(&format!("arm.palm_from_wrist_in_shoulder_m[{axis}]"), *v, -0.3, 0.3)?;
+            check_range(
+                &format!("arm.palm_from_wrist_in_shoulder_m[{axis}]"),
+                *v,
+                -0.3,
+                0.3,
+            )?;
         }
         if !(8..=3600).contains(&self.swivel_samples) {
-            return Err(crate::error::invalid("arm.swivel_samples", self.swivel_samples, "[8, 3600]"));
+            return Err(crate::error::invalid(
+                "arm.swivel_samples",
+                self.swivel_samples,
+                "[8, 3600]",
+            ));
         }
-        check_range("arm.preferred_swivel_rad", self.preferred_swivel_rad, -std::f64::consts::PI, std::f64::consts::PI)
+        check_range(
+            "arm.preferred_swivel_rad",
+            self.preferred_swivel_rad,
+            -std::f64::consts::PI,
+            std::f64::consts::PI,
+        )
     }
 }
 
@@ -179,7 +202,8 @@ impl ArmModel {
     /// [`SimError::InvalidSetting`] when a setting is out of range or the RULA settings do not validate.
     pub fn new(settings: ArmSettings, rula: ArmRulaSettings) -> Result<Self, SimError> {
         settings.validate()?;
-        rula.validate().map_err(|e| crate::error::invalid("arm.rula", e, "valid arm-only RULA settings"))?;
+        rula.validate()
+            .map_err(|e| crate::error::invalid("arm.rula", e, "valid arm-only RULA settings"))?;
         let n = settings.swivel_samples;
         let mut candidates: Vec<(f64, f64, f64)> = (0..n)
             .map(|k| {
@@ -188,9 +212,16 @@ impl ArmModel {
             })
             .collect();
         let pref = settings.preferred_swivel_rad;
-        let wrapped = |a: f64| (a - pref + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let wrapped = |a: f64| {
+            (a - pref + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI
+        };
         candidates.sort_by(|a, b| wrapped(a.0).abs().total_cmp(&wrapped(b.0).abs()));
-        Ok(Self { settings, rula, candidates })
+        Ok(Self {
+            settings,
+            rula,
+            candidates,
+        })
     }
 
     /// The arm settings.
@@ -203,7 +234,11 @@ impl ArmModel {
     #[must_use]
     pub fn wrist_for_handle(&self, handle_in_shoulder_m: &Point3<f64>) -> Point3<f64> {
         let w = handle_in_shoulder_m - self.settings.palm_from_wrist_in_shoulder_m;
-        if self.settings.left_arm { Point3::new(-w.x, w.y, w.z) } else { w }
+        if self.settings.left_arm {
+            Point3::new(-w.x, w.y, w.z)
+        } else {
+            w
+        }
     }
 
     /// Solves the arm for a wrist position (in the arm's own frame: the shoulder frame, mirrored
@@ -221,8 +256,14 @@ impl ArmModel {
     ) -> Result<ArmPose, SimError> {
         let (l1, l2) = (self.settings.upper_arm_m, self.settings.forearm_m);
         let w = wrist_in_shoulder_m.coords;
-        let posture_error = |message: String| SimError::Posture { time_s: f64::NAN, message };
-        if !w.iter().all(|c| c.is_finite()) || !handle_yaw_deg.is_finite() || !handle_roll_deg.is_finite() {
+        let posture_error = |message: String| SimError::Posture {
+            time_s: f64::NAN,
+            message,
+        };
+        if !w.iter().all(|c| c.is_finite())
+            || !handle_yaw_deg.is_finite()
+            || !handle_roll_deg.is_finite()
+        {
             return Err(posture_error(format!(
                 "non-finite input: wrist {w:?}, yaw {handle_yaw_deg} deg, roll {handle_roll_deg} deg"
             )));
@@ -330,8 +371,17 @@ impl HandSettings {
         check_positive("hand.stiffness_n_per_m", self.stiffness_n_per_m, 1e5)?;
         check_range("hand.damping_n_s_per_m", self.damping_n_s_per_m, 0.0, 1e4)?;
         check_positive("hand.mass_kg", self.mass_kg, 50.0)?;
-        check_positive("hand.rotational_stiffness_n_m_per_rad", self.rotational_stiffness_n_m_per_rad, 1e3)?;
-        check_range("hand.rotational_damping_n_m_s_per_rad", self.rotational_damping_n_m_s_per_rad, 0.0, 1e2)?;
+        check_positive(
+            "hand.rotational_stiffness_n_m_per_rad",
+            self.rotational_stiffness_n_m_per_rad,
+            1e3,
+        )?;
+        check_range(
+            "hand.rotational_damping_n_m_s_per_rad",
+            self.rotational_damping_n_m_s_per_rad,
+            0.0,
+            1e2,
+        )?;
         check_positive("hand.inertia_kg_m2", self.inertia_kg_m2, 1.0)
     }
 
@@ -346,7 +396,8 @@ impl HandSettings {
     ) -> (Vector3<f64>, Vector3<f64>) {
         let force = (intended_position_m - handle.position_m) * self.stiffness_n_per_m
             - handle.velocity_m_per_s * self.damping_n_s_per_m;
-        let torque = (intended_rotation_rad - handle.rotation_rad) * self.rotational_stiffness_n_m_per_rad
+        let torque = (intended_rotation_rad - handle.rotation_rad)
+            * self.rotational_stiffness_n_m_per_rad
             - handle.rotation_rate_rad_per_s * self.rotational_damping_n_m_s_per_rad;
         (force, torque)
     }

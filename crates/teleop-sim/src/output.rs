@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use nalgebra::Point3;
 
 use crate::error::SimError;
-use crate::plots::{LeanFigure, RulaFigure, TargetMark, TaskDataFigure, WorkspaceFigure, slice_mesh};
+use crate::plots::{
+    LeanFigure, RulaFigure, TargetMark, TaskDataFigure, WorkspaceFigure, slice_mesh,
+};
 use crate::policy::TaskStep;
 use crate::record::{write_csv, write_mcap};
 use crate::scenario::Scenario;
@@ -26,7 +28,11 @@ pub fn target_marks(scenario: &Scenario) -> Vec<TargetMark> {
         match step {
             TaskStep::Translate { target_m, .. } => {
                 let label = LABELS.get(marks.len()).copied().unwrap_or("*");
-                marks.push(TargetMark { label, position_m: *target_m, yaw_rad: yaw });
+                marks.push(TargetMark {
+                    label,
+                    position_m: *target_m,
+                    yaw_rad: yaw,
+                });
             }
             TaskStep::Rotate { target_yaw_rad, .. } => {
                 yaw = *target_yaw_rad;
@@ -44,7 +50,12 @@ pub fn target_marks(scenario: &Scenario) -> Vec<TargetMark> {
 ///
 /// # Errors
 /// [`SimError::Write`] naming the file that failed.
-pub fn write_logs(dir: &Path, name: &str, scenario: &Scenario, run: &Run) -> Result<Vec<PathBuf>, SimError> {
+pub fn write_logs(
+    dir: &Path,
+    name: &str,
+    scenario: &Scenario,
+    run: &Run,
+) -> Result<Vec<PathBuf>, SimError> {
     let csv = dir.join(format!("{name}.csv"));
     write_csv(&csv, &run.records)?;
     let mcap = dir.join(format!("{name}.mcap"));
@@ -66,7 +77,10 @@ pub fn write_run_figures(
     let mut out = Vec::new();
     let title = format!("{} — {} controller", scenario.name, run.controller.name());
     let (svg, png) = figures::save_svg_and_png(
-        &TaskDataFigure { title: &title, records: &run.records },
+        &TaskDataFigure {
+            title: &title,
+            records: &run.records,
+        },
         &dir.join(format!("fig9_{name}")),
         (1200, 1400),
     )?;
@@ -89,7 +103,8 @@ pub fn write_run_figures(
         targets: target_marks(scenario),
         snapshot_times_s: snapshots,
     };
-    let (svg, png) = figures::save_svg_and_png(&figure, &dir.join(format!("fig7_{name}")), (1400, 720))?;
+    let (svg, png) =
+        figures::save_svg_and_png(&figure, &dir.join(format!("fig7_{name}")), (1400, 720))?;
     out.extend([svg, png]);
     Ok(out)
 }
@@ -101,7 +116,10 @@ pub fn write_run_figures(
 pub fn write_rula_figure(dir: &Path, runs: &[Run]) -> Result<Vec<PathBuf>, SimError> {
     let dt_s = runs.first().map_or(1e-3, |r| r.dt_s);
     let figure = RulaFigure {
-        runs: runs.iter().map(|r| (r.controller.name(), r.records.as_slice())).collect(),
+        runs: runs
+            .iter()
+            .map(|r| (r.controller.name(), r.records.as_slice()))
+            .collect(),
         dt_s,
         sigma_s: RULA_SMOOTHING_SIGMA_S,
     };
@@ -115,14 +133,26 @@ pub fn write_rula_figure(dir: &Path, runs: &[Run]) -> Result<Vec<PathBuf>, SimEr
 ///
 /// # Errors
 /// [`SimError::Write`] naming the file that failed.
-pub fn write_summary(dir: &Path, scenario: &Scenario, runs: &[Run]) -> Result<(String, Vec<PathBuf>), SimError> {
+pub fn write_summary(
+    dir: &Path,
+    scenario: &Scenario,
+    runs: &[Run],
+) -> Result<(String, Vec<PathBuf>), SimError> {
     let summaries: Vec<_> = runs.iter().map(|r| r.summary.clone()).collect();
     let table = markdown_table(&summaries);
-    let md = format!("# {}\n\n{}\n\n{}", scenario.name, scenario.description, table);
+    let md = format!(
+        "# {}\n\n{}\n\n{}",
+        scenario.name, scenario.description, table
+    );
     let md_path = dir.join("summary.md");
     figures::write_atomically(&md_path, md.as_bytes())?;
-    let json = serde_json::to_vec_pretty(&serde_json::json!({ "scenario": scenario.name, "runs": summaries }))
-        .map_err(|e| SimError::Write { path: dir.join("summary.json"), message: e.to_string() })?;
+    let json = serde_json::to_vec_pretty(
+        &serde_json::json!({ "scenario": scenario.name, "runs": summaries }),
+    )
+    .map_err(|e| SimError::Write {
+        path: dir.join("summary.json"),
+        message: e.to_string(),
+    })?;
     let json_path = dir.join("summary.json");
     figures::write_atomically(&json_path, &json)?;
     Ok((table, vec![md_path, json_path]))
@@ -139,7 +169,10 @@ pub fn write_comparison(
     operator: &OperatorEw,
     runs: &[Run],
 ) -> Result<(String, Vec<PathBuf>), SimError> {
-    std::fs::create_dir_all(dir).map_err(|e| SimError::Write { path: dir.to_owned(), message: e.to_string() })?;
+    std::fs::create_dir_all(dir).map_err(|e| SimError::Write {
+        path: dir.to_owned(),
+        message: e.to_string(),
+    })?;
     let mut paths = Vec::new();
     for run in runs {
         let name = format!("{}_{}", scenario.name, run.controller.name());
@@ -168,7 +201,9 @@ pub fn write_lean_figure(
         return Ok(Vec::new());
     };
     let hand = Point3::new(last.leader_x_m, last.leader_y_m, last.leader_z_m);
-    let before = scenario.seating.device_from_shoulder(first.lean_forward_rad);
+    let before = scenario
+        .seating
+        .device_from_shoulder(first.lean_forward_rad);
     let after = scenario.seating.device_from_shoulder(last.lean_forward_rad);
     let ws = &operator.workspace;
     let figure = LeanFigure {
@@ -182,6 +217,7 @@ pub fn write_lean_figure(
         hand: (hand.y, hand.z),
         device_radius_m: scenario.device.workspace_radius_m,
     };
-    let (svg, png) = figures::save_svg_and_png(&figure, &dir.join(format!("figE1_{name}")), (900, 800))?;
+    let (svg, png) =
+        figures::save_svg_and_png(&figure, &dir.join(format!("figE1_{name}")), (900, 800))?;
     Ok(vec![svg, png])
 }

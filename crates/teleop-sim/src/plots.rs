@@ -72,7 +72,10 @@ fn range_of(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 type Series<'a> = (&'a str, RGBColor, Box<dyn Fn(&CycleRecord) -> f64 + 'a>);
 
-#[allow(clippy::too_many_arguments, reason = "one helper draws every time-series panel")]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "one helper draws every time-series panel"
+)]
 fn time_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
@@ -83,7 +86,11 @@ fn time_panel<DB: DrawingBackend>(
     shade_pose: bool,
     t_end: f64,
 ) -> Result<(), FigureError> {
-    let (lo, hi) = range_of(points.iter().flat_map(|r| series.iter().map(move |s| (s.2)(r))));
+    let (lo, hi) = range_of(
+        points
+            .iter()
+            .flat_map(|r| series.iter().map(move |s| (s.2)(r))),
+    );
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 16))
         .margin(6)
@@ -96,7 +103,10 @@ fn time_panel<DB: DrawingBackend>(
             r.translation_mode == ChannelMode::Pose && r.rotation_mode == ChannelMode::Pose
         });
         chart
-            .draw_series(pose.iter().map(|&(a, b)| Rectangle::new([(a, lo), (b, hi)], POSE_SHADE.filled())))
+            .draw_series(
+                pose.iter()
+                    .map(|&(a, b)| Rectangle::new([(a, lo), (b, hi)], POSE_SHADE.filled())),
+            )
             .map_err(draw_error)?;
     }
     let band = (hi - lo) * 0.03;
@@ -118,10 +128,15 @@ fn time_panel<DB: DrawingBackend>(
     for (name, color, f) in series {
         let color = *color;
         chart
-            .draw_series(LineSeries::new(points.iter().map(|r| (r.time_s, f(r))), color.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                points.iter().map(|r| (r.time_s, f(r))),
+                color.stroke_width(2),
+            ))
             .map_err(draw_error)?
             .label(*name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
     }
     chart
         .configure_series_labels()
@@ -161,7 +176,11 @@ impl Figure for TaskDataFigure<'_> {
             &[
                 ("x (mm)", C_X, Box::new(move |r| r.leader_x_m * mm)),
                 ("y (mm)", C_Y, Box::new(move |r| r.leader_y_m * mm)),
-                ("yaw (deg)", C_YAW, Box::new(|r| r.leader_yaw_rad.to_degrees())),
+                (
+                    "yaw (deg)",
+                    C_YAW,
+                    Box::new(|r| r.leader_yaw_rad.to_degrees()),
+                ),
             ],
             true,
             t_end,
@@ -175,7 +194,11 @@ impl Figure for TaskDataFigure<'_> {
             &[
                 ("x (mm)", C_X, Box::new(move |r| r.ew_error_x_m * mm)),
                 ("y (mm)", C_Y, Box::new(move |r| r.ew_error_y_m * mm)),
-                ("yaw (deg)", C_YAW, Box::new(|r| r.rot_error_yaw_rad.to_degrees())),
+                (
+                    "yaw (deg)",
+                    C_YAW,
+                    Box::new(|r| r.rot_error_yaw_rad.to_degrees()),
+                ),
             ],
             true,
             t_end,
@@ -201,9 +224,21 @@ impl Figure for TaskDataFigure<'_> {
             self.records,
             &points,
             &[
-                ("vx (mm/s)", C_X, Box::new(move |r| r.reference_vx_m_per_s * mm)),
-                ("vy (mm/s)", C_Y, Box::new(move |r| r.reference_vy_m_per_s * mm)),
-                ("wz (deg/s)", C_YAW, Box::new(|r| r.reference_wz_rad_per_s.to_degrees())),
+                (
+                    "vx (mm/s)",
+                    C_X,
+                    Box::new(move |r| r.reference_vx_m_per_s * mm),
+                ),
+                (
+                    "vy (mm/s)",
+                    C_Y,
+                    Box::new(move |r| r.reference_vy_m_per_s * mm),
+                ),
+                (
+                    "wz (deg/s)",
+                    C_YAW,
+                    Box::new(|r| r.reference_wz_rad_per_s.to_degrees()),
+                ),
             ],
             true,
             t_end,
@@ -249,11 +284,15 @@ impl Figure for RulaFigure<'_> {
                 .draw_series(
                     intervals(records, |r| r.interaction)
                         .into_iter()
-                        .map(|(a, b)| Rectangle::new([(a, 0.5), (b, 7.5)], INTERACTION.mix(0.15).filled())),
+                        .map(|(a, b)| {
+                            Rectangle::new([(a, 0.5), (b, 7.5)], INTERACTION.mix(0.15).filled())
+                        }),
                 )
                 .map_err(draw_error)?
                 .label("interaction period")
-                .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], INTERACTION.mix(0.3).filled()));
+                .legend(|(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 18, y + 5)], INTERACTION.mix(0.3).filled())
+                });
             chart
                 .configure_mesh()
                 .x_desc("time (s)")
@@ -263,15 +302,25 @@ impl Figure for RulaFigure<'_> {
                 .map_err(draw_error)?;
             chart
                 .draw_series(LineSeries::new(
-                    records.iter().zip(&raw).step_by(step).map(|(r, v)| (r.time_s, *v)),
+                    records
+                        .iter()
+                        .zip(&raw)
+                        .step_by(step)
+                        .map(|(r, v)| (r.time_s, *v)),
                     RGBColor(150, 150, 150).stroke_width(1),
                 ))
                 .map_err(draw_error)?
                 .label("raw")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(150, 150, 150)));
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(150, 150, 150))
+                });
             chart
                 .draw_series(LineSeries::new(
-                    records.iter().zip(&smooth).step_by(step).map(|(r, v)| (r.time_s, *v)),
+                    records
+                        .iter()
+                        .zip(&smooth)
+                        .step_by(step)
+                        .map(|(r, v)| (r.time_s, *v)),
                     C_X.stroke_width(3),
                 ))
                 .map_err(draw_error)?
@@ -396,7 +445,13 @@ impl Figure for WorkspaceFigure<'_> {
             .y_label_area_size(45)
             .build_cartesian_2d(-lim..lim, -lim..lim)
             .map_err(draw_error)?;
-        chart.configure_mesh().x_desc("x (mm)").y_desc("y (mm)").label_style((FONT, 12)).draw().map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("x (mm)")
+            .y_desc("y (mm)")
+            .label_style((FONT, 12))
+            .draw()
+            .map_err(draw_error)?;
         let circle: Vec<(f64, f64)> = (0..=120)
             .map(|k| {
                 let a = std::f64::consts::TAU * f64::from(k) / 120.0;
@@ -410,13 +465,21 @@ impl Figure for WorkspaceFigure<'_> {
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
         chart
             .draw_series(self.ew_outline_device.iter().map(|s| {
-                PathElement::new(vec![(s[0].0 * mm, s[0].1 * mm), (s[1].0 * mm, s[1].1 * mm)], C_EW.stroke_width(2))
+                PathElement::new(
+                    vec![(s[0].0 * mm, s[0].1 * mm), (s[1].0 * mm, s[1].1 * mm)],
+                    C_EW.stroke_width(2),
+                )
             }))
             .map_err(draw_error)?
             .label("EW at the handle's height")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], C_EW.stroke_width(2)));
         chart
-            .draw_series(LineSeries::new(points.iter().map(|p| (p.leader_x_m * mm, p.leader_y_m * mm)), C_Y.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                points
+                    .iter()
+                    .map(|p| (p.leader_x_m * mm, p.leader_y_m * mm)),
+                C_Y.stroke_width(2),
+            ))
             .map_err(draw_error)?
             .label("handle path")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], C_Y.stroke_width(2)));
@@ -455,13 +518,22 @@ impl Figure for WorkspaceFigure<'_> {
         let half = ((x1 - x0).max(y1 - y0)) / 2.0 * 1.05;
         let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
         let mut chart = ChartBuilder::on(&right)
-            .caption("follower workspace (global frame) with the reindexed EW", (FONT, 15))
+            .caption(
+                "follower workspace (global frame) with the reindexed EW",
+                (FONT, 15),
+            )
             .margin(8)
             .x_label_area_size(30)
             .y_label_area_size(45)
             .build_cartesian_2d((cx - half)..(cx + half), (cy - half)..(cy + half))
             .map_err(draw_error)?;
-        chart.configure_mesh().x_desc("x (mm)").y_desc("y (mm)").label_style((FONT, 12)).draw().map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("x (mm)")
+            .y_desc("y (mm)")
+            .label_style((FONT, 12))
+            .draw()
+            .map_err(draw_error)?;
         let n = snaps.len().max(1);
         for (k, s) in snaps.iter().enumerate() {
             let map = Self::leader_to_follower(s);
@@ -474,7 +546,10 @@ impl Figure for WorkspaceFigure<'_> {
             chart
                 .draw_series(self.ew_outline_device.iter().map(|seg| {
                     let (a, b) = (map(seg[0]), map(seg[1]));
-                    PathElement::new(vec![(a.0 * mm, a.1 * mm), (b.0 * mm, b.1 * mm)], color.stroke_width(2))
+                    PathElement::new(
+                        vec![(a.0 * mm, a.1 * mm), (b.0 * mm, b.1 * mm)],
+                        color.stroke_width(2),
+                    )
                 }))
                 .map_err(draw_error)?;
             let (lx, ly) = map((s.leader_x_m, s.leader_y_m));
@@ -488,7 +563,9 @@ impl Figure for WorkspaceFigure<'_> {
         }
         chart
             .draw_series(LineSeries::new(
-                points.iter().map(|p| (p.reference_x_m * mm, p.reference_y_m * mm)),
+                points
+                    .iter()
+                    .map(|p| (p.reference_x_m * mm, p.reference_y_m * mm)),
                 C_Y.stroke_width(2),
             ))
             .map_err(draw_error)?
@@ -500,12 +577,22 @@ impl Figure for WorkspaceFigure<'_> {
             let (c, s) = (t.yaw_rad.cos(), t.yaw_rad.sin());
             chart
                 .draw_series([
-                    PathElement::new(vec![(x, y), (x + arrow * c, y + arrow * s)], RED.stroke_width(2)),
-                    PathElement::new(vec![(x, y), (x - arrow * s, y + arrow * c)], GREEN.stroke_width(2)),
+                    PathElement::new(
+                        vec![(x, y), (x + arrow * c, y + arrow * s)],
+                        RED.stroke_width(2),
+                    ),
+                    PathElement::new(
+                        vec![(x, y), (x - arrow * s, y + arrow * c)],
+                        GREEN.stroke_width(2),
+                    ),
                 ])
                 .map_err(draw_error)?;
             chart
-                .draw_series(std::iter::once(Text::new(t.label, (x + 3.0, y - 3.0), (FONT, 13))))
+                .draw_series(std::iter::once(Text::new(
+                    t.label,
+                    (x + 3.0, y - 3.0),
+                    (FONT, 13),
+                )))
                 .map_err(draw_error)?;
         }
         chart
@@ -585,19 +672,32 @@ impl Figure for LeanFigure<'_> {
         ] {
             chart
                 .draw_series(segments.iter().map(|s| {
-                    PathElement::new(vec![(s[0].0 * mm, s[0].1 * mm), (s[1].0 * mm, s[1].1 * mm)], color.stroke_width(2))
+                    PathElement::new(
+                        vec![(s[0].0 * mm, s[0].1 * mm), (s[1].0 * mm, s[1].1 * mm)],
+                        color.stroke_width(2),
+                    )
                 }))
                 .map_err(draw_error)?
                 .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
         }
         chart
-            .draw_series(self.shoulders.iter().map(|s| Circle::new((s.0 * mm, s.1 * mm), 5, BLACK.filled())))
+            .draw_series(
+                self.shoulders
+                    .iter()
+                    .map(|s| Circle::new((s.0 * mm, s.1 * mm), 5, BLACK.filled())),
+            )
             .map_err(draw_error)?
             .label("shoulder")
             .legend(|(x, y)| Circle::new((x + 9, y), 4, BLACK.filled()));
         chart
-            .draw_series(std::iter::once(Circle::new((self.hand.0 * mm, self.hand.1 * mm), 6, C_Y.filled())))
+            .draw_series(std::iter::once(Circle::new(
+                (self.hand.0 * mm, self.hand.1 * mm),
+                6,
+                C_Y.filled(),
+            )))
             .map_err(draw_error)?
             .label("hand on the object")
             .legend(|(x, y)| Circle::new((x + 9, y), 4, C_Y.filled()));
@@ -659,17 +759,30 @@ impl Figure for StudyFigure {
             .draw()
             .map_err(draw_error)?;
         for (label, color, f) in [
-            ("task duration", C_X, (|p: &StudyPoint| p.task_duration_s) as fn(&StudyPoint) -> f64),
+            (
+                "task duration",
+                C_X,
+                (|p: &StudyPoint| p.task_duration_s) as fn(&StudyPoint) -> f64,
+            ),
             ("reindexing", C_Y, |p: &StudyPoint| p.reindexing_s),
         ] {
             chart
-                .draw_series(LineSeries::new(self.points.iter().map(|p| (s(p), f(p))), color.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    self.points.iter().map(|p| (s(p), f(p))),
+                    color.stroke_width(2),
+                ))
                 .map_err(draw_error)?
                 .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
             chart
                 .draw_series(self.points.iter().map(|p| {
-                    let style = if p.completed { color.filled() } else { color.stroke_width(1) };
+                    let style = if p.completed {
+                        color.filled()
+                    } else {
+                        color.stroke_width(1)
+                    };
                     Circle::new((s(p), f(p)), 4, style)
                 }))
                 .map_err(draw_error)?;
@@ -696,17 +809,26 @@ impl Figure for StudyFigure {
             .draw()
             .map_err(draw_error)?;
         for (label, color, f) in [
-            ("interaction periods", INTERACTION, (|p: &StudyPoint| p.interaction_rula_mean) as fn(&StudyPoint) -> f64),
+            (
+                "interaction periods",
+                INTERACTION,
+                (|p: &StudyPoint| p.interaction_rula_mean) as fn(&StudyPoint) -> f64,
+            ),
             ("whole task", C_X, |p: &StudyPoint| p.whole_task_rula_mean),
         ] {
             chart
                 .draw_series(LineSeries::new(
-                    self.points.iter().filter(|p| f(p).is_finite()).map(|p| (s(p), f(p))),
+                    self.points
+                        .iter()
+                        .filter(|p| f(p).is_finite())
+                        .map(|p| (s(p), f(p))),
                     color.stroke_width(2),
                 ))
                 .map_err(draw_error)?
                 .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()

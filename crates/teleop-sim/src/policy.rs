@@ -102,7 +102,12 @@ impl TaskStep {
     pub fn validate(&self, index: usize) -> Result<(), SimError> {
         let f = |name: &str| format!("steps[{index}].{name}");
         match self {
-            Self::Translate { target_m, tolerance_m, dwell_s, timeout_s } => {
+            Self::Translate {
+                target_m,
+                tolerance_m,
+                dwell_s,
+                timeout_s,
+            } => {
                 for (axis, v) in target_m.iter().enumerate() {
                     check_range(&f(&format!("target_m[{axis}]")), *v, -10.0, 10.0)?;
                 }
@@ -110,20 +115,41 @@ impl TaskStep {
                 check_range(&f("dwell_s"), *dwell_s, 0.0, 3600.0)?;
                 check_positive(&f("timeout_s"), *timeout_s, 36_000.0)
             }
-            Self::Rotate { target_yaw_rad, tolerance_rad, dwell_s, timeout_s } => {
-                check_range(&f("target_yaw_deg"), target_yaw_rad.to_degrees(), -180.0, 180.0)?;
+            Self::Rotate {
+                target_yaw_rad,
+                tolerance_rad,
+                dwell_s,
+                timeout_s,
+            } => {
+                check_range(
+                    &f("target_yaw_deg"),
+                    target_yaw_rad.to_degrees(),
+                    -180.0,
+                    180.0,
+                )?;
                 check_positive(&f("tolerance_deg"), tolerance_rad.to_degrees(), 45.0)?;
                 check_range(&f("dwell_s"), *dwell_s, 0.0, 3600.0)?;
                 check_positive(&f("timeout_s"), *timeout_s, 36_000.0)
             }
-            Self::HoldHand { hand_in_device_m, duration_s } => {
+            Self::HoldHand {
+                hand_in_device_m,
+                duration_s,
+            } => {
                 for (axis, v) in hand_in_device_m.iter().enumerate() {
                     check_range(&f(&format!("hand_in_device_m[{axis}]")), *v, -1.0, 1.0)?;
                 }
                 check_positive(&f("duration_s"), *duration_s, 3600.0)
             }
-            Self::Lean { lean_forward_rad, duration_s } => {
-                check_range(&f("lean_forward_deg"), lean_forward_rad.to_degrees(), -30.0, 60.0)?;
+            Self::Lean {
+                lean_forward_rad,
+                duration_s,
+            } => {
+                check_range(
+                    &f("lean_forward_deg"),
+                    lean_forward_rad.to_degrees(),
+                    -30.0,
+                    60.0,
+                )?;
                 check_positive(&f("duration_s"), *duration_s, 3600.0)
             }
             Self::Pause { duration_s } => check_positive(&f("duration_s"), *duration_s, 3600.0),
@@ -143,7 +169,7 @@ pub struct PolicySettings {
     pub max_hand_speed_m_per_s: f64,
     /// Gain of the handle-turning motion. Default 4 1/s.
     pub turn_gain_per_s: f64,
-    /// Highest turning rate of the intended handle angles. Default 1 rad/s.
+    /// Highest turning rate of the intended handle angles. Default 0.5 rad/s.
     pub max_turn_rate_rad_per_s: f64,
     /// Guidance force the operator holds while reindexing. Default 3 N (30 mm beyond the EW with
     /// the thesis's 100 N/m spring; a light, sustainable push).
@@ -153,12 +179,16 @@ pub struct PolicySettings {
     pub push_torque_n_m: f64,
     /// Gain of the force feedback that finds the push point. Default 0.05 m/(N·s).
     pub push_gain_m_per_n_s: f64,
+    /// The guidance stiffness the operator has learnt (to judge the push depth from the push
+    /// force). Default 100 N/m, the thesis's spring.
+    pub guidance_stiffness_n_per_m: f64,
     /// Gain of the torque feedback that finds the rotational push angle. Default 8 rad/(N·m·s).
     pub push_gain_rad_per_n_m_s: f64,
     /// Depth inside the EW the operator wants the hand at to interact. Default 0.015 m.
     pub comfort_margin_m: f64,
-    /// Handle angle the operator accepts while interacting, per axis. Default 3° (inside the
-    /// RULA wrist's ±5° neutral band).
+    /// Handle angle the operator accepts while interacting, per axis. Default 4° (inside the
+    /// RULA wrist's ±5° neutral band); the operator starts a rotational push only beyond 2.5
+    /// times this.
     pub comfort_rotation_rad: f64,
     /// Distance kept from the device's workspace boundary when aiming. Default 0.005 m.
     pub device_margin_m: f64,
@@ -173,13 +203,14 @@ impl Default for PolicySettings {
             reach_gain_per_s: 4.0,
             max_hand_speed_m_per_s: 0.15,
             turn_gain_per_s: 4.0,
-            max_turn_rate_rad_per_s: 1.0,
+            max_turn_rate_rad_per_s: 0.5,
             push_force_n: 3.0,
             push_torque_n_m: 0.04,
             push_gain_m_per_n_s: 0.05,
+            guidance_stiffness_n_per_m: 100.0,
             push_gain_rad_per_n_m_s: 8.0,
             comfort_margin_m: 0.015,
-            comfort_rotation_rad: 3f64.to_radians(),
+            comfort_rotation_rad: 4f64.to_radians(),
             device_margin_m: 0.005,
             settle_speed_m_per_s: 0.01,
         }
@@ -194,17 +225,46 @@ impl PolicySettings {
     pub fn validate(&self) -> Result<(), SimError> {
         check_range("operator.reaction_delay_s", self.reaction_delay_s, 0.0, 2.0)?;
         check_positive("operator.reach_gain_per_s", self.reach_gain_per_s, 100.0)?;
-        check_positive("operator.max_hand_speed_m_per_s", self.max_hand_speed_m_per_s, 5.0)?;
+        check_positive(
+            "operator.max_hand_speed_m_per_s",
+            self.max_hand_speed_m_per_s,
+            5.0,
+        )?;
         check_positive("operator.turn_gain_per_s", self.turn_gain_per_s, 100.0)?;
-        check_positive("operator.max_turn_rate_rad_per_s", self.max_turn_rate_rad_per_s, 20.0)?;
+        check_positive(
+            "operator.max_turn_rate_rad_per_s",
+            self.max_turn_rate_rad_per_s,
+            20.0,
+        )?;
         check_positive("operator.push_force_n", self.push_force_n, 50.0)?;
         check_positive("operator.push_torque_n_m", self.push_torque_n_m, 5.0)?;
-        check_positive("operator.push_gain_m_per_n_s", self.push_gain_m_per_n_s, 10.0)?;
-        check_positive("operator.push_gain_rad_per_n_m_s", self.push_gain_rad_per_n_m_s, 1000.0)?;
+        check_positive(
+            "operator.push_gain_m_per_n_s",
+            self.push_gain_m_per_n_s,
+            10.0,
+        )?;
+        check_positive(
+            "operator.guidance_stiffness_n_per_m",
+            self.guidance_stiffness_n_per_m,
+            1e5,
+        )?;
+        check_positive(
+            "operator.push_gain_rad_per_n_m_s",
+            self.push_gain_rad_per_n_m_s,
+            1000.0,
+        )?;
         check_range("operator.comfort_margin_m", self.comfort_margin_m, 0.0, 0.1)?;
-        check_positive("operator.comfort_rotation_deg", self.comfort_rotation_rad.to_degrees(), 45.0)?;
+        check_positive(
+            "operator.comfort_rotation_deg",
+            self.comfort_rotation_rad.to_degrees(),
+            45.0,
+        )?;
         check_range("operator.device_margin_m", self.device_margin_m, 0.0, 0.05)?;
-        check_positive("operator.settle_speed_m_per_s", self.settle_speed_m_per_s, 1.0)
+        check_positive(
+            "operator.settle_speed_m_per_s",
+            self.settle_speed_m_per_s,
+            1.0,
+        )
     }
 }
 
@@ -221,8 +281,10 @@ pub struct Perception<'a> {
     pub felt_torque_n_m: Vector3<f64>,
     /// The follower's pose as seen, `reaction_delay_s` ago.
     pub follower_seen: Isometry3<f64>,
-    /// The handle orientation at the same past instant (to judge the leader-to-follower rotation).
-    pub handle_orientation_then: UnitQuaternion<f64>,
+    /// The handle at the same past instant: the operator judges where the hand must go from
+    /// a consistent snapshot (the hand then, the follower then), which keeps the reaction
+    /// delay from driving pose-mode reaching into oscillation.
+    pub handle_then: HandleState,
     /// The operator's EW (in the shoulder frame).
     pub ew: &'a ErgonomicWorkspace,
     /// Where the shoulder is now.
@@ -286,6 +348,7 @@ pub struct OperatorPolicy {
     lean_rad: f64,
     lean_from_rad: f64,
     hold_position: Point3<f64>,
+    home_position: Point3<f64>,
     outcomes: Vec<StepOutcome>,
 }
 
@@ -296,7 +359,11 @@ fn clamp_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
 
 fn clamp_to_sphere(p: Point3<f64>, radius: f64) -> Point3<f64> {
     let n = p.coords.norm();
-    if n > radius && n > 0.0 { Point3::from(p.coords * (radius / n)) } else { p }
+    if n > radius && n > 0.0 {
+        Point3::from(p.coords * (radius / n))
+    } else {
+        p
+    }
 }
 
 fn wrap_angle(a: f64) -> f64 {
@@ -345,6 +412,7 @@ impl OperatorPolicy {
             lean_rad: 0.0,
             lean_from_rad: 0.0,
             hold_position: start.position_m,
+            home_position: start.position_m,
             outcomes: Vec::new(),
         })
     }
@@ -386,7 +454,10 @@ impl OperatorPolicy {
 
     fn reach_toward(&mut self, goal: Point3<f64>, dt_s: f64) {
         let s = &self.settings;
-        let v = clamp_norm((goal - self.intent_position) * s.reach_gain_per_s, s.max_hand_speed_m_per_s);
+        let v = clamp_norm(
+            (goal - self.intent_position) * s.reach_gain_per_s,
+            s.max_hand_speed_m_per_s,
+        );
         self.intent_position += v * dt_s;
     }
 
@@ -401,14 +472,6 @@ impl OperatorPolicy {
         }
     }
 
-    /// Whether the hand at `p` (device frame) would be comfortable: inside the EW by the margin
-    /// and inside the device's reach.
-    fn comfortable(&self, p: &Point3<f64>, view: &Perception<'_>) -> bool {
-        let q = view.ew.query_placed(&view.device_from_shoulder, p);
-        q.signed_distance_m <= -self.settings.comfort_margin_m
-            && p.coords.norm() <= view.device_radius_m - self.settings.device_margin_m
-    }
-
     /// Advances the policy by one cycle and returns the intent.
     pub fn step(&mut self, view: &Perception<'_>, dt_s: f64) -> Intent {
         let t = view.time_s;
@@ -417,8 +480,8 @@ impl OperatorPolicy {
         let radius = view.device_radius_m - self.settings.device_margin_m;
         self.intent_position = clamp_to_sphere(self.intent_position, radius);
         for axis in 0..3 {
-            self.intent_rotation[axis] =
-                self.intent_rotation[axis].clamp(view.rotation_lower_rad[axis], view.rotation_upper_rad[axis]);
+            self.intent_rotation[axis] = self.intent_rotation[axis]
+                .clamp(view.rotation_lower_rad[axis], view.rotation_upper_rad[axis]);
         }
         let _ = (t, h);
         Intent {
@@ -426,7 +489,11 @@ impl OperatorPolicy {
             rotation_rad: self.intent_rotation,
             clutch: self.clutch,
             lean_forward_rad: self.lean_rad,
-            phase: if self.done() { OperatorPhase::Done } else { self.phase },
+            phase: if self.done() {
+                OperatorPhase::Done
+            } else {
+                self.phase
+            },
             step: self.index,
             interaction,
         }
@@ -444,13 +511,19 @@ impl OperatorPolicy {
         };
         let elapsed = t - self.step_start_s;
         // The leader-to-follower rotation as the operator judges it.
-        let mapping = view.follower_seen.rotation * view.handle_orientation_then.inverse();
+        let then = view.handle_then;
+        let mapping = view.follower_seen.rotation * then.orientation().inverse();
         match step {
-            TaskStep::Translate { target_m, tolerance_m, dwell_s, timeout_s } => {
+            TaskStep::Translate {
+                target_m,
+                tolerance_m,
+                dwell_s,
+                timeout_s,
+            } => {
                 let follower = Point3::from(view.follower_seen.translation.vector);
                 let error_global = target_m - follower;
                 let error_leader = mapping.inverse() * error_global;
-                let q = h.position_m + error_leader;
+                let q = then.position_m + error_leader;
                 let hold_rotation = self.intent_rotation;
                 self.turn_toward(hold_rotation, [true; 3], dt_s);
                 self.translate(q, view, dt_s);
@@ -460,11 +533,17 @@ impl OperatorPolicy {
                     && (self.strategy != Strategy::Reindex || self.phase != OperatorPhase::Push);
                 self.dwell_or_timeout(t, elapsed, reached, dwell_s, timeout_s, &h)
             }
-            TaskStep::Rotate { target_yaw_rad, tolerance_rad, dwell_s, timeout_s } => {
+            TaskStep::Rotate {
+                target_yaw_rad,
+                tolerance_rad,
+                dwell_s,
+                timeout_s,
+            } => {
                 let follower_yaw = yaw_of(&view.follower_seen.rotation);
-                let error_global = Vector3::new(0.0, 0.0, wrap_angle(target_yaw_rad - follower_yaw));
+                let error_global =
+                    Vector3::new(0.0, 0.0, wrap_angle(target_yaw_rad - follower_yaw));
                 let error_leader = mapping.inverse() * error_global;
-                let q = h.rotation_rad + error_leader;
+                let q = then.rotation_rad + error_leader;
                 let hold = self.hold_position;
                 self.reach_toward(hold, dt_s);
                 self.rotate(q, view, dt_s);
@@ -474,7 +553,10 @@ impl OperatorPolicy {
                     && (self.strategy != Strategy::Reindex || self.phase != OperatorPhase::Push);
                 self.dwell_or_timeout(t, elapsed, reached, dwell_s, timeout_s, &h)
             }
-            TaskStep::HoldHand { hand_in_device_m, duration_s } => {
+            TaskStep::HoldHand {
+                hand_in_device_m,
+                duration_s,
+            } => {
                 self.phase = OperatorPhase::HoldHand;
                 self.reach_toward(hand_in_device_m, dt_s);
                 let rest = Vector3::zeros();
@@ -482,14 +564,19 @@ impl OperatorPolicy {
                 if elapsed >= duration_s {
                     self.dwell_start_s = Some(self.step_start_s);
                     self.finish_step(t, true, &h);
+                    return false;
                 }
                 true
             }
-            TaskStep::Lean { lean_forward_rad, duration_s } => {
+            TaskStep::Lean {
+                lean_forward_rad,
+                duration_s,
+            } => {
                 self.phase = OperatorPhase::Lean;
                 let u = (elapsed / duration_s).clamp(0.0, 1.0);
                 let blend = 0.5 - 0.5 * (std::f64::consts::PI * u).cos();
-                self.lean_rad = self.lean_from_rad + (lean_forward_rad - self.lean_from_rad) * blend;
+                self.lean_rad =
+                    self.lean_from_rad + (lean_forward_rad - self.lean_from_rad) * blend;
                 let hold = self.hold_position;
                 self.reach_toward(hold, dt_s);
                 if elapsed >= duration_s {
@@ -523,6 +610,7 @@ impl OperatorPolicy {
             self.phase = OperatorPhase::Interact;
             if t - start >= dwell_s {
                 self.finish_step(t, true, h);
+                return false;
             }
             return true;
         }
@@ -555,21 +643,34 @@ impl OperatorPolicy {
             }
             Strategy::Reindex => {
                 let query = view.ew.query_placed(&view.device_from_shoulder, &q);
-                let comfortable = self.comfortable(&q, view);
+                // The comfort zone is the EW shrunk by the margin, within the device's reach.
+                let q_radius = q.coords.norm();
                 let must_push = query.signed_distance_m > -self.settings.comfort_margin_m / 3.0
-                    || q.coords.norm() > radius;
-                if self.phase == OperatorPhase::Push && comfortable {
+                    || q_radius > radius;
+                // Where the follower would still be off if the hand went back home now.
+                let home_error = q - self.home_position;
+                // A push ends once going back home would leave the follower on the target: the
+                // operator interacts from the rest position.
+                let pushed_enough = home_error.norm() <= self.settings.comfort_margin_m / 2.0;
+                if self.phase == OperatorPhase::Push && pushed_enough {
                     self.phase = OperatorPhase::Reach;
                 } else if self.phase != OperatorPhase::Push && must_push {
                     self.phase = OperatorPhase::Push;
                 }
                 if self.phase == OperatorPhase::Push {
-                    let outward = query.outward_normal.into_inner();
-                    let desired = -outward * self.settings.push_force_n;
+                    // Move the follower so that going home leaves it on the target: press until
+                    // the felt guidance opposes that motion with the push force (force
+                    // feedback); the push eases off as the goal comes near.
+                    let wanted = home_error
+                        .try_normalize(1e-9)
+                        .unwrap_or_else(|| query.outward_normal.into_inner());
+                    let ease = (home_error.norm() / 0.03).clamp(0.3, 1.0);
+                    let desired = -wanted * self.settings.push_force_n * ease;
                     let rate = (view.felt_force_n - desired) * self.settings.push_gain_m_per_n_s;
-                    self.intent_position += clamp_norm(rate, self.settings.max_hand_speed_m_per_s) * dt_s;
+                    self.intent_position +=
+                        clamp_norm(rate, self.settings.max_hand_speed_m_per_s) * dt_s;
                 } else {
-                    self.reach_toward(q, dt_s);
+                    self.reach_toward(clamp_to_sphere(q, radius), dt_s);
                 }
             }
             Strategy::Clutch => {
@@ -588,7 +689,8 @@ impl OperatorPolicy {
                     let at_edge = h.coords.norm() >= radius - 0.005;
                     if at_edge && q.coords.norm() > radius {
                         let direction = (q - h).try_normalize(1e-9).unwrap_or_else(Vector3::zeros);
-                        self.recentre_goal = clamp_to_sphere(Point3::from(-direction * radius * 0.8), radius);
+                        self.recentre_goal =
+                            clamp_to_sphere(Point3::from(-direction * radius * 0.8), radius);
                         self.clutch = true;
                         self.phase = OperatorPhase::Recentre;
                     }
@@ -605,7 +707,8 @@ impl OperatorPolicy {
         }
         let lo = view.rotation_lower_rad;
         let hi = view.rotation_upper_rad;
-        let clamp = |v: Vector3<f64>| Vector3::from_fn(|i, _| v[i].clamp(lo[i] * 0.95, hi[i] * 0.95));
+        let clamp =
+            |v: Vector3<f64>| Vector3::from_fn(|i, _| v[i].clamp(lo[i] * 0.95, hi[i] * 0.95));
         match self.strategy {
             Strategy::Direct | Strategy::Clutch => {
                 self.phase = OperatorPhase::Reach;
@@ -613,7 +716,7 @@ impl OperatorPolicy {
             }
             Strategy::Reindex => {
                 let comfortable = q.iter().all(|a| a.abs() <= s.comfort_rotation_rad);
-                let must_push = q.iter().any(|a| a.abs() > s.comfort_rotation_rad * 1.5);
+                let must_push = q.iter().any(|a| a.abs() > s.comfort_rotation_rad * 2.5);
                 if self.phase == OperatorPhase::Push && comfortable {
                     self.phase = OperatorPhase::Reach;
                 } else if self.phase != OperatorPhase::Push && must_push {
@@ -623,7 +726,8 @@ impl OperatorPolicy {
                     for axis in 0..3 {
                         if q[axis].abs() > s.comfort_rotation_rad {
                             let desired = -q[axis].signum() * s.push_torque_n_m;
-                            let rate = ((view.felt_torque_n_m[axis] - desired) * s.push_gain_rad_per_n_m_s)
+                            let rate = ((view.felt_torque_n_m[axis] - desired)
+                                * s.push_gain_rad_per_n_m_s)
                                 .clamp(-s.max_turn_rate_rad_per_s, s.max_turn_rate_rad_per_s);
                             self.intent_rotation[axis] += rate * dt_s;
                         } else {
@@ -653,7 +757,10 @@ impl<T: Copy> DelayLine<T> {
         for _ in 0..=delay_cycles {
             buffer.push_back(initial);
         }
-        Self { buffer, delay_cycles }
+        Self {
+            buffer,
+            delay_cycles,
+        }
     }
 
     /// Pushes the newest value and returns the one `delay_cycles` old.

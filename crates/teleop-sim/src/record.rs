@@ -197,12 +197,19 @@ pub struct CycleRecord {
 /// # Errors
 /// [`SimError::Write`] naming `path` when serialising or writing fails.
 pub fn write_csv(path: &Path, records: &[CycleRecord]) -> Result<(), SimError> {
-    let write_error = |message: String| SimError::Write { path: path.to_owned(), message };
+    let write_error = |message: String| SimError::Write {
+        path: path.to_owned(),
+        message,
+    };
     let mut writer = csv::Writer::from_writer(Vec::with_capacity(records.len() * 600));
     for r in records {
-        writer.serialize(r).map_err(|e| write_error(e.to_string()))?;
+        writer
+            .serialize(r)
+            .map_err(|e| write_error(e.to_string()))?;
     }
-    let bytes = writer.into_inner().map_err(|e| write_error(e.to_string()))?;
+    let bytes = writer
+        .into_inner()
+        .map_err(|e| write_error(e.to_string()))?;
     figures::write_atomically(path, &bytes)?;
     Ok(())
 }
@@ -212,7 +219,10 @@ pub fn write_csv(path: &Path, records: &[CycleRecord]) -> Result<(), SimError> {
 /// # Errors
 /// [`SimError::Write`] (with the path) when the file cannot be read or parsed.
 pub fn read_csv_columns(path: &Path) -> Result<BTreeMap<String, Vec<String>>, SimError> {
-    let read_error = |message: String| SimError::Write { path: path.to_owned(), message };
+    let read_error = |message: String| SimError::Write {
+        path: path.to_owned(),
+        message,
+    };
     let mut reader = csv::Reader::from_path(path).map_err(|e| read_error(e.to_string()))?;
     let headers: Vec<String> = reader
         .headers()
@@ -220,7 +230,8 @@ pub fn read_csv_columns(path: &Path) -> Result<BTreeMap<String, Vec<String>>, Si
         .iter()
         .map(str::to_owned)
         .collect();
-    let mut columns: BTreeMap<String, Vec<String>> = headers.iter().map(|h| (h.clone(), Vec::new())).collect();
+    let mut columns: BTreeMap<String, Vec<String>> =
+        headers.iter().map(|h| (h.clone(), Vec::new())).collect();
     for row in reader.records() {
         let row = row.map_err(|e| read_error(e.to_string()))?;
         for (h, v) in headers.iter().zip(row.iter()) {
@@ -347,8 +358,15 @@ fn messages(r: &CycleRecord) -> [serde_json::Value; 7] {
 ///
 /// # Errors
 /// [`SimError::Write`] naming `path` when encoding or writing fails.
-pub fn write_mcap(path: &Path, records: &[CycleRecord], metadata: &BTreeMap<String, String>) -> Result<(), SimError> {
-    let write_error = |message: String| SimError::Write { path: path.to_owned(), message };
+pub fn write_mcap(
+    path: &Path,
+    records: &[CycleRecord],
+    metadata: &BTreeMap<String, String>,
+) -> Result<(), SimError> {
+    let write_error = |message: String| SimError::Write {
+        path: path.to_owned(),
+        message,
+    };
     let mcap_error = |e: mcap::McapError| write_error(e.to_string());
     let mut buffer = Cursor::new(Vec::with_capacity(records.len() * 256));
     {
@@ -359,7 +377,9 @@ pub fn write_mcap(path: &Path, records: &[CycleRecord], metadata: &BTreeMap<Stri
         .map_err(mcap_error)?;
         let mut ids = [0u16; 7];
         for (id, (topic, name, schema)) in ids.iter_mut().zip(CHANNELS) {
-            let schema_id = writer.add_schema(name, "jsonschema", schema.as_bytes()).map_err(mcap_error)?;
+            let schema_id = writer
+                .add_schema(name, "jsonschema", schema.as_bytes())
+                .map_err(mcap_error)?;
             *id = writer
                 .add_channel(schema_id, topic, "json", &BTreeMap::new())
                 .map_err(mcap_error)?;
@@ -382,7 +402,10 @@ pub fn write_mcap(path: &Path, records: &[CycleRecord], metadata: &BTreeMap<Stri
             }
         }
         writer
-            .write_metadata(&mcap::records::Metadata { name: "teleop_sim".to_owned(), metadata: metadata.clone() })
+            .write_metadata(&mcap::records::Metadata {
+                name: "teleop_sim".to_owned(),
+                metadata: metadata.clone(),
+            })
             .map_err(mcap_error)?;
         writer.finish().map_err(mcap_error)?;
     }

@@ -250,7 +250,11 @@ impl Scenario {
         })?;
         let scenario = Self::from_file(file);
         scenario.validate().map_err(|e| match e {
-            SimError::InvalidSetting { field, value, allowed } => SimError::ScenarioField {
+            SimError::InvalidSetting {
+                field,
+                value,
+                allowed,
+            } => SimError::ScenarioField {
                 path: origin.to_owned(),
                 field,
                 value,
@@ -308,10 +312,19 @@ impl Scenario {
         self.follower.validate()?;
         let c = &self.controller;
         for (name, v) in [
-            ("controller.velocity_scale_m_per_s_per_n", c.velocity_scale_m_per_s_per_n),
-            ("controller.rotation_scale_rad_per_s_per_n_m", c.rotation_scale_rad_per_s_per_n_m),
+            (
+                "controller.velocity_scale_m_per_s_per_n",
+                c.velocity_scale_m_per_s_per_n,
+            ),
+            (
+                "controller.rotation_scale_rad_per_s_per_n_m",
+                c.rotation_scale_rad_per_s_per_n_m,
+            ),
             ("controller.stiffness_n_per_m", c.stiffness_n_per_m),
-            ("controller.rotational_stiffness_n_m_per_rad", c.rotational_stiffness_n_m_per_rad),
+            (
+                "controller.rotational_stiffness_n_m_per_rad",
+                c.rotational_stiffness_n_m_per_rad,
+            ),
         ] {
             if let Some(v) = v {
                 crate::error::check_positive(name, v, 1e4)?;
@@ -334,16 +347,28 @@ impl Scenario {
         if let Some(p) = f.seating.shoulder_in_device_m {
             seating.shoulder_in_device_m = Point3::from(p);
         }
-        set(&mut seating.shoulder_above_hip_m, f.seating.shoulder_above_hip_m);
+        set(
+            &mut seating.shoulder_above_hip_m,
+            f.seating.shoulder_above_hip_m,
+        );
         let mut arm = ArmSettings::default();
         set(&mut arm.swivel_samples, f.arm.swivel_samples);
-        set(&mut arm.preferred_swivel_rad, f.arm.preferred_swivel_deg.map(f64::to_radians));
+        set(
+            &mut arm.preferred_swivel_rad,
+            f.arm.preferred_swivel_deg.map(f64::to_radians),
+        );
         let mut hand = HandSettings::default();
         set(&mut hand.stiffness_n_per_m, f.hand.stiffness_n_per_m);
         set(&mut hand.damping_n_s_per_m, f.hand.damping_n_s_per_m);
         set(&mut hand.mass_kg, f.hand.mass_kg);
-        set(&mut hand.rotational_stiffness_n_m_per_rad, f.hand.rotational_stiffness_n_m_per_rad);
-        set(&mut hand.rotational_damping_n_m_s_per_rad, f.hand.rotational_damping_n_m_s_per_rad);
+        set(
+            &mut hand.rotational_stiffness_n_m_per_rad,
+            f.hand.rotational_stiffness_n_m_per_rad,
+        );
+        set(
+            &mut hand.rotational_damping_n_m_s_per_rad,
+            f.hand.rotational_damping_n_m_s_per_rad,
+        );
         set(&mut hand.inertia_kg_m2, f.hand.inertia_kg_m2);
         let o = f.operator;
         let mut policy = PolicySettings::default();
@@ -351,13 +376,22 @@ impl Scenario {
         set(&mut policy.reach_gain_per_s, o.reach_gain_per_s);
         set(&mut policy.max_hand_speed_m_per_s, o.max_hand_speed_m_per_s);
         set(&mut policy.turn_gain_per_s, o.turn_gain_per_s);
-        set(&mut policy.max_turn_rate_rad_per_s, o.max_turn_rate_deg_per_s.map(f64::to_radians));
+        set(
+            &mut policy.max_turn_rate_rad_per_s,
+            o.max_turn_rate_deg_per_s.map(f64::to_radians),
+        );
         set(&mut policy.push_force_n, o.push_force_n);
         set(&mut policy.push_torque_n_m, o.push_torque_n_m);
         set(&mut policy.push_gain_m_per_n_s, o.push_gain_m_per_n_s);
-        set(&mut policy.push_gain_rad_per_n_m_s, o.push_gain_rad_per_n_m_s);
+        set(
+            &mut policy.push_gain_rad_per_n_m_s,
+            o.push_gain_rad_per_n_m_s,
+        );
         set(&mut policy.comfort_margin_m, o.comfort_margin_m);
-        set(&mut policy.comfort_rotation_rad, o.comfort_rotation_deg.map(f64::to_radians));
+        set(
+            &mut policy.comfort_rotation_rad,
+            o.comfort_rotation_deg.map(f64::to_radians),
+        );
         set(&mut policy.device_margin_m, o.device_margin_m);
         set(&mut policy.settle_speed_m_per_s, o.settle_speed_m_per_s);
         let mut device = DeviceSettings::default();
@@ -371,10 +405,16 @@ impl Scenario {
             device.rotation_upper_rad = Vector3::from(v).map(f64::to_radians);
         }
         set(&mut device.handle_mass_kg, f.device.handle_mass_kg);
-        set(&mut device.handle_inertia_kg_m2, f.device.handle_inertia_kg_m2);
+        set(
+            &mut device.handle_inertia_kg_m2,
+            f.device.handle_inertia_kg_m2,
+        );
         let mut follower = FollowerSettings::default();
         set(&mut follower.time_constant_s, f.follower.time_constant_s);
-        set(&mut follower.max_speed_m_per_s, f.follower.max_speed_m_per_s);
+        set(
+            &mut follower.max_speed_m_per_s,
+            f.follower.max_speed_m_per_s,
+        );
         set(
             &mut follower.max_angular_speed_rad_per_s,
             f.follower.max_angular_speed_deg_per_s.map(f64::to_radians),
@@ -383,23 +423,39 @@ impl Scenario {
             .steps
             .into_iter()
             .map(|s| match s {
-                StepSection::Translate { target_m, tolerance_m, dwell_s, timeout_s } => TaskStep::Translate {
+                StepSection::Translate {
+                    target_m,
+                    tolerance_m,
+                    dwell_s,
+                    timeout_s,
+                } => TaskStep::Translate {
                     target_m: Point3::from(target_m),
                     tolerance_m,
                     dwell_s,
                     timeout_s,
                 },
-                StepSection::Rotate { target_yaw_deg, tolerance_deg, dwell_s, timeout_s } => TaskStep::Rotate {
+                StepSection::Rotate {
+                    target_yaw_deg,
+                    tolerance_deg,
+                    dwell_s,
+                    timeout_s,
+                } => TaskStep::Rotate {
                     target_yaw_rad: target_yaw_deg.to_radians(),
                     tolerance_rad: tolerance_deg.to_radians(),
                     dwell_s,
                     timeout_s,
                 },
-                StepSection::HoldHand { hand_in_device_m, duration_s } => TaskStep::HoldHand {
+                StepSection::HoldHand {
+                    hand_in_device_m,
+                    duration_s,
+                } => TaskStep::HoldHand {
                     hand_in_device_m: Point3::from(hand_in_device_m),
                     duration_s,
                 },
-                StepSection::Lean { lean_forward_deg, duration_s } => TaskStep::Lean {
+                StepSection::Lean {
+                    lean_forward_deg,
+                    duration_s,
+                } => TaskStep::Lean {
                     lean_forward_rad: lean_forward_deg.to_radians(),
                     duration_s,
                 },
@@ -427,7 +483,10 @@ impl Scenario {
 fn line_column(text: &str, at: usize) -> (usize, usize) {
     let before = &text[..at.min(text.len())];
     let line = before.matches('\n').count() + 1;
-    let column = before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1;
+    let column = before
+        .rfind('\n')
+        .map_or(before.len(), |i| before.len() - i - 1)
+        + 1;
     (line, column)
 }
 
@@ -448,7 +507,10 @@ mod tests {
         let text = "name = \"x\"\n[operator]\npush_forse_n = 3.0\n[[steps]]\nkind = \"pause\"\nduration_s = 1.0\n";
         let e = Scenario::from_toml_str(text, Path::new("bad.toml")).unwrap_err();
         let m = e.to_string();
-        assert!(m.contains("bad.toml") && m.contains("line 3") && m.contains("push_forse_n"), "{m}");
+        assert!(
+            m.contains("bad.toml") && m.contains("line 3") && m.contains("push_forse_n"),
+            "{m}"
+        );
     }
 
     #[test]
@@ -463,6 +525,9 @@ mod tests {
     fn unknown_step_kind_is_a_parse_error() {
         let text = "name = \"x\"\n[[steps]]\nkind = \"jump\"\nduration_s = 1.0\n";
         let e = Scenario::from_toml_str(text, Path::new("bad.toml")).unwrap_err();
-        assert!(matches!(e, SimError::ParseScenario { line: 2.., .. }), "{e}");
+        assert!(
+            matches!(e, SimError::ParseScenario { line: 2.., .. }),
+            "{e}"
+        );
     }
 }

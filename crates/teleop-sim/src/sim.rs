@@ -10,10 +10,10 @@ use std::collections::BTreeMap;
 use ew_builder::{BuildSettings, OperatorProfile};
 use ew_query::{ErgonomicWorkspace, RotationalWorkspace};
 use modal_controller::{
-    BaselineSettings, ClutchController, ClutchPedal, Command, ConventionalController, Controller, LeaderSample,
-    Mode, MultimodalController, MultimodalSettings, Workspaces,
+    BaselineSettings, ClutchController, ClutchPedal, Command, Controller, ConventionalController,
+    LeaderSample, Mode, MultimodalController, MultimodalSettings, Workspaces,
 };
-use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use rula_core::arm::ArmRulaSettings;
 
 use crate::device::{HandleState, LeaderDevice};
@@ -69,7 +69,11 @@ impl ControllerKind {
             "proposed" => Ok(Self::Proposed),
             "conventional" => Ok(Self::Conventional),
             "clutch" => Ok(Self::Clutch),
-            other => Err(crate::error::invalid("controller", other, "proposed, conventional or clutch")),
+            other => Err(crate::error::invalid(
+                "controller",
+                other,
+                "proposed, conventional or clutch",
+            )),
         }
     }
 }
@@ -113,8 +117,9 @@ pub fn baseline_settings(scenario: &Scenario) -> BaselineSettings {
 pub fn rotational_workspace(scenario: &Scenario) -> Result<RotationalWorkspace, SimError> {
     match scenario.controller.rotational_half_width_deg {
         None => Ok(RotationalWorkspace::default()),
-        Some(h) => RotationalWorkspace::symmetric_deg(h)
-            .map_err(|e| crate::error::invalid("controller.rotational_half_width_deg", h, &e.to_string())),
+        Some(h) => RotationalWorkspace::symmetric_deg(h).map_err(|e| {
+            crate::error::invalid("controller.rotational_half_width_deg", h, &e.to_string())
+        }),
     }
 }
 
@@ -129,7 +134,9 @@ pub struct OperatorEw {
 }
 
 fn ew_error(e: &ew_builder::EwBuilderError) -> SimError {
-    SimError::Workspace { message: e.to_string() }
+    SimError::Workspace {
+        message: e.to_string(),
+    }
 }
 
 impl OperatorEw {
@@ -140,7 +147,10 @@ impl OperatorEw {
     pub fn build(profile: &OperatorProfile, settings: &BuildSettings) -> Result<Self, SimError> {
         let built = ew_builder::build(profile, settings).map_err(|e| ew_error(&e))?;
         let workspace = built.workspace().map_err(|e| ew_error(&e))?;
-        Ok(Self { profile: built.profile, workspace })
+        Ok(Self {
+            profile: built.profile,
+            workspace,
+        })
     }
 
     /// ew-builder's default EW of the thesis's operator (full resolution, fidelity checked).
@@ -150,7 +160,10 @@ impl OperatorEw {
     pub fn build_default() -> Result<Self, SimError> {
         let built = ew_builder::build_default().map_err(|e| ew_error(&e))?;
         let workspace = built.workspace().map_err(|e| ew_error(&e))?;
-        Ok(Self { profile: built.profile, workspace })
+        Ok(Self {
+            profile: built.profile,
+            workspace,
+        })
     }
 
     /// The thesis operator's EW at a coarse resolution (`resolution_m`, 1500 elbow points, no
@@ -162,10 +175,19 @@ impl OperatorEw {
         let default = OperatorProfile::default();
         let profile = OperatorProfile {
             resolution_m,
-            sweep: ew_builder::SweepSettings { elbow_points: 1500, ..default.sweep },
+            sweep: ew_builder::SweepSettings {
+                elbow_points: 1500,
+                ..default.sweep
+            },
             ..default
         };
-        Self::build(&profile, &BuildSettings { targets: None, ..BuildSettings::default() })
+        Self::build(
+            &profile,
+            &BuildSettings {
+                targets: None,
+                ..BuildSettings::default()
+            },
+        )
     }
 
     /// Wraps an EW built elsewhere (e.g. read from an EW file) with its profile.
@@ -199,7 +221,10 @@ impl Run {
         m.insert("controller".to_owned(), self.controller.name().to_owned());
         m.insert("rate_hz".to_owned(), scenario.rate_hz.to_string());
         m.insert("completed".to_owned(), self.summary.completed.to_string());
-        m.insert("generator".to_owned(), format!("teleop-sim {}", env!("CARGO_PKG_VERSION")));
+        m.insert(
+            "generator".to_owned(),
+            format!("teleop-sim {}", env!("CARGO_PKG_VERSION")),
+        );
         m
     }
 }
@@ -235,7 +260,11 @@ fn channel(mode: Mode) -> ChannelMode {
 /// # Errors
 /// [`SimError::InvalidSetting`] / [`SimError::Controller`] for settings the parts reject,
 /// [`SimError::Posture`] if the arm cannot be scored in some cycle.
-pub fn run(scenario: &Scenario, operator: &OperatorEw, kind: ControllerKind) -> Result<Run, SimError> {
+pub fn run(
+    scenario: &Scenario,
+    operator: &OperatorEw,
+    kind: ControllerKind,
+) -> Result<Run, SimError> {
     scenario.validate()?;
     let ew = &operator.workspace;
     let rula: ArmRulaSettings = operator.profile.rula;
@@ -252,10 +281,12 @@ pub fn run(scenario: &Scenario, operator: &OperatorEw, kind: ControllerKind) -> 
     let start = Isometry3::identity();
     let mut controller = match kind {
         ControllerKind::Proposed => AnyController::Proposed(Box::new(
-            MultimodalController::new(multimodal_settings(scenario), &start).map_err(controller_error)?,
+            MultimodalController::new(multimodal_settings(scenario), &start)
+                .map_err(controller_error)?,
         )),
         ControllerKind::Conventional => AnyController::Conventional(Box::new(
-            ConventionalController::new(baseline_settings(scenario), &start).map_err(controller_error)?,
+            ConventionalController::new(baseline_settings(scenario), &start)
+                .map_err(controller_error)?,
         )),
         ControllerKind::Clutch => AnyController::Clutch(Box::new(
             ClutchController::new(baseline_settings(scenario), &start).map_err(controller_error)?,
@@ -268,10 +299,18 @@ pub fn run(scenario: &Scenario, operator: &OperatorEw, kind: ControllerKind) -> 
     let mut follower = KinematicFollower::new(scenario.follower.clone())?;
     let arm = ArmModel::new(arm_settings, rula)?;
     scenario.hand.validate()?;
-    let mut policy = OperatorPolicy::new(scenario.policy.clone(), kind.strategy(), scenario.steps.clone(), &rest)?;
+    let mut policy_settings = scenario.policy.clone();
+    policy_settings.guidance_stiffness_n_per_m =
+        multimodal_settings(scenario).guidance.stiffness_n_per_m;
+    let mut policy = OperatorPolicy::new(
+        policy_settings,
+        kind.strategy(),
+        scenario.steps.clone(),
+        &rest,
+    )?;
     let delay_cycles = (scenario.policy.reaction_delay_s / dt_s).round() as usize;
-    let mut seen: DelayLine<(Isometry3<f64>, UnitQuaternion<f64>)> =
-        DelayLine::new(delay_cycles, (Isometry3::identity(), UnitQuaternion::identity()));
+    let mut seen: DelayLine<(Isometry3<f64>, HandleState)> =
+        DelayLine::new(delay_cycles, (Isometry3::identity(), rest));
     let max_cycles = (scenario.max_duration_s / dt_s).ceil() as usize;
     let mut records = Vec::with_capacity(max_cycles.min(2_000_000));
     let mut lean_rad = 0.0;
@@ -291,9 +330,10 @@ pub fn run(scenario: &Scenario, operator: &OperatorEw, kind: ControllerKind) -> 
         let mut sample = LeaderSample::new(t, handle.position_m, handle.orientation());
         sample.clutch = clutch;
         let command = controller.step(&sample, &workspaces, dt_s);
-        let (force, torque) = device
-            .settings()
-            .saturate(command.leader_wrench.force_n, command.leader_wrench.torque_n_m);
+        let (force, torque) = device.settings().saturate(
+            command.leader_wrench.force_n,
+            command.leader_wrench.torque_n_m,
+        );
         follower.track(&command.follower_reference, dt_s);
 
         // The operator's arm for this cycle's handle pose.
@@ -301,22 +341,20 @@ pub fn run(scenario: &Scenario, operator: &OperatorEw, kind: ControllerKind) -> 
         let wrist = arm.wrist_for_handle(&handle_in_shoulder);
         let yaw_deg = handle.rotation_rad.z.to_degrees();
         let roll_deg = handle.rotation_rad.y.to_degrees();
-        let pose = arm
-            .solve(&wrist, yaw_deg, roll_deg)
-            .map_err(|e| match e {
-                SimError::Posture { message, .. } => SimError::Posture { time_s: t, message },
-                other => other,
-            })?;
+        let pose = arm.solve(&wrist, yaw_deg, roll_deg).map_err(|e| match e {
+            SimError::Posture { message, .. } => SimError::Posture { time_s: t, message },
+            other => other,
+        })?;
 
         // Perception and decision.
-        let follower_seen = seen.push((*follower.pose(), handle.orientation()));
+        let follower_seen = seen.push((*follower.pose(), handle));
         let view = Perception {
             time_s: t,
             handle: &handle,
             felt_force_n: force,
             felt_torque_n_m: torque,
             follower_seen: follower_seen.0,
-            handle_orientation_then: follower_seen.1,
+            handle_then: follower_seen.1,
             ew,
             device_from_shoulder,
             device_radius_m: device.settings().workspace_radius_m,
@@ -343,7 +381,10 @@ pub fn run(scenario: &Scenario, operator: &OperatorEw, kind: ControllerKind) -> 
         previous_reference = command.follower_reference;
 
         // Act: the hand's spring–damper plus the rendered guidance move the handle.
-        let (hand_force, hand_torque) = scenario.hand.wrench(&intent.position_m, &intent.rotation_rad, &handle);
+        let (hand_force, hand_torque) =
+            scenario
+                .hand
+                .wrench(&intent.position_m, &intent.rotation_rad, &handle);
         device.step(
             hand_force + force,
             hand_torque + torque,
@@ -352,7 +393,11 @@ pub fn run(scenario: &Scenario, operator: &OperatorEw, kind: ControllerKind) -> 
             dt_s,
         );
         lean_rad = intent.lean_forward_rad;
-        clutch = if intent.clutch { ClutchPedal::Pressed } else { ClutchPedal::Released };
+        clutch = if intent.clutch {
+            ClutchPedal::Pressed
+        } else {
+            ClutchPedal::Released
+        };
         if policy.done() && finished_at.is_none() {
             finished_at = Some(t);
         }
@@ -367,7 +412,14 @@ pub fn run(scenario: &Scenario, operator: &OperatorEw, kind: ControllerKind) -> 
     let outcomes = policy.outcomes().to_vec();
     let reached = outcomes.iter().filter(|o| o.reached).count();
     let task_duration_s = finished_at.unwrap_or_else(|| records.last().map_or(0.0, |r| r.time_s));
-    let summary = summarize(kind.name(), &records, dt_s, reached, scenario.steps.len(), task_duration_s);
+    let summary = summarize(
+        kind.name(),
+        &records,
+        dt_s,
+        reached,
+        scenario.steps.len(),
+        task_duration_s,
+    );
     Ok(Run {
         controller: kind,
         records,
@@ -377,7 +429,10 @@ pub fn run(scenario: &Scenario, operator: &OperatorEw, kind: ControllerKind) -> 
     })
 }
 
-#[allow(clippy::too_many_arguments, reason = "assembles one flat record from every part of the cycle")]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "assembles one flat record from every part of the cycle"
+)]
 fn record(
     t: f64,
     handle: &HandleState,
@@ -398,11 +453,17 @@ fn record(
         .ew_query
         .filter(|q| q.is_valid() && !q.inside)
         .map_or(Vector3::zeros(), |q| q.closest_point - handle.position_m);
-    let ew_distance = d.ew_query.filter(|q| q.is_valid()).map_or(f64::NAN, |q| q.distance_m);
-    let rot_violation = d.rotation_query.map_or(Vector3::zeros(), |q| q.violation_rad);
+    let ew_distance = d
+        .ew_query
+        .filter(|q| q.is_valid())
+        .map_or(f64::NAN, |q| q.distance_m);
+    let rot_violation = d
+        .rotation_query
+        .map_or(Vector3::zeros(), |q| q.violation_rad);
     let reference = &command.follower_reference;
     let reference_yaw = yaw_of(&reference.rotation);
-    let yaw_rate = crate::policy::wrap_angle_pub(reference_yaw - yaw_of(&previous_reference.rotation)) / dt_s;
+    let yaw_rate =
+        crate::policy::wrap_angle_pub(reference_yaw - yaw_of(&previous_reference.rotation)) / dt_s;
     let v = d.reference_velocity_m_per_s;
     let p = reference.translation.vector;
     let f = follower.translation.vector;

@@ -59,7 +59,11 @@ mod tests {
         // Sample i = n/2 + 10 sits 10.5 samples after the step edge (which lies at n/2 - 0.5).
         let z: f64 = 10.5 / 10.0;
         let phi = 0.5 * (1.0 + erf(z / std::f64::consts::SQRT_2));
-        assert!((out[n / 2 + 10] - phi).abs() < 2e-3, "{} vs {phi}", out[n / 2 + 10]);
+        assert!(
+            (out[n / 2 + 10] - phi).abs() < 2e-3,
+            "{} vs {phi}",
+            out[n / 2 + 10]
+        );
         // Symmetry about the edge.
         assert!((out[n / 2 + 10] + out[n / 2 - 11] - 1.0).abs() < 1e-9);
     }
@@ -68,7 +72,8 @@ mod tests {
     fn erf(x: f64) -> f64 {
         let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
         let y = 1.0
-            - (((((1.061_405_429 * t - 1.453_152_027) * t) + 1.421_413_741) * t - 0.284_496_736) * t
+            - (((((1.061_405_429 * t - 1.453_152_027) * t) + 1.421_413_741) * t - 0.284_496_736)
+                * t
                 + 0.254_829_592)
                 * t
                 * (-x * x).exp();

@@ -30,9 +30,19 @@ impl RulaStats {
             max = max.max(r.rula);
         }
         if n == 0 {
-            return Self { duration_s: 0.0, mean: f64::NAN, min: 0, max: 0 };
+            return Self {
+                duration_s: 0.0,
+                mean: f64::NAN,
+                min: 0,
+                max: 0,
+            };
         }
-        Self { duration_s: n as f64 * dt_s, mean: sum / n as f64, min, max }
+        Self {
+            duration_s: n as f64 * dt_s,
+            mean: sum / n as f64,
+            min,
+            max,
+        }
     }
 }
 
@@ -91,7 +101,10 @@ pub fn summarize(
     while i < records.len() {
         if records[i].interaction {
             let start = i;
-            while i < records.len() && records[i].interaction && records[i].step == records[start].step {
+            while i < records.len()
+                && records[i].interaction
+                && records[i].step == records[start].step
+            {
                 i += 1;
             }
             periods.push(InteractionPeriod {
@@ -106,7 +119,9 @@ pub fn summarize(
     }
     let reindexing = records
         .iter()
-        .filter(|r| r.translation_mode == ChannelMode::Velocity || r.rotation_mode == ChannelMode::Velocity)
+        .filter(|r| {
+            r.translation_mode == ChannelMode::Velocity || r.rotation_mode == ChannelMode::Velocity
+        })
         .count();
     let clutched = records.iter().filter(|r| r.clutch_pressed).count();
     let presses = records
