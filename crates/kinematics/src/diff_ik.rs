@@ -247,10 +247,17 @@ impl TaskBuilder {
     }
 
     /// Fills `p` and `q` for `min ½|W½(J x − task)|² + ½λ²|x|² + ½w (x − r)ᵀ N (x − r)` (`r` the
-    /// posture rate, `N` the null-space metric) where
+    /// posture rate, `N` the null-space metric, `λ²` the singularity damping times
+    /// `damping_scale`) where
     /// `self.jacobian` is already set for `positions`. `posture_scale` turns the posture rate
     /// (1/s) into the unit of `x` (1 for velocities, `dt` for position steps).
-    pub(crate) fn build(&mut self, positions: &[f64], task: &Vector6<f64>, posture_scale: f64) {
+    pub(crate) fn build(
+        &mut self,
+        positions: &[f64],
+        task: &Vector6<f64>,
+        posture_scale: f64,
+        damping_scale: f64,
+    ) {
         let n = self.n;
         for c in 0..n {
             for r in 0..6 {
@@ -270,7 +277,7 @@ impl TaskBuilder {
         self.min_singular_value = sigma_sq_min.max(0.0).sqrt();
         let damping_sq = if self.min_singular_value < self.singular_value_threshold {
             let ratio = self.min_singular_value / self.singular_value_threshold;
-            (1.0 - ratio * ratio) * self.max_damping * self.max_damping
+            (1.0 - ratio * ratio) * self.max_damping * self.max_damping * damping_scale
         } else {
             0.0
         };
@@ -278,7 +285,7 @@ impl TaskBuilder {
         // Null-space metric N = μ (H + μI)⁻¹: eigenvalue ≈ 1 on the Jacobian's null space and
         // ≈ μ/σ² ≪ 1 on the task space. The posture term ½w (x − r)ᵀ N (x − r) thus pulls only
         // within the null space and adds (almost) no damping to the main task.
-        let mu = damping_sq + 1e-6;
+        let mu = damping_sq + 1e-9;
         let mut shifted = self.p.clone();
         for i in 0..n {
             shifted[(i, i)] += mu;
@@ -446,7 +453,7 @@ impl DifferentialIk {
         self.chain
             .tip_pose_and_jacobian_unchecked(positions, &mut self.task.jacobian);
         let task = twist.to_vector();
-        self.task.build(positions, &task, 1.0);
+        self.task.build(positions, &task, 1.0, 1.0);
         let relaxed = self.fill_bounds(positions, previous_velocities, dt_s);
         let velocities = self
             .qp

@@ -256,11 +256,14 @@ impl PositionIk {
                 e.angular_rad.y,
                 e.angular_rad.z,
             );
-            // The posture pull shrinks with the error: a null-space step of size s adds a
-            // second-order error ~s², so s ∝ error keeps the Gauss–Newton iteration quadratic.
-            let posture_scale = 0.5 * (current.cost.sqrt() / 0.05).min(1.0);
+            // The posture pull and the singularity damping shrink with the error: a null-space
+            // step of size s adds a second-order error ~s², and a fixed damping makes the
+            // iteration linear near a (nearly) singular solution; scaling both with the error
+            // keeps the Gauss–Newton iteration quadratic (as Levenberg–Marquardt with
+            // λ ∝ ‖e‖, Sugihara 2011), while the trust region bounds the steps.
+            let scale = (current.cost.sqrt() / 0.05).min(1.0);
             self.task
-                .build(current.positions.as_slice(), &task, posture_scale);
+                .build(current.positions.as_slice(), &task, 0.5 * scale, scale);
             for (i, joint) in self.chain.joints().iter().enumerate() {
                 let q = current.positions[i];
                 self.lower[i] = (joint.limits.lower - q).max(-radius).min(0.0);
