@@ -300,6 +300,10 @@ struct ScoreArgs {
     /// Keep the results of a truncated or malformed file (frames read before the error).
     #[arg(long)]
     allow_truncated: bool,
+    /// Parse every array of every frame, not only those scoring reads (the others are
+    /// otherwise only counted): checks that every value in the file is a number.
+    #[arg(long)]
+    all_channels: bool,
     /// Files processed at once (default: all cores).
     #[arg(long, short)]
     jobs: Option<usize>,
@@ -532,6 +536,7 @@ struct Pass<'a> {
     window: &'a WindowArgs,
     optimal: OptimalSettings,
     allow_truncated: bool,
+    all_channels: bool,
 }
 
 /// Everything a pass over one file yields besides the per-frame rows.
@@ -548,7 +553,11 @@ fn run_pass(
     mut row: impl FnMut(&FrameScore) -> Result<()>,
     keep_trace: bool,
 ) -> Result<PassResult> {
-    let scorer_channels = FrameScorer::channels_for(pass.scoring);
+    let scorer_channels = if pass.all_channels {
+        mvnx::ChannelSet::ALL
+    } else {
+        FrameScorer::channels_for(pass.scoring)
+    };
     let mut reader = Reader::open_with(
         path,
         ReaderSettings {
@@ -706,6 +715,7 @@ fn score_file(
         window: &args.window,
         optimal: args.optimal.settings(),
         allow_truncated: args.allow_truncated,
+        all_channels: args.all_channels,
     };
     let bar = progress_bar(bars, path);
     let PassResult { mut report, trace } = run_pass(
@@ -859,6 +869,7 @@ fn optimal(args: &OptimalArgs) -> Result<()> {
         window: &args.window,
         optimal: args.optimal.settings(),
         allow_truncated: false,
+        all_channels: false,
     };
     let bar = progress_bar(&MultiProgress::new(), &args.file);
     let result = run_pass(&args.file, &pass, bar.as_ref(), |_| Ok(()), false)?;

@@ -11,7 +11,8 @@ use mvnx::{Frame, FrameScorer, Reader, ReaderSettings, ScoringSettings};
 
 fuzz_target!(|data: &[u8]| {
     let settings = ReaderSettings {
-        max_element_bytes: 64 << 10,
+        // Small, so that inputs of a few KiB reach the limit path too.
+        max_element_bytes: 2048,
         ..ReaderSettings::default()
     };
     let Ok(mut reader) = Reader::with_settings(data, settings) else {
