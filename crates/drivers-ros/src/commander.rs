@@ -816,6 +816,38 @@ mod tests {
     }
 
     #[test]
+    fn moving_the_shoulder_moves_the_ew() {
+        // Appendix E: the same handle position, inside the cube, is 6 cm outside it once the
+        // shoulder (the cube's centre) moves 11 cm along -x.
+        let p = CommanderParams::from_source(&params()).unwrap();
+        let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
+        let mut input = LeaderInput::new(p.gate_settings());
+        let mut step = |core: &mut CommanderCore, k: u64| {
+            let stamp = Stamp::from_nanos(1_000_000_000 + k * 1_000_000);
+            let m = PoseInput {
+                stamp,
+                frame_id: "leader_base",
+                position_m: [0.0; 3],
+                orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+            };
+            let (_, s) = input.accept(&m, stamp).unwrap();
+            core.step(Some(&s), 1e-3).command
+        };
+        assert_eq!(step(&mut core, 0).translation_mode, Mode::Pose);
+        core.set_device_from_shoulder(Isometry3::translation(-0.11, 0.0, 0.0));
+        let mut c = step(&mut core, 1);
+        for k in 2..200 {
+            c = step(&mut core, k);
+        }
+        assert_eq!(c.translation_mode, Mode::Velocity);
+        assert!(
+            (c.leader_wrench.force_n.x + 6.0).abs() < 1e-6,
+            "{:?}",
+            c.leader_wrench
+        );
+    }
+
+    #[test]
     fn outside_the_ew_the_wrench_pulls_back() {
         let p = CommanderParams::from_source(&params()).unwrap();
         let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();

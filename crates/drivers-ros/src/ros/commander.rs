@@ -23,6 +23,8 @@ use crate::timing::{Histogram, LoopStats, Pacer, sleep_until};
 
 /// Topic names (relative: remap them in a launch file).
 const LEADER_POSE: &str = "leader/pose";
+/// `device_from_shoulder` as a pose in the leader frame (depth-pose's shoulder, Appendix E).
+const SHOULDER_POSE: &str = "operator/shoulder_pose";
 const REFERENCE: &str = "follower/reference";
 const WRENCH: &str = "leader/wrench";
 const MODES: &str = "~modes";
@@ -141,6 +143,31 @@ pub fn run() -> i32 {
             return 1;
         }
     };
+    // The EW moves with the operator's shoulder: validated like the leader's poses.
+    let (shoulder_tx, shoulder_rx) = mpsc::sync_channel::<nalgebra::Isometry3<f64>>(64);
+    let shoulder_subscriber = {
+        let gate = Mutex::new((
+            crate::gate::PoseGate::new(params.gate_settings()),
+            LogThrottle::default(),
+        ));
+        let rejections = Rejections::default();
+        rosrust::subscribe(SHOULDER_POSE, 10, move |m: PoseStamped| {
+            let Ok(mut guard) = gate.lock() else { return };
+            let (gate, throttle) = &mut *guard;
+            match gate.accept(&pose_input(&m), now_stamp()) {
+                Ok(accepted) => {
+                    let _ = shoulder_tx.try_send(accepted.pose);
+                }
+                Err(rejection) => {
+                    rejections.rejected(SHOULDER_POSE, &rejection, throttle, clock.ns())
+                }
+            }
+        })
+    };
+    let Ok(shoulder_subscriber) = shoulder_subscriber else {
+        rosrust::ros_fatal!("commander cannot subscribe to {SHOULDER_POSE}");
+        return 1;
+    };
     let running = Arc::new(AtomicBool::new(true));
     let loop_thread = {
         let running = Arc::clone(&running);
@@ -152,7 +179,10 @@ pub fn run() -> i32 {
                 control_loop(
                     core,
                     &params,
-                    &rx,
+                    &Inputs {
+                        leader: rx,
+                        shoulder: shoulder_rx,
+                    },
                     &publishers,
                     &rejections,
                     &running,
@@ -175,18 +205,20 @@ pub fn run() -> i32 {
             // A second subscription shares the first one's connections and callback list; its
             // own callback does nothing, so each message is still handled once.
             let s = rosrust::subscribe(LEADER_POSE, 1, |_: PoseStamped| {})?;
+            let t = rosrust::subscribe(SHOULDER_POSE, 1, |_: PoseStamped| {})?;
             Ok(vec![
                 Box::new(p.reference),
                 Box::new(p.wrench),
                 Box::new(p.modes),
                 Box::new(p.diagnostics),
                 Box::new(s),
+                Box::new(t),
             ])
         },
         || !loop_thread.is_finished(),
     );
     running.store(false, Ordering::Relaxed);
-    drop(subscriber);
+    drop((subscriber, shoulder_subscriber));
     match loop_thread.join() {
         Ok(()) => 0,
         Err(_) => {
@@ -197,10 +229,16 @@ pub fn run() -> i32 {
 }
 
 #[allow(clippy::too_many_lines, reason = "one loop, read top to bottom")]
+/// What the subscriber callbacks hand to the loop.
+struct Inputs {
+    leader: Receiver<Fresh>,
+    shoulder: Receiver<nalgebra::Isometry3<f64>>,
+}
+
 fn control_loop(
     mut core: CommanderCore,
     params: &CommanderParams,
-    rx: &Receiver<Fresh>,
+    inputs: &Inputs,
     publishers: &Publishers,
     rejections: &Rejections,
     running: &AtomicBool,
@@ -232,7 +270,11 @@ fn control_loop(
     let mut integrated_s: Option<f64> = None;
     let max_dt_s = params.settings.watchdog.stale_after_s;
     let mut last_command = None;
+    let rx = &inputs.leader;
     while running.load(Ordering::Relaxed) && rosrust::is_ok() {
+        while let Ok(device_from_shoulder) = inputs.shoulder.try_recv() {
+            core.set_device_from_shoulder(device_from_shoulder);
+        }
         let mut fresh: Option<Fresh> = None;
         let mut early = false;
         match params.sync {

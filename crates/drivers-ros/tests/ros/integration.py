@@ -385,6 +385,32 @@ def test_pose_mode_velocity_mode_and_the_watchdog():
         cmd.stop()
 
 
+def test_the_ew_moves_with_the_operators_shoulder():
+    cmd = commander()
+    pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=1000, tcp_nodelay=True)
+    shoulder = rospy.Publisher("/operator/shoulder_pose", PoseStamped, queue_size=10)
+    wrenches = Collector("/leader/wrench", WrenchStamped)
+    modes = Collector(f"/{cmd.node_name}/modes", String)
+    try:
+        wait_connected(pub)
+        wait_connected(shoulder)
+        stream(pub, [lambda: leader_pose()] * 200, 500)
+        check(modes.last().data == "translation=pose rotation=pose", modes.last().data)
+        # Appendix E: the shoulder (the cube's centre) moves 11 cm along -x; the handle, still at
+        # the device's origin, is now 6 cm outside the +x face: 6 N back along -x.
+        shoulder.publish(leader_pose(x=-0.11))
+        stream(pub, [lambda: leader_pose()] * 200, 500)
+        check(modes.last().data.startswith("translation=velocity"), modes.last().data)
+        w = wrenches.last().wrench.force
+        check(abs(w.x + 6.0) < 1e-6, f"wrench {w}")
+    finally:
+        wrenches.close()
+        modes.close()
+        pub.unregister()
+        shoulder.unregister()
+        cmd.stop()
+
+
 def test_malformed_nan_and_out_of_order_messages_are_rejected_with_one_line_each():
     cmd = commander()
     refs = Collector("/follower/reference", PoseStamped)
@@ -669,6 +695,7 @@ def main():
             test_rates_frames_and_modes_with_the_leader_simulator,
             test_rostopic_hz_sees_one_kilohertz,
             test_pose_mode_velocity_mode_and_the_watchdog,
+            test_the_ew_moves_with_the_operators_shoulder,
             test_malformed_nan_and_out_of_order_messages_are_rejected_with_one_line_each,
             test_rosbag_record_plays_back_into_the_commander_with_the_same_output,
             test_follower_turns_references_into_iiwa_joint_commands,
