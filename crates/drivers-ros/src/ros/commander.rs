@@ -159,7 +159,7 @@ pub fn run() -> i32 {
                     let _ = shoulder_tx.try_send(accepted.pose);
                 }
                 Err(rejection) => {
-                    rejections.rejected(SHOULDER_POSE, &rejection, throttle, clock.ns())
+                    rejections.rejected(SHOULDER_POSE, &rejection, throttle, clock.ns());
                 }
             }
         })
