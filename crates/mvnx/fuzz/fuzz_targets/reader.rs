@@ -18,7 +18,11 @@ fuzz_target!(|data: &[u8]| {
     let Ok(mut reader) = Reader::with_settings(data, settings) else {
         return;
     };
-    let scorer = FrameScorer::new(reader.header(), ScoringSettings::standard(TaskInputs::default())).ok();
+    let scorer = FrameScorer::new(
+        reader.header(),
+        ScoringSettings::standard(TaskInputs::default()),
+    )
+    .ok();
     let mut frame = Frame::default();
     // A frame-local error lets the reader go on; a stream error ends it.
     let mut steps = 0usize;
