@@ -1,1 +1,0 @@
-/work/main/target/debug/libfigures.rlib: /work/main/crates/figures/fonts/DejaVuSans.ttf /work/main/crates/figures/src/lib.rs
