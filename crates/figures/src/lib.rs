@@ -68,7 +68,10 @@ pub enum FigureError {
 }
 
 /// Converts a plotters drawing error into a [`FigureError`].
-#[allow(clippy::needless_pass_by_value, reason = "used as `map_err(draw_error)`, which passes by value")]
+#[allow(
+    clippy::needless_pass_by_value,
+    reason = "used as `map_err(draw_error)`, which passes by value"
+)]
 pub fn draw_error<E: std::error::Error + Send + Sync>(
     error: DrawingAreaErrorKind<E>,
 ) -> FigureError {
