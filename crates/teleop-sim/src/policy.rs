@@ -15,10 +15,13 @@
 //! * [`Strategy::Direct`] (conventional controller): move the hand to `q`, as far as the device's
 //!   workspace allows.
 //! * [`Strategy::Reindex`] (proposed controller): while `q` lies inside the comfort zone (the EW
-//!   shrunk by a margin), move the hand to `q`; otherwise push: hold the hand outside the EW where
-//!   the felt guidance force equals `−F n`, with `n` the EW's outward normal nearest `q`, until `q`
-//!   is back inside the comfort zone. The push point is found by force feedback,
-//!   `ṗ_intent = g (f_felt − f_desired)`, as a person presses until the push feels right.
+//!   shrunk by a margin), move the hand to `q`; otherwise push: with `e = R⁻¹ (T − p_f)` the
+//!   remaining error in the device frame, `d = e/|e|` and `c` the EW point nearest the handle,
+//!   aim the hand at `c + d·F/k` (clamped inside the device; along the outward normal at `c`
+//!   when that point would not leave the EW), so the felt guidance opposes `d` and velocity mode
+//!   moves the follower along `d`. The push ends once `c + e`, the pose goal after re-entering
+//!   the EW at `c`, lies in the comfort zone; the hand then returns to its rest point inside the
+//!   EW and approaches in pose mode.
 //! * [`Strategy::Clutch`] (clutch baseline): move toward `q`; at the device's edge hold the clutch,
 //!   bring the hand back across the workspace, release, continue.
 //!
@@ -177,7 +180,9 @@ pub struct PolicySettings {
     /// Guidance torque the operator holds while reindexing rotation. Default 0.04 N·m (about 4.6°
     /// beyond the ±15° box with a 0.5 N·m/rad box spring).
     pub push_torque_n_m: f64,
-    /// Gain of the force feedback that finds the push point. Default 0.05 m/(N·s).
+    /// Gain of a force-feedback push-point search, `ṗ = g (f_felt − f_desired)`. Default
+    /// 0.05 m/(N·s). Validated and kept for scenario files; translation pushes now aim at a
+    /// planned push point (see [`Strategy::Reindex`]) and do not use it.
     pub push_gain_m_per_n_s: f64,
     /// The guidance stiffness the operator has learnt (to judge the push depth from the push
     /// force). Default 100 N/m, the thesis's spring.
@@ -349,6 +354,8 @@ pub struct OperatorPolicy {
     lean_from_rad: f64,
     hold_position: Point3<f64>,
     home_position: Point3<f64>,
+    push_direction: Vector3<f64>,
+    returning: bool,
     outcomes: Vec<StepOutcome>,
 }
 
@@ -413,6 +420,8 @@ impl OperatorPolicy {
             lean_from_rad: 0.0,
             hold_position: start.position_m,
             home_position: start.position_m,
+            push_direction: Vector3::zeros(),
+            returning: false,
             outcomes: Vec::new(),
         })
     }
@@ -448,6 +457,7 @@ impl OperatorPolicy {
         self.dwell_start_s = None;
         self.phase = OperatorPhase::Reach;
         self.clutch = false;
+        self.returning = false;
         self.hold_position = handle.position_m;
         self.lean_from_rad = self.lean_rad;
     }
@@ -530,6 +540,7 @@ impl OperatorPolicy {
                 let reached = error_global.norm() <= tolerance_m
                     && h.velocity_m_per_s.norm() <= self.settings.settle_speed_m_per_s
                     && !self.clutch
+                    && !self.returning
                     && (self.strategy != Strategy::Reindex || self.phase != OperatorPhase::Push);
                 self.dwell_or_timeout(t, elapsed, reached, dwell_s, timeout_s, &h)
             }
@@ -641,38 +652,7 @@ impl OperatorPolicy {
                 self.phase = OperatorPhase::Reach;
                 self.reach_toward(clamp_to_sphere(q, radius), dt_s);
             }
-            Strategy::Reindex => {
-                let query = view.ew.query_placed(&view.device_from_shoulder, &q);
-                // The comfort zone is the EW shrunk by the margin, within the device's reach.
-                let q_radius = q.coords.norm();
-                let must_push = query.signed_distance_m > -self.settings.comfort_margin_m / 3.0
-                    || q_radius > radius;
-                // Where the follower would still be off if the hand went back home now.
-                let home_error = q - self.home_position;
-                // A push ends once going back home would leave the follower on the target: the
-                // operator interacts from the rest position.
-                let pushed_enough = home_error.norm() <= self.settings.comfort_margin_m / 2.0;
-                if self.phase == OperatorPhase::Push && pushed_enough {
-                    self.phase = OperatorPhase::Reach;
-                } else if self.phase != OperatorPhase::Push && must_push {
-                    self.phase = OperatorPhase::Push;
-                }
-                if self.phase == OperatorPhase::Push {
-                    // Move the follower so that going home leaves it on the target: press until
-                    // the felt guidance opposes that motion with the push force (force
-                    // feedback); the push eases off as the goal comes near.
-                    let wanted = home_error
-                        .try_normalize(1e-9)
-                        .unwrap_or_else(|| query.outward_normal.into_inner());
-                    let ease = (home_error.norm() / 0.03).clamp(0.3, 1.0);
-                    let desired = -wanted * self.settings.push_force_n * ease;
-                    let rate = (view.felt_force_n - desired) * self.settings.push_gain_m_per_n_s;
-                    self.intent_position +=
-                        clamp_norm(rate, self.settings.max_hand_speed_m_per_s) * dt_s;
-                } else {
-                    self.reach_toward(clamp_to_sphere(q, radius), dt_s);
-                }
-            }
+            Strategy::Reindex => self.reindex(q, view, dt_s),
             Strategy::Clutch => {
                 let h = view.handle.position_m;
                 if self.clutch {
@@ -697,6 +677,78 @@ impl OperatorPolicy {
                 }
             }
         }
+    }
+
+    /// The proposed controller's translation: interact from inside the EW, reindex by pushing.
+    ///
+    /// A push holds the hand a fixed depth outside the EW along the wanted follower direction
+    /// `d` (the remaining error in the device frame, frozen once it gets small): the push point
+    /// is `c + d·depth`, `c` the EW point closest to the handle, so the felt guidance
+    /// `k (c − p)` opposes `d` and velocity mode moves the follower along `d`. The push ends once
+    /// the pose-mode goal after re-entering the EW at `c`, `c + e`, lies in the comfort zone (the
+    /// follower has moved far enough that the rest can be done in pose mode); the hand then
+    /// returns to its rest point inside the EW and reaches in pose mode.
+    fn reindex(&mut self, q: Point3<f64>, view: &Perception<'_>, dt_s: f64) {
+        let s = &self.settings;
+        let radius = view.device_radius_m - s.device_margin_m;
+        let margin = s.comfort_margin_m;
+        let placed = &view.device_from_shoulder;
+        let h = view.handle.position_m;
+        let error = q - view.handle_then.position_m;
+        if self.returning {
+            // Back into the EW interior, to the rest point, before judging the error afresh.
+            self.phase = OperatorPhase::Reach;
+            let home = self.home_position;
+            self.reach_toward(home, dt_s);
+            let here = view.ew.query_placed(placed, &h);
+            if here.signed_distance_m < -margin / 2.0 || (h - home).norm() < 0.005 {
+                self.returning = false;
+            }
+            return;
+        }
+        let goal = view.ew.query_placed(placed, &q);
+        let must_push = goal.signed_distance_m > -margin / 3.0 || q.coords.norm() > radius;
+        if self.phase != OperatorPhase::Push {
+            if must_push {
+                self.phase = OperatorPhase::Push;
+                self.push_direction = error
+                    .try_normalize(1e-9)
+                    .unwrap_or_else(|| goal.outward_normal.into_inner());
+            } else {
+                self.phase = OperatorPhase::Reach;
+                self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+                return;
+            }
+        }
+        let here = view.ew.query_placed(placed, &h);
+        // The EW point nearest the handle: where the hand leaves and re-enters the EW.
+        let entry = here.closest_point;
+        // Where pose control would have to take the hand after re-entering at `entry`.
+        let after = entry + error;
+        let after_query = view.ew.query_placed(placed, &after);
+        let done =
+            !here.inside && after_query.signed_distance_m < -margin && after.coords.norm() < radius;
+        let overshot = error.dot(&self.push_direction) < -2.0 * margin;
+        if done || overshot {
+            self.phase = OperatorPhase::Reach;
+            self.returning = true;
+            let home = self.home_position;
+            self.reach_toward(home, dt_s);
+            return;
+        }
+        if error.norm() > 2.0 * margin {
+            if let Some(d) = error.try_normalize(1e-9) {
+                self.push_direction = d;
+            }
+        }
+        let depth = s.push_force_n / s.guidance_stiffness_n_per_m;
+        let along = entry + self.push_direction * depth;
+        let mut target = clamp_to_sphere(along, radius);
+        if view.ew.query_placed(placed, &target).signed_distance_m < depth / 3.0 {
+            // The wanted direction leaves the device first: push straight out of the EW.
+            target = clamp_to_sphere(entry + here.outward_normal.into_inner() * depth, radius);
+        }
+        self.reach_toward(target, dt_s);
     }
 
     fn rotate(&mut self, q: Vector3<f64>, view: &Perception<'_>, dt_s: f64) {

@@ -31,7 +31,6 @@ fn thesis_run(kind: ControllerKind) -> &'static Run {
 }
 
 #[test]
-#[ignore = "known gap: the virtual operator's push strategy does not yet finish the rotate and B steps with the proposed controller (see docs/teleop-sim.md, Status)"]
 fn proposed_controller_keeps_rula_1_in_every_interaction_period() {
     let r = thesis_run(ControllerKind::Proposed);
     assert!(r.summary.completed, "{:?}", r.outcomes);
@@ -63,7 +62,6 @@ fn proposed_controller_keeps_rula_1_in_every_interaction_period() {
 }
 
 #[test]
-#[ignore = "known gap: the virtual operator's push strategy does not yet finish the rotate and B steps with the proposed controller (see docs/teleop-sim.md, Status)"]
 fn proposed_controller_completes_without_clutching() {
     let r = thesis_run(ControllerKind::Proposed);
     assert!(r.summary.completed);
@@ -106,7 +104,6 @@ fn the_clutch_baseline_needs_no_clutch_within_reach() {
 }
 
 #[test]
-#[ignore = "known gap: the virtual operator's push strategy does not yet finish the rotate and B steps with the proposed controller (see docs/teleop-sim.md, Status)"]
 fn beyond_reach_proposed_reindexes_conventional_cannot_clutch_clutches() {
     let s = Scenario::builtin("beyond_reach").unwrap();
     let proposed = run(&s, operator(), ControllerKind::Proposed).unwrap();
