@@ -9,7 +9,7 @@
 //! 2. [`sweep`]: elbow points on the sphere (the thesis's filter) × elbow bend × upper-arm
 //!    rotation, scored with rula-core's arm-only RULA; the RULA-1 cloud.
 //! 3. [`exact::ExactSet`]: decides whether a point is in the exact RULA-1 set.
-//! 4. [`reconstruct`]: occupancy from the cloud, exact classification of the grid,
+//! 4. [`reconstruct()`]: occupancy from the cloud, exact classification of the grid,
 //!    marching tetrahedra with exact (bisected) vertices, a topological proof ([`reconstruct::check_mesh`]).
 //! 5. [`fidelity`]: recall, precision and the Hausdorff distance against the exact set.
 //! 6. [`export`]: the EW file (ew-query's format), PLY/OBJ/STL, the labelled cloud, the preview.
