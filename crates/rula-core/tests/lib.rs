@@ -47,116 +47,70 @@ fn table(name: &str) -> BTreeMap<Vec<u8>, Vec<u8>> {
     rows
 }
 
-#[test]
-fn rula_table_a_matches_every_published_cell() {
-    let t = table("rula_a");
-    assert_eq!(t.len(), 18);
+/// Compares every cell of the fixture's table `name` with `lookup(row keys, column index)`.
+#[track_caller]
+fn check_table(name: &str, rows: usize, columns: usize, lookup: impl Fn(&[u8], u8) -> Option<u8>) {
+    let t = table(name);
+    assert_eq!(t.len(), rows, "{name}: row count");
     for (keys, cells) in &t {
-        assert_eq!(cells.len(), 8);
+        assert_eq!(cells.len(), columns, "{name} {keys:?}: column count");
         for (c, &expected) in cells.iter().enumerate() {
-            let (wrist, twist) = (c as u8 / 2 + 1, c as u8 % 2 + 1);
+            let c = u8::try_from(c).expect("tables have fewer than 256 columns");
             assert_eq!(
-                tables::rula_table_a(keys[0], keys[1], wrist, twist),
+                lookup(keys, c),
                 Some(expected),
-                "{keys:?} W{wrist}T{twist}"
+                "{name} row {keys:?} column {c}"
             );
         }
     }
+}
+
+#[test]
+fn rula_table_a_matches_every_published_cell() {
+    // Columns: wrist 1..=4 × twist 1..=2.
+    check_table("rula_a", 18, 8, |k, c| {
+        tables::rula_table_a(k[0], k[1], c / 2 + 1, c % 2 + 1)
+    });
 }
 
 #[test]
 fn rula_table_b_matches_every_published_cell() {
-    let t = table("rula_b");
-    assert_eq!(t.len(), 6);
-    for (keys, cells) in &t {
-        assert_eq!(cells.len(), 12);
-        for (c, &expected) in cells.iter().enumerate() {
-            let (trunk, legs) = (c as u8 / 2 + 1, c as u8 % 2 + 1);
-            assert_eq!(
-                tables::rula_table_b(keys[0], trunk, legs),
-                Some(expected),
-                "N{keys:?} T{trunk}L{legs}"
-            );
-        }
-    }
+    // Columns: trunk 1..=6 × legs 1..=2.
+    check_table("rula_b", 6, 12, |k, c| {
+        tables::rula_table_b(k[0], c / 2 + 1, c % 2 + 1)
+    });
 }
 
 #[test]
 fn rula_table_c_matches_every_published_cell_including_the_open_ends() {
-    let t = table("rula_c");
-    assert_eq!(t.len(), 8);
-    for (keys, cells) in &t {
-        assert_eq!(cells.len(), 7);
-        for (d, &expected) in cells.iter().enumerate() {
-            let d = d as u8 + 1;
-            assert_eq!(
-                tables::rula_table_c(keys[0], d),
-                Some(expected),
-                "C{keys:?} D{d}"
-            );
-            if keys[0] == 8 {
-                assert_eq!(tables::rula_table_c(11, d), Some(expected), "8+ row");
-            }
-            if d == 7 {
-                assert_eq!(
-                    tables::rula_table_c(keys[0], 10),
-                    Some(expected),
-                    "7+ column"
-                );
-            }
-        }
-    }
+    check_table("rula_c", 8, 7, |k, c| tables::rula_table_c(k[0], c + 1));
+    // The "8+" row and the "7+" column stand for every larger score.
+    check_table("rula_c", 8, 7, |k, c| {
+        let row = if k[0] == 8 { 11 } else { k[0] };
+        let column = if c == 6 { 10 } else { c + 1 };
+        tables::rula_table_c(row, column)
+    });
 }
 
 #[test]
 fn reba_table_a_matches_every_published_cell() {
-    let t = table("reba_a");
-    assert_eq!(t.len(), 5);
-    for (keys, cells) in &t {
-        assert_eq!(cells.len(), 12);
-        for (c, &expected) in cells.iter().enumerate() {
-            let (neck, legs) = (c as u8 / 4 + 1, c as u8 % 4 + 1);
-            assert_eq!(
-                tables::reba_table_a(keys[0], neck, legs),
-                Some(expected),
-                "T{keys:?} N{neck}L{legs}"
-            );
-        }
-    }
+    // Columns: neck 1..=3 × legs 1..=4.
+    check_table("reba_a", 5, 12, |k, c| {
+        tables::reba_table_a(k[0], c / 4 + 1, c % 4 + 1)
+    });
 }
 
 #[test]
 fn reba_table_b_matches_every_published_cell() {
-    let t = table("reba_b");
-    assert_eq!(t.len(), 6);
-    for (keys, cells) in &t {
-        assert_eq!(cells.len(), 6);
-        for (c, &expected) in cells.iter().enumerate() {
-            let (lower, wrist) = (c as u8 / 3 + 1, c as u8 % 3 + 1);
-            assert_eq!(
-                tables::reba_table_b(keys[0], lower, wrist),
-                Some(expected),
-                "UA{keys:?} LA{lower}W{wrist}"
-            );
-        }
-    }
+    // Columns: lower arm 1..=2 × wrist 1..=3.
+    check_table("reba_b", 6, 6, |k, c| {
+        tables::reba_table_b(k[0], c / 3 + 1, c % 3 + 1)
+    });
 }
 
 #[test]
 fn reba_table_c_matches_every_published_cell() {
-    let t = table("reba_c");
-    assert_eq!(t.len(), 12);
-    for (keys, cells) in &t {
-        assert_eq!(cells.len(), 12);
-        for (b, &expected) in cells.iter().enumerate() {
-            assert_eq!(
-                tables::reba_table_c(keys[0], b as u8 + 1),
-                Some(expected),
-                "A{keys:?} B{}",
-                b + 1
-            );
-        }
-    }
+    check_table("reba_c", 12, 12, |k, c| tables::reba_table_c(k[0], c + 1));
 }
 
 #[test]
