@@ -785,26 +785,41 @@ impl<R: BufRead> Reader<R> {
         }
     }
 
-    fn read_sensors(&mut self) -> Result<Vec<String>, MvnxError> {
-        let mut sensors = Vec::new();
+    /// Reads a list of flat `<element .../>` entries up to the parent's closing tag:
+    /// `parse` turns each entry's attributes (and its position in the list) into a value;
+    /// children of an entry and other elements are skipped.
+    fn read_flat_list<T>(
+        &mut self,
+        element: &str,
+        mut parse: impl FnMut(&[(String, String)], Location, usize) -> Result<T, MvnxError>,
+    ) -> Result<Vec<T>, MvnxError> {
+        let mut items = Vec::new();
         let depth = self.stack.len();
         loop {
-            match self.header_event()? {
-                HeaderEvent::Empty(name, attributes, location) if name == "sensor" => {
-                    sensors.push(required(&attributes, "sensor", "label", location)?.to_owned());
-                }
-                HeaderEvent::Start(name, attributes, location) => {
-                    if name == "sensor" {
-                        sensors
-                            .push(required(&attributes, "sensor", "label", location)?.to_owned());
+            let event = self.header_event()?;
+            let opened = matches!(event, HeaderEvent::Start(..));
+            match event {
+                HeaderEvent::Empty(name, attributes, location)
+                | HeaderEvent::Start(name, attributes, location)
+                    if name == element =>
+                {
+                    items.push(parse(&attributes, location, items.len())?);
+                    if opened {
+                        self.skip_open()?;
                     }
-                    self.skip_open()?;
                 }
-                HeaderEvent::End if self.stack.len() < depth => return Ok(sensors),
+                HeaderEvent::Start(..) => self.skip_open()?,
+                HeaderEvent::End if self.stack.len() < depth => return Ok(items),
                 HeaderEvent::Eof => return Err(self.truncated()),
                 _ => {}
             }
         }
+    }
+
+    fn read_sensors(&mut self) -> Result<Vec<String>, MvnxError> {
+        self.read_flat_list("sensor", |attributes, location, _| {
+            Ok(required(attributes, "sensor", "label", location)?.to_owned())
+        })
     }
 
     fn read_joints(&mut self) -> Result<Vec<Joint>, MvnxError> {
@@ -862,79 +877,29 @@ impl<R: BufRead> Reader<R> {
     }
 
     fn read_ergonomic(&mut self) -> Result<Vec<ErgonomicJointAngle>, MvnxError> {
-        let mut angles = Vec::new();
-        let depth = self.stack.len();
-        loop {
-            let event = self.header_event()?;
-            let opened = matches!(event, HeaderEvent::Start(..));
-            match event {
-                HeaderEvent::Empty(name, attributes, location)
-                | HeaderEvent::Start(name, attributes, location)
-                    if name == "ergonomicJointAngle" =>
-                {
-                    let e = "ergonomicJointAngle";
-                    angles.push(ErgonomicJointAngle {
-                        label: required(&attributes, e, "label", location)?.to_owned(),
-                        index: parse_attr::<u32>(
-                            &attributes,
-                            e,
-                            "index",
-                            location,
-                            "a non-negative integer",
-                        )?
-                        .unwrap_or(u32::try_from(angles.len()).unwrap_or(u32::MAX)),
-                        parent_segment: optional(&attributes, "parentSegment")
-                            .unwrap_or_default()
-                            .to_owned(),
-                        child_segment: optional(&attributes, "childSegment")
-                            .unwrap_or_default()
-                            .to_owned(),
-                    });
-                    if opened {
-                        self.skip_open()?;
-                    }
-                }
-                HeaderEvent::Start(..) => self.skip_open()?,
-                HeaderEvent::End if self.stack.len() < depth => return Ok(angles),
-                HeaderEvent::Eof => return Err(self.truncated()),
-                _ => {}
-            }
-        }
+        let e = "ergonomicJointAngle";
+        self.read_flat_list(e, |attributes, location, position| {
+            Ok(ErgonomicJointAngle {
+                label: required(attributes, e, "label", location)?.to_owned(),
+                index: list_index(attributes, e, location, position)?,
+                parent_segment: optional(attributes, "parentSegment")
+                    .unwrap_or_default()
+                    .to_owned(),
+                child_segment: optional(attributes, "childSegment")
+                    .unwrap_or_default()
+                    .to_owned(),
+            })
+        })
     }
 
     fn read_contacts(&mut self) -> Result<Vec<ContactDefinition>, MvnxError> {
-        let mut contacts = Vec::new();
-        let depth = self.stack.len();
-        loop {
-            let event = self.header_event()?;
-            let opened = matches!(event, HeaderEvent::Start(..));
-            match event {
-                HeaderEvent::Empty(name, attributes, location)
-                | HeaderEvent::Start(name, attributes, location)
-                    if name == "contactDefinition" =>
-                {
-                    let e = "contactDefinition";
-                    contacts.push(ContactDefinition {
-                        label: required(&attributes, e, "label", location)?.to_owned(),
-                        index: parse_attr::<u32>(
-                            &attributes,
-                            e,
-                            "index",
-                            location,
-                            "a non-negative integer",
-                        )?
-                        .unwrap_or(u32::try_from(contacts.len()).unwrap_or(u32::MAX)),
-                    });
-                    if opened {
-                        self.skip_open()?;
-                    }
-                }
-                HeaderEvent::Start(..) => self.skip_open()?,
-                HeaderEvent::End if self.stack.len() < depth => return Ok(contacts),
-                HeaderEvent::Eof => return Err(self.truncated()),
-                _ => {}
-            }
-        }
+        let e = "contactDefinition";
+        self.read_flat_list(e, |attributes, location, position| {
+            Ok(ContactDefinition {
+                label: required(attributes, e, "label", location)?.to_owned(),
+                index: list_index(attributes, e, location, position)?,
+            })
+        })
     }
 
     /// After `</frames>`: reads `<securityCode>` and the closing tags.
@@ -1386,6 +1351,23 @@ fn parse_attr<T: std::str::FromStr>(
                 })
         })
         .transpose()
+}
+
+/// The entry's `index` attribute, or its position in the list when the file has none.
+fn list_index(
+    attributes: &[(String, String)],
+    element: &str,
+    location: Location,
+    position: usize,
+) -> Result<u32, MvnxError> {
+    Ok(parse_attr::<u32>(
+        attributes,
+        element,
+        "index",
+        location,
+        "a non-negative integer",
+    )?
+    .unwrap_or(u32::try_from(position).unwrap_or(u32::MAX)))
 }
 
 fn static_name(name: &str) -> &'static str {
