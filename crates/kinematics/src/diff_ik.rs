@@ -182,6 +182,12 @@ pub(crate) struct TaskBuilder {
     weighted: Matrix6xX<f64>,
     pub(crate) p: DMatrix<f64>,
     pub(crate) q: DVector<f64>,
+    /// Scratch for `H + μI` and its Cholesky factor (reused: no allocation per step).
+    shifted: DMatrix<f64>,
+    /// Scratch for the null-space metric `N`.
+    null_space: DMatrix<f64>,
+    /// Scratch for the posture rate `r`.
+    posture_rate: DVector<f64>,
     pub(crate) min_singular_value: f64,
     pub(crate) damping: f64,
 }
@@ -241,6 +247,9 @@ impl TaskBuilder {
             weighted: Matrix6xX::zeros(n),
             p: DMatrix::zeros(n, n),
             q: DVector::zeros(n),
+            shifted: DMatrix::zeros(n, n),
+            null_space: DMatrix::zeros(n, n),
+            posture_rate: DVector::zeros(n),
             min_singular_value: 0.0,
             damping: 0.0,
         })
@@ -286,23 +295,30 @@ impl TaskBuilder {
         // ≈ μ/σ² ≪ 1 on the task space. The posture term ½w (x − r)ᵀ N (x − r) thus pulls only
         // within the null space and adds (almost) no damping to the main task.
         let mu = damping_sq + 1e-9;
-        let mut shifted = self.p.clone();
+        self.shifted.copy_from(&self.p);
         for i in 0..n {
-            shifted[(i, i)] += mu;
+            self.shifted[(i, i)] += mu;
+            self.posture_rate[i] =
+                self.posture_gain_per_s * (self.posture[i] - positions[i]) * posture_scale;
         }
-        let posture_rate = DVector::from_iterator(
-            n,
-            (0..n).map(|i| {
-                self.posture_gain_per_s * (self.posture[i] - positions[i]) * posture_scale
-            }),
-        );
         // Linear term of the task: −Jᵀ W task.
         self.q.gemv_tr(-1.0, &self.weighted, &weighted_task, 0.0);
-        if let Some(chol) = shifted.cholesky() {
-            let null_space = chol.inverse() * mu;
-            self.q
-                .gemv(-self.posture_weight, &null_space, &posture_rate, 1.0);
-            self.p += null_space * self.posture_weight;
+        // Factor in place: the scratch matrix moves into the factor and back (no allocation).
+        let shifted = std::mem::replace(&mut self.shifted, DMatrix::zeros(0, 0));
+        match shifted.cholesky() {
+            Some(chol) => {
+                self.null_space.fill_with_identity();
+                self.null_space *= mu;
+                chol.solve_mut(&mut self.null_space);
+                self.shifted = chol.unpack_dirty();
+                self.q
+                    .gemv(-self.posture_weight, &self.null_space, &self.posture_rate, 1.0);
+                let weight = self.posture_weight;
+                self.p.zip_apply(&self.null_space, |p, n| *p += weight * n);
+            }
+            // Not positive definite (cannot happen for μ > 0 unless the data are non-finite):
+            // no posture term this step.
+            None => self.shifted = DMatrix::zeros(n, n),
         }
         for i in 0..n {
             self.p[(i, i)] += damping_sq;

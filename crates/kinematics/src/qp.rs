@@ -66,6 +66,8 @@ impl BoxQp {
             input_sparse_dropzeros: false,
             equilibrate_enable: false,
             max_iter: 50,
+            iterative_refinement_enable: false,
+            max_step_fraction: 0.999,
             ..DefaultSettings::default()
         };
         let solver = DefaultSolver::new(&p, &q, &a, &b, &[NonnegativeConeT(2 * n)], settings)
