@@ -14,7 +14,7 @@ use std::time::Duration;
 
 use anyhow::{Context as _, Result, bail};
 use clap::{Parser, Subcommand};
-use ew_builder::{BuildSettings, BuildStage, OperatorProfile, SweepSettings};
+use ew_builder::{BuildSettings, BuildStage, OperatorProfile, SimplifySettings, SweepSettings};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Debug, Parser)]
@@ -45,6 +45,10 @@ enum Command {
         /// precision >= 0.99, Hausdorff <= 5 mm).
         #[arg(long)]
         allow_low_fidelity: bool,
+        /// Simplification bound, millimetres: how far a merged vertex may move from the planes
+        /// of the triangles it replaces (0 to 50). 0 keeps the marching-tetrahedra mesh.
+        #[arg(long, default_value_t = 0.5)]
+        simplify_mm: f64,
     },
     /// Validate an EW file and print its metadata and fidelity.
     Check {
@@ -62,7 +66,14 @@ fn main() -> Result<()> {
             out,
             no_preview,
             allow_low_fidelity,
-        } => build(profile.as_deref(), &out, no_preview, allow_low_fidelity),
+            simplify_mm,
+        } => build(
+            profile.as_deref(),
+            &out,
+            no_preview,
+            allow_low_fidelity,
+            simplify_mm,
+        ),
         Command::Check { file } => check(&file),
         Command::Profile => {
             print!("{}", OperatorProfile::default().to_toml_string());
@@ -76,6 +87,7 @@ fn build(
     out: &std::path::Path,
     no_preview: bool,
     allow_low_fidelity: bool,
+    simplify_mm: f64,
 ) -> Result<()> {
     let profile = match &profile_path {
         Some(path) => OperatorProfile::read(path)?,
@@ -89,10 +101,17 @@ fn build(
                 .map(|p| format!(" --profile {}", p.display()))
                 .unwrap_or_default()
         ),
+        simplify: (simplify_mm != 0.0).then(|| SimplifySettings {
+            max_error_m: simplify_mm * 1e-3,
+            ..SimplifySettings::default()
+        }),
         ..BuildSettings::default()
     };
+    if let Some(simplify) = &settings.simplify {
+        simplify.validate().context("--simplify-mm")?;
+    }
     let targets = settings.targets.take().unwrap_or_default();
-    let bar = ProgressBar::new(5);
+    let bar = ProgressBar::new(6);
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {msg}")
             .context("progress bar template")?,
@@ -102,9 +121,10 @@ fn build(
         let (position, message) = match stage {
             BuildStage::Sweep => (0, "sweeping the arm"),
             BuildStage::Reconstruct => (1, "classifying the grid and meshing"),
-            BuildStage::Fidelity => (2, "measuring fidelity"),
-            BuildStage::Assemble => (3, "assembling the EW file"),
-            _ => (3, "working"),
+            BuildStage::Simplify => (2, "simplifying the mesh"),
+            BuildStage::Fidelity => (3, "measuring fidelity"),
+            BuildStage::Assemble => (4, "assembling the EW file"),
+            _ => (4, "working"),
         };
         bar.set_position(position);
         bar.set_message(message);
@@ -117,7 +137,7 @@ fn build(
         bar.set_message("sweeping the labelled preview cloud");
         Some(ew_builder::sweep_labelled(&profile, &SweepSettings::preview()).0)
     };
-    bar.set_position(4);
+    bar.set_position(5);
     bar.set_message("writing files");
     if let Err(e) = &verdict {
         if !allow_low_fidelity {
@@ -128,7 +148,7 @@ fn build(
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output folder {}", out.display()))?;
     let written = ew_builder::export::write_outputs(&built, labelled.as_ref(), out)?;
-    bar.set_position(5);
+    bar.set_position(6);
     bar.finish_with_message("done");
 
     let s = &built.sweep;
@@ -138,6 +158,15 @@ fn build(
         "sweep: {} elbow points, {} kept by the filter, {} configurations, {} with RULA 1",
         s.elbow_points, s.elbows_kept, s.configurations, s.per_score[1]
     );
+    if let Some(simplified) = &built.simplification {
+        println!(
+            "simplified within {} mm: {} → {} triangles ({} collapses)",
+            simplify_mm,
+            simplified.triangles_before,
+            simplified.mesh.triangles,
+            simplified.collapses
+        );
+    }
     println!(
         "mesh: {} vertices, {} triangles, {} component(s), volume {:.5} m³, area {:.4} m² (closed, manifold, outward: checked)",
         m.vertices, m.triangles, m.components, m.volume_m3, m.area_m2
@@ -159,8 +188,8 @@ fn build(
         println!("warning: {e}");
     }
     println!(
-        "time: sweep {:.3} s, reconstruct {:.3} s, fidelity {:.3} s, assemble {:.3} s",
-        t.sweep_s, t.reconstruct_s, t.fidelity_s, t.assemble_s
+        "time: sweep {:.3} s, reconstruct {:.3} s, simplify {:.3} s, fidelity {:.3} s, assemble {:.3} s",
+        t.sweep_s, t.reconstruct_s, t.simplify_s, t.fidelity_s, t.assemble_s
     );
     for path in written {
         println!("wrote {}", path.display());

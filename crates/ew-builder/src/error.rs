@@ -16,6 +16,16 @@ pub enum EwBuilderError {
         /// The allowed range or set.
         allowed: String,
     },
+    /// A build setting is out of its allowed range (or not finite).
+    #[error("invalid build setting: {field} = {value} (allowed: {allowed})")]
+    InvalidSetting {
+        /// The offending field, as a dotted path (`simplify.max_error_m`).
+        field: &'static str,
+        /// The value found.
+        value: f64,
+        /// The allowed range.
+        allowed: &'static str,
+    },
     /// The arm-only RULA thresholds in the profile were rejected by rula-core.
     #[error("invalid operator profile: rula thresholds: {source}")]
     InvalidRula {

@@ -46,6 +46,7 @@ pub mod kinematics;
 pub mod preview;
 pub mod profile;
 pub mod reconstruct;
+pub mod simplify;
 pub mod sweep;
 
 pub use error::EwBuilderError;
@@ -58,6 +59,7 @@ pub use reconstruct::{
     Mesh, MeshStats, ReconstructSettings, ReconstructStats, check_mesh, reconstruct,
 };
 pub use rula_core;
+pub use simplify::{SimplifySettings, SimplifyStats, simplify};
 pub use sweep::{
     LabelledCloud, LocatorSettings, SweepPlan, SweepStats, sweep_labelled, sweep_rula1,
 };
@@ -131,6 +133,10 @@ pub struct BuildSettings {
     pub targets: Option<FidelityTargets>,
     /// Free text stored as the EW file's `created_by`. Default `"ew-builder"`.
     pub created_by: String,
+    /// Error-bounded simplification of the reconstructed mesh before fidelity is measured.
+    /// Default `Some` of [`SimplifySettings::default`] (0.5 mm); `None` keeps the marching
+    /// tetrahedra mesh as it is.
+    pub simplify: Option<SimplifySettings>,
 }
 
 impl Default for BuildSettings {
@@ -142,6 +148,7 @@ impl Default for BuildSettings {
             fidelity: FidelitySettings::default(),
             targets: Some(FidelityTargets::default()),
             created_by: "ew-builder".to_owned(),
+            simplify: Some(SimplifySettings::default()),
         }
     }
 }
@@ -154,6 +161,8 @@ pub enum BuildStage {
     Sweep,
     /// Classifying the grid and meshing.
     Reconstruct,
+    /// Simplifying the mesh within the error bound.
+    Simplify,
     /// Measuring fidelity.
     Fidelity,
     /// Assembling the EW file.
@@ -167,6 +176,8 @@ pub struct Timings {
     pub sweep_s: f64,
     /// Reconstruction (classification, marching tetrahedra, weld, check).
     pub reconstruct_s: f64,
+    /// Simplification (0 when disabled).
+    pub simplify_s: f64,
     /// Fidelity measurement (including building the query structure).
     pub fidelity_s: f64,
     /// Assembling and validating the EW file.
@@ -188,6 +199,8 @@ pub struct Build {
     pub sweep: SweepStats,
     /// Reconstruction counts.
     pub reconstruction: ReconstructStats,
+    /// What the simplification did (`None` when disabled).
+    pub simplification: Option<SimplifyStats>,
     /// What the mesh check proved.
     pub mesh: MeshStats,
     /// The fidelity figures.
@@ -214,6 +227,7 @@ impl Build {
             "arm": self.profile.arm,
             "sweep": self.sweep,
             "reconstruction": self.reconstruction,
+            "simplification": self.simplification,
             "mesh": self.mesh,
             "fidelity": self.fidelity,
             "timings": self.timings,
@@ -274,8 +288,20 @@ pub fn build_with_progress(
         .unwrap_or_else(|| LocatorSettings::for_resolution(profile.resolution_m));
     let locator = SweepPlan::locator(profile, &locator_settings);
     let (mesh_in_arm, reconstruction) = reconstruct(&exact, &locator, &reconstruction_settings)?;
-    let mesh_stats = reconstruction.mesh;
+    let mut mesh_stats = reconstruction.mesh;
     timings.reconstruct_s = start.elapsed().as_secs_f64();
+
+    let (mesh_in_arm, simplification) = match &settings.simplify {
+        Some(simplify_settings) => {
+            progress(BuildStage::Simplify);
+            let start = Instant::now();
+            let (mesh, stats) = simplify(&mesh_in_arm, simplify_settings)?;
+            timings.simplify_s = start.elapsed().as_secs_f64();
+            mesh_stats = stats.mesh;
+            (mesh, Some(stats))
+        }
+        None => (mesh_in_arm, None),
+    };
 
     progress(BuildStage::Fidelity);
     let start = Instant::now();
@@ -332,6 +358,7 @@ pub fn build_with_progress(
         rula1_in_arm: rula1,
         sweep,
         reconstruction,
+        simplification,
         mesh: mesh_stats,
         fidelity,
         timings,

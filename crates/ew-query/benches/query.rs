@@ -37,10 +37,12 @@ const UNIFORM_POINTS: usize = 200_000;
 const BRUTE_FORCE_POINTS: usize = 2_000;
 
 fn load_mesh() -> (String, Vec<Point3<f64>>, Vec<[u32; 3]>) {
-    let path = Path::new(concat!(
+    let default_path = Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/benches/data/default-ew.json"
     ));
+    let chosen = std::env::var_os("EW_QUERY_BENCH_MESH");
+    let path = chosen.as_deref().map_or(default_path, Path::new);
     if path.exists() {
         let file = EwFile::read(path).unwrap();
         let name = format!(
