@@ -446,16 +446,29 @@ impl Simplifier {
 /// Deterministic: the same mesh and settings give the same result on every machine.
 ///
 /// # Errors
-/// [`EwBuilderError::InvalidSetting`] for bad settings; [`EwBuilderError::InvalidMesh`] when the
-/// input, or (never expected) the result, fails [`check_mesh`].
+/// [`EwBuilderError::InvalidSetting`] for bad settings; [`EwBuilderError::InvalidMesh`] when a
+/// triangle indexes a missing vertex, or when the result fails [`check_mesh`] (for a closed,
+/// oriented, manifold input, never).
 pub fn simplify(
     mesh: &Mesh,
     settings: &SimplifySettings,
 ) -> Result<(Mesh, SimplifyStats), EwBuilderError> {
     settings.validate()?;
-    check_mesh(mesh).map_err(|reason| EwBuilderError::InvalidMesh {
-        reason: format!("simplification input: {reason}"),
-    })?;
+    // Indices in range is all the simplifier needs to run without panicking; a mesh that is not
+    // a closed oriented manifold comes out failing the full check below.
+    let vertex_count = mesh.vertices.len();
+    if let Some((t, tri)) = mesh
+        .triangles
+        .iter()
+        .enumerate()
+        .find(|(_, tri)| tri.iter().any(|&v| v as usize >= vertex_count))
+    {
+        return Err(EwBuilderError::InvalidMesh {
+            reason: format!(
+                "simplification input: triangle {t} {tri:?} uses a vertex beyond the {vertex_count} there are"
+            ),
+        });
+    }
     let mut simplifier = Simplifier::new(mesh, settings);
     simplifier.run();
     let (collapses, refused_topology, refused_geometry) = simplifier.stats;
