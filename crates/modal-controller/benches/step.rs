@@ -2,6 +2,10 @@
 //! per-step timings of a 4 kHz trajectory that keeps crossing the EW boundary.
 //!
 //! `cargo bench -p modal-controller --bench step -- --warm-up-time 1 --measurement-time 3`
+//!
+//! The EW is ew-query's 10,092-triangle blob, or the EW file named by `EW_QUERY_BENCH_MESH`
+//! (for instance the default EW: `ew-builder build --out DIR --no-preview`, then
+//! `EW_QUERY_BENCH_MESH=DIR/ew.json`). The trajectory is scaled to the EW's bounding box.
 #![allow(
     clippy::print_stdout,
     reason = "the percentile table is this bench's output"
@@ -11,7 +15,9 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use modal_controller::ew_query::{ErgonomicWorkspace, QueryCache, RotationalWorkspace, shapes};
+use modal_controller::ew_query::{
+    ErgonomicWorkspace, EwFile, QueryCache, RotationalWorkspace, shapes,
+};
 use modal_controller::haptics::PassivitySettings;
 use modal_controller::nalgebra::{Isometry3, Point3, UnitQuaternion};
 use modal_controller::{
@@ -22,17 +28,21 @@ use modal_controller::{
 const DT_S: f64 = 2.5e-4;
 const STEPS: usize = 200_000;
 
-/// A hand sweeping through and around the default blob EW (10,092 triangles), rotating in and
-/// out of the ±15° box: both channels keep switching modes.
-fn trajectory() -> Vec<LeaderSample> {
+/// A hand sweeping through and around the EW (a Lissajous figure over 85 % of its bounding
+/// box; for the blob, the figure of the earlier measurements), rotating in and out of the ±15°
+/// box: both channels keep switching modes.
+fn trajectory(ew: &ErgonomicWorkspace) -> Vec<LeaderSample> {
+    let (min, max) = ew.aabb();
+    let centre = (min.coords + max.coords) * 0.5;
+    let half = (max.coords - min.coords) * 0.5 * 0.85;
     (0..STEPS)
         .map(|k| {
             #[allow(clippy::cast_precision_loss, reason = "k < 2^53")]
             let t = k as f64 * DT_S;
             let p = Point3::new(
-                0.15 + 0.17 * (1.3 * t).sin(),
-                0.30 + 0.15 * (0.9 * t).cos(),
-                -0.10 + 0.17 * (0.7 * t).sin(),
+                centre.x + half.x * (1.3 * t).sin(),
+                centre.y + half.y * (0.9 * t).cos(),
+                centre.z + half.z * (0.7 * t).sin(),
             );
             let r = UnitQuaternion::from_euler_angles(
                 0.2 * (0.5 * t).sin(),
@@ -220,9 +230,23 @@ fn percentile_report(ew: &ErgonomicWorkspace, samples: &[LeaderSample]) {
 }
 
 fn step(c: &mut Criterion) {
-    let (vertices, triangles) = shapes::blob(&shapes::BlobSettings::default());
+    let (name, vertices, triangles) = match std::env::var_os("EW_QUERY_BENCH_MESH") {
+        Some(path) => {
+            let file = EwFile::read(std::path::Path::new(&path)).expect("readable EW file");
+            (
+                format!("{} ({})", file.metadata.builder, path.to_string_lossy()),
+                file.vertices,
+                file.triangles,
+            )
+        }
+        None => {
+            let (v, t) = shapes::blob(&shapes::BlobSettings::default());
+            ("ew-query's blob".to_owned(), v, t)
+        }
+    };
+    println!("EW: {name}, {} triangles", triangles.len());
     let ew = ErgonomicWorkspace::from_mesh(vertices, triangles).expect("valid mesh");
-    let samples = trajectory();
+    let samples = trajectory(&ew);
     percentile_report(&ew, &samples);
 
     let ws = Workspaces {
