@@ -65,6 +65,12 @@ pub enum SimError {
         /// What went wrong.
         message: String,
     },
+    /// The follower robot could not be set up (its model or tracker rejected the settings).
+    #[error("follower: {message}")]
+    Follower {
+        /// What went wrong.
+        message: String,
+    },
     /// The operator's arm posture could not be scored.
     #[error("operator arm at t = {time_s} s: {message}")]
     Posture {

@@ -190,6 +190,106 @@ pub struct CycleRecord {
     pub shoulder_z_m: f64,
     /// Trunk lean forward.
     pub lean_forward_rad: f64,
+    /// Follower joint 1 position (iiwa14; NaN for the kinematic model).
+    pub follower_joint_1_rad: f64,
+    /// Follower joint 2 position.
+    pub follower_joint_2_rad: f64,
+    /// Follower joint 3 position.
+    pub follower_joint_3_rad: f64,
+    /// Follower joint 4 position.
+    pub follower_joint_4_rad: f64,
+    /// Follower joint 5 position.
+    pub follower_joint_5_rad: f64,
+    /// Follower joint 6 position.
+    pub follower_joint_6_rad: f64,
+    /// Follower joint 7 position.
+    pub follower_joint_7_rad: f64,
+    /// Follower joint 1 velocity (iiwa14; NaN for the kinematic model).
+    pub follower_joint_1_rad_per_s: f64,
+    /// Follower joint 2 velocity.
+    pub follower_joint_2_rad_per_s: f64,
+    /// Follower joint 3 velocity.
+    pub follower_joint_3_rad_per_s: f64,
+    /// Follower joint 4 velocity.
+    pub follower_joint_4_rad_per_s: f64,
+    /// Follower joint 5 velocity.
+    pub follower_joint_5_rad_per_s: f64,
+    /// Follower joint 6 velocity.
+    pub follower_joint_6_rad_per_s: f64,
+    /// Follower joint 7 velocity.
+    pub follower_joint_7_rad_per_s: f64,
+    /// Tracking error, reference minus achieved tool position, x (global frame).
+    pub tracking_error_x_m: f64,
+    /// Tracking error y.
+    pub tracking_error_y_m: f64,
+    /// Tracking error z.
+    pub tracking_error_z_m: f64,
+    /// Norm of the position tracking error.
+    pub tracking_error_m: f64,
+    /// Angle between the reference and the achieved tool orientation.
+    pub tracking_error_rad: f64,
+    /// A joint position limit shaped the follower's step (iiwa14).
+    pub follower_at_joint_limit: bool,
+    /// A joint velocity/acceleration limit or the tool speed cap shaped the follower's step.
+    pub follower_at_rate_limit: bool,
+    /// The tracking error exceeded the off-track thresholds (reference outran or out of reach).
+    pub follower_off_track: bool,
+    /// The follower rejected the reference or its tracker failed, and braked (iiwa14) or held.
+    pub follower_holding: bool,
+}
+
+impl CycleRecord {
+    /// The follower's joint positions (all NaN for the kinematic model).
+    #[must_use]
+    pub fn follower_joint_positions_rad(&self) -> [f64; 7] {
+        [
+            self.follower_joint_1_rad,
+            self.follower_joint_2_rad,
+            self.follower_joint_3_rad,
+            self.follower_joint_4_rad,
+            self.follower_joint_5_rad,
+            self.follower_joint_6_rad,
+            self.follower_joint_7_rad,
+        ]
+    }
+
+    /// The follower's joint velocities (all NaN for the kinematic model).
+    #[must_use]
+    pub fn follower_joint_velocities_rad_per_s(&self) -> [f64; 7] {
+        [
+            self.follower_joint_1_rad_per_s,
+            self.follower_joint_2_rad_per_s,
+            self.follower_joint_3_rad_per_s,
+            self.follower_joint_4_rad_per_s,
+            self.follower_joint_5_rad_per_s,
+            self.follower_joint_6_rad_per_s,
+            self.follower_joint_7_rad_per_s,
+        ]
+    }
+
+    /// Sets the follower's joint positions and velocities.
+    pub fn set_follower_joints(
+        &mut self,
+        positions_rad: &[f64; 7],
+        velocities_rad_per_s: &[f64; 7],
+    ) {
+        let [q1, q2, q3, q4, q5, q6, q7] = *positions_rad;
+        let [v1, v2, v3, v4, v5, v6, v7] = *velocities_rad_per_s;
+        self.follower_joint_1_rad = q1;
+        self.follower_joint_2_rad = q2;
+        self.follower_joint_3_rad = q3;
+        self.follower_joint_4_rad = q4;
+        self.follower_joint_5_rad = q5;
+        self.follower_joint_6_rad = q6;
+        self.follower_joint_7_rad = q7;
+        self.follower_joint_1_rad_per_s = v1;
+        self.follower_joint_2_rad_per_s = v2;
+        self.follower_joint_3_rad_per_s = v3;
+        self.follower_joint_4_rad_per_s = v4;
+        self.follower_joint_5_rad_per_s = v5;
+        self.follower_joint_6_rad_per_s = v6;
+        self.follower_joint_7_rad_per_s = v7;
+    }
 }
 
 /// Writes `records` as CSV (a header row, then one row per cycle), atomically.
@@ -244,7 +344,8 @@ pub fn read_csv_columns(path: &Path) -> Result<BTreeMap<String, Vec<String>>, Si
 }
 
 /// The MCAP channels: topic, schema name and JSON schema.
-const CHANNELS: &[(&str, &str, &str)] = &[
+const CHANNEL_COUNT: usize = 9;
+const CHANNELS: &[(&str, &str, &str); CHANNEL_COUNT] = &[
     (
         "/leader/pose",
         "teleop_sim.LeaderPose",
@@ -280,6 +381,16 @@ const CHANNELS: &[(&str, &str, &str)] = &[
         "teleop_sim.Shoulder",
         r##"{"type":"object","title":"Shoulder","description":"Shoulder (EW origin) in the device frame","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"position_m":{"$ref":"#/$defs/vec3"},"lean_forward_rad":{"type":"number"}},"$defs":{"vec3":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}}}"##,
     ),
+    (
+        "/follower/joints",
+        "teleop_sim.FollowerJoints",
+        r##"{"type":"object","title":"FollowerJoints","description":"The follower robot's commanded joint positions and velocities (null for the kinematic lag model, which has no joints)","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"positions_rad":{"type":"array","items":{"type":["number","null"]},"minItems":7,"maxItems":7},"velocities_rad_per_s":{"type":"array","items":{"type":["number","null"]},"minItems":7,"maxItems":7}}}"##,
+    ),
+    (
+        "/follower/tracking",
+        "teleop_sim.FollowerTracking",
+        r##"{"type":"object","title":"FollowerTracking","description":"Reference minus achieved tool pose in the global frame, and the limits that shaped the follower's step","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"position_error_m":{"$ref":"#/$defs/vec3"},"position_error_norm_m":{"type":["number","null"]},"rotation_error_rad":{"type":["number","null"]},"at_joint_limit":{"type":"boolean"},"at_rate_limit":{"type":"boolean"},"off_track":{"type":"boolean"},"holding":{"type":"boolean"}},"$defs":{"vec3":{"type":"object","properties":{"x":{"type":["number","null"]},"y":{"type":["number","null"]},"z":{"type":["number","null"]}}}}}"##,
+    ),
 ];
 
 /// The topics written by [`write_mcap`].
@@ -292,7 +403,7 @@ fn vec3(x: f64, y: f64, z: f64) -> serde_json::Value {
     serde_json::json!({ "x": x, "y": y, "z": z })
 }
 
-fn messages(r: &CycleRecord) -> [serde_json::Value; 7] {
+fn messages(r: &CycleRecord) -> [serde_json::Value; CHANNEL_COUNT] {
     let ns = (r.time_s * 1e9).round().max(0.0) as u64;
     let stamp = serde_json::json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 });
     [
@@ -349,6 +460,21 @@ fn messages(r: &CycleRecord) -> [serde_json::Value; 7] {
             "position_m": vec3(r.shoulder_x_m, r.shoulder_y_m, r.shoulder_z_m),
             "lean_forward_rad": r.lean_forward_rad,
         }),
+        serde_json::json!({
+            "timestamp": stamp,
+            "positions_rad": r.follower_joint_positions_rad(),
+            "velocities_rad_per_s": r.follower_joint_velocities_rad_per_s(),
+        }),
+        serde_json::json!({
+            "timestamp": stamp,
+            "position_error_m": vec3(r.tracking_error_x_m, r.tracking_error_y_m, r.tracking_error_z_m),
+            "position_error_norm_m": r.tracking_error_m,
+            "rotation_error_rad": r.tracking_error_rad,
+            "at_joint_limit": r.follower_at_joint_limit,
+            "at_rate_limit": r.follower_at_rate_limit,
+            "off_track": r.follower_off_track,
+            "holding": r.follower_holding,
+        }),
     ]
 }
 
@@ -375,7 +501,7 @@ pub fn write_mcap(
             mcap::WriteOptions::new().profile("").library("teleop-sim"),
         )
         .map_err(mcap_error)?;
-        let mut ids = [0u16; 7];
+        let mut ids = [0u16; CHANNEL_COUNT];
         for (id, (topic, name, schema)) in ids.iter_mut().zip(CHANNELS) {
             let schema_id = writer
                 .add_schema(name, "jsonschema", schema.as_bytes())

@@ -11,7 +11,7 @@ use serde::Deserialize;
 
 use crate::device::DeviceSettings;
 use crate::error::SimError;
-use crate::follower::FollowerSettings;
+use crate::follower::{FollowerModel, FollowerSettings};
 use crate::operator::{ArmSettings, HandSettings, Seating};
 use crate::policy::{PolicySettings, TaskStep};
 
@@ -112,9 +112,33 @@ struct DeviceSection {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FollowerSection {
+    model: Option<FollowerModel>,
     time_constant_s: Option<f64>,
     max_speed_m_per_s: Option<f64>,
     max_angular_speed_deg_per_s: Option<f64>,
+    start_joints_deg: Option<[f64; 7]>,
+    frame_yaw_deg: Option<f64>,
+    error_gain_per_s: Option<f64>,
+    joint_velocity_scale: Option<f64>,
+    off_track_position_m: Option<f64>,
+    off_track_rotation_deg: Option<f64>,
+}
+
+impl FollowerSection {
+    /// The first field set that the chosen model does not use.
+    fn foreign_field(&self, model: FollowerModel) -> Option<&'static str> {
+        match model {
+            FollowerModel::Iiwa14 => self.time_constant_s.map(|_| "time_constant_s"),
+            FollowerModel::Kinematic => [
+                ("start_joints_deg", self.start_joints_deg.is_some()),
+                ("frame_yaw_deg", self.frame_yaw_deg.is_some()),
+                ("error_gain_per_s", self.error_gain_per_s.is_some()),
+                ("joint_velocity_scale", self.joint_velocity_scale.is_some()),
+            ]
+            .into_iter()
+            .find_map(|(name, set)| set.then_some(name)),
+        }
+    }
 }
 
 /// Which controller settings a scenario starts from.
@@ -248,6 +272,15 @@ impl Scenario {
                 message: e.message().to_owned(),
             }
         })?;
+        let model = file.follower.model.unwrap_or_default();
+        if let Some(field) = file.follower.foreign_field(model) {
+            return Err(SimError::ScenarioField {
+                path: origin.to_owned(),
+                field: format!("follower.{field}"),
+                value: "set".to_owned(),
+                allowed: format!("not with follower.model = \"{}\"", model.as_str()),
+            });
+        }
         let scenario = Self::from_file(file);
         scenario.validate().map_err(|e| match e {
             SimError::InvalidSetting {
@@ -410,7 +443,28 @@ impl Scenario {
             f.device.handle_inertia_kg_m2,
         );
         let mut follower = FollowerSettings::default();
+        set(&mut follower.model, f.follower.model);
         set(&mut follower.time_constant_s, f.follower.time_constant_s);
+        if let Some(q) = f.follower.start_joints_deg {
+            follower.start_joints_rad = q.map(f64::to_radians);
+        }
+        set(
+            &mut follower.frame_yaw_rad,
+            f.follower.frame_yaw_deg.map(f64::to_radians),
+        );
+        set(&mut follower.error_gain_per_s, f.follower.error_gain_per_s);
+        set(
+            &mut follower.joint_velocity_scale,
+            f.follower.joint_velocity_scale,
+        );
+        set(
+            &mut follower.off_track_position_m,
+            f.follower.off_track_position_m,
+        );
+        set(
+            &mut follower.off_track_rotation_rad,
+            f.follower.off_track_rotation_deg.map(f64::to_radians),
+        );
         set(
             &mut follower.max_speed_m_per_s,
             f.follower.max_speed_m_per_s,
@@ -519,6 +573,43 @@ mod tests {
         let e = Scenario::from_toml_str(text, Path::new("bad.toml")).unwrap_err();
         let m = e.to_string();
         assert!(m.contains("steps[0].dwell_s") && m.contains("-1"), "{m}");
+    }
+
+    #[test]
+    fn follower_section_selects_the_model_and_rejects_foreign_fields() {
+        let steps = "[[steps]]\nkind = \"pause\"\nduration_s = 1.0\n";
+        let s = Scenario::from_toml_str(&format!("name = \"x\"\n{steps}"), Path::new("a.toml"))
+            .unwrap();
+        assert_eq!(s.follower.model, FollowerModel::Iiwa14);
+        let text = format!(
+            "name = \"x\"\n[follower]\nmodel = \"kinematic\"\ntime_constant_s = 0.1\n{steps}"
+        );
+        let s = Scenario::from_toml_str(&text, Path::new("a.toml")).unwrap();
+        assert_eq!(s.follower.model, FollowerModel::Kinematic);
+        assert!((s.follower.time_constant_s - 0.1).abs() < 1e-15);
+        let text = format!(
+            "name = \"x\"\n[follower]\nmodel = \"kinematic\"\nstart_joints_deg = [0, 30, 0, -90, 0, 60, 0]\n{steps}"
+        );
+        let m = Scenario::from_toml_str(&text, Path::new("b.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("b.toml") && m.contains("follower.start_joints_deg"),
+            "{m}"
+        );
+        let text = format!(
+            "name = \"x\"\n[follower]\nstart_joints_deg = [0, 30, 0, -125, 0, 60, 0]\n{steps}"
+        );
+        let m = Scenario::from_toml_str(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("follower.start_joints_deg[3]") && m.contains("-125"),
+            "{m}"
+        );
+        let text = format!("name = \"x\"\n[follower]\nmodel = \"ur5\"\n{steps}");
+        let e = Scenario::from_toml_str(&text, Path::new("d.toml")).unwrap_err();
+        assert!(matches!(e, SimError::ParseScenario { line: 3, .. }), "{e}");
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! The simulation loop: device, operator, controller, follower, one control cycle at a time.
 //!
 //! Each cycle: the shoulder is placed (the trunk may lean), the controller steps on the leader
-//! sample, the device renders the saturated guidance wrench, the follower tracks the reference,
+//! sample, the device renders the saturated guidance wrench, the follower tracks the reference
+//! (the iiwa 14 through `kinematics::FollowerTracker`, or the lag model; see [`crate::follower`]),
 //! the operator's arm is solved and scored, everything is recorded, the operator perceives and
 //! decides, and the handle is integrated under the hand's spring–damper and the guidance.
 
@@ -18,7 +19,7 @@ use rula_core::arm::ArmRulaSettings;
 
 use crate::device::{HandleState, LeaderDevice};
 use crate::error::SimError;
-use crate::follower::KinematicFollower;
+use crate::follower::{Follower, TrackStatus};
 use crate::operator::{ArmModel, ArmSettings};
 use crate::policy::{DelayLine, OperatorPolicy, Perception, StepOutcome, Strategy, yaw_of};
 use crate::record::{ChannelMode, CycleRecord};
@@ -210,6 +211,9 @@ pub struct Run {
     pub summary: RunSummary,
     /// The control period.
     pub dt_s: f64,
+    /// Where the follower's global frame sits in the robot's base frame (`None` for the
+    /// kinematic lag model, which has no base).
+    pub base_from_follower_origin: Option<Isometry3<f64>>,
 }
 
 impl Run {
@@ -221,6 +225,31 @@ impl Run {
         m.insert("controller".to_owned(), self.controller.name().to_owned());
         m.insert("rate_hz".to_owned(), scenario.rate_hz.to_string());
         m.insert("completed".to_owned(), self.summary.completed.to_string());
+        let follower = &scenario.follower;
+        m.insert(
+            "follower_model".to_owned(),
+            follower.model.as_str().to_owned(),
+        );
+        if let Some(placement) = &self.base_from_follower_origin {
+            let joints: Vec<String> = follower
+                .start_joints_rad
+                .iter()
+                .map(|q| format!("{:.6}", q.to_degrees()))
+                .collect();
+            m.insert(
+                "follower_start_joints_deg".to_owned(),
+                format!("[{}]", joints.join(", ")),
+            );
+            let t = placement.translation.vector;
+            let q = placement.rotation.coords;
+            m.insert(
+                "base_from_follower_origin".to_owned(),
+                format!(
+                    "translation_m [{:.9}, {:.9}, {:.9}], rotation_xyzw [{:.9}, {:.9}, {:.9}, {:.9}]",
+                    t.x, t.y, t.z, q.x, q.y, q.z, q.w
+                ),
+            );
+        }
         m.insert(
             "generator".to_owned(),
             format!("teleop-sim {}", env!("CARGO_PKG_VERSION")),
@@ -296,7 +325,8 @@ pub fn run(
     let mut device = LeaderDevice::new(scenario.device.clone())?;
     let rest = HandleState::at_rest(Point3::origin());
     device.reset(rest);
-    let mut follower = KinematicFollower::new(scenario.follower.clone())?;
+    let mut follower = Follower::new(&scenario.follower)?;
+    let base_from_follower_origin = follower.base_from_origin().copied();
     let arm = ArmModel::new(arm_settings, rula)?;
     scenario.hand.validate()?;
     let mut policy_settings = scenario.policy.clone();
@@ -334,7 +364,7 @@ pub fn run(
             command.leader_wrench.force_n,
             command.leader_wrench.torque_n_m,
         );
-        follower.track(&command.follower_reference, dt_s);
+        let tracked = follower.track(&command.follower_reference, dt_s, &scenario.follower);
 
         // The operator's arm for this cycle's handle pose.
         let handle_in_shoulder = device_from_shoulder.inverse_transform_point(&handle.position_m);
@@ -363,7 +393,7 @@ pub fn run(
         };
         let intent = policy.step(&view, dt_s);
 
-        records.push(record(
+        let mut cycle = record(
             t,
             &handle,
             &command,
@@ -377,7 +407,9 @@ pub fn run(
             clutch,
             &intent,
             dt_s,
-        ));
+        );
+        add_follower(&mut cycle, &follower, &tracked);
+        records.push(cycle);
         previous_reference = command.follower_reference;
 
         // Act: the hand's spring–damper plus the rendered guidance move the handle.
@@ -426,7 +458,33 @@ pub fn run(
         outcomes,
         summary,
         dt_s,
+        base_from_follower_origin,
     })
+}
+
+/// Fills the follower's joints, tracking error and limit flags into a cycle's record.
+fn add_follower(cycle: &mut CycleRecord, follower: &Follower, tracked: &TrackStatus) {
+    let mut positions = [f64::NAN; 7];
+    let mut velocities = [f64::NAN; 7];
+    if let Some((q, v)) = follower.joints() {
+        for (target, value) in positions.iter_mut().zip(q) {
+            *target = *value;
+        }
+        for (target, value) in velocities.iter_mut().zip(v) {
+            *target = *value;
+        }
+    }
+    cycle.set_follower_joints(&positions, &velocities);
+    let e = tracked.position_error_m;
+    cycle.tracking_error_x_m = e.x;
+    cycle.tracking_error_y_m = e.y;
+    cycle.tracking_error_z_m = e.z;
+    cycle.tracking_error_m = e.norm();
+    cycle.tracking_error_rad = tracked.rotation_error_rad;
+    cycle.follower_at_joint_limit = tracked.at_joint_limit;
+    cycle.follower_at_rate_limit = tracked.at_rate_limit;
+    cycle.follower_off_track = tracked.off_track;
+    cycle.follower_holding = tracked.holding;
 }
 
 #[allow(
@@ -527,5 +585,28 @@ fn record(
         shoulder_y_m: s.y,
         shoulder_z_m: s.z,
         lean_forward_rad: lean_rad,
+        follower_joint_1_rad: f64::NAN,
+        follower_joint_2_rad: f64::NAN,
+        follower_joint_3_rad: f64::NAN,
+        follower_joint_4_rad: f64::NAN,
+        follower_joint_5_rad: f64::NAN,
+        follower_joint_6_rad: f64::NAN,
+        follower_joint_7_rad: f64::NAN,
+        follower_joint_1_rad_per_s: f64::NAN,
+        follower_joint_2_rad_per_s: f64::NAN,
+        follower_joint_3_rad_per_s: f64::NAN,
+        follower_joint_4_rad_per_s: f64::NAN,
+        follower_joint_5_rad_per_s: f64::NAN,
+        follower_joint_6_rad_per_s: f64::NAN,
+        follower_joint_7_rad_per_s: f64::NAN,
+        tracking_error_x_m: f64::NAN,
+        tracking_error_y_m: f64::NAN,
+        tracking_error_z_m: f64::NAN,
+        tracking_error_m: f64::NAN,
+        tracking_error_rad: f64::NAN,
+        follower_at_joint_limit: false,
+        follower_at_rate_limit: false,
+        follower_off_track: false,
+        follower_holding: false,
     }
 }

@@ -84,6 +84,42 @@ pub struct RunSummary {
     pub clutched_s: f64,
     /// Number of clutch presses.
     pub clutch_presses: usize,
+    /// Largest position tracking error of the follower (reference vs achieved tool position).
+    pub max_tracking_error_m: f64,
+    /// Largest rotation tracking error of the follower.
+    pub max_tracking_error_rad: f64,
+    /// Times a joint position limit started to shape the follower's steps (rising edges).
+    pub joint_limit_events: usize,
+    /// Time with a joint position limit shaping the follower's steps.
+    pub joint_limit_s: f64,
+    /// Times the tracking error rose above the off-track thresholds (rising edges): the
+    /// reference outran the follower or left its reach.
+    pub off_track_events: usize,
+    /// Time off track.
+    pub off_track_s: f64,
+    /// Cycles in which the follower rejected the reference or its tracker failed (it braked or
+    /// held).
+    pub holding_cycles: usize,
+}
+
+/// Rising edges of `flag` over the records (a run that starts with the flag set counts one).
+fn rising_edges(records: &[CycleRecord], flag: impl Fn(&CycleRecord) -> bool) -> usize {
+    records
+        .windows(2)
+        .filter(|w| flag(&w[1]) && !flag(&w[0]))
+        .count()
+        + usize::from(records.first().is_some_and(&flag))
+}
+
+/// The largest value, NaN when any value is NaN (a NaN error is never hidden by `max`).
+fn max_or_nan(values: impl Iterator<Item = f64>) -> f64 {
+    values.fold(0.0, |m: f64, v| {
+        if v.is_nan() || m.is_nan() {
+            f64::NAN
+        } else {
+            m.max(v)
+        }
+    })
 }
 
 /// Summarises a run's records (cycles `dt_s` apart).
@@ -124,11 +160,7 @@ pub fn summarize(
         })
         .count();
     let clutched = records.iter().filter(|r| r.clutch_pressed).count();
-    let presses = records
-        .windows(2)
-        .filter(|w| w[1].clutch_pressed && !w[0].clutch_pressed)
-        .count()
-        + usize::from(records.first().is_some_and(|r| r.clutch_pressed));
+    let presses = rising_edges(records, |r| r.clutch_pressed);
     RunSummary {
         controller: controller.to_owned(),
         completed: steps_reached == steps_total,
@@ -141,6 +173,24 @@ pub fn summarize(
         reindexing_s: reindexing as f64 * dt_s,
         clutched_s: clutched as f64 * dt_s,
         clutch_presses: presses,
+        // Cycles where the follower held on a rejected reference have no meaningful error.
+        max_tracking_error_m: max_or_nan(
+            records
+                .iter()
+                .filter(|r| !r.follower_holding)
+                .map(|r| r.tracking_error_m),
+        ),
+        max_tracking_error_rad: max_or_nan(
+            records
+                .iter()
+                .filter(|r| !r.follower_holding)
+                .map(|r| r.tracking_error_rad),
+        ),
+        joint_limit_events: rising_edges(records, |r| r.follower_at_joint_limit),
+        joint_limit_s: records.iter().filter(|r| r.follower_at_joint_limit).count() as f64 * dt_s,
+        off_track_events: rising_edges(records, |r| r.follower_off_track),
+        off_track_s: records.iter().filter(|r| r.follower_off_track).count() as f64 * dt_s,
+        holding_cycles: records.iter().filter(|r| r.follower_holding).count(),
     }
 }
 
@@ -149,13 +199,13 @@ pub fn summarize(
 pub fn markdown_table(summaries: &[RunSummary]) -> String {
     let mut out = String::new();
     out.push_str(
-        "| controller | completed | task time (s) | interaction RULA mean | interaction RULA max | whole-task RULA mean | whole-task RULA max | reindexing (s) | clutch presses | clutched (s) |\n",
+        "| controller | completed | task time (s) | interaction RULA mean | interaction RULA max | whole-task RULA mean | whole-task RULA max | reindexing (s) | clutch presses | clutched (s) | max tracking error (mm) | max tracking error (deg) | joint-limit events | off-track events | follower holds |\n",
     );
-    out.push_str("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    out.push_str("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for s in summaries {
         let _ = writeln!(
             out,
-            "| {} | {} ({}/{}) | {:.2} | {:.2} | {} | {:.2} | {} | {:.2} | {} | {:.2} |",
+            "| {} | {} ({}/{}) | {:.2} | {:.2} | {} | {:.2} | {} | {:.2} | {} | {:.2} | {:.3} | {:.3} | {} | {} | {} |",
             s.controller,
             if s.completed { "yes" } else { "no" },
             s.steps_reached,
@@ -168,6 +218,11 @@ pub fn markdown_table(summaries: &[RunSummary]) -> String {
             s.reindexing_s,
             s.clutch_presses,
             s.clutched_s,
+            s.max_tracking_error_m * 1e3,
+            s.max_tracking_error_rad.to_degrees(),
+            s.joint_limit_events,
+            s.off_track_events,
+            s.holding_cycles,
         );
     }
     out

@@ -103,20 +103,31 @@ fn the_clutch_baseline_needs_no_clutch_within_reach() {
     assert_eq!(r.summary.clutch_presses, 0);
 }
 
+fn beyond_reach_run(kind: ControllerKind) -> &'static Run {
+    static RUNS: OnceLock<[Run; 3]> = OnceLock::new();
+    let runs = RUNS.get_or_init(|| {
+        let s = Scenario::builtin("beyond_reach").expect("shipped scenario parses");
+        ControllerKind::ALL.map(|k| run(&s, operator(), k).expect("beyond-reach task runs"))
+    });
+    &runs[ControllerKind::ALL
+        .iter()
+        .position(|k| *k == kind)
+        .expect("a known controller")]
+}
+
 #[test]
 fn beyond_reach_proposed_reindexes_conventional_cannot_clutch_clutches() {
-    let s = Scenario::builtin("beyond_reach").unwrap();
-    let proposed = run(&s, operator(), ControllerKind::Proposed).unwrap();
+    let proposed = beyond_reach_run(ControllerKind::Proposed);
     assert!(proposed.summary.completed, "{:?}", proposed.outcomes);
     assert_eq!(proposed.summary.clutch_presses, 0);
     for p in &proposed.summary.periods {
         assert_eq!(p.rula.max, 1, "{p:?}");
     }
-    let conventional = run(&s, operator(), ControllerKind::Conventional).unwrap();
+    let conventional = beyond_reach_run(ControllerKind::Conventional);
     assert!(!conventional.summary.completed);
     // The first target is never reached 1:1: the handle sits on the device's stop.
     assert!(!conventional.outcomes[1].reached);
-    let clutch = run(&s, operator(), ControllerKind::Clutch).unwrap();
+    let clutch = beyond_reach_run(ControllerKind::Clutch);
     assert!(clutch.summary.completed, "{:?}", clutch.outcomes);
     assert!(
         clutch.summary.clutch_presses >= 2,
@@ -199,6 +210,21 @@ fn logs_are_written_and_read_back() {
     let cols = teleop_sim::record::read_csv_columns(&dir.path().join("a.csv")).unwrap();
     assert_eq!(cols["time_s"].len(), 2000);
     assert_eq!(cols["translation_mode"][0], "pose");
+    // The follower's joints and tracking error are columns too (the iiwa is the default).
+    for i in 1..=7 {
+        let q: f64 = cols[&format!("follower_joint_{i}_rad")][0].parse().unwrap();
+        assert!(q.is_finite());
+        assert!(cols.contains_key(&format!("follower_joint_{i}_rad_per_s")));
+    }
+    for c in [
+        "tracking_error_m",
+        "tracking_error_rad",
+        "follower_at_joint_limit",
+        "follower_off_track",
+        "follower_holding",
+    ] {
+        assert_eq!(cols[c].len(), 2000, "{c}");
+    }
     let path = dir.path().join("a.mcap");
     teleop_sim::record::write_mcap(&path, short, &r.metadata(&s)).unwrap();
     let bytes = std::fs::read(&path).unwrap();
@@ -212,8 +238,239 @@ fn logs_are_written_and_read_back() {
             message.channel.schema.as_ref().unwrap().encoding,
             "jsonschema"
         );
+        if message.channel.topic == "/follower/joints" {
+            let q = value["positions_rad"].as_array().unwrap();
+            assert_eq!(q.len(), 7);
+            assert!(q.iter().all(|q| q.as_f64().is_some_and(f64::is_finite)));
+        }
         *per_topic.entry(message.channel.topic.clone()).or_default() += 1;
     }
     assert_eq!(per_topic.len(), teleop_sim::record::mcap_topics().len());
     assert!(per_topic.values().all(|n| *n == 2000), "{per_topic:?}");
+}
+
+// --- The iiwa 14 follower -------------------------------------------------------------------
+
+/// The KUKA LBR iiwa 14 R820's published joint limits (KUKA's data sheet, as in the Drake and
+/// iiwa_stack URDFs): position ±170, ±120, ±170, ±120, ±170, ±120, ±175°; velocity 85, 85, 100,
+/// 75, 130, 135, 135 °/s. Written out here, not read from the crate under test.
+const IIWA_POSITION_LIMIT_DEG: [f64; 7] = [170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 175.0];
+const IIWA_VELOCITY_LIMIT_DEG_PER_S: [f64; 7] = [85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0];
+
+/// The documented default start posture (docs/teleop-sim.md) and frame yaw.
+const START_DEG: [f64; 7] = [20.0, 35.0, 0.0, -100.0, 0.0, 45.0, 0.0];
+const FRAME_YAW_DEG: f64 = -90.0;
+
+fn all_iiwa_runs() -> Vec<&'static Run> {
+    ControllerKind::ALL
+        .iter()
+        .flat_map(|&k| [thesis_run(k), beyond_reach_run(k)])
+        .collect()
+}
+
+#[test]
+fn iiwa_joints_stay_within_the_published_position_and_velocity_limits() {
+    for r in all_iiwa_runs() {
+        let mut previous: Option<[f64; 7]> = None;
+        for c in &r.records {
+            let q = c.follower_joint_positions_rad();
+            let v = c.follower_joint_velocities_rad_per_s();
+            for i in 0..7 {
+                assert!(
+                    q[i].abs() <= IIWA_POSITION_LIMIT_DEG[i].to_radians() + 1e-12,
+                    "{:?} t = {}: joint {} at {}°",
+                    r.controller,
+                    c.time_s,
+                    i + 1,
+                    q[i].to_degrees()
+                );
+                assert!(
+                    v[i].abs() <= IIWA_VELOCITY_LIMIT_DEG_PER_S[i].to_radians() * (1.0 + 1e-9),
+                    "{:?} t = {}: joint {} at {}°/s",
+                    r.controller,
+                    c.time_s,
+                    i + 1,
+                    v[i].to_degrees()
+                );
+            }
+            // The recorded velocities are the ones that moved the joints (so the velocity check
+            // above is a check of the motion): q_k − q_{k−1} = v_k dt.
+            if let Some(p) = previous {
+                for i in 0..7 {
+                    assert!(
+                        ((q[i] - p[i]) / r.dt_s - v[i]).abs() < 1e-6,
+                        "{:?} t = {}: joint {}",
+                        r.controller,
+                        c.time_s,
+                        i + 1
+                    );
+                }
+            }
+            previous = Some(q);
+        }
+        assert_eq!(r.summary.holding_cycles, 0, "{:?}", r.controller);
+    }
+}
+
+/// `k`'s forward kinematics of the shipped URDF (an independent implementation), as a nalgebra
+/// 0.35 isometry.
+struct IndependentFk(k::SerialChain<f64>);
+
+impl IndependentFk {
+    fn new() -> Self {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../kinematics/urdf/iiwa14.urdf"
+        );
+        Self(k::SerialChain::new_unchecked(
+            k::Chain::<f64>::from_urdf_file(path).expect("the shipped URDF loads"),
+        ))
+    }
+
+    fn base_from_flange(&self, q: &[f64]) -> nalgebra::Isometry3<f64> {
+        self.0
+            .set_joint_positions(q)
+            .expect("7 joints within limits");
+        let t = self.0.end_transform();
+        let (v, r) = (t.translation.vector, t.rotation.quaternion().coords);
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(v[0], v[1], v[2]),
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                r[3], r[0], r[1], r[2],
+            )),
+        )
+    }
+}
+
+#[test]
+fn achieved_tool_pose_agrees_with_an_independent_forward_kinematics() {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+    let fk = IndependentFk::new();
+    // The placement as documented: G's origin at the flange for the start joints, G's axes the
+    // base's turned by the frame yaw about the vertical; the reference is the flange's motion
+    // relative to its start orientation.
+    let start = START_DEG.map(f64::to_radians);
+    let base_from_start = fk.base_from_flange(&start);
+    let base_from_origin = Isometry3::from_parts(
+        Translation3::from(base_from_start.translation.vector),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), FRAME_YAW_DEG.to_radians()),
+    );
+    let origin_from_start = base_from_origin.rotation.inverse() * base_from_start.rotation;
+    for r in [
+        thesis_run(ControllerKind::Proposed),
+        beyond_reach_run(ControllerKind::Clutch),
+    ] {
+        let placed = r.base_from_follower_origin.expect("the iiwa has a base");
+        assert!((placed.translation.vector - base_from_origin.translation.vector).norm() < 1e-12);
+        assert!(placed.rotation.angle_to(&base_from_origin.rotation) < 1e-12);
+        let mut worst = 0.0f64;
+        for c in &r.records {
+            let tool = fk.base_from_flange(&c.follower_joint_positions_rad());
+            let follower = base_from_origin.inverse()
+                * tool
+                * Isometry3::from_parts(Translation3::identity(), origin_from_start.inverse());
+            let p = follower.translation.vector;
+            let recorded = Vector3::new(c.follower_x_m, c.follower_y_m, c.follower_z_m);
+            worst = worst.max((p - recorded).norm());
+            let yaw = follower.rotation.euler_angles().2;
+            let dyaw = teleop_sim::policy::wrap_angle_pub(yaw - c.follower_yaw_rad);
+            worst = worst.max(dyaw.abs());
+        }
+        assert!(worst < 1e-9, "{:?}: {worst}", r.controller);
+    }
+}
+
+#[test]
+fn iiwa_tracking_error_stays_below_the_bound_set_by_the_reference_limits() {
+    // The controller limits the reference to v = 0.25 m/s and ω = 1 rad/s (its default motion
+    // limits, which the shipped scenarios use), so one cycle moves it by at most Δ = v·dt. The
+    // tracker commands the reference's step Δ/dt plus g·e' (g = 100/s, g·dt ≤ 1, e' the error
+    // to the new reference): while no joint limit and no speed cap binds, the error obeys
+    // e_{k+1} = (1 − g dt) e_k − g dt Δ_k to first order, a convex combination, so
+    // |e| ≤ max |Δ| = v·dt (0.25 mm, 1 mrad at 1 kHz); 10 % covers the second-order terms of the
+    // kinematics over one step. A wrong frame, a dropped feed-forward (lag v/g = 2.5 mm) or a
+    // binding limit breaks the bound.
+    let limits = modal_controller::MotionLimits::default();
+    let s = Scenario::builtin("thesis_task").unwrap();
+    assert!(s.follower.error_gain_per_s / s.rate_hz <= 1.0);
+    let dt = 1.0 / s.rate_hz;
+    let bound_m = 1.1 * limits.max_linear_velocity_m_per_s.unwrap() * dt;
+    let bound_rad = 1.1 * limits.max_angular_velocity_rad_per_s.unwrap() * dt;
+    for k in ControllerKind::ALL {
+        let r = thesis_run(k);
+        assert!(
+            r.records
+                .iter()
+                .all(|c| !c.follower_at_rate_limit && !c.follower_at_joint_limit),
+            "{k:?}: no limit binds in the thesis task's workspace"
+        );
+        let worst = r
+            .records
+            .iter()
+            .map(|c| c.tracking_error_m)
+            .fold(0.0, f64::max);
+        let worst_rad = r
+            .records
+            .iter()
+            .map(|c| c.tracking_error_rad)
+            .fold(0.0, f64::max);
+        assert!(worst < bound_m, "{k:?}: {worst} m");
+        assert!(worst_rad < bound_rad, "{k:?}: {worst_rad} rad");
+        assert!((r.summary.max_tracking_error_m - worst).abs() < 1e-15);
+        assert_eq!(
+            (r.summary.off_track_events, r.summary.joint_limit_events),
+            (0, 0)
+        );
+    }
+    // Beyond reach the follower works near the arm's stretched posture, where the reference's
+    // 2.5 m/s² asks for more than the iiwa's joint accelerations: the error may grow then, but
+    // only while (or just after: the error decays by (1 − g dt) per cycle, below the bound within
+    // 0.1 s) a limit binds, and above the off-track threshold it is reported.
+    for k in ControllerKind::ALL {
+        let r = beyond_reach_run(k);
+        let window = (0.1 / r.dt_s) as usize;
+        let mut last_limited: Option<usize> = None;
+        for (i, c) in r.records.iter().enumerate() {
+            if c.follower_at_rate_limit || c.follower_at_joint_limit {
+                last_limited = Some(i);
+            }
+            if c.tracking_error_m > bound_m || c.tracking_error_rad > bound_rad {
+                assert!(
+                    last_limited.is_some_and(|l| i - l <= window),
+                    "{k:?} t = {}: error {} m with no limit binding",
+                    c.time_s,
+                    c.tracking_error_m
+                );
+            }
+            assert_eq!(
+                c.follower_off_track,
+                c.tracking_error_m > s.follower.off_track_position_m
+                    || c.tracking_error_rad > s.follower.off_track_rotation_rad
+            );
+        }
+        assert!(r.summary.max_tracking_error_m < 0.05, "{k:?}");
+    }
+}
+
+#[test]
+fn the_kinematic_lag_follower_remains_selectable() {
+    let mut s = Scenario::builtin("thesis_task").unwrap();
+    s.follower.model = teleop_sim::follower::FollowerModel::Kinematic;
+    // Target A only: enough to see the model in the loop.
+    s.steps.truncate(2);
+    let r = run(&s, operator(), ControllerKind::Proposed).unwrap();
+    assert!(r.summary.completed, "{:?}", r.outcomes);
+    assert!(r.base_from_follower_origin.is_none());
+    assert!(r.records.iter().all(|c| c.follower_joint_1_rad.is_nan()));
+    // A lag: the follower trails the reference while it moves, by at most v·τ.
+    let tau = s.follower.time_constant_s;
+    let v_max = modal_controller::MotionLimits::default()
+        .max_linear_velocity_m_per_s
+        .unwrap();
+    assert!(r.summary.max_tracking_error_m > 1e-4);
+    assert!(
+        r.summary.max_tracking_error_m <= v_max * tau * 1.05,
+        "{}",
+        r.summary.max_tracking_error_m
+    );
 }
