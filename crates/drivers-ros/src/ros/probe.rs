@@ -50,11 +50,17 @@ pub fn run() -> i32 {
     let clock = Monotonic::start();
     // Publication time of ramp step k (ns + 1; 0 = not yet sent), and the reference's x at rest.
     let sent: Arc<Vec<AtomicU64>> = Arc::new((0..=n).map(|_| AtomicU64::new(0)).collect());
+    // The header stamp (ROS time, ns) of ramp step k, to split the latency below.
+    let sent_stamp: Arc<Vec<AtomicU64>> = Arc::new((0..=n).map(|_| AtomicU64::new(0)).collect());
     let base_x = Arc::new(AtomicU64::new(f64::NAN.to_bits()));
     let covered = Arc::new(AtomicU64::new(0));
+    // Leader message → reference; reference stamp → arrival here (the commander's outbound
+    // transport); leader messages stamped before the reference was but missing from it.
     let latency = Arc::new(std::sync::Mutex::new((
         Histogram::new(100_000),
         LoopStats::new(period_ns),
+        Histogram::new(100_000),
+        [0_u64; 4],
     )));
     let ramp_started = Arc::new(std::sync::atomic::AtomicBool::new(false));
     let publisher = match rosrust::publish::<PoseStamped>("leader/pose", 1000) {
@@ -65,8 +71,9 @@ pub fn run() -> i32 {
         }
     };
     let subscriber = {
-        let (sent, base_x, covered, latency, ramp_started) = (
+        let (sent, sent_stamp, base_x, covered, latency, ramp_started) = (
             Arc::clone(&sent),
+            Arc::clone(&sent_stamp),
             Arc::clone(&base_x),
             Arc::clone(&covered),
             Arc::clone(&latency),
@@ -74,10 +81,11 @@ pub fn run() -> i32 {
         );
         rosrust::subscribe("follower/reference", 1000, move |m: PoseStamped| {
             let now = clock.ns();
+            let now_ros_ns = now_stamp().as_nanos();
             let Ok(mut guard) = latency.lock() else {
                 return;
             };
-            let (hist, stats) = &mut *guard;
+            let (hist, stats, outbound, missing) = &mut *guard;
             stats.tick(now);
             let x = m.pose.position.x;
             if !ramp_started.load(Ordering::Acquire) {
@@ -100,6 +108,17 @@ pub fn run() -> i32 {
             }
             if k > done {
                 covered.store(k as u64, Ordering::Relaxed);
+                let stamp_ns =
+                    u64::from(m.header.stamp.sec) * 1_000_000_000 + u64::from(m.header.stamp.nsec);
+                outbound.record(now_ros_ns.saturating_sub(stamp_ns));
+                let mut later = 0;
+                while k + later < n && {
+                    let t = sent_stamp[k + later + 1].load(Ordering::Acquire);
+                    t > 0 && t <= stamp_ns
+                } {
+                    later += 1;
+                }
+                missing[later.min(3)] += 1;
             }
         })
     };
@@ -120,8 +139,10 @@ pub fn run() -> i32 {
         let _ = publisher.send(pose_stamped(&rest, &frame, now_stamp()));
         pacer.advance(clock.ns());
     }
-    // Let the last warm-up reference arrive before the ramp.
-    std::thread::sleep(Duration::from_millis(50));
+    // The ramp follows the rest without a pause: a gap longer than the commander's
+    // `~stale_after_s` makes it hold and re-anchor on the first ramp message, whose step then
+    // never reaches the reference, and every reference would lag the ramp by one message (the
+    // "one-period hold" this probe once reported). Rest references still arriving map to step 0.
     ramp_started.store(true, Ordering::Release);
     for k in 1..=n {
         if !rosrust::is_ok() {
@@ -130,7 +151,9 @@ pub fn run() -> i32 {
         sleep_until(clock.instant(pacer.deadline_ns()), spin);
         #[allow(clippy::cast_precision_loss, reason = "k below 2^53")]
         let pose = nalgebra::Isometry3::translation(k as f64 * step_m, 0.0, 0.0);
-        let msg = pose_stamped(&pose, &frame, now_stamp());
+        let stamp = now_stamp();
+        let msg = pose_stamped(&pose, &frame, stamp);
+        sent_stamp[k].store(stamp.as_nanos(), Ordering::Release);
         sent[k].store(clock.ns() + 1, Ordering::Release);
         let _ = publisher.send(msg);
         pacer.advance(clock.ns());
@@ -138,14 +161,16 @@ pub fn run() -> i32 {
     std::thread::sleep(Duration::from_millis(200));
     drop(subscriber);
     let Ok(guard) = latency.lock() else { return 1 };
-    let (hist, stats) = &*guard;
+    let (hist, stats, outbound, missing) = &*guard;
     let us = |ns: Option<u64>| {
         #[allow(clippy::cast_precision_loss, reason = "display")]
         ns.map_or_else(|| "-".to_owned(), |v| format!("{:.1}", v as f64 / 1e3))
     };
     rosrust::ros_info!(
         "latency_probe: {} of {} leader messages matched; leader message to reference p50 {} us, p99 {} us, max {} us; \
-         references arrived at {:.2} Hz, interval p50 {} us, p99 {} us; {} sender overruns",
+         references arrived at {:.2} Hz, interval p50 {} us, p99 {} us; {} sender overruns; \
+         reference stamp to arrival p50 {} us, p99 {} us; leader messages stamped before the reference \
+         but not in it: 0 in {}, 1 in {}, 2 in {}, more in {} references",
         hist.count(),
         n,
         us(hist.quantile_ns(0.5)),
@@ -154,7 +179,13 @@ pub fn run() -> i32 {
         stats.rate_hz().unwrap_or(0.0),
         us(stats.intervals().quantile_ns(0.5)),
         us(stats.intervals().quantile_ns(0.99)),
-        pacer.overruns()
+        pacer.overruns(),
+        us(outbound.quantile_ns(0.5)),
+        us(outbound.quantile_ns(0.99)),
+        missing[0],
+        missing[1],
+        missing[2],
+        missing[3]
     );
     i32::from(hist.count() == 0)
 }
