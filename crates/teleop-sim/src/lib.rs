@@ -1,7 +1,8 @@
 //! Simulation of the teleoperation thesis's validation task: a sigma.7-like leader device, a
 //! virtual seated operator, the proposed multimodal controller and its baselines
-//! (`modal-controller`), a kinematic follower, per-cycle recording (CSV, MCAP), the thesis's
-//! figures (Figs. 7, 9, 10) and a summary table.
+//! (`modal-controller`), the follower robot (a KUKA LBR iiwa 14 driven through
+//! `kinematics::FollowerTracker` by default, or a first-order lag model: [`follower`]),
+//! per-cycle recording (CSV, MCAP), the thesis's figures (Figs. 7, 9, 10) and a summary table.
 //!
 //! The operator is physics, not a script: the hand is a spring–damper pulling the handle toward
 //! where the operator intends it ([`operator::HandSettings`]), the device renders the
@@ -30,6 +31,19 @@
 //! let upright = seating.device_from_shoulder(0.0).translation.vector;
 //! let leaning = seating.device_from_shoulder(15f64.to_radians()).translation.vector;
 //! assert!(leaning.y > upright.y + 0.1 && leaning.z < upright.z);
+//!
+//! // The follower starts at the origin of its global frame, the iiwa's flange at the start
+//! // joints; a step of the reference 1 cm along the global y axis is followed within 0.6 s.
+//! use teleop_sim::follower::{Follower, FollowerSettings};
+//! let settings = FollowerSettings::default();
+//! let mut follower = Follower::new(&settings)?;
+//! let reference = teleop_sim::nalgebra::Isometry3::translation(0.0, 0.01, 0.0);
+//! for _ in 0..600 {
+//!     follower.track(&reference, 1e-3, &settings);
+//! }
+//! let status = follower.track(&reference, 1e-3, &settings);
+//! assert!(status.position_error_m.norm() < 1e-6 && !status.off_track);
+//! assert_eq!(follower.joints().map(|(q, _)| q.len()), Some(7));
 //! # Ok::<(), teleop_sim::SimError>(())
 //! ```
 
