@@ -27,9 +27,10 @@ pub enum Acceleration {
     Bvh,
     /// The BVH plus exact candidate lists on a grid (cell = half the mean edge) over the band of
     /// eight cells around the surface, where the haptic loop spends its time; points elsewhere
-    /// fall back to the BVH. About 2.8× faster near the surface (p50) on a 10k-triangle mesh, no
-    /// gain on a 121k-triangle one (the cell cap coarsens the grid); builds in seconds and
-    /// holds tens of MB for a 10k-triangle EW (see `docs/BENCHMARKS.md`). Meshes under 256 triangles get no grid.
+    /// fall back to the BVH. About 2.3× faster near the surface (p50) on ew-builder's default
+    /// EW (29k triangles) and 2.9× on a 10k-triangle one, no gain on a 121k-triangle one (the
+    /// cell cap coarsens the grid); builds in seconds and holds tens of MB (see
+    /// `docs/BENCHMARKS.md`). Meshes under 256 triangles get no grid.
     BvhAndSurfaceGrid,
 }
 
