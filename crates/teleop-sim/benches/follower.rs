@@ -37,7 +37,7 @@ fn follower_cycle(c: &mut Criterion) {
         group.bench_function(model.as_str(), |b| {
             b.iter(|| {
                 k += 1;
-                black_box(follower.track(&reference(k), 1e-3, &settings))
+                black_box(follower.track(&reference(k), 1e-3))
             });
         });
     }

@@ -223,6 +223,12 @@ impl KinematicFollower {
         &self.pose
     }
 
+    /// The settings in force.
+    #[must_use]
+    pub fn settings(&self) -> &FollowerSettings {
+        &self.settings
+    }
+
     /// Moves toward `reference` for `dt_s`; returns whether the speed limit bound, or `None`
     /// when the reference or the step is not finite (the follower holds).
     pub fn track(&mut self, reference: &Isometry3<f64>, dt_s: f64) -> Option<bool> {
@@ -261,6 +267,7 @@ fn is_finite(pose: &Isometry3<f64>) -> bool {
 /// that `G`'s origin is the flange at the start joints.
 #[derive(Debug)]
 pub struct Iiwa14Follower {
+    settings: FollowerSettings,
     tracker: FollowerTracker,
     base_from_origin: Isometry3<f64>,
     origin_from_start_tool: UnitQuaternion<f64>,
@@ -301,11 +308,18 @@ impl Iiwa14Follower {
         let tracker = FollowerTracker::new(chain, tracker_settings, start)
             .map_err(|e| kinematics_error(&e))?;
         Ok(Self {
+            settings: settings.clone(),
             tracker,
             base_from_origin,
             origin_from_start_tool,
             pose: Isometry3::identity(),
         })
+    }
+
+    /// The settings in force.
+    #[must_use]
+    pub fn settings(&self) -> &FollowerSettings {
+        &self.settings
     }
 
     /// Where `G` sits in the robot's base frame (`iiwa_link_0`).
@@ -431,6 +445,15 @@ impl Follower {
         }
     }
 
+    /// The settings in force (the model's and the off-track thresholds).
+    #[must_use]
+    pub fn settings(&self) -> &FollowerSettings {
+        match self {
+            Self::Kinematic(f) => f.settings(),
+            Self::Iiwa14(f) => f.settings(),
+        }
+    }
+
     /// Where `G` sits in the robot's base frame, for a model that has a base.
     #[must_use]
     pub fn base_from_origin(&self) -> Option<&Isometry3<f64>> {
@@ -440,15 +463,10 @@ impl Follower {
         }
     }
 
-    /// One control cycle toward `reference` (in `G`) over `dt_s`; `settings` supplies the
-    /// off-track thresholds. Never panics: a reference the follower cannot take is reported in
-    /// the status (held or braked), a reference out of reach shows as a growing error.
-    pub fn track(
-        &mut self,
-        reference: &Isometry3<f64>,
-        dt_s: f64,
-        settings: &FollowerSettings,
-    ) -> TrackStatus {
+    /// One control cycle toward `reference` (in `G`) over `dt_s`. Never panics: a reference the
+    /// follower cannot take is reported in the status (held or braked), a reference out of
+    /// reach or too fast shows as a tracking error with the limit flags.
+    pub fn track(&mut self, reference: &Isometry3<f64>, dt_s: f64) -> TrackStatus {
         let (at_joint_limit, at_rate_limit, holding) = match self {
             Self::Kinematic(f) => match f.track(reference, dt_s) {
                 Some(limited) => (false, limited, false),
@@ -465,6 +483,7 @@ impl Follower {
         } else {
             (Vector3::repeat(f64::NAN), f64::NAN)
         };
+        let settings = self.settings();
         // NaN errors (a rejected reference) count as off track.
         let off_track = !(position_error_m.norm() <= settings.off_track_position_m
             && rotation_error_rad <= settings.off_track_rotation_rad);
@@ -539,7 +558,7 @@ mod tests {
         let mut seen_off_track = false;
         let mut seen_limit = false;
         for _ in 0..3000 {
-            let status = f.track(&far, 1e-3, &s);
+            let status = f.track(&far, 1e-3);
             seen_off_track |= status.off_track;
             seen_limit |= status.at_joint_limit || status.at_rate_limit;
             assert!(!status.holding);
@@ -558,7 +577,7 @@ mod tests {
         let base = f.base_from_origin().unwrap().translation.vector;
         let reference_from_shoulder =
             (base + Vector3::new(1.5, 0.0, 0.0) - Vector3::new(0.0, 0.0, 0.36)).norm();
-        let status = f.track(&far, 1e-3, &s);
+        let status = f.track(&far, 1e-3);
         assert!(status.position_error_m.norm() >= reference_from_shoulder - (0.82 + 0.126) - 1e-9);
     }
 
@@ -571,16 +590,16 @@ mod tests {
             };
             let mut f = Follower::new(&s).unwrap();
             for _ in 0..100 {
-                f.track(&Isometry3::translation(0.0, 0.01, 0.0), 1e-3, &s);
+                f.track(&Isometry3::translation(0.0, 0.01, 0.0), 1e-3);
             }
             let before = *f.pose();
             let bad = Isometry3::translation(f64::NAN, 0.0, 0.0);
-            let status = f.track(&bad, 1e-3, &s);
+            let status = f.track(&bad, 1e-3);
             assert!(status.holding && status.off_track, "{model:?}");
             // Braking from a few cm/s moves the tool by far less than a millimetre per cycle.
             assert!((f.pose().translation.vector - before.translation.vector).norm() < 1e-3);
             for _ in 0..500 {
-                f.track(&bad, 1e-3, &s);
+                f.track(&bad, 1e-3);
             }
             if let Some((_, v)) = f.joints() {
                 assert!(v.iter().all(|v| *v == 0.0), "{v:?}");

@@ -39,9 +39,9 @@
 //! let mut follower = Follower::new(&settings)?;
 //! let reference = teleop_sim::nalgebra::Isometry3::translation(0.0, 0.01, 0.0);
 //! for _ in 0..600 {
-//!     follower.track(&reference, 1e-3, &settings);
+//!     follower.track(&reference, 1e-3);
 //! }
-//! let status = follower.track(&reference, 1e-3, &settings);
+//! let status = follower.track(&reference, 1e-3);
 //! assert!(status.position_error_m.norm() < 1e-6 && !status.off_track);
 //! assert_eq!(follower.joints().map(|(q, _)| q.len()), Some(7));
 //! # Ok::<(), teleop_sim::SimError>(())

@@ -364,7 +364,7 @@ pub fn run(
             command.leader_wrench.force_n,
             command.leader_wrench.torque_n_m,
         );
-        let tracked = follower.track(&command.follower_reference, dt_s, &scenario.follower);
+        let tracked = follower.track(&command.follower_reference, dt_s);
 
         // The operator's arm for this cycle's handle pose.
         let handle_in_shoulder = device_from_shoulder.inverse_transform_point(&handle.position_m);
