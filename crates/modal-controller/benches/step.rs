@@ -16,7 +16,7 @@ use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use modal_controller::ew_query::{
-    ErgonomicWorkspace, EwFile, QueryCache, RotationalWorkspace, shapes,
+    Acceleration, ErgonomicWorkspace, EwFile, QueryCache, RotationalWorkspace, shapes,
 };
 use modal_controller::haptics::PassivitySettings;
 use modal_controller::nalgebra::{Isometry3, Point3, UnitQuaternion};
@@ -84,7 +84,7 @@ fn time_each(samples: &[LeaderSample], mut step: impl FnMut(&LeaderSample)) -> V
 }
 
 /// The configurations timed, in the order of the table.
-const ROWS: [&str; 8] = [
+const ROWS: [&str; 9] = [
     "timer overhead (empty body)",
     "ew-query query_placed_cached alone (peer)",
     "multimodal, defaults (SO(3), limits, slew)",
@@ -93,6 +93,7 @@ const ROWS: [&str; 8] = [
     "conventional (reports the EW query too)",
     "multimodal, defaults, 12-triangle box EW (controller alone)",
     "multimodal, defaults + EwQueryPolicy::SkipWhileProvablyInside",
+    "multimodal, defaults, EW with ew-query's surface grid",
 ];
 
 /// Rounds of the whole table; the configurations are interleaved within each round so that a
@@ -121,6 +122,7 @@ fn multimodal_settings(row: usize) -> MultimodalSettings {
 fn time_row(
     row: usize,
     ew: &ErgonomicWorkspace,
+    gridded: &ErgonomicWorkspace,
     ws: &Workspaces<'_>,
     samples: &[LeaderSample],
 ) -> Vec<u64> {
@@ -163,6 +165,18 @@ fn time_row(
                 black_box(c.step(s, ws, DT_S));
             })
         }
+        8 => {
+            let ws = Workspaces {
+                translational: gridded,
+                ..*ws
+            };
+            let mut c =
+                MultimodalController::new(MultimodalSettings::default(), &Isometry3::identity())
+                    .expect("valid");
+            time_each(samples, |s| {
+                black_box(c.step(s, &ws, DT_S));
+            })
+        }
         _ => {
             // The EW query made nearly free, to isolate the controller's own cost.
             let (v, t) = shapes::axis_aligned_box(
@@ -184,7 +198,11 @@ fn time_row(
     }
 }
 
-fn percentile_report(ew: &ErgonomicWorkspace, samples: &[LeaderSample]) {
+fn percentile_report(
+    ew: &ErgonomicWorkspace,
+    gridded: &ErgonomicWorkspace,
+    samples: &[LeaderSample],
+) {
     let ws = Workspaces {
         translational: ew,
         device_from_shoulder: Isometry3::identity(),
@@ -201,7 +219,7 @@ fn percentile_report(ew: &ErgonomicWorkspace, samples: &[LeaderSample]) {
     let mut results: Vec<Vec<(u64, u64, u64, u64)>> = vec![Vec::new(); ROWS.len()];
     for _ in 0..ROUNDS {
         for (row, out) in results.iter_mut().enumerate() {
-            out.push(percentiles(time_row(row, ew, &ws, samples)));
+            out.push(percentiles(time_row(row, ew, gridded, &ws, samples)));
         }
     }
     println!(
@@ -245,9 +263,15 @@ fn step(c: &mut Criterion) {
         }
     };
     println!("EW: {name}, {} triangles", triangles.len());
+    let gridded = ErgonomicWorkspace::from_mesh_with(
+        vertices.clone(),
+        triangles.clone(),
+        Acceleration::BvhAndSurfaceGrid,
+    )
+    .expect("valid mesh");
     let ew = ErgonomicWorkspace::from_mesh(vertices, triangles).expect("valid mesh");
     let samples = trajectory(&ew);
-    percentile_report(&ew, &samples);
+    percentile_report(&ew, &gridded, &samples);
 
     let ws = Workspaces {
         translational: &ew,
