@@ -296,10 +296,10 @@ impl TaskBuilder {
         // within the null space and adds (almost) no damping to the main task.
         let mu = damping_sq + 1e-9;
         self.shifted.copy_from(&self.p);
-        for i in 0..n {
+        for (i, position) in positions.iter().enumerate().take(n) {
             self.shifted[(i, i)] += mu;
             self.posture_rate[i] =
-                self.posture_gain_per_s * (self.posture[i] - positions[i]) * posture_scale;
+                self.posture_gain_per_s * (self.posture[i] - position) * posture_scale;
         }
         // Linear term of the task: −Jᵀ W task.
         self.q.gemv_tr(-1.0, &self.weighted, &weighted_task, 0.0);

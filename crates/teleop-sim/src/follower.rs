@@ -80,8 +80,8 @@ pub struct FollowerSettings {
     /// at 1 kHz), the tracker's own default. Allowed (0, 1000].
     pub error_gain_per_s: f64,
     /// *(iiwa14)* Fraction of the URDF joint velocity limits the tracker may command. Default
-    /// 0.999: the tracker's QP is solved to an interior-point tolerance that was seen to
-    /// overshoot a velocity bound by 2·10⁻⁶ of the limit; the 0.1 % margin keeps the URDF
+    /// 0.999: the URDF's limits are radians rounded to five decimals (joint 4's 1.30900 rad/s is
+    /// 75.00017°/s, 2·10⁻⁶ above KUKA's published 75°/s); the 0.1 % margin keeps the published
     /// limits strict. Allowed (0, 1].
     pub joint_velocity_scale: f64,
     /// A cycle whose position tracking error exceeds this counts as off track (the reference
