@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Loop rate, period jitter and leader-message-to-reference latency of the commander on
-# loopback (docs/BENCHMARKS.md, "drivers-ros"). Called by ros-integration.sh with the node
+# loopback, and of a rospy relay in its place as the peer (docs/BENCHMARKS.md, "drivers-ros"). Called by ros-integration.sh with the node
 # directory and a work directory; it starts its own rosmaster and stops everything it started.
 #
 #     bash crates/drivers-ros/ci/bench.sh target/release /tmp/somewhere [duration_s]
@@ -60,4 +60,17 @@ for sched in "${SCHEDULERS[@]}"; do
     echo "$sched sync=$sync commander: $(grep -o 'leader stamp to arrival.*' "$WORK/bench_commander_$tag.log" | tail -n 1)"
     echo "$sched sync=$sync probe:     $(grep -o 'latency_probe: .*' "$WORK/bench_probe_$tag.log" | tail -n 1)"
   done
+  # The peer: a rospy node relaying leader/pose to follower/reference from its callback, in the
+  # commander's place, measured by the same probe (rospy's transport and dispatch, nothing else).
+  tag="${sched}_rospy_relay"
+  "${RUN[@]}" /usr/bin/python3 "$ROOT/crates/drivers-ros/ci/rospy_relay.py" "__name:=relay_$tag" \
+    >"$WORK/bench_relay_$tag.log" 2>&1 &
+  RELAY=$!
+  PIDS+=($RELAY)
+  sleep 2
+  "${RUN[@]}" "$BIN_DIR/latency_probe" "__name:=latency_probe_$tag" "_duration_s:=$DURATION" \
+    >"$WORK/bench_probe_$tag.log" 2>&1 || true
+  kill -INT "$RELAY"
+  wait "$RELAY" || true
+  echo "$sched rospy relay probe: $(grep -o 'latency_probe: .*' "$WORK/bench_probe_$tag.log" | tail -n 1)"
 done

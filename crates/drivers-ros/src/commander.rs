@@ -39,8 +39,9 @@ pub enum SyncMode {
     /// plus transport.
     Timer,
     /// On each fresh leader sample (the loop locks onto the leader's phase), and on the timer
-    /// when no sample came for a period, so the watchdog still runs; `dt` is the time between
-    /// the samples' stamps (the nominal period on timer steps). Latency is the transport alone.
+    /// when no sample came for 1.5 periods after the last one (then every period), so the
+    /// watchdog still runs; `dt` is the time between the samples' stamps (the nominal period on
+    /// timer steps). Latency is the transport alone.
     Leader,
 }
 

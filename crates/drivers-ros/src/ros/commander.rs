@@ -271,6 +271,7 @@ fn control_loop(
     let max_dt_s = params.settings.watchdog.stale_after_s;
     let mut last_command = None;
     let rx = &inputs.leader;
+    let mut last_early = false;
     while running.load(Ordering::Relaxed) && rosrust::is_ok() {
         while let Ok(device_from_shoulder) = inputs.shoulder.try_recv() {
             core.set_device_from_shoulder(device_from_shoulder);
@@ -282,7 +283,15 @@ fn control_loop(
             // One step per leader message, in order (queued ones right away), so that a
             // recorded stream replays into the same sequence of steps.
             SyncMode::Leader => {
-                let wait = Duration::from_nanos(pacer.deadline_ns().saturating_sub(clock.ns()));
+                // After a message step the timer step waits half a period longer: a message
+                // that is merely late then still gets its own step with its whole stamp
+                // interval as `dt`, instead of a timer step first, which would leave it the
+                // remainder of the interval and let the follower limits hold its increment
+                // back to the next message (one period of latency; p99 1.2 → 0.5 ms measured).
+                let grace_ns = if last_early { period_ns / 2 } else { 0 };
+                let wait = Duration::from_nanos(
+                    (pacer.deadline_ns() + grace_ns).saturating_sub(clock.ns()),
+                );
                 match rx
                     .try_recv()
                     .map_err(|_| RecvTimeoutError::Timeout)
@@ -362,6 +371,7 @@ fn control_loop(
         }
         window.tick(tick_ns);
         total.tick(tick_ns);
+        last_early = early;
         if early {
             pacer.rephase(tick_ns);
         } else {
