@@ -311,8 +311,12 @@ impl TaskBuilder {
                 self.null_space *= mu;
                 chol.solve_mut(&mut self.null_space);
                 self.shifted = chol.unpack_dirty();
-                self.q
-                    .gemv(-self.posture_weight, &self.null_space, &self.posture_rate, 1.0);
+                self.q.gemv(
+                    -self.posture_weight,
+                    &self.null_space,
+                    &self.posture_rate,
+                    1.0,
+                );
                 let weight = self.posture_weight;
                 self.p.zip_apply(&self.null_space, |p, n| *p += weight * n);
             }

@@ -194,7 +194,8 @@ impl FollowerTracker {
     /// (the reference tip pose in the chain's base frame) over `dt_s` seconds.
     ///
     /// The commanded twist is the reference's velocity (from the previous reference) plus
-    /// `error_gain_per_s` times the pose error, capped at the Cartesian speed limits; the QP
+    /// `error_gain_per_s` times the pose error against the previous reference (the one the
+    /// feed-forward starts from), capped at the Cartesian speed limits; the QP
     /// turns it into joint velocities within the position, velocity and acceleration limits.
     ///
     /// # Errors
@@ -212,7 +213,16 @@ impl FollowerTracker {
         )?;
         check_time_step(dt_s, self.settings.max_dt_s)?;
         let current = self.tip_pose();
-        let error = PoseError::between(&current, base_from_reference);
+        // The feed-forward carries the tool from the previous reference to this one, so the
+        // feedback corrects against the previous reference (both terms at the start of the
+        // step). Correcting against the new one would count the step twice and make the tool
+        // lead the reference by one step in steady state.
+        let error = PoseError::between(
+            &current,
+            self.previous_reference
+                .as_ref()
+                .unwrap_or(base_from_reference),
+        );
         let feed_forward = match &self.previous_reference {
             Some(previous) => {
                 let delta = PoseError::between(previous, base_from_reference);

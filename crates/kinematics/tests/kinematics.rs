@@ -636,6 +636,28 @@ fn tracker_follows_a_moving_reference_within_all_limits() {
 }
 
 #[test]
+fn tracker_neither_lags_nor_leads_a_steady_reference() {
+    // A straight line at 5 cm/s, far inside every limit: feed-forward plus feedback must settle
+    // on the reference itself. Counting the step twice (feedback against the new reference on
+    // top of the feed-forward) would leave the tool one step (v·dt = 50 µm) ahead.
+    let chain = robots::iiwa14().unwrap();
+    let start = [0.0, 0.6, 0.0, -1.3, 0.0, 0.9, 0.0];
+    let mut tracker = FollowerTracker::new(chain, TrackerSettings::default(), &start).unwrap();
+    let centre = tracker.tip_pose();
+    let (dt, speed) = (0.001, 0.05);
+    let mut last_error = f64::NAN;
+    for k in 0..1500 {
+        let t = k as f64 * dt;
+        let reference = Isometry3::from_parts(
+            (centre.translation.vector + Vector3::new(0.0, speed * t, 0.0)).into(),
+            centre.rotation,
+        );
+        last_error = tracker.track(&reference, dt).unwrap().position_error_m;
+    }
+    assert!(last_error < 0.1 * speed * dt, "steady error {last_error} m");
+}
+
+#[test]
 fn tracker_rejects_bad_input_and_keeps_its_state() {
     let chain = robots::iiwa14().unwrap();
     let start = [0.0, 0.6, 0.0, -1.3, 0.0, 0.9, 0.0];
