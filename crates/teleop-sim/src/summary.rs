@@ -199,13 +199,13 @@ pub fn summarize(
 pub fn markdown_table(summaries: &[RunSummary]) -> String {
     let mut out = String::new();
     out.push_str(
-        "| controller | completed | task time (s) | interaction RULA mean | interaction RULA max | whole-task RULA mean | whole-task RULA max | reindexing (s) | clutch presses | clutched (s) | max tracking error (mm) | max tracking error (deg) | joint-limit events | off-track events | follower holds |\n",
+        "| controller | completed | task time (s) | interaction RULA mean | interaction RULA max | whole-task RULA mean | whole-task RULA max | reindexing (s) | clutch presses | clutched (s) | max tracking error (µm) | max tracking error (µrad) | joint-limit events | off-track events | follower holds |\n",
     );
     out.push_str("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for s in summaries {
         let _ = writeln!(
             out,
-            "| {} | {} ({}/{}) | {:.2} | {:.2} | {} | {:.2} | {} | {:.2} | {} | {:.2} | {:.3} | {:.3} | {} | {} | {} |",
+            "| {} | {} ({}/{}) | {:.2} | {:.2} | {} | {:.2} | {} | {:.2} | {} | {:.2} | {:.1} | {:.1} | {} | {} | {} |",
             s.controller,
             if s.completed { "yes" } else { "no" },
             s.steps_reached,
@@ -218,8 +218,8 @@ pub fn markdown_table(summaries: &[RunSummary]) -> String {
             s.reindexing_s,
             s.clutch_presses,
             s.clutched_s,
-            s.max_tracking_error_m * 1e3,
-            s.max_tracking_error_rad.to_degrees(),
+            s.max_tracking_error_m * 1e6,
+            s.max_tracking_error_rad * 1e6,
             s.joint_limit_events,
             s.off_track_events,
             s.holding_cycles,
