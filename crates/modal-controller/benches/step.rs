@@ -140,13 +140,7 @@ fn time_row(
                 ));
             })
         }
-        2..=4 => {
-            let mut c = MultimodalController::new(multimodal_settings(row), &Isometry3::identity())
-                .expect("valid");
-            time_each(samples, |s| {
-                black_box(c.step(s, ws, DT_S));
-            })
-        }
+        2..=4 => time_multimodal(multimodal_settings(row), ws, samples),
         5 => {
             let mut c =
                 ConventionalController::new(BaselineSettings::default(), &Isometry3::identity())
@@ -160,22 +154,14 @@ fn time_row(
                 ew_query: modal_controller::EwQueryPolicy::SkipWhileProvablyInside,
                 ..MultimodalSettings::default()
             };
-            let mut c = MultimodalController::new(settings, &Isometry3::identity()).expect("valid");
-            time_each(samples, |s| {
-                black_box(c.step(s, ws, DT_S));
-            })
+            time_multimodal(settings, ws, samples)
         }
         8 => {
             let ws = Workspaces {
                 translational: gridded,
                 ..*ws
             };
-            let mut c =
-                MultimodalController::new(MultimodalSettings::default(), &Isometry3::identity())
-                    .expect("valid");
-            time_each(samples, |s| {
-                black_box(c.step(s, &ws, DT_S));
-            })
+            time_multimodal(MultimodalSettings::default(), &ws, samples)
         }
         _ => {
             // The EW query made nearly free, to isolate the controller's own cost.
@@ -188,14 +174,21 @@ fn time_row(
                 translational: &small,
                 ..*ws
             };
-            let mut c =
-                MultimodalController::new(MultimodalSettings::default(), &Isometry3::identity())
-                    .expect("valid");
-            time_each(samples, |s| {
-                black_box(c.step(s, &ws, DT_S));
-            })
+            time_multimodal(MultimodalSettings::default(), &ws, samples)
         }
     }
+}
+
+/// Times every step of a fresh multimodal controller with `settings` over `samples`.
+fn time_multimodal(
+    settings: MultimodalSettings,
+    ws: &Workspaces<'_>,
+    samples: &[LeaderSample],
+) -> Vec<u64> {
+    let mut c = MultimodalController::new(settings, &Isometry3::identity()).expect("valid");
+    time_each(samples, |s| {
+        black_box(c.step(s, ws, DT_S));
+    })
 }
 
 fn percentile_report(
