@@ -182,6 +182,8 @@ impl Quadric {
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
     cost: f64,
+    /// Where the merged vertex goes (the quadric's best position on the edge).
+    target: Vector3<f64>,
     a: u32,
     b: u32,
     version_a: u32,
@@ -232,7 +234,9 @@ struct Simplifier {
     max_cost: f64,
     cos_max_turn: f64,
     min_quality: f64,
-    stats: (usize, usize, usize),
+    collapses: usize,
+    refused_topology: usize,
+    refused_geometry: usize,
 }
 
 impl Simplifier {
@@ -265,7 +269,9 @@ impl Simplifier {
             max_cost: settings.max_error_m * settings.max_error_m,
             cos_max_turn: settings.max_normal_change_deg.to_radians().cos(),
             min_quality: settings.min_quality,
-            stats: (0, 0, 0),
+            collapses: 0,
+            refused_topology: 0,
+            refused_geometry: 0,
         }
     }
 
@@ -285,10 +291,11 @@ impl Simplifier {
     fn push(&mut self, a: u32, b: u32) {
         let (a, b) = (a.min(b), a.max(b));
         let q = self.quadrics[a as usize].sum(&self.quadrics[b as usize]);
-        let (_, cost) = q.best_on(&self.positions[a as usize], &self.positions[b as usize]);
+        let (target, cost) = q.best_on(&self.positions[a as usize], &self.positions[b as usize]);
         if cost <= self.max_cost {
             self.heap.push(Reverse(Candidate {
                 cost,
+                target,
                 a,
                 b,
                 version_a: self.version[a as usize],
@@ -369,18 +376,18 @@ impl Simplifier {
                 .filter(|&&t| self.triangles[t as usize].contains(&b))
                 .count();
             if common != 2 || shared_faces != 2 || ring_a.len() <= 3 || ring_b.len() <= 3 {
-                self.stats.1 += 1;
+                self.refused_topology += 1;
+                continue;
+            }
+            // Both ends are as they were at push time (same versions): the stored target holds.
+            let target = candidate.target;
+            if !self.geometry_allows(a, b, &target) {
+                self.refused_geometry += 1;
                 continue;
             }
             let quadric = self.quadrics[a as usize].sum(&self.quadrics[b as usize]);
-            let (target, _) =
-                quadric.best_on(&self.positions[a as usize], &self.positions[b as usize]);
-            if !self.geometry_allows(a, b, &target) {
-                self.stats.2 += 1;
-                continue;
-            }
             self.collapse(a, b, target, quadric);
-            self.stats.0 += 1;
+            self.collapses += 1;
             self.neighbours(a, &mut ring_a);
             for &w in &ring_a {
                 self.push(a, w);
@@ -471,7 +478,11 @@ pub fn simplify(
     }
     let mut simplifier = Simplifier::new(mesh, settings);
     simplifier.run();
-    let (collapses, refused_topology, refused_geometry) = simplifier.stats;
+    let (collapses, refused_topology, refused_geometry) = (
+        simplifier.collapses,
+        simplifier.refused_topology,
+        simplifier.refused_geometry,
+    );
     let result = simplifier.into_mesh();
     let stats = check_mesh(&result).map_err(|reason| EwBuilderError::InvalidMesh {
         reason: format!("after simplification: {reason}"),
