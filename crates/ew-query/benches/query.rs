@@ -241,6 +241,77 @@ fn percentile_report(
         }
     }
     println!();
+    split_report(ew, gridded, &path, &cloud);
+}
+
+/// Where the time goes: the same per-call latencies (BVH, warm start; and the grid) split by
+/// signed distance to the surface, by distance from the shoulder (the frame's origin), and by
+/// whether the surface grid answers the point.
+fn split_report(
+    ew: &ErgonomicWorkspace,
+    gridded: &ErgonomicWorkspace,
+    path: &[Point3<f64>],
+    cloud: &[Point3<f64>],
+) {
+    type Bucket = (&'static str, fn(&ErgonomicWorkspace, &Point3<f64>) -> bool);
+    let buckets: [Bucket; 6] = [
+        ("within 1 cm of the surface", |ew, p| {
+            ew.query(p).distance_m <= 0.01
+        }),
+        ("1-5 cm inside", |ew, p| {
+            (-0.05..-0.01).contains(&ew.query(p).signed_distance_m)
+        }),
+        ("1-5 cm outside", |ew, p| {
+            let d = ew.query(p).signed_distance_m;
+            d > 0.01 && d <= 0.05
+        }),
+        ("more than 5 cm inside", |ew, p| {
+            ew.query(p).signed_distance_m < -0.05
+        }),
+        ("more than 5 cm outside", |ew, p| {
+            ew.query(p).signed_distance_m > 0.05
+        }),
+        ("within 15 cm of the shoulder", |_, p| {
+            p.coords.norm() < 0.15
+        }),
+    ];
+    println!("split (p50 / p99 ns of the same kind of call, share of the points):");
+    println!("| workload | points | share | BVH query_cached p50 / p99 | BVH + grid p50 / p99 |");
+    println!("|---|---|---|---|---|");
+    for (workload, points) in [("trajectory", path), ("uniform", cloud)] {
+        let mut cache = QueryCache::new();
+        let warm = per_call(points, |p| {
+            black_box(ew.query_cached(p, &mut cache));
+        });
+        let mut cache = QueryCache::new();
+        let grid = per_call(points, |p| {
+            black_box(gridded.query_cached(p, &mut cache));
+        });
+        let row = |name: &str, keep: &dyn Fn(&Point3<f64>) -> bool| {
+            let chosen: Vec<usize> = (0..points.len()).filter(|&i| keep(&points[i])).collect();
+            if chosen.is_empty() {
+                return;
+            }
+            let a = stats(chosen.iter().map(|&i| warm[i]).collect());
+            let b = stats(chosen.iter().map(|&i| grid[i]).collect());
+            println!(
+                "| {workload} | {name} | {:.1} % | {:.0} / {:.0} | {:.0} / {:.0} |",
+                100.0 * chosen.len() as f64 / points.len() as f64,
+                a.p50,
+                a.p99,
+                b.p50,
+                b.p99
+            );
+        };
+        for (name, keep) in buckets {
+            row(name, &|p| keep(ew, p));
+        }
+        row("answered by the grid", &|p| gridded.answered_by_grid(p));
+        row("left to the BVH by the grid", &|p| {
+            !gridded.answered_by_grid(p)
+        });
+    }
+    println!();
 }
 
 fn criterion_benches(

@@ -427,6 +427,22 @@ impl ErgonomicWorkspace {
         self.volume_m3
     }
 
+    /// Whether the surface grid answers a query at `p_in_shoulder` from its candidate lists,
+    /// without the BVH: `false` without a grid ([`Acceleration::Bvh`]), for rejected points,
+    /// and for points outside the grid's band or in cells left to the BVH. A diagnostic (the
+    /// answer is the same either way); the benchmarks use it to split latencies.
+    #[must_use]
+    pub fn answered_by_grid(&self, p_in_shoulder: &Point3<f64>) -> bool {
+        point_is_acceptable(p_in_shoulder)
+            && self.grid.as_ref().is_some_and(|grid| {
+                grid.nearest(
+                    &self.bvh,
+                    [p_in_shoulder.x, p_in_shoulder.y, p_in_shoulder.z],
+                )
+                .is_some()
+            })
+    }
+
     /// Returns the query and the leaf index of the nearest triangle (`u32::MAX` if rejected).
     #[inline]
     fn query_hinted(&self, p: &Point3<f64>, hint: u32) -> (Query, u32) {

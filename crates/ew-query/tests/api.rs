@@ -113,6 +113,31 @@ fn single_field_calls_agree_with_query() {
 }
 
 #[test]
+fn the_grid_answers_near_the_surface_and_leaves_far_points_to_the_bvh() {
+    let (v, t) = shapes::blob(&BlobSettings::default());
+    let bvh_only = ErgonomicWorkspace::from_mesh(v.clone(), t.clone()).unwrap();
+    let gridded =
+        ErgonomicWorkspace::from_mesh_with(v, t, Acceleration::BvhAndSurfaceGrid).unwrap();
+    let (min, max) = gridded.aabb();
+    // On the surface (a vertex) the grid answers; a metre beyond the box is outside any band.
+    let on_surface = gridded.vertices()[0];
+    assert!(gridded.answered_by_grid(&on_surface));
+    assert!(!gridded.answered_by_grid(&Point3::from(max.coords + Vector3::repeat(1.0))));
+    assert!(!gridded.answered_by_grid(&Point3::new(f64::NAN, 0.0, 0.0)));
+    assert!(!bvh_only.answered_by_grid(&on_surface));
+    // Most points of a thin shell around the surface are covered.
+    let covered = (0..100)
+        .filter(|&i| {
+            let f = f64::from(i) / 100.0;
+            let p = Point3::from(min.coords + (max.coords - min.coords) * f);
+            let c = gridded.closest_point(&p);
+            gridded.answered_by_grid(&Point3::from(c.coords + (p - c) * 1e-3))
+        })
+        .count();
+    assert!(covered >= 90, "{covered} of 100");
+}
+
+#[test]
 fn placement_is_a_rigid_motion_of_the_answer() {
     let ew = cube();
     let device_from_shoulder =
