@@ -51,6 +51,16 @@ pub(crate) struct Closest {
     pub(crate) feature: Feature,
 }
 
+impl Closest {
+    /// No triangle yet: infinitely far, so that any triangle beats it.
+    pub(crate) const NONE: Closest = Closest {
+        distance_sq: f64::INFINITY,
+        v: 0.0,
+        w: 0.0,
+        feature: Feature::Face,
+    };
+}
+
 #[inline(always)]
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
@@ -390,12 +400,7 @@ impl Bvh {
     #[inline]
     pub(crate) fn nearest(&self, p: [f64; 3], hint: u32) -> Nearest {
         let mut best_index = u32::MAX;
-        let mut best = Closest {
-            distance_sq: f64::INFINITY,
-            v: 0.0,
-            w: 0.0,
-            feature: Feature::Face,
-        };
+        let mut best = Closest::NONE;
         if let Some(triangle) = self.triangles.get(hint as usize) {
             best = triangle.closest(p);
             best_index = hint;

@@ -12,7 +12,7 @@
 //! nearest, ties included, and the lexicographic minimum over the list equals the one over all
 //! triangles: the same answer as the BVH and as brute force, bit for bit.
 
-use crate::bvh::{Bvh, Closest, Feature, Nearest};
+use crate::bvh::{Bvh, Closest, Nearest};
 
 /// Cells per mean edge length: the cell edge is half the mean triangle edge.
 const CELL_PER_EDGE: f64 = 0.5;
@@ -199,12 +199,7 @@ impl CandidateGrid {
         let r = (offset[0] * offset[0] + offset[1] * offset[1] + offset[2] * offset[2]).sqrt();
         let margin = 1e-9 * (1.0 + self.cell_m);
         let mut best_index = u32::MAX;
-        let mut best = Closest {
-            distance_sq: f64::INFINITY,
-            v: 0.0,
-            w: 0.0,
-            feature: Feature::Face,
-        };
+        let mut best = Closest::NONE;
         let mut best_distance = f64::INFINITY;
         for &(distance_from_centre, leaf) in list {
             if f64::from(distance_from_centre) - r - margin > best_distance {
