@@ -2,7 +2,7 @@
 //! exact point–triangle distance, traversed nearest child first with a fixed-size stack.
 //!
 //! Exactness does not depend on the traversal order or on a warm-start hint: a subtree is skipped
-//! only when a lower bound on its distance (box and slab) exceeds the best triangle found so far
+//! only when a lower bound on its distance (an oriented box) exceeds the best triangle found so far
 //! by more than every rounding error ([`prune_threshold`]), and among equally near triangles the
 //! one with the lowest leaf index wins. The answer is therefore the
 //! lexicographic minimum of (squared distance, leaf index) over all triangles, the same value a
@@ -139,30 +139,33 @@ impl Triangle {
     }
 }
 
-/// A node of the flattened tree, one cache line. Inner nodes (`count == 0`) have their two
-/// children at `first` and `first + 1`; leaves hold triangles `first .. first + count` in leaf
-/// order.
+/// A node of the flattened tree. Inner nodes (`count == 0`) have their two children at `first`
+/// and `first + 1`; leaves hold triangles `first .. first + count` in leaf order.
 ///
-/// Two lower bounds on the distance from a point to any triangle below the node are stored: the
-/// bounding box (f32, rounded outward, so it still contains every vertex), and a slab
-/// `lo <= n · x <= hi` along the node's mean normal (zero where the triangles face too many ways
-/// to make it useful). Near-planar leaves have very thin slabs, which is what prunes the leaves
-/// next to the closest one: the ball around a query point touches the surface only there.
+/// The lower bound on the distance from a point to the node's triangles is the distance to an
+/// oriented box `lo[i] <= axis_i · x <= hi[i]` holding every vertex. The axes are `u`, `v = n × u`
+/// and `n`, rounded to f32, with `v` recomputed from the stored `n` and `u` in the same way at
+/// build and query time, so the box the bound uses is exactly the box the vertices were measured
+/// in; the ranges are rounded outward. For a near-planar patch `n` is its mean normal and the box
+/// is a thin plate, which is what makes the bound tight for points far from the surface: a plate
+/// lying to the side of the query point is as far as its nearest edge, where an axis-aligned box
+/// around a tilted patch can hold the point itself. Other nodes take the principal axes of their
+/// vertices or the coordinate axes, whichever box is smaller.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 pub(crate) struct Node {
-    min: [f32; 3],
-    max: [f32; 3],
-    normal: [f32; 3],
-    slab_lo: f32,
-    slab_hi: f32,
+    axis_u: [f32; 3],
+    axis_n: [f32; 3],
+    lo: [f32; 3],
+    hi: [f32; 3],
     first: u32,
     count: u32,
 }
 
-/// `|n|` of an f32-rounded unit normal is within `1 ± 2^-23`; dividing the slab distance by it
-/// is replaced by this safe factor.
-const SLAB_SCALE: f64 = 1.0 - 2.5e-7;
+/// The stored axes are unit and orthogonal to within f32 rounding (about 1e-7 per component),
+/// so `Σ (axis_i · w)^2 <= (1 + 1e-6) |w|^2` for every `w`; the squared bound is scaled down by
+/// this safe factor.
+const BOX_SCALE: f64 = 1.0 - 4e-6;
 
 /// Largest f32 not above `x` (finite `x` within f32 range).
 fn f32_down(x: f64) -> f32 {
@@ -189,13 +192,29 @@ fn next_toward_neg_infinity(f: f32) -> f32 {
     }
 }
 
+#[inline(always)]
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// The three box axes from the two stored ones: `[u, n × u, n]`.
+#[inline(always)]
+fn box_axes(axis_u: [f32; 3], axis_n: [f32; 3]) -> [[f64; 3]; 3] {
+    let u = axis_u.map(f64::from);
+    let n = axis_n.map(f64::from);
+    [u, cross(n, u), n]
+}
+
 impl Node {
     const EMPTY: Node = Node {
-        min: [0.0; 3],
-        max: [0.0; 3],
-        normal: [0.0; 3],
-        slab_lo: 0.0,
-        slab_hi: 0.0,
+        axis_u: [1.0, 0.0, 0.0],
+        axis_n: [0.0, 0.0, 1.0],
+        lo: [0.0; 3],
+        hi: [0.0; 3],
         first: 0,
         count: 0,
     };
@@ -203,30 +222,84 @@ impl Node {
     /// A lower bound on the squared distance from `p` to the node's triangles.
     #[inline(always)]
     fn lower_bound_sq(&self, p: [f64; 3]) -> f64 {
-        let dx = (f64::from(self.min[0]) - p[0])
-            .max(p[0] - f64::from(self.max[0]))
-            .max(0.0);
-        let dy = (f64::from(self.min[1]) - p[1])
-            .max(p[1] - f64::from(self.max[1]))
-            .max(0.0);
-        let dz = (f64::from(self.min[2]) - p[2])
-            .max(p[2] - f64::from(self.max[2]))
-            .max(0.0);
-        let s = f64::from(self.normal[0]) * p[0]
-            + f64::from(self.normal[1]) * p[1]
-            + f64::from(self.normal[2]) * p[2];
-        let slab = (f64::from(self.slab_lo) - s)
-            .max(s - f64::from(self.slab_hi))
-            .max(0.0)
-            * SLAB_SCALE;
-        (dx * dx + dy * dy + dz * dz).max(slab * slab)
+        let axes = box_axes(self.axis_u, self.axis_n);
+        let mut sum = 0.0;
+        for (i, axis) in axes.iter().enumerate() {
+            let s = dot(*axis, p);
+            let gap = (f64::from(self.lo[i]) - s)
+                .max(s - f64::from(self.hi[i]))
+                .max(0.0);
+            sum += gap * gap;
+        }
+        sum * BOX_SCALE
     }
 }
 
-/// The mean-normal slab of a set of triangles: the unit normal rounded to f32 and the range of
-/// `n · v` over their vertices, rounded outward. A zero normal (no pruning) when the normals
-/// cancel so much that the slab would be no thinner than the box.
-fn slab(triangles: &[u32], corner: &impl Fn(usize, usize) -> [f64; 3]) -> ([f32; 3], f32, f32) {
+/// The oriented box of a set of triangles: the stored axes and the outward-rounded ranges.
+fn oriented_box(
+    triangles: &[u32],
+    corner: &impl Fn(usize, usize) -> [f64; 3],
+) -> ([f32; 3], [f32; 3], [f32; 3], [f32; 3]) {
+    let points = || {
+        triangles
+            .iter()
+            .flat_map(move |&t| (0..3).map(move |i| corner(t as usize, i)))
+    };
+    let extents = |axis_u: [f32; 3], axis_n: [f32; 3]| {
+        let axes = box_axes(axis_u, axis_n);
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in points() {
+            for i in 0..3 {
+                let s = dot(axes[i], p);
+                lo[i] = lo[i].min(s);
+                hi[i] = hi[i].max(s);
+            }
+        }
+        (lo, hi)
+    };
+    let mut candidates: Vec<([f32; 3], [f32; 3])> = vec![([1.0, 0.0, 0.0], [0.0, 0.0, 1.0])];
+    if let Some(frame) = normal_frame(triangles, corner, points()) {
+        candidates.push(frame);
+    }
+    if let Some(frame) = principal_frame(points()) {
+        candidates.push(frame);
+    }
+    let mut best = None;
+    let mut best_volume = f64::INFINITY;
+    for (axis_u, axis_n) in candidates {
+        let (lo, hi) = extents(axis_u, axis_n);
+        let size = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        // A floor on each side so that flat boxes still compare by their area.
+        let floor = 1e-3 * size[0].max(size[1]).max(size[2]) + f64::MIN_POSITIVE;
+        let volume = (size[0] + floor) * (size[1] + floor) * (size[2] + floor);
+        if volume < best_volume {
+            best_volume = volume;
+            best = Some((axis_u, axis_n, lo.map(f32_down), hi.map(f32_up)));
+        }
+    }
+    // The coordinate frame is always a candidate with a finite volume.
+    best.unwrap_or(([1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0; 3], [0.0; 3]))
+}
+
+/// Rounds an orthonormal f64 frame `(u, n)` to the stored f32 axes.
+fn stored_frame(u: [f64; 3], n: [f64; 3]) -> ([f32; 3], [f32; 3]) {
+    (u.map(|x| x as f32), n.map(|x| x as f32))
+}
+
+/// The unit vector along `a`, or `None` for a (near) zero vector.
+fn unit(a: [f64; 3]) -> Option<[f64; 3]> {
+    let length = dot(a, a).sqrt();
+    (length > 1e-300 && length.is_finite()).then(|| a.map(|x| x / length))
+}
+
+/// The frame of the mean normal, with `u` along the principal direction of the vertices in the
+/// plane; `None` when the normals cancel too much for a plate to fit.
+fn normal_frame(
+    triangles: &[u32],
+    corner: &impl Fn(usize, usize) -> [f64; 3],
+    points: impl Iterator<Item = [f64; 3]> + Clone,
+) -> Option<([f32; 3], [f32; 3])> {
     let mut sum = [0.0f64; 3];
     let mut total = 0.0;
     for &t in triangles {
@@ -235,32 +308,80 @@ fn slab(triangles: &[u32], corner: &impl Fn(usize, usize) -> [f64; 3]) -> ([f32;
             corner(t as usize, 1),
             corner(t as usize, 2),
         );
-        let (u, v) = (sub(b, a), sub(c, a));
-        let n = [
-            u[1] * v[2] - u[2] * v[1],
-            u[2] * v[0] - u[0] * v[2],
-            u[0] * v[1] - u[1] * v[0],
-        ];
+        let n = cross(sub(b, a), sub(c, a));
         for axis in 0..3 {
             sum[axis] += n[axis];
         }
         total += dot(n, n).sqrt();
     }
-    let length = dot(sum, sum).sqrt();
-    if length.partial_cmp(&(0.5 * total)) != Some(std::cmp::Ordering::Greater) {
-        return ([0.0; 3], 0.0, 0.0);
+    if dot(sum, sum).sqrt().partial_cmp(&(0.5 * total)) != Some(std::cmp::Ordering::Greater) {
+        return None;
     }
-    let normal = sum.map(|x| (x / length) as f32);
-    let n = normal.map(f64::from);
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &t in triangles {
-        for i in 0..3 {
-            let s = dot(n, corner(t as usize, i));
-            lo = lo.min(s);
-            hi = hi.max(s);
+    let n = unit(sum)?;
+    // Any unit vector orthogonal to n, then the in-plane principal direction.
+    let helper = if n[0].abs() < 0.6 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let e1 = unit(cross(n, helper))?;
+    let e2 = cross(n, e1);
+    let (mut count, mut mean) = (0.0, [0.0f64; 2]);
+    for p in points.clone() {
+        mean[0] += dot(e1, p);
+        mean[1] += dot(e2, p);
+        count += 1.0;
+    }
+    mean = mean.map(|m| m / count);
+    let (mut cxx, mut cxy, mut cyy) = (0.0, 0.0, 0.0);
+    for p in points {
+        let (x, y) = (dot(e1, p) - mean[0], dot(e2, p) - mean[1]);
+        cxx += x * x;
+        cxy += x * y;
+        cyy += y * y;
+    }
+    let angle = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+    let (s, c) = angle.sin_cos();
+    let u = [
+        c * e1[0] + s * e2[0],
+        c * e1[1] + s * e2[1],
+        c * e1[2] + s * e2[2],
+    ];
+    Some(stored_frame(unit(u)?, n))
+}
+
+/// The principal axes of the vertices (the eigenvectors of their covariance), `n` along the
+/// least spread; `None` when the decomposition fails.
+fn principal_frame(points: impl Iterator<Item = [f64; 3]> + Clone) -> Option<([f32; 3], [f32; 3])> {
+    let (mut count, mut mean) = (0.0, [0.0f64; 3]);
+    for p in points.clone() {
+        for axis in 0..3 {
+            mean[axis] += p[axis];
         }
+        count += 1.0;
     }
-    (normal, f32_down(lo), f32_up(hi))
+    mean = mean.map(|m| m / count);
+    let mut covariance = nalgebra::Matrix3::<f64>::zeros();
+    for p in points {
+        let d = nalgebra::Vector3::new(p[0] - mean[0], p[1] - mean[1], p[2] - mean[2]);
+        covariance += d * d.transpose();
+    }
+    let eigen = covariance.try_symmetric_eigen(1e-12, 100)?;
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&i, &j| eigen.eigenvalues[j].total_cmp(&eigen.eigenvalues[i]));
+    let column = |i: usize| {
+        let c = eigen.eigenvectors.column(order[i]);
+        [c[0], c[1], c[2]]
+    };
+    let n = unit(column(2))?;
+    let u0 = column(0);
+    let along = dot(u0, n);
+    let u = unit([
+        u0[0] - along * n[0],
+        u0[1] - along * n[1],
+        u0[2] - along * n[2],
+    ])?;
+    Some(stored_frame(u, n))
 }
 
 /// The pruning threshold for a best squared distance: a node is skipped only when its lower
@@ -320,30 +441,20 @@ impl Bvh {
         nodes.push(Node::EMPTY);
         let mut work = vec![(0usize, 0usize, triangles.len())];
         while let Some((node, start, end)) = work.pop() {
-            let mut min = [f64::INFINITY; 3];
-            let mut max = [f64::NEG_INFINITY; 3];
             let mut cmin = [f64::INFINITY; 3];
             let mut cmax = [f64::NEG_INFINITY; 3];
             for &t in &order[start..end] {
-                for i in 0..3 {
-                    let p = corner(t as usize, i);
-                    for axis in 0..3 {
-                        min[axis] = min[axis].min(p[axis]);
-                        max[axis] = max[axis].max(p[axis]);
-                    }
-                }
                 let c = centroids[t as usize];
                 for axis in 0..3 {
                     cmin[axis] = cmin[axis].min(c[axis]);
                     cmax[axis] = cmax[axis].max(c[axis]);
                 }
             }
-            nodes[node].min = min.map(f32_down);
-            nodes[node].max = max.map(f32_up);
-            let (normal, slab_lo, slab_hi) = slab(&order[start..end], &corner);
-            nodes[node].normal = normal;
-            nodes[node].slab_lo = slab_lo;
-            nodes[node].slab_hi = slab_hi;
+            let (axis_u, axis_n, lo, hi) = oriented_box(&order[start..end], &corner);
+            nodes[node].axis_u = axis_u;
+            nodes[node].axis_n = axis_n;
+            nodes[node].lo = lo;
+            nodes[node].hi = hi;
             if end - start <= LEAF_SIZE {
                 nodes[node].first = start as u32;
                 nodes[node].count = (end - start) as u32;
@@ -392,6 +503,14 @@ impl Bvh {
             pseudo_normals: normals,
             scale,
         }
+    }
+
+    /// Bytes held on the heap.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.nodes.capacity() * size_of::<Node>()
+            + self.triangles.capacity() * size_of::<Triangle>()
+            + self.original.capacity() * size_of::<u32>()
+            + self.pseudo_normals.capacity() * size_of::<[[f64; 3]; 7]>()
     }
 
     /// The nearest triangle to `p`; `hint` is a leaf index tried first to tighten the bound.

@@ -1,16 +1,22 @@
-//! A uniform grid of exact candidate lists over the band around the surface, where the haptic
-//! loop spends its time. A query in a covered cell tests only that cell's few triangles; anywhere
+//! A grid of exact candidate lists over the band around the surface, where the haptic loop
+//! spends its time. A query in a covered cell tests only that cell's few triangles; anywhere
 //! else it falls back to the BVH.
 //!
 //! # Why the lists are exact
 //!
-//! For a cell with centre `c` and half diagonal `h`, let `t_c` be the triangle nearest to `c`
-//! and `U = max over the cell's corners of dist(corner, t_c)`. The distance to a triangle is
-//! convex, so `dist(x, t_c) <= U` for every `x` in the cell, hence the nearest triangle `t*` of
-//! any such `x` has `dist(x, t*) <= U`, and `dist(c, t*) <= U + h`. The list holds every triangle
-//! with `dist(c, t) <= U + h` (inflated for rounding), so it holds every triangle that can be
-//! nearest, ties included, and the lexicographic minimum over the list equals the one over all
-//! triangles: the same answer as the BVH and as brute force, bit for bit.
+//! A cell's list is built in two steps ([`cell_candidates`]): a superset by the triangle
+//! inequality, then the removal of triangles that another one beats everywhere in the cell.
+//! Every triangle that is nearest (or tied for nearest) to some point of the cell survives both,
+//! so the lexicographic minimum of (squared distance, leaf index) over the list equals the one
+//! over all triangles: the same answer as the BVH and as brute force, bit for bit.
+//!
+//! # Layout
+//!
+//! Cells are grouped in bricks of 4 × 4 × 4. A brick with no covered cell costs one `u32`; the
+//! lists of a covered brick's 64 cells are stored together, so that a path through neighbouring
+//! cells reads neighbouring memory.
+
+use rayon::prelude::*;
 
 use crate::bvh::{Bvh, Closest, Nearest};
 
@@ -20,22 +26,46 @@ const CELL_PER_EDGE: f64 = 0.5;
 const BAND_CELLS: f64 = 8.0;
 /// Cells with more candidates than this are left to the BVH.
 const MAX_CANDIDATES: usize = 96;
-/// Upper limit on the number of cells (memory: 4 bytes per cell plus the lists).
+/// Upper limit on the number of cells, covered or not.
 const MAX_CELLS: usize = 4_000_000;
+/// Cells per brick edge, and per brick.
+const BRICK: usize = 4;
+const BRICK_CELLS: usize = BRICK * BRICK * BRICK;
+/// [`CandidateGrid::bricks`] entry of a brick without lists.
+const NO_BRICK: u32 = u32::MAX;
 
-/// The grid: compressed rows of leaf-order triangle indices per cell.
+/// The grid: per brick, compressed rows of candidates per cell.
 #[derive(Clone, Debug)]
 pub(crate) struct CandidateGrid {
     origin: [f64; 3],
     inverse_cell_m: f64,
-    dims: [usize; 3],
     cell_m: f64,
-    /// `starts[i] .. starts[i + 1]` is cell `i`'s list; empty means "ask the BVH".
+    /// Cells per axis (a multiple of [`BRICK`]).
+    dims: [usize; 3],
+    /// Bricks per axis.
+    brick_dims: [usize; 3],
+    /// Per brick (x fastest): its number `k` among the bricks with lists, or [`NO_BRICK`].
+    bricks: Vec<u32>,
+    /// The list of cell `i` (x fastest within the brick) of brick `k` is
+    /// `candidates[starts[64 k + i] .. starts[64 k + i + 1]]`; an empty list means "ask the
+    /// BVH". A brick's lists are contiguous.
     starts: Vec<u32>,
-    /// Per candidate: its distance to the cell centre (f32, rounded down) and its leaf index,
-    /// sorted by distance, so that a query can stop at the first candidate that the triangle
-    /// inequality puts beyond the best found.
-    candidates: Vec<(f32, u32)>,
+    candidates: Vec<Candidate>,
+}
+
+/// One triangle of a cell's list.
+///
+/// `distance_m` (to the cell centre `c`, rounded down) lets a query stop at the first
+/// candidate that the triangle inequality puts beyond the best found:
+/// `dist(p, t) >= distance_m − |p − c|`. `direction` (the unit vector from the triangle's
+/// closest point `q` to `c`) gives a tighter bound for skipping one candidate: the triangle lies
+/// in the half-space `(x − q) · direction <= 0`, so `dist(p, t) >= distance_m + (p − c) ·
+/// direction`.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    distance_m: f32,
+    leaf: u32,
+    direction: [f32; 3],
 }
 
 impl CandidateGrid {
@@ -58,6 +88,7 @@ impl CandidateGrid {
             for axis in 0..3 {
                 let extent = max[axis] + band_m + cell_m - origin[axis];
                 dims[axis] = (extent / cell_m).ceil().max(1.0) as usize;
+                dims[axis] = dims[axis].div_ceil(BRICK) * BRICK;
             }
             if dims[0] * dims[1] * dims[2] <= MAX_CELLS {
                 break;
@@ -99,71 +130,88 @@ impl CandidateGrid {
             }
         }
 
-        let half_diagonal = 0.5 * cell_m * 3f64.sqrt();
-        // Inflation for rounding: the cell a point is assigned to by `floor` may be off by a hair.
-        let slack = 0.01 * cell_m + 1e-9;
-        let mut starts = Vec::with_capacity(cell_count + 1);
-        let mut candidates = Vec::new();
-        let mut list = Vec::with_capacity(4 * MAX_CANDIDATES);
-        let mut hint = u32::MAX;
-        starts.push(0u32);
-        for (index, &is_marked) in marked.iter().enumerate() {
-            if is_marked {
-                let x = index % dims[0];
-                let y = (index / dims[0]) % dims[1];
-                let z = index / (dims[0] * dims[1]);
-                let centre = [
-                    origin[0] + (x as f64 + 0.5) * cell_m,
-                    origin[1] + (y as f64 + 0.5) * cell_m,
-                    origin[2] + (z as f64 + 0.5) * cell_m,
-                ];
-                let nearest = bvh.nearest(centre, hint);
-                hint = nearest.leaf_index;
-                if nearest.closest.distance_sq.sqrt() <= band_m {
-                    let triangle = &bvh.triangles[nearest.leaf_index as usize];
-                    let mut upper = 0.0f64;
-                    for corner in 0..8 {
-                        let offset = |bit: usize| if corner & bit == 0 { -0.5 } else { 0.5 };
-                        let p = [
-                            centre[0] + offset(1) * cell_m,
-                            centre[1] + offset(2) * cell_m,
-                            centre[2] + offset(4) * cell_m,
-                        ];
-                        upper = upper.max(triangle.closest(p).distance_sq.sqrt());
+        let brick_dims = dims.map(|d| d / BRICK);
+        let brick_count = brick_dims[0] * brick_dims[1] * brick_dims[2];
+        let cell_index = |brick: usize, local: usize| {
+            let (bx, by, bz) = (
+                brick % brick_dims[0],
+                (brick / brick_dims[0]) % brick_dims[1],
+                brick / (brick_dims[0] * brick_dims[1]),
+            );
+            let (lx, ly, lz) = (
+                local % BRICK,
+                (local / BRICK) % BRICK,
+                local / (BRICK * BRICK),
+            );
+            let (x, y, z) = (bx * BRICK + lx, by * BRICK + ly, bz * BRICK + lz);
+            ([x, y, z], (z * dims[1] + y) * dims[0] + x)
+        };
+        let covered: Vec<usize> = (0..brick_count)
+            .filter(|&brick| (0..BRICK_CELLS).any(|local| marked[cell_index(brick, local).1]))
+            .collect();
+        // Each brick independently (in parallel); one `Scratch` per worker.
+        let built: Vec<(usize, [u32; BRICK_CELLS], Vec<Candidate>)> = covered
+            .par_iter()
+            .map_init(Scratch::default, |scratch, &brick| {
+                let mut lengths = [0u32; BRICK_CELLS];
+                let mut brick_candidates = Vec::new();
+                let mut hint = u32::MAX;
+                for (local, length) in lengths.iter_mut().enumerate() {
+                    let ([x, y, z], index) = cell_index(brick, local);
+                    if !marked[index] {
+                        continue;
                     }
-                    let radius = (upper + half_diagonal + slack) * (1.0 + 1e-9) + 1e-9;
-                    list.clear();
-                    bvh.within(centre, radius, &mut list);
-                    if list.len() <= MAX_CANDIDATES
-                        && u32::try_from(candidates.len() + list.len()).is_ok()
-                    {
-                        let start = candidates.len();
-                        for &leaf in &list {
-                            let d = bvh.triangles[leaf as usize]
-                                .closest(centre)
-                                .distance_sq
-                                .sqrt();
-                            candidates.push((f32_down(d), leaf));
-                        }
-                        candidates[start..]
-                            .sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-                    }
+                    let centre = [
+                        origin[0] + (x as f64 + 0.5) * cell_m,
+                        origin[1] + (y as f64 + 0.5) * cell_m,
+                        origin[2] + (z as f64 + 0.5) * cell_m,
+                    ];
+                    hint = cell_candidates(bvh, centre, cell_m, band_m, hint, scratch);
+                    *length = scratch.list.len() as u32;
+                    brick_candidates.extend_from_slice(&scratch.list);
                 }
+                (brick, lengths, brick_candidates)
+            })
+            .collect();
+        let mut bricks = vec![NO_BRICK; brick_count];
+        let mut starts = vec![0u32];
+        let mut candidates = Vec::new();
+        for (brick, lengths, brick_candidates) in built {
+            let fits = u32::try_from(candidates.len() + brick_candidates.len()).is_ok()
+                && u32::try_from(starts.len() + BRICK_CELLS).is_ok();
+            if brick_candidates.is_empty() || !fits {
+                continue;
             }
-            starts.push(candidates.len() as u32);
+            bricks[brick] = ((starts.len() - 1) / BRICK_CELLS) as u32;
+            let mut end = candidates.len() as u32;
+            for length in lengths {
+                end += length;
+                starts.push(end);
+            }
+            candidates.extend_from_slice(&brick_candidates);
         }
         if candidates.is_empty() {
             return None;
         }
+        starts.shrink_to_fit();
         candidates.shrink_to_fit();
         Some(CandidateGrid {
             origin,
             inverse_cell_m,
             cell_m,
             dims,
+            brick_dims,
+            bricks,
             starts,
             candidates,
         })
+    }
+
+    /// Bytes held on the heap.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.bricks.capacity() * size_of::<u32>()
+            + self.starts.capacity() * size_of::<u32>()
+            + self.candidates.capacity() * size_of::<Candidate>()
     }
 
     /// The nearest triangle to `p` when `p` lies in a covered cell, `None` elsewhere.
@@ -185,8 +233,14 @@ impl CandidateGrid {
         if x >= self.dims[0] || y >= self.dims[1] || z >= self.dims[2] {
             return None;
         }
-        let index = (z * self.dims[1] + y) * self.dims[0] + x;
-        let list = &self.candidates[self.starts[index] as usize..self.starts[index + 1] as usize];
+        let brick = ((z / BRICK) * self.brick_dims[1] + y / BRICK) * self.brick_dims[0] + x / BRICK;
+        let k = self.bricks[brick];
+        if k == NO_BRICK {
+            return None;
+        }
+        let k = k as usize;
+        let cell = k * BRICK_CELLS + ((z % BRICK) * BRICK + y % BRICK) * BRICK + x % BRICK;
+        let list = &self.candidates[self.starts[cell] as usize..self.starts[cell + 1] as usize];
         if list.is_empty() {
             return None;
         }
@@ -198,13 +252,26 @@ impl CandidateGrid {
         let offset = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
         let r = (offset[0] * offset[0] + offset[1] * offset[1] + offset[2] * offset[2]).sqrt();
         let margin = 1e-9 * (1.0 + self.cell_m);
+        // The stored direction is a unit vector rounded to f32 (within 1.2e-7 of the exact one),
+        // which moves the half-space bound by at most that much times |p − c| (< 0.9 cells).
+        let half_space_margin = margin + 4e-7 * self.cell_m;
         let mut best_index = u32::MAX;
         let mut best = Closest::NONE;
         let mut best_distance = f64::INFINITY;
-        for &(distance_from_centre, leaf) in list {
-            if f64::from(distance_from_centre) - r - margin > best_distance {
+        for candidate in list {
+            let distance_from_centre = f64::from(candidate.distance_m);
+            if distance_from_centre - r - margin > best_distance {
                 break;
             }
+            let g = candidate.direction;
+            let half_space = distance_from_centre
+                + offset[0] * f64::from(g[0])
+                + offset[1] * f64::from(g[1])
+                + offset[2] * f64::from(g[2]);
+            if half_space - half_space_margin > best_distance {
+                continue;
+            }
+            let leaf = candidate.leaf;
             let candidate = bvh.triangles[leaf as usize].closest(p);
             if candidate.distance_sq < best.distance_sq
                 || (candidate.distance_sq == best.distance_sq && leaf < best_index)
@@ -219,6 +286,166 @@ impl CandidateGrid {
             closest: best,
         })
     }
+}
+
+/// Reused buffers of [`cell_candidates`].
+#[derive(Default)]
+struct Scratch {
+    superset: Vec<u32>,
+    /// Per superset triangle: distance to the centre, and the unit direction from its closest
+    /// point to the centre (zero when the centre lies on it).
+    near: Vec<(f64, u32, [f64; 3])>,
+    /// Distances of the dominators at the cell's 3 × 3 × 3 lattice.
+    dominators: Vec<(u32, [f64; 27])>,
+    /// The result, sorted by distance to the centre.
+    list: Vec<Candidate>,
+}
+
+/// Triangles that may dominate others in [`cell_candidates`]: the nearest few to the centre.
+const DOMINATORS: usize = 8;
+
+/// Fills `scratch.list` with the candidate list of the cell at `centre` (empty when the cell is
+/// beyond the band or its list would be too long); returns the nearest triangle of the centre as
+/// the next cell's hint.
+///
+/// Two steps, both exact:
+/// 1. the superset of the module documentation: every triangle within `U + h` of the centre;
+/// 2. removal of dominated triangles. A triangle `t` with closest point `q` to the centre lies in
+///    the half-space `(x − q) · g <= 0`, `g` the unit vector from `q` to the centre, so
+///    `dist(x, t) >= L(x) = dist(c, t) + (x − c) · g` for every `x`. For another triangle `t'`,
+///    `dist(x, t') − L(x)` is convex in `x`, so its maximum over the cell is at a corner: when
+///    `dist(k, t') < L(k)` at all eight corners `k`, `t'` is strictly nearer than `t` everywhere
+///    in the cell and `t` is never the nearest (nor tied), so it is dropped. The nearest triangle
+///    of any point of the cell is never dominated, so it stays, and so do all triangles tied with
+///    it.
+///
+/// The cell is inflated by 1 % so that a point assigned to it by rounded arithmetic is inside.
+fn cell_candidates(
+    bvh: &Bvh,
+    centre: [f64; 3],
+    cell_m: f64,
+    band_m: f64,
+    hint: u32,
+    scratch: &mut Scratch,
+) -> u32 {
+    scratch.list.clear();
+    let nearest = bvh.nearest(centre, hint);
+    if nearest.closest.distance_sq.sqrt() > band_m {
+        return nearest.leaf_index;
+    }
+    let half_edge = 0.5 * cell_m * 1.01;
+    // The 3 × 3 × 3 lattice of the cell: corners, edge and face midpoints and the centre, index
+    // `ix + 3 iy + 9 iz`. The cell's corners have every index in {0, 2}; sub-cell `(sx, sy, sz)`
+    // has its corners at indices `sx ..= sx + 1` (and likewise for y and z).
+    let lattice: [[f64; 3]; 27] = std::array::from_fn(|i| {
+        let step = |j: usize| (j as f64 - 1.0) * half_edge;
+        [
+            centre[0] + step(i % 3),
+            centre[1] + step((i / 3) % 3),
+            centre[2] + step(i / 9),
+        ]
+    });
+    let corner_ids = |low: [usize; 3], span: usize| -> [usize; 8] {
+        std::array::from_fn(|k| {
+            let pick = |bit: usize, axis: usize| low[axis] + if k & bit == 0 { 0 } else { span };
+            pick(1, 0) + 3 * pick(2, 1) + 9 * pick(4, 2)
+        })
+    };
+    let cell_corners = corner_ids([0, 0, 0], 2);
+    let upper = {
+        let triangle = &bvh.triangles[nearest.leaf_index as usize];
+        cell_corners
+            .iter()
+            .map(|&k| triangle.closest(lattice[k]).distance_sq.sqrt())
+            .fold(0.0, f64::max)
+    };
+    let radius = (upper + half_edge * 3f64.sqrt()) * (1.0 + 1e-9) + 1e-9;
+    scratch.superset.clear();
+    bvh.within(centre, radius, &mut scratch.superset);
+
+    scratch.near.clear();
+    for &leaf in &scratch.superset {
+        let (distance, g) = tangent(bvh, leaf, centre);
+        scratch.near.push((distance, leaf, g));
+    }
+    scratch
+        .near
+        .sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    scratch.dominators.clear();
+    for &(_, leaf, _) in scratch.near.iter().take(DOMINATORS) {
+        let triangle = &bvh.triangles[leaf as usize];
+        scratch.dominators.push((
+            leaf,
+            lattice.map(|k| triangle.closest(k).distance_sq.sqrt()),
+        ));
+    }
+    // Far above every rounding error of the distances involved (about 1e-15 m here).
+    let margin = 1e-10 * (1.0 + radius);
+    // Whether some dominator is nearer than `leaf` everywhere in the box with the given corners,
+    // by the half-space bound of `leaf` taken at `box_centre`.
+    let beaten = |leaf: u32, box_centre: [f64; 3], corners: &[usize; 8]| -> bool {
+        let (distance, g) = tangent(bvh, leaf, box_centre);
+        if g == [0.0; 3] {
+            return false;
+        }
+        let bound = corners.map(|k| {
+            let offset = [
+                lattice[k][0] - box_centre[0],
+                lattice[k][1] - box_centre[1],
+                lattice[k][2] - box_centre[2],
+            ];
+            distance + offset[0] * g[0] + offset[1] * g[1] + offset[2] * g[2] - margin
+        });
+        scratch.dominators.iter().any(|(other, distances)| {
+            *other != leaf && (0..8).all(|i| distances[corners[i]] < bound[i])
+        })
+    };
+    let mut list = std::mem::take(&mut scratch.list);
+    for &(distance, leaf, g) in &scratch.near {
+        // Beaten over the whole cell, or else over each of its eight halves (a tighter test:
+        // each half has its own tangent plane).
+        let dropped = beaten(leaf, centre, &cell_corners)
+            || (0..8).all(|sub| {
+                let low = [sub & 1, (sub >> 1) & 1, (sub >> 2) & 1];
+                let sub_centre = [
+                    centre[0] + (low[0] as f64 - 0.5) * half_edge,
+                    centre[1] + (low[1] as f64 - 0.5) * half_edge,
+                    centre[2] + (low[2] as f64 - 0.5) * half_edge,
+                ];
+                beaten(leaf, sub_centre, &corner_ids(low, 1))
+            });
+        if !dropped {
+            list.push(Candidate {
+                distance_m: f32_down(distance),
+                leaf,
+                direction: g.map(|x| x as f32),
+            });
+        }
+    }
+    scratch.list = list;
+    if scratch.list.len() > MAX_CANDIDATES {
+        scratch.list.clear();
+    }
+    nearest.leaf_index
+}
+
+/// The distance from `centre` to a triangle and the unit vector from its closest point to
+/// `centre` (zero when `centre` lies on it).
+fn tangent(bvh: &Bvh, leaf: u32, centre: [f64; 3]) -> (f64, [f64; 3]) {
+    let triangle = &bvh.triangles[leaf as usize];
+    let closest = triangle.closest(centre);
+    let distance = closest.distance_sq.sqrt();
+    let q = triangle.point(closest.v, closest.w);
+    let g = if distance > 0.0 {
+        [
+            (centre[0] - q[0]) / distance,
+            (centre[1] - q[1]) / distance,
+            (centre[2] - q[2]) / distance,
+        ]
+    } else {
+        [0.0; 3]
+    };
+    (distance, g)
 }
 
 fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

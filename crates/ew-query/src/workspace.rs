@@ -27,10 +27,13 @@ pub enum Acceleration {
     Bvh,
     /// The BVH plus exact candidate lists on a grid (cell = half the mean edge) over the band of
     /// eight cells around the surface, where the haptic loop spends its time; points elsewhere
-    /// fall back to the BVH. About 2.3× faster near the surface (p50) on ew-builder's default
-    /// EW (29k triangles) and 2.9× on a 10k-triangle one, no gain on a 121k-triangle one (the
-    /// cell cap coarsens the grid); builds in seconds and holds tens of MB (see
-    /// `docs/BENCHMARKS.md`). Meshes under 256 triangles get no grid.
+    /// fall back to the BVH. A list holds only the triangles that can be nearest somewhere in
+    /// its cell, and a query skips most of them by a half-space bound, so a query near the
+    /// surface tests two or three triangles. About 4× faster than the BVH on a haptic-like
+    /// trajectory on ew-builder's default EW (29k triangles); builds in seconds (in parallel,
+    /// on rayon's pool) and holds about 4 kB per square centimetre of surface (about 120 MB
+    /// for the default EW); see `docs/BENCHMARKS.md` and
+    /// [`ErgonomicWorkspace::acceleration_heap_bytes`]. Meshes under 256 triangles get no grid.
     BvhAndSurfaceGrid,
 }
 
@@ -425,6 +428,14 @@ impl ErgonomicWorkspace {
     #[must_use]
     pub fn volume_m3(&self) -> f64 {
         self.volume_m3
+    }
+
+    /// Heap bytes of the query structures (the BVH with its triangles and pseudo-normals, and the
+    /// surface grid when there is one), for sizing a real-time process; the mesh itself is not
+    /// counted.
+    #[must_use]
+    pub fn acceleration_heap_bytes(&self) -> usize {
+        self.bvh.heap_bytes() + self.grid.as_ref().map_or(0, CandidateGrid::heap_bytes)
     }
 
     /// Whether the surface grid answers a query at `p_in_shoulder` from its candidate lists,
