@@ -376,12 +376,12 @@ fn main() {
     let build_grid = start.elapsed();
     let parry = parry_mesh(&vertices, &triangles);
     println!(
-        "build: validation + BVH {:.1} ms ({:.1} MB); with the surface grid {:.0} ms ({:.1} MB), {} rayon threads",
+        "build: validation + BVH {:.1} ms ({:.1} MB); with the surface grid {:.0} ms ({:.1} MB), {} threads",
         build.as_secs_f64() * 1e3,
         ew.acceleration_heap_bytes() as f64 / 1e6,
         build_grid.as_secs_f64() * 1e3,
         gridded.acceleration_heap_bytes() as f64 / 1e6,
-        rayon::current_num_threads()
+        std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
     );
     percentile_report(&ew, &gridded, &parry, &name);
     let mut c = Criterion::default()

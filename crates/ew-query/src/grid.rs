@@ -16,8 +16,6 @@
 //! lists of a covered brick's 64 cells are stored together, so that a path through neighbouring
 //! cells reads neighbouring memory.
 
-use rayon::prelude::*;
-
 use crate::bvh::{Bvh, Closest, Nearest};
 
 /// Cells per mean edge length: the cell edge is half the mean triangle edge.
@@ -149,30 +147,31 @@ impl CandidateGrid {
         let covered: Vec<usize> = (0..brick_count)
             .filter(|&brick| (0..BRICK_CELLS).any(|local| marked[cell_index(brick, local).1]))
             .collect();
-        // Each brick independently (in parallel); one `Scratch` per worker.
-        let built: Vec<(usize, [u32; BRICK_CELLS], Vec<Candidate>)> = covered
-            .par_iter()
-            .map_init(Scratch::default, |scratch, &brick| {
-                let mut lengths = [0u32; BRICK_CELLS];
-                let mut brick_candidates = Vec::new();
-                let mut hint = u32::MAX;
-                for (local, length) in lengths.iter_mut().enumerate() {
-                    let ([x, y, z], index) = cell_index(brick, local);
-                    if !marked[index] {
-                        continue;
-                    }
-                    let centre = [
-                        origin[0] + (x as f64 + 0.5) * cell_m,
-                        origin[1] + (y as f64 + 0.5) * cell_m,
-                        origin[2] + (z as f64 + 0.5) * cell_m,
-                    ];
-                    hint = cell_candidates(bvh, centre, cell_m, band_m, hint, scratch);
-                    *length = scratch.list.len() as u32;
-                    brick_candidates.extend_from_slice(&scratch.list);
+        // Each brick independently, on scoped worker threads that take bricks in chunks.
+        let build_brick = |scratch: &mut Scratch, brick: usize| {
+            let mut lengths = [0u32; BRICK_CELLS];
+            let mut brick_candidates = Vec::new();
+            let mut hint = u32::MAX;
+            for (local, length) in lengths.iter_mut().enumerate() {
+                let ([x, y, z], index) = cell_index(brick, local);
+                if !marked[index] {
+                    continue;
                 }
-                (brick, lengths, brick_candidates)
-            })
-            .collect();
+                let centre = [
+                    origin[0] + (x as f64 + 0.5) * cell_m,
+                    origin[1] + (y as f64 + 0.5) * cell_m,
+                    origin[2] + (z as f64 + 0.5) * cell_m,
+                ];
+                hint = cell_candidates(bvh, centre, cell_m, band_m, hint, scratch);
+                *length = scratch.list.len() as u32;
+                brick_candidates.extend_from_slice(&scratch.list);
+            }
+            (brick, lengths, brick_candidates)
+        };
+        let mut built = in_parallel(covered.len(), |i, scratch: &mut Scratch| {
+            build_brick(scratch, covered[i])
+        });
+        built.sort_unstable_by_key(|(brick, _, _)| *brick);
         let mut bricks = vec![NO_BRICK; brick_count];
         let mut starts = vec![0u32];
         let mut candidates = Vec::new();
@@ -286,6 +285,54 @@ impl CandidateGrid {
             closest: best,
         })
     }
+}
+
+/// Items handed to a worker at a time.
+const CHUNK: usize = 16;
+
+/// `f(i)` for every `i < count`, on `std::thread::available_parallelism` scoped threads (one
+/// when that is unknown), each with its own `S`; the results in no particular order. Threads
+/// end before this returns, so the build leaves nothing running (no pool for the real-time
+/// process to share its cores with).
+fn in_parallel<T: Send, S: Default>(count: usize, f: impl Fn(usize, &mut S) -> T + Sync) -> Vec<T> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, std::num::NonZero::get)
+        .min(count.div_ceil(CHUNK))
+        .max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let work = || {
+        let mut scratch = S::default();
+        let mut out = Vec::new();
+        loop {
+            let start = next.fetch_add(CHUNK, std::sync::atomic::Ordering::Relaxed);
+            if start >= count {
+                return out;
+            }
+            for i in start..(start + CHUNK).min(count) {
+                out.push(f(i, &mut scratch));
+            }
+        }
+    };
+    std::thread::scope(|scope| {
+        let helpers: Vec<_> = (1..threads)
+            .filter_map(|n| {
+                std::thread::Builder::new()
+                    .name(format!("ew-query-grid-{n}"))
+                    .spawn_scoped(scope, work)
+                    .ok()
+            })
+            .collect();
+        // This thread works too; a helper that could not start leaves its share to the others.
+        let mut all = work();
+        for helper in helpers {
+            // A worker panics only if `f` does; re-raise it here.
+            match helper.join() {
+                Ok(part) => all.extend(part),
+                Err(panic) => std::panic::resume_unwind(panic),
+            }
+        }
+        all
+    })
 }
 
 /// Reused buffers of [`cell_candidates`].

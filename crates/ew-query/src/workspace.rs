@@ -30,8 +30,8 @@ pub enum Acceleration {
     /// fall back to the BVH. A list holds only the triangles that can be nearest somewhere in
     /// its cell, and a query skips most of them by a half-space bound, so a query near the
     /// surface tests two or three triangles. About 4× faster than the BVH on a haptic-like
-    /// trajectory on ew-builder's default EW (29k triangles); builds in seconds (in parallel,
-    /// on rayon's pool) and holds about 4 kB per square centimetre of surface (about 120 MB
+    /// trajectory on ew-builder's default EW (29k triangles); builds in seconds (on scoped
+    /// threads, one per core, all ended when the build returns) and holds about 4 kB per square centimetre of surface (about 120 MB
     /// for the default EW); see `docs/BENCHMARKS.md` and
     /// [`ErgonomicWorkspace::acceleration_heap_bytes`]. Meshes under 256 triangles get no grid.
     BvhAndSurfaceGrid,
