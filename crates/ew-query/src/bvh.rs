@@ -31,8 +31,11 @@ pub(crate) enum Feature {
 }
 
 /// A triangle prepared for the closest-point test of Ericson, *Real-Time Collision Detection*
-/// (2005), section 5.1.5, with the three edge dot products precomputed.
+/// (2005), section 5.1.5, with the three edge dot products precomputed, and its unit face
+/// normal (the pseudo-normal of [`Feature::Face`], kept here so that the common case reads no
+/// other memory). Two cache lines.
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
 pub(crate) struct Triangle {
     pub(crate) a: [f64; 3],
     pub(crate) ab: [f64; 3],
@@ -40,6 +43,7 @@ pub(crate) struct Triangle {
     ab_ab: f64,
     ab_ac: f64,
     ac_ac: f64,
+    pub(crate) face_normal: [f64; 3],
 }
 
 /// The closest point of one triangle: `a + v ab + w ac`.
@@ -82,6 +86,7 @@ impl Triangle {
             ab_ab: dot(ab, ab),
             ab_ac: dot(ab, ac),
             ac_ac: dot(ac, ac),
+            face_normal: [0.0; 3],
         }
     }
 
@@ -483,8 +488,9 @@ impl Bvh {
         }
         let prepared = order
             .iter()
-            .map(|&t| {
-                Triangle::new(
+            .map(|&t| Triangle {
+                face_normal: pseudo_normals[t as usize][Feature::Face as usize],
+                ..Triangle::new(
                     corner(t as usize, 0),
                     corner(t as usize, 1),
                     corner(t as usize, 2),

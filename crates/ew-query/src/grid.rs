@@ -16,7 +16,7 @@
 //! lists of a covered brick's 64 cells are stored together, so that a path through neighbouring
 //! cells reads neighbouring memory.
 
-use crate::bvh::{Bvh, Closest, Nearest};
+use crate::bvh::{Bvh, Nearest};
 
 /// Cells per mean edge length: the cell edge is half the mean triangle edge.
 const CELL_PER_EDGE: f64 = 0.5;
@@ -57,14 +57,21 @@ pub(crate) struct CandidateGrid {
 /// candidate that the triangle inequality puts beyond the best found:
 /// `dist(p, t) >= distance_m − |p − c|`. `direction` (the unit vector from the triangle's
 /// closest point `q` to `c`) gives a tighter bound for skipping one candidate: the triangle lies
-/// in the half-space `(x − q) · direction <= 0`, so `dist(p, t) >= distance_m + (p − c) ·
-/// direction`.
+/// in the half-space `(x − q) · g <= 0`, so `dist(p, t) >= distance_m + (p − c) · g`. The
+/// direction is stored in 8-bit fixed point (`direction / 127`, each component within `0.5 / 127`
+/// of the exact one, so `|ĝ − g| <= 0.0069`), and the query widens the bound by
+/// `0.007 |p − c|` for it: 12 bytes per candidate instead of 20.
 #[derive(Clone, Copy, Debug)]
 struct Candidate {
     distance_m: f32,
     leaf: u32,
-    direction: [f32; 3],
+    direction: [i8; 3],
 }
+
+/// Scale of [`Candidate::direction`].
+const DIRECTION_SCALE: f64 = 127.0;
+/// Bound on `|ĝ − g|` for the rounded direction (`sqrt(3) · 0.5 / 127 = 0.00682`).
+const DIRECTION_ERROR: f64 = 0.007;
 
 impl CandidateGrid {
     /// Builds the grid for a mesh, or `None` when the mesh is too small to profit.
@@ -215,11 +222,13 @@ impl CandidateGrid {
 
     /// The nearest triangle to `p` when `p` lies in a covered cell, `None` elsewhere.
     ///
-    /// Candidates are visited by increasing distance from the cell centre `c`; since
-    /// `dist(p, t) >= dist(c, t) − |p − c|`, the loop stops at the first candidate whose bound
-    /// exceeds the best distance by more than the rounding margin, and the result is the same
-    /// lexicographic minimum as over the whole list.
-    #[inline]
+    /// The candidate with the lowest half-space bound is evaluated first; the others are then
+    /// visited by increasing distance from the cell centre `c`, skipped when their half-space
+    /// bound exceeds the best distance by more than the rounding margin, and the loop stops at the
+    /// first whose triangle-inequality bound `dist(c, t) − |p − c|` does. Every skipped triangle
+    /// is provably farther, so the result is the same lexicographic minimum as over the whole
+    /// list.
+    #[inline(always)]
     pub(crate) fn nearest(&self, bvh: &Bvh, p: [f64; 3]) -> Option<Nearest> {
         let fx = (p[0] - self.origin[0]) * self.inverse_cell_m;
         let fy = (p[1] - self.origin[1]) * self.inverse_cell_m;
@@ -251,23 +260,40 @@ impl CandidateGrid {
         let offset = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
         let r = (offset[0] * offset[0] + offset[1] * offset[1] + offset[2] * offset[2]).sqrt();
         let margin = 1e-9 * (1.0 + self.cell_m);
-        // The stored direction is a unit vector rounded to f32 (within 1.2e-7 of the exact one),
-        // which moves the half-space bound by at most that much times |p − c| (< 0.9 cells).
-        let half_space_margin = margin + 4e-7 * self.cell_m;
-        let mut best_index = u32::MAX;
-        let mut best = Closest::NONE;
-        let mut best_distance = f64::INFINITY;
-        for candidate in list {
+        // The stored direction is within DIRECTION_ERROR of the exact one, which moves the
+        // half-space bound by at most that much times |p − c|.
+        let half_space_margin = margin + DIRECTION_ERROR * r;
+        let half_space_bound = |candidate: &Candidate| {
+            let g = candidate.direction;
+            f64::from(candidate.distance_m)
+                + (offset[0] * f64::from(g[0])
+                    + offset[1] * f64::from(g[1])
+                    + offset[2] * f64::from(g[2]))
+                    * (1.0 / DIRECTION_SCALE)
+        };
+        // Start from the candidate with the lowest half-space bound (usually the nearest), so
+        // that the bound found first is tight and the others are skipped.
+        let mut first = 0;
+        let mut first_bound = f64::INFINITY;
+        for (i, candidate) in list.iter().enumerate() {
+            if f64::from(candidate.distance_m) - r - margin > first_bound {
+                break;
+            }
+            let bound = half_space_bound(candidate);
+            if bound < first_bound {
+                first_bound = bound;
+                first = i;
+            }
+        }
+        let mut best_index = list[first].leaf;
+        let mut best = bvh.triangles[best_index as usize].closest(p);
+        let mut best_distance = best.distance_sq.sqrt();
+        for (i, candidate) in list.iter().enumerate() {
             let distance_from_centre = f64::from(candidate.distance_m);
             if distance_from_centre - r - margin > best_distance {
                 break;
             }
-            let g = candidate.direction;
-            let half_space = distance_from_centre
-                + offset[0] * f64::from(g[0])
-                + offset[1] * f64::from(g[1])
-                + offset[2] * f64::from(g[2]);
-            if half_space - half_space_margin > best_distance {
+            if i == first || half_space_bound(candidate) - half_space_margin > best_distance {
                 continue;
             }
             let leaf = candidate.leaf;
@@ -356,7 +382,11 @@ const DOMINATORS: usize = 8;
 /// the next cell's hint.
 ///
 /// Two steps, both exact:
-/// 1. the superset of the module documentation: every triangle within `U + h` of the centre;
+/// 1. a superset by the triangle inequality: with `t_c` the triangle nearest to the centre `c`
+///    and `U` the largest distance from a cell corner to `t_c` (distance to a triangle is convex,
+///    so `dist(x, t_c) <= U` in the whole cell), the nearest triangle `t*` of any point `x` of
+///    the cell has `dist(x, t*) <= U`, hence `dist(c, t*) <= U + h` with `h` the half diagonal:
+///    every triangle within `U + h` of the centre;
 /// 2. removal of dominated triangles. A triangle `t` with closest point `q` to the centre lies in
 ///    the half-space `(x − q) · g <= 0`, `g` the unit vector from `q` to the centre, so
 ///    `dist(x, t) >= L(x) = dist(c, t) + (x − c) · g` for every `x`. For another triangle `t'`,
@@ -364,7 +394,11 @@ const DOMINATORS: usize = 8;
 ///    `dist(k, t') < L(k)` at all eight corners `k`, `t'` is strictly nearer than `t` everywhere
 ///    in the cell and `t` is never the nearest (nor tied), so it is dropped. The nearest triangle
 ///    of any point of the cell is never dominated, so it stays, and so do all triangles tied with
-///    it.
+///    it. A triangle that survives this test is tried again on each of the cell's eight halves,
+///    with its tangent half-space taken at the half's centre (tighter there), against the same
+///    dominators at the half's corners; it is dropped when it is beaten on all eight.
+///
+/// The dominators are the [`DOMINATORS`] triangles nearest to the centre.
 ///
 /// The cell is inflated by 1 % so that a point assigned to it by rounded arithmetic is inside.
 fn cell_candidates(
@@ -465,7 +499,7 @@ fn cell_candidates(
             list.push(Candidate {
                 distance_m: f32_down(distance),
                 leaf,
-                direction: g.map(|x| x as f32),
+                direction: g.map(|x| (x * DIRECTION_SCALE).round() as i8),
             });
         }
     }

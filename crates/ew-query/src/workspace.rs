@@ -3,7 +3,7 @@
 
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
-use crate::bvh::Bvh;
+use crate::bvh::{Bvh, Feature};
 use crate::grid::CandidateGrid;
 use crate::{EwError, EwFile, mesh};
 
@@ -475,7 +475,10 @@ impl ErgonomicWorkspace {
         let closest_point = Point3::new(c[0], c[1], c[2]);
         let diff = p - closest_point;
         let distance_m = nearest.closest.distance_sq.sqrt();
-        let n = self.bvh.pseudo_normals[leaf][nearest.closest.feature as usize];
+        let n = match nearest.closest.feature {
+            Feature::Face => triangle.face_normal,
+            feature => self.bvh.pseudo_normals[leaf][feature as usize],
+        };
         let pseudo_normal = Vector3::new(n[0], n[1], n[2]);
         let inside = diff.dot(&pseudo_normal) <= 0.0;
         let outward = if distance_m > NORMAL_FROM_DIRECTION_MIN_M {
