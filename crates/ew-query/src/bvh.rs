@@ -33,17 +33,19 @@ pub(crate) enum Feature {
 /// A triangle prepared for the closest-point test of Ericson, *Real-Time Collision Detection*
 /// (2005), section 5.1.5, with the three edge dot products precomputed, and its unit face
 /// normal (the pseudo-normal of [`Feature::Face`], kept here so that the common case reads no
-/// other memory). Two cache lines.
+/// other memory). One aligned pair of cache lines; the first holds what the plane bound
+/// [`Triangle::plane_distance`] needs, so that a search can read the first lines of all its
+/// candidates at once and the second only for those it evaluates.
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(64))]
+#[repr(C, align(128))]
 pub(crate) struct Triangle {
     pub(crate) a: [f64; 3],
-    pub(crate) ab: [f64; 3],
-    pub(crate) ac: [f64; 3],
+    pub(crate) face_normal: [f64; 3],
     ab_ab: f64,
     ab_ac: f64,
+    pub(crate) ab: [f64; 3],
+    pub(crate) ac: [f64; 3],
     ac_ac: f64,
-    pub(crate) face_normal: [f64; 3],
 }
 
 /// The closest point of one triangle: `a + v ab + w ac`.
@@ -88,6 +90,13 @@ impl Triangle {
             ac_ac: dot(ac, ac),
             face_normal: [0.0; 3],
         }
+    }
+
+    /// The distance from `p` to the triangle's plane, a lower bound on its distance (exact up
+    /// to rounding of the unit normal, far below the searches' margins).
+    #[inline(always)]
+    pub(crate) fn plane_distance(&self, p: [f64; 3]) -> f64 {
+        dot(self.face_normal, sub(p, self.a)).abs()
     }
 
     /// The point `a + v ab + w ac`.

@@ -249,7 +249,8 @@ impl CandidateGrid {
         let k = k as usize;
         let cell = k * BRICK_CELLS + ((z % BRICK) * BRICK + y % BRICK) * BRICK + x % BRICK;
         let list = &self.candidates[self.starts[cell] as usize..self.starts[cell + 1] as usize];
-        if list.is_empty() {
+        // The build leaves longer lists empty; the BVH answers both.
+        if list.is_empty() || list.len() > MAX_CANDIDATES {
             return None;
         }
         let centre = [
@@ -271,15 +272,18 @@ impl CandidateGrid {
                     + offset[2] * f64::from(g[2]))
                     * (1.0 / DIRECTION_SCALE)
         };
-        // Start from the candidate with the lowest half-space bound (usually the nearest), so
-        // that the bound found first is tight and the others are skipped.
+        // Both bounds for every candidate: the half-space bound and the plane bound (the larger is
+        // kept). Reading each triangle's first cache
+        // line here issues those loads together instead of one after another in the loop below.
+        // Start from the candidate with the lowest bound (usually the nearest), so that the
+        // best distance found first is tight and the others are skipped.
+        let mut bounds = [0.0f64; MAX_CANDIDATES];
         let mut first = 0;
         let mut first_bound = f64::INFINITY;
         for (i, candidate) in list.iter().enumerate() {
-            if f64::from(candidate.distance_m) - r - margin > first_bound {
-                break;
-            }
-            let bound = half_space_bound(candidate);
+            let plane = bvh.triangles[candidate.leaf as usize].plane_distance(p);
+            let bound = (half_space_bound(candidate) - half_space_margin).max(plane - margin);
+            bounds[i] = bound;
             if bound < first_bound {
                 first_bound = bound;
                 first = i;
@@ -293,7 +297,7 @@ impl CandidateGrid {
             if distance_from_centre - r - margin > best_distance {
                 break;
             }
-            if i == first || half_space_bound(candidate) - half_space_margin > best_distance {
+            if i == first || bounds[i] > best_distance {
                 continue;
             }
             let leaf = candidate.leaf;
