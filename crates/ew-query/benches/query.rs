@@ -3,7 +3,10 @@
 //! `TriMesh::project_point` and brute force over all triangles, measured in the same run.
 //!
 //! Run: `cargo bench -p ew-query --bench query -- --warm-up-time 1 --measurement-time 3`.
-//! The percentile table is printed first; criterion's throughput benchmarks follow.
+//! The percentile table is printed first (each figure the median over five interleaved rounds of
+//! per-call timings, so that a burst of load on a shared machine moves one round, not the
+//! figure); a split of one round by distance and by grid coverage follows, then criterion's
+//! throughput benchmarks.
 //!
 //! The mesh is `benches/data/default-ew.json` (the default EW written by ew-builder) when that
 //! file exists, else the crate's 10,092-triangle blob (`shapes::blob` with default settings),
@@ -131,10 +134,28 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[index]
 }
 
+#[derive(Clone, Copy)]
 struct Stats {
     p50: f64,
     p99: f64,
     mean: f64,
+}
+
+/// Interleaved measurement rounds per method in the percentile table.
+const ROUNDS: usize = 5;
+
+/// Per statistic, the median over the rounds.
+fn median_of_rounds(rounds: &[Stats]) -> Stats {
+    let median = |f: fn(&Stats) -> f64| {
+        let mut v: Vec<f64> = rounds.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Stats {
+        p50: median(|s| s.p50),
+        p99: median(|s| s.p99),
+        mean: median(|s| s.mean),
+    }
 }
 
 fn stats(mut times: Vec<f64>) -> Stats {
@@ -186,24 +207,34 @@ fn percentile_report(
     println!(
         "trajectory: {TRAJECTORY_STEPS} steps of 1 mm, {crossings} boundary crossings; uniform: {UNIFORM_POINTS} points in the box + 10 cm"
     );
-    println!("per-call times include the timer (Instant pair, median {overhead:.0} ns)");
+    println!(
+        "per-call times include the timer (Instant pair, median {overhead:.0} ns); each figure is the median over {ROUNDS} interleaved rounds (brute force: one round)"
+    );
     println!("| workload | method | p50 ns | p99 ns | mean ns |");
     println!("|---|---|---|---|---|");
     for (workload, points) in [("trajectory", &path), ("uniform", &cloud)] {
-        let mut cache = QueryCache::new();
-        let warm = stats(per_call(points, |p| {
-            black_box(ew.query_cached(p, &mut cache));
-        }));
-        let cold = stats(per_call(points, |p| {
-            black_box(ew.query(p));
-        }));
-        let mut cache = QueryCache::new();
-        let grid = stats(per_call(points, |p| {
-            black_box(gridded.query_cached(p, &mut cache));
-        }));
-        let parry_stats = stats(per_call(points, |p| {
-            black_box(parry.project_point(&pose, PVector::new(p.x, p.y, p.z), true));
-        }));
+        // Interleaved rounds, each timing every method once; the medians over the rounds are
+        // reported, so that a burst of load from other processes moves one round, not a figure.
+        let mut rounds: [Vec<Stats>; 4] = Default::default();
+        for _ in 0..ROUNDS {
+            let mut cache = QueryCache::new();
+            rounds[0].push(stats(per_call(points, |p| {
+                black_box(ew.query_cached(p, &mut cache));
+            })));
+            rounds[1].push(stats(per_call(points, |p| {
+                black_box(ew.query(p));
+            })));
+            let mut cache = QueryCache::new();
+            rounds[2].push(stats(per_call(points, |p| {
+                black_box(gridded.query_cached(p, &mut cache));
+            })));
+            rounds[3].push(stats(per_call(points, |p| {
+                black_box(parry.project_point(&pose, PVector::new(p.x, p.y, p.z), true));
+            })));
+        }
+        let [warm, cold, grid, parry_stats] = rounds.each_ref().map(|r| median_of_rounds(r));
+        let (warm, cold, grid, parry_stats) = (&warm, &cold, &grid, &parry_stats);
+        // Brute force once: at thousands of times slower, round-to-round noise is immaterial.
         let brute = stats(per_call(&points[..BRUTE_FORCE_POINTS], |p| {
             black_box(support::brute_force_closest(
                 ew.vertices(),
@@ -212,10 +243,10 @@ fn percentile_report(
             ));
         }));
         let rows = [
-            ("ew-query BVH, query_cached (warm start)", &warm),
-            ("ew-query BVH, query (cold)", &cold),
-            ("ew-query BVH + surface grid, query_cached", &grid),
-            ("parry3d-f64 TriMesh::project_point", &parry_stats),
+            ("ew-query BVH, query_cached (warm start)", warm),
+            ("ew-query BVH, query (cold)", cold),
+            ("ew-query BVH + surface grid, query_cached", grid),
+            ("parry3d-f64 TriMesh::project_point", parry_stats),
             (
                 "brute force over all triangles (closest point only)",
                 &brute,
@@ -227,7 +258,7 @@ fn percentile_report(
                 s.p50, s.p99, s.mean
             );
         }
-        for (label, s) in [("BVH cached", &warm), ("BVH + grid", &grid)] {
+        for (label, s) in [("BVH cached", warm), ("BVH + grid", grid)] {
             println!(
                 "| {workload} | ratio parry / ew-query {label} | {:.1}x (p50) | {:.1}x (p99) | |",
                 parry_stats.p50 / s.p50,
