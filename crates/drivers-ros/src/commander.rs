@@ -7,7 +7,7 @@
 
 use std::path::PathBuf;
 
-use ew_query::{ErgonomicWorkspace, EwFile, RotationalWorkspace};
+use ew_query::{Acceleration, ErgonomicWorkspace, EwFile, RotationalWorkspace};
 use modal_controller::{
     BaselineSettings, Boundary, Command, Controller, ConventionalController, Fault, LeaderSample,
     Mode, MotionLimits, MultimodalController, MultimodalSettings, RotationLaw, WatchdogSettings,
@@ -51,6 +51,10 @@ pub struct CommanderParams {
     /// `~ew_file`: the EW file (ew-query's format). Required: without it the node refuses to
     /// start.
     pub ew_file: PathBuf,
+    /// `~ew_acceleration`: `surface_grid` (default; exact candidate lists near the surface, the
+    /// fastest queries there, seconds to build at start-up) or `bvh` (milliseconds to build).
+    /// Both give the same answers bit for bit.
+    pub ew_acceleration: Acceleration,
     /// `~rate_hz`: control rate. Default 1000 Hz; allowed 1 to 10000.
     pub rate_hz: f64,
     /// `~sync`: `timer` (default) or `leader`, see [`SyncMode`].
@@ -106,6 +110,11 @@ impl CommanderParams {
             "~ew_file",
             "the path of the operator's EW file (ew-builder's output)",
         )?);
+        let ew_acceleration = match params::choice(p, "~ew_acceleration", &["surface_grid", "bvh"])?
+        {
+            "bvh" => Acceleration::Bvh,
+            _ => Acceleration::BvhAndSurfaceGrid,
+        };
         let rate_hz = params::f64_in(p, "~rate_hz", 1000.0, 1.0, 10_000.0)?;
         let sync = match params::choice(p, "~sync", &["timer", "leader"])? {
             "leader" => SyncMode::Leader,
@@ -131,6 +140,7 @@ impl CommanderParams {
         let period_us = 1e6 / rate_hz;
         Ok(Self {
             ew_file,
+            ew_acceleration,
             rate_hz,
             sync,
             controller,
@@ -471,7 +481,8 @@ impl CommanderCore {
         };
         let file = EwFile::read(&params.ew_file).map_err(ew_error)?;
         let checksum = file.checksum();
-        let ew = ErgonomicWorkspace::from_file(&file).map_err(ew_error)?;
+        let ew =
+            ErgonomicWorkspace::from_file_with(&file, params.ew_acceleration).map_err(ew_error)?;
         let mut core = Self::with_workspace(params, ew)?;
         core.ew_checksum = checksum;
         Ok(core)
@@ -622,11 +633,33 @@ mod tests {
     }
 
     #[test]
+    fn ew_acceleration_is_chosen_by_name() {
+        let with = |value: &str| {
+            CommanderParams::from_source(
+                &MapParams::new()
+                    .with("~ew_file", ParamValue::String("ew.json".into()))
+                    .with("~ew_acceleration", ParamValue::String(value.into())),
+            )
+        };
+        assert_eq!(with("bvh").unwrap().ew_acceleration, Acceleration::Bvh);
+        assert_eq!(
+            with("surface_grid").unwrap().ew_acceleration,
+            Acceleration::BvhAndSurfaceGrid
+        );
+        let message = with("octree").unwrap_err().to_string();
+        assert!(
+            message.contains("~ew_acceleration") && message.contains("surface_grid"),
+            "{message}"
+        );
+    }
+
+    #[test]
     fn defaults_are_the_documented_ones() {
         let p = CommanderParams::from_source(
             &MapParams::new().with("~ew_file", ParamValue::String("ew.json".into())),
         )
         .unwrap();
+        assert_eq!(p.ew_acceleration, Acceleration::BvhAndSurfaceGrid);
         assert_eq!(p.rate_hz, 1000.0);
         assert_eq!(p.period_ns(), 1_000_000);
         assert_eq!(p.sync, SyncMode::Timer);
