@@ -27,7 +27,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput};
-use ew_query::nalgebra::{Point3, Vector3};
+use ew_query::nalgebra::Point3;
 use ew_query::shapes::{self, BlobSettings};
 use ew_query::{Acceleration, ErgonomicWorkspace, EwFile, QueryCache};
 use parry3d_f64::math::{Pose, Vector as PVector};
@@ -63,42 +63,9 @@ fn load_mesh() -> (String, Vec<Point3<f64>>, Vec<[u32; 3]>) {
     )
 }
 
-/// A haptic-like path: 1 mm steps with a slowly turning heading, steered back whenever it is
-/// more than 3 cm from the surface, so that it crosses the boundary again and again.
-fn trajectory(ew: &ErgonomicWorkspace, rng: &mut Rng, steps: usize) -> (Vec<Point3<f64>>, usize) {
-    let (min, max) = ew.aabb();
-    let mut p = ew.closest_point(&Point3::from(
-        (min.coords + max.coords) * 0.5 + Vector3::new(0.0, 0.0, 1.0),
-    ));
-    let mut heading = rng.direction();
-    let mut points = Vec::with_capacity(steps);
-    let mut crossings = 0;
-    let mut was_inside = ew.inside(&p);
-    for _ in 0..steps {
-        let q = ew.query(&p);
-        if q.distance_m > 0.03 {
-            // Turn toward the surface: inward if outside, outward if inside.
-            let toward = if q.inside {
-                q.outward_normal.into_inner()
-            } else {
-                -q.outward_normal.into_inner()
-            };
-            heading = (heading + toward * 0.3)
-                .try_normalize(0.0)
-                .unwrap_or(toward);
-        }
-        heading = (heading + rng.direction() * 0.05)
-            .try_normalize(0.0)
-            .unwrap_or(heading);
-        p += heading * 0.001;
-        points.push(p);
-        let inside = ew.inside(&p);
-        if inside != was_inside {
-            crossings += 1;
-            was_inside = inside;
-        }
-    }
-    (points, crossings)
+/// The haptic-like path of [`shapes::haptic_path`]: 1 mm steps, steered back within 3 cm.
+fn trajectory(ew: &ErgonomicWorkspace, seed: u64, steps: usize) -> (Vec<Point3<f64>>, usize) {
+    shapes::haptic_path(ew, seed, steps, 0.001, 0.03)
 }
 
 fn uniform(ew: &ErgonomicWorkspace, rng: &mut Rng, n: usize) -> Vec<Point3<f64>> {
@@ -194,8 +161,8 @@ fn percentile_report(
     parry: &TriMesh,
     name: &str,
 ) {
-    let mut rng = Rng::new(7);
-    let (path, crossings) = trajectory(ew, &mut rng, TRAJECTORY_STEPS);
+    let mut rng = Rng::new(8);
+    let (path, crossings) = trajectory(ew, 7, TRAJECTORY_STEPS);
     let cloud = uniform(ew, &mut rng, UNIFORM_POINTS);
     let overhead = timer_overhead_ns();
     let pose = Pose::IDENTITY;
@@ -351,8 +318,8 @@ fn criterion_benches(
     gridded: &ErgonomicWorkspace,
     parry: &TriMesh,
 ) {
-    let mut rng = Rng::new(11);
-    let (path, _) = trajectory(ew, &mut rng, 4_000);
+    let mut rng = Rng::new(12);
+    let (path, _) = trajectory(ew, 11, 4_000);
     let cloud = uniform(ew, &mut rng, 4_000);
     let pose = Pose::IDENTITY;
     for (workload, points) in [("trajectory", &path), ("uniform", &cloud)] {

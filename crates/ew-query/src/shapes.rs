@@ -5,6 +5,8 @@
 
 use nalgebra::{Point3, Vector3};
 
+use crate::ErgonomicWorkspace;
+
 /// A triangle mesh as the query structure takes it.
 pub type Mesh = (Vec<Point3<f64>>, Vec<[u32; 3]>);
 
@@ -134,4 +136,69 @@ pub fn blob(settings: &BlobSettings) -> Mesh {
         }
     }
     (vertices, triangles)
+}
+
+/// A haptic-like test path over an EW: `steps` steps of `step_m` from the surface point above
+/// the box centre, with a heading that turns a little at random each step and is steered back
+/// toward the surface whenever the path is more than `steer_beyond_m` from it, so that the path
+/// keeps crossing the boundary. Returns the points and the number of boundary crossings.
+///
+/// Deterministic for a given `seed` (SplitMix64). ew-query's and modal-controller's benchmarks
+/// use it with 1 mm steps and 3 cm.
+#[must_use]
+pub fn haptic_path(
+    ew: &ErgonomicWorkspace,
+    seed: u64,
+    steps: usize,
+    step_m: f64,
+    steer_beyond_m: f64,
+) -> (Vec<Point3<f64>>, usize) {
+    let mut state = seed;
+    let mut unit = move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut direction = move || loop {
+        let v = Vector3::new(2.0 * unit() - 1.0, 2.0 * unit() - 1.0, 2.0 * unit() - 1.0);
+        let n = v.norm();
+        if n > 1e-3 && n <= 1.0 {
+            return v / n;
+        }
+    };
+    let (min, max) = ew.aabb();
+    let mut p = ew.closest_point(&Point3::from(
+        (min.coords + max.coords) * 0.5 + Vector3::new(0.0, 0.0, 1.0),
+    ));
+    let mut heading = direction();
+    let mut points = Vec::with_capacity(steps);
+    let mut crossings = 0;
+    let mut was_inside = ew.inside(&p);
+    for _ in 0..steps {
+        let q = ew.query(&p);
+        if q.distance_m > steer_beyond_m {
+            // Turn toward the surface: inward if outside, outward if inside.
+            let toward = if q.inside {
+                q.outward_normal.into_inner()
+            } else {
+                -q.outward_normal.into_inner()
+            };
+            heading = (heading + toward * 0.3)
+                .try_normalize(0.0)
+                .unwrap_or(toward);
+        }
+        heading = (heading + direction() * 0.05)
+            .try_normalize(0.0)
+            .unwrap_or(heading);
+        p += heading * step_m;
+        points.push(p);
+        let inside = ew.inside(&p);
+        if inside != was_inside {
+            crossings += 1;
+            was_inside = inside;
+        }
+    }
+    (points, crossings)
 }

@@ -154,3 +154,29 @@ fn placement_is_a_rigid_motion_of_the_answer() {
     let n = device_from_shoulder.rotation * q.outward_normal.into_inner();
     assert!((placed.outward_normal.into_inner() - n).norm() < 1e-12);
 }
+
+#[test]
+fn the_haptic_path_walks_in_steps_and_keeps_crossing_the_surface() {
+    let (v, t) = shapes::blob(&BlobSettings::default());
+    let ew = ErgonomicWorkspace::from_mesh(v, t).unwrap();
+    let (path, crossings) = shapes::haptic_path(&ew, 3, 20_000, 0.001, 0.03);
+    assert_eq!(path.len(), 20_000);
+    for pair in path.windows(2) {
+        assert!(((pair[1] - pair[0]).norm() - 0.001).abs() < 1e-12);
+    }
+    // Steering starts beyond 3 cm and turns the heading by at most about 17° a step, so the
+    // path cannot get far beyond; it must cross the boundary many times over 20 m.
+    let farthest = path.iter().map(|p| ew.distance(p)).fold(0.0, f64::max);
+    assert!(farthest < 0.06, "{farthest}");
+    assert!(crossings > 50, "{crossings}");
+    let counted = path
+        .windows(2)
+        .filter(|pair| ew.inside(&pair[0]) != ew.inside(&pair[1]))
+        .count();
+    assert!(counted.abs_diff(crossings) <= 1, "{counted} vs {crossings}");
+    assert_eq!(
+        shapes::haptic_path(&ew, 3, 20_000, 0.001, 0.03).0,
+        path,
+        "deterministic"
+    );
+}

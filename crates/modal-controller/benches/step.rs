@@ -5,7 +5,10 @@
 //!
 //! The EW is ew-query's 10,092-triangle blob, or the EW file named by `EW_QUERY_BENCH_MESH`
 //! (for instance the default EW: `ew-builder build --out DIR --no-preview`, then
-//! `EW_QUERY_BENCH_MESH=DIR/ew.json`). The trajectory is scaled to the EW's bounding box.
+//! `EW_QUERY_BENCH_MESH=DIR/ew.json`). The trajectory is scaled to the EW's bounding box: on a
+//! thin shell like the default EW it spends most steps far outside, where no spring would let a
+//! hand stay. The last two rows use ew-query's haptic-like path instead (1 mm steps, steered back
+//! within 3 cm of the surface, `shapes::haptic_path`), the workload of ew-query's own bench.
 #![allow(
     clippy::print_stdout,
     reason = "the percentile table is this bench's output"
@@ -31,6 +34,11 @@ const STEPS: usize = 200_000;
 /// A hand sweeping through and around the EW (a Lissajous figure over 85 % of its bounding
 /// box; for the blob, the figure of the earlier measurements), rotating in and out of the ±15°
 /// box: both channels keep switching modes.
+/// The leader handle's slowly turning orientation at time `t`.
+fn orientation(t: f64) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_euler_angles(0.2 * (0.5 * t).sin(), 0.1 * t.cos(), 0.4 * (0.8 * t).sin())
+}
+
 fn trajectory(ew: &ErgonomicWorkspace) -> Vec<LeaderSample> {
     let (min, max) = ew.aabb();
     let centre = (min.coords + max.coords) * 0.5;
@@ -44,12 +52,22 @@ fn trajectory(ew: &ErgonomicWorkspace) -> Vec<LeaderSample> {
                 centre.y + half.y * (0.9 * t).cos(),
                 centre.z + half.z * (0.7 * t).sin(),
             );
-            let r = UnitQuaternion::from_euler_angles(
-                0.2 * (0.5 * t).sin(),
-                0.1 * t.cos(),
-                0.4 * (0.8 * t).sin(),
-            );
-            LeaderSample::new(t, p, r)
+            LeaderSample::new(t, p, orientation(t))
+        })
+        .collect()
+}
+
+/// ew-query's haptic-like path (`shapes::haptic_path`: 1 mm steps, steered back within 3 cm of
+/// the surface), with the same slowly turning orientation as [`trajectory`].
+fn haptic_trajectory(ew: &ErgonomicWorkspace) -> Vec<LeaderSample> {
+    let (points, _) = shapes::haptic_path(ew, 7, STEPS, 0.001, 0.03);
+    points
+        .into_iter()
+        .enumerate()
+        .map(|(k, p)| {
+            #[allow(clippy::cast_precision_loss, reason = "k < 2^53")]
+            let t = k as f64 * DT_S;
+            LeaderSample::new(t, p, orientation(t))
         })
         .collect()
 }
@@ -84,7 +102,7 @@ fn time_each(samples: &[LeaderSample], mut step: impl FnMut(&LeaderSample)) -> V
 }
 
 /// The configurations timed, in the order of the table.
-const ROWS: [&str; 9] = [
+const ROWS: [&str; 11] = [
     "timer overhead (empty body)",
     "ew-query query_placed_cached alone (peer)",
     "multimodal, defaults (SO(3), limits, slew)",
@@ -94,6 +112,8 @@ const ROWS: [&str; 9] = [
     "multimodal, defaults, 12-triangle box EW (controller alone)",
     "multimodal, defaults + EwQueryPolicy::SkipWhileProvablyInside",
     "multimodal, defaults, EW with ew-query's surface grid",
+    "haptic-like path: ew-query alone, surface grid (peer)",
+    "haptic-like path: multimodal, defaults, surface grid",
 ];
 
 /// Rounds of the whole table; the configurations are interleaved within each round so that a
@@ -125,7 +145,12 @@ fn time_row(
     gridded: &ErgonomicWorkspace,
     ws: &Workspaces<'_>,
     samples: &[LeaderSample],
+    haptic: &[LeaderSample],
 ) -> Vec<u64> {
+    let gridded_ws = Workspaces {
+        translational: gridded,
+        ..*ws
+    };
     match row {
         0 => time_each(samples, |s| {
             black_box(s);
@@ -156,13 +181,18 @@ fn time_row(
             };
             time_multimodal(settings, ws, samples)
         }
-        8 => {
-            let ws = Workspaces {
-                translational: gridded,
-                ..*ws
-            };
-            time_multimodal(MultimodalSettings::default(), &ws, samples)
+        8 => time_multimodal(MultimodalSettings::default(), &gridded_ws, samples),
+        9 => {
+            let mut cache = QueryCache::new();
+            time_each(haptic, |s| {
+                black_box(gridded.query_placed_cached(
+                    &ws.device_from_shoulder,
+                    &s.position_in_device_m,
+                    &mut cache,
+                ));
+            })
         }
+        10 => time_multimodal(MultimodalSettings::default(), &gridded_ws, haptic),
         _ => {
             // The EW query made nearly free, to isolate the controller's own cost.
             let (v, t) = shapes::axis_aligned_box(
@@ -195,6 +225,7 @@ fn percentile_report(
     ew: &ErgonomicWorkspace,
     gridded: &ErgonomicWorkspace,
     samples: &[LeaderSample],
+    haptic: &[LeaderSample],
 ) {
     let ws = Workspaces {
         translational: ew,
@@ -203,22 +234,35 @@ fn percentile_report(
     };
     let mut c = MultimodalController::new(MultimodalSettings::default(), &Isometry3::identity())
         .expect("valid");
-    let velocity = samples
-        .iter()
-        .filter(|s| c.step(s, &ws, DT_S).translation_mode == modal_controller::Mode::Velocity)
-        .count();
-    #[allow(clippy::cast_precision_loss, reason = "counts")]
-    let share = 100.0 * velocity as f64 / samples.len() as f64;
+    let mut velocity_share = |path: &[LeaderSample]| {
+        let _ = c.reset(&Isometry3::identity());
+        let velocity = path
+            .iter()
+            .filter(|s| c.step(s, &ws, DT_S).translation_mode == modal_controller::Mode::Velocity)
+            .count();
+        #[allow(clippy::cast_precision_loss, reason = "counts")]
+        let share = 100.0 * velocity as f64 / path.len() as f64;
+        share
+    };
+    let share = velocity_share(samples);
+    let haptic_share = velocity_share(haptic);
     let mut results: Vec<Vec<(u64, u64, u64, u64)>> = vec![Vec::new(); ROWS.len()];
     for _ in 0..ROUNDS {
         for (row, out) in results.iter_mut().enumerate() {
-            out.push(percentiles(time_row(row, ew, gridded, &ws, samples)));
+            out.push(percentiles(time_row(
+                row, ew, gridded, &ws, samples, haptic,
+            )));
         }
     }
     println!(
         "per-step timings, {} steps at a simulated 4 kHz ({share:.0} % in translational velocity mode), \
          median over {ROUNDS} interleaved rounds (ns, timer overhead included):",
         samples.len()
+    );
+    println!(
+        "(haptic-like path rows: ew-query's 1 mm-step path that keeps crossing the boundary, \
+         {} steps, {haptic_share:.0} % in velocity mode)",
+        haptic.len()
     );
     println!(
         "{:<58} {:>7} {:>7} {:>7} {:>9}",
@@ -264,7 +308,8 @@ fn step(c: &mut Criterion) {
     .expect("valid mesh");
     let ew = ErgonomicWorkspace::from_mesh(vertices, triangles).expect("valid mesh");
     let samples = trajectory(&ew);
-    percentile_report(&ew, &gridded, &samples);
+    let haptic = haptic_trajectory(&ew);
+    percentile_report(&ew, &gridded, &samples, &haptic);
 
     let ws = Workspaces {
         translational: &ew,
