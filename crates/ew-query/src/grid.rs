@@ -222,12 +222,12 @@ impl CandidateGrid {
 
     /// The nearest triangle to `p` when `p` lies in a covered cell, `None` elsewhere.
     ///
-    /// The candidate with the lowest half-space bound is evaluated first; the others are then
-    /// visited by increasing distance from the cell centre `c`, skipped when their half-space
-    /// bound exceeds the best distance by more than the rounding margin, and the loop stops at the
-    /// first whose triangle-inequality bound `dist(c, t) − |p − c|` does. Every skipped triangle
-    /// is provably farther, so the result is the same lexicographic minimum as over the whole
-    /// list.
+    /// Each candidate's lower bound is the larger of its half-space bound (see [`Candidate`])
+    /// and its plane distance, less the rounding margins. The candidate with the lowest bound is
+    /// evaluated first; the others are then visited by increasing distance from the cell centre
+    /// `c`, skipped when their bound exceeds the best distance, and the loop stops at the first
+    /// whose triangle-inequality bound `dist(c, t) − |p − c|` does. Every skipped triangle is
+    /// provably farther, so the result is the same lexicographic minimum as over the whole list.
     #[inline(always)]
     pub(crate) fn nearest(&self, bvh: &Bvh, p: [f64; 3]) -> Option<Nearest> {
         let fx = (p[0] - self.origin[0]) * self.inverse_cell_m;
@@ -272,11 +272,10 @@ impl CandidateGrid {
                     + offset[2] * f64::from(g[2]))
                     * (1.0 / DIRECTION_SCALE)
         };
-        // Both bounds for every candidate: the half-space bound and the plane bound (the larger is
-        // kept). Reading each triangle's first cache
-        // line here issues those loads together instead of one after another in the loop below.
-        // Start from the candidate with the lowest bound (usually the nearest), so that the
-        // best distance found first is tight and the others are skipped.
+        // The bound of every candidate first. Reading each triangle's first cache line (all the
+        // plane distance needs) here issues those loads together instead of one after another
+        // in the loop below. Starting from the lowest bound (usually the nearest triangle) makes
+        // the first best distance tight, so that the others are skipped.
         let mut bounds = [0.0f64; MAX_CANDIDATES];
         let mut first = 0;
         let mut first_bound = f64::INFINITY;
