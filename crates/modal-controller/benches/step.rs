@@ -155,16 +155,7 @@ fn time_row(
         0 => time_each(samples, |s| {
             black_box(s);
         }),
-        1 => {
-            let mut cache = QueryCache::new();
-            time_each(samples, |s| {
-                black_box(ew.query_placed_cached(
-                    &ws.device_from_shoulder,
-                    &s.position_in_device_m,
-                    &mut cache,
-                ));
-            })
-        }
+        1 => time_query(ew, ws, samples),
         2..=4 => time_multimodal(multimodal_settings(row), ws, samples),
         5 => {
             let mut c =
@@ -182,16 +173,7 @@ fn time_row(
             time_multimodal(settings, ws, samples)
         }
         8 => time_multimodal(MultimodalSettings::default(), &gridded_ws, samples),
-        9 => {
-            let mut cache = QueryCache::new();
-            time_each(haptic, |s| {
-                black_box(gridded.query_placed_cached(
-                    &ws.device_from_shoulder,
-                    &s.position_in_device_m,
-                    &mut cache,
-                ));
-            })
-        }
+        9 => time_query(gridded, ws, haptic),
         10 => time_multimodal(MultimodalSettings::default(), &gridded_ws, haptic),
         _ => {
             // The EW query made nearly free, to isolate the controller's own cost.
@@ -207,6 +189,18 @@ fn time_row(
             time_multimodal(MultimodalSettings::default(), &ws, samples)
         }
     }
+}
+
+/// Times the EW query alone (the peer) over `samples`, placed as `ws` places the EW.
+fn time_query(ew: &ErgonomicWorkspace, ws: &Workspaces<'_>, samples: &[LeaderSample]) -> Vec<u64> {
+    let mut cache = QueryCache::new();
+    time_each(samples, |s| {
+        black_box(ew.query_placed_cached(
+            &ws.device_from_shoulder,
+            &s.position_in_device_m,
+            &mut cache,
+        ));
+    })
 }
 
 /// Times every step of a fresh multimodal controller with `settings` over `samples`.
