@@ -78,7 +78,7 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 impl Triangle {
-    pub(crate) fn new(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> Self {
+    pub(crate) fn new(a: [f64; 3], b: [f64; 3], c: [f64; 3], face_normal: [f64; 3]) -> Self {
         let ab = sub(b, a);
         let ac = sub(c, a);
         Triangle {
@@ -88,7 +88,7 @@ impl Triangle {
             ab_ab: dot(ab, ab),
             ab_ac: dot(ab, ac),
             ac_ac: dot(ac, ac),
-            face_normal: [0.0; 3],
+            face_normal,
         }
     }
 
@@ -182,7 +182,7 @@ pub(crate) struct Node {
 const BOX_SCALE: f64 = 1.0 - 4e-6;
 
 /// Largest f32 not above `x` (finite `x` within f32 range).
-fn f32_down(x: f64) -> f32 {
+pub(crate) fn f32_down(x: f64) -> f32 {
     let f = x as f32;
     if f64::from(f) > x {
         next_toward_neg_infinity(f)
@@ -497,12 +497,12 @@ impl Bvh {
         }
         let prepared = order
             .iter()
-            .map(|&t| Triangle {
-                face_normal: pseudo_normals[t as usize][Feature::Face as usize],
-                ..Triangle::new(
+            .map(|&t| {
+                Triangle::new(
                     corner(t as usize, 0),
                     corner(t as usize, 1),
                     corner(t as usize, 2),
+                    pseudo_normals[t as usize][Feature::Face as usize],
                 )
             })
             .collect();

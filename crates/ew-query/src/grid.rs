@@ -16,7 +16,7 @@
 //! lists of a covered brick's 64 cells are stored together, so that a path through neighbouring
 //! cells reads neighbouring memory.
 
-use crate::bvh::{Bvh, Nearest};
+use crate::bvh::{Bvh, Nearest, f32_down};
 
 /// Cells per mean edge length: the cell edge is half the mean triangle edge.
 const CELL_PER_EDGE: f64 = 0.5;
@@ -467,8 +467,12 @@ fn cell_candidates(
     let margin = 1e-10 * (1.0 + radius);
     // Whether some dominator is nearer than `leaf` everywhere in the box with the given corners,
     // by the half-space bound of `leaf` taken at `box_centre`.
-    let beaten = |leaf: u32, box_centre: [f64; 3], corners: &[usize; 8]| -> bool {
-        let (distance, g) = tangent(bvh, leaf, box_centre);
+    // `(distance, g)` is the tangent of `leaf` at `box_centre` ([`tangent`]).
+    let beaten = |leaf: u32,
+                  (distance, g): (f64, [f64; 3]),
+                  box_centre: [f64; 3],
+                  corners: &[usize; 8]|
+     -> bool {
         if g == [0.0; 3] {
             return false;
         }
@@ -488,7 +492,7 @@ fn cell_candidates(
     for &(distance, leaf, g) in &scratch.near {
         // Beaten over the whole cell, or else over each of its eight halves (a tighter test:
         // each half has its own tangent plane).
-        let dropped = beaten(leaf, centre, &cell_corners)
+        let dropped = beaten(leaf, (distance, g), centre, &cell_corners)
             || (0..8).all(|sub| {
                 let low = [sub & 1, (sub >> 1) & 1, (sub >> 2) & 1];
                 let sub_centre = [
@@ -496,7 +500,8 @@ fn cell_candidates(
                     centre[1] + (low[1] as f64 - 0.5) * half_edge,
                     centre[2] + (low[2] as f64 - 0.5) * half_edge,
                 ];
-                beaten(leaf, sub_centre, &corner_ids(low, 1))
+                let tangent_there = tangent(bvh, leaf, sub_centre);
+                beaten(leaf, tangent_there, sub_centre, &corner_ids(low, 1))
             });
         if !dropped {
             list.push(Candidate {
@@ -534,18 +539,4 @@ fn tangent(bvh: &Bvh, leaf: u32, centre: [f64; 3]) -> (f64, [f64; 3]) {
 
 fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-/// Largest f32 not above `x`.
-fn f32_down(x: f64) -> f32 {
-    let f = x as f32;
-    if f64::from(f) <= x {
-        f
-    } else if f > 0.0 {
-        f32::from_bits(f.to_bits() - 1)
-    } else if f == 0.0 {
-        -f32::from_bits(1)
-    } else {
-        f32::from_bits(f.to_bits() + 1)
-    }
 }

@@ -180,3 +180,21 @@ fn the_haptic_path_walks_in_steps_and_keeps_crossing_the_surface() {
         "deterministic"
     );
 }
+
+#[test]
+fn acceleration_heap_bytes_counts_the_triangle_records_and_the_grid() {
+    let (v, t) = shapes::blob(&BlobSettings::default());
+    let plain = ErgonomicWorkspace::from_mesh(v.clone(), t.clone()).unwrap();
+    let gridded =
+        ErgonomicWorkspace::from_mesh_with(v, t.clone(), Acceleration::BvhAndSurfaceGrid).unwrap();
+    // Each triangle keeps a 128-byte record and seven f64 pseudo-normals (168 bytes).
+    assert!(plain.acceleration_heap_bytes() >= t.len() * (128 + 168));
+    // The grid adds at least one 12-byte candidate per triangle (every triangle is nearest to
+    // the cells just outside its face).
+    assert!(
+        gridded.acceleration_heap_bytes() >= plain.acceleration_heap_bytes() + 12 * t.len(),
+        "{} vs {}",
+        gridded.acceleration_heap_bytes(),
+        plain.acceleration_heap_bytes()
+    );
+}
