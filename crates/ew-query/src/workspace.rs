@@ -28,10 +28,10 @@ pub enum Acceleration {
     /// The BVH plus exact candidate lists on a grid (cell = half the mean edge) over the band of
     /// eight cells around the surface, where the haptic loop spends its time; points elsewhere
     /// fall back to the BVH. A list holds only the triangles that can be nearest somewhere in
-    /// its cell (9 on average on ew-builder's default EW), and a query skips most of them by
-    /// per-candidate lower bounds (2.4 triangle tests per query on a haptic-like path). On that
-    /// path over the default EW (29k triangles), 3.4× faster than the BVH at the median and
-    /// 1.7× at p99. Builds in seconds (on scoped threads, one per core, all ended when the
+    /// its cell, and a query skips most of them by per-candidate lower bounds, testing two or
+    /// three triangles near the surface (instrumented runs, `docs/BENCHMARKS.md`). On a
+    /// haptic-like path over the default EW (29k triangles), 3.4× faster than the BVH at the
+    /// median and 1.7× at p99. Builds in seconds (on scoped threads, one per core, all ended when the
     /// build returns) and holds about 70 MB for the default EW
     /// ([`ErgonomicWorkspace::acceleration_heap_bytes`]; see `docs/BENCHMARKS.md`). Meshes
     /// under 256 triangles get no grid.
