@@ -16,8 +16,8 @@ const LEAF_SIZE: usize = 4;
 /// `ceil(log2(MAX_TRIANGLES / LEAF_SIZE)) + 1 = 31`, well below this.
 const STACK_DEPTH: usize = 64;
 
-/// Which part of a triangle holds the closest point. The discriminant indexes
-/// [`Bvh::pseudo_normals`].
+/// Which part of a triangle holds the closest point. The discriminant indexes the triangle's
+/// pseudo-normals ([`Triangle::normal`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
 pub(crate) enum Feature {
@@ -31,21 +31,19 @@ pub(crate) enum Feature {
 }
 
 /// A triangle prepared for the closest-point test of Ericson, *Real-Time Collision Detection*
-/// (2005), section 5.1.5, with the three edge dot products precomputed, and its unit face
-/// normal (the pseudo-normal of [`Feature::Face`], kept here so that the common case reads no
-/// other memory). One aligned pair of cache lines; the first holds what the plane bound
-/// [`Triangle::plane_distance`] needs, so that a search can read the first lines of all its
-/// candidates at once and the second only for those it evaluates.
+/// (2005), section 5.1.5, with its unit pseudo-normals (indexed by [`Feature`]; the face's is the
+/// face normal). Everything a query reads about its nearest triangle lies in this one record:
+/// the vertex and edge vectors in the first cache line (and the first bytes of the second), then
+/// the face normal, then the vertex and edge pseudo-normals. A cold query therefore misses on
+/// one record and not also on a separate normal table: on the default EW this took the
+/// trajectory's p99 from about 1.36 to 1.0 µs (docs/BENCHMARKS.md).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(128))]
 pub(crate) struct Triangle {
     pub(crate) a: [f64; 3],
-    pub(crate) face_normal: [f64; 3],
-    ab_ab: f64,
-    ab_ac: f64,
     pub(crate) ab: [f64; 3],
     pub(crate) ac: [f64; 3],
-    ac_ac: f64,
+    normals: [[f64; 3]; 7],
 }
 
 /// The closest point of one triangle: `a + v ab + w ac`.
@@ -78,25 +76,20 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 impl Triangle {
-    pub(crate) fn new(a: [f64; 3], b: [f64; 3], c: [f64; 3], face_normal: [f64; 3]) -> Self {
-        let ab = sub(b, a);
-        let ac = sub(c, a);
+    /// The triangle `a b c` with its unit pseudo-normals, indexed by [`Feature`].
+    pub(crate) fn new(a: [f64; 3], b: [f64; 3], c: [f64; 3], normals: [[f64; 3]; 7]) -> Self {
         Triangle {
             a,
-            ab,
-            ac,
-            ab_ab: dot(ab, ab),
-            ab_ac: dot(ab, ac),
-            ac_ac: dot(ac, ac),
-            face_normal,
+            ab: sub(b, a),
+            ac: sub(c, a),
+            normals,
         }
     }
 
-    /// The distance from `p` to the triangle's plane, a lower bound on its distance (exact up
-    /// to rounding of the unit normal, far below the searches' margins).
+    /// The unit pseudo-normal of one feature (for [`Feature::Face`], the face normal).
     #[inline(always)]
-    pub(crate) fn plane_distance(&self, p: [f64; 3]) -> f64 {
-        dot(self.face_normal, sub(p, self.a)).abs()
+    pub(crate) fn normal(&self, feature: Feature) -> [f64; 3] {
+        self.normals[feature as usize]
     }
 
     /// The point `a + v ab + w ac`.
@@ -119,10 +112,13 @@ impl Triangle {
             (0.0, 0.0, Feature::VertexA)
         } else {
             // bp = ap - ab and cp = ap - ac, so the other dot products follow from d1, d2.
-            let d3 = d1 - self.ab_ab;
-            let d4 = d2 - self.ab_ac;
-            let d5 = d1 - self.ab_ac;
-            let d6 = d2 - self.ac_ac;
+            // The edge products are computed here rather than stored, which keeps the record
+            // with the pseudo-normals within 256 bytes.
+            let ab_ac = dot(self.ab, self.ac);
+            let d3 = d1 - dot(self.ab, self.ab);
+            let d4 = d2 - ab_ac;
+            let d5 = d1 - ab_ac;
+            let d6 = d2 - dot(self.ac, self.ac);
             let vc = d1 * d4 - d3 * d2;
             let vb = d5 * d2 - d1 * d6;
             let va = d3 * d6 - d5 * d4;
@@ -423,8 +419,6 @@ pub(crate) struct Bvh {
     pub(crate) triangles: Vec<Triangle>,
     /// Original triangle index of each leaf-order triangle.
     pub(crate) original: Vec<u32>,
-    /// Unit pseudo-normals per leaf-order triangle, indexed by [`Feature`].
-    pub(crate) pseudo_normals: Vec<[[f64; 3]; 7]>,
     /// Largest coordinate magnitude of the mesh, for the rounding margin.
     scale: f64,
 }
@@ -502,11 +496,10 @@ impl Bvh {
                     corner(t as usize, 0),
                     corner(t as usize, 1),
                     corner(t as usize, 2),
-                    pseudo_normals[t as usize][Feature::Face as usize],
+                    pseudo_normals[t as usize],
                 )
             })
             .collect();
-        let normals = order.iter().map(|&t| pseudo_normals[t as usize]).collect();
         let scale = vertices
             .iter()
             .flat_map(|p| p.iter().map(|c| c.abs()))
@@ -515,7 +508,6 @@ impl Bvh {
             nodes,
             triangles: prepared,
             original: order,
-            pseudo_normals: normals,
             scale,
         }
     }
@@ -525,7 +517,6 @@ impl Bvh {
         self.nodes.capacity() * size_of::<Node>()
             + self.triangles.capacity() * size_of::<Triangle>()
             + self.original.capacity() * size_of::<u32>()
-            + self.pseudo_normals.capacity() * size_of::<[[f64; 3]; 7]>()
     }
 
     /// The nearest triangle to `p`; `hint` is a leaf index tried first to tighten the bound.

@@ -1,6 +1,14 @@
-//! A grid of exact candidate lists over the band around the surface, where the haptic loop
-//! spends its time. A query in a covered cell tests only that cell's few triangles; anywhere
-//! else it falls back to the BVH.
+//! Grids of exact candidate lists around the surface. Level 0 covers the band where the haptic
+//! loop spends its time, with cells of half the mean edge; each further level doubles the cell
+//! edge and covers the next band outwards, twice as thick, up to [`FAR_MARGIN_M`] beyond the
+//! bounding box. A query takes the finest level that has a list for its cell and tests only
+//! that list's few triangles; anywhere else (beyond the far margin, or in the rare cells whose
+//! list would be too long, such as near the centre of a concave hollow where many triangles are
+//! about equally near) it falls back to the BVH.
+//!
+//! The band of a level is a multiple of its cell edge, so a cell is small against its distance
+//! from the surface at every level, and lists stay short: about 9 candidates at level 0, 20 to
+//! 75 farther out on the default EW ([`crate::ErgonomicWorkspace::grid_levels`]).
 //!
 //! # Why the lists are exact
 //!
@@ -8,7 +16,9 @@
 //! inequality, then the removal of triangles that another one beats everywhere in the cell.
 //! Every triangle that is nearest (or tied for nearest) to some point of the cell survives both,
 //! so the lexicographic minimum of (squared distance, leaf index) over the list equals the one
-//! over all triangles: the same answer as the BVH and as brute force, bit for bit.
+//! over all triangles: the same answer as the BVH and as brute force, bit for bit. This holds
+//! for every point of the cell, whatever its distance from the surface, so which level answers
+//! changes only the time a query takes.
 //!
 //! # Layout
 //!
@@ -22,19 +32,56 @@ use crate::bvh::{Bvh, Nearest, f32_down};
 const CELL_PER_EDGE: f64 = 0.5;
 /// The band is this many cell edges on each side of the surface.
 const BAND_CELLS: f64 = 8.0;
-/// Cells with more candidates than this are left to the BVH.
-const MAX_CANDIDATES: usize = 96;
-/// Upper limit on the number of cells, covered or not.
+/// Cells with more candidates than this are left to the next level or the BVH (evaluating the
+/// bounds of a list this long still costs less than a BVH search from such a point).
+const MAX_CANDIDATES: usize = 256;
+/// Upper limit on the number of cells of one level, covered or not.
 const MAX_CELLS: usize = 4_000_000;
+/// The coarser levels cover the bounding box enlarged by this much on every side: farther out a
+/// query goes to the BVH.
+const FAR_MARGIN_M: f64 = 0.1;
+/// At most this many levels.
+const MAX_LEVELS: usize = 8;
 /// Cells per brick edge, and per brick.
 const BRICK: usize = 4;
 const BRICK_CELLS: usize = BRICK * BRICK * BRICK;
 /// [`CandidateGrid::bricks`] entry of a brick without lists.
 const NO_BRICK: u32 = u32::MAX;
 
-/// The grid: per brick, compressed rows of candidates per cell.
+/// The grid: its levels, finest first. Level 0 covers the band around the surface with cells of
+/// half the mean edge; each further level doubles the cell edge and covers the next band
+/// outwards (twice as thick), up to [`FAR_MARGIN_M`] beyond the bounding box.
+///
+/// A level's list is exact for every point of its cell, whatever its distance, so any level
+/// that has a list for `p` gives the exact answer; the finest one has the shortest.
 #[derive(Clone, Debug)]
 pub(crate) struct CandidateGrid {
+    levels: Vec<Level>,
+}
+
+/// One level of the grid, as reported by [`ErgonomicWorkspace::grid_levels`] (a diagnostic for
+/// sizing and for the benchmarks).
+///
+/// [`ErgonomicWorkspace::grid_levels`]: crate::ErgonomicWorkspace::grid_levels
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct GridLevel {
+    /// Cell edge.
+    pub cell_m: f64,
+    /// The level's lists were built for the cells with a point at most this far from the
+    /// surface (and, except at level 0, farther than the previous level's).
+    pub band_outer_m: f64,
+    /// Cells that have a candidate list.
+    pub cells_with_lists: usize,
+    /// Candidates over all lists (12 bytes each).
+    pub candidates: usize,
+}
+
+/// One level: per brick, compressed rows of candidates per cell.
+#[derive(Clone, Debug)]
+struct Level {
+    /// The outer radius of the band its lists were built for.
+    outer_m: f64,
     origin: [f64; 3],
     inverse_cell_m: f64,
     cell_m: f64,
@@ -46,7 +93,7 @@ pub(crate) struct CandidateGrid {
     bricks: Vec<u32>,
     /// The list of cell `i` (x fastest within the brick) of brick `k` is
     /// `candidates[starts[64 k + i] .. starts[64 k + i + 1]]`; an empty list means "ask the
-    /// BVH". A brick's lists are contiguous.
+    /// next level". A brick's lists are contiguous.
     starts: Vec<u32>,
     candidates: Vec<Candidate>,
 }
@@ -73,116 +120,295 @@ const DIRECTION_SCALE: f64 = 127.0;
 /// Bound on `|ĝ − g|` for the rounded direction (`sqrt(3) · 0.5 / 127 = 0.00682`).
 const DIRECTION_ERROR: f64 = 0.007;
 
+/// The lattice of one level: where it starts, its cell edge and its cells per axis.
+#[derive(Clone, Copy, Debug)]
+struct Lattice {
+    origin: [f64; 3],
+    cell_m: f64,
+    /// Cells per axis, each a multiple of [`BRICK`].
+    dims: [usize; 3],
+}
+
+impl Lattice {
+    /// The lattice of cells of edge `cell_m` over the box `min − margin_m ..= max + margin_m`.
+    fn around(min: [f64; 3], max: [f64; 3], margin_m: f64, cell_m: f64) -> Lattice {
+        let origin = min.map(|x| x - margin_m);
+        let dims = std::array::from_fn(|axis| {
+            let extent = max[axis] + margin_m - origin[axis];
+            ((extent / cell_m).ceil().max(1.0) as usize).div_ceil(BRICK) * BRICK
+        });
+        Lattice {
+            origin,
+            cell_m,
+            dims,
+        }
+    }
+
+    fn cell_count(&self) -> usize {
+        self.dims[0] * self.dims[1] * self.dims[2]
+    }
+
+    fn brick_dims(&self) -> [usize; 3] {
+        self.dims.map(|d| d / BRICK)
+    }
+
+    fn centre(&self, cell: [usize; 3]) -> [f64; 3] {
+        std::array::from_fn(|axis| self.origin[axis] + (cell[axis] as f64 + 0.5) * self.cell_m)
+    }
+
+    /// The cell (clamped to the lattice) holding `p`.
+    fn cell_of(&self, p: [f64; 3]) -> [usize; 3] {
+        std::array::from_fn(|axis| {
+            (((p[axis] - self.origin[axis]) / self.cell_m)
+                .floor()
+                .max(0.0) as usize)
+                .min(self.dims[axis] - 1)
+        })
+    }
+
+    fn index(&self, cell: [usize; 3]) -> usize {
+        (cell[2] * self.dims[1] + cell[1]) * self.dims[0] + cell[0]
+    }
+
+    /// The cell and its row-major index of cell `local` of brick `brick`.
+    fn brick_cell(&self, brick: usize, local: usize) -> ([usize; 3], usize) {
+        let brick_dims = self.brick_dims();
+        let (bx, by, bz) = (
+            brick % brick_dims[0],
+            (brick / brick_dims[0]) % brick_dims[1],
+            brick / (brick_dims[0] * brick_dims[1]),
+        );
+        let (lx, ly, lz) = (
+            local % BRICK,
+            (local / BRICK) % BRICK,
+            local / (BRICK * BRICK),
+        );
+        let cell = [bx * BRICK + lx, by * BRICK + ly, bz * BRICK + lz];
+        (cell, self.index(cell))
+    }
+
+    /// Half the diagonal of a cell, inflated as [`cell_candidates`] inflates the cell.
+    fn half_diagonal_m(&self) -> f64 {
+        0.5 * self.cell_m * CELL_INFLATION * 3f64.sqrt()
+    }
+}
+
+/// [`cell_candidates`] builds a cell's list for the cell enlarged by this factor, so that a point
+/// assigned to it by rounded arithmetic is inside.
+const CELL_INFLATION: f64 = 1.01;
+
 impl CandidateGrid {
     /// Builds the grid for a mesh, or `None` when the mesh is too small to profit.
     pub(crate) fn build(bvh: &Bvh, mean_edge_m: f64, min: [f64; 3], max: [f64; 3]) -> Option<Self> {
         if bvh.triangles.len() < 256 || mean_edge_m.is_nan() || mean_edge_m <= 0.0 {
             return None;
         }
+        // Level 0, over the band; its cell grows when the band would need too many cells.
         let mut cell_m = mean_edge_m * CELL_PER_EDGE;
-        let mut band_m = cell_m * BAND_CELLS;
-        let mut dims;
-        let mut origin;
+        let mut lattice;
         loop {
-            origin = [
-                min[0] - band_m - cell_m,
-                min[1] - band_m - cell_m,
-                min[2] - band_m - cell_m,
-            ];
-            dims = [0usize; 3];
-            for axis in 0..3 {
-                let extent = max[axis] + band_m + cell_m - origin[axis];
-                dims[axis] = (extent / cell_m).ceil().max(1.0) as usize;
-                dims[axis] = dims[axis].div_ceil(BRICK) * BRICK;
-            }
-            if dims[0] * dims[1] * dims[2] <= MAX_CELLS {
+            lattice = Lattice::around(min, max, (BAND_CELLS + 1.0) * cell_m, cell_m);
+            if lattice.cell_count() <= MAX_CELLS {
                 break;
             }
             cell_m *= 1.25;
-            band_m = cell_m * BAND_CELLS;
         }
-        let cell_count = dims[0] * dims[1] * dims[2];
-        let inverse_cell_m = 1.0 / cell_m;
+        // Level 0 keeps the cells whose centre lies within the band, so it answers every point
+        // within `band_m − h` (h the half diagonal) and the next level takes over from there.
+        let band_m = BAND_CELLS * cell_m - lattice.half_diagonal_m();
+        let marked = near_triangles(bvh, &lattice, BAND_CELLS * cell_m + cell_m);
+        let (finest, _) = Level::build(bvh, lattice, f64::NEG_INFINITY, band_m, &marked);
 
-        // Mark the cells within the band of some triangle's bounding box.
-        let mut marked = vec![false; cell_count];
-        let reach = band_m + cell_m;
-        for t in &bvh.triangles {
-            let corners = [t.a, add(t.a, t.ab), add(t.a, t.ac)];
-            let mut lo = [0usize; 3];
-            let mut hi = [0usize; 3];
-            for axis in 0..3 {
-                let low = corners
-                    .iter()
-                    .map(|c| c[axis])
-                    .fold(f64::INFINITY, f64::min)
-                    - reach;
-                let high = corners
-                    .iter()
-                    .map(|c| c[axis])
-                    .fold(f64::NEG_INFINITY, f64::max)
-                    + reach;
-                lo[axis] = (((low - origin[axis]) * inverse_cell_m).floor().max(0.0) as usize)
-                    .min(dims[axis] - 1);
-                hi[axis] = (((high - origin[axis]) * inverse_cell_m).floor().max(0.0) as usize)
-                    .min(dims[axis] - 1);
+        // The levels beyond: cell `2^l` times level 0's, band out to `BAND_CELLS` such cells,
+        // until the band reaches every point of the far region (the surface lies in the
+        // bounding box, so no point of the region is farther from it than the region's
+        // diagonal). Levels with too many cells are left out.
+        let diagonal_m = (0..3)
+            .map(|axis| (max[axis] - min[axis] + 2.0 * FAR_MARGIN_M).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let mut far = Vec::new();
+        let mut level_cell_m = cell_m;
+        for _ in 1..MAX_LEVELS {
+            if BAND_CELLS * level_cell_m >= diagonal_m {
+                break;
             }
-            for z in lo[2]..=hi[2] {
-                for y in lo[1]..=hi[1] {
-                    let row = (z * dims[1] + y) * dims[0];
-                    marked[row + lo[0]..=row + hi[0]].fill(true);
-                }
+            level_cell_m *= 2.0;
+            let lattice = Lattice::around(min, max, FAR_MARGIN_M, level_cell_m);
+            if lattice.cell_count() <= MAX_CELLS {
+                far.push(lattice);
             }
         }
+        // Coarsest first: the distances at a level's cell centres bound those at the next
+        // finer level's (the distance is 1-Lipschitz), which marks the cells that can hold a
+        // point of that level's band without a query at every cell.
+        let mut levels = Vec::new();
+        let mut coarser: Option<(Lattice, Vec<(f64, f64)>)> = None;
+        for (i, &lattice) in far.iter().enumerate().rev() {
+            let inner_m = if i == 0 {
+                band_m
+            } else {
+                BAND_CELLS * far[i - 1].cell_m
+            };
+            let outer_m = BAND_CELLS * lattice.cell_m;
+            // Per cell: bounds on the distance from its centre to the surface.
+            let estimate: Vec<(f64, f64)> = match &coarser {
+                None => vec![(0.0, f64::INFINITY); lattice.cell_count()],
+                Some((parent, bounds)) => (0..lattice.cell_count())
+                    .map(|index| {
+                        let cell = [
+                            index % lattice.dims[0],
+                            (index / lattice.dims[0]) % lattice.dims[1],
+                            index / (lattice.dims[0] * lattice.dims[1]),
+                        ];
+                        let centre = lattice.centre(cell);
+                        let parent_cell = parent.cell_of(centre);
+                        let (low, high) = bounds[parent.index(parent_cell)];
+                        let step = distance(centre, parent.centre(parent_cell));
+                        ((low - step).max(0.0), high + step)
+                    })
+                    .collect(),
+            };
+            let reach = lattice.half_diagonal_m();
+            let marked: Vec<bool> = estimate
+                .iter()
+                .map(|&(low, high)| low - reach <= outer_m && high + reach > inner_m)
+                .collect();
+            let (level, exact) = Level::build(bvh, lattice, inner_m, outer_m, &marked);
+            let bounds = estimate
+                .into_iter()
+                .zip(exact)
+                .map(|(bound, exact)| {
+                    if exact.is_nan() {
+                        bound
+                    } else {
+                        (exact, exact)
+                    }
+                })
+                .collect();
+            coarser = Some((lattice, bounds));
+            levels.extend(level);
+        }
+        levels.extend(finest);
+        if levels.is_empty() {
+            return None;
+        }
+        levels.reverse();
+        Some(CandidateGrid { levels })
+    }
 
-        let brick_dims = dims.map(|d| d / BRICK);
+    /// Bytes held on the heap.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.levels.capacity() * size_of::<Level>()
+            + self.levels.iter().map(Level::heap_bytes).sum::<usize>()
+    }
+
+    /// Per level, finest first: its cell edge, outer band radius, cells with a list, and
+    /// candidates in all.
+    pub(crate) fn levels(&self) -> impl Iterator<Item = GridLevel> + '_ {
+        self.levels.iter().map(|level| GridLevel {
+            cell_m: level.cell_m,
+            band_outer_m: level.outer_m,
+            cells_with_lists: level.starts.windows(2).filter(|w| w[1] > w[0]).count(),
+            candidates: level.candidates.len(),
+        })
+    }
+
+    /// The nearest triangle to `p` when `p` lies in a cell with a list at some level, `None`
+    /// elsewhere.
+    #[inline(always)]
+    pub(crate) fn nearest(&self, bvh: &Bvh, p: [f64; 3]) -> Option<Nearest> {
+        self.levels.iter().find_map(|level| level.nearest(bvh, p))
+    }
+}
+
+/// The cells of `lattice` within `reach_m` of some triangle's bounding box.
+fn near_triangles(bvh: &Bvh, lattice: &Lattice, reach_m: f64) -> Vec<bool> {
+    let mut marked = vec![false; lattice.cell_count()];
+    for t in &bvh.triangles {
+        let corners = [t.a, add(t.a, t.ab), add(t.a, t.ac)];
+        let low: [f64; 3] = std::array::from_fn(|axis| {
+            corners
+                .iter()
+                .map(|c| c[axis])
+                .fold(f64::INFINITY, f64::min)
+                - reach_m
+        });
+        let high: [f64; 3] = std::array::from_fn(|axis| {
+            corners
+                .iter()
+                .map(|c| c[axis])
+                .fold(f64::NEG_INFINITY, f64::max)
+                + reach_m
+        });
+        let (lo, hi) = (lattice.cell_of(low), lattice.cell_of(high));
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                let row = lattice.index([0, y, z]);
+                marked[row + lo[0]..=row + hi[0]].fill(true);
+            }
+        }
+    }
+    marked
+}
+
+impl Level {
+    /// Builds the lists of the `marked` cells of `lattice` for the band `inner_m < d <=
+    /// outer_m` (see [`cell_candidates`]); also returns, per cell, the distance from its centre
+    /// to the surface where it was computed (NaN elsewhere). `None` when no cell has a list.
+    fn build(
+        bvh: &Bvh,
+        lattice: Lattice,
+        inner_m: f64,
+        outer_m: f64,
+        marked: &[bool],
+    ) -> (Option<Level>, Vec<f64>) {
+        let brick_dims = lattice.brick_dims();
         let brick_count = brick_dims[0] * brick_dims[1] * brick_dims[2];
-        let cell_index = |brick: usize, local: usize| {
-            let (bx, by, bz) = (
-                brick % brick_dims[0],
-                (brick / brick_dims[0]) % brick_dims[1],
-                brick / (brick_dims[0] * brick_dims[1]),
-            );
-            let (lx, ly, lz) = (
-                local % BRICK,
-                (local / BRICK) % BRICK,
-                local / (BRICK * BRICK),
-            );
-            let (x, y, z) = (bx * BRICK + lx, by * BRICK + ly, bz * BRICK + lz);
-            ([x, y, z], (z * dims[1] + y) * dims[0] + x)
-        };
         let covered: Vec<usize> = (0..brick_count)
-            .filter(|&brick| (0..BRICK_CELLS).any(|local| marked[cell_index(brick, local).1]))
+            .filter(|&brick| {
+                (0..BRICK_CELLS).any(|local| marked[lattice.brick_cell(brick, local).1])
+            })
             .collect();
         // Each brick independently, on scoped worker threads that take bricks in chunks.
         let build_brick = |scratch: &mut Scratch, brick: usize| {
             let mut lengths = [0u32; BRICK_CELLS];
+            let mut distances = [f64::NAN; BRICK_CELLS];
             let mut brick_candidates = Vec::new();
             let mut hint = u32::MAX;
-            for (local, length) in lengths.iter_mut().enumerate() {
-                let ([x, y, z], index) = cell_index(brick, local);
+            for local in 0..BRICK_CELLS {
+                let (cell, index) = lattice.brick_cell(brick, local);
                 if !marked[index] {
                     continue;
                 }
-                let centre = [
-                    origin[0] + (x as f64 + 0.5) * cell_m,
-                    origin[1] + (y as f64 + 0.5) * cell_m,
-                    origin[2] + (z as f64 + 0.5) * cell_m,
-                ];
-                hint = cell_candidates(bvh, centre, cell_m, band_m, hint, scratch);
-                *length = scratch.list.len() as u32;
+                let window = (inner_m, outer_m);
+                let (nearest, d) = cell_candidates(
+                    bvh,
+                    lattice.centre(cell),
+                    lattice.cell_m,
+                    window,
+                    hint,
+                    scratch,
+                );
+                hint = nearest;
+                distances[local] = d;
+                lengths[local] = scratch.list.len() as u32;
                 brick_candidates.extend_from_slice(&scratch.list);
             }
-            (brick, lengths, brick_candidates)
+            (brick, lengths, distances, brick_candidates)
         };
         let mut built = in_parallel(covered.len(), |i, scratch: &mut Scratch| {
             build_brick(scratch, covered[i])
         });
-        built.sort_unstable_by_key(|(brick, _, _)| *brick);
+        built.sort_unstable_by_key(|(brick, _, _, _)| *brick);
+        let mut exact = vec![f64::NAN; lattice.cell_count()];
         let mut bricks = vec![NO_BRICK; brick_count];
         let mut starts = vec![0u32];
         let mut candidates = Vec::new();
-        for (brick, lengths, brick_candidates) in built {
+        for (brick, lengths, distances, brick_candidates) in built {
+            for (local, d) in distances.into_iter().enumerate() {
+                exact[lattice.brick_cell(brick, local).1] = d;
+            }
             let fits = u32::try_from(candidates.len() + brick_candidates.len()).is_ok()
                 && u32::try_from(starts.len() + BRICK_CELLS).is_ok();
             if brick_candidates.is_empty() || !fits {
@@ -197,20 +423,22 @@ impl CandidateGrid {
             candidates.extend_from_slice(&brick_candidates);
         }
         if candidates.is_empty() {
-            return None;
+            return (None, exact);
         }
         starts.shrink_to_fit();
         candidates.shrink_to_fit();
-        Some(CandidateGrid {
-            origin,
-            inverse_cell_m,
-            cell_m,
-            dims,
+        let level = Level {
+            outer_m,
+            origin: lattice.origin,
+            inverse_cell_m: 1.0 / lattice.cell_m,
+            cell_m: lattice.cell_m,
+            dims: lattice.dims,
             brick_dims,
             bricks,
             starts,
             candidates,
-        })
+        };
+        (Some(level), exact)
     }
 
     /// Bytes held on the heap.
@@ -220,10 +448,11 @@ impl CandidateGrid {
             + self.candidates.capacity() * size_of::<Candidate>()
     }
 
-    /// The nearest triangle to `p` when `p` lies in a covered cell, `None` elsewhere.
+    /// The nearest triangle to `p` when `p` lies in a cell of this level with a list, `None`
+    /// elsewhere.
     ///
-    /// Each candidate's lower bound is the larger of its half-space bound (see [`Candidate`])
-    /// and its plane distance, less the rounding margins. The candidate with the lowest bound is
+    /// Each candidate's lower bound is its half-space bound (see [`Candidate`]) less the rounding
+    /// margins. The candidate with the lowest bound is
     /// evaluated first; the others are then visited by increasing distance from the cell centre
     /// `c`, skipped when their bound exceeds the best distance, and the loop stops at the first
     /// whose triangle-inequality bound `dist(c, t) − |p − c|` does. Every skipped triangle is
@@ -249,8 +478,9 @@ impl CandidateGrid {
         let k = k as usize;
         let cell = k * BRICK_CELLS + ((z % BRICK) * BRICK + y % BRICK) * BRICK + x % BRICK;
         let list = &self.candidates[self.starts[cell] as usize..self.starts[cell + 1] as usize];
-        // The build leaves longer lists empty; the BVH answers both.
-        if list.is_empty() || list.len() > MAX_CANDIDATES {
+        // An empty list (no point of the cell in this level's band, or too many candidates):
+        // the next level or the BVH answers.
+        if list.is_empty() {
             return None;
         }
         let centre = [
@@ -272,17 +502,15 @@ impl CandidateGrid {
                     + offset[2] * f64::from(g[2]))
                     * (1.0 / DIRECTION_SCALE)
         };
-        // The bound of every candidate first. Reading each triangle's first cache line (all the
-        // plane distance needs) here issues those loads together instead of one after another
-        // in the loop below. Starting from the lowest bound (usually the nearest triangle) makes
-        // the first best distance tight, so that the others are skipped.
-        let mut bounds = [0.0f64; MAX_CANDIDATES];
+        // Evaluating first the candidate with the lowest bound (usually the nearest triangle)
+        // makes the first best distance tight, so that the others are skipped. A bound uses only
+        // the list itself, so a cold query reads the records of the triangles it evaluates and
+        // no others; it is cheap enough to compute twice rather than store.
+        let bound = |candidate: &Candidate| half_space_bound(candidate) - half_space_margin;
         let mut first = 0;
         let mut first_bound = f64::INFINITY;
         for (i, candidate) in list.iter().enumerate() {
-            let plane = bvh.triangles[candidate.leaf as usize].plane_distance(p);
-            let bound = (half_space_bound(candidate) - half_space_margin).max(plane - margin);
-            bounds[i] = bound;
+            let bound = bound(candidate);
             if bound < first_bound {
                 first_bound = bound;
                 first = i;
@@ -296,7 +524,7 @@ impl CandidateGrid {
             if distance_from_centre - r - margin > best_distance {
                 break;
             }
-            if i == first || bounds[i] > best_distance {
+            if i == first || bound(candidate) > best_distance {
                 continue;
             }
             let leaf = candidate.leaf;
@@ -380,9 +608,11 @@ struct Scratch {
 /// Triangles that may dominate others in [`cell_candidates`]: the nearest few to the centre.
 const DOMINATORS: usize = 8;
 
-/// Fills `scratch.list` with the candidate list of the cell at `centre` (empty when the cell is
-/// beyond the band or its list would be too long); returns the nearest triangle of the centre as
-/// the next cell's hint.
+/// Fills `scratch.list` with the candidate list of the cell at `centre`; returns the nearest
+/// triangle of the centre (the next cell's hint) and its distance `d`. The list is left empty
+/// when its length would exceed [`MAX_CANDIDATES`] and when no point of the cell lies in the
+/// level's band `inner < dist <= outer`: when `d − h > outer` or `d + h <= inner`, `h` the half
+/// diagonal (the distance to the surface is 1-Lipschitz).
 ///
 /// Two steps, both exact:
 /// 1. a superset by the triangle inequality: with `t_c` the triangle nearest to the centre `c`
@@ -403,21 +633,23 @@ const DOMINATORS: usize = 8;
 ///
 /// The dominators are the [`DOMINATORS`] triangles nearest to the centre.
 ///
-/// The cell is inflated by 1 % so that a point assigned to it by rounded arithmetic is inside.
+/// The cell is inflated by [`CELL_INFLATION`] so that a point assigned to it by rounded arithmetic is inside.
 fn cell_candidates(
     bvh: &Bvh,
     centre: [f64; 3],
     cell_m: f64,
-    band_m: f64,
+    (inner_m, outer_m): (f64, f64),
     hint: u32,
     scratch: &mut Scratch,
-) -> u32 {
+) -> (u32, f64) {
     scratch.list.clear();
     let nearest = bvh.nearest(centre, hint);
-    if nearest.closest.distance_sq.sqrt() > band_m {
-        return nearest.leaf_index;
+    let centre_distance = nearest.closest.distance_sq.sqrt();
+    let half_edge = 0.5 * cell_m * CELL_INFLATION;
+    let half_diagonal = half_edge * 3f64.sqrt();
+    if centre_distance - half_diagonal > outer_m || centre_distance + half_diagonal <= inner_m {
+        return (nearest.leaf_index, centre_distance);
     }
-    let half_edge = 0.5 * cell_m * 1.01;
     // The 3 × 3 × 3 lattice of the cell: corners, edge and face midpoints and the centre, index
     // `ix + 3 iy + 9 iz`. The cell's corners have every index in {0, 2}; sub-cell `(sx, sy, sz)`
     // has its corners at indices `sx ..= sx + 1` (and likewise for y and z).
@@ -443,7 +675,7 @@ fn cell_candidates(
             .map(|&k| triangle.closest(lattice[k]).distance_sq.sqrt())
             .fold(0.0, f64::max)
     };
-    let radius = (upper + half_edge * 3f64.sqrt()) * (1.0 + 1e-9) + 1e-9;
+    let radius = (upper + half_diagonal) * (1.0 + 1e-9) + 1e-9;
     scratch.superset.clear();
     bvh.within(centre, radius, &mut scratch.superset);
 
@@ -515,7 +747,11 @@ fn cell_candidates(
     if scratch.list.len() > MAX_CANDIDATES {
         scratch.list.clear();
     }
-    nearest.leaf_index
+    (nearest.leaf_index, centre_distance)
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 /// The distance from `centre` to a triangle and the unit vector from its closest point to

@@ -59,6 +59,7 @@ pub use file::{
     EwFile, EwMetadata, FORMAT_NAME, FORMAT_VERSION, Fidelity, MAX_FILE_BYTES, checksum,
     checksum_string,
 };
+pub use grid::GridLevel;
 pub use mesh::{MAX_COORDINATE_M, MAX_TRIANGLES};
 pub use rotational::{RotationalQuery, RotationalWorkspace};
 pub use workspace::{Acceleration, ErgonomicWorkspace, MAX_QUERY_COORDINATE_M, Query, QueryCache};

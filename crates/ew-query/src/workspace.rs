@@ -3,8 +3,8 @@
 
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
-use crate::bvh::{Bvh, Feature};
-use crate::grid::CandidateGrid;
+use crate::bvh::Bvh;
+use crate::grid::{CandidateGrid, GridLevel};
 use crate::{EwError, EwFile, mesh};
 
 /// Query points farther than this from the origin (in metres, on any axis) are rejected like
@@ -25,16 +25,18 @@ pub enum Acceleration {
     /// and tools that build many workspaces.
     #[default]
     Bvh,
-    /// The BVH plus exact candidate lists on a grid (cell = half the mean edge) over the band of
-    /// eight cells around the surface, where the haptic loop spends its time; points elsewhere
-    /// fall back to the BVH. A list holds only the triangles that can be nearest somewhere in
-    /// its cell, and a query skips most of them by per-candidate lower bounds, testing two or
-    /// three triangles near the surface (instrumented runs, `docs/BENCHMARKS.md`). On a
-    /// haptic-like path over the default EW (29k triangles), 3.4× faster than the BVH at the
-    /// median and 1.7× at p99. Builds in seconds (on scoped threads, one per core, all ended when the
-    /// build returns) and holds about 70 MB for the default EW
-    /// ([`ErgonomicWorkspace::acceleration_heap_bytes`]; see `docs/BENCHMARKS.md`). Meshes
-    /// under 256 triangles get no grid.
+    /// The BVH plus exact candidate lists on grids around the surface: level 0 (cell = half the
+    /// mean edge) over the band of eight cells where the haptic loop spends its time, then
+    /// levels of doubling cells, each over the next band outwards, to 10 cm beyond the bounding
+    /// box ([`ErgonomicWorkspace::grid_levels`]). Points beyond that, and the few cells whose
+    /// list would exceed 256 triangles, fall back to the BVH. A list holds only the triangles
+    /// that can be nearest somewhere in its cell, and a query skips most of them by
+    /// per-candidate lower bounds. On the default EW (29k triangles, `docs/BENCHMARKS.md`),
+    /// about 3.5× faster than the BVH on a haptic-like path at the median and 2× at p99, and
+    /// 2.8× faster on uniform points at the median. Builds in about 11 s on two cores (on scoped
+    /// threads, one per core, all ended when the build returns) and holds about 130 MB for the
+    /// default EW ([`ErgonomicWorkspace::acceleration_heap_bytes`]). Meshes under 256 triangles
+    /// get no grid.
     BvhAndSurfaceGrid,
 }
 
@@ -431,17 +433,26 @@ impl ErgonomicWorkspace {
         self.volume_m3
     }
 
-    /// Heap bytes of the query structures (the BVH with its triangles and pseudo-normals, and the
-    /// surface grid when there is one), for sizing a real-time process; the mesh itself is not
+    /// Heap bytes of the query structures (the BVH with its triangle records, pseudo-normals
+    /// included, and the grid's levels when there are any), for sizing a real-time process; the mesh itself is not
     /// counted.
     #[must_use]
     pub fn acceleration_heap_bytes(&self) -> usize {
         self.bvh.heap_bytes() + self.grid.as_ref().map_or(0, CandidateGrid::heap_bytes)
     }
 
-    /// Whether the surface grid answers a query at `p_in_shoulder` from its candidate lists,
-    /// without the BVH: `false` without a grid ([`Acceleration::Bvh`]), for rejected points,
-    /// and for points outside the grid's band or in cells left to the BVH. A diagnostic (the
+    /// The levels of the grid, finest first (empty without one): a diagnostic for sizing
+    /// a real-time process and for the benchmarks.
+    #[must_use]
+    pub fn grid_levels(&self) -> Vec<GridLevel> {
+        self.grid
+            .as_ref()
+            .map_or_else(Vec::new, |grid| grid.levels().collect())
+    }
+
+    /// Whether the grid answers a query at `p_in_shoulder` from the candidate lists of one of its
+    /// levels, without the BVH: `false` without a grid ([`Acceleration::Bvh`]), for rejected
+    /// points, and for points beyond every level or in cells left to the BVH. A diagnostic (the
     /// answer is the same either way); the benchmarks use it to split latencies.
     #[must_use]
     pub fn answered_by_grid(&self, p_in_shoulder: &Point3<f64>) -> bool {
@@ -476,10 +487,7 @@ impl ErgonomicWorkspace {
         let closest_point = Point3::new(c[0], c[1], c[2]);
         let diff = p - closest_point;
         let distance_m = nearest.closest.distance_sq.sqrt();
-        let n = match nearest.closest.feature {
-            Feature::Face => triangle.face_normal,
-            feature => self.bvh.pseudo_normals[leaf][feature as usize],
-        };
+        let n = triangle.normal(nearest.closest.feature);
         let pseudo_normal = Vector3::new(n[0], n[1], n[2]);
         let inside = diff.dot(&pseudo_normal) <= 0.0;
         let outward = if distance_m > NORMAL_FROM_DIRECTION_MIN_M {

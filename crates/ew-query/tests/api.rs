@@ -113,16 +113,36 @@ fn single_field_calls_agree_with_query() {
 }
 
 #[test]
-fn the_grid_answers_near_the_surface_and_leaves_far_points_to_the_bvh() {
+fn the_grid_answers_near_the_surface_and_out_to_10_cm_beyond_the_box() {
     let (v, t) = shapes::blob(&BlobSettings::default());
     let bvh_only = ErgonomicWorkspace::from_mesh(v.clone(), t.clone()).unwrap();
     let gridded =
-        ErgonomicWorkspace::from_mesh_with(v, t, Acceleration::BvhAndSurfaceGrid).unwrap();
+        ErgonomicWorkspace::from_mesh_with(v, t.clone(), Acceleration::BvhAndSurfaceGrid).unwrap();
     let (min, max) = gridded.aabb();
-    // On the surface (a vertex) the grid answers; a metre beyond the box is outside any band.
+    // On the surface (a vertex) and 5 cm beyond the box's corner (a coarser level) the grid
+    // answers; a metre beyond the box is beyond every level.
     let on_surface = gridded.vertices()[0];
     assert!(gridded.answered_by_grid(&on_surface));
+    assert!(gridded.answered_by_grid(&Point3::from(max.coords + Vector3::repeat(0.05))));
     assert!(!gridded.answered_by_grid(&Point3::from(max.coords + Vector3::repeat(1.0))));
+    // Level 0's cell is half the mean edge; each level doubles the cell and reaches farther.
+    let levels = gridded.grid_levels();
+    assert!(levels.len() >= 2, "{levels:?}");
+    assert!(bvh_only.grid_levels().is_empty());
+    let (edge_sum, edges) = t.iter().fold((0.0, 0), |(sum, n), tri| {
+        let corner = |i: usize| gridded.vertices()[tri[i] as usize];
+        let lengths = (0..3).map(|i| (corner((i + 1) % 3) - corner(i)).norm());
+        (sum + lengths.sum::<f64>(), n + 3)
+    });
+    assert!((levels[0].cell_m - 0.5 * edge_sum / f64::from(edges)).abs() < 1e-12);
+    for pair in levels.windows(2) {
+        assert!(
+            (pair[1].cell_m - 2.0 * pair[0].cell_m).abs() < 1e-12,
+            "{levels:?}"
+        );
+        assert!(pair[1].band_outer_m > pair[0].band_outer_m, "{levels:?}");
+        assert!(pair[1].cells_with_lists > 0 && pair[1].candidates >= pair[1].cells_with_lists);
+    }
     assert!(!gridded.answered_by_grid(&Point3::new(f64::NAN, 0.0, 0.0)));
     assert!(!bvh_only.answered_by_grid(&on_surface));
     // Most points of a thin shell around the surface are covered.

@@ -104,6 +104,8 @@ struct Tally {
     checked: usize,
     inside_checked: usize,
     deep_inside_confirmed: usize,
+    /// Points of each kind, and those of them the grid answered from its lists.
+    by_grid: std::collections::BTreeMap<Kind, (usize, usize)>,
     failures: Vec<String>,
 }
 
@@ -195,6 +197,9 @@ fn check_mesh(
             ));
         }
         let from_grid = gridded.query(p);
+        let count = tally.by_grid.entry(*kind).or_default();
+        count.0 += 1;
+        count.1 += usize::from(gridded.answered_by_grid(p));
         if from_grid != q {
             fail(format!("grid answer differs: {q:?} vs {from_grid:?}"));
         }
@@ -270,6 +275,22 @@ fn check_mesh(
         tally.inside_checked * 10 > tally.checked * 8,
         "{name}: too few points off the surface"
     );
+    if gridded.acceleration() == Acceleration::BvhAndSurfaceGrid {
+        // The comparison above tests the grid's lists only where it answers: near the surface
+        // (level 0) and, through the coarser levels, the box plus 10 cm (86 % of the blob's
+        // uniform points without them).
+        for kind in [
+            Kind::UniformInBoxPlus10Cm,
+            Kind::NearSurface,
+            Kind::OnVertex,
+        ] {
+            let (all, by_grid) = tally.by_grid[&kind];
+            assert!(
+                by_grid * 100 >= all * 99,
+                "{name}: the grid answered {by_grid} of {all} {kind:?} points"
+            );
+        }
+    }
     tally.checked
 }
 
