@@ -571,6 +571,17 @@ impl CommanderCore {
         Step { command, event }
     }
 
+    /// For the idle part of the cycle, after the command is published: warms the caches for the
+    /// next step's EW query ([`Controller::prepare_next`]); changes no output.
+    pub fn prepare_next(&mut self) {
+        let workspaces = Workspaces {
+            translational: &self.ew,
+            device_from_shoulder: self.device_from_shoulder,
+            rotational: self.rotational,
+        };
+        self.controller.prepare_next(&workspaces);
+    }
+
     /// The current follower reference.
     #[must_use]
     pub fn follower_reference(&self) -> Isometry3<f64> {
@@ -847,6 +858,36 @@ mod tests {
             }
         }
         assert_eq!(lag_free_steps, 499);
+    }
+
+    #[test]
+    fn the_idle_time_warm_up_changes_no_output() {
+        // Two cores on the same samples, one warming the caches after every step: a path out of
+        // the cube and back, with a gap the watchdog reports.
+        let p = CommanderParams::from_source(&params()).unwrap();
+        let mut plain = CommanderCore::with_workspace(&p, cube()).unwrap();
+        let mut warmed = CommanderCore::with_workspace(&p, cube()).unwrap();
+        let mut input = LeaderInput::new(p.gate_settings());
+        let mut outside = 0;
+        for k in 0..600_u64 {
+            let x = 0.3 * (k as f64 * 0.01).sin();
+            let stamp = Stamp::from_nanos(1_000_000_000 + k * 1_000_000);
+            let m = PoseInput {
+                stamp,
+                frame_id: "leader_base",
+                position_m: [x, 0.0, 0.0],
+                orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+            };
+            let (_, sample) = input.accept(&m, stamp).unwrap();
+            let sample = (!(300..340).contains(&k)).then_some(sample);
+            let a = plain.step(sample.as_ref(), 1e-3);
+            let b = warmed.step(sample.as_ref(), 1e-3);
+            assert_eq!(a.command, b.command, "step {k}");
+            assert_eq!(a.event, b.event, "step {k}");
+            outside += usize::from(a.command.translation_mode == Mode::Velocity);
+            warmed.prepare_next();
+        }
+        assert!(outside > 100, "{outside} steps outside");
     }
 
     #[test]

@@ -82,16 +82,28 @@ fn uniform(ew: &ErgonomicWorkspace, rng: &mut Rng, n: usize) -> Vec<Point3<f64>>
 }
 
 /// Per-call latencies in nanoseconds (timer included), one `Instant` pair around each call.
-fn per_call(points: &[Point3<f64>], mut f: impl FnMut(&Point3<f64>)) -> Vec<f64> {
+fn per_call(points: &[Point3<f64>], f: impl FnMut(&Point3<f64>)) -> Vec<f64> {
+    per_call_then_idle(points, f, |_| {})
+}
+
+/// As [`per_call`], with untimed work after each call, given the point the path is predicted
+/// to reach next (one increment further): the idle part of a haptic cycle.
+fn per_call_then_idle(
+    points: &[Point3<f64>],
+    mut f: impl FnMut(&Point3<f64>),
+    mut idle: impl FnMut(&Point3<f64>),
+) -> Vec<f64> {
     // Warm the caches and the branch predictors on a prefix.
     for p in points.iter().take(1000) {
         f(p);
     }
     let mut times = Vec::with_capacity(points.len());
-    for p in points {
+    for (i, p) in points.iter().enumerate() {
         let start = Instant::now();
         f(black_box(p));
         times.push(start.elapsed().as_nanos() as f64);
+        let previous = points[i.saturating_sub(1)];
+        idle(&(p + (p - previous)));
     }
     times
 }
@@ -182,7 +194,7 @@ fn percentile_report(
     for (workload, points) in [("trajectory", &path), ("uniform", &cloud)] {
         // Interleaved rounds, each timing every method once; the medians over the rounds are
         // reported, so that a burst of load from other processes moves one round, not a figure.
-        let mut rounds: [Vec<Stats>; 4] = Default::default();
+        let mut rounds: [Vec<Stats>; 5] = Default::default();
         for _ in 0..ROUNDS {
             let mut cache = QueryCache::new();
             rounds[0].push(stats(per_call(points, |p| {
@@ -198,8 +210,24 @@ fn percentile_report(
             rounds[3].push(stats(per_call(points, |p| {
                 black_box(parry.project_point(&pose, PVector::new(p.x, p.y, p.z), true));
             })));
+            // The query at the predicted next point, untimed between calls, as
+            // modal-controller's `Controller::prepare_next` runs it in the idle part of a cycle
+            // (its own cache). Only a path has a next point to predict.
+            let (mut cache, mut idle_cache) = (QueryCache::new(), QueryCache::new());
+            rounds[4].push(stats(per_call_then_idle(
+                points,
+                |p| {
+                    black_box(gridded.query_cached(p, &mut cache));
+                },
+                |next| {
+                    if workload == "trajectory" {
+                        black_box(gridded.query_cached(next, &mut idle_cache));
+                    }
+                },
+            )));
         }
-        let [warm, cold, grid, parry_stats] = rounds.each_ref().map(|r| median_of_rounds(r));
+        let [warm, cold, grid, parry_stats, prepared] =
+            rounds.each_ref().map(|r| median_of_rounds(r));
         let (warm, cold, grid, parry_stats) = (&warm, &cold, &grid, &parry_stats);
         // Brute force once: at thousands of times slower, round-to-round noise is immaterial.
         let brute = stats(per_call(&points[..BRUTE_FORCE_POINTS], |p| {
@@ -213,6 +241,10 @@ fn percentile_report(
             ("ew-query BVH, query_cached (warm start)", warm),
             ("ew-query BVH, query (cold)", cold),
             ("ew-query BVH + surface grid, query_cached", grid),
+            (
+                "ew-query BVH + surface grid, next point queried between calls",
+                &prepared,
+            ),
             ("parry3d-f64 TriMesh::project_point", parry_stats),
             (
                 "brute force over all triangles (closest point only)",
@@ -220,6 +252,9 @@ fn percentile_report(
             ),
         ];
         for (method, s) in rows {
+            if method.contains("next point") && workload != "trajectory" {
+                continue;
+            }
             println!(
                 "| {workload} | {method} | {:.0} | {:.0} | {:.0} |",
                 s.p50, s.p99, s.mean
@@ -374,13 +409,25 @@ fn main() {
     let build_grid = start.elapsed();
     let parry = parry_mesh(&vertices, &triangles);
     println!(
-        "build: validation + BVH {:.1} ms ({:.1} MB); with the surface grid {:.0} ms ({:.1} MB), {} threads",
+        "build: validation + BVH {:.1} ms ({:.1} MB); with the grid {:.0} ms ({:.1} MB), {} threads",
         build.as_secs_f64() * 1e3,
         ew.acceleration_heap_bytes() as f64 / 1e6,
         build_grid.as_secs_f64() * 1e3,
         gridded.acceleration_heap_bytes() as f64 / 1e6,
         std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
     );
+    println!("| grid level | cell mm | band out to mm | cells with lists | mean list | MB |");
+    println!("|---|---|---|---|---|---|");
+    for (i, level) in gridded.grid_levels().iter().enumerate() {
+        println!(
+            "| {i} | {:.1} | {:.0} | {} | {:.1} | {:.1} |",
+            level.cell_m * 1e3,
+            level.band_outer_m * 1e3,
+            level.cells_with_lists,
+            level.candidates as f64 / level.cells_with_lists.max(1) as f64,
+            (level.candidates * 12) as f64 / 1e6
+        );
+    }
     percentile_report(&ew, &gridded, &parry, &name);
     let mut c = Criterion::default()
         .warm_up_time(Duration::from_secs(1))

@@ -88,21 +88,32 @@ fn percentiles(mut ns: Vec<u64>) -> (u64, u64, u64, u64) {
 }
 
 fn time_each(samples: &[LeaderSample], mut step: impl FnMut(&LeaderSample)) -> Vec<u64> {
+    time_each_then_idle(samples, &mut (), |(), s| step(s), |()| {})
+}
+
+/// As [`time_each`] with some untimed work after each step (the idle part of a cycle).
+fn time_each_then_idle<S>(
+    samples: &[LeaderSample],
+    state: &mut S,
+    mut step: impl FnMut(&mut S, &LeaderSample),
+    mut idle: impl FnMut(&mut S),
+) -> Vec<u64> {
     let mut out = Vec::with_capacity(samples.len());
     for s in samples {
         let start = Instant::now();
-        step(s);
+        step(state, s);
         #[allow(
             clippy::cast_possible_truncation,
             reason = "a step is far shorter than 584 years"
         )]
         out.push(start.elapsed().as_nanos() as u64);
+        idle(state);
     }
     out
 }
 
 /// The configurations timed, in the order of the table.
-const ROWS: [&str; 11] = [
+const ROWS: [&str; 12] = [
     "timer overhead (empty body)",
     "ew-query query_placed_cached alone (peer)",
     "multimodal, defaults (SO(3), limits, slew)",
@@ -114,6 +125,7 @@ const ROWS: [&str; 11] = [
     "multimodal, defaults, EW with ew-query's surface grid",
     "haptic-like path: ew-query alone, surface grid (peer)",
     "haptic-like path: multimodal, defaults, surface grid",
+    "haptic-like path: as above, prepare_next in the idle time",
 ];
 
 /// Rounds of the whole table; the configurations are interleaved within each round so that a
@@ -175,6 +187,21 @@ fn time_row(
         8 => time_multimodal(MultimodalSettings::default(), &gridded_ws, samples),
         9 => time_query(gridded, ws, haptic),
         10 => time_multimodal(MultimodalSettings::default(), &gridded_ws, haptic),
+        11 => {
+            // The step alone is timed; the warm-up runs after it, where a real loop idles
+            // until the next period.
+            let mut c =
+                MultimodalController::new(MultimodalSettings::default(), &Isometry3::identity())
+                    .expect("valid");
+            time_each_then_idle(
+                haptic,
+                &mut c,
+                |c, s| {
+                    black_box(c.step(s, &gridded_ws, DT_S));
+                },
+                |c| c.prepare_next(&gridded_ws),
+            )
+        }
         _ => {
             // The EW query made nearly free, to isolate the controller's own cost.
             let (v, t) = shapes::axis_aligned_box(

@@ -11,6 +11,7 @@ use crate::multimodal::check_reference;
 use crate::safety::{Admission, Limiter, Watchdog};
 use crate::settings::BaselineSettings;
 use crate::types::{ClutchPedal, Command, Diagnostics, Fault, LeaderSample, Mode, Workspaces};
+use crate::warm::NextQuery;
 
 /// Whether the pose–pose core reads the clutch pedal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,6 +38,7 @@ struct PosePose {
     watchdog: Watchdog,
     limiter: Limiter,
     cache: QueryCache,
+    next_query: NextQuery,
     desired_position: Vector3<f64>,
     desired_rotation: UnitQuaternion<f64>,
     anchor: Option<Anchor>,
@@ -56,6 +58,7 @@ impl PosePose {
             watchdog: Watchdog::new(settings.watchdog),
             limiter: Limiter::new(settings.limits, initial),
             cache: QueryCache::new(),
+            next_query: NextQuery::default(),
             desired_position: initial.translation.vector,
             desired_rotation: initial.rotation,
             anchor: None,
@@ -63,6 +66,7 @@ impl PosePose {
     }
 
     fn hold(&mut self, fault: Fault, dt_s: f64) -> Command {
+        self.next_query.forget();
         self.watchdog.forget_sample();
         self.limiter.brake(dt_s);
         self.anchor = None;
@@ -87,6 +91,7 @@ impl PosePose {
             Admission::Rejected(fault) => return self.hold(fault, dt_s),
         };
         let p_h = sample.position_in_device_m;
+        self.next_query.observe(&p_h);
         let r_h = sample.rotation_angles_rad();
         // The EW is not used for control here, only reported (the thesis plots the distance to
         // the EW for the conventional controller too).
@@ -165,6 +170,7 @@ impl PosePose {
     fn reset(&mut self, reference: &Isometry3<f64>) -> Result<(), ControllerError> {
         check_reference(reference)?;
         self.limiter.reset(reference);
+        self.next_query.forget();
         self.watchdog.restart();
         self.anchor = None;
         self.desired_position = reference.translation.vector;
@@ -213,6 +219,10 @@ impl Controller for ConventionalController {
     fn step_without_sample(&mut self, workspaces: &Workspaces<'_>, dt_s: f64) -> Command {
         let admission = self.core.watchdog.admit(None, dt_s);
         self.core.run(admission, workspaces, dt_s)
+    }
+
+    fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {
+        self.core.next_query.warm(workspaces);
     }
 
     fn follower_reference(&self) -> Isometry3<f64> {
@@ -264,6 +274,10 @@ impl Controller for ClutchController {
     fn step_without_sample(&mut self, workspaces: &Workspaces<'_>, dt_s: f64) -> Command {
         let admission = self.core.watchdog.admit(None, dt_s);
         self.core.run(admission, workspaces, dt_s)
+    }
+
+    fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {
+        self.core.next_query.warm(workspaces);
     }
 
     fn follower_reference(&self) -> Isometry3<f64> {

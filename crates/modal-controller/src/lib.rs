@@ -62,6 +62,7 @@ mod multimodal;
 mod safety;
 mod settings;
 mod types;
+mod warm;
 
 pub use baselines::{ClutchController, ConventionalController};
 pub use error::ControllerError;
@@ -87,6 +88,17 @@ pub trait Controller {
     /// One cycle with no sample: the last one is repeated within `watchdog.stale_after_s`,
     /// after which the controller holds ([`Fault::Stale`]).
     fn step_without_sample(&mut self, workspaces: &Workspaces<'_>, dt_s: f64) -> Command;
+
+    /// Optional, in the idle part of a cycle, after the command has been sent: runs the EW
+    /// query where the handle is expected at the next step (its last position plus its last
+    /// increment), so that the memory the next step's query reads (the grid cell's list and
+    /// the triangle records) is already in the cache. On a haptic-like path over the default
+    /// EW this takes the step's p99 from about 2 µs to about 1.2 µs (`docs/BENCHMARKS.md`). It
+    /// changes nothing that a step computes (it has its own query cache); it costs one EW query
+    /// of the cycle's idle time. The default does nothing.
+    fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {
+        let _ = workspaces;
+    }
 
     /// The current follower reference.
     fn follower_reference(&self) -> Isometry3<f64>;

@@ -9,6 +9,7 @@ use crate::error::ControllerError;
 use crate::safety::{Admission, Limiter, VelocityFilter, Watchdog, wrapped_difference};
 use crate::settings::{Boundary, EwQueryPolicy, ModeSwitch, MultimodalSettings, RotationLaw};
 use crate::types::{Command, Diagnostics, Fault, LeaderSample, Mode, Workspaces};
+use crate::warm::NextQuery;
 
 /// Safety margin on the inside bound against rounding in the transform and the distance, m.
 const INSIDE_BOUND_MARGIN_M: f64 = 1e-9;
@@ -69,6 +70,7 @@ pub struct MultimodalController {
     settings: MultimodalSettings,
     renderer: Renderer,
     cache: QueryCache,
+    next_query: NextQuery,
     inside_bound: Option<InsideBound>,
     watchdog: Watchdog,
     limiter: Limiter,
@@ -114,6 +116,7 @@ impl MultimodalController {
             settings,
             renderer,
             cache: QueryCache::new(),
+            next_query: NextQuery::default(),
             inside_bound: None,
             watchdog: Watchdog::new(settings.watchdog),
             limiter: Limiter::new(settings.limits, initial_reference),
@@ -149,6 +152,7 @@ impl MultimodalController {
     }
 
     fn hold(&mut self, fault: Fault, dt_s: f64) -> Command {
+        self.next_query.forget();
         self.renderer.reset();
         self.watchdog.forget_sample();
         self.limiter.brake(dt_s);
@@ -197,6 +201,7 @@ impl MultimodalController {
             return self.hold(Fault::NonFiniteWorkspace, dt_s);
         }
         let p_h = sample.position_in_device_m;
+        self.next_query.observe(&p_h);
         let p_in_shoulder = placement.inverse_transform_point(&p_h);
         let key = ew_key(workspaces.translational);
         let provably_inside = self.settings.ew_query == EwQueryPolicy::SkipWhileProvablyInside
@@ -432,6 +437,10 @@ impl Controller for MultimodalController {
         self.run(admission, workspaces, dt_s)
     }
 
+    fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {
+        self.next_query.warm(workspaces);
+    }
+
     fn follower_reference(&self) -> Isometry3<f64> {
         self.limiter.reference()
     }
@@ -439,6 +448,7 @@ impl Controller for MultimodalController {
     fn reset(&mut self, follower_reference: &Isometry3<f64>) -> Result<(), ControllerError> {
         check_reference(follower_reference)?;
         self.limiter.reset(follower_reference);
+        self.next_query.forget();
         self.inside_bound = None;
         self.renderer.reset();
         self.filter.reset();

@@ -1017,3 +1017,87 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn prepare_next_changes_nothing_a_step_computes() {
+    // A blob with the surface grid, a path that crosses its boundary, and faults on the way
+    // (a NaN sample, a stale gap, a reset): with a warm-up after every step, every command is
+    // the same as without.
+    let (v, t) = shapes::blob(&shapes::BlobSettings::default());
+    let ew = ErgonomicWorkspace::from_mesh_with(
+        v,
+        t,
+        modal_controller::ew_query::Acceleration::BvhAndSurfaceGrid,
+    )
+    .expect("the blob is a closed mesh");
+    let (min, max) = ew.aabb();
+    let centre = (min.coords + max.coords) * 0.5;
+    let half = (max.coords - min.coords) * 0.6;
+    let ws = workspaces(&ew);
+    let settings = [MultimodalSettings::default(), MultimodalSettings::thesis()];
+    let pair = || -> Vec<(Box<dyn Controller>, Box<dyn Controller>)> {
+        let mut pairs: Vec<(Box<dyn Controller>, Box<dyn Controller>)> = settings
+            .iter()
+            .map(|s| {
+                let make = || MultimodalController::new(*s, &Isometry3::identity()).expect("valid");
+                (
+                    Box::new(make()) as Box<dyn Controller>,
+                    Box::new(make()) as Box<dyn Controller>,
+                )
+            })
+            .collect();
+        let conventional =
+            || ConventionalController::new(BaselineSettings::default(), &Isometry3::identity());
+        pairs.push((
+            Box::new(conventional().expect("valid")),
+            Box::new(conventional().expect("valid")),
+        ));
+        let clutch = || ClutchController::new(BaselineSettings::default(), &Isometry3::identity());
+        pairs.push((
+            Box::new(clutch().expect("valid")),
+            Box::new(clutch().expect("valid")),
+        ));
+        pairs
+    };
+    let mut velocity_steps = 0;
+    for (mut plain, mut warmed) in pair() {
+        for k in 0..3000 {
+            #[allow(clippy::cast_precision_loss, reason = "step counts are small")]
+            let t = k as f64 * DT;
+            let p = centre
+                + Vector3::new(
+                    half.x * (1.3 * t).sin(),
+                    half.y * (0.9 * t).cos(),
+                    half.z * (0.7 * t).sin(),
+                );
+            let mut s = sample(
+                k,
+                p,
+                Vector3::new(0.3 * t.sin(), 0.0, 0.5 * (2.0 * t).sin()),
+            );
+            if k == 700 {
+                s.position_in_device_m.y = f64::NAN;
+            }
+            if k == 1500 {
+                let reference = plain.follower_reference();
+                plain.reset(&reference).expect("finite");
+                warmed.reset(&reference).expect("finite");
+            }
+            let (a, b) = if (1000..1100).contains(&k) {
+                (
+                    plain.step_without_sample(&ws, DT),
+                    warmed.step_without_sample(&ws, DT),
+                )
+            } else {
+                (plain.step(&s, &ws, DT), warmed.step(&s, &ws, DT))
+            };
+            assert_eq!(a, b, "step {k}");
+            velocity_steps += usize::from(a.translation_mode == Mode::Velocity);
+            warmed.prepare_next(&ws);
+        }
+    }
+    assert!(
+        velocity_steps > 1000,
+        "the path left the EW ({velocity_steps} velocity steps)"
+    );
+}

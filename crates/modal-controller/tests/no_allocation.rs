@@ -99,10 +99,11 @@ fn steps_allocate_nothing() {
     for controller in &mut controllers {
         for s in &samples {
             forces += controller.step(s, &ws, 2.5e-4).leader_wrench.force_n.norm();
+            controller.prepare_next(&ws);
         }
         let _ = controller.step_without_sample(&ws, 2.5e-4);
     }
     let after = ALLOCATIONS.load(Ordering::Relaxed);
-    assert_eq!(after - before, 0, "allocations during steps");
+    assert_eq!(after - before, 0, "allocations during steps and warm-ups");
     assert!(forces > 0.0, "the trajectory left the EW");
 }

@@ -392,6 +392,8 @@ fn control_loop(
             latency_window.clear();
         }
         last_command = Some(step.command);
+        // Idle until the next tick: warm the caches for the next step's EW query.
+        core.prepare_next();
     }
     let _ = last_command;
     rosrust::ros_info!(
