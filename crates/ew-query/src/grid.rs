@@ -42,6 +42,10 @@ const MAX_CELLS: usize = 4_000_000;
 const FAR_MARGIN_M: f64 = 0.1;
 /// At most this many levels.
 const MAX_LEVELS: usize = 8;
+/// At most this many candidates in all levels together (12 bytes each: 480 MB). A level that
+/// would take the total beyond it is left out, its build stopped as soon as it does; the
+/// default EW needs 8.8 M.
+const MAX_GRID_CANDIDATES: usize = 40_000_000;
 /// Cells per brick edge, and per brick.
 const BRICK: usize = 4;
 const BRICK_CELLS: usize = BRICK * BRICK * BRICK;
@@ -200,6 +204,19 @@ const CELL_INFLATION: f64 = 1.01;
 impl CandidateGrid {
     /// Builds the grid for a mesh, or `None` when the mesh is too small to profit.
     pub(crate) fn build(bvh: &Bvh, mean_edge_m: f64, min: [f64; 3], max: [f64; 3]) -> Option<Self> {
+        Self::build_within(bvh, mean_edge_m, min, max, MAX_GRID_CANDIDATES)
+    }
+
+    /// As [`CandidateGrid::build`], with at most `budget` candidates in all levels together:
+    /// level 0 first, then the coarser levels from the coarsest, each left out when it would
+    /// exceed what is left.
+    fn build_within(
+        bvh: &Bvh,
+        mean_edge_m: f64,
+        min: [f64; 3],
+        max: [f64; 3],
+        budget: usize,
+    ) -> Option<Self> {
         if bvh.triangles.len() < 256 || mean_edge_m.is_nan() || mean_edge_m <= 0.0 {
             return None;
         }
@@ -217,7 +234,8 @@ impl CandidateGrid {
         // within `band_m − h` (h the half diagonal) and the next level takes over from there.
         let band_m = BAND_CELLS * cell_m - lattice.half_diagonal_m();
         let marked = near_triangles(bvh, &lattice, BAND_CELLS * cell_m + cell_m);
-        let (finest, _) = Level::build(bvh, lattice, f64::NEG_INFINITY, band_m, &marked);
+        let (finest, _) = Level::build(bvh, lattice, f64::NEG_INFINITY, band_m, &marked, budget);
+        let mut left = budget - finest.as_ref().map_or(0, |level| level.candidates.len());
 
         // The levels beyond: cell `2^l` times level 0's, band out to `BAND_CELLS` such cells,
         // until the band reaches every point of the far region (the surface lies in the
@@ -274,7 +292,8 @@ impl CandidateGrid {
                 .iter()
                 .map(|&(low, high)| low - reach <= outer_m && high + reach > inner_m)
                 .collect();
-            let (level, exact) = Level::build(bvh, lattice, inner_m, outer_m, &marked);
+            let (level, exact) = Level::build(bvh, lattice, inner_m, outer_m, &marked, left);
+            left -= level.as_ref().map_or(0, |level| level.candidates.len());
             let bounds = estimate
                 .into_iter()
                 .zip(exact)
@@ -355,14 +374,19 @@ fn near_triangles(bvh: &Bvh, lattice: &Lattice, reach_m: f64) -> Vec<bool> {
 impl Level {
     /// Builds the lists of the `marked` cells of `lattice` for the band `inner_m < d <=
     /// outer_m` (see [`cell_candidates`]); also returns, per cell, the distance from its centre
-    /// to the surface where it was computed (NaN elsewhere). `None` when no cell has a list.
+    /// to the surface where it was computed (NaN elsewhere). `None` when no cell has a list, and
+    /// when the lists would hold more than `budget` candidates (the build stops then, so that
+    /// it never holds much more than that).
     fn build(
         bvh: &Bvh,
         lattice: Lattice,
         inner_m: f64,
         outer_m: f64,
         marked: &[bool],
+        budget: usize,
     ) -> (Option<Level>, Vec<f64>) {
+        let produced = std::sync::atomic::AtomicUsize::new(0);
+        let over_budget = || produced.load(std::sync::atomic::Ordering::Relaxed) > budget;
         let brick_dims = lattice.brick_dims();
         let brick_count = brick_dims[0] * brick_dims[1] * brick_dims[2];
         let covered: Vec<usize> = (0..brick_count)
@@ -378,7 +402,7 @@ impl Level {
             let mut hint = u32::MAX;
             for local in 0..BRICK_CELLS {
                 let (cell, index) = lattice.brick_cell(brick, local);
-                if !marked[index] {
+                if !marked[index] || over_budget() {
                     continue;
                 }
                 let window = (inner_m, outer_m);
@@ -394,12 +418,16 @@ impl Level {
                 distances[local] = d;
                 lengths[local] = scratch.list.len() as u32;
                 brick_candidates.extend_from_slice(&scratch.list);
+                produced.fetch_add(scratch.list.len(), std::sync::atomic::Ordering::Relaxed);
             }
             (brick, lengths, distances, brick_candidates)
         };
         let mut built = in_parallel(covered.len(), |i, scratch: &mut Scratch| {
             build_brick(scratch, covered[i])
         });
+        if over_budget() {
+            return (None, vec![f64::NAN; lattice.cell_count()]);
+        }
         built.sort_unstable_by_key(|(brick, _, _, _)| *brick);
         let mut exact = vec![f64::NAN; lattice.cell_count()];
         let mut bricks = vec![NO_BRICK; brick_count];
@@ -775,4 +803,61 @@ fn tangent(bvh: &Bvh, leaf: u32, centre: [f64; 3]) -> (f64, [f64; 3]) {
 
 fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shapes::{BlobSettings, blob};
+
+    /// A 3,072-triangle blob's BVH, mean edge and bounding box.
+    fn blob_bvh() -> (Bvh, f64, [f64; 3], [f64; 3]) {
+        let (vertices, triangles) = blob(&BlobSettings {
+            subdivisions: 16,
+            ..BlobSettings::default()
+        });
+        let mut edges = 0.0;
+        for t in &triangles {
+            for i in 0..3 {
+                edges += (vertices[t[(i + 1) % 3] as usize] - vertices[t[i] as usize]).norm();
+            }
+        }
+        let mean_edge_m = edges / (3 * triangles.len()) as f64;
+        let ew = crate::ErgonomicWorkspace::from_mesh(vertices, triangles).expect("closed");
+        let (min, max) = ew.aabb();
+        (ew.bvh, mean_edge_m, min.coords.into(), max.coords.into())
+    }
+
+    #[test]
+    fn the_candidate_budget_leaves_out_the_levels_that_exceed_it() {
+        let (bvh, mean_edge_m, min, max) = blob_bvh();
+        let full = CandidateGrid::build(&bvh, mean_edge_m, min, max).expect("a grid");
+        let counts: Vec<usize> = full.levels.iter().map(|l| l.candidates.len()).collect();
+        assert!(counts.len() >= 3, "{counts:?}");
+        let total: usize = counts.iter().sum();
+        // Exactly enough: every level.
+        let exact =
+            CandidateGrid::build_within(&bvh, mean_edge_m, min, max, total).expect("a grid");
+        assert_eq!(exact.levels.len(), counts.len());
+        // One short: level 0 and the coarsest levels are kept, the finest far level (built
+        // last) no longer fits.
+        let short =
+            CandidateGrid::build_within(&bvh, mean_edge_m, min, max, total - 1).expect("a grid");
+        let kept: Vec<usize> = short.levels.iter().map(|l| l.candidates.len()).collect();
+        let mut expected = counts.clone();
+        expected.remove(1);
+        assert_eq!(kept, expected);
+        // Less than level 0 alone: only far levels that fit, level 0 left out.
+        let small = counts[counts.len() - 1];
+        let tiny = CandidateGrid::build_within(&bvh, mean_edge_m, min, max, small).expect("a grid");
+        assert!(tiny.levels.iter().all(|l| l.cell_m > full.levels[0].cell_m));
+        assert!(
+            tiny.levels
+                .iter()
+                .map(|l| l.candidates.len())
+                .sum::<usize>()
+                <= small
+        );
+        assert!(CandidateGrid::build_within(&bvh, mean_edge_m, min, max, 0).is_none());
+    }
 }

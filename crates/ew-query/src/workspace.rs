@@ -127,7 +127,7 @@ impl QueryCache {
 pub struct ErgonomicWorkspace {
     vertices: Vec<Point3<f64>>,
     triangles: Vec<[u32; 3]>,
-    bvh: Bvh,
+    pub(crate) bvh: Bvh,
     /// Exact candidate lists near the surface (`None` for small meshes).
     grid: Option<CandidateGrid>,
     aabb_min: Point3<f64>,
