@@ -35,8 +35,9 @@ pub(crate) enum Feature {
 /// face normal). Everything a query reads about its nearest triangle lies in this one record:
 /// the vertex and edge vectors in the first cache line (and the first bytes of the second), then
 /// the face normal, then the vertex and edge pseudo-normals. A cold query therefore misses on
-/// one record and not also on a separate normal table: on the default EW this took the
-/// trajectory's p99 from about 1.36 to 1.0 µs (docs/BENCHMARKS.md).
+/// one record and not also on a separate normal table (on the default EW, an experiment that
+/// skipped that table's lookup took the trajectory's p99 from 1.36 to 1.01 µs; see
+/// docs/BENCHMARKS.md).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(128))]
 pub(crate) struct Triangle {
@@ -591,26 +592,32 @@ impl Bvh {
         }
     }
 
-    /// Appends the leaf indices of every triangle whose computed distance to `p` is at most
-    /// `radius` (build-time helper; allocates).
-    pub(crate) fn within(&self, p: [f64; 3], radius: f64, out: &mut Vec<u32>) {
+    /// Calls `visit` with the leaf index and closest point of every triangle whose computed
+    /// distance to `p` is at most `radius` (a build-time helper).
+    pub(crate) fn within(&self, p: [f64; 3], radius: f64, mut visit: impl FnMut(u32, Closest)) {
         let radius_sq = radius * radius;
-        let mut stack = vec![0u32];
-        while let Some(index) = stack.pop() {
-            let node = &self.nodes[index as usize];
+        // Each inner node pops one entry and pushes two, so the stack never holds more than the
+        // depth plus one (at most 32, see STACK_DEPTH).
+        let mut stack = [0u32; STACK_DEPTH];
+        let mut depth = 1usize;
+        while depth > 0 {
+            depth -= 1;
+            let node = &self.nodes[stack[depth] as usize];
             if node.lower_bound_sq(p) > radius_sq {
                 continue;
             }
             if node.count > 0 {
                 let first = node.first as usize;
                 for leaf in first..first + node.count as usize {
-                    if self.triangles[leaf].closest(p).distance_sq <= radius_sq {
-                        out.push(leaf as u32);
+                    let closest = self.triangles[leaf].closest(p);
+                    if closest.distance_sq <= radius_sq {
+                        visit(leaf as u32, closest);
                     }
                 }
             } else {
-                stack.push(node.first);
-                stack.push(node.first + 1);
+                stack[depth] = node.first;
+                stack[depth + 1] = node.first + 1;
+                depth += 2;
             }
         }
     }

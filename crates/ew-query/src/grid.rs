@@ -26,7 +26,7 @@
 //! lists of a covered brick's 64 cells are stored together, so that a path through neighbouring
 //! cells reads neighbouring memory.
 
-use crate::bvh::{Bvh, Nearest, f32_down};
+use crate::bvh::{Bvh, Closest, Nearest, Triangle, f32_down};
 
 /// Cells per mean edge length: the cell edge is half the mean triangle edge.
 const CELL_PER_EDGE: f64 = 0.5;
@@ -623,7 +623,6 @@ fn in_parallel<T: Send, S: Default>(count: usize, f: impl Fn(usize, &mut S) -> T
 /// Reused buffers of [`cell_candidates`].
 #[derive(Default)]
 struct Scratch {
-    superset: Vec<u32>,
     /// Per superset triangle: distance to the centre, and the unit direction from its closest
     /// point to the centre (zero when the centre lies on it).
     near: Vec<(f64, u32, [f64; 3])>,
@@ -704,14 +703,12 @@ fn cell_candidates(
             .fold(0.0, f64::max)
     };
     let radius = (upper + half_diagonal) * (1.0 + 1e-9) + 1e-9;
-    scratch.superset.clear();
-    bvh.within(centre, radius, &mut scratch.superset);
-
     scratch.near.clear();
-    for &leaf in &scratch.superset {
-        let (distance, g) = tangent(bvh, leaf, centre);
-        scratch.near.push((distance, leaf, g));
-    }
+    let near = &mut scratch.near;
+    bvh.within(centre, radius, |leaf, closest| {
+        let (distance, g) = tangent_from(&bvh.triangles[leaf as usize], centre, closest);
+        near.push((distance, leaf, g));
+    });
     scratch
         .near
         .sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
@@ -786,7 +783,11 @@ fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// `centre` (zero when `centre` lies on it).
 fn tangent(bvh: &Bvh, leaf: u32, centre: [f64; 3]) -> (f64, [f64; 3]) {
     let triangle = &bvh.triangles[leaf as usize];
-    let closest = triangle.closest(centre);
+    tangent_from(triangle, centre, triangle.closest(centre))
+}
+
+/// As [`tangent`], from the triangle's closest point to `centre` already found.
+fn tangent_from(triangle: &Triangle, centre: [f64; 3], closest: Closest) -> (f64, [f64; 3]) {
     let distance = closest.distance_sq.sqrt();
     let q = triangle.point(closest.v, closest.w);
     let g = if distance > 0.0 {
