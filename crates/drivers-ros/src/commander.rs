@@ -738,6 +738,18 @@ mod tests {
         assert!(e.to_string().contains("~rotation_law"), "{e}");
     }
 
+    /// The `k`-th leader message of a 1 kHz stream, at `x` on the x axis, through the gate.
+    fn accepted(input: &mut LeaderInput, k: u64, x: f64) -> LeaderSample {
+        let stamp = Stamp::from_nanos(1_000_000_000 + k * 1_000_000);
+        let m = PoseInput {
+            stamp,
+            frame_id: "leader_base",
+            position_m: [x, 0.0, 0.0],
+            orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+        };
+        input.accept(&m, stamp).unwrap().1
+    }
+
     #[test]
     fn pose_mode_follows_the_leader_and_the_watchdog_holds_then_resumes() {
         let p = CommanderParams::from_source(&params()).unwrap();
@@ -834,14 +846,7 @@ mod tests {
             } else {
                 (k - 100) as f64 * 1e-6
             };
-            let stamp = Stamp::from_nanos(1_000_000_000 + k * 1_000_000);
-            let m = PoseInput {
-                stamp,
-                frame_id: "leader_base",
-                position_m: [x, 0.0, 0.0],
-                orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
-            };
-            let (_, sample) = input.accept(&m, stamp).unwrap();
+            let sample = accepted(&mut input, k, x);
             let out = core
                 .step(Some(&sample), 1e-3)
                 .command
@@ -871,14 +876,7 @@ mod tests {
         let mut outside = 0;
         for k in 0..600_u64 {
             let x = 0.3 * (k as f64 * 0.01).sin();
-            let stamp = Stamp::from_nanos(1_000_000_000 + k * 1_000_000);
-            let m = PoseInput {
-                stamp,
-                frame_id: "leader_base",
-                position_m: [x, 0.0, 0.0],
-                orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
-            };
-            let (_, sample) = input.accept(&m, stamp).unwrap();
+            let sample = accepted(&mut input, k, x);
             let sample = (!(300..340).contains(&k)).then_some(sample);
             let a = plain.step(sample.as_ref(), 1e-3);
             let b = warmed.step(sample.as_ref(), 1e-3);
@@ -898,14 +896,7 @@ mod tests {
         let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
         let mut input = LeaderInput::new(p.gate_settings());
         let mut step = |core: &mut CommanderCore, k: u64| {
-            let stamp = Stamp::from_nanos(1_000_000_000 + k * 1_000_000);
-            let m = PoseInput {
-                stamp,
-                frame_id: "leader_base",
-                position_m: [0.0; 3],
-                orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
-            };
-            let (_, s) = input.accept(&m, stamp).unwrap();
+            let s = accepted(&mut input, k, 0.0);
             core.step(Some(&s), 1e-3).command
         };
         assert_eq!(step(&mut core, 0).translation_mode, Mode::Pose);
@@ -930,14 +921,7 @@ mod tests {
         let mut last = None;
         for i in 0..200_u64 {
             let x = if i < 10 { 0.0 } else { 0.08 };
-            let stamp = Stamp::from_nanos(1_000_000_000 + i * 1_000_000);
-            let m = PoseInput {
-                stamp,
-                frame_id: "leader_base",
-                position_m: [x, 0.0, 0.0],
-                orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
-            };
-            let (_, s) = input.accept(&m, stamp).unwrap();
+            let s = accepted(&mut input, i, x);
             last = Some(core.step(Some(&s), 1e-3));
         }
         let c = last.unwrap().command;
