@@ -32,8 +32,8 @@ pub enum Acceleration {
     /// list would exceed 256 triangles, fall back to the BVH. A list holds only the triangles
     /// that can be nearest somewhere in its cell, and a query skips most of them by
     /// per-candidate lower bounds. On the default EW (29k triangles, `docs/BENCHMARKS.md`),
-    /// about 3.5× faster than the BVH on a haptic-like path at the median and 2× at p99, and
-    /// 2.8× faster on uniform points at the median. Builds in about 11 s on two cores (on scoped
+    /// about 3× faster than the BVH on a haptic-like path at the median and 1.8× at p99, and
+    /// 2.5× faster on uniform points at the median. Builds in 11–15 s on two cores (on scoped
     /// threads, one per core, all ended when the build returns) and holds about 130 MB for the
     /// default EW ([`ErgonomicWorkspace::acceleration_heap_bytes`]). Meshes under 256 triangles
     /// get no grid.
