@@ -93,7 +93,7 @@ pub trait Controller {
     /// query where the handle is expected at the next step (its last position plus its last
     /// increment), so that the memory the next step's query reads (the grid cell's list and
     /// the triangle records) is already in the cache. On a haptic-like path over the default
-    /// EW this takes the step's p99 from about 2 µs to about 1.2 µs (`docs/BENCHMARKS.md`). It
+    /// EW this takes the step's p99 from about 1.9 µs to about 1.1 µs (`docs/BENCHMARKS.md`). It
     /// changes nothing that a step computes (it has its own query cache); it costs one EW query
     /// of the cycle's idle time. The default does nothing.
     fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {
