@@ -6,7 +6,8 @@
 //! The percentile table is printed first (each figure the median over five interleaved rounds of
 //! per-call timings, so that a burst of load on a shared machine moves one round, not the
 //! figure); a split of one round by distance and by grid coverage follows, then criterion's
-//! throughput benchmarks.
+//! throughput benchmarks. Before them it prints the grid's levels and the machine's latency of
+//! one dependent random load in 1 to 128 MB, the memory floor under queries at random points.
 //!
 //! The mesh is `benches/data/default-ew.json` (the default EW written by ew-builder) when that
 //! file exists, else the crate's 10,092-triangle blob (`shapes::blob` with default settings),
@@ -147,6 +148,29 @@ fn stats(mut times: Vec<f64>) -> Stats {
     }
 }
 
+/// Nanoseconds per dependent load from a random place in `bytes` of memory: a pointer chase
+/// along one random cycle (Sattolo's shuffle), each load waiting for the one before. The floor
+/// under a query at a random point, which needs its cell's list and then a triangle record.
+fn dependent_load_ns(bytes: usize, rng: &mut Rng) -> f64 {
+    let n = bytes / size_of::<usize>();
+    let mut order: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        order.swap(i, rng.index(i));
+    }
+    let mut next = vec![0usize; n];
+    for k in 0..n {
+        next[order[k]] = order[(k + 1) % n];
+    }
+    let loads = 2_000_000;
+    let mut at = 0;
+    let start = Instant::now();
+    for _ in 0..loads {
+        at = next[at];
+    }
+    black_box(at);
+    start.elapsed().as_nanos() as f64 / loads as f64
+}
+
 fn timer_overhead_ns() -> f64 {
     let mut times = Vec::with_capacity(100_000);
     for _ in 0..100_000 {
@@ -194,7 +218,10 @@ fn percentile_report(
     for (workload, points) in [("trajectory", &path), ("uniform", &cloud)] {
         // Interleaved rounds, each timing every method once; the medians over the rounds are
         // reported, so that a burst of load from other processes moves one round, not a figure.
-        let mut rounds: [Vec<Stats>; 5] = Default::default();
+        let mut rounds: [Vec<Stats>; 4] = Default::default();
+        // The path only: the query with the predicted next point queried untimed between calls,
+        // as modal-controller's `Controller::prepare_next` does in the idle part of a cycle.
+        let mut prepared_rounds = Vec::new();
         for _ in 0..ROUNDS {
             let mut cache = QueryCache::new();
             rounds[0].push(stats(per_call(points, |p| {
@@ -210,25 +237,22 @@ fn percentile_report(
             rounds[3].push(stats(per_call(points, |p| {
                 black_box(parry.project_point(&pose, PVector::new(p.x, p.y, p.z), true));
             })));
-            // The query at the predicted next point, untimed between calls, as
-            // modal-controller's `Controller::prepare_next` runs it in the idle part of a cycle
-            // (its own cache). Only a path has a next point to predict.
-            let (mut cache, mut idle_cache) = (QueryCache::new(), QueryCache::new());
-            rounds[4].push(stats(per_call_then_idle(
-                points,
-                |p| {
-                    black_box(gridded.query_cached(p, &mut cache));
-                },
-                |next| {
-                    if workload == "trajectory" {
+            if workload == "trajectory" {
+                let (mut cache, mut idle_cache) = (QueryCache::new(), QueryCache::new());
+                prepared_rounds.push(stats(per_call_then_idle(
+                    points,
+                    |p| {
+                        black_box(gridded.query_cached(p, &mut cache));
+                    },
+                    |next| {
                         black_box(gridded.query_cached(next, &mut idle_cache));
-                    }
-                },
-            )));
+                    },
+                )));
+            }
         }
-        let [warm, cold, grid, parry_stats, prepared] =
-            rounds.each_ref().map(|r| median_of_rounds(r));
+        let [warm, cold, grid, parry_stats] = rounds.each_ref().map(|r| median_of_rounds(r));
         let (warm, cold, grid, parry_stats) = (&warm, &cold, &grid, &parry_stats);
+        let prepared = (!prepared_rounds.is_empty()).then(|| median_of_rounds(&prepared_rounds));
         // Brute force once: at thousands of times slower, round-to-round noise is immaterial.
         let brute = stats(per_call(&points[..BRUTE_FORCE_POINTS], |p| {
             black_box(support::brute_force_closest(
@@ -237,24 +261,23 @@ fn percentile_report(
                 p,
             ));
         }));
-        let rows = [
+        let mut rows = vec![
             ("ew-query BVH, query_cached (warm start)", warm),
             ("ew-query BVH, query (cold)", cold),
             ("ew-query BVH + surface grid, query_cached", grid),
-            (
-                "ew-query BVH + surface grid, next point queried between calls",
-                &prepared,
-            ),
-            ("parry3d-f64 TriMesh::project_point", parry_stats),
-            (
-                "brute force over all triangles (closest point only)",
-                &brute,
-            ),
         ];
+        if let Some(prepared) = &prepared {
+            rows.push((
+                "ew-query BVH + surface grid, next point queried between calls",
+                prepared,
+            ));
+        }
+        rows.push(("parry3d-f64 TriMesh::project_point", parry_stats));
+        rows.push((
+            "brute force over all triangles (closest point only)",
+            &brute,
+        ));
         for (method, s) in rows {
-            if method.contains("next point") && workload != "trajectory" {
-                continue;
-            }
             println!(
                 "| {workload} | {method} | {:.0} | {:.0} | {:.0} |",
                 s.p50, s.p99, s.mean
@@ -425,9 +448,17 @@ fn main() {
             level.band_outer_m * 1e3,
             level.cells_with_lists,
             level.candidates as f64 / level.cells_with_lists.max(1) as f64,
-            (level.candidates * 12) as f64 / 1e6
+            level.list_bytes as f64 / 1e6
         );
     }
+    let mut rng = Rng::new(5);
+    let latencies: Vec<String> = [1, 4, 8, 64, 128]
+        .map(|mb| format!("{mb} MB {:.0} ns", dependent_load_ns(mb << 20, &mut rng)))
+        .to_vec();
+    println!(
+        "memory: one dependent load from a random place in {}",
+        latencies.join(", ")
+    );
     percentile_report(&ew, &gridded, &parry, &name);
     let mut c = Criterion::default()
         .warm_up_time(Duration::from_secs(1))

@@ -49,7 +49,7 @@ const MAX_GRID_CANDIDATES: usize = 40_000_000;
 /// Cells per brick edge, and per brick.
 const BRICK: usize = 4;
 const BRICK_CELLS: usize = BRICK * BRICK * BRICK;
-/// [`CandidateGrid::bricks`] entry of a brick without lists.
+/// [`Level::bricks`] entry of a brick without lists.
 const NO_BRICK: u32 = u32::MAX;
 
 /// The grid: its levels, finest first. Level 0 covers the band around the surface with cells of
@@ -77,8 +77,10 @@ pub struct GridLevel {
     pub band_outer_m: f64,
     /// Cells that have a candidate list.
     pub cells_with_lists: usize,
-    /// Candidates over all lists (12 bytes each).
+    /// Candidates over all lists.
     pub candidates: usize,
+    /// Bytes those candidates take (12 each).
+    pub list_bytes: usize,
 }
 
 /// One level: per brick, compressed rows of candidates per cell.
@@ -330,6 +332,7 @@ impl CandidateGrid {
             band_outer_m: level.outer_m,
             cells_with_lists: level.starts.windows(2).filter(|w| w[1] > w[0]).count(),
             candidates: level.candidates.len(),
+            list_bytes: level.candidates.len() * size_of::<Candidate>(),
         })
     }
 
@@ -660,7 +663,8 @@ const DOMINATORS: usize = 8;
 ///
 /// The dominators are the [`DOMINATORS`] triangles nearest to the centre.
 ///
-/// The cell is inflated by [`CELL_INFLATION`] so that a point assigned to it by rounded arithmetic is inside.
+/// The cell is inflated by [`CELL_INFLATION`] so that a point assigned to it by rounded
+/// arithmetic is inside.
 fn cell_candidates(
     bvh: &Bvh,
     centre: [f64; 3],

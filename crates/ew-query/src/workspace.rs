@@ -26,7 +26,7 @@ pub enum Acceleration {
     #[default]
     Bvh,
     /// The BVH plus exact candidate lists on grids around the surface: level 0 (cell = half the
-    /// mean edge) over the band of eight cells where the haptic loop spends its time, then
+    /// mean edge) over the band of about seven cells where the haptic loop spends its time, then
     /// levels of doubling cells, each over the next band outwards, to 10 cm beyond the bounding
     /// box ([`ErgonomicWorkspace::grid_levels`]). Points beyond that, and the few cells whose
     /// list would exceed 256 triangles, fall back to the BVH. A list holds only the triangles
@@ -434,8 +434,8 @@ impl ErgonomicWorkspace {
     }
 
     /// Heap bytes of the query structures (the BVH with its triangle records, pseudo-normals
-    /// included, and the grid's levels when there are any), for sizing a real-time process; the mesh itself is not
-    /// counted.
+    /// included, and the grid's levels when there are any), for sizing a real-time process; the
+    /// mesh itself is not counted.
     #[must_use]
     pub fn acceleration_heap_bytes(&self) -> usize {
         self.bvh.heap_bytes() + self.grid.as_ref().map_or(0, CandidateGrid::heap_bytes)

@@ -112,12 +112,18 @@ fn single_field_calls_agree_with_query() {
     }
 }
 
-#[test]
-fn the_grid_answers_near_the_surface_and_out_to_10_cm_beyond_the_box() {
+/// The default blob's triangles, and the blob with the BVH only and with the grid.
+fn blob_without_and_with_grid() -> (Vec<[u32; 3]>, ErgonomicWorkspace, ErgonomicWorkspace) {
     let (v, t) = shapes::blob(&BlobSettings::default());
-    let bvh_only = ErgonomicWorkspace::from_mesh(v.clone(), t.clone()).unwrap();
+    let plain = ErgonomicWorkspace::from_mesh(v.clone(), t.clone()).unwrap();
     let gridded =
         ErgonomicWorkspace::from_mesh_with(v, t.clone(), Acceleration::BvhAndSurfaceGrid).unwrap();
+    (t, plain, gridded)
+}
+
+#[test]
+fn the_grid_answers_near_the_surface_and_out_to_10_cm_beyond_the_box() {
+    let (t, bvh_only, gridded) = blob_without_and_with_grid();
     let (min, max) = gridded.aabb();
     // On the surface (a vertex) and 5 cm beyond the box's corner (a coarser level) the grid
     // answers; a metre beyond the box is beyond every level.
@@ -203,12 +209,10 @@ fn the_haptic_path_walks_in_steps_and_keeps_crossing_the_surface() {
 
 #[test]
 fn acceleration_heap_bytes_counts_the_triangle_records_and_the_grid() {
-    let (v, t) = shapes::blob(&BlobSettings::default());
-    let plain = ErgonomicWorkspace::from_mesh(v.clone(), t.clone()).unwrap();
-    let gridded =
-        ErgonomicWorkspace::from_mesh_with(v, t.clone(), Acceleration::BvhAndSurfaceGrid).unwrap();
-    // Each triangle keeps a 128-byte record and seven f64 pseudo-normals (168 bytes).
-    assert!(plain.acceleration_heap_bytes() >= t.len() * (128 + 168));
+    let (t, plain, gridded) = blob_without_and_with_grid();
+    // Each triangle keeps its vertex and edge vectors (9 f64, 72 bytes), its seven f64
+    // pseudo-normals (168 bytes) and its original index (4 bytes).
+    assert!(plain.acceleration_heap_bytes() >= t.len() * (72 + 168 + 4));
     // The grid adds at least one 12-byte candidate per triangle (every triangle is nearest to
     // the cells just outside its face).
     assert!(
