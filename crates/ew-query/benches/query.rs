@@ -302,7 +302,7 @@ fn percentile_report(
 
 /// Where the time goes: the same per-call latencies (BVH, warm start; and the grid) split by
 /// signed distance to the surface, by distance from the shoulder (the frame's origin), and by
-/// whether the surface grid answers the point.
+/// what answers the point: a level of the grid over a band, a refined cell, or the BVH.
 fn split_report(
     ew: &ErgonomicWorkspace,
     gridded: &ErgonomicWorkspace,
@@ -362,9 +362,19 @@ fn split_report(
         for (name, keep) in buckets {
             row(name, &|p| keep(ew, p));
         }
-        row("answered by the grid", &|p| gridded.answered_by_grid(p));
+        let levels = gridded.grid_levels();
+        row("answered by a level over a band", &|p| {
+            gridded
+                .answering_grid_level(p)
+                .is_some_and(|level| levels[level].refinement == 0)
+        });
+        row("answered by a refined cell", &|p| {
+            gridded
+                .answering_grid_level(p)
+                .is_some_and(|level| levels[level].refinement > 0)
+        });
         row("left to the BVH by the grid", &|p| {
-            !gridded.answered_by_grid(p)
+            gridded.answering_grid_level(p).is_none()
         });
     }
     println!();
@@ -441,7 +451,8 @@ fn main() {
     );
     println!("| grid level | cell mm | band out to mm | cells with lists | mean list | MB |");
     println!("|---|---|---|---|---|---|");
-    for (i, level) in gridded.grid_levels().iter().enumerate() {
+    let levels = gridded.grid_levels();
+    for (i, level) in levels.iter().filter(|l| l.refinement == 0).enumerate() {
         println!(
             "| {i} | {:.1} | {:.0} | {} | {:.1} | {:.1} |",
             level.cell_m * 1e3,
@@ -449,6 +460,27 @@ fn main() {
             level.cells_with_lists,
             level.candidates as f64 / level.cells_with_lists.max(1) as f64,
             level.list_bytes as f64 / 1e6
+        );
+    }
+    // The refinements of the long-list cells, one row per depth over all levels.
+    for depth in 1..=levels.iter().map(|l| l.refinement).max().unwrap_or(0) {
+        let refined: Vec<_> = levels.iter().filter(|l| l.refinement == depth).collect();
+        let cell_mm = |pick: fn(f64, f64) -> f64| {
+            refined
+                .iter()
+                .map(|l| l.cell_m * 1e3)
+                .fold(refined[0].cell_m * 1e3, pick)
+        };
+        let cells: usize = refined.iter().map(|l| l.cells_with_lists).sum();
+        let candidates: usize = refined.iter().map(|l| l.candidates).sum();
+        let bytes: usize = refined.iter().map(|l| l.list_bytes).sum();
+        println!(
+            "| refined, depth {depth} ({} levels) | {:.1}-{:.1} | as refined | {cells} | {:.1} | {:.1} |",
+            refined.len(),
+            cell_mm(f64::min),
+            cell_mm(f64::max),
+            candidates as f64 / cells.max(1) as f64,
+            bytes as f64 / 1e6
         );
     }
     let mut rng = Rng::new(5);

@@ -106,47 +106,80 @@ impl Triangle {
     /// Exact closest point of the triangle to `p` (Ericson's Voronoi-region test).
     #[inline(always)]
     pub(crate) fn closest(&self, p: [f64; 3]) -> Closest {
-        let ap = sub(p, self.a);
-        let d1 = dot(self.ab, ap);
-        let d2 = dot(self.ac, ap);
-        let (v, w, feature) = if d1 <= 0.0 && d2 <= 0.0 {
-            (0.0, 0.0, Feature::VertexA)
+        closest_on(self.a, self.ab, self.ac, p)
+    }
+}
+
+/// The closest point to `p` of the triangle `a`, `a + ab`, `a + ac`: Ericson's Voronoi-region
+/// test, the one computation behind every distance of this crate.
+#[inline(always)]
+fn closest_on(a: [f64; 3], ab: [f64; 3], ac: [f64; 3], p: [f64; 3]) -> Closest {
+    let ap = sub(p, a);
+    let d1 = dot(ab, ap);
+    let d2 = dot(ac, ap);
+    let (v, w, feature) = if d1 <= 0.0 && d2 <= 0.0 {
+        (0.0, 0.0, Feature::VertexA)
+    } else {
+        // bp = ap - ab and cp = ap - ac, so the other dot products follow from d1, d2.
+        // The edge products are computed here rather than stored, which keeps the record
+        // with the pseudo-normals within 256 bytes.
+        let ab_ac = dot(ab, ac);
+        let d3 = d1 - dot(ab, ab);
+        let d4 = d2 - ab_ac;
+        let d5 = d1 - ab_ac;
+        let d6 = d2 - dot(ac, ac);
+        let vc = d1 * d4 - d3 * d2;
+        let vb = d5 * d2 - d1 * d6;
+        let va = d3 * d6 - d5 * d4;
+        if d3 >= 0.0 && d4 <= d3 {
+            (1.0, 0.0, Feature::VertexB)
+        } else if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+            (d1 / (d1 - d3), 0.0, Feature::EdgeAb)
+        } else if d6 >= 0.0 && d5 <= d6 {
+            (0.0, 1.0, Feature::VertexC)
+        } else if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+            (0.0, d2 / (d2 - d6), Feature::EdgeCa)
+        } else if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+            let t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+            (1.0 - t, t, Feature::EdgeBc)
         } else {
-            // bp = ap - ab and cp = ap - ac, so the other dot products follow from d1, d2.
-            // The edge products are computed here rather than stored, which keeps the record
-            // with the pseudo-normals within 256 bytes.
-            let ab_ac = dot(self.ab, self.ac);
-            let d3 = d1 - dot(self.ab, self.ab);
-            let d4 = d2 - ab_ac;
-            let d5 = d1 - ab_ac;
-            let d6 = d2 - dot(self.ac, self.ac);
-            let vc = d1 * d4 - d3 * d2;
-            let vb = d5 * d2 - d1 * d6;
-            let va = d3 * d6 - d5 * d4;
-            if d3 >= 0.0 && d4 <= d3 {
-                (1.0, 0.0, Feature::VertexB)
-            } else if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-                (d1 / (d1 - d3), 0.0, Feature::EdgeAb)
-            } else if d6 >= 0.0 && d5 <= d6 {
-                (0.0, 1.0, Feature::VertexC)
-            } else if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-                (0.0, d2 / (d2 - d6), Feature::EdgeCa)
-            } else if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-                let t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-                (1.0 - t, t, Feature::EdgeBc)
-            } else {
-                let denom = 1.0 / (va + vb + vc);
-                (vb * denom, vc * denom, Feature::Face)
-            }
-        };
-        let q = self.point(v, w);
-        let d = sub(p, q);
-        Closest {
-            distance_sq: dot(d, d),
-            v,
-            w,
-            feature,
+            let denom = 1.0 / (va + vb + vc);
+            (vb * denom, vc * denom, Feature::Face)
         }
+    };
+    let q = [
+        a[0] + v * ab[0] + w * ac[0],
+        a[1] + v * ab[1] + w * ac[1],
+        a[2] + v * ab[2] + w * ac[2],
+    ];
+    let d = sub(p, q);
+    Closest {
+        distance_sq: dot(d, d),
+        v,
+        w,
+        feature,
+    }
+}
+
+/// A triangle's vertices rounded to f32: 36 bytes against the record's 256, so that the copies of
+/// all triangles (about 1 MB for the default EW) stay in the caches while the records do not. The
+/// distance from a point to the rounded triangle is within [`Bvh::sketch_tolerance_m`] of its
+/// distance to the triangle, which lets a query rule a candidate out without reading its record.
+#[derive(Clone, Copy, Debug)]
+#[repr(C)]
+pub(crate) struct Sketch([[f32; 3]; 3]);
+
+impl Sketch {
+    fn new(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> Self {
+        Sketch([a, b, c].map(|v| v.map(|x| x as f32)))
+    }
+
+    /// The distance from `p` to the rounded triangle. The differences of f32 values are exact in
+    /// f64, so this is the exact computation of [`closest_on`] on the rounded vertices.
+    #[inline(always)]
+    fn distance(&self, p: [f64; 3]) -> f64 {
+        let [a, b, c] = self.0.map(|v| v.map(f64::from));
+        closest_on(a, sub(b, a), sub(c, a), p).distance_sq.sqrt()
     }
 }
 
@@ -395,6 +428,17 @@ fn principal_frame(points: impl Iterator<Item = [f64; 3]> + Clone) -> Option<([f
     Some(stored_frame(u, n))
 }
 
+/// The bound of [`Bvh::sketch_tolerance_m`] for a mesh whose coordinates are at most `scale` in
+/// magnitude. Rounding a coordinate `x` to f32 moves it by at most `|x| 2^-24`, so a vertex moves
+/// by at most `sqrt(3) scale 2^-24`, and every point of the triangle (a convex combination of
+/// the vertices) by no more: the two triangles are within that Hausdorff distance, and so are
+/// their distances from any point. The f64 arithmetic of the two distances adds errors of about
+/// `1e-16 (scale + |p|)`, covered by the relative factor and the absolute term (a point queried
+/// through the grid lies within the mesh's box enlarged by a few decimetres).
+fn sketch_tolerance_m(scale: f64) -> f64 {
+    3f64.sqrt() * scale * f64::from(f32::EPSILON) * 0.5 * 1.01 + 1e-12 * (1.0 + scale)
+}
+
 /// The pruning threshold for a best squared distance: a node is skipped only when its lower
 /// bound exceeds this. The margins (absolute, scaled by the coordinates involved, and relative)
 /// exceed every rounding error of the bounds, so a triangle whose computed distance ties or beats
@@ -418,6 +462,10 @@ pub(crate) struct Nearest {
 pub(crate) struct Bvh {
     nodes: Vec<Node>,
     pub(crate) triangles: Vec<Triangle>,
+    /// The triangles' vertices rounded to f32, in leaf order ([`Sketch`]).
+    sketches: Vec<Sketch>,
+    /// A bound on `|dist(p, sketch) − dist(p, triangle)|` for every point `p` ([`Sketch`]).
+    sketch_tolerance_m: f64,
     /// Original triangle index of each leaf-order triangle.
     pub(crate) original: Vec<u32>,
     /// Largest coordinate magnitude of the mesh, for the rounding margin.
@@ -490,6 +538,16 @@ impl Bvh {
             work.push((left + 1, mid, end));
             work.push((left, start, mid));
         }
+        let sketches = order
+            .iter()
+            .map(|&t| {
+                Sketch::new(
+                    corner(t as usize, 0),
+                    corner(t as usize, 1),
+                    corner(t as usize, 2),
+                )
+            })
+            .collect();
         let prepared = order
             .iter()
             .map(|&t| {
@@ -508,6 +566,8 @@ impl Bvh {
         Bvh {
             nodes,
             triangles: prepared,
+            sketches,
+            sketch_tolerance_m: sketch_tolerance_m(scale),
             original: order,
             scale,
         }
@@ -517,7 +577,15 @@ impl Bvh {
     pub(crate) fn heap_bytes(&self) -> usize {
         self.nodes.capacity() * size_of::<Node>()
             + self.triangles.capacity() * size_of::<Triangle>()
+            + self.sketches.capacity() * size_of::<Sketch>()
             + self.original.capacity() * size_of::<u32>()
+    }
+
+    /// A lower bound on the distance from `p` to triangle `leaf`, within
+    /// `2 sketch_tolerance_m` of it, read from the compact [`Sketch`] rather than the record.
+    #[inline(always)]
+    pub(crate) fn distance_lower_bound(&self, leaf: u32, p: [f64; 3]) -> f64 {
+        self.sketches[leaf as usize].distance(p) - self.sketch_tolerance_m
     }
 
     /// The nearest triangle to `p`; `hint` is a leaf index tried first to tighten the bound.
@@ -619,6 +687,52 @@ impl Bvh {
                 stack[depth + 1] = node.first + 1;
                 depth += 2;
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// SplitMix64, uniform in `[low, high)`.
+    fn uniform(state: &mut u64, low: f64, high: f64) -> f64 {
+        *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        let unit = ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64;
+        low + (high - low) * unit
+    }
+
+    #[test]
+    fn a_sketch_distance_is_within_the_tolerance_and_the_tolerance_is_tight() {
+        let mut state = 7;
+        for scale in [0.5, 1.0, 3.0, 1e3] {
+            let tolerance = sketch_tolerance_m(scale);
+            let mut worst: f64 = 0.0;
+            for _ in 0..20_000 {
+                // A triangle of 1 mm to 5 cm somewhere within `scale` of the origin, and a point
+                // within 20 cm of it.
+                let size = uniform(&mut state, 0.001, 0.05);
+                let a: [f64; 3] = std::array::from_fn(|_| uniform(&mut state, -scale, scale));
+                let corner = |state: &mut u64| -> [f64; 3] {
+                    std::array::from_fn(|i| {
+                        (a[i] + uniform(state, -size, size)).clamp(-scale, scale)
+                    })
+                };
+                let (b, c) = (corner(&mut state), corner(&mut state));
+                let p: [f64; 3] = std::array::from_fn(|i| a[i] + uniform(&mut state, -0.2, 0.2));
+                let exact = closest_on(a, sub(b, a), sub(c, a), p).distance_sq.sqrt();
+                let sketched = Sketch::new(a, b, c).distance(p);
+                worst = worst.max((sketched - exact).abs());
+            }
+            assert!(worst <= tolerance, "scale {scale}: {worst} > {tolerance}");
+            // Not vacuous: rounding to f32 does move the distances by a good part of it.
+            assert!(
+                worst >= tolerance / 20.0,
+                "scale {scale}: {worst} vs {tolerance}"
+            );
         }
     }
 }

@@ -2,13 +2,16 @@
 //! loop spends its time, with cells of half the mean edge; each further level doubles the cell
 //! edge and covers the next band outwards, twice as thick, up to [`FAR_MARGIN_M`] beyond the
 //! bounding box. A query takes the finest level that has a list for its cell and tests only
-//! that list's few triangles; anywhere else (beyond the far margin, or in the rare cells whose
-//! list would be too long, such as near the centre of a concave hollow where many triangles are
-//! about equally near) it falls back to the BVH.
+//! that list's few triangles; beyond the far margin it falls back to the BVH.
 //!
 //! The band of a level is a multiple of its cell edge, so a cell is small against its distance
 //! from the surface at every level, and lists stay short: about 9 candidates at level 0, 20 to
-//! 75 farther out on the default EW ([`crate::ErgonomicWorkspace::grid_levels`]).
+//! 50 farther out on the default EW ([`crate::ErgonomicWorkspace::grid_levels`]). Where they
+//! would not (more than [`MAX_CANDIDATES`], near the centre of a concave hollow, where many
+//! triangles are about equally near), the cell is split into eight, up to [`MAX_REFINEMENTS`]
+//! times: the refinement levels, which come after the others so that only the points of such
+//! cells look at them. A child's list is drawn from its parent's long list, which holds every
+//! triangle that can be nearest anywhere in the parent.
 //!
 //! # Why the lists are exact
 //!
@@ -24,7 +27,12 @@
 //!
 //! Cells are grouped in bricks of 4 × 4 × 4. A brick with no covered cell costs one `u32`; the
 //! lists of a covered brick's 64 cells are stored together, so that a path through neighbouring
-//! cells reads neighbouring memory.
+//! cells reads neighbouring memory. A refinement level's lattice spans only the box of the cells
+//! it splits.
+//!
+//! A query reads a candidate's 256-byte triangle record only when the candidate's 36-byte f32
+//! copy ([`crate::bvh::Bvh::distance_lower_bound`]) cannot rule it out: on uniform points this
+//! took the records read per query from 8.8 to 3.2.
 
 use crate::bvh::{Bvh, Closest, Nearest, Triangle, f32_down};
 
@@ -32,14 +40,16 @@ use crate::bvh::{Bvh, Closest, Nearest, Triangle, f32_down};
 const CELL_PER_EDGE: f64 = 0.5;
 /// The band is this many cell edges on each side of the surface.
 const BAND_CELLS: f64 = 8.0;
-/// Cells with more candidates than this are left to the next level or the BVH (evaluating the
-/// bounds of a list this long still costs less than a BVH search from such a point).
-const MAX_CANDIDATES: usize = 256;
+/// Cells with more candidates than this are split (refinement levels); lists of up to 256 made
+/// the grid answer fewer points at a higher p99 on uniform points (docs/BENCHMARKS.md).
+const MAX_CANDIDATES: usize = 128;
 /// Upper limit on the number of cells of one level, covered or not.
 const MAX_CELLS: usize = 4_000_000;
 /// The coarser levels cover the bounding box enlarged by this much on every side: farther out a
 /// query goes to the BVH.
 const FAR_MARGIN_M: f64 = 0.1;
+/// A long-list cell is split at most this many times, into cells at least `2^-k` times its edge.
+const MAX_REFINEMENTS: u32 = 3;
 /// At most this many levels.
 const MAX_LEVELS: usize = 8;
 /// At most this many candidates in all levels together (12 bytes each: 480 MB). A level that
@@ -60,7 +70,11 @@ const NO_BRICK: u32 = u32::MAX;
 /// that has a list for `p` gives the exact answer; the finest one has the shortest.
 #[derive(Clone, Debug)]
 pub(crate) struct CandidateGrid {
+    /// The levels over bands, finest first, then the refinement levels (reached only through
+    /// the redirects of the cells they split).
     levels: Vec<Level>,
+    /// How many of `levels` are over bands.
+    bands: usize,
 }
 
 /// One level of the grid, as reported by [`ErgonomicWorkspace::grid_levels`] (a diagnostic for
@@ -81,6 +95,29 @@ pub struct GridLevel {
     pub candidates: usize,
     /// Bytes those candidates take (12 each).
     pub list_bytes: usize,
+    /// 0 for a level that covers a band; `k` for a level that splits the cells of a coarser
+    /// level whose lists would have been too long (near the centre of a concave hollow) into
+    /// cells `2^k` times smaller. These come last.
+    pub refinement: u32,
+}
+
+/// What [`Level::build`] returns.
+struct Built {
+    /// The level, `None` when no cell has a list or the budget was exceeded.
+    level: Option<Level>,
+    /// Per cell, the distance from its centre to the surface where it was computed, else NaN.
+    exact: Vec<f64>,
+    /// The cells left without a list because it would have been longer than
+    /// [`MAX_CANDIDATES`], each with that list's triangles.
+    overflowed: Vec<([usize; 3], Vec<u32>)>,
+}
+
+impl Built {
+    fn candidates(&self) -> usize {
+        self.level
+            .as_ref()
+            .map_or(0, |level| level.candidates.len())
+    }
 }
 
 /// One level: per brick, compressed rows of candidates per cell.
@@ -88,6 +125,9 @@ pub struct GridLevel {
 struct Level {
     /// The outer radius of the band its lists were built for.
     outer_m: f64,
+    /// 0, or `k` for a level whose lists are those of the long-list cells of a coarser level,
+    /// its cells `2^k` times smaller.
+    refinement: u32,
     origin: [f64; 3],
     inverse_cell_m: f64,
     cell_m: f64,
@@ -236,8 +276,12 @@ impl CandidateGrid {
         // within `band_m − h` (h the half diagonal) and the next level takes over from there.
         let band_m = BAND_CELLS * cell_m - lattice.half_diagonal_m();
         let marked = near_triangles(bvh, &lattice, BAND_CELLS * cell_m + cell_m);
-        let (finest, _) = Level::build(bvh, lattice, f64::NEG_INFINITY, band_m, &marked, budget);
-        let mut left = budget - finest.as_ref().map_or(0, |level| level.candidates.len());
+        let window = (f64::NEG_INFINITY, band_m);
+        let finest = Level::build(bvh, lattice, window, &marked, &|_| None, budget);
+        let mut left = budget - finest.candidates();
+        // Per level built: its lattice, band and the cells whose lists were too long.
+        let mut long_lists = vec![(lattice, (f64::NEG_INFINITY, band_m), finest.overflowed)];
+        let finest = finest.level;
 
         // The levels beyond: cell `2^l` times level 0's, band out to `BAND_CELLS` such cells,
         // until the band reaches every point of the far region (the surface lies in the
@@ -294,11 +338,13 @@ impl CandidateGrid {
                 .iter()
                 .map(|&(low, high)| low - reach <= outer_m && high + reach > inner_m)
                 .collect();
-            let (level, exact) = Level::build(bvh, lattice, inner_m, outer_m, &marked, left);
-            left -= level.as_ref().map_or(0, |level| level.candidates.len());
+            let window = (inner_m, outer_m);
+            let built = Level::build(bvh, lattice, window, &marked, &|_| None, left);
+            left -= built.candidates();
+            long_lists.push((lattice, (inner_m, outer_m), built.overflowed));
             let bounds = estimate
                 .into_iter()
-                .zip(exact)
+                .zip(built.exact)
                 .map(|(bound, exact)| {
                     if exact.is_nan() {
                         bound
@@ -308,14 +354,79 @@ impl CandidateGrid {
                 })
                 .collect();
             coarser = Some((lattice, bounds));
-            levels.extend(level);
+            levels.extend(built.level);
         }
         levels.extend(finest);
+        levels.reverse();
+        let bands = levels.len();
+        // The cells whose list would be too long (near the centre of a concave hollow, where
+        // many triangles are about equally near) get lists on lattices of half the cell, then a
+        // quarter, ..., for the same band. They come after the levels over bands, and such a
+        // cell's list becomes a redirect to them, so that only the points of such cells look at
+        // them.
+        for (mut parent, window, mut cells) in long_lists {
+            let Some(mut parent_index) = levels
+                .iter()
+                .position(|level| level.refinement == 0 && level.cell_m == parent.cell_m)
+            else {
+                continue;
+            };
+            for refinement in 1..=MAX_REFINEMENTS {
+                if cells.is_empty() {
+                    break;
+                }
+                // The lattice of half the cell over the box of the long-list cells.
+                let low: [usize; 3] =
+                    std::array::from_fn(|axis| cells.iter().map(|c| c.0[axis]).min().unwrap_or(0));
+                let high: [usize; 3] =
+                    std::array::from_fn(|axis| cells.iter().map(|c| c.0[axis]).max().unwrap_or(0));
+                let child = Lattice {
+                    origin: std::array::from_fn(|axis| {
+                        parent.origin[axis] + low[axis] as f64 * parent.cell_m
+                    }),
+                    cell_m: 0.5 * parent.cell_m,
+                    dims: std::array::from_fn(|axis| {
+                        (2 * (high[axis] - low[axis] + 1)).div_ceil(BRICK) * BRICK
+                    }),
+                };
+                if child.cell_count() > MAX_CELLS {
+                    break;
+                }
+                let mut marked = vec![false; child.cell_count()];
+                for (cell, _) in &cells {
+                    for sub in 0..8 {
+                        let bit = |axis: usize| (sub >> axis) & 1;
+                        marked[child.index(std::array::from_fn(|axis| {
+                            2 * (cell[axis] - low[axis]) + bit(axis)
+                        }))] = true;
+                    }
+                }
+                // A child cell's list is part of its parent's (every point of the child lies in
+                // the parent), so the parent's long list replaces the search for a superset.
+                let split: Vec<[usize; 3]> = cells.iter().map(|(cell, _)| *cell).collect();
+                let parents: std::collections::HashMap<[usize; 3], Vec<u32>> =
+                    cells.into_iter().collect();
+                let superset = |cell: [usize; 3]| {
+                    let parent_cell = std::array::from_fn(|axis| cell[axis] / 2 + low[axis]);
+                    parents.get(&parent_cell).map(Vec::as_slice)
+                };
+                let built = Level::build(bvh, child, window, &marked, &superset, left);
+                left -= built.candidates();
+                let Some(mut level) = built.level else {
+                    break;
+                };
+                level.refinement = refinement;
+                let index = levels.len();
+                levels[parent_index].redirect(&split, index);
+                parent_index = index;
+                levels.push(level);
+                (parent, cells) = (child, built.overflowed);
+            }
+        }
         if levels.is_empty() {
             return None;
         }
-        levels.reverse();
-        Some(CandidateGrid { levels })
+        Some(CandidateGrid { levels, bands })
     }
 
     /// Bytes held on the heap.
@@ -330,8 +441,9 @@ impl CandidateGrid {
         self.levels.iter().map(|level| GridLevel {
             cell_m: level.cell_m,
             band_outer_m: level.outer_m,
-            cells_with_lists: level.starts.windows(2).filter(|w| w[1] > w[0]).count(),
-            candidates: level.candidates.len(),
+            refinement: level.refinement,
+            cells_with_lists: level.lists().count(),
+            candidates: level.lists().map(<[Candidate]>::len).sum(),
             list_bytes: level.candidates.len() * size_of::<Candidate>(),
         })
     }
@@ -340,7 +452,34 @@ impl CandidateGrid {
     /// elsewhere.
     #[inline(always)]
     pub(crate) fn nearest(&self, bvh: &Bvh, p: [f64; 3]) -> Option<Nearest> {
-        self.levels.iter().find_map(|level| level.nearest(bvh, p))
+        self.find(bvh, p).map(|(_, nearest)| nearest)
+    }
+
+    /// The index of the level that [`CandidateGrid::nearest`] takes its answer from.
+    pub(crate) fn answering_level(&self, bvh: &Bvh, p: [f64; 3]) -> Option<usize> {
+        self.find(bvh, p).map(|(level, _)| level)
+    }
+
+    /// The levels over bands, finest first; a redirect leads to the refinement level of the
+    /// point's cell (and from there maybe to a finer one), and a refinement level without a
+    /// list there hands the point on to the next level over a band.
+    #[inline(always)]
+    fn find(&self, bvh: &Bvh, p: [f64; 3]) -> Option<(usize, Nearest)> {
+        for band in 0..self.bands {
+            let mut at = band;
+            while let Some(lookup) = self.levels[at].nearest(bvh, p) {
+                match lookup {
+                    Lookup::Found(nearest) => return Some((at, nearest)),
+                    // Refinement levels come after their parents; the check keeps even a
+                    // corrupt grid from looping.
+                    Lookup::Refined(finer) if finer > at && finer < self.levels.len() => {
+                        at = finer;
+                    }
+                    Lookup::Refined(_) => break,
+                }
+            }
+        }
+        None
     }
 }
 
@@ -380,14 +519,14 @@ impl Level {
     /// to the surface where it was computed (NaN elsewhere). `None` when no cell has a list, and
     /// when the lists would hold more than `budget` candidates (the build stops then, so that
     /// it never holds much more than that).
-    fn build(
+    fn build<'s>(
         bvh: &Bvh,
         lattice: Lattice,
-        inner_m: f64,
-        outer_m: f64,
+        (inner_m, outer_m): (f64, f64),
         marked: &[bool],
+        superset: &(dyn Fn([usize; 3]) -> Option<&'s [u32]> + Sync),
         budget: usize,
-    ) -> (Option<Level>, Vec<f64>) {
+    ) -> Built {
         let produced = std::sync::atomic::AtomicUsize::new(0);
         let over_budget = || produced.load(std::sync::atomic::Ordering::Relaxed) > budget;
         let brick_dims = lattice.brick_dims();
@@ -401,6 +540,7 @@ impl Level {
         let build_brick = |scratch: &mut Scratch, brick: usize| {
             let mut lengths = [0u32; BRICK_CELLS];
             let mut distances = [f64::NAN; BRICK_CELLS];
+            let mut long = Vec::new();
             let mut brick_candidates = Vec::new();
             let mut hint = u32::MAX;
             for local in 0..BRICK_CELLS {
@@ -414,32 +554,41 @@ impl Level {
                     lattice.centre(cell),
                     lattice.cell_m,
                     window,
-                    hint,
+                    (hint, superset(cell)),
                     scratch,
                 );
                 hint = nearest;
                 distances[local] = d;
+                if !scratch.long_list.is_empty() {
+                    long.push((cell, std::mem::take(&mut scratch.long_list)));
+                }
                 lengths[local] = scratch.list.len() as u32;
                 brick_candidates.extend_from_slice(&scratch.list);
                 produced.fetch_add(scratch.list.len(), std::sync::atomic::Ordering::Relaxed);
             }
-            (brick, lengths, distances, brick_candidates)
+            (brick, lengths, distances, long, brick_candidates)
         };
         let mut built = in_parallel(covered.len(), |i, scratch: &mut Scratch| {
             build_brick(scratch, covered[i])
         });
         if over_budget() {
-            return (None, vec![f64::NAN; lattice.cell_count()]);
+            return Built {
+                level: None,
+                exact: vec![f64::NAN; lattice.cell_count()],
+                overflowed: Vec::new(),
+            };
         }
-        built.sort_unstable_by_key(|(brick, _, _, _)| *brick);
+        built.sort_unstable_by_key(|(brick, _, _, _, _)| *brick);
         let mut exact = vec![f64::NAN; lattice.cell_count()];
+        let mut overflowed = Vec::new();
         let mut bricks = vec![NO_BRICK; brick_count];
         let mut starts = vec![0u32];
         let mut candidates = Vec::new();
-        for (brick, lengths, distances, brick_candidates) in built {
+        for (brick, lengths, distances, long, brick_candidates) in built {
             for (local, d) in distances.into_iter().enumerate() {
                 exact[lattice.brick_cell(brick, local).1] = d;
             }
+            overflowed.extend(long);
             let fits = u32::try_from(candidates.len() + brick_candidates.len()).is_ok()
                 && u32::try_from(starts.len() + BRICK_CELLS).is_ok();
             if brick_candidates.is_empty() || !fits {
@@ -454,12 +603,17 @@ impl Level {
             candidates.extend_from_slice(&brick_candidates);
         }
         if candidates.is_empty() {
-            return (None, exact);
+            return Built {
+                level: None,
+                exact,
+                overflowed,
+            };
         }
         starts.shrink_to_fit();
         candidates.shrink_to_fit();
         let level = Level {
             outer_m,
+            refinement: 0,
             origin: lattice.origin,
             inverse_cell_m: 1.0 / lattice.cell_m,
             cell_m: lattice.cell_m,
@@ -469,7 +623,11 @@ impl Level {
             starts,
             candidates,
         };
-        (Some(level), exact)
+        Built {
+            level: Some(level),
+            exact,
+            overflowed,
+        }
     }
 
     /// Bytes held on the heap.
@@ -479,8 +637,8 @@ impl Level {
             + self.candidates.capacity() * size_of::<Candidate>()
     }
 
-    /// The nearest triangle to `p` when `p` lies in a cell of this level with a list, `None`
-    /// elsewhere.
+    /// The nearest triangle to `p` when `p` lies in a cell of this level with a list, the level
+    /// to ask when the cell was split, `None` elsewhere.
     ///
     /// Each candidate's lower bound is its half-space bound (see [`Candidate`]) less the rounding
     /// margins. The candidate with the lowest bound is
@@ -489,7 +647,7 @@ impl Level {
     /// whose triangle-inequality bound `dist(c, t) − |p − c|` does. Every skipped triangle is
     /// provably farther, so the result is the same lexicographic minimum as over the whole list.
     #[inline(always)]
-    pub(crate) fn nearest(&self, bvh: &Bvh, p: [f64; 3]) -> Option<Nearest> {
+    fn nearest(&self, bvh: &Bvh, p: [f64; 3]) -> Option<Lookup> {
         let fx = (p[0] - self.origin[0]) * self.inverse_cell_m;
         let fy = (p[1] - self.origin[1]) * self.inverse_cell_m;
         let fz = (p[2] - self.origin[2]) * self.inverse_cell_m;
@@ -511,8 +669,9 @@ impl Level {
         let list = &self.candidates[self.starts[cell] as usize..self.starts[cell + 1] as usize];
         // An empty list (no point of the cell in this level's band, or too many candidates):
         // the next level or the BVH answers.
-        if list.is_empty() {
-            return None;
+        let first_leaf = list.first()?.leaf;
+        if first_leaf >= REDIRECT {
+            return Some(Lookup::Refined((u32::MAX - first_leaf) as usize));
         }
         let centre = [
             self.origin[0] + (x as f64 + 0.5) * self.cell_m,
@@ -559,6 +718,10 @@ impl Level {
                 continue;
             }
             let leaf = candidate.leaf;
+            // The compact copy rules most of the rest out without a read of their records.
+            if bvh.distance_lower_bound(leaf, p) - margin > best_distance {
+                continue;
+            }
             let candidate = bvh.triangles[leaf as usize].closest(p);
             if candidate.distance_sq < best.distance_sq
                 || (candidate.distance_sq == best.distance_sq && leaf < best_index)
@@ -568,12 +731,80 @@ impl Level {
                 best_distance = best.distance_sq.sqrt();
             }
         }
-        Some(Nearest {
+        Some(Lookup::Found(Nearest {
             leaf_index: best_index,
             closest: best,
-        })
+        }))
+    }
+
+    /// The non-empty candidate lists, redirects left out.
+    fn lists(&self) -> impl Iterator<Item = &[Candidate]> + '_ {
+        self.starts
+            .windows(2)
+            .map(|w| &self.candidates[w[0] as usize..w[1] as usize])
+            .filter(|list| list.first().is_some_and(|c| c.leaf < REDIRECT))
+    }
+
+    /// Replaces the (empty) lists of `cells` with a redirect to level `target`: a one-entry
+    /// list whose leaf is `u32::MAX − target`.
+    fn redirect(&mut self, cells: &[[usize; 3]], target: usize) {
+        let brick_of = |cell: [usize; 3]| {
+            let b = cell.map(|c| c / BRICK);
+            let local = ((cell[2] % BRICK) * BRICK + cell[1] % BRICK) * BRICK + cell[0] % BRICK;
+            (
+                (b[2] * self.brick_dims[1] + b[1]) * self.brick_dims[0] + b[0],
+                local,
+            )
+        };
+        let mut redirected = vec![0u64; self.bricks.len()];
+        for &cell in cells {
+            let (brick, local) = brick_of(cell);
+            redirected[brick] |= 1 << local;
+        }
+        let marker = Candidate {
+            distance_m: 0.0,
+            leaf: u32::MAX - target as u32,
+            direction: [0; 3],
+        };
+        let mut starts = vec![0u32];
+        let mut candidates = Vec::with_capacity(self.candidates.len() + cells.len());
+        let mut bricks = vec![NO_BRICK; self.bricks.len()];
+        for brick in 0..self.bricks.len() {
+            let k = self.bricks[brick];
+            if k == NO_BRICK && redirected[brick] == 0 {
+                continue;
+            }
+            bricks[brick] = ((starts.len() - 1) / BRICK_CELLS) as u32;
+            for local in 0..BRICK_CELLS {
+                if redirected[brick] & (1 << local) != 0 {
+                    candidates.push(marker);
+                } else if k != NO_BRICK {
+                    let cell = k as usize * BRICK_CELLS + local;
+                    let list = self.starts[cell] as usize..self.starts[cell + 1] as usize;
+                    candidates.extend_from_slice(&self.candidates[list]);
+                }
+                starts.push(candidates.len() as u32);
+            }
+        }
+        self.bricks = bricks;
+        self.starts = starts;
+        self.candidates = candidates;
     }
 }
+
+/// What one level says of a point.
+enum Lookup {
+    /// The nearest triangle, from the point's cell's list.
+    Found(Nearest),
+    /// The point's cell was split: ask this level.
+    Refined(usize),
+}
+
+/// [`Candidate::leaf`] values from this up mark a redirect ([`Level::redirect`]); leaves are
+/// below [`crate::MAX_TRIANGLES`].
+const REDIRECT: u32 = u32::MAX - MAX_LEVELS_IN_ALL as u32;
+/// At most this many levels, refinement levels included.
+const MAX_LEVELS_IN_ALL: usize = MAX_LEVELS * (1 + MAX_REFINEMENTS as usize);
 
 /// Items handed to a worker at a time.
 const CHUNK: usize = 16;
@@ -633,6 +864,8 @@ struct Scratch {
     dominators: Vec<(u32, [f64; 27])>,
     /// The result, sorted by distance to the centre.
     list: Vec<Candidate>,
+    /// When the list was left empty because it would have been too long: its triangles.
+    long_list: Vec<u32>,
 }
 
 /// Triangles that may dominate others in [`cell_candidates`]: the nearest few to the centre.
@@ -670,11 +903,15 @@ fn cell_candidates(
     centre: [f64; 3],
     cell_m: f64,
     (inner_m, outer_m): (f64, f64),
-    hint: u32,
+    (hint, superset): (u32, Option<&[u32]>),
     scratch: &mut Scratch,
 ) -> (u32, f64) {
     scratch.list.clear();
-    let nearest = bvh.nearest(centre, hint);
+    scratch.long_list.clear();
+    let nearest = match superset {
+        Some(leaves) => nearest_of(bvh, leaves, centre),
+        None => bvh.nearest(centre, hint),
+    };
     let centre_distance = nearest.closest.distance_sq.sqrt();
     let half_edge = 0.5 * cell_m * CELL_INFLATION;
     let half_diagonal = half_edge * 3f64.sqrt();
@@ -709,10 +946,21 @@ fn cell_candidates(
     let radius = (upper + half_diagonal) * (1.0 + 1e-9) + 1e-9;
     scratch.near.clear();
     let near = &mut scratch.near;
-    bvh.within(centre, radius, |leaf, closest| {
+    let mut keep = |leaf: u32, closest: Closest| {
         let (distance, g) = tangent_from(&bvh.triangles[leaf as usize], centre, closest);
         near.push((distance, leaf, g));
-    });
+    };
+    match superset {
+        Some(leaves) => {
+            for &leaf in leaves {
+                let closest = bvh.triangles[leaf as usize].closest(centre);
+                if closest.distance_sq <= radius * radius {
+                    keep(leaf, closest);
+                }
+            }
+        }
+        None => bvh.within(centre, radius, keep),
+    }
     scratch
         .near
         .sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
@@ -774,9 +1022,33 @@ fn cell_candidates(
     }
     scratch.list = list;
     if scratch.list.len() > MAX_CANDIDATES {
+        scratch
+            .long_list
+            .extend(scratch.list.iter().map(|candidate| candidate.leaf));
         scratch.list.clear();
     }
     (nearest.leaf_index, centre_distance)
+}
+
+/// The nearest of `leaves` to `p`, ties to the lowest leaf index: when `leaves` holds every
+/// triangle that is nearest somewhere in a box around `p`, the same as [`Bvh::nearest`].
+fn nearest_of(bvh: &Bvh, leaves: &[u32], p: [f64; 3]) -> Nearest {
+    let mut best = Nearest {
+        leaf_index: u32::MAX,
+        closest: Closest::NONE,
+    };
+    for &leaf in leaves {
+        let closest = bvh.triangles[leaf as usize].closest(p);
+        if closest.distance_sq < best.closest.distance_sq
+            || (closest.distance_sq == best.closest.distance_sq && leaf < best.leaf_index)
+        {
+            best = Nearest {
+                leaf_index: leaf,
+                closest,
+            };
+        }
+    }
+    best
 }
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -837,32 +1109,47 @@ mod tests {
     fn the_candidate_budget_leaves_out_the_levels_that_exceed_it() {
         let (bvh, mean_edge_m, min, max) = blob_bvh();
         let full = CandidateGrid::build(&bvh, mean_edge_m, min, max).expect("a grid");
-        let counts: Vec<usize> = full.levels.iter().map(|l| l.candidates.len()).collect();
-        assert!(counts.len() >= 3, "{counts:?}");
-        let total: usize = counts.iter().sum();
+        let counts = |grid: &CandidateGrid, refined: bool| -> Vec<usize> {
+            grid.levels
+                .iter()
+                .filter(|l| (l.refinement > 0) == refined)
+                .map(|l| l.lists().map(<[Candidate]>::len).sum::<usize>())
+                .collect()
+        };
+        let total = |grid: &CandidateGrid| {
+            grid.levels
+                .iter()
+                .map(|l| l.lists().map(<[Candidate]>::len).sum::<usize>())
+                .sum()
+        };
+        let (regular, refined) = (counts(&full, false), counts(&full, true));
+        assert!(regular.len() >= 3, "{regular:?}");
+        // The blob's middle is far from every side alike: long lists, split there.
+        assert!(!refined.is_empty(), "{refined:?}");
+        let all: usize = total(&full);
         // Exactly enough: every level.
-        let exact =
-            CandidateGrid::build_within(&bvh, mean_edge_m, min, max, total).expect("a grid");
-        assert_eq!(exact.levels.len(), counts.len());
-        // One short: level 0 and the coarsest levels are kept, the finest far level (built
-        // last) no longer fits.
+        let exact = CandidateGrid::build_within(&bvh, mean_edge_m, min, max, all).expect("a grid");
+        assert_eq!(exact.levels.len(), full.levels.len());
+        // One short: the level built last (the last refinement) no longer fits.
         let short =
-            CandidateGrid::build_within(&bvh, mean_edge_m, min, max, total - 1).expect("a grid");
-        let kept: Vec<usize> = short.levels.iter().map(|l| l.candidates.len()).collect();
-        let mut expected = counts.clone();
+            CandidateGrid::build_within(&bvh, mean_edge_m, min, max, all - 1).expect("a grid");
+        assert_eq!(counts(&short, false), regular);
+        assert_eq!(counts(&short, true), refined[..refined.len() - 1]);
+        // One short of the levels over bands: level 0 and the coarsest levels are kept, the
+        // finest far level (the last of them built) no longer fits, and refinements only as
+        // far as the rest allows.
+        let bands: usize = regular.iter().sum();
+        let few =
+            CandidateGrid::build_within(&bvh, mean_edge_m, min, max, bands - 1).expect("a grid");
+        let mut expected = regular.clone();
         expected.remove(1);
-        assert_eq!(kept, expected);
+        assert_eq!(counts(&few, false), expected);
+        assert!(total(&few) < bands);
         // Less than level 0 alone: only far levels that fit, level 0 left out.
-        let small = counts[counts.len() - 1];
+        let small = regular[regular.len() - 1];
         let tiny = CandidateGrid::build_within(&bvh, mean_edge_m, min, max, small).expect("a grid");
         assert!(tiny.levels.iter().all(|l| l.cell_m > full.levels[0].cell_m));
-        assert!(
-            tiny.levels
-                .iter()
-                .map(|l| l.candidates.len())
-                .sum::<usize>()
-                <= small
-        );
+        assert!(total(&tiny) <= small);
         assert!(CandidateGrid::build_within(&bvh, mean_edge_m, min, max, 0).is_none());
     }
 }

@@ -28,15 +28,19 @@ pub enum Acceleration {
     /// The BVH plus exact candidate lists on grids around the surface: level 0 (cell = half the
     /// mean edge) over the band of about seven cells where the haptic loop spends its time, then
     /// levels of doubling cells, each over the next band outwards, to 10 cm beyond the bounding
-    /// box ([`ErgonomicWorkspace::grid_levels`]). Points beyond that, and the few cells whose
-    /// list would exceed 256 triangles, fall back to the BVH. A list holds only the triangles
-    /// that can be nearest somewhere in its cell, and a query skips most of them by
-    /// per-candidate lower bounds. On the default EW (29k triangles, `docs/BENCHMARKS.md`),
-    /// about 3× faster than the BVH on a haptic-like path at the median and 1.8× at p99, and
-    /// 2.5× faster on uniform points at the median. Builds in 11–15 s on two cores (on scoped
-    /// threads, one per core, all ended when the build returns) and holds about 130 MB for the
-    /// default EW ([`ErgonomicWorkspace::acceleration_heap_bytes`]). Meshes under 256 triangles
-    /// get no grid.
+    /// box ([`ErgonomicWorkspace::grid_levels`]). A cell whose list would exceed 128 triangles
+    /// (near the middle of a concave hollow, where many triangles are about equally near) is
+    /// split into eight, up to three times. Points beyond the last level, and the few cells
+    /// still too long (0.3 % of uniform points on the default EW), fall back to the BVH. A list
+    /// holds only the triangles that can be nearest somewhere in its cell; a query skips most of
+    /// them by per-candidate lower bounds, then by the distance to an f32 copy of the triangle,
+    /// and reads the full record of the one or two that may win. On the default EW (29k
+    /// triangles, `docs/BENCHMARKS.md`), about 3× faster than the BVH on a haptic-like path at
+    /// the median and 1.6× at p99, and on uniform points 2.2–2.6× at the median and 4.3–4.9×
+    /// at p99. Builds in 13–14 s on two cores (on scoped threads, one per core, all ended when
+    /// the build returns) and holds about 163 MB for the default EW
+    /// ([`ErgonomicWorkspace::acceleration_heap_bytes`]). Meshes under 256 triangles get no
+    /// grid.
     BvhAndSurfaceGrid,
 }
 
@@ -450,20 +454,23 @@ impl ErgonomicWorkspace {
             .map_or_else(Vec::new, |grid| grid.levels().collect())
     }
 
-    /// Whether the grid answers a query at `p_in_shoulder` from the candidate lists of one of its
-    /// levels, without the BVH: `false` without a grid ([`Acceleration::Bvh`]), for rejected
-    /// points, and for points beyond every level or in cells left to the BVH. A diagnostic (the
-    /// answer is the same either way); the benchmarks use it to split latencies.
+    /// Which level of the grid answers a query at `p_in_shoulder` from its candidate lists, as an
+    /// index into [`ErgonomicWorkspace::grid_levels`]; `None` when the BVH answers: without a grid
+    /// ([`Acceleration::Bvh`]), for rejected points, and for points beyond every level or in
+    /// cells left to the BVH. A diagnostic (the answer is the same either way); the benchmarks
+    /// use it to split latencies, the tests to check that every kind of level is compared with
+    /// brute force.
     #[must_use]
-    pub fn answered_by_grid(&self, p_in_shoulder: &Point3<f64>) -> bool {
-        point_is_acceptable(p_in_shoulder)
-            && self.grid.as_ref().is_some_and(|grid| {
-                grid.nearest(
-                    &self.bvh,
-                    [p_in_shoulder.x, p_in_shoulder.y, p_in_shoulder.z],
-                )
-                .is_some()
-            })
+    pub fn answering_grid_level(&self, p_in_shoulder: &Point3<f64>) -> Option<usize> {
+        if !point_is_acceptable(p_in_shoulder) {
+            return None;
+        }
+        self.grid.as_ref().and_then(|grid| {
+            grid.answering_level(
+                &self.bvh,
+                [p_in_shoulder.x, p_in_shoulder.y, p_in_shoulder.z],
+            )
+        })
     }
 
     /// Returns the query and the leaf index of the nearest triangle (`u32::MAX` if rejected).

@@ -128,11 +128,38 @@ fn the_grid_answers_near_the_surface_and_out_to_10_cm_beyond_the_box() {
     // On the surface (a vertex) and 5 cm beyond the box's corner (a coarser level) the grid
     // answers; a metre beyond the box is beyond every level.
     let on_surface = gridded.vertices()[0];
-    assert!(gridded.answered_by_grid(&on_surface));
-    assert!(gridded.answered_by_grid(&Point3::from(max.coords + Vector3::repeat(0.05))));
-    assert!(!gridded.answered_by_grid(&Point3::from(max.coords + Vector3::repeat(1.0))));
+    assert!(gridded.answering_grid_level(&on_surface).is_some());
+    assert!(
+        gridded
+            .answering_grid_level(&Point3::from(max.coords + Vector3::repeat(0.05)))
+            .is_some()
+    );
+    assert!(
+        gridded
+            .answering_grid_level(&Point3::from(max.coords + Vector3::repeat(1.0)))
+            .is_none()
+    );
     // Level 0's cell is half the mean edge; each level doubles the cell and reaches farther.
-    let levels = gridded.grid_levels();
+    // After them come the refinements of the cells whose lists were too long (the blob's
+    // middle is about equally far from much of its surface), each for the band of a level
+    // above, its cell that level's halved `refinement` times.
+    let all_levels = gridded.grid_levels();
+    let bands = all_levels.iter().take_while(|l| l.refinement == 0).count();
+    let (levels, refined) = all_levels.split_at(bands);
+    assert!(!refined.is_empty(), "{all_levels:?}");
+    for level in refined {
+        assert!(
+            level.refinement >= 1 && level.cells_with_lists > 0,
+            "{level:?}"
+        );
+        let parent = levels
+            .iter()
+            .find(|l| l.band_outer_m == level.band_outer_m)
+            .unwrap_or_else(|| panic!("{level:?}: no level with its band"));
+        let halved = parent.cell_m / f64::from(1u32 << level.refinement);
+        assert!((level.cell_m - halved).abs() < 1e-12, "{level:?}");
+    }
+    let levels = levels.to_vec();
     assert!(levels.len() >= 2, "{levels:?}");
     assert!(bvh_only.grid_levels().is_empty());
     let (edge_sum, edges) = t.iter().fold((0.0, 0), |(sum, n), tri| {
@@ -149,15 +176,21 @@ fn the_grid_answers_near_the_surface_and_out_to_10_cm_beyond_the_box() {
         assert!(pair[1].band_outer_m > pair[0].band_outer_m, "{levels:?}");
         assert!(pair[1].cells_with_lists > 0 && pair[1].candidates >= pair[1].cells_with_lists);
     }
-    assert!(!gridded.answered_by_grid(&Point3::new(f64::NAN, 0.0, 0.0)));
-    assert!(!bvh_only.answered_by_grid(&on_surface));
+    assert!(
+        gridded
+            .answering_grid_level(&Point3::new(f64::NAN, 0.0, 0.0))
+            .is_none()
+    );
+    assert!(bvh_only.answering_grid_level(&on_surface).is_none());
     // Most points of a thin shell around the surface are covered.
     let covered = (0..100)
         .filter(|&i| {
             let f = f64::from(i) / 100.0;
             let p = Point3::from(min.coords + (max.coords - min.coords) * f);
             let c = gridded.closest_point(&p);
-            gridded.answered_by_grid(&Point3::from(c.coords + (p - c) * 1e-3))
+            gridded
+                .answering_grid_level(&Point3::from(c.coords + (p - c) * 1e-3))
+                .is_some()
         })
         .count();
     assert!(covered >= 90, "{covered} of 100");
@@ -211,8 +244,8 @@ fn the_haptic_path_walks_in_steps_and_keeps_crossing_the_surface() {
 fn acceleration_heap_bytes_counts_the_triangle_records_and_the_grid() {
     let (t, plain, gridded) = blob_without_and_with_grid();
     // Each triangle keeps its vertex and edge vectors (9 f64, 72 bytes), its seven f64
-    // pseudo-normals (168 bytes) and its original index (4 bytes).
-    assert!(plain.acceleration_heap_bytes() >= t.len() * (72 + 168 + 4));
+    // pseudo-normals (168 bytes), its vertices in f32 (36 bytes) and its original index (4).
+    assert!(plain.acceleration_heap_bytes() >= t.len() * (72 + 168 + 36 + 4));
     // The grid adds at least one 12-byte candidate per triangle (every triangle is nearest to
     // the cells just outside its face).
     assert!(

@@ -26,6 +26,9 @@ enum Kind {
     OnEdge,
     DeepInside,
     FarAway,
+    /// In a cell that the grid split because its list was too long (not in [`KINDS`]: these
+    /// are found by probing, [`in_refined_cells`]).
+    InRefinedCell,
 }
 
 const KINDS: [(Kind, f64); 7] = [
@@ -92,6 +95,7 @@ fn sample(
             rng.range(min.z, max.z),
         ),
         Kind::FarAway => nalgebra_center(min, max) + rng.direction() * log_uniform(rng, 0.0, 3.0),
+        Kind::InRefinedCell => unreachable!("drawn by in_refined_cells"),
     }
 }
 
@@ -106,17 +110,65 @@ struct Tally {
     deep_inside_confirmed: usize,
     /// Points of each kind, and those of them the grid answered from its lists.
     by_grid: std::collections::BTreeMap<Kind, (usize, usize)>,
+    /// Points the grid answered from a level that refines long-list cells.
+    by_refined_level: usize,
     failures: Vec<String>,
 }
 
-/// Checks one mesh on `count` points; returns the number of points checked.
+/// Up to `wanted` points that a refinement level of the grid answers. Such cells are rare (near
+/// the middle of a hollow), so a lattice of probes over the box finds them, and points are drawn
+/// around the probes that fall in one, kept when they do too.
+fn in_refined_cells(
+    gridded: &ErgonomicWorkspace,
+    refinements: &[u32],
+    rng: &mut Rng,
+    wanted: usize,
+) -> Vec<Point3<f64>> {
+    const PROBES: usize = 64;
+    let refined = |p: &Point3<f64>| {
+        gridded
+            .answering_grid_level(p)
+            .is_some_and(|level| refinements[level] > 0)
+    };
+    let (min, max) = gridded.aabb();
+    let (low, high) = (min.coords.add_scalar(-0.1), max.coords.add_scalar(0.1));
+    let step = (high - low) / PROBES as f64;
+    let mut seeds = Vec::new();
+    for i in 0..PROBES.pow(3) {
+        let index = Vector3::new(i % PROBES, (i / PROBES) % PROBES, i / (PROBES * PROBES));
+        let p = Point3::from(low + step.component_mul(&index.cast::<f64>().add_scalar(0.5)));
+        if refined(&p) {
+            seeds.push(p);
+        }
+    }
+    let mut found = Vec::new();
+    for _ in 0..20 * wanted {
+        if seeds.is_empty() || found.len() == wanted {
+            break;
+        }
+        let seed = seeds[rng.index(seeds.len())];
+        let offset = Vector3::new(
+            rng.range(-0.5, 0.5),
+            rng.range(-0.5, 0.5),
+            rng.range(-0.5, 0.5),
+        );
+        let p = seed + step.component_mul(&offset);
+        if refined(&p) {
+            found.push(p);
+        }
+    }
+    found
+}
+
+/// Checks one mesh on `count` points; returns the number of points checked and how many of them
+/// a refinement level of the grid answered.
 fn check_mesh(
     name: &str,
     vertices: &[Point3<f64>],
     triangles: &[[u32; 3]],
     count: usize,
     seed: u64,
-) -> usize {
+) -> (usize, usize) {
     let ew = ErgonomicWorkspace::from_mesh(vertices.to_vec(), triangles.to_vec()).unwrap();
     let gridded = ErgonomicWorkspace::from_mesh_with(
         vertices.to_vec(),
@@ -162,6 +214,10 @@ fn check_mesh(
             points.push((kind, sample(kind, &mut rng, vertices, triangles, min, max)));
         }
     }
+    let refinements: Vec<u32> = gridded.grid_levels().iter().map(|l| l.refinement).collect();
+    for p in in_refined_cells(&gridded, &refinements, &mut rng, count / 50) {
+        points.push((Kind::InRefinedCell, p));
+    }
     // The reference, in parallel: brute-force closest point and the generalized winding number.
     let reference: Vec<(Point3<f64>, f64, f64)> = points
         .par_iter()
@@ -199,7 +255,9 @@ fn check_mesh(
         let from_grid = gridded.query(p);
         let count = tally.by_grid.entry(*kind).or_default();
         count.0 += 1;
-        count.1 += usize::from(gridded.answered_by_grid(p));
+        let level = gridded.answering_grid_level(p);
+        count.1 += usize::from(level.is_some());
+        tally.by_refined_level += usize::from(level.is_some_and(|level| refinements[level] > 0));
         if from_grid != q {
             fail(format!("grid answer differs: {q:?} vs {from_grid:?}"));
         }
@@ -277,12 +335,13 @@ fn check_mesh(
     );
     if gridded.acceleration() == Acceleration::BvhAndSurfaceGrid {
         // The comparison above tests the grid's lists only where it answers: near the surface
-        // (level 0) and, through the coarser levels, the box plus 10 cm (86 % of the blob's
-        // uniform points without them).
+        // (level 0), through the coarser levels the box plus 10 cm (86 % of the blob's uniform
+        // points without them), and deep inside through the refined cells of the middle.
         for kind in [
             Kind::UniformInBoxPlus10Cm,
             Kind::NearSurface,
             Kind::OnVertex,
+            Kind::DeepInside,
         ] {
             let (all, by_grid) = tally.by_grid[&kind];
             assert!(
@@ -291,7 +350,7 @@ fn check_mesh(
             );
         }
     }
-    tally.checked
+    (tally.checked, tally.by_refined_level)
 }
 
 fn fixture_path() -> &'static Path {
@@ -340,9 +399,15 @@ fn a_million_points_of_every_kind() {
         bumpiness: 0.45,
         ..BlobSettings::default()
     });
-    let mut total = check_mesh("blob", &blob.0, &blob.1, 600_000, 1);
+    let (mut total, refined) = check_mesh("blob", &blob.0, &blob.1, 600_000, 1);
+    // The blob's middle is about equally far from much of its surface: the grid splits the
+    // cells there, and the comparison covers those lists too (12,000 points are drawn there).
+    assert!(
+        refined >= 10_000,
+        "{refined} blob points answered by refined cells"
+    );
     let block = support::notched_block();
-    total += check_mesh("notched block", &block.0, &block.1, 200_000, 2);
+    total += check_mesh("notched block", &block.0, &block.1, 200_000, 2).0;
     let file = EwFile::read(fixture_path()).unwrap();
     assert_eq!(file.triangles.len(), 300);
     assert_eq!(
@@ -350,7 +415,7 @@ fn a_million_points_of_every_kind() {
         fixture_mesh(),
         "the fixture is the documented mesh"
     );
-    total += check_mesh("fixture file", &file.vertices, &file.triangles, 200_000, 3);
+    total += check_mesh("fixture file", &file.vertices, &file.triangles, 200_000, 3).0;
     assert!(total >= 1_000_000);
 }
 
