@@ -43,13 +43,17 @@ const BAND_CELLS: f64 = 8.0;
 /// Cells with more candidates than this are split (refinement levels); lists of up to 256 made
 /// the grid answer fewer points at a higher p99 on uniform points (docs/BENCHMARKS.md).
 const MAX_CANDIDATES: usize = 128;
+/// At the last refinement ([`MAX_REFINEMENTS`]) lists may be this long: scanning one costs a
+/// few microseconds, where the BVH takes tens from such points (nearly every triangle about as
+/// near as the nearest).
+const MAX_CANDIDATES_LAST: usize = 4096;
 /// Upper limit on the number of cells of one level, covered or not.
 const MAX_CELLS: usize = 4_000_000;
 /// The coarser levels cover the bounding box enlarged by this much on every side: farther out a
 /// query goes to the BVH.
 const FAR_MARGIN_M: f64 = 0.1;
 /// A long-list cell is split at most this many times, into cells at least `2^-k` times its edge.
-const MAX_REFINEMENTS: u32 = 3;
+const MAX_REFINEMENTS: u32 = 5;
 /// At most this many levels.
 const MAX_LEVELS: usize = 8;
 /// At most this many candidates in all levels together (12 bytes each: 480 MB). A level that
@@ -277,7 +281,14 @@ impl CandidateGrid {
         let band_m = BAND_CELLS * cell_m - lattice.half_diagonal_m();
         let marked = near_triangles(bvh, &lattice, BAND_CELLS * cell_m + cell_m);
         let window = (f64::NEG_INFINITY, band_m);
-        let finest = Level::build(bvh, lattice, window, &marked, &|_| None, budget);
+        let finest = Level::build(
+            bvh,
+            lattice,
+            window,
+            &marked,
+            (&|_| None, MAX_CANDIDATES),
+            budget,
+        );
         let mut left = budget - finest.candidates();
         // Per level built: its lattice, band and the cells whose lists were too long.
         let mut long_lists = vec![(lattice, (f64::NEG_INFINITY, band_m), finest.overflowed)];
@@ -339,7 +350,14 @@ impl CandidateGrid {
                 .map(|&(low, high)| low - reach <= outer_m && high + reach > inner_m)
                 .collect();
             let window = (inner_m, outer_m);
-            let built = Level::build(bvh, lattice, window, &marked, &|_| None, left);
+            let built = Level::build(
+                bvh,
+                lattice,
+                window,
+                &marked,
+                (&|_| None, MAX_CANDIDATES),
+                left,
+            );
             left -= built.candidates();
             long_lists.push((lattice, (inner_m, outer_m), built.overflowed));
             let bounds = estimate
@@ -410,7 +428,12 @@ impl CandidateGrid {
                     let parent_cell = std::array::from_fn(|axis| cell[axis] / 2 + low[axis]);
                     parents.get(&parent_cell).map(Vec::as_slice)
                 };
-                let built = Level::build(bvh, child, window, &marked, &superset, left);
+                let longest = if refinement == MAX_REFINEMENTS {
+                    MAX_CANDIDATES_LAST
+                } else {
+                    MAX_CANDIDATES
+                };
+                let built = Level::build(bvh, child, window, &marked, (&superset, longest), left);
                 left -= built.candidates();
                 let Some(mut level) = built.level else {
                     break;
@@ -524,7 +547,7 @@ impl Level {
         lattice: Lattice,
         (inner_m, outer_m): (f64, f64),
         marked: &[bool],
-        superset: &(dyn Fn([usize; 3]) -> Option<&'s [u32]> + Sync),
+        (superset, longest): (&(dyn Fn([usize; 3]) -> Option<&'s [u32]> + Sync), usize),
         budget: usize,
     ) -> Built {
         let produced = std::sync::atomic::AtomicUsize::new(0);
@@ -555,6 +578,7 @@ impl Level {
                     lattice.cell_m,
                     window,
                     (hint, superset(cell)),
+                    longest,
                     scratch,
                 );
                 hint = nearest;
@@ -873,7 +897,7 @@ const DOMINATORS: usize = 8;
 
 /// Fills `scratch.list` with the candidate list of the cell at `centre`; returns the nearest
 /// triangle of the centre (the next cell's hint) and its distance `d`. The list is left empty
-/// when its length would exceed [`MAX_CANDIDATES`] and when no point of the cell lies in the
+/// when its length would exceed `longest` ([`MAX_CANDIDATES`] but at the last refinement) and when no point of the cell lies in the
 /// level's band `inner < dist <= outer`: when `d − h > outer` or `d + h <= inner`, `h` the half
 /// diagonal (the distance to the surface is 1-Lipschitz).
 ///
@@ -904,6 +928,7 @@ fn cell_candidates(
     cell_m: f64,
     (inner_m, outer_m): (f64, f64),
     (hint, superset): (u32, Option<&[u32]>),
+    longest: usize,
     scratch: &mut Scratch,
 ) -> (u32, f64) {
     scratch.list.clear();
@@ -1021,7 +1046,7 @@ fn cell_candidates(
         }
     }
     scratch.list = list;
-    if scratch.list.len() > MAX_CANDIDATES {
+    if scratch.list.len() > longest {
         scratch
             .long_list
             .extend(scratch.list.iter().map(|candidate| candidate.leaf));

@@ -30,8 +30,9 @@ pub enum Acceleration {
     /// levels of doubling cells, each over the next band outwards, to 10 cm beyond the bounding
     /// box ([`ErgonomicWorkspace::grid_levels`]). A cell whose list would exceed 128 triangles
     /// (near the middle of a concave hollow, where many triangles are about equally near) is
-    /// split into eight, up to three times. Points beyond the last level, and the few cells
-    /// still too long (0.3 % of uniform points on the default EW), fall back to the BVH. A list
+    /// split into eight, up to five times; the fifth split keeps lists of up to 4,096, which
+    /// take a few microseconds to scan where the BVH takes tens. Points beyond the last level
+    /// fall back to the BVH (on the default EW, no uniform point of the box + 10 cm does). A list
     /// holds only the triangles that can be nearest somewhere in its cell; a query skips most of
     /// them by per-candidate lower bounds, then by the distance to an f32 copy of the triangle,
     /// and reads the full record of the one or two that may win. On the default EW (29k
