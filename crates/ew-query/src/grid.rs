@@ -105,6 +105,10 @@ pub struct GridLevel {
     pub refinement: u32,
 }
 
+/// Per cell of a lattice being built, a list known to hold every triangle that can be nearest in
+/// it (the parent's long list, for a refinement), or `None` to search the BVH for one.
+type Superset<'s> = dyn Fn([usize; 3]) -> Option<&'s [u32]> + Sync;
+
 /// What [`Level::build`] returns.
 struct Built {
     /// The level, `None` when no cell has a list or the budget was exceeded.
@@ -547,7 +551,7 @@ impl Level {
         lattice: Lattice,
         (inner_m, outer_m): (f64, f64),
         marked: &[bool],
-        (superset, longest): (&(dyn Fn([usize; 3]) -> Option<&'s [u32]> + Sync), usize),
+        (superset, longest): (&Superset<'s>, usize),
         budget: usize,
     ) -> Built {
         let produced = std::sync::atomic::AtomicUsize::new(0);
