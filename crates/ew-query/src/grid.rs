@@ -107,7 +107,7 @@ pub struct GridLevel {
 
 /// Per cell of a lattice being built, a list known to hold every triangle that can be nearest in
 /// it (the parent's long list, for a refinement), or `None` to search the BVH for one.
-type Superset<'s> = dyn Fn([usize; 3]) -> Option<&'s [u32]> + Sync;
+type Superset<'s> = dyn Fn([usize; 3]) -> Option<&'s [u32]> + Sync + 's;
 
 /// What [`Level::build`] returns.
 struct Built {
