@@ -115,8 +115,8 @@ struct Built {
     level: Option<Level>,
     /// Per cell, the distance from its centre to the surface where it was computed, else NaN.
     exact: Vec<f64>,
-    /// The cells left without a list because it would have been longer than
-    /// [`MAX_CANDIDATES`], each with that list's triangles.
+    /// The cells left without a list because it would have been too long, each with that
+    /// list's triangles.
     overflowed: Vec<([usize; 3], Vec<u32>)>,
 }
 
