@@ -476,25 +476,26 @@ impl CandidateGrid {
     }
 
     /// The nearest triangle to `p` when `p` lies in a cell with a list at some level, `None`
-    /// elsewhere.
+    /// elsewhere. `hint`, a leaf index (or `u32::MAX` for none), is tried first; the answer does
+    /// not depend on it.
     #[inline(always)]
-    pub(crate) fn nearest(&self, bvh: &Bvh, p: [f64; 3]) -> Option<Nearest> {
-        self.find(bvh, p).map(|(_, nearest)| nearest)
+    pub(crate) fn nearest(&self, bvh: &Bvh, p: [f64; 3], hint: u32) -> Option<Nearest> {
+        self.find(bvh, p, hint).map(|(_, nearest)| nearest)
     }
 
     /// The index of the level that [`CandidateGrid::nearest`] takes its answer from.
     pub(crate) fn answering_level(&self, bvh: &Bvh, p: [f64; 3]) -> Option<usize> {
-        self.find(bvh, p).map(|(level, _)| level)
+        self.find(bvh, p, u32::MAX).map(|(level, _)| level)
     }
 
     /// The levels over bands, finest first; a redirect leads to the refinement level of the
     /// point's cell (and from there maybe to a finer one), and a refinement level without a
     /// list there hands the point on to the next level over a band.
     #[inline(always)]
-    fn find(&self, bvh: &Bvh, p: [f64; 3]) -> Option<(usize, Nearest)> {
+    fn find(&self, bvh: &Bvh, p: [f64; 3], hint: u32) -> Option<(usize, Nearest)> {
         for band in 0..self.bands {
             let mut at = band;
-            while let Some(lookup) = self.levels[at].nearest(bvh, p) {
+            while let Some(lookup) = self.levels[at].nearest(bvh, p, hint) {
                 match lookup {
                     Lookup::Found(nearest) => return Some((at, nearest)),
                     // Refinement levels come after their parents; the check keeps even a
@@ -675,7 +676,7 @@ impl Level {
     /// whose triangle-inequality bound `dist(c, t) − |p − c|` does. Every skipped triangle is
     /// provably farther, so the result is the same lexicographic minimum as over the whole list.
     #[inline(always)]
-    fn nearest(&self, bvh: &Bvh, p: [f64; 3]) -> Option<Lookup> {
+    fn nearest(&self, bvh: &Bvh, p: [f64; 3], hint: u32) -> Option<Lookup> {
         let fx = (p[0] - self.origin[0]) * self.inverse_cell_m;
         let fy = (p[1] - self.origin[1]) * self.inverse_cell_m;
         let fz = (p[2] - self.origin[2]) * self.inverse_cell_m;
@@ -734,31 +735,33 @@ impl Level {
                 first = i;
             }
         }
-        let mut best_index = list[first].leaf;
-        let mut best = bvh.triangles[best_index as usize].closest(p);
-        let mut best_distance = best.distance_sq.sqrt();
+        // The hint (the previous query's nearest triangle, whose record is in the cache) seeds
+        // the best distance when given; any triangle's distance bounds the nearest's, and the
+        // list holds every triangle nearest (or tied) at `p`, so the minimum is the same.
+        let seed = if (hint as usize) < bvh.triangles.len() {
+            hint
+        } else {
+            list[first].leaf
+        };
+        let mut best = Best::of(bvh, seed, p);
+        if first_bound <= best.distance {
+            best.consider(bvh, list[first].leaf, p, margin);
+        }
         for (i, candidate) in list.iter().enumerate() {
             let distance_from_centre = f64::from(candidate.distance_m);
-            if distance_from_centre - r - margin > best_distance {
+            if distance_from_centre - r - margin > best.distance {
                 break;
             }
-            if i == first || bound(candidate) > best_distance {
+            if i == first || bound(candidate) > best.distance {
                 continue;
             }
-            let leaf = candidate.leaf;
-            // The compact copy rules most of the rest out without a read of their records.
-            if bvh.distance_lower_bound(leaf, p) - margin > best_distance {
-                continue;
-            }
-            let candidate = bvh.triangles[leaf as usize].closest(p);
-            if candidate.distance_sq < best.distance_sq
-                || (candidate.distance_sq == best.distance_sq && leaf < best_index)
-            {
-                best = candidate;
-                best_index = leaf;
-                best_distance = best.distance_sq.sqrt();
-            }
+            best.consider(bvh, candidate.leaf, p, margin);
         }
+        let Best {
+            index: best_index,
+            closest: best,
+            ..
+        } = best;
         Some(Lookup::Found(Nearest {
             leaf_index: best_index,
             closest: best,
@@ -817,6 +820,44 @@ impl Level {
         self.bricks = bricks;
         self.starts = starts;
         self.candidates = candidates;
+    }
+}
+
+/// The nearest triangle so far of a list query.
+struct Best {
+    index: u32,
+    closest: Closest,
+    distance: f64,
+}
+
+impl Best {
+    #[inline(always)]
+    fn of(bvh: &Bvh, leaf: u32, p: [f64; 3]) -> Best {
+        let closest = bvh.triangles[leaf as usize].closest(p);
+        Best {
+            index: leaf,
+            closest,
+            distance: closest.distance_sq.sqrt(),
+        }
+    }
+
+    /// Takes triangle `leaf` when it is nearer, or as near with a lower index. Its compact copy
+    /// rules most candidates out without a read of their records.
+    #[inline(always)]
+    fn consider(&mut self, bvh: &Bvh, leaf: u32, p: [f64; 3], margin: f64) {
+        if leaf == self.index || bvh.distance_lower_bound(leaf, p) - margin > self.distance {
+            return;
+        }
+        let candidate = bvh.triangles[leaf as usize].closest(p);
+        if candidate.distance_sq < self.closest.distance_sq
+            || (candidate.distance_sq == self.closest.distance_sq && leaf < self.index)
+        {
+            *self = Best {
+                index: leaf,
+                closest: candidate,
+                distance: candidate.distance_sq.sqrt(),
+            };
+        }
     }
 }
 

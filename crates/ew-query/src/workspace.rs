@@ -484,7 +484,7 @@ impl ErgonomicWorkspace {
         let from_grid = self
             .grid
             .as_ref()
-            .and_then(|grid| grid.nearest(&self.bvh, pa));
+            .and_then(|grid| grid.nearest(&self.bvh, pa, hint));
         let nearest = match from_grid {
             Some(nearest) => nearest,
             None => self.bvh.nearest(pa, hint),

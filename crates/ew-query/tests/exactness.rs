@@ -229,6 +229,7 @@ fn check_mesh(
 
     // The structure: cold queries, and a warm-started pass in order, which must agree bit for bit.
     let mut cache = QueryCache::new();
+    let mut grid_cache = QueryCache::new();
     let mut batch = vec![ew.query(&Point3::origin()); points.len()];
     let only_points: Vec<Point3<f64>> = points.iter().map(|(_, p)| *p).collect();
     ew.query_batch(&only_points, &mut batch).unwrap();
@@ -260,6 +261,13 @@ fn check_mesh(
         tally.by_refined_level += usize::from(level.is_some_and(|level| refinements[level] > 0));
         if from_grid != q {
             fail(format!("grid answer differs: {q:?} vs {from_grid:?}"));
+        }
+        // The grid seeded with the previous point's nearest triangle.
+        let warm_grid = gridded.query_cached(p, &mut grid_cache);
+        if warm_grid != q {
+            fail(format!(
+                "hinted grid answer differs: {q:?} vs {warm_grid:?}"
+            ));
         }
         if (q.distance_m - d_ref).abs() > TOLERANCE_M || q.distance_m.is_nan() {
             fail(format!("distance {} vs brute force {d_ref}", q.distance_m));
