@@ -538,27 +538,16 @@ impl Bvh {
             work.push((left + 1, mid, end));
             work.push((left, start, mid));
         }
-        let sketches = order
+        let (prepared, sketches): (Vec<Triangle>, Vec<Sketch>) = order
             .iter()
             .map(|&t| {
-                Sketch::new(
-                    corner(t as usize, 0),
-                    corner(t as usize, 1),
-                    corner(t as usize, 2),
+                let [a, b, c] = [0, 1, 2].map(|i| corner(t as usize, i));
+                (
+                    Triangle::new(a, b, c, pseudo_normals[t as usize]),
+                    Sketch::new(a, b, c),
                 )
             })
-            .collect();
-        let prepared = order
-            .iter()
-            .map(|&t| {
-                Triangle::new(
-                    corner(t as usize, 0),
-                    corner(t as usize, 1),
-                    corner(t as usize, 2),
-                    pseudo_normals[t as usize],
-                )
-            })
-            .collect();
+            .unzip();
         let scale = vertices
             .iter()
             .flat_map(|p| p.iter().map(|c| c.abs()))

@@ -284,15 +284,18 @@ impl CandidateGrid {
         // within `band_m − h` (h the half diagonal) and the next level takes over from there.
         let band_m = BAND_CELLS * cell_m - lattice.half_diagonal_m();
         let marked = near_triangles(bvh, &lattice, BAND_CELLS * cell_m + cell_m);
-        let window = (f64::NEG_INFINITY, band_m);
-        let finest = Level::build(
-            bvh,
-            lattice,
-            window,
-            &marked,
-            (&|_| None, MAX_CANDIDATES),
-            budget,
-        );
+        // A level over a band: supersets from the BVH, lists of up to MAX_CANDIDATES.
+        let band_level = |lattice, window, marked: &[bool], budget| {
+            Level::build(
+                bvh,
+                lattice,
+                window,
+                marked,
+                (&|_| None, MAX_CANDIDATES),
+                budget,
+            )
+        };
+        let finest = band_level(lattice, (f64::NEG_INFINITY, band_m), &marked, budget);
         let mut left = budget - finest.candidates();
         // Per level built: its lattice, band and the cells whose lists were too long.
         let mut long_lists = vec![(lattice, (f64::NEG_INFINITY, band_m), finest.overflowed)];
@@ -353,15 +356,7 @@ impl CandidateGrid {
                 .iter()
                 .map(|&(low, high)| low - reach <= outer_m && high + reach > inner_m)
                 .collect();
-            let window = (inner_m, outer_m);
-            let built = Level::build(
-                bvh,
-                lattice,
-                window,
-                &marked,
-                (&|_| None, MAX_CANDIDATES),
-                left,
-            );
+            let built = band_level(lattice, (inner_m, outer_m), &marked, left);
             left -= built.candidates();
             long_lists.push((lattice, (inner_m, outer_m), built.overflowed));
             let bounds = estimate
