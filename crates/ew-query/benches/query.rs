@@ -346,6 +346,7 @@ fn split_report(
         let row = |name: &str, keep: &dyn Fn(&Point3<f64>) -> bool| {
             let chosen: Vec<usize> = (0..points.len()).filter(|&i| keep(&points[i])).collect();
             if chosen.is_empty() {
+                println!("| {workload} | {name} | 0 points | – | – |");
                 return;
             }
             let a = stats(chosen.iter().map(|&i| warm[i]).collect());

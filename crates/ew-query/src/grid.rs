@@ -31,8 +31,7 @@
 //! it splits.
 //!
 //! A query reads a candidate's 256-byte triangle record only when the candidate's 36-byte f32
-//! copy ([`crate::bvh::Bvh::distance_lower_bound`]) cannot rule it out: on uniform points this
-//! took the records read per query from 8.8 to 3.2.
+//! copy ([`crate::bvh::Bvh::distance_lower_bound`]) cannot rule it out.
 
 use crate::bvh::{Bvh, Closest, Nearest, Triangle, f32_down};
 
@@ -683,13 +682,12 @@ impl Level {
         if x >= self.dims[0] || y >= self.dims[1] || z >= self.dims[2] {
             return None;
         }
-        let brick = ((z / BRICK) * self.brick_dims[1] + y / BRICK) * self.brick_dims[0] + x / BRICK;
+        let (brick, local) = self.slot([x, y, z]);
         let k = self.bricks[brick];
         if k == NO_BRICK {
             return None;
         }
-        let k = k as usize;
-        let cell = k * BRICK_CELLS + ((z % BRICK) * BRICK + y % BRICK) * BRICK + x % BRICK;
+        let cell = k as usize * BRICK_CELLS + local;
         let list = &self.candidates[self.starts[cell] as usize..self.starts[cell + 1] as usize];
         // An empty list (no point of the cell in this level's band, or too many candidates):
         // the next level or the BVH answers.
@@ -763,6 +761,14 @@ impl Level {
         }))
     }
 
+    /// The brick of a cell (x fastest) and the cell's place in it (x fastest).
+    #[inline(always)]
+    fn slot(&self, [x, y, z]: [usize; 3]) -> (usize, usize) {
+        let brick = ((z / BRICK) * self.brick_dims[1] + y / BRICK) * self.brick_dims[0] + x / BRICK;
+        let local = ((z % BRICK) * BRICK + y % BRICK) * BRICK + x % BRICK;
+        (brick, local)
+    }
+
     /// The non-empty candidate lists, redirects left out.
     fn lists(&self) -> impl Iterator<Item = &[Candidate]> + '_ {
         self.starts
@@ -774,17 +780,9 @@ impl Level {
     /// Replaces the (empty) lists of `cells` with a redirect to level `target`: a one-entry
     /// list whose leaf is `u32::MAX − target`.
     fn redirect(&mut self, cells: &[[usize; 3]], target: usize) {
-        let brick_of = |cell: [usize; 3]| {
-            let b = cell.map(|c| c / BRICK);
-            let local = ((cell[2] % BRICK) * BRICK + cell[1] % BRICK) * BRICK + cell[0] % BRICK;
-            (
-                (b[2] * self.brick_dims[1] + b[1]) * self.brick_dims[0] + b[0],
-                local,
-            )
-        };
         let mut redirected = vec![0u64; self.bricks.len()];
         for &cell in cells {
-            let (brick, local) = brick_of(cell);
+            let (brick, local) = self.slot(cell);
             redirected[brick] |= 1 << local;
         }
         let marker = Candidate {
@@ -937,9 +935,10 @@ const DOMINATORS: usize = 8;
 
 /// Fills `scratch.list` with the candidate list of the cell at `centre`; returns the nearest
 /// triangle of the centre (the next cell's hint) and its distance `d`. The list is left empty
-/// when its length would exceed `longest` ([`MAX_CANDIDATES`] but at the last refinement) and when no point of the cell lies in the
-/// level's band `inner < dist <= outer`: when `d − h > outer` or `d + h <= inner`, `h` the half
-/// diagonal (the distance to the surface is 1-Lipschitz).
+/// when its length would exceed `longest` ([`MAX_CANDIDATES`] but at the last refinement) and
+/// when no point of the cell lies in the level's band `inner < dist <= outer`: when
+/// `d − h > outer` or `d + h <= inner`, `h` the half diagonal (the distance to the surface is
+/// 1-Lipschitz).
 ///
 /// Two steps, both exact:
 /// 1. a superset by the triangle inequality: with `t_c` the triangle nearest to the centre `c`
@@ -974,8 +973,8 @@ fn cell_candidates(
     scratch.list.clear();
     scratch.long_list.clear();
     let nearest = match superset {
-        Some(leaves) => nearest_of(bvh, leaves, centre),
-        None => bvh.nearest(centre, hint),
+        Some(leaves) if !leaves.is_empty() => nearest_of(bvh, leaves, centre),
+        _ => bvh.nearest(centre, hint),
     };
     let centre_distance = nearest.closest.distance_sq.sqrt();
     let half_edge = 0.5 * cell_m * CELL_INFLATION;
@@ -1097,23 +1096,17 @@ fn cell_candidates(
 
 /// The nearest of `leaves` to `p`, ties to the lowest leaf index: when `leaves` holds every
 /// triangle that is nearest somewhere in a box around `p`, the same as [`Bvh::nearest`].
+/// `leaves` is not empty.
 fn nearest_of(bvh: &Bvh, leaves: &[u32], p: [f64; 3]) -> Nearest {
-    let mut best = Nearest {
-        leaf_index: u32::MAX,
-        closest: Closest::NONE,
-    };
-    for &leaf in leaves {
-        let closest = bvh.triangles[leaf as usize].closest(p);
-        if closest.distance_sq < best.closest.distance_sq
-            || (closest.distance_sq == best.closest.distance_sq && leaf < best.leaf_index)
-        {
-            best = Nearest {
-                leaf_index: leaf,
-                closest,
-            };
-        }
+    let mut best = Best::of(bvh, leaves[0], p);
+    for &leaf in &leaves[1..] {
+        // The f32 copy's tolerance covers the rounding: no extra margin.
+        best.consider(bvh, leaf, p, 0.0);
     }
-    best
+    Nearest {
+        leaf_index: best.index,
+        closest: best.closest,
+    }
 }
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
