@@ -8,6 +8,8 @@
 //! figure); a split of one round by distance and by grid coverage follows, then criterion's
 //! throughput benchmarks. Before them it prints the grid's levels and the machine's latency of
 //! one dependent random load in 1 to 128 MB, the memory floor under queries at random points.
+//! The row "the same point queried just before" is the other floor: the query's arithmetic
+//! alone, with everything it reads in the caches and its branches just seen.
 //!
 //! The mesh is `benches/data/default-ew.json` (the default EW written by ew-builder) when that
 //! file exists, else the crate's 10,092-triangle blob (`shapes::blob` with default settings),
@@ -105,6 +107,27 @@ fn per_call_then_idle(
         times.push(start.elapsed().as_nanos() as f64);
         let previous = points[i.saturating_sub(1)];
         idle(&(p + (p - previous)));
+    }
+    times
+}
+
+/// As [`per_call`], each call preceded by an untimed `warm` call at the same point: the caches
+/// hold what the call reads and the branch predictors have just seen its branches, so what is
+/// left is the arithmetic, the floor that no memory layout can go below.
+fn per_call_warmed(
+    points: &[Point3<f64>],
+    mut f: impl FnMut(&Point3<f64>),
+    mut warm: impl FnMut(&Point3<f64>),
+) -> Vec<f64> {
+    for p in points.iter().take(1000) {
+        f(p);
+    }
+    let mut times = Vec::with_capacity(points.len());
+    for p in points {
+        warm(p);
+        let start = Instant::now();
+        f(black_box(p));
+        times.push(start.elapsed().as_nanos() as f64);
     }
     times
 }
@@ -222,6 +245,7 @@ fn percentile_report(
         // The path only: the query with the predicted next point queried untimed between calls,
         // as modal-controller's `Controller::prepare_next` does in the idle part of a cycle.
         let mut prepared_rounds = Vec::new();
+        let mut warmed_rounds = Vec::new();
         for _ in 0..ROUNDS {
             let mut cache = QueryCache::new();
             rounds[0].push(stats(per_call(points, |p| {
@@ -237,6 +261,16 @@ fn percentile_report(
             rounds[3].push(stats(per_call(points, |p| {
                 black_box(parry.project_point(&pose, PVector::new(p.x, p.y, p.z), true));
             })));
+            let (mut cache, mut warm_cache) = (QueryCache::new(), QueryCache::new());
+            warmed_rounds.push(stats(per_call_warmed(
+                points,
+                |p| {
+                    black_box(gridded.query_cached(p, &mut cache));
+                },
+                |p| {
+                    black_box(gridded.query_cached(p, &mut warm_cache));
+                },
+            )));
             if workload == "trajectory" {
                 let (mut cache, mut idle_cache) = (QueryCache::new(), QueryCache::new());
                 prepared_rounds.push(stats(per_call_then_idle(
@@ -253,6 +287,7 @@ fn percentile_report(
         let [warm, cold, grid, parry_stats] = rounds.each_ref().map(|r| median_of_rounds(r));
         let (warm, cold, grid, parry_stats) = (&warm, &cold, &grid, &parry_stats);
         let prepared = (!prepared_rounds.is_empty()).then(|| median_of_rounds(&prepared_rounds));
+        let warmed = median_of_rounds(&warmed_rounds);
         // Brute force once: at thousands of times slower, round-to-round noise is immaterial.
         let brute = stats(per_call(&points[..BRUTE_FORCE_POINTS], |p| {
             black_box(support::brute_force_closest(
@@ -272,6 +307,10 @@ fn percentile_report(
                 prepared,
             ));
         }
+        rows.push((
+            "ew-query BVH + surface grid, the same point queried just before (arithmetic only)",
+            &warmed,
+        ));
         rows.push(("parry3d-f64 TriMesh::project_point", parry_stats));
         rows.push((
             "brute force over all triangles (closest point only)",

@@ -174,12 +174,18 @@ impl Sketch {
         Sketch([a, b, c].map(|v| v.map(|x| x as f32)))
     }
 
-    /// The distance from `p` to the rounded triangle. The differences of f32 values are exact in
-    /// f64, so this is the exact computation of [`closest_on`] on the rounded vertices.
+    /// The squared distance from `p` to the rounded triangle. The differences of f32 values are
+    /// exact in f64, so this is the exact computation of [`closest_on`] on the rounded vertices.
     #[inline(always)]
-    fn distance(&self, p: [f64; 3]) -> f64 {
+    fn distance_sq(&self, p: [f64; 3]) -> f64 {
         let [a, b, c] = self.0.map(|v| v.map(f64::from));
-        closest_on(a, sub(b, a), sub(c, a), p).distance_sq.sqrt()
+        closest_on(a, sub(b, a), sub(c, a), p).distance_sq
+    }
+
+    /// The distance from `p` to the rounded triangle.
+    #[cfg(test)]
+    fn distance(&self, p: [f64; 3]) -> f64 {
+        self.distance_sq(p).sqrt()
     }
 }
 
@@ -439,6 +445,14 @@ fn sketch_tolerance_m(scale: f64) -> f64 {
     3f64.sqrt() * scale * f64::from(f32::EPSILON) * 0.5 * 1.01 + 1e-12 * (1.0 + scale)
 }
 
+/// The square of `distance_m + tolerance_m`, raised by a relative `1e-12` to cover the rounding
+/// of the squares ([`Bvh::sketch_limit_sq`]).
+#[inline(always)]
+fn sketch_limit_sq(distance_m: f64, tolerance_m: f64) -> f64 {
+    let limit = distance_m + tolerance_m;
+    limit * limit * (1.0 + 1e-12)
+}
+
 /// The pruning threshold for a best squared distance: a node is skipped only when its lower
 /// bound exceeds this. The margins (absolute, scaled by the coordinates involved, and relative)
 /// exceed every rounding error of the bounds, so a triangle whose computed distance ties or beats
@@ -570,11 +584,20 @@ impl Bvh {
             + self.original.capacity() * size_of::<u32>()
     }
 
-    /// A lower bound on the distance from `p` to triangle `leaf`, within
-    /// `2 sketch_tolerance_m` of it, read from the compact [`Sketch`] rather than the record.
+    /// The squared distance from `p` to triangle `leaf`'s compact [`Sketch`], to compare with
+    /// [`Bvh::sketch_limit_sq`]: read from 36 bytes that stay in the caches, not the record.
     #[inline(always)]
-    pub(crate) fn distance_lower_bound(&self, leaf: u32, p: [f64; 3]) -> f64 {
-        self.sketches[leaf as usize].distance(p) - self.sketch_tolerance_m
+    pub(crate) fn sketch_distance_sq(&self, leaf: u32, p: [f64; 3]) -> f64 {
+        self.sketches[leaf as usize].distance_sq(p)
+    }
+
+    /// A triangle whose sketch is farther than this (squared) from `p` is farther than
+    /// `distance_m + margin_m` itself: the sketch's distance is within the tolerance of the
+    /// triangle's, and the relative term covers the rounding of the squares. No square root per
+    /// candidate.
+    #[inline(always)]
+    pub(crate) fn sketch_limit_sq(&self, distance_m: f64, margin_m: f64) -> f64 {
+        sketch_limit_sq(distance_m + margin_m, self.sketch_tolerance_m)
     }
 
     /// The nearest triangle to `p`; `hint` is a leaf index tried first to tighten the bound.
@@ -695,11 +718,13 @@ mod tests {
     }
 
     #[test]
-    fn a_sketch_distance_is_within_the_tolerance_and_the_tolerance_is_tight() {
+    fn a_sketch_distance_is_within_the_tolerance_and_the_tolerance_is_tight_and_needed() {
         let mut state = 7;
         for scale in [0.5, 1.0, 3.0, 1e3] {
             let tolerance = sketch_tolerance_m(scale);
             let mut worst: f64 = 0.0;
+            // (never beyond the limit, beyond it at some point without the tolerance)
+            let mut worst_square_test = (true, false);
             for _ in 0..20_000 {
                 // A triangle of 1 mm to 5 cm somewhere within `scale` of the origin, and a point
                 // within 20 cm of it.
@@ -713,10 +738,25 @@ mod tests {
                 let (b, c) = (corner(&mut state), corner(&mut state));
                 let p: [f64; 3] = std::array::from_fn(|i| a[i] + uniform(&mut state, -0.2, 0.2));
                 let exact = closest_on(a, sub(b, a), sub(c, a), p).distance_sq.sqrt();
-                let sketched = Sketch::new(a, b, c).distance(p);
+                let sketch = Sketch::new(a, b, c);
+                let sketched = sketch.distance(p);
                 worst = worst.max((sketched - exact).abs());
+                // A query skips a triangle when its sketch is beyond the limit of the best
+                // distance: with the triangle itself as the best, it must never be skipped.
+                let sketched_sq = sketch.distance_sq(p);
+                worst_square_test.0 &= sketched_sq <= sketch_limit_sq(exact, tolerance);
+                worst_square_test.1 |= sketched_sq > sketch_limit_sq(exact, 0.0);
             }
             assert!(worst <= tolerance, "scale {scale}: {worst} > {tolerance}");
+            assert!(
+                worst_square_test.0,
+                "scale {scale}: a sketch beyond the limit of its own triangle's distance"
+            );
+            // Not vacuous: without the tolerance, some sketch is beyond the limit.
+            assert!(
+                worst_square_test.1,
+                "scale {scale}: the tolerance is never needed"
+            );
             // Not vacuous: rounding to f32 does move the distances by a good part of it.
             assert!(
                 worst >= tolerance / 20.0,

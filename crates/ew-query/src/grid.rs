@@ -31,7 +31,7 @@
 //! it splits.
 //!
 //! A query reads a candidate's 256-byte triangle record only when the candidate's 36-byte f32
-//! copy ([`crate::bvh::Bvh::distance_lower_bound`]) cannot rule it out.
+//! copy ([`crate::bvh::Bvh::sketch_limit_sq`]) cannot rule it out.
 
 use crate::bvh::{Bvh, Closest, Nearest, Triangle, f32_down};
 
@@ -167,6 +167,9 @@ struct Candidate {
     leaf: u32,
     direction: [i8; 3],
 }
+
+/// A list query keeps the bounds of this many first candidates on the stack.
+const BOUNDS_KEPT: usize = 128;
 
 /// Scale of [`Candidate::direction`].
 const DIRECTION_SCALE: f64 = 127.0;
@@ -717,12 +720,18 @@ impl Level {
         // Evaluating first the candidate with the lowest bound (usually the nearest triangle)
         // makes the first best distance tight, so that the others are skipped. A bound uses only
         // the list itself, so a cold query reads the records of the triangles it evaluates and
-        // no others; it is cheap enough to compute twice rather than store.
+        // no others. The bounds of the first BOUNDS_KEPT candidates are kept for the second pass
+        // (longer lists, only at the last refinement, compute the rest again): 10 % less time on
+        // warm uniform points than computing them twice (docs/BENCHMARKS.md).
         let bound = |candidate: &Candidate| half_space_bound(candidate) - half_space_margin;
         let mut first = 0;
         let mut first_bound = f64::INFINITY;
+        let mut bounds = [0.0f64; BOUNDS_KEPT];
         for (i, candidate) in list.iter().enumerate() {
             let bound = bound(candidate);
+            if let Some(kept) = bounds.get_mut(i) {
+                *kept = bound;
+            }
             if bound < first_bound {
                 first_bound = bound;
                 first = i;
@@ -736,19 +745,20 @@ impl Level {
         } else {
             list[first].leaf
         };
-        let mut best = Best::of(bvh, seed, p);
+        let mut best = Best::of(bvh, seed, p, margin);
         if first_bound <= best.distance {
-            best.consider(bvh, list[first].leaf, p, margin);
+            best.consider(bvh, list[first].leaf, p);
         }
         for (i, candidate) in list.iter().enumerate() {
             let distance_from_centre = f64::from(candidate.distance_m);
             if distance_from_centre - r - margin > best.distance {
                 break;
             }
-            if i == first || bound(candidate) > best.distance {
+            let bound = bounds.get(i).copied().unwrap_or_else(|| bound(candidate));
+            if i == first || bound > best.distance {
                 continue;
             }
-            best.consider(bvh, candidate.leaf, p, margin);
+            best.consider(bvh, candidate.leaf, p);
         }
         let Best {
             index: best_index,
@@ -821,35 +831,48 @@ struct Best {
     index: u32,
     closest: Closest,
     distance: f64,
+    /// [`Bvh::sketch_limit_sq`] of `distance`: a candidate whose f32 copy is farther is skipped.
+    sketch_limit_sq: f64,
+    /// The query's rounding margin.
+    margin: f64,
 }
 
 impl Best {
+    /// Triangle `leaf` as the best so far for `p`; `margin` widens every bound that rules a
+    /// candidate out.
     #[inline(always)]
-    fn of(bvh: &Bvh, leaf: u32, p: [f64; 3]) -> Best {
+    fn of(bvh: &Bvh, leaf: u32, p: [f64; 3], margin: f64) -> Best {
         let closest = bvh.triangles[leaf as usize].closest(p);
+        Best::from(bvh, leaf, closest, margin)
+    }
+
+    #[inline(always)]
+    fn from(bvh: &Bvh, index: u32, closest: Closest, margin: f64) -> Best {
+        let distance = closest.distance_sq.sqrt();
         Best {
-            index: leaf,
+            index,
             closest,
-            distance: closest.distance_sq.sqrt(),
+            distance,
+            sketch_limit_sq: bvh.sketch_limit_sq(distance, margin),
+            margin,
         }
     }
 
     /// Takes triangle `leaf` when it is nearer, or as near with a lower index. Its compact copy
     /// rules most candidates out without a read of their records.
     #[inline(always)]
-    fn consider(&mut self, bvh: &Bvh, leaf: u32, p: [f64; 3], margin: f64) {
-        if leaf == self.index || bvh.distance_lower_bound(leaf, p) - margin > self.distance {
+    fn consider(&mut self, bvh: &Bvh, leaf: u32, p: [f64; 3]) {
+        if leaf == self.index {
+            return;
+        }
+        if bvh.sketch_distance_sq(leaf, p) > self.sketch_limit_sq {
             return;
         }
         let candidate = bvh.triangles[leaf as usize].closest(p);
         if candidate.distance_sq < self.closest.distance_sq
             || (candidate.distance_sq == self.closest.distance_sq && leaf < self.index)
         {
-            *self = Best {
-                index: leaf,
-                closest: candidate,
-                distance: candidate.distance_sq.sqrt(),
-            };
+            *self = Best::from(bvh, leaf, candidate, self.margin);
         }
     }
 }
@@ -1098,10 +1121,10 @@ fn cell_candidates(
 /// triangle that is nearest somewhere in a box around `p`, the same as [`Bvh::nearest`].
 /// `leaves` is not empty.
 fn nearest_of(bvh: &Bvh, leaves: &[u32], p: [f64; 3]) -> Nearest {
-    let mut best = Best::of(bvh, leaves[0], p);
+    // The f32 copy's tolerance covers the rounding: no extra margin.
+    let mut best = Best::of(bvh, leaves[0], p, 0.0);
     for &leaf in &leaves[1..] {
-        // The f32 copy's tolerance covers the rounding: no extra margin.
-        best.consider(bvh, leaf, p, 0.0);
+        best.consider(bvh, leaf, p);
     }
     Nearest {
         leaf_index: best.index,
