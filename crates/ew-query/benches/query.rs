@@ -86,50 +86,72 @@ fn uniform(ew: &ErgonomicWorkspace, rng: &mut Rng, n: usize) -> Vec<Point3<f64>>
 
 /// Per-call latencies in nanoseconds (timer included), one `Instant` pair around each call.
 fn per_call(points: &[Point3<f64>], f: impl FnMut(&Point3<f64>)) -> Vec<f64> {
-    per_call_then_idle(points, f, |_| {})
+    per_call_around(points, f, |_, _| {})
 }
 
-/// As [`per_call`], with untimed work after each call, given the point the path is predicted
-/// to reach next (one increment further): the idle part of a haptic cycle.
-fn per_call_then_idle(
+/// When the untimed work of [`per_call_around`] runs.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum When {
+    BeforeTheCall,
+    AfterTheCall,
+}
+
+/// The timing loop: `untimed(i, when)` runs untimed before and after the timed call at
+/// `points[i]`, after a warm-up of the caches and branch predictors on a prefix.
+fn per_call_around(
     points: &[Point3<f64>],
     mut f: impl FnMut(&Point3<f64>),
-    mut idle: impl FnMut(&Point3<f64>),
+    mut untimed: impl FnMut(usize, When),
 ) -> Vec<f64> {
-    // Warm the caches and the branch predictors on a prefix.
     for p in points.iter().take(1000) {
         f(p);
     }
     let mut times = Vec::with_capacity(points.len());
     for (i, p) in points.iter().enumerate() {
+        untimed(i, When::BeforeTheCall);
         let start = Instant::now();
         f(black_box(p));
         times.push(start.elapsed().as_nanos() as f64);
-        let previous = points[i.saturating_sub(1)];
-        idle(&(p + (p - previous)));
+        untimed(i, When::AfterTheCall);
     }
     times
 }
 
-/// As [`per_call`], each call preceded by an untimed `warm` call at the same point: the caches
-/// hold what the call reads and the branch predictors have just seen its branches, so what is
-/// left is the arithmetic, the floor that no memory layout can go below.
-fn per_call_warmed(
+/// Where a second grid query (with its own cache, untimed) runs beside each timed one.
+#[derive(Clone, Copy)]
+enum Untimed {
+    /// At the same point just before: the caches hold what the timed call reads and the branch
+    /// predictors have just seen its branches, so what is left is the arithmetic, the floor
+    /// that no memory layout can go below.
+    SamePointBefore,
+    /// Just after, at the point the path is predicted to reach next (one increment further):
+    /// the idle part of a haptic cycle, as modal-controller's `Controller::prepare_next` runs it.
+    NextPointAfter,
+}
+
+/// The grid's `query_cached` per call, with the untimed second query of `untimed`.
+fn grid_with_untimed(
+    gridded: &ErgonomicWorkspace,
     points: &[Point3<f64>],
-    mut f: impl FnMut(&Point3<f64>),
-    mut warm: impl FnMut(&Point3<f64>),
+    untimed: Untimed,
 ) -> Vec<f64> {
-    for p in points.iter().take(1000) {
-        f(p);
-    }
-    let mut times = Vec::with_capacity(points.len());
-    for p in points {
-        warm(p);
-        let start = Instant::now();
-        f(black_box(p));
-        times.push(start.elapsed().as_nanos() as f64);
-    }
-    times
+    let (mut cache, mut untimed_cache) = (QueryCache::new(), QueryCache::new());
+    per_call_around(
+        points,
+        |p| {
+            black_box(gridded.query_cached(p, &mut cache));
+        },
+        |i, when| {
+            let at = match (untimed, when) {
+                (Untimed::SamePointBefore, When::BeforeTheCall) => points[i],
+                (Untimed::NextPointAfter, When::AfterTheCall) => {
+                    points[i] + (points[i] - points[i.saturating_sub(1)])
+                }
+                _ => return,
+            };
+            black_box(gridded.query_cached(&at, &mut untimed_cache));
+        },
+    )
 }
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -261,26 +283,16 @@ fn percentile_report(
             rounds[3].push(stats(per_call(points, |p| {
                 black_box(parry.project_point(&pose, PVector::new(p.x, p.y, p.z), true));
             })));
-            let (mut cache, mut warm_cache) = (QueryCache::new(), QueryCache::new());
-            warmed_rounds.push(stats(per_call_warmed(
+            warmed_rounds.push(stats(grid_with_untimed(
+                gridded,
                 points,
-                |p| {
-                    black_box(gridded.query_cached(p, &mut cache));
-                },
-                |p| {
-                    black_box(gridded.query_cached(p, &mut warm_cache));
-                },
+                Untimed::SamePointBefore,
             )));
             if workload == "trajectory" {
-                let (mut cache, mut idle_cache) = (QueryCache::new(), QueryCache::new());
-                prepared_rounds.push(stats(per_call_then_idle(
+                prepared_rounds.push(stats(grid_with_untimed(
+                    gridded,
                     points,
-                    |p| {
-                        black_box(gridded.query_cached(p, &mut cache));
-                    },
-                    |next| {
-                        black_box(gridded.query_cached(next, &mut idle_cache));
-                    },
+                    Untimed::NextPointAfter,
                 )));
             }
         }
