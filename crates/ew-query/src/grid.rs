@@ -168,8 +168,9 @@ struct Candidate {
     direction: [i8; 3],
 }
 
-/// A list query keeps the bounds of this many first candidates on the stack.
-const BOUNDS_KEPT: usize = 128;
+/// A list query keeps the bounds of this many first candidates on the stack: every list but those
+/// of the last refinement.
+const BOUNDS_KEPT: usize = MAX_CANDIDATES;
 
 /// Scale of [`Candidate::direction`].
 const DIRECTION_SCALE: f64 = 127.0;
