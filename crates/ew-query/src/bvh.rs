@@ -723,8 +723,9 @@ mod tests {
         for scale in [0.5, 1.0, 3.0, 1e3] {
             let tolerance = sketch_tolerance_m(scale);
             let mut worst: f64 = 0.0;
-            // (never beyond the limit, beyond it at some point without the tolerance)
-            let mut worst_square_test = (true, false);
+            // The squared limit a query compares the sketch with: never exceeded at the
+            // triangle's own distance, but exceeded somewhere without the tolerance.
+            let (mut never_beyond, mut beyond_without_tolerance) = (true, false);
             for _ in 0..20_000 {
                 // A triangle of 1 mm to 5 cm somewhere within `scale` of the origin, and a point
                 // within 20 cm of it.
@@ -744,17 +745,17 @@ mod tests {
                 // A query skips a triangle when its sketch is beyond the limit of the best
                 // distance: with the triangle itself as the best, it must never be skipped.
                 let sketched_sq = sketch.distance_sq(p);
-                worst_square_test.0 &= sketched_sq <= sketch_limit_sq(exact, tolerance);
-                worst_square_test.1 |= sketched_sq > sketch_limit_sq(exact, 0.0);
+                never_beyond &= sketched_sq <= sketch_limit_sq(exact, tolerance);
+                beyond_without_tolerance |= sketched_sq > sketch_limit_sq(exact, 0.0);
             }
             assert!(worst <= tolerance, "scale {scale}: {worst} > {tolerance}");
             assert!(
-                worst_square_test.0,
+                never_beyond,
                 "scale {scale}: a sketch beyond the limit of its own triangle's distance"
             );
             // Not vacuous: without the tolerance, some sketch is beyond the limit.
             assert!(
-                worst_square_test.1,
+                beyond_without_tolerance,
                 "scale {scale}: the tolerance is never needed"
             );
             // Not vacuous: rounding to f32 does move the distances by a good part of it.

@@ -1198,11 +1198,8 @@ mod tests {
                 .map(|l| l.lists().map(<[Candidate]>::len).sum::<usize>())
                 .collect()
         };
-        let total = |grid: &CandidateGrid| {
-            grid.levels
-                .iter()
-                .map(|l| l.lists().map(<[Candidate]>::len).sum::<usize>())
-                .sum()
+        let total = |grid: &CandidateGrid| -> usize {
+            counts(grid, false).iter().chain(&counts(grid, true)).sum()
         };
         let (regular, refined) = (counts(&full, false), counts(&full, true));
         assert!(regular.len() >= 3, "{regular:?}");
