@@ -946,8 +946,8 @@ struct Scratch {
     /// Per superset triangle: distance to the centre, and the unit direction from its closest
     /// point to the centre (zero when the centre lies on it).
     near: Vec<(f64, u32, [f64; 3])>,
-    /// Distances of the dominators at the cell's 3 × 3 × 3 lattice.
-    dominators: Vec<(u32, [f64; 27])>,
+    /// Distances of the dominators at the cell's lattice.
+    dominators: Vec<(u32, [f64; LATTICE_POINTS])>,
     /// The result, sorted by distance to the centre.
     list: Vec<Candidate>,
     /// When the list was left empty because it would have been too long: its triangles.
@@ -955,7 +955,104 @@ struct Scratch {
 }
 
 /// Triangles that may dominate others in [`cell_candidates`]: the nearest few to the centre.
-const DOMINATORS: usize = 8;
+/// 32 rather than 8 shortens the lists by 5 % at level 0 and lets more cells of a hollow's middle
+/// go unsplit (docs/BENCHMARKS.md).
+const DOMINATORS: usize = 32;
+/// [`cell_candidates`] tests a triangle on the cell, then on those of its octants where it is not
+/// beaten, and so on, this many times: on boxes down to a quarter of the cell's edge.
+const SPLITS: u32 = 2;
+/// Points per axis of the lattice of the subdivision's box corners.
+const LATTICE: usize = (1 << SPLITS) + 1;
+const LATTICE_POINTS: usize = LATTICE * LATTICE * LATTICE;
+
+/// The index in the lattice of the point `ijk`.
+fn lattice_index(ijk: [usize; 3]) -> usize {
+    ijk[0] + LATTICE * ijk[1] + LATTICE * LATTICE * ijk[2]
+}
+
+/// The lattice indices of the corners of the box `low ..= low + span`, corner `k` taking the
+/// upper end on axis `a` when bit `a` of `k` is set.
+fn box_corners(low: [usize; 3], span: usize) -> [usize; 8] {
+    std::array::from_fn(|k| {
+        lattice_index(std::array::from_fn(|axis| {
+            low[axis] + if k & (1 << axis) == 0 { 0 } else { span }
+        }))
+    })
+}
+
+/// The dominance test of [`cell_candidates`].
+struct Dominance<'a> {
+    bvh: &'a Bvh,
+    /// The corners of the subdivision's boxes.
+    lattice: &'a [[f64; 3]; LATTICE_POINTS],
+    /// The dominators and their distances at `lattice`, computed when first needed (NaN
+    /// before): most triangles are dropped on the whole cell, which needs only its corners.
+    dominators: &'a mut [(u32, [f64; LATTICE_POINTS])],
+    margin: f64,
+}
+
+impl Dominance<'_> {
+    /// Whether some dominator is nearer than `leaf` everywhere in the box `low ..= low + span`
+    /// of the lattice, or else (down to boxes of span 1) in each of its eight octants, each
+    /// with `leaf`'s tangent taken at its own centre. `(distance, g)` is the tangent of `leaf`
+    /// at the box's centre `box_centre` ([`tangent`]).
+    fn dropped(
+        &mut self,
+        leaf: u32,
+        (distance, g): (f64, [f64; 3]),
+        box_centre: [f64; 3],
+        low: [usize; 3],
+        span: usize,
+    ) -> bool {
+        if g == [0.0; 3] {
+            return false;
+        }
+        let corners = box_corners(low, span);
+        let bound = corners.map(|k| {
+            let corner = self.lattice[k];
+            distance
+                + (corner[0] - box_centre[0]) * g[0]
+                + (corner[1] - box_centre[1]) * g[1]
+                + (corner[2] - box_centre[2]) * g[2]
+                - self.margin
+        });
+        let (bvh, lattice) = (self.bvh, self.lattice);
+        let beats = |(other, distances): &mut (u32, [f64; LATTICE_POINTS])| {
+            *other != leaf
+                && (0..8).all(|i| {
+                    let k = corners[i];
+                    if distances[k].is_nan() {
+                        let closest = bvh.triangles[*other as usize].closest(lattice[k]);
+                        distances[k] = closest.distance_sq.sqrt();
+                    }
+                    distances[k] < bound[i]
+                })
+        };
+        let beaten = self.dominators.iter_mut().any(beats);
+        if beaten {
+            return true;
+        }
+        if span < 2 {
+            return false;
+        }
+        let half = span / 2;
+        (0..8).all(|sub| {
+            let low = [
+                low[0] + (sub & 1) * half,
+                low[1] + ((sub >> 1) & 1) * half,
+                low[2] + ((sub >> 2) & 1) * half,
+            ];
+            let (lower, upper) = (
+                self.lattice[lattice_index(low)],
+                self.lattice[lattice_index(low.map(|i| i + half))],
+            );
+            let sub_centre: [f64; 3] =
+                std::array::from_fn(|axis| 0.5 * (lower[axis] + upper[axis]));
+            let tangent_there = tangent(self.bvh, leaf, sub_centre);
+            self.dropped(leaf, tangent_there, sub_centre, low, half)
+        })
+    }
+}
 
 /// Fills `scratch.list` with the candidate list of the cell at `centre`; returns the nearest
 /// triangle of the centre (the next cell's hint) and its distance `d`. The list is left empty
@@ -977,11 +1074,13 @@ const DOMINATORS: usize = 8;
 ///    `dist(k, t') < L(k)` at all eight corners `k`, `t'` is strictly nearer than `t` everywhere
 ///    in the cell and `t` is never the nearest (nor tied), so it is dropped. The nearest triangle
 ///    of any point of the cell is never dominated, so it stays, and so do all triangles tied with
-///    it. A triangle that survives this test is tried again on each of the cell's eight halves,
-///    with its tangent half-space taken at the half's centre (tighter there), against the same
-///    dominators at the half's corners; it is dropped when it is beaten on all eight.
+///    it. A triangle that survives this test is tried again on each of the cell's eight octants,
+///    with its tangent half-space taken at the octant's centre (tighter there), against the same
+///    dominators at the octant's corners, and an octant where it survives is split once more
+///    ([`SPLITS`]); it is dropped when the boxes where it is beaten cover the cell.
 ///
-/// The dominators are the [`DOMINATORS`] triangles nearest to the centre.
+/// The dominators are the [`DOMINATORS`] triangles nearest to the centre; their distances at
+/// the subdivision's corners are computed as the test first needs them.
 ///
 /// The cell is inflated by [`CELL_INFLATION`] so that a point assigned to it by rounded
 /// arithmetic is inside.
@@ -1006,24 +1105,19 @@ fn cell_candidates(
     if centre_distance - half_diagonal > outer_m || centre_distance + half_diagonal <= inner_m {
         return (nearest.leaf_index, centre_distance);
     }
-    // The 3 × 3 × 3 lattice of the cell: corners, edge and face midpoints and the centre, index
-    // `ix + 3 iy + 9 iz`. The cell's corners have every index in {0, 2}; sub-cell `(sx, sy, sz)`
-    // has its corners at indices `sx ..= sx + 1` (and likewise for y and z).
-    let lattice: [[f64; 3]; 27] = std::array::from_fn(|i| {
-        let step = |j: usize| (j as f64 - 1.0) * half_edge;
-        [
-            centre[0] + step(i % 3),
-            centre[1] + step((i / 3) % 3),
-            centre[2] + step(i / 9),
-        ]
-    });
-    let corner_ids = |low: [usize; 3], span: usize| -> [usize; 8] {
-        std::array::from_fn(|k| {
-            let pick = |bit: usize, axis: usize| low[axis] + if k & bit == 0 { 0 } else { span };
-            pick(1, 0) + 3 * pick(2, 1) + 9 * pick(4, 2)
-        })
+    // The lattice of the subdivision's box corners, LATTICE points per axis ([`lattice_index`]).
+    let step = 2.0 * half_edge / (LATTICE - 1) as f64;
+    let point = |ijk: [f64; 3]| -> [f64; 3] {
+        std::array::from_fn(|axis| centre[axis] - half_edge + ijk[axis] * step)
     };
-    let cell_corners = corner_ids([0, 0, 0], 2);
+    let lattice: [[f64; 3]; LATTICE_POINTS] = std::array::from_fn(|i| {
+        point([
+            (i % LATTICE) as f64,
+            ((i / LATTICE) % LATTICE) as f64,
+            (i / (LATTICE * LATTICE)) as f64,
+        ])
+    });
+    let cell_corners = box_corners([0; 3], LATTICE - 1);
     let upper = {
         let triangle = &bvh.triangles[nearest.leaf_index as usize];
         cell_corners
@@ -1054,53 +1148,22 @@ fn cell_candidates(
         .sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
     scratch.dominators.clear();
     for &(_, leaf, _) in scratch.near.iter().take(DOMINATORS) {
-        let triangle = &bvh.triangles[leaf as usize];
-        scratch.dominators.push((
-            leaf,
-            lattice.map(|k| triangle.closest(k).distance_sq.sqrt()),
-        ));
+        scratch.dominators.push((leaf, [f64::NAN; LATTICE_POINTS]));
     }
     // Far above every rounding error of the distances involved (about 1e-15 m here).
     let margin = 1e-10 * (1.0 + radius);
-    // Whether some dominator is nearer than `leaf` everywhere in the box with the given corners,
-    // by the half-space bound of `leaf` taken at `box_centre`.
-    // `(distance, g)` is the tangent of `leaf` at `box_centre` ([`tangent`]).
-    let beaten = |leaf: u32,
-                  (distance, g): (f64, [f64; 3]),
-                  box_centre: [f64; 3],
-                  corners: &[usize; 8]|
-     -> bool {
-        if g == [0.0; 3] {
-            return false;
-        }
-        let bound = corners.map(|k| {
-            let offset = [
-                lattice[k][0] - box_centre[0],
-                lattice[k][1] - box_centre[1],
-                lattice[k][2] - box_centre[2],
-            ];
-            distance + offset[0] * g[0] + offset[1] * g[1] + offset[2] * g[2] - margin
-        });
-        scratch.dominators.iter().any(|(other, distances)| {
-            *other != leaf && (0..8).all(|i| distances[corners[i]] < bound[i])
-        })
+    let mut dominance = Dominance {
+        bvh,
+        lattice: &lattice,
+        dominators: &mut scratch.dominators,
+        margin,
     };
     let mut list = std::mem::take(&mut scratch.list);
     for &(distance, leaf, g) in &scratch.near {
-        // Beaten over the whole cell, or else over each of its eight halves (a tighter test:
-        // each half has its own tangent plane).
-        let dropped = beaten(leaf, (distance, g), centre, &cell_corners)
-            || (0..8).all(|sub| {
-                let low = [sub & 1, (sub >> 1) & 1, (sub >> 2) & 1];
-                let sub_centre = [
-                    centre[0] + (low[0] as f64 - 0.5) * half_edge,
-                    centre[1] + (low[1] as f64 - 0.5) * half_edge,
-                    centre[2] + (low[2] as f64 - 0.5) * half_edge,
-                ];
-                let tangent_there = tangent(bvh, leaf, sub_centre);
-                beaten(leaf, tangent_there, sub_centre, &corner_ids(low, 1))
-            });
-        if !dropped {
+        // The centre's nearest triangle is never dropped.
+        let kept = leaf == nearest.leaf_index
+            || !dominance.dropped(leaf, (distance, g), centre, [0; 3], LATTICE - 1);
+        if kept {
             list.push(Candidate {
                 distance_m: f32_down(distance),
                 leaf,

@@ -407,12 +407,21 @@ fn a_million_points_of_every_kind() {
         bumpiness: 0.45,
         ..BlobSettings::default()
     });
-    let (mut total, refined) = check_mesh("blob", &blob.0, &blob.1, 600_000, 1);
-    // The blob's middle is about equally far from much of its surface: the grid splits the
-    // cells there, and the comparison covers those lists too (12,000 points are drawn there).
+    let mut total = check_mesh("blob", &blob.0, &blob.1, 400_000, 1).0;
+    // A sphere's middle is about equally far from all of its surface: the grid splits the cells
+    // there, and the comparison covers those lists too (4,000 points are drawn there). The
+    // blob's middle no longer needs splitting since the lists were tightened.
+    let sphere = shapes::blob(&BlobSettings {
+        subdivisions: 10,
+        bumpiness: 0.0,
+        radii_m: Vector3::new(0.2, 0.2, 0.2),
+        ..BlobSettings::default()
+    });
+    let (checked, refined) = check_mesh("sphere", &sphere.0, &sphere.1, 200_000, 4);
+    total += checked;
     assert!(
-        refined >= 10_000,
-        "{refined} blob points answered by refined cells"
+        refined >= 3_000,
+        "{refined} sphere points answered by refined cells"
     );
     let block = support::notched_block();
     total += check_mesh("notched block", &block.0, &block.1, 200_000, 2).0;
