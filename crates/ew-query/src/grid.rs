@@ -5,8 +5,8 @@
 //! that list's few triangles; beyond the far margin it falls back to the BVH.
 //!
 //! The band of a level is a multiple of its cell edge, so a cell is small against its distance
-//! from the surface at every level, and lists stay short: about 9 candidates at level 0, 20 to
-//! 50 farther out on the default EW ([`crate::ErgonomicWorkspace::grid_levels`]). Where they
+//! from the surface at every level, and lists stay short: about 7 candidates at level 0, 15 to
+//! 40 farther out on the default EW ([`crate::ErgonomicWorkspace::grid_levels`]). Where they
 //! would not (more than [`MAX_CANDIDATES`], near the centre of a concave hollow, where many
 //! triangles are about equally near), the cell is split into eight, up to [`MAX_REFINEMENTS`]
 //! times: the refinement levels, which come after the others so that only the points of such

@@ -36,10 +36,10 @@ pub enum Acceleration {
     /// holds only the triangles that can be nearest somewhere in its cell; a query skips most of
     /// them by per-candidate lower bounds, then by the distance to an f32 copy of the triangle,
     /// and reads the full record of the one or two that may win. On the default EW (29k
-    /// triangles, `docs/BENCHMARKS.md`), about 3.5× faster than the BVH on a haptic-like path
-    /// at the median and 1.9× at p99, and on uniform points 3× at the median and 6× at p99.
-    /// Builds in 13–16 s on two cores (on scoped threads, one per core, all ended when the
-    /// build returns) and holds about 182 MB for the default EW
+    /// triangles, `docs/BENCHMARKS.md`), about 3.8× faster than the BVH on a haptic-like path
+    /// at the median and 2.1× at p99, and on uniform points 3.4× at the median and 6.5× at p99.
+    /// Builds in 22–23 s on two cores (on scoped threads, one per core, all ended when the
+    /// build returns) and holds about 121 MB for the default EW
     /// ([`ErgonomicWorkspace::acceleration_heap_bytes`]). Meshes under 256 triangles get no
     /// grid.
     BvhAndSurfaceGrid,

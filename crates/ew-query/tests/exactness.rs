@@ -1,7 +1,8 @@
 //! Exactness: the query structure against brute force over all triangles (closest point within
 //! 1e-9 m) and a generalized winding number (inside), on more than a million points of every
-//! kind, on three closed meshes: a strongly non-convex blob, a U-shaped voxel channel (coplanar
-//! faces, concave edges, exact ties) and the committed fixture EW file.
+//! kind, on four closed meshes: a strongly non-convex blob, a sphere (whose middle the grid
+//! splits), a U-shaped voxel channel (coplanar faces, concave edges, exact ties) and the
+//! committed fixture EW file.
 
 #![allow(clippy::unwrap_used, reason = "tests: a panic is the failure report")]
 
