@@ -411,7 +411,7 @@ fn a_million_points_of_every_kind() {
     let mut total = check_mesh("blob", &blob.0, &blob.1, 400_000, 1).0;
     // A sphere's middle is about equally far from all of its surface: the grid splits the cells
     // there, and the comparison covers those lists too (4,000 points are drawn there). The
-    // blob's middle no longer needs splitting since the lists were tightened.
+    // blob's lists all fit unsplit.
     let sphere = shapes::blob(&BlobSettings {
         subdivisions: 10,
         bumpiness: 0.0,
