@@ -168,9 +168,11 @@ struct Candidate {
     direction: [i8; 3],
 }
 
-/// A list query keeps the bounds of this many first candidates on the stack: every list but those
-/// of the last refinement.
-const BOUNDS_KEPT: usize = MAX_CANDIDATES;
+/// A list query keeps the bounds of this many first candidates on the stack, and computes those of
+/// longer lists' other candidates again. 32 hold a level-0 list and most coarser ones; keeping 128
+/// made every query clear a 1 KB array (a `memset` call, 4.6 % of a profile of trajectory queries),
+/// which cost more than the second computation it saved (docs/BENCHMARKS.md).
+const BOUNDS_KEPT: usize = 32;
 
 /// Scale of [`Candidate::direction`].
 const DIRECTION_SCALE: f64 = 127.0;
@@ -722,8 +724,8 @@ impl Level {
         // makes the first best distance tight, so that the others are skipped. A bound uses only
         // the list itself, so a cold query reads the records of the triangles it evaluates and
         // no others. The bounds of the first BOUNDS_KEPT candidates are kept for the second pass
-        // (longer lists, only at the last refinement, compute the rest again): 10 % less time on
-        // warm uniform points than computing them twice (docs/BENCHMARKS.md).
+        // (longer lists compute the rest again): 10 % less time on warm uniform points than
+        // computing them all twice (docs/BENCHMARKS.md).
         let bound = |candidate: &Candidate| half_space_bound(candidate) - half_space_margin;
         let mut first = 0;
         let mut first_bound = f64::INFINITY;
