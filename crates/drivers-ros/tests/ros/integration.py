@@ -509,10 +509,10 @@ def record_and_replay(attempt):
 
 
 def test_rosbag_record_plays_back_into_the_commander_with_the_same_output():
-    # rosrust drops messages when its reader thread is starved (a bounded queue per connection,
-    # 1024 deep in the vendored copy, vendor/rosrust/PATCHES.md; upstream's 8 filled on a slow
-    # VM). A run in which either commander lost a message says nothing about the output and is
-    # repeated, up to 3 times; on an idle machine all 1100 arrive the first time.
+    # rosrust drops messages when its reader thread is starved (a bounded queue of 8 per
+    # connection, full on a machine loaded far beyond its cores). A run in which either
+    # commander lost a message says nothing about the output and is repeated, up to 3 times;
+    # on an idle machine all 1100 arrive the first time.
     for attempt in range(3):
         accepted, session, replay = record_and_replay(attempt)
         if accepted == [1100, 1100]:
