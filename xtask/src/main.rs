@@ -1,8 +1,10 @@
 //! Project automation, after matklad's cargo-xtask.
 //!
-//! `cargo xtask ci` runs what CI runs on the plain (ROS-free) workspace:
-//! the formatting check, clippy with warnings denied, the tests, and the docs
-//! with warnings denied. `cargo xtask tidy` checks the architecture invariants
+//! `cargo xtask ci` runs what CI runs on the whole workspace with every feature
+//! on (the ROS nodes included; they build without ROS): the formatting check,
+//! clippy with warnings denied, the tests, and the docs with warnings denied. The
+//! three cargo steps share one feature set, so the docs reuse clippy's checked
+//! dependencies and the ROS integration tests (`.ci/run`) reuse the test build. `cargo xtask tidy` checks the architecture invariants
 //! of `docs/ARCHITECTURE.md`; the same checks run as a `#[test]` in `cargo test`.
 
 use std::process::{Command, ExitCode};
@@ -28,6 +30,11 @@ fn main() -> ExitCode {
     }
 }
 
+/// The test step's command line. `crates/drivers-ros/ci/ros-integration.sh` runs the
+/// same with `--no-run` to find (or, alone, build) the node binaries: any other flags
+/// would resolve other features and rebuild the workspace.
+const TEST_ARGS: [&str; 4] = ["test", "--workspace", "--all-features", "--locked"];
+
 /// Runs the CI steps in order, stopping at the first failure.
 fn ci() -> Result<(), String> {
     run("cargo", &["fmt", "--all", "--", "--check"], &[])?;
@@ -37,6 +44,7 @@ fn ci() -> Result<(), String> {
             "clippy",
             "--workspace",
             "--all-targets",
+            "--all-features",
             "--locked",
             "--",
             "-D",
@@ -44,10 +52,16 @@ fn ci() -> Result<(), String> {
         ],
         &[],
     )?;
-    run("cargo", &["test", "--workspace", "--locked"], &[])?;
+    run("cargo", &TEST_ARGS, &[])?;
     run(
         "cargo",
-        &["doc", "--workspace", "--no-deps", "--locked"],
+        &[
+            "doc",
+            "--workspace",
+            "--all-features",
+            "--no-deps",
+            "--locked",
+        ],
         &[("RUSTDOCFLAGS", "-D warnings")],
     )?;
     Ok(())

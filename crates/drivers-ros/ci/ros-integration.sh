@@ -9,8 +9,10 @@
 #
 # Environment:
 #   ROS_TEST_PORT       master port (default 11411, away from a developer's 11311)
-#   DRIVERS_ROS_PROFILE cargo profile of the nodes (default test: opt-level 2, and it reuses
-#                       the dependencies that the plain `cargo test` run of .ci/run built)
+#   DRIVERS_ROS_PROFILE cargo profile of the nodes (default test: the binaries that
+#                       `cargo xtask ci`'s test step built, found by running its exact command
+#                       with --no-run, which builds nothing after that step; another profile,
+#                       e.g. release, builds the nodes alone)
 #   DRIVERS_ROS_SKIP_APT=1  skip apt-get (packages already installed)
 #   DRIVERS_ROS_ONLY    run only the tests whose name contains this
 set -euo pipefail
@@ -30,13 +32,21 @@ if [[ "${DRIVERS_ROS_SKIP_APT:-0}" != 1 ]]; then
   apt-get install -y -qq --no-install-recommends "${PACKAGES[@]}" >/dev/null
 fi
 
+# The nodes are built from the message definitions vendored in crates/drivers-ros/msg
+# (.cargo/config.toml); the integration tests check that they match Debian's, which rospy
+# uses: a differing MD5 sum would refuse every connection.
+PROFILE="${DRIVERS_ROS_PROFILE:-test}"
+if [[ "$PROFILE" == test ]]; then
+  # The very command of `cargo xtask ci`'s test step (xtask/src/main.rs, TEST_ARGS): other
+  # flags would resolve other features and rebuild most of the workspace.
+  echo "ros-integration: the nodes of the test build (cargo test --workspace --all-features)"
+  cargo test --workspace --all-features --locked --no-run
+else
+  echo "ros-integration: building the nodes (profile $PROFILE)"
+  cargo build -p drivers-ros --features ros --bins --locked --profile "$PROFILE"
+fi
 # Debian's python3 must come first: rostopic and rospy live in its dist-packages.
 export PATH="/usr/bin:$PATH"
-export ROSRUST_MSG_PATH=/usr/share/geometry_msgs:/usr/share/std_msgs:/usr/share/sensor_msgs:/usr/share/diagnostic_msgs
-
-PROFILE="${DRIVERS_ROS_PROFILE:-test}"
-echo "ros-integration: building the nodes (profile $PROFILE)"
-cargo build -p drivers-ros --features ros --bins --profile "$PROFILE"
 TARGET_DIR="$(cargo metadata --format-version 1 --no-deps | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')"
 case "$PROFILE" in dev | test) BIN_DIR="$TARGET_DIR/debug" ;; bench) BIN_DIR="$TARGET_DIR/release" ;; *) BIN_DIR="$TARGET_DIR/$PROFILE" ;; esac
 

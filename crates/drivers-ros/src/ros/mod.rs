@@ -18,7 +18,8 @@ use crate::gate::{LogDecision, LogThrottle, PoseInput, Rejection, RejectionKind,
 use crate::params::{ParamSource, ParamValue};
 
 /// The ROS message types the nodes use, generated at build time by `rosmsg_include!` from the
-/// `.msg` files found through `ROSRUST_MSG_PATH`.
+/// `.msg` files found through `ROSRUST_MSG_PATH`: the crate's vendored `msg/` (Debian's
+/// definitions, byte for byte) unless the environment names other folders.
 #[allow(
     missing_docs,
     unreachable_pub,
