@@ -49,10 +49,13 @@ struct Publishers {
 
 impl Publishers {
     fn advertise() -> Result<Self, rosrust::error::Error> {
+        // The modes line is a state: sent when it changes, latched for late subscribers.
+        let mut modes = rosrust::publish(MODES, 100)?;
+        modes.set_latching(true);
         Ok(Self {
             reference: rosrust::publish(REFERENCE, 100)?,
             wrench: rosrust::publish(WRENCH, 100)?,
-            modes: rosrust::publish(MODES, 100)?,
+            modes,
             diagnostics: rosrust::publish(DIAGNOSTICS, 10)?,
         })
     }
@@ -272,6 +275,7 @@ fn control_loop(
     let mut last_command = None;
     let rx = &inputs.leader;
     let mut last_early = false;
+    let mut last_modes = String::new();
     while running.load(Ordering::Relaxed) && rosrust::is_ok() {
         while let Ok(device_from_shoulder) = inputs.shoulder.try_recv() {
             core.set_device_from_shoulder(device_from_shoulder);
@@ -351,9 +355,11 @@ fn control_loop(
             wrench.wrench.torque.z,
         ) = (t[0], t[1], t[2]);
         let _ = publishers.wrench.send(wrench);
-        let _ = publishers.modes.send(std_msgs::String {
-            data: modes_line(c),
-        });
+        let modes = modes_line(c);
+        if modes != last_modes {
+            last_modes.clone_from(&modes);
+            let _ = publishers.modes.send(std_msgs::String { data: modes });
+        }
         if let Some(f) = &fresh {
             let ns = clock.ns().saturating_sub(clock.ns_at(f.arrived));
             latency.record(ns);
