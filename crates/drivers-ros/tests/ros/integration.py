@@ -174,6 +174,22 @@ class Collector:
         with self.lock:
             return self.items[-1][1] if self.items else None
 
+    def at(self, t, timeout=10):
+        """The last message stamped at or before `t` (seconds), once one stamped after `t` has
+        arrived: this subscriber has caught up with the sender. A Python subscriber on a loaded
+        machine runs behind a 1 kHz stream, so `last()` may be an older message."""
+        def newer():
+            m = self.last()
+            return m is not None and m.header.stamp.to_sec() > t
+        wait_for(newer, timeout, f"a message on {self.sub.name} stamped after {t:.3f}")
+        with self.lock:
+            return next(m for _, m in reversed(self.items) if m.header.stamp.to_sec() <= t)
+
+    def arrived_by(self, t):
+        """The last message that arrived by `t`: for a topic without stamps, sent on change."""
+        with self.lock:
+            return next(m for arrived, m in reversed(self.items) if arrived <= t)
+
     def wait_count(self, n, timeout):
         wait_for(lambda: len(self.msgs()) >= n, timeout, f"{n} messages on {self.sub.name}")
 
@@ -207,9 +223,66 @@ def wait_connected(pub, timeout=10):
     wait_for(lambda: pub.get_num_connections() > 0, timeout, f"a subscriber on {pub.name}")
 
 
-def stamp_rate(msgs):
-    stamps = [m.header.stamp.to_sec() for m in msgs]
-    return (len(stamps) - 1) / (stamps[-1] - stamps[0])
+def publish_rate(msgs):
+    """The sender's rate over these messages, from their headers: messages sent (the sequence
+    numbers rosrust's publisher gives each) per second of stamps. Messages lost between the
+    node and this Python subscriber do not lower it: what is measured is the node's loop."""
+    first, last = msgs[0].header, msgs[-1].header
+    return (last.seq - first.seq) / (last.stamp.to_sec() - first.stamp.to_sec())
+
+
+# A 1 kHz loop in Python, under the nodes' scheduling (`chrt -f 40`): how many of its deadlines
+# the machine let a real-time thread keep. Missed deadlines are skipped, as the nodes' pacer
+# skips them. Prints "ticks seconds".
+CANARY = r"""
+import sys, time
+period, duration = 1e-3, float(sys.argv[1])
+start = time.monotonic()
+due, ticks = start, 0
+while True:
+    due += period
+    now = time.monotonic()
+    if now - start >= duration:
+        break
+    if due > now:
+        time.sleep(due - now)
+    ticks += 1
+    now = time.monotonic()
+    if now - due > period:
+        due = now
+print(ticks, time.monotonic() - start)
+"""
+
+
+class Canary:
+    """The rate a 1 kHz real-time loop could keep on this machine over the next `duration_s`.
+
+    The nodes' rates are checked against it, not against 1000 Hz alone: a 2-vCPU VM with steal
+    time, running three 1 kHz nodes, rosmaster, rosbag and this script, stalls even a SCHED_FIFO
+    thread for tens of milliseconds (up to 28 ms seen; 1 kHz loops ran at 545-875 Hz there). A
+    node is then required to keep what the canary kept, less the same 10 % margin as on an idle
+    machine, where the canary keeps 1000 Hz and the requirement is the plain 900 Hz."""
+
+    def __init__(self, duration_s):
+        self.started = time.time()
+        self.proc = subprocess.Popen(realtime_prefix() + ["/usr/bin/python3", "-c", CANARY, str(duration_s)],
+                                     stdout=subprocess.PIPE, text=True)
+
+    def window(self, msgs):
+        """The messages stamped while the canary ran."""
+        return [m for m in msgs if m.header.stamp.to_sec() >= self.started]
+
+    def rate_hz(self):
+        out, _ = self.proc.communicate(timeout=60)
+        ticks, seconds = out.split()
+        return int(ticks) / float(seconds)
+
+
+def check_rate(what, rate_hz, canary_hz):
+    floor = min(900.0, canary_hz - 100.0)
+    print(f"     {what}: {rate_hz:.1f} Hz; a real-time 1 kHz canary kept {canary_hz:.1f} Hz", flush=True)
+    check(floor < rate_hz < 1050, f"{what} {rate_hz:.1f} Hz, expected above {floor:.1f} "
+                                  f"(a real-time canary kept {canary_hz:.1f} Hz)")
 
 
 def diag_values(array):
@@ -281,11 +354,13 @@ def test_rates_frames_and_modes_with_the_leader_simulator():
     diags = Collector("/diagnostics", DiagnosticArray)
     try:
         refs.wait_count(100, 20)
+        canary = Canary(4.5)
         time.sleep(4.5)  # two periods of the script: out past the EW and back, both ways
         got = refs.msgs()
-        rate = stamp_rate(got[-2000:])
-        # Deadlines a loaded machine misses are skipped, never bunched: at least 90 %.
-        check(900 < rate < 1050, f"reference rate {rate:.1f} Hz from stamps, expected 1000")
+        canary_hz = canary.rate_hz()
+        # Deadlines a loaded machine misses are skipped, never bunched: at least 90 % of what
+        # the machine allows a real-time loop.
+        check_rate("reference rate from the headers", publish_rate(canary.window(got)), canary_hz)
         check(all(m.header.frame_id == "iiwa_link_0" for m in got), "reference frame_id")
         ws = wrenches.msgs()
         check(all(w.header.frame_id == "leader_base" for w in ws), "wrench frame_id")
@@ -303,7 +378,9 @@ def test_rates_frames_and_modes_with_the_leader_simulator():
         d = [a for a in diags.msgs() if a.status and a.status[0].name == "commander"]
         check(d, "no commander diagnostics")
         values = diag_values(d[-1])
-        check(abs(float(values["loop_rate_hz"]) - 1000) < 50, f"diagnostics loop rate {values['loop_rate_hz']}")
+        # Each diagnostics message (10 Hz) reports the loop since the one before: the last 4 s.
+        own = [float(diag_values(a)["loop_rate_hz"]) for a in d[-40:]]
+        check_rate("the commander's own loop rate (diagnostics)", sum(own) / len(own), canary_hz)
         check(values["ew_checksum"].startswith("fnv1a64:"), str(values))
     finally:
         for c in (refs, wrenches, modes, diags):
@@ -333,8 +410,15 @@ def test_rostopic_hz_sees_one_kilohertz():
         cmd.stop()
 
 
+# The leader streams of the tests below come from this Python script, which a VM with steal
+# time stalls for tens of milliseconds now and then; the commander's watchdog would take each
+# stall for a silent leader (`~stale_after_s` defaults to 20 ms). These tests give it 100 ms:
+# the watchdog is still tested (the leader goes silent for 300 ms), the stalls are not.
+STREAMED = {"stale_after_s": 0.1}
+
+
 def test_pose_mode_velocity_mode_and_the_watchdog():
-    cmd = commander()
+    cmd = commander(**STREAMED)
     pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=1000, tcp_nodelay=True)
     refs = Collector("/follower/reference", PoseStamped)
     wrenches = Collector("/leader/wrench", WrenchStamped)
@@ -348,35 +432,40 @@ def test_pose_mode_velocity_mode_and_the_watchdog():
         stream(pub, [lambda i=i: leader_pose(x=0.02 * i / 100) for i in range(101)], 500)
         # The output catches up with the 1:1 law within the 2.5 m/s² acceleration limit.
         stream(pub, [lambda: leader_pose(x=0.02)] * 250, 500)
-        r = refs.last().pose.position
+        # The outputs as they were when the last sample was sent (the hold starts 100 ms later).
+        t = time.time()
+        r = refs.at(t).pose.position
         check(abs(r.x - start.x - 0.02) < 1e-6 and abs(r.y - start.y) < 1e-9 and abs(r.z - start.z) < 1e-9,
               f"pose mode not 1:1: {start} -> {r}")
-        check(modes.last().data == "translation=pose rotation=pose", modes.last().data)
+        check(modes.arrived_by(t).data == "translation=pose rotation=pose", modes.arrived_by(t).data)
         # 3 cm past the +x face for 0.6 s: 3 N back along -x, the follower moves on along +x.
         stream(pub, [lambda: leader_pose(x=0.08)] * 300, 500)
-        w = wrenches.last().wrench.force
+        t = time.time()
+        w = wrenches.at(t).wrench.force
         check(abs(w.x + 3.0) < 1e-6 and abs(w.y) < 1e-9, f"wrench {w}")
-        check(modes.last().data.startswith("translation=velocity"), modes.last().data)
-        moved = refs.last().pose.position.x - r.x
+        check(modes.arrived_by(t).data.startswith("translation=velocity"), modes.arrived_by(t).data)
+        moved = refs.at(t).pose.position.x - r.x
         check(moved > 0.01, f"velocity mode moved the follower only {moved} m")
         # The leader goes silent: hold, zero wrench, said once.
         before = cmd.count("watchdog: no fresh leader sample")
         time.sleep(0.3)
+        t = time.time()
+        w = wrenches.at(t).wrench
         check(modes.last().data == "translation=held rotation=held fault=stale", modes.last().data)
-        w = wrenches.last().wrench
         check((w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z) == (0,) * 6, f"wrench not zero: {w}")
-        held = refs.last().pose.position
+        held = refs.at(t).pose.position
         time.sleep(0.3)
-        later = refs.last().pose.position
+        later = refs.at(time.time()).pose.position
         check((held.x, held.y, held.z) == (later.x, later.y, later.z), "the reference moved while held")
         check(cmd.count("watchdog: no fresh leader sample") == before + 1, cmd.output()[-1000:])
         check("holding the follower reference and zeroing the leader wrench" in cmd.output(), "hold not said")
         # It comes back elsewhere: re-anchored, no jump.
         refs.clear()
         stream(pub, [lambda: leader_pose(x=-0.02)] * 50, 500)
+        last = refs.at(time.time()).pose.position
         first = refs.msgs()[0].pose.position
         check(abs(first.x - held.x) < 1e-12, f"jump on resume: {held.x} -> {first.x}")
-        check(abs(refs.last().pose.position.x - held.x) < 1e-12, "resumed reference moved without handle motion")
+        check(abs(last.x - held.x) < 1e-12, "resumed reference moved without handle motion")
         check("fresh leader samples again" in cmd.output(), "resume not said")
     finally:
         for c in (refs, wrenches, modes):
@@ -386,7 +475,7 @@ def test_pose_mode_velocity_mode_and_the_watchdog():
 
 
 def test_the_ew_moves_with_the_operators_shoulder():
-    cmd = commander()
+    cmd = commander(**STREAMED)
     pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=1000, tcp_nodelay=True)
     shoulder = rospy.Publisher("/operator/shoulder_pose", PoseStamped, queue_size=10)
     wrenches = Collector("/leader/wrench", WrenchStamped)
@@ -395,13 +484,16 @@ def test_the_ew_moves_with_the_operators_shoulder():
         wait_connected(pub)
         wait_connected(shoulder)
         stream(pub, [lambda: leader_pose()] * 200, 500)
-        check(modes.last().data == "translation=pose rotation=pose", modes.last().data)
+        t = time.time()
+        wrenches.at(t)  # caught up
+        check(modes.arrived_by(t).data == "translation=pose rotation=pose", modes.arrived_by(t).data)
         # Appendix E: the shoulder (the cube's centre) moves 11 cm along -x; the handle, still at
         # the device's origin, is now 6 cm outside the +x face: 6 N back along -x.
         shoulder.publish(leader_pose(x=-0.11))
         stream(pub, [lambda: leader_pose()] * 200, 500)
-        check(modes.last().data.startswith("translation=velocity"), modes.last().data)
-        w = wrenches.last().wrench.force
+        t = time.time()
+        w = wrenches.at(t).wrench.force
+        check(modes.arrived_by(t).data.startswith("translation=velocity"), modes.arrived_by(t).data)
         check(abs(w.x + 6.0) < 1e-6, f"wrench {w}")
     finally:
         wrenches.close()
@@ -477,9 +569,14 @@ def record_and_replay(attempt):
     # sync=leader steps once per leader message, in order, with the stamps' time steps. The
     # follower limits are off: with them the reference's catch-up depends on when timer steps
     # fall between messages, which no replay reproduces; without them each reference is a
-    # function of the messages so far.
+    # function of the messages so far. The loop's own (timer) steps are pushed out of the way:
+    # sync=leader runs one when a message is 1.5 periods late, and in velocity mode it moves the
+    # reference on with the last velocity, so the output would depend on which messages came late,
+    # which no replay reproduces (a VM with steal time delays some by 2-30 ms). At 20 Hz a timer
+    # step needs a 75 ms gap, and the watchdog (100 ms here) sees none either.
     unlimited = {"sync": "leader", "max_linear_velocity_m_per_s": 0.0, "max_linear_acceleration_m_per_s2": 0.0,
-                 "max_angular_velocity_rad_per_s": 0.0, "max_angular_acceleration_rad_per_s2": 0.0}
+                 "max_angular_velocity_rad_per_s": 0.0, "max_angular_acceleration_rad_per_s2": 0.0,
+                 "rate_hz": 20.0, "stale_after_s": 0.1}
     cmd = commander(**unlimited)
     rec = Proc("rosbag-record", ["/usr/bin/python3", "/usr/bin/rosbag", "record", "-O", bag1,
                                  "/leader/pose", "/follower/reference"])
@@ -509,10 +606,10 @@ def record_and_replay(attempt):
 
 
 def test_rosbag_record_plays_back_into_the_commander_with_the_same_output():
-    # rosrust drops messages when its reader thread is starved (a bounded queue of 8 per
-    # connection, full on a machine loaded far beyond its cores). A run in which either
-    # commander lost a message says nothing about the output and is repeated, up to 3 times;
-    # on an idle machine all 1100 arrive the first time.
+    # A run in which either commander lost a message says nothing about the output and is
+    # repeated, up to 3 times. Upstream rosrust dropped messages whenever a connection's reader
+    # got 8 ahead of its joining thread (vendor/rosrust/PATCHES.md, the second patch); since it
+    # waits instead, all 1100 arrive the first time, on the slow VM too.
     for attempt in range(3):
         accepted, session, replay = record_and_replay(attempt)
         if accepted == [1100, 1100]:
@@ -547,12 +644,12 @@ def test_follower_turns_references_into_iiwa_joint_commands():
     sim = node("leader_sim_node", "leader_sim", {"amplitude_xyz": [0.03, 0.0, 0.0], "yaw_amplitude_deg": 0.0, "period_s": 2.0})
     try:
         refs.wait_count(200, 20)
+        canary = Canary(3.0)
         time.sleep(3)
         js = joints.msgs()
         check(js[-1].name == [f"iiwa_joint_{i}" for i in range(1, 8)], f"names {js[-1].name}")
         check(len(js[-1].position) == 7 and len(js[-1].velocity) == 7, "7 positions and velocities")
-        rate = stamp_rate(js[-2000:])
-        check(900 < rate < 1050, f"joint command rate {rate:.1f} Hz")
+        check_rate("joint command rate from the headers", publish_rate(canary.window(js)), canary.rate_hz())
         check("braking" not in fol.output().split("tracking the reference")[-1], fol.output()[-800:])
         # The commanded joints put the flange (independent DH) on the reference of the same
         # moment, within the tracker's lag at the reference's speed (up to 9.4 cm/s here).
