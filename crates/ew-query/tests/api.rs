@@ -5,6 +5,7 @@
 use ew_query::nalgebra::{Isometry3, Point3, Vector3};
 use ew_query::shapes::{self, BlobSettings};
 use ew_query::{Acceleration, ErgonomicWorkspace, EwError, Query, QueryCache};
+use std::sync::OnceLock;
 
 fn cube() -> ErgonomicWorkspace {
     let (v, t) =
@@ -113,12 +114,20 @@ fn single_field_calls_agree_with_query() {
 }
 
 /// The default blob's triangles, and the blob with the BVH only and with the grid.
-fn blob_without_and_with_grid() -> (Vec<[u32; 3]>, ErgonomicWorkspace, ErgonomicWorkspace) {
-    let (v, t) = shapes::blob(&BlobSettings::default());
-    let plain = ErgonomicWorkspace::from_mesh(v.clone(), t.clone()).unwrap();
-    let gridded =
-        ErgonomicWorkspace::from_mesh_with(v, t.clone(), Acceleration::BvhAndSurfaceGrid).unwrap();
-    (t, plain, gridded)
+/// The default blob's triangles, without and with the surface grid: built once for the
+/// tests that read it (the grid takes tens of seconds on a slow 2-core machine).
+fn blob_without_and_with_grid() -> &'static (Vec<[u32; 3]>, ErgonomicWorkspace, ErgonomicWorkspace)
+{
+    static BLOB: OnceLock<(Vec<[u32; 3]>, ErgonomicWorkspace, ErgonomicWorkspace)> =
+        OnceLock::new();
+    BLOB.get_or_init(|| {
+        let (v, t) = shapes::blob(&BlobSettings::default());
+        let plain = ErgonomicWorkspace::from_mesh(v.clone(), t.clone()).unwrap();
+        let gridded =
+            ErgonomicWorkspace::from_mesh_with(v, t.clone(), Acceleration::BvhAndSurfaceGrid)
+                .unwrap();
+        (t, plain, gridded)
+    })
 }
 
 #[test]

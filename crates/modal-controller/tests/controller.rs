@@ -1022,8 +1022,12 @@ proptest! {
 fn prepare_next_changes_nothing_a_step_computes() {
     // A blob with the surface grid, a path that crosses its boundary, and faults on the way
     // (a NaN sample, a stale gap, a reset): with a warm-up after every step, every command is
-    // the same as without.
-    let (v, t) = shapes::blob(&shapes::BlobSettings::default());
+    // the same as without. A coarse blob (1,728 triangles): the grid is what matters, and
+    // the default blob's takes half a minute to build on a slow 2-core machine.
+    let (v, t) = shapes::blob(&shapes::BlobSettings {
+        subdivisions: 12,
+        ..shapes::BlobSettings::default()
+    });
     let ew = ErgonomicWorkspace::from_mesh_with(
         v,
         t,
