@@ -546,6 +546,15 @@ def test_malformed_nan_and_out_of_order_messages_are_rejected_with_one_line_each
         cmd.stop()
 
 
+def stop_recorder(rec, bag_path):
+    """Stops `rosbag record` and waits for its bag. The recorder writes `<bag>.active` and
+    renames it when it has flushed; Debian's `rosbag` wrapper can exit first (its SIGINT
+    handler raises a TypeError), so the wrapper's exit does not mean the bag is there."""
+    rec.stop()
+    wait_for(lambda: os.path.exists(bag_path) and not os.path.exists(bag_path + ".active"), 30,
+             f"rosbag record to finish {bag_path}")
+
+
 def read_poses(bag_path, topic):
     with rosbag.Bag(bag_path) as bag:
         return [(m.pose.position.x, m.pose.position.y, m.pose.position.z,
@@ -586,7 +595,7 @@ def record_and_replay(attempt):
                 "wait_for_subscribers": 2})
     sim.popen.wait(30)
     time.sleep(0.5)
-    rec.stop()
+    stop_recorder(rec, bag1)
     cmd.stop()
     session_log = cmd.output()
     check("replaying" in sim.output() and "published 1100 poses" in sim.output(), sim.output()[-500:])
@@ -599,7 +608,7 @@ def record_and_replay(attempt):
     tool("rosbag", "play", "--quiet", "--wait-for-subscribers", "--queue=2000", bag1, "--topics", "/leader/pose",
          timeout=60)
     time.sleep(0.5)
-    rec.stop()
+    stop_recorder(rec, bag2)
     cmd.stop()
     accepted = [int(a) for a, _ in re.findall(r"([0-9]+) accepted, ([0-9]+) rejected", session_log + cmd.output())]
     return accepted, read_poses(bag1, "/follower/reference"), read_poses(bag2, "/follower/reference")
@@ -662,13 +671,19 @@ def test_follower_turns_references_into_iiwa_joint_commands():
             r = by_stamp[i][1]
             worst = max(worst, math.dist(iiwa_flange(m.position), (r.x, r.y, r.z)))
         check(worst < 0.005, f"flange {worst:.4f} m from the reference")
-        f = flanges.last().pose.position
-        check(math.dist(iiwa_flange(joints.last().position), (f.x, f.y, f.z)) < 1e-3, "flange_pose vs DH FK")
+        # Each tick's joint command and flange pose carry the tick's stamp: pair them by it
+        # (this subscriber's two queues run behind by different amounts).
+        flange_at = {m.header.stamp.to_nsec(): m.pose.position for m in flanges.msgs()}
+        pairs = [(j.position, flange_at[j.header.stamp.to_nsec()]) for j in joints.msgs()[-500:]
+                 if j.header.stamp.to_nsec() in flange_at]
+        check(len(pairs) > 100, f"only {len(pairs)} ticks with both a joint command and a flange pose")
+        worst = max(math.dist(iiwa_flange(q), (f.x, f.y, f.z)) for q, f in pairs)
+        check(worst < 1e-3, f"flange_pose {worst} m from the DH FK of the same tick's joints")
         # The commander stops (its reference stream with it): the follower brakes and says so.
         cmd.stop()
         wait_for(lambda: "follower: no fresh reference for" in fol.output(), 5, "the follower brakes when the references stop")
         time.sleep(0.5)
-        v = joints.last().velocity
+        v = joints.at(time.time()).velocity
         check(max(abs(x) for x in v) < 1e-9, f"the follower has not come to rest: {v}")
     finally:
         for c in (joints, flanges, refs):
