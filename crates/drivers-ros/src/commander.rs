@@ -417,18 +417,34 @@ pub fn mode_name(mode: Mode) -> &'static str {
     }
 }
 
-/// The modes line published each cycle: `translation=<mode> rotation=<mode>`, followed by
-/// ` fault=<name>` while the controller holds.
+/// What the modes line says of a command: the translation and rotation modes and the fault's
+/// name. Equal keys make equal lines, so a loop compares keys each cycle (no allocation) and
+/// formats the line only when the key changes.
+pub type ModesKey = (Mode, Mode, Option<&'static str>);
+
+/// The [`ModesKey`] of a command.
+#[must_use]
+pub fn modes_key(command: &Command) -> ModesKey {
+    (
+        command.translation_mode,
+        command.rotation_mode,
+        command.diagnostics.fault.as_ref().map(fault_name),
+    )
+}
+
+/// The modes line, published when it changes: `translation=<mode> rotation=<mode>`, followed
+/// by ` fault=<name>` while the controller holds.
 #[must_use]
 pub fn modes_line(command: &Command) -> String {
+    let (translation, rotation, fault) = modes_key(command);
     let mut line = format!(
         "translation={} rotation={}",
-        mode_name(command.translation_mode),
-        mode_name(command.rotation_mode)
+        mode_name(translation),
+        mode_name(rotation)
     );
-    if let Some(fault) = &command.diagnostics.fault {
+    if let Some(fault) = fault {
         line.push_str(" fault=");
-        line.push_str(fault_name(fault));
+        line.push_str(fault);
     }
     line
 }

@@ -16,7 +16,7 @@ use super::{
 };
 use crate::commander::{
     CommanderCore, CommanderParams, LeaderInput, SyncMode, WatchdogEvent, describe_fault,
-    modes_line,
+    modes_key, modes_line,
 };
 use crate::gate::LogThrottle;
 use crate::timing::{Histogram, LoopStats, Pacer, sleep_until};
@@ -275,7 +275,7 @@ fn control_loop(
     let mut last_command = None;
     let rx = &inputs.leader;
     let mut last_early = false;
-    let mut last_modes = String::new();
+    let mut last_modes = None;
     while running.load(Ordering::Relaxed) && rosrust::is_ok() {
         while let Ok(device_from_shoulder) = inputs.shoulder.try_recv() {
             core.set_device_from_shoulder(device_from_shoulder);
@@ -355,10 +355,12 @@ fn control_loop(
             wrench.wrench.torque.z,
         ) = (t[0], t[1], t[2]);
         let _ = publishers.wrench.send(wrench);
-        let modes = modes_line(c);
-        if modes != last_modes {
-            last_modes.clone_from(&modes);
-            let _ = publishers.modes.send(std_msgs::String { data: modes });
+        let modes = modes_key(c);
+        if last_modes != Some(modes) {
+            last_modes = Some(modes);
+            let _ = publishers.modes.send(std_msgs::String {
+                data: modes_line(c),
+            });
         }
         if let Some(f) = &fresh {
             let ns = clock.ns().saturating_sub(clock.ns_at(f.arrived));
