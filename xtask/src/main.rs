@@ -4,8 +4,9 @@
 //! on (the ROS nodes included; they build without ROS): the formatting check,
 //! clippy with warnings denied, the tests, and the docs with warnings denied. The
 //! three cargo steps share one feature set, so the docs reuse clippy's checked
-//! dependencies and the ROS integration tests (`.ci/run`) reuse the test build. `cargo xtask tidy` checks the architecture invariants
-//! of `docs/ARCHITECTURE.md`; the same checks run as a `#[test]` in `cargo test`.
+//! dependencies and the ROS integration tests (`.ci/run`) reuse the test build.
+//! `cargo xtask tidy` checks the architecture invariants of `docs/ARCHITECTURE.md`;
+//! the same checks run as a `#[test]` in `cargo test`.
 
 use std::process::{Command, ExitCode};
 
