@@ -113,19 +113,20 @@ fn time_each_then_idle<S>(
 }
 
 /// The configurations timed, in the order of the table.
-const ROWS: [&str; 12] = [
+const ROWS: [&str; 13] = [
     "timer overhead (empty body)",
     "ew-query query_placed_cached alone (peer)",
     "multimodal, defaults (SO(3), limits, slew)",
     "multimodal, thesis preset (Euler, no limits)",
     "multimodal, defaults + passivity + damping + hysteresis",
     "conventional (reports the EW query too)",
-    "multimodal, defaults, 12-triangle box EW (controller alone)",
+    "multimodal, defaults, 12-triangle box EW (controller + its query)",
     "multimodal, defaults + EwQueryPolicy::SkipWhileProvablyInside",
     "multimodal, defaults, EW with ew-query's surface grid",
     "haptic-like path: ew-query alone, surface grid (peer)",
     "haptic-like path: multimodal, defaults, surface grid",
     "haptic-like path: as above, prepare_next in the idle time",
+    "12-triangle box EW: ew-query alone (the controller-alone row's query)",
 ];
 
 /// Rounds of the whole table; the configurations are interleaved within each round so that a
@@ -202,20 +203,29 @@ fn time_row(
                 |c| c.prepare_next(&gridded_ws),
             )
         }
-        _ => {
-            // The EW query made nearly free, to isolate the controller's own cost.
-            let (v, t) = shapes::axis_aligned_box(
-                Point3::new(0.0, 0.17, -0.25),
-                Point3::new(0.3, 0.43, 0.05),
-            );
-            let small = ErgonomicWorkspace::from_mesh(v, t).expect("valid box");
+        6 => {
+            // A small EW, to isolate the controller's own cost: this row less the last one.
+            let small = box_ew();
             let ws = Workspaces {
                 translational: &small,
                 ..*ws
             };
             time_multimodal(MultimodalSettings::default(), &ws, samples)
         }
+        _ => {
+            // The box EW's query alone: what the row above spends outside the controller.
+            let small = box_ew();
+            time_query(&small, ws, samples)
+        }
     }
+}
+
+/// A 12-triangle box EW, 30 × 26 × 30 cm. Its query is not free: a point inside a box is about
+/// as near to several faces, so the BVH tests most of its triangles (docs/BENCHMARKS.md).
+fn box_ew() -> ErgonomicWorkspace {
+    let (v, t) =
+        shapes::axis_aligned_box(Point3::new(0.0, 0.17, -0.25), Point3::new(0.3, 0.43, 0.05));
+    ErgonomicWorkspace::from_mesh(v, t).expect("valid box")
 }
 
 /// Times the EW query alone (the peer) over `samples`, placed as `ws` places the EW.
@@ -286,7 +296,7 @@ fn percentile_report(
         haptic.len()
     );
     println!(
-        "{:<58} {:>7} {:>7} {:>7} {:>9}",
+        "{:<72} {:>7} {:>7} {:>7} {:>9}",
         "", "p50", "p99", "p99.9", "max"
     );
     for (name, rounds) in ROWS.iter().zip(&results) {
@@ -296,7 +306,7 @@ fn percentile_report(
             v[v.len() / 2]
         };
         println!(
-            "{name:<58} {:>7} {:>7} {:>7} {:>9}",
+            "{name:<72} {:>7} {:>7} {:>7} {:>9}",
             median(|r| r.0),
             median(|r| r.1),
             median(|r| r.2),
