@@ -170,8 +170,9 @@ struct Candidate {
 
 /// A list query keeps the bounds of this many first candidates on the stack, and computes those of
 /// longer lists' other candidates again. 32 hold a typical list (7.0 candidates at level 0 on the
-/// default EW, 15 to 40 farther out); keeping 128 made every query clear a 1 KB array (a `memset` call, 4.6 % of a profile of trajectory queries),
-/// which cost more than the second computation it saved (docs/BENCHMARKS.md).
+/// default EW, 15 to 40 farther out); keeping 128 made every query clear a 1 KB array (a `memset`
+/// call, 4.6 % of a profile of trajectory queries), which cost more than the second computation
+/// it saved (docs/BENCHMARKS.md).
 const BOUNDS_KEPT: usize = 32;
 
 /// Scale of [`Candidate::direction`].
