@@ -61,6 +61,7 @@ mod error;
 mod multimodal;
 mod safety;
 mod settings;
+mod so3;
 mod types;
 mod warm;
 

@@ -8,6 +8,7 @@ use crate::Controller;
 use crate::error::ControllerError;
 use crate::safety::{Admission, Limiter, VelocityFilter, Watchdog, wrapped_difference};
 use crate::settings::{Boundary, EwQueryPolicy, ModeSwitch, MultimodalSettings, RotationLaw};
+use crate::so3;
 use crate::types::{Command, Diagnostics, Fault, LeaderSample, Mode, Workspaces};
 use crate::warm::NextQuery;
 
@@ -103,14 +104,11 @@ impl MultimodalController {
                 workspace: UnitQuaternion::identity(),
                 alignment: UnitQuaternion::identity(),
             },
-            RotationLaw::ThesisEuler => {
-                let (x, y, z) = initial_reference.rotation.euler_angles();
-                RotationState::Euler {
-                    desired_rad: Vector3::new(x, y, z),
-                    offset_rad: Vector3::zeros(),
-                    alignment_rad: Vector3::zeros(),
-                }
-            }
+            RotationLaw::ThesisEuler => RotationState::Euler {
+                desired_rad: so3::euler_angles(&initial_reference.rotation),
+                offset_rad: Vector3::zeros(),
+                alignment_rad: Vector3::zeros(),
+            },
         };
         Ok(Self {
             settings,
@@ -182,8 +180,7 @@ impl MultimodalController {
         match &mut self.rotation {
             RotationState::So3 { desired, .. } => *desired = *rotation,
             RotationState::Euler { desired_rad, .. } => {
-                let (x, y, z) = rotation.euler_angles();
-                *desired_rad = Vector3::new(x, y, z);
+                *desired_rad = so3::euler_angles(rotation);
             }
         }
     }
@@ -311,7 +308,7 @@ impl MultimodalController {
                 } else {
                     let omega = *workspace * (rendered.box_torque_n_m * -s_r);
                     commanded_angular = omega;
-                    let increment = UnitQuaternion::from_scaled_axis(omega * dt_s);
+                    let increment = so3::exp(&(omega * dt_s));
                     *desired = increment * *desired;
                     *workspace = increment * *workspace;
                     workspace.renormalize_fast();

@@ -4,6 +4,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::settings::{MotionLimits, WatchdogSettings};
+use crate::so3;
 use crate::types::{Fault, LeaderSample, LimitFlags};
 
 /// What the watchdog made of this cycle's input.
@@ -130,8 +131,9 @@ impl Watchdog {
 /// Each axis of motion (translation, rotation as a rotation vector) runs the same law: the
 /// output moves at the desired reference's own velocity `u` plus a catch-up velocity toward
 /// the lag `e` (the previous desired minus the previous output), `|e|/Δt` or, with an
-/// acceleration limit, at most `√(2 a |e|)` so that it can stop at the target; the sum is
-/// clamped to the velocity limit and its change to `a Δt`. Without limits the output equals
+/// acceleration limit, at most the discrete braking speed `√((a Δt / 2)² + 2 a |e|) − a Δt / 2`
+/// from which it can stop at the target without overshooting; the sum is clamped to the
+/// velocity limit and its change to `a Δt`. Without limits the output equals
 /// the desired reference exactly; with limits it lags and then catches up, so pose mode stays
 /// 1:1 over time and no step is ever larger than `v_max Δt`.
 #[derive(Debug, Clone, Copy)]
@@ -185,8 +187,7 @@ impl Limiter {
         let mut flags = LimitFlags::default();
         if self.limits.is_none() {
             self.velocity = (desired_position - self.position) / dt_s;
-            self.angular_velocity =
-                (desired_rotation * self.rotation.inverse()).scaled_axis() / dt_s;
+            self.angular_velocity = so3::log(&(desired_rotation * self.rotation.inverse())) / dt_s;
             self.position = *desired_position;
             self.rotation = *desired_rotation;
         } else {
@@ -205,8 +206,8 @@ impl Limiter {
             self.velocity = v;
             self.position += v * dt_s;
 
-            let u = (desired_rotation * self.target_rotation.inverse()).scaled_axis() / dt_s;
-            let e = (self.target_rotation * self.rotation.inverse()).scaled_axis();
+            let u = so3::log(&(desired_rotation * self.target_rotation.inverse())) / dt_s;
+            let e = so3::log(&(self.target_rotation * self.rotation.inverse()));
             let (w, av, aa) = limited_velocity(
                 &u,
                 &e,
@@ -218,7 +219,7 @@ impl Limiter {
             flags.angular_velocity = av;
             flags.angular_acceleration = aa;
             self.angular_velocity = w;
-            self.rotation = UnitQuaternion::from_scaled_axis(w * dt_s) * self.rotation;
+            self.rotation = so3::exp(&(w * dt_s)) * self.rotation;
             self.rotation.renormalize_fast();
         }
         self.target_position = *desired_position;
@@ -245,8 +246,7 @@ impl Limiter {
             dt_s,
         );
         self.position += self.velocity * dt_s;
-        self.rotation =
-            UnitQuaternion::from_scaled_axis(self.angular_velocity * dt_s) * self.rotation;
+        self.rotation = so3::exp(&(self.angular_velocity * dt_s)) * self.rotation;
         self.rotation.renormalize_fast();
         self.target_position = self.position;
         self.target_rotation = self.rotation;
@@ -255,6 +255,9 @@ impl Limiter {
 
 /// The limited velocity for desired velocity `u`, lag `e` and previous velocity `v_prev`;
 /// returns it with the velocity-limit and acceleration-limit flags.
+///
+/// The tests compare squared norms, so that a step within its limits (the common case) takes
+/// no square root or division beyond the catch-up's `1 / Δt`.
 fn limited_velocity(
     u: &Vector3<f64>,
     e: &Vector3<f64>,
@@ -263,20 +266,30 @@ fn limited_velocity(
     a_max: Option<f64>,
     dt_s: f64,
 ) -> (Vector3<f64>, bool, bool) {
-    let lag = e.norm();
+    let lag_sq = e.norm_squared();
     let mut want = *u;
-    if lag > 0.0 {
-        let mut catch_up = lag / dt_s;
-        if let Some(a) = a_max {
-            catch_up = catch_up.min((2.0 * a * lag).sqrt());
-        }
-        want += e * (catch_up / lag);
+    if lag_sq > 0.0 {
+        // The catch-up speed is `|e| / Δt`, or, when that is faster (`|e| > a Δt²`), the
+        // fastest speed from which the output can still stop at the target with one velocity
+        // change of `a Δt` per cycle: the `b` that covers `|e| = b Δt + (b − a Δt) Δt + … =
+        // b² / (2a) + b Δt / 2`, so `b = √((a Δt / 2)² + 2 a |e|) − a Δt / 2`, written without
+        // the cancellation. (The continuous-time curve `√(2 a |e|)` is faster than this by
+        // about `a Δt / 2` and overshoots the target.)
+        let per_metre = match a_max {
+            Some(a) if lag_sq > (a * dt_s * dt_s).powi(2) => {
+                let lag = lag_sq.sqrt();
+                let half_step = 0.5 * a * dt_s;
+                2.0 * a / ((half_step * half_step + 2.0 * a * lag).sqrt() + half_step)
+            }
+            _ => 1.0 / dt_s,
+        };
+        want += e * per_metre;
     }
     let mut velocity_limited = false;
     if let Some(v_max) = v_max {
-        let speed = want.norm();
-        if speed > v_max {
-            want *= v_max / speed;
+        let speed_sq = want.norm_squared();
+        if speed_sq > v_max * v_max {
+            want *= v_max / speed_sq.sqrt();
             velocity_limited = true;
         }
     }
@@ -284,9 +297,9 @@ fn limited_velocity(
     if let Some(a) = a_max {
         let change = want - v_prev;
         let max_change = a * dt_s;
-        let n = change.norm();
-        if n > max_change {
-            want = v_prev + change * (max_change / n);
+        let change_sq = change.norm_squared();
+        if change_sq > max_change * max_change {
+            want = v_prev + change * (max_change / change_sq.sqrt());
             acceleration_limited = true;
         }
     }
@@ -365,11 +378,128 @@ impl VelocityFilter {
     }
 }
 
-/// Angle difference `a − b` wrapped to `(−π, π]` per axis.
+/// Angle difference `a − b` wrapped to `(−π, π]` per axis. Euler angles lie in `[−π, π]`, so
+/// one turn added or taken away is enough; a larger difference takes the general `fmod`.
 pub(crate) fn wrapped_difference(a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
     use std::f64::consts::{PI, TAU};
     Vector3::from_fn(|i, _| {
-        let d = (a[i] - b[i]).rem_euclid(TAU);
-        if d > PI { d - TAU } else { d }
+        let d = a[i] - b[i];
+        if d > PI && d <= PI + TAU {
+            d - TAU
+        } else if d <= -PI && d > -PI - TAU {
+            d + TAU
+        } else if d.abs() <= PI {
+            d
+        } else {
+            let d = d.rem_euclid(TAU);
+            if d > PI { d - TAU } else { d }
+        }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT_S: f64 = 2.5e-4;
+
+    /// Steps the limiter toward a fixed desired pose from rest; returns the time at which the
+    /// output has arrived (within 1e-12) and stays, the largest overshoot along the way, and
+    /// the largest velocity change per step.
+    fn rest_to_rest(
+        limits: MotionLimits,
+        desired: &Isometry3<f64>,
+        progress: impl Fn(&Limiter) -> f64,
+        goal: f64,
+    ) -> (f64, f64, f64) {
+        let mut limiter = Limiter::new(limits, &Isometry3::identity());
+        let (mut overshoot, mut largest_change, mut arrived_s) = (0.0_f64, 0.0_f64, None);
+        let mut previous = (Vector3::zeros(), Vector3::zeros());
+        for step in 1..=40_000 {
+            limiter.track(&desired.translation.vector, &desired.rotation, DT_S);
+            let (v, w) = (limiter.velocity(), limiter.angular_velocity());
+            largest_change = largest_change
+                .max((v - previous.0).norm())
+                .max((w - previous.1).norm());
+            previous = (v, w);
+            let done = progress(&limiter);
+            overshoot = overshoot.max(done - goal);
+            if (done - goal).abs() < 1e-12 {
+                arrived_s.get_or_insert(step as f64 * DT_S);
+            } else {
+                arrived_s = None;
+            }
+        }
+        (
+            arrived_s.unwrap_or(f64::INFINITY),
+            overshoot,
+            largest_change,
+        )
+    }
+
+    /// Rest to rest over a distance `L` with `|acceleration| <= a` takes at least `2 √(L / a)`
+    /// (accelerate for half the way, brake for the other half), and with `|velocity| <= v` too
+    /// at least `L / v + v / a` when the speed limit is reached. The limiter's catch-up is the
+    /// discrete form of that braking curve, so it arrives within a few cycles of the optimum,
+    /// does not overshoot (the continuous curve `√(2 a |e|)` overshot a 10 cm step by 62 µm and
+    /// arrived 3 % late), and never changes its velocity by more than `a Δt`.
+    #[test]
+    fn a_step_of_the_desired_pose_is_reached_in_near_the_minimum_time() {
+        let (a, alpha) = (2.5, 10.0);
+        let only_acceleration = MotionLimits {
+            max_linear_velocity_m_per_s: None,
+            max_linear_acceleration_m_per_s2: Some(a),
+            max_angular_velocity_rad_per_s: None,
+            max_angular_acceleration_rad_per_s2: Some(alpha),
+        };
+        let cases = [
+            // (limits, distance, angle, the minimum time)
+            (only_acceleration, 0.01, 0.0, 2.0 * (0.01_f64 / a).sqrt()),
+            (only_acceleration, 0.0, 0.3, 2.0 * (0.3_f64 / alpha).sqrt()),
+            (MotionLimits::default(), 0.1, 0.0, 0.1 / 0.25 + 0.25 / a),
+            (MotionLimits::default(), 0.0, 1.0, 1.0 / 1.0 + 1.0 / alpha),
+        ];
+        for (limits, distance_m, angle_rad, minimum_s) in cases {
+            let desired = Isometry3::new(Vector3::x() * distance_m, Vector3::z() * angle_rad);
+            let (arrived_s, overshoot, largest_change) = if angle_rad == 0.0 {
+                rest_to_rest(
+                    limits,
+                    &desired,
+                    |l| l.reference().translation.x,
+                    distance_m,
+                )
+            } else {
+                let progress = |l: &Limiter| l.reference().rotation.scaled_axis().z;
+                rest_to_rest(limits, &desired, progress, angle_rad)
+            };
+            let max_change = a.max(alpha) * DT_S * (1.0 + 1e-9);
+            assert!(
+                arrived_s >= minimum_s - DT_S && arrived_s <= minimum_s + 4.0 * DT_S,
+                "{distance_m} m / {angle_rad} rad: arrived at {arrived_s} s, minimum {minimum_s} s"
+            );
+            let travel = distance_m + angle_rad;
+            assert!(
+                overshoot <= 1e-6 * travel,
+                "{travel}: overshoot {overshoot}"
+            );
+            assert!(
+                largest_change <= max_change,
+                "velocity change {largest_change}"
+            );
+        }
+    }
+
+    #[test]
+    fn wrapped_differences_lie_in_minus_pi_to_pi_and_differ_by_whole_turns() {
+        use std::f64::consts::{PI, TAU};
+        let angles = [-PI, -3.0, -1.0, -1e-9, 0.0, 1e-9, 1.0, 3.0, PI, 7.0, -20.0];
+        for &a in &angles {
+            for &b in &angles {
+                let d = wrapped_difference(&Vector3::repeat(a), &Vector3::repeat(b)).x;
+                assert!(d > -PI && d <= PI, "{a} − {b}: {d}");
+                let turns = (a - b - d) / TAU;
+                assert!((turns - turns.round()).abs() < 1e-12, "{a} − {b}: {d}");
+            }
+        }
+    }
 }

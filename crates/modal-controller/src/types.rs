@@ -50,8 +50,7 @@ impl LeaderSample {
     /// The handle's rotation angles `(pitch about x, roll about y, yaw about z)`, radians.
     #[must_use]
     pub fn rotation_angles_rad(&self) -> Vector3<f64> {
-        let (x, y, z) = self.rotation.euler_angles();
-        Vector3::new(x, y, z)
+        crate::so3::euler_angles(&self.rotation)
     }
 }
 
