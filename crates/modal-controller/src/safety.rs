@@ -441,8 +441,8 @@ mod tests {
     /// (accelerate for half the way, brake for the other half), and with `|velocity| <= v` too
     /// at least `L / v + v / a` when the speed limit is reached. The limiter's catch-up is the
     /// discrete form of that braking curve, so it arrives within a few cycles of the optimum,
-    /// does not overshoot (the continuous curve `√(2 a |e|)` overshot a 10 cm step by 62 µm and
-    /// arrived 3 % late), and never changes its velocity by more than `a Δt`.
+    /// does not overshoot (the continuous curve `√(2 a |e|)` overshot a 1 cm step by 20 µm and
+    /// arrived 6 % late), and never changes its velocity by more than `a Δt`.
     #[test]
     fn a_step_of_the_desired_pose_is_reached_in_near_the_minimum_time() {
         let (a, alpha) = (2.5, 10.0);
@@ -472,6 +472,18 @@ mod tests {
                 let progress = |l: &Limiter| l.reference().rotation.scaled_axis().z;
                 rest_to_rest(limits, &desired, progress, angle_rad)
             };
+            #[allow(
+                clippy::print_stdout,
+                reason = "the figures docs/controller.md quotes (`-- --nocapture`)"
+            )]
+            {
+                println!(
+                    "step of {distance_m} m / {angle_rad} rad: arrived after {:.2} ms \
+                     (minimum {:.2} ms), overshoot {overshoot:.2e}",
+                    arrived_s * 1e3,
+                    minimum_s * 1e3
+                );
+            }
             let max_change = a.max(alpha) * DT_S * (1.0 + 1e-9);
             assert!(
                 arrived_s >= minimum_s - DT_S && arrived_s <= minimum_s + 4.0 * DT_S,
