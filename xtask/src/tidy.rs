@@ -1,6 +1,7 @@
 //! Architecture invariants, checked over `cargo metadata`.
 //!
-//! These are the "must never depend on" rules of `docs/ARCHITECTURE.md`.
+//! These are the "must never depend on" rules of `docs/ARCHITECTURE.md`, and its convention
+//! for error messages.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::process::Command;
@@ -104,11 +105,94 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
             ));
         }
     }
+    errors.extend(error_convention_violations()?.into_iter());
     if errors.is_empty() {
         Ok(())
     } else {
         Err(errors)
     }
+}
+
+/// The `.rs` files under `crates/*/src` that derive `thiserror::Error`.
+fn error_sources() -> Result<Vec<(std::path::PathBuf, String)>, Vec<String>> {
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) -> std::io::Result<()> {
+        for entry in std::fs::read_dir(dir)? {
+            let path = entry?.path();
+            if path.is_dir() {
+                walk(&path, out)?;
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                out.push(path);
+            }
+        }
+        Ok(())
+    }
+    let crates = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../crates");
+    let mut files = Vec::new();
+    let unreadable = |e: std::io::Error| vec![format!("cannot list {}: {e}", crates.display())];
+    for entry in std::fs::read_dir(&crates).map_err(unreadable)? {
+        let src = entry.map_err(unreadable)?.path().join("src");
+        if src.is_dir() {
+            walk(&src, &mut files).map_err(unreadable)?;
+        }
+    }
+    let mut out = Vec::new();
+    for path in files {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| vec![format!("cannot read {}: {e}", path.display())])?;
+        if text.contains("thiserror::Error") {
+            out.push((path, text));
+        }
+    }
+    Ok(out)
+}
+
+/// Library errors put their cause's message in their own and do not also return the cause
+/// from `source()` (docs/ARCHITECTURE.md, "Errors"): no `#[source]`, no field named
+/// `source` (thiserror makes it the source), no `#[from]` except on `#[error(transparent)]`.
+fn error_convention_violations() -> Result<Vec<String>, Vec<String>> {
+    let mut errors = Vec::new();
+    for (path, text) in error_sources()? {
+        errors.extend(
+            violations_in(&text)
+                .into_iter()
+                .map(|(line, what)| format!("{}:{line}: {what}", path.display())),
+        );
+    }
+    Ok(errors)
+}
+
+/// The error-convention violations in one file's text, with their line numbers.
+fn violations_in(text: &str) -> Vec<(usize, &'static str)> {
+    let mut found = Vec::new();
+    let mut transparent = false;
+    for (index, line) in text.lines().enumerate() {
+        let code = line.trim_start();
+        if code.starts_with("//") {
+            continue;
+        }
+        if code.starts_with("#[error(") {
+            transparent = code.starts_with("#[error(transparent)]");
+        }
+        if code.contains("#[source]") {
+            found.push((
+                index + 1,
+                "`#[source]`: the cause is in the message already",
+            ));
+        }
+        if code.contains("#[from]") && !transparent {
+            found.push((
+                index + 1,
+                "`#[from]` makes the cause the source too: write the `From` by hand",
+            ));
+        }
+        if code.starts_with("source:") {
+            found.push((
+                index + 1,
+                "a field named `source` is the error's source: name it `cause`",
+            ));
+        }
+    }
+    found
 }
 
 #[cfg(test)]
@@ -118,6 +202,34 @@ mod tests {
         if let Err(errors) = super::check_workspace() {
             panic!("architecture invariants violated:\n{}", errors.join("\n"));
         }
+    }
+
+    #[test]
+    fn the_error_check_finds_each_way_of_repeating_a_cause() {
+        let text = [
+            "#[derive(Debug, thiserror::Error)]",
+            "pub enum E {",
+            "    #[error(\"cannot read {path}: {source}\")]",
+            "    Open {",
+            "        path: String,",
+            "        source: std::io::Error,",
+            "    },",
+            "    #[error(\"settings: {0}\")]",
+            "    Settings(#[from] std::fmt::Error),",
+            "    #[error(\"scoring: {inner}\")]",
+            "    Scoring {",
+            "        #[source]",
+            "        inner: std::fmt::Error,",
+            "    },",
+            "    #[error(transparent)]",
+            "    Other(#[from] std::num::ParseIntError),",
+            "    #[error(\"whole: {cause}\")]",
+            "    Whole { cause: std::io::Error },",
+            "}",
+        ]
+        .join("\n");
+        let lines: Vec<usize> = super::violations_in(&text).iter().map(|v| v.0).collect();
+        assert_eq!(lines, [6, 9, 12], "{:?}", super::violations_in(&text));
     }
 
     #[test]

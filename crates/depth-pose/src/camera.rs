@@ -231,12 +231,8 @@ impl Intrinsics {
     /// [`DepthPoseError::Json`] for malformed JSON or missing fields,
     /// [`DepthPoseError::InvalidIntrinsics`] for values [`Intrinsics::try_new`] rejects.
     pub fn from_json_str(text: &str) -> Result<Self, DepthPoseError> {
-        let raw: IntrinsicsJson = serde_json::from_str(text).map_err(|e| DepthPoseError::Json {
-            what: "intrinsics",
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        })?;
+        let raw: IntrinsicsJson =
+            serde_json::from_str(text).map_err(|e| DepthPoseError::json("intrinsics", &e))?;
         let model = match &raw.model {
             None | Some(serde_json::Value::Null) => Some(DistortionModel::None),
             Some(serde_json::Value::Number(n)) => DistortionModel::from_name(&n.to_string()),
@@ -614,6 +610,10 @@ mod tests {
             err.to_string().contains("unknown distortion model"),
             "{err}"
         );
-        assert!(Intrinsics::from_json_str("{").is_err());
+        let err = Intrinsics::from_json_str(r#"{"width": 640}"#).unwrap_err();
+        assert!(matches!(err, DepthPoseError::Json { line: 1, .. }), "{err}");
+        // The place is given once (serde_json's own " at line 1 column 14" is cut).
+        assert_eq!(err.to_string().matches("line 1").count(), 1, "{err}");
+        assert!(err.to_string().contains("missing field `height`"), "{err}");
     }
 }

@@ -194,7 +194,7 @@ impl DepthImage {
     pub fn read_png(path: &Path, depth_scale_m: f64) -> Result<Self, DepthPoseError> {
         let bytes = std::fs::read(path).map_err(|source| DepthPoseError::Io {
             path: path.to_owned(),
-            source,
+            cause: source,
         })?;
         Self::from_png_bytes(&bytes, depth_scale_m)
     }
@@ -211,7 +211,7 @@ impl DepthImage {
     ) -> Result<Self, DepthPoseError> {
         let bytes = std::fs::read(path).map_err(|source| DepthPoseError::Io {
             path: path.to_owned(),
-            source,
+            cause: source,
         })?;
         Self::from_z16_bytes(width, height, &bytes, depth_scale_m)
     }

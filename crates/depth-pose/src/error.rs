@@ -82,20 +82,20 @@ pub enum DepthPoseError {
         allowed: &'static str,
     },
     /// A rula-core setting is invalid.
-    #[error("invalid {group} setting: {source}")]
+    #[error("invalid {group} setting: {cause}")]
     InvalidRulaSetting {
         /// `arm` (the arm-only RULA) or `rula` (the full RULA).
         group: &'static str,
         /// rula-core's error, naming the field and its range.
-        source: rula_core::RulaError,
+        cause: rula_core::RulaError,
     },
     /// A file cannot be read.
-    #[error("cannot read {}: {source}", path.display())]
+    #[error("cannot read {}: {cause}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The operating system's error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
 }
 
@@ -115,5 +115,24 @@ pub(crate) fn check_setting(
             value,
             allowed,
         })
+    }
+}
+
+impl DepthPoseError {
+    /// [`DepthPoseError::Json`] for a document meant to hold `what`. serde_json's message ends
+    /// with " at line L column C"; the error's own message gives the place, so that is cut.
+    pub(crate) fn json(what: &'static str, error: &serde_json::Error) -> Self {
+        let message = error.to_string();
+        let place = format!(" at line {} column {}", error.line(), error.column());
+        let message = match message.strip_suffix(&place) {
+            Some(stripped) => stripped.to_owned(),
+            None => message,
+        };
+        DepthPoseError::Json {
+            what,
+            line: error.line(),
+            column: error.column(),
+            message,
+        }
     }
 }

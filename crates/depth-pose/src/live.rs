@@ -268,13 +268,13 @@ impl LiveSettings {
             .validate()
             .map_err(|source| DepthPoseError::InvalidRulaSetting {
                 group: "arm",
-                source,
+                cause: source,
             })?;
         self.rula
             .validate()
             .map_err(|source| DepthPoseError::InvalidRulaSetting {
                 group: "rula",
-                source,
+                cause: source,
             })?;
         Ok(())
     }

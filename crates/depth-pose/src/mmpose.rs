@@ -47,12 +47,8 @@ pub struct MmposeFrame {
 /// [`DepthPoseError::Json`] when the text is not JSON, [`DepthPoseError::Keypoints`] naming
 /// the JSON path when it is not one of the accepted layouts.
 pub fn parse_mmpose(text: &str) -> Result<Vec<MmposeFrame>, DepthPoseError> {
-    let value: Value = serde_json::from_str(text).map_err(|e| DepthPoseError::Json {
-        what: "mmpose keypoints",
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
-    })?;
+    let value: Value =
+        serde_json::from_str(text).map_err(|e| DepthPoseError::json("mmpose keypoints", &e))?;
     parse_value(&value)
 }
 
@@ -63,7 +59,7 @@ pub fn parse_mmpose(text: &str) -> Result<Vec<MmposeFrame>, DepthPoseError> {
 pub fn read_mmpose(path: &Path) -> Result<Vec<MmposeFrame>, DepthPoseError> {
     let text = std::fs::read_to_string(path).map_err(|source| DepthPoseError::Io {
         path: path.to_owned(),
-        source,
+        cause: source,
     })?;
     parse_mmpose(&text)
 }

@@ -493,7 +493,7 @@ impl CommanderCore {
     pub fn load(params: &CommanderParams) -> Result<Self, Error> {
         let ew_error = |source| Error::EwFile {
             path: params.ew_file.clone(),
-            source,
+            cause: source,
         };
         let file = EwFile::read(&params.ew_file).map_err(ew_error)?;
         let checksum = file.checksum();

@@ -28,16 +28,16 @@ pub enum Error {
         allowed: String,
     },
     /// The EW file could not be read or failed validation.
-    #[error("ew file {}: {source}", path.display())]
+    #[error("ew file {}: {cause}", path.display())]
     EwFile {
         /// The file named by `~ew_file`.
         path: PathBuf,
         /// What ew-query reported.
-        source: ew_query::EwError,
+        cause: ew_query::EwError,
     },
     /// The controller rejected its settings.
     #[error("controller settings: {0}")]
-    Controller(#[from] modal_controller::ControllerError),
+    Controller(modal_controller::ControllerError),
     /// A recorded leader log could not be read.
     #[error("leader log {}: line {line}: {reason}", path.display())]
     LeaderLog {
@@ -68,5 +68,13 @@ impl Error {
             value: value.to_string(),
             allowed: allowed.into(),
         }
+    }
+}
+
+// By hand: `#[from]` would also return the error from `source()`, and its message is already
+// in this one's (docs/ARCHITECTURE.md, "Errors").
+impl From<modal_controller::ControllerError> for Error {
+    fn from(error: modal_controller::ControllerError) -> Self {
+        Self::Controller(error)
     }
 }

@@ -27,11 +27,10 @@ pub enum EwBuilderError {
         allowed: &'static str,
     },
     /// The arm-only RULA thresholds in the profile were rejected by rula-core.
-    #[error("invalid operator profile: rula thresholds: {source}")]
+    #[error("invalid operator profile: rula thresholds: {cause}")]
     InvalidRula {
         /// rula-core's report (names the threshold and its range).
-        #[source]
-        source: rula_core::RulaError,
+        cause: rula_core::RulaError,
     },
     /// A profile file could not be parsed.
     #[error("cannot parse profile {path}: {message}")]
@@ -76,15 +75,14 @@ pub enum EwBuilderError {
     #[error(transparent)]
     Figure(#[from] figures::FigureError),
     /// Reading or writing a file failed.
-    #[error("cannot {action} {path}: {source}")]
+    #[error("cannot {action} {path}: {cause}")]
     Io {
         /// `read` or `write`.
         action: &'static str,
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
 }
 

@@ -338,7 +338,7 @@ impl OperatorProfile {
         self.sweep.validate()?;
         self.rula
             .validate()
-            .map_err(|source| EwBuilderError::InvalidRula { source })?;
+            .map_err(|source| EwBuilderError::InvalidRula { cause: source })?;
         Ok(())
     }
 
@@ -378,7 +378,7 @@ impl OperatorProfile {
         let text = std::fs::read_to_string(path).map_err(|source| EwBuilderError::Io {
             action: "read",
             path: path.to_owned(),
-            source,
+            cause: source,
         })?;
         match path
             .extension()

@@ -10,16 +10,16 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum EwError {
     /// An error that happened while reading or writing a named file.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {cause}", path.display())]
     InFile {
         /// The file being read or written.
         path: PathBuf,
         /// What went wrong.
-        source: Box<EwError>,
+        cause: Box<EwError>,
     },
     /// The operating system refused a read, write or rename.
     #[error("i/o error: {0}")]
-    Io(#[from] std::io::Error),
+    Io(std::io::Error),
     /// The file is larger than a reader accepts.
     #[error("file has {size_bytes} bytes, more than the allowed {limit_bytes}")]
     FileTooLarge {
@@ -233,7 +233,26 @@ impl From<serde_json::Error> for EwError {
         EwError::Json {
             line: error.line(),
             column: error.column(),
-            message: error.to_string(),
+            message: message_without_place(&error),
         }
+    }
+}
+
+/// serde_json's message without the " at line L column C" it ends with: the error's own message
+/// gives the place.
+fn message_without_place(error: &serde_json::Error) -> String {
+    let message = error.to_string();
+    let place = format!(" at line {} column {}", error.line(), error.column());
+    match message.strip_suffix(&place) {
+        Some(stripped) => stripped.to_owned(),
+        None => message,
+    }
+}
+
+// By hand: `#[from]` would also return the error from `source()`, and its message is already
+// in this one's (docs/ARCHITECTURE.md, "Errors").
+impl From<std::io::Error> for EwError {
+    fn from(error: std::io::Error) -> Self {
+        Self::Io(error)
     }
 }

@@ -185,7 +185,7 @@ impl EwFile {
     pub fn read(path: &Path) -> Result<EwFile, EwError> {
         let in_file = |source: EwError| EwError::InFile {
             path: path.to_owned(),
-            source: Box::new(source),
+            cause: Box::new(source),
         };
         let size_bytes = std::fs::metadata(path)
             .map_err(|e| in_file(e.into()))?
@@ -320,7 +320,7 @@ impl EwFile {
     pub fn write(&self, path: &Path) -> Result<(), EwError> {
         let in_file = |source: EwError| EwError::InFile {
             path: path.to_owned(),
-            source: Box::new(source),
+            cause: Box::new(source),
         };
         let bytes = self.to_vec().map_err(in_file)?;
         let directory = match path.parent() {

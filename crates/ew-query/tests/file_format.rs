@@ -113,6 +113,11 @@ fn write_is_atomic_and_read_names_the_file() {
     let err = EwFile::read(&missing).unwrap_err();
     assert!(matches!(err, EwError::InFile { .. }));
     assert!(err.to_string().contains("missing.json"), "{err}");
+    // The message holds the reason, so the error does not also return it as its source
+    // (a printed chain would say it twice).
+    let reason = std::fs::read(&missing).unwrap_err().to_string();
+    assert!(err.to_string().contains(&reason), "{err}");
+    assert!(std::error::Error::source(&err).is_none());
 }
 
 fn reencode(mutate: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
@@ -149,6 +154,8 @@ fn fix_checksum(json: &mut serde_json::Value) {
 fn bad_files_are_rejected_with_the_reason() {
     let err = EwFile::from_slice(b"{ not json").unwrap_err();
     assert!(matches!(err, EwError::Json { line: 1, .. }), "{err}");
+    // The place is given once (serde_json appends its own " at line 1 column 3").
+    assert_eq!(err.to_string().matches("line 1").count(), 1, "{err}");
 
     let err = EwFile::from_slice(&reencode(|j| j["format"] = "stl".into())).unwrap_err();
     assert!(

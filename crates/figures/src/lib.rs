@@ -58,12 +58,12 @@ pub enum FigureError {
         message: String,
     },
     /// Writing an output file failed.
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}: {cause}")]
     Io {
         /// The file being written.
         path: PathBuf,
         /// The underlying I/O error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
 }
 
@@ -175,7 +175,7 @@ pub fn save_svg_and_png(
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FigureError> {
     let io_error = |source| FigureError::Io {
         path: path.to_owned(),
-        source,
+        cause: source,
     };
     let file_name = path
         .file_name()

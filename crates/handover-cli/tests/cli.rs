@@ -102,6 +102,31 @@ fn an_unreachable_target_prints_the_report_but_writes_no_plan() {
 }
 
 #[test]
+fn a_missing_recording_is_named_with_the_reason_said_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("missing.mvnx");
+    let run = handover()
+        .args(["plan", "--task"])
+        .arg(task_file("thesis_trial_type_3.toml"))
+        .arg("--mvnx")
+        .arg(&missing)
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    let reason = std::fs::read(&missing).unwrap_err().to_string();
+    assert!(stderr.contains("missing.mvnx"), "{stderr}");
+    // One error line, the system's reason in it once (a chain of errors that each repeat
+    // their cause printed it three times).
+    assert_eq!(stderr.matches(reason.as_str()).count(), 1, "{stderr}");
+    assert_eq!(
+        stderr.lines().filter(|l| l.starts_with("error")).count(),
+        1,
+        "{stderr}"
+    );
+}
+
+#[test]
 fn prints_the_example_task() {
     let run = handover().args(["example-task"]).output().unwrap();
     assert!(run.status.success());

@@ -43,12 +43,12 @@ pub enum HandoverError {
         value: f64,
     },
     /// The MVNX recording could not give an optimal frame.
-    #[error("recording {path}: {source}")]
+    #[error("recording {path}: {cause}")]
     Mvnx {
         /// The recording.
         path: PathBuf,
         /// What went wrong.
-        source: mvnx::MvnxError,
+        cause: mvnx::MvnxError,
     },
     /// `d` lies outside its safety range and the task says to reject it.
     #[error(
@@ -92,14 +92,22 @@ pub enum HandoverError {
         max_m: f64,
     },
     /// Inverse kinematics found no joint positions for a target.
-    #[error("target {target} is unreachable: {source}")]
+    #[error("target {target} is unreachable: {cause}")]
     Unreachable {
         /// The target's name.
         target: String,
         /// The IK outcome, with its residual.
-        source: kinematics::KinematicsError,
+        cause: kinematics::KinematicsError,
     },
     /// The robot model or the IK settings are unusable.
     #[error("robot model: {0}")]
-    Kinematics(#[from] kinematics::KinematicsError),
+    Kinematics(kinematics::KinematicsError),
+}
+
+// By hand: `#[from]` would also return the error from `source()`, and its message is already
+// in this one's (docs/ARCHITECTURE.md, "Errors").
+impl From<kinematics::KinematicsError> for HandoverError {
+    fn from(error: kinematics::KinematicsError) -> Self {
+        Self::Kinematics(error)
+    }
 }

@@ -40,7 +40,7 @@ pub fn optimal_worker_point(
     let frame = mvnx::optimal_frame(recording, scoring, &settings).map_err(|source| {
         HandoverError::Mvnx {
             path: recording.to_owned(),
-            source,
+            cause: source,
         }
     })?;
     let point = WorkerPoint {
@@ -370,7 +370,7 @@ impl HandoverPlanner {
         if let Some(bad) = solutions.iter().find(|s| !s.reachable) {
             return Err(HandoverError::Unreachable {
                 target: bad.target.clone(),
-                source: bad.error.clone().unwrap_or(KinematicsError::Solver {
+                cause: bad.error.clone().unwrap_or(KinematicsError::Solver {
                     status: "unreachable".to_owned(),
                 }),
             });

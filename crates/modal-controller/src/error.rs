@@ -16,7 +16,7 @@ pub enum ControllerError {
     },
     /// A guidance (haptics) setting is out of range.
     #[error("guidance settings: {0}")]
-    Guidance(#[from] haptics::HapticsError),
+    Guidance(haptics::HapticsError),
     /// The follower reference given to `new` or `reset` has a NaN or infinite component.
     #[error("follower reference is not finite: {what}")]
     NonFiniteReference {
@@ -57,4 +57,12 @@ pub(crate) fn optional_positive(
     value: Option<f64>,
 ) -> Result<(), ControllerError> {
     value.map_or(Ok(()), |v| positive(field, v))
+}
+
+// By hand: `#[from]` would also return the error from `source()`, and its message is already
+// in this one's (docs/ARCHITECTURE.md, "Errors").
+impl From<haptics::HapticsError> for ControllerError {
+    fn from(error: haptics::HapticsError) -> Self {
+        Self::Guidance(error)
+    }
 }

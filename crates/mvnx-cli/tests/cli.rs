@@ -151,6 +151,11 @@ fn a_bad_file_fails_alone_and_leaves_no_outputs() {
         "{stderr}"
     );
     assert!(stderr.contains("missing.mvnx"), "{stderr}");
+    // The system's reason is said once, not once per error in the chain.
+    let reason = std::fs::read(d.join("missing.mvnx"))
+        .unwrap_err()
+        .to_string();
+    assert_eq!(stderr.matches(reason.as_str()).count(), 1, "{stderr}");
     assert!(d.join("out/good.summary.json").exists());
     assert!(!d.join("out/cut.summary.json").exists());
     assert!(!d.join("out/cut.frames.csv").exists());

@@ -27,20 +27,20 @@ impl std::fmt::Display for Location {
 #[non_exhaustive]
 pub enum MvnxError {
     /// The file could not be opened or read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}: {cause}")]
     Open {
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// Reading or writing the stream failed.
-    #[error("i/o error at {location}: {source}")]
+    #[error("i/o error at {location}: {cause}")]
     Io {
         /// Where the stream stood.
         location: Location,
         /// The underlying error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The XML is not well formed.
     #[error("malformed xml at {location} in <{element}>: {message}")]
@@ -225,12 +225,12 @@ pub enum MvnxError {
         what: String,
     },
     /// Scoring a frame failed in rula-core (a measured angle outside its range).
-    #[error("cannot score frame {frame}: {source}")]
+    #[error("cannot score frame {frame}: {cause}")]
     Scoring {
         /// The frame's index.
         frame: u64,
         /// What rula-core said.
-        source: rula_core::RulaError,
+        cause: rula_core::RulaError,
     },
     /// No frame was left to search (empty recording or everything filtered out).
     #[error("no normal frame to search for the optimal frame{context}")]

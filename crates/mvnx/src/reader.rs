@@ -202,11 +202,11 @@ impl Reader<Box<dyn BufRead + Send>> {
     pub fn open_with(path: &Path, settings: ReaderSettings) -> Result<Self, MvnxError> {
         let open_error = |source| MvnxError::Open {
             path: path.to_owned(),
-            source,
+            cause: source,
         };
         let file = File::open(path).map_err(open_error)?;
         Self::from_read_with(file, settings).map_err(|e| match e {
-            MvnxError::Io { source, .. } => open_error(source),
+            MvnxError::Io { cause: source, .. } => open_error(source),
             other => other,
         })
     }
@@ -234,7 +234,7 @@ impl Reader<Box<dyn BufRead + Send>> {
         };
         let inner = maybe_gunzip(counted).map_err(|source| MvnxError::Io {
             location: Location::default(),
-            source,
+            cause: source,
         })?;
         let mut reader = Reader::with_settings(inner, settings)?;
         reader.progress = progress;
@@ -342,7 +342,7 @@ impl<R: BufRead> Reader<R> {
                 }
                 MvnxError::Io {
                     location,
-                    source: std::io::Error::new(io.kind(), io.to_string()),
+                    cause: std::io::Error::new(io.kind(), io.to_string()),
                 }
             }
             XmlError::Syntax(

@@ -380,7 +380,7 @@ impl FrameScorer {
             .score(&measured, &self.settings.task)
             .map_err(|source| MvnxError::Scoring {
                 frame: frame.id(),
-                source,
+                cause: source,
             })?;
         Ok(FrameScore {
             frame_index: frame.id(),

@@ -33,7 +33,7 @@ pub struct Writer<W: Write> {
 fn io_error(source: std::io::Error) -> MvnxError {
     MvnxError::Io {
         location: Location::default(),
-        source,
+        cause: source,
     }
 }
 

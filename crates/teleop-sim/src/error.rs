@@ -20,12 +20,12 @@ pub enum SimError {
         allowed: String,
     },
     /// A scenario file could not be read.
-    #[error("cannot read scenario {path}: {source}")]
+    #[error("cannot read scenario {path}: {cause}")]
     ReadScenario {
         /// The scenario file.
         path: PathBuf,
         /// The underlying I/O error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// A scenario file is not valid TOML for the schema.
     #[error("cannot parse scenario {path} at line {line}, column {column}: {message}")]

@@ -305,7 +305,7 @@ impl Scenario {
     pub fn load(path: &Path) -> Result<Self, SimError> {
         let text = std::fs::read_to_string(path).map_err(|source| SimError::ReadScenario {
             path: path.to_owned(),
-            source,
+            cause: source,
         })?;
         Self::from_toml_str(&text, path)
     }
