@@ -105,7 +105,7 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
             ));
         }
     }
-    errors.extend(error_convention_violations()?.into_iter());
+    errors.extend(error_convention_violations()?);
     if errors.is_empty() {
         Ok(())
     } else {

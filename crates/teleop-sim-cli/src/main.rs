@@ -91,8 +91,11 @@ fn build_ew(coarse: bool) -> Result<OperatorEw> {
 
 fn load_scenario(name_or_path: &str) -> Result<Scenario> {
     let path = Path::new(name_or_path);
-    if path.exists() {
-        Scenario::load(path).with_context(|| format!("cannot load scenario {}", path.display()))
+    // A name with a directory or an extension is a file, found or not: its error is the
+    // library's (the file and the system's reason), never "no shipped scenario".
+    let a_file = path.exists() || path.extension().is_some() || path.components().count() > 1;
+    if a_file {
+        Ok(Scenario::load(path)?)
     } else {
         Scenario::builtin(name_or_path)
             .with_context(|| format!("no scenario file or shipped scenario named {name_or_path}"))
@@ -194,4 +197,28 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::load_scenario;
+
+    #[test]
+    fn a_scenario_is_a_shipped_name_or_a_file_and_a_missing_file_says_why_once() {
+        assert!(load_scenario("thesis_task").is_ok());
+        let unknown = format!("{:#}", load_scenario("nonsense").unwrap_err());
+        assert!(unknown.contains("beyond_reach"), "{unknown}");
+        let dir = tempfile::tempdir().unwrap();
+        for missing in [
+            dir.path().join("missing.toml"),
+            dir.path().join("sub/missing"),
+        ] {
+            let name = missing.to_str().unwrap();
+            let error = format!("{:#}", load_scenario(name).unwrap_err());
+            let reason = std::fs::read(&missing).unwrap_err().to_string();
+            assert!(error.contains(name), "{error}");
+            assert_eq!(error.matches(reason.as_str()).count(), 1, "{error}");
+            assert!(!error.contains("shipped"), "{error}");
+        }
+    }
 }
