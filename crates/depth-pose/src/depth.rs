@@ -192,9 +192,9 @@ impl DepthImage {
     /// # Errors
     /// [`DepthPoseError::Io`] when the file cannot be read, else as [`DepthImage::from_png_bytes`].
     pub fn read_png(path: &Path, depth_scale_m: f64) -> Result<Self, DepthPoseError> {
-        let bytes = std::fs::read(path).map_err(|source| DepthPoseError::Io {
+        let bytes = std::fs::read(path).map_err(|cause| DepthPoseError::Io {
             path: path.to_owned(),
-            cause: source,
+            cause,
         })?;
         Self::from_png_bytes(&bytes, depth_scale_m)
     }
@@ -209,9 +209,9 @@ impl DepthImage {
         height: u32,
         depth_scale_m: f64,
     ) -> Result<Self, DepthPoseError> {
-        let bytes = std::fs::read(path).map_err(|source| DepthPoseError::Io {
+        let bytes = std::fs::read(path).map_err(|cause| DepthPoseError::Io {
             path: path.to_owned(),
-            cause: source,
+            cause,
         })?;
         Self::from_z16_bytes(width, height, &bytes, depth_scale_m)
     }

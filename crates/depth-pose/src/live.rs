@@ -266,15 +266,15 @@ impl LiveSettings {
         self.posture.validate()?;
         self.arm
             .validate()
-            .map_err(|source| DepthPoseError::InvalidRulaSetting {
+            .map_err(|cause| DepthPoseError::InvalidRulaSetting {
                 group: "arm",
-                cause: source,
+                cause,
             })?;
         self.rula
             .validate()
-            .map_err(|source| DepthPoseError::InvalidRulaSetting {
+            .map_err(|cause| DepthPoseError::InvalidRulaSetting {
                 group: "rula",
-                cause: source,
+                cause,
             })?;
         Ok(())
     }

@@ -57,9 +57,9 @@ pub fn parse_mmpose(text: &str) -> Result<Vec<MmposeFrame>, DepthPoseError> {
 /// # Errors
 /// [`DepthPoseError::Io`] when the file cannot be read; otherwise as [`parse_mmpose`].
 pub fn read_mmpose(path: &Path) -> Result<Vec<MmposeFrame>, DepthPoseError> {
-    let text = std::fs::read_to_string(path).map_err(|source| DepthPoseError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| DepthPoseError::Io {
         path: path.to_owned(),
-        cause: source,
+        cause,
     })?;
     parse_mmpose(&text)
 }

@@ -491,9 +491,9 @@ impl CommanderCore {
     /// says which check failed), [`Error::Controller`] / [`Error::InvalidParameter`] for bad
     /// settings.
     pub fn load(params: &CommanderParams) -> Result<Self, Error> {
-        let ew_error = |source| Error::EwFile {
+        let ew_error = |cause| Error::EwFile {
             path: params.ew_file.clone(),
-            cause: source,
+            cause,
         };
         let file = EwFile::read(&params.ew_file).map_err(ew_error)?;
         let checksum = file.checksum();

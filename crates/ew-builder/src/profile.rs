@@ -338,7 +338,7 @@ impl OperatorProfile {
         self.sweep.validate()?;
         self.rula
             .validate()
-            .map_err(|source| EwBuilderError::InvalidRula { cause: source })?;
+            .map_err(|cause| EwBuilderError::InvalidRula { cause })?;
         Ok(())
     }
 
@@ -375,10 +375,10 @@ impl OperatorProfile {
     /// # Errors
     /// I/O, parse (naming the file, line and column) or validation errors.
     pub fn read(path: &Path) -> Result<Self, EwBuilderError> {
-        let text = std::fs::read_to_string(path).map_err(|source| EwBuilderError::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| EwBuilderError::Io {
             action: "read",
             path: path.to_owned(),
-            cause: source,
+            cause,
         })?;
         match path
             .extension()

@@ -183,9 +183,9 @@ impl EwFile {
     /// is malformed, a header field or the version is wrong, the checksum does not match, a
     /// metadata value is out of range, or the mesh fails validation ([`EwFile::validate`]).
     pub fn read(path: &Path) -> Result<EwFile, EwError> {
-        let in_file = |source: EwError| EwError::InFile {
+        let in_file = |cause: EwError| EwError::InFile {
             path: path.to_owned(),
-            cause: Box::new(source),
+            cause: Box::new(cause),
         };
         let size_bytes = std::fs::metadata(path)
             .map_err(|e| in_file(e.into()))?
@@ -318,9 +318,9 @@ impl EwFile {
     ///
     /// [`EwError::InFile`] wrapping the validation failure or the I/O error.
     pub fn write(&self, path: &Path) -> Result<(), EwError> {
-        let in_file = |source: EwError| EwError::InFile {
+        let in_file = |cause: EwError| EwError::InFile {
             path: path.to_owned(),
-            cause: Box::new(source),
+            cause: Box::new(cause),
         };
         let bytes = self.to_vec().map_err(in_file)?;
         let directory = match path.parent() {

@@ -173,9 +173,9 @@ pub fn save_svg_and_png(
 /// # Errors
 /// Returns [`FigureError::Io`] naming `path` when any step fails; the temporary file is removed.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FigureError> {
-    let io_error = |source| FigureError::Io {
+    let io_error = |cause| FigureError::Io {
         path: path.to_owned(),
-        cause: source,
+        cause,
     };
     let file_name = path
         .file_name()

@@ -37,10 +37,10 @@ pub fn optimal_worker_point(
         d_max_m: task.safety.d_range_m[1],
         ..*settings
     };
-    let frame = mvnx::optimal_frame(recording, scoring, &settings).map_err(|source| {
+    let frame = mvnx::optimal_frame(recording, scoring, &settings).map_err(|cause| {
         HandoverError::Mvnx {
             path: recording.to_owned(),
-            cause: source,
+            cause,
         }
     })?;
     let point = WorkerPoint {

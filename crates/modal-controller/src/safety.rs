@@ -378,17 +378,13 @@ impl VelocityFilter {
     }
 }
 
-/// Angle difference `a − b` wrapped to `(−π, π]` per axis. Euler angles lie in `[−π, π]`, so
-/// one turn added or taken away is enough; a larger difference takes the general `fmod`.
+/// Angle difference `a − b` wrapped to `(−π, π]` per axis. Between two cycles' Euler angles
+/// the difference is almost always in range already, and then no `fmod` is called.
 pub(crate) fn wrapped_difference(a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
     use std::f64::consts::{PI, TAU};
     Vector3::from_fn(|i, _| {
         let d = a[i] - b[i];
-        if d > PI && d <= PI + TAU {
-            d - TAU
-        } else if d <= -PI && d > -PI - TAU {
-            d + TAU
-        } else if d.abs() <= PI {
+        if d > -PI && d <= PI {
             d
         } else {
             let d = d.rem_euclid(TAU);
@@ -405,22 +401,21 @@ mod tests {
 
     /// Steps the limiter toward a fixed desired pose from rest; returns the time at which the
     /// output has arrived (within 1e-12) and stays, the largest overshoot along the way, and
-    /// the largest velocity change per step.
+    /// the largest change per step of the linear and of the angular velocity.
     fn rest_to_rest(
         limits: MotionLimits,
         desired: &Isometry3<f64>,
         progress: impl Fn(&Limiter) -> f64,
         goal: f64,
-    ) -> (f64, f64, f64) {
+    ) -> (f64, f64, [f64; 2]) {
         let mut limiter = Limiter::new(limits, &Isometry3::identity());
-        let (mut overshoot, mut largest_change, mut arrived_s) = (0.0_f64, 0.0_f64, None);
+        let (mut overshoot, mut largest_change, mut arrived_s) = (0.0_f64, [0.0_f64; 2], None);
         let mut previous = (Vector3::zeros(), Vector3::zeros());
         for step in 1..=40_000 {
             limiter.track(&desired.translation.vector, &desired.rotation, DT_S);
             let (v, w) = (limiter.velocity(), limiter.angular_velocity());
-            largest_change = largest_change
-                .max((v - previous.0).norm())
-                .max((w - previous.1).norm());
+            largest_change[0] = largest_change[0].max((v - previous.0).norm());
+            largest_change[1] = largest_change[1].max((w - previous.1).norm());
             previous = (v, w);
             let done = progress(&limiter);
             overshoot = overshoot.max(done - goal);
@@ -484,7 +479,7 @@ mod tests {
                     minimum_s * 1e3
                 );
             }
-            let max_change = a.max(alpha) * DT_S * (1.0 + 1e-9);
+            let max_change = [a * DT_S, alpha * DT_S].map(|m| m * (1.0 + 1e-9));
             assert!(
                 arrived_s >= minimum_s - DT_S && arrived_s <= minimum_s + 4.0 * DT_S,
                 "{distance_m} m / {angle_rad} rad: arrived at {arrived_s} s, minimum {minimum_s} s"
@@ -495,8 +490,8 @@ mod tests {
                 "{travel}: overshoot {overshoot}"
             );
             assert!(
-                largest_change <= max_change,
-                "velocity change {largest_change}"
+                largest_change[0] <= max_change[0] && largest_change[1] <= max_change[1],
+                "velocity changes {largest_change:?}, allowed {max_change:?}"
             );
         }
     }

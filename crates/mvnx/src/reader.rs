@@ -200,13 +200,13 @@ impl Reader<Box<dyn BufRead + Send>> {
     /// # Errors
     /// As [`Reader::open`]; errors name the file for open failures only.
     pub fn open_with(path: &Path, settings: ReaderSettings) -> Result<Self, MvnxError> {
-        let open_error = |source| MvnxError::Open {
+        let open_error = |cause| MvnxError::Open {
             path: path.to_owned(),
-            cause: source,
+            cause,
         };
         let file = File::open(path).map_err(open_error)?;
         Self::from_read_with(file, settings).map_err(|e| match e {
-            MvnxError::Io { cause: source, .. } => open_error(source),
+            MvnxError::Io { cause, .. } => open_error(cause),
             other => other,
         })
     }
@@ -232,9 +232,9 @@ impl Reader<Box<dyn BufRead + Send>> {
             inner: input,
             progress: progress.clone(),
         };
-        let inner = maybe_gunzip(counted).map_err(|source| MvnxError::Io {
+        let inner = maybe_gunzip(counted).map_err(|cause| MvnxError::Io {
             location: Location::default(),
-            cause: source,
+            cause,
         })?;
         let mut reader = Reader::with_settings(inner, settings)?;
         reader.progress = progress;

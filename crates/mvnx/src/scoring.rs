@@ -378,9 +378,9 @@ impl FrameScorer {
             .settings
             .profile
             .score(&measured, &self.settings.task)
-            .map_err(|source| MvnxError::Scoring {
+            .map_err(|cause| MvnxError::Scoring {
                 frame: frame.id(),
-                cause: source,
+                cause,
             })?;
         Ok(FrameScore {
             frame_index: frame.id(),

@@ -30,10 +30,10 @@ pub struct Writer<W: Write> {
     frames_written: u64,
 }
 
-fn io_error(source: std::io::Error) -> MvnxError {
+fn io_error(cause: std::io::Error) -> MvnxError {
     MvnxError::Io {
         location: Location::default(),
-        cause: source,
+        cause,
     }
 }
 

@@ -303,9 +303,9 @@ impl Scenario {
     /// # Errors
     /// [`SimError::ReadScenario`] when the file cannot be read, else as [`Scenario::from_toml_str`].
     pub fn load(path: &Path) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::ReadScenario {
+        let text = std::fs::read_to_string(path).map_err(|cause| SimError::ReadScenario {
             path: path.to_owned(),
-            cause: source,
+            cause,
         })?;
         Self::from_toml_str(&text, path)
     }
