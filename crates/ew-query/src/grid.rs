@@ -1234,6 +1234,7 @@ fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 mod tests {
     use super::*;
     use crate::shapes::{BlobSettings, blob};
+    use nalgebra::Point3;
 
     /// A 3,072-triangle blob's BVH, mean edge and bounding box.
     fn blob_bvh() -> (Bvh, f64, [f64; 3], [f64; 3]) {
@@ -1296,5 +1297,86 @@ mod tests {
         assert!(tiny.levels.iter().all(|l| l.cell_m > full.levels[0].cell_m));
         assert!(total(&tiny) <= small);
         assert!(CandidateGrid::build_within(&bvh, mean_edge_m, min, max, 0).is_none());
+    }
+
+    /// A latitude–longitude sphere of radius 0.2 m: `longitudes` triangles meet at each pole.
+    fn lat_long_sphere(longitudes: u32, latitudes: u32) -> (Vec<Point3<f64>>, Vec<[u32; 3]>) {
+        use std::f64::consts::PI;
+        let mut vertices = vec![Point3::new(0.0, 0.0, 0.2)];
+        for k in 1..latitudes {
+            let theta = PI * f64::from(k) / f64::from(latitudes);
+            for j in 0..longitudes {
+                let phi = 2.0 * PI * f64::from(j) / f64::from(longitudes);
+                vertices.push(Point3::new(
+                    0.2 * theta.sin() * phi.cos(),
+                    0.2 * theta.sin() * phi.sin(),
+                    0.2 * theta.cos(),
+                ));
+            }
+        }
+        let south = vertices.len() as u32;
+        vertices.push(Point3::new(0.0, 0.0, -0.2));
+        let ring = |k: u32, j: u32| 1 + (k - 1) * longitudes + j % longitudes;
+        let mut triangles = Vec::new();
+        for j in 0..longitudes {
+            triangles.push([0, ring(1, j), ring(1, j + 1)]);
+            for k in 1..latitudes - 1 {
+                triangles.push([ring(k, j + 1), ring(k, j), ring(k + 1, j)]);
+                triangles.push([ring(k, j + 1), ring(k + 1, j), ring(k + 1, j + 1)]);
+            }
+            triangles.push([south, ring(latitudes - 1, j + 1), ring(latitudes - 1, j)]);
+        }
+        (vertices, triangles)
+    }
+
+    /// Above a pole of a sphere whose poles are vertices of 48 triangles each, all 48 are equally
+    /// near (the same computed distance). The grid's answer, the lowest index among them, must
+    /// be the BVH's (an independent traversal) for every hint. The million-point exactness test
+    /// compares queries, where a wrong tie-break shows only in the rounding of the closest point;
+    /// this one compares the triangle itself, among far more ties than a mesh usually has.
+    #[test]
+    fn ties_of_48_triangles_at_a_vertex_give_the_bvh_answer() {
+        let (vertices, triangles) = lat_long_sphere(48, 8);
+        let ew = crate::ErgonomicWorkspace::from_mesh(vertices, triangles).expect("closed");
+        let (min, max) = ew.aabb();
+        let bvh = &ew.bvh;
+        let mean_edge_m = 0.2 * std::f64::consts::PI / 8.0;
+        let grid = CandidateGrid::build(bvh, mean_edge_m, min.coords.into(), max.coords.into())
+            .expect("a grid");
+        let mut state = 7u64;
+        let mut uniform = |low: f64, high: f64| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            low + (high - low) * ((state >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        for i in 0..2_000 {
+            let pole_z: f64 = if i % 2 == 0 { 0.2 } else { -0.2 };
+            let height_m = uniform(0.001, 0.09);
+            let p = [
+                uniform(-0.02, 0.02) * height_m,
+                uniform(-0.02, 0.02) * height_m,
+                pole_z + pole_z.signum() * height_m,
+            ];
+            let reference = bvh.nearest(p, u32::MAX);
+            let ties = bvh
+                .triangles
+                .iter()
+                .filter(|t| t.closest(p).distance_sq == reference.closest.distance_sq)
+                .count();
+            assert_eq!(ties, 48, "ties at {p:?}");
+            let hints = [u32::MAX, reference.leaf_index, (i * 37 % 672) as u32];
+            for hint in hints {
+                let found = grid.nearest(bvh, p, hint).expect("the grid answers");
+                assert_eq!(
+                    (found.leaf_index, found.closest.distance_sq.to_bits()),
+                    (
+                        reference.leaf_index,
+                        reference.closest.distance_sq.to_bits()
+                    ),
+                    "at {p:?} with hint {hint}"
+                );
+            }
+        }
     }
 }
