@@ -22,7 +22,7 @@ use mvnx::summary::{RISK_BANDS, Summary, SummaryBuilder, risk_name};
 use mvnx::synthetic;
 use mvnx::{
     AnteroposteriorAxis, Configuration, Frame, FrameKind, FrameScore, FrameScorer, Handedness,
-    OptimalFrame, OptimalRule, OptimalSearch, OptimalSettings, Reader, ReaderSettings,
+    MvnxError, OptimalFrame, OptimalRule, OptimalSearch, OptimalSettings, Reader, ReaderSettings,
     ScoringSettings, Writer, WriterSettings,
 };
 use rayon::prelude::*;
@@ -546,6 +546,16 @@ struct PassResult {
 }
 
 /// Reads, scores, filters and summarises one file, handing each kept frame to `row`.
+/// An error of the library about recording `path`, named by it: `path: reason`. An error that
+/// could not open the file names it already.
+fn in_recording(path: &Path, cause: MvnxError) -> anyhow::Error {
+    if matches!(cause, MvnxError::Open { .. }) {
+        anyhow::Error::new(cause)
+    } else {
+        anyhow::Error::new(cause).context(path.display().to_string())
+    }
+}
+
 fn run_pass(
     path: &Path,
     pass: &Pass<'_>,
@@ -564,9 +574,11 @@ fn run_pass(
             channels: scorer_channels,
             ..ReaderSettings::default()
         },
-    )?;
+    )
+    .map_err(|cause| in_recording(path, cause))?;
     let header = reader.header().clone();
-    let scorer = FrameScorer::new(&header, pass.scoring.clone())?;
+    let scorer = FrameScorer::new(&header, pass.scoring.clone())
+        .map_err(|cause| in_recording(path, cause))?;
     let progress = reader.progress();
     let mut idle = pass.window.idle()?;
     let mut summary = SummaryBuilder::new();
@@ -623,7 +635,7 @@ fn run_pass(
                     report.truncated = Some(e.to_string());
                     break;
                 }
-                return Err(e).with_context(|| format!("reading {}", path.display()));
+                return Err(in_recording(path, e));
             }
         }
         report.frames_read += 1;
@@ -855,7 +867,8 @@ fn print_table(reports: &[(PathBuf, Result<FileReport>)]) -> Result<()> {
                     eprintln!("warning: {}: read stopped early: {t}", file.display());
                 }
             }
-            Err(e) => eprintln!("error: {}: {e:#}", file.display()),
+            // The error names the recording (`in_recording`) or the output it could not write.
+            Err(e) => eprintln!("error: {e:#}"),
         }
     }
     Ok(())
@@ -887,7 +900,7 @@ fn optimal(args: &OptimalArgs) -> Result<()> {
 }
 
 fn info(file: &Path) -> Result<()> {
-    let reader = Reader::open(file)?;
+    let reader = Reader::open(file).map_err(|cause| in_recording(file, cause))?;
     let h = reader.header();
     outln!("mvnx version    {}", h.mvnx_version);
     if let Some(mvn) = &h.mvn {

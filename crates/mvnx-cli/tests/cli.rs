@@ -127,6 +127,52 @@ fn window_idle_filter_and_jsonl_reduce_the_frames() {
 }
 
 #[test]
+fn every_command_names_the_bad_recording_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&mvnx(&["generate", "good.mvnx", "--frames", "60"], d));
+    let good = std::fs::read(d.join("good.mvnx")).unwrap();
+    std::fs::write(d.join("cut.mvnx"), &good[..good.len() / 2]).unwrap();
+    std::fs::write(d.join("binary.mvnx"), b"\x00\xff not xml").unwrap();
+    for (args, file, reason) in [
+        (
+            &["info", "binary.mvnx"][..],
+            "binary.mvnx",
+            "before the root element",
+        ),
+        (
+            &["optimal", "binary.mvnx"][..],
+            "binary.mvnx",
+            "malformed xml",
+        ),
+        (&["optimal", "cut.mvnx"][..], "cut.mvnx", "truncated"),
+        (
+            &["score", "cut.mvnx", "-o", "out"][..],
+            "cut.mvnx",
+            "truncated",
+        ),
+        (
+            &["score", "binary.mvnx", "-o", "out"][..],
+            "binary.mvnx",
+            "malformed xml",
+        ),
+    ] {
+        let output = mvnx(args, d);
+        assert!(!output.status.success(), "{args:?}");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        let line = stderr
+            .lines()
+            .find(|line| line.contains(reason))
+            .unwrap_or_else(|| panic!("{args:?}: no {reason:?} in {stderr}"));
+        assert_eq!(line.matches(file).count(), 1, "{args:?}: {line}");
+        assert!(
+            line.starts_with(&format!("error: {file}: ")),
+            "{args:?}: {line}"
+        );
+    }
+}
+
+#[test]
 fn a_bad_file_fails_alone_and_leaves_no_outputs() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

@@ -43,7 +43,7 @@ pub enum MvnxError {
         cause: std::io::Error,
     },
     /// The XML is not well formed.
-    #[error("malformed xml at {location} in <{element}>: {message}")]
+    #[error("malformed xml at {location}{}: {message}", within(element))]
     Xml {
         /// Where the parser stopped.
         location: Location,
@@ -275,5 +275,14 @@ impl MvnxError {
             | Self::TooLarge { location, .. } => Some(*location),
             _ => None,
         }
+    }
+}
+
+/// ` in <element>`, or ` before the root element` for the empty name.
+fn within(element: &str) -> String {
+    if element.is_empty() {
+        " before the root element".to_owned()
+    } else {
+        format!(" in <{element}>")
     }
 }
