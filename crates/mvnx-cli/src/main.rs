@@ -545,7 +545,6 @@ struct PassResult {
     trace: Vec<(f32, u8)>,
 }
 
-/// Reads, scores, filters and summarises one file, handing each kept frame to `row`.
 /// An error of the library about recording `path`, named by it: `path: reason`. An error that
 /// could not open the file names it already.
 fn in_recording(path: &Path, cause: MvnxError) -> anyhow::Error {
@@ -556,6 +555,7 @@ fn in_recording(path: &Path, cause: MvnxError) -> anyhow::Error {
     }
 }
 
+/// Reads, scores, filters and summarises one file, handing each kept frame to `row`.
 fn run_pass(
     path: &Path,
     pass: &Pass<'_>,
