@@ -14,7 +14,9 @@ use std::time::Duration;
 
 use anyhow::{Context as _, Result, bail};
 use clap::{Parser, Subcommand};
-use ew_builder::{BuildSettings, BuildStage, OperatorProfile, SimplifySettings, SweepSettings};
+use ew_builder::{
+    BuildSettings, BuildStage, EwBuilderError, OperatorProfile, SimplifySettings, SweepSettings,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Debug, Parser)]
@@ -90,7 +92,13 @@ fn build(
     simplify_mm: f64,
 ) -> Result<()> {
     let profile = match &profile_path {
-        Some(path) => OperatorProfile::read(path)?,
+        // A field out of range is named by the library; the file is named here.
+        Some(path) => OperatorProfile::read(path).map_err(|cause| match cause {
+            EwBuilderError::InvalidProfile { .. } | EwBuilderError::InvalidRula { .. } => {
+                anyhow::anyhow!("{}: {cause}", path.display())
+            }
+            other => anyhow::Error::new(other),
+        })?,
         None => OperatorProfile::default(),
     };
     let mut settings = BuildSettings {

@@ -70,6 +70,15 @@ fn invalid_profile_fails_with_the_field_and_writes_nothing() {
         stderr.contains("upper_arm_m") && stderr.contains('3'),
         "{stderr}"
     );
+    // The file, the field and its range, once each, on one line.
+    assert_eq!(stderr.matches("bad.toml").count(), 1, "{stderr}");
+    assert!(
+        stderr
+            .lines()
+            .any(|line| line.contains("bad.toml: invalid operator profile")
+                && line.contains("0.05..=1")),
+        "{stderr}"
+    );
     assert!(!out.join("ew.json").exists());
 }
 

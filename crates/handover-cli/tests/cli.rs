@@ -51,6 +51,28 @@ fn plans_the_thesis_task_and_writes_the_plan() {
 }
 
 #[test]
+fn a_task_field_out_of_range_is_named_with_its_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = std::fs::read_to_string(task_file("thesis_trial_type_3.toml")).unwrap();
+    let broken = task.replace("load_kg = 0.0", "load_kg = -3.0");
+    assert_ne!(broken, task);
+    let path = dir.path().join("heavy.toml");
+    std::fs::write(&path, broken).unwrap();
+    let run = handover()
+        .args(["plan", "--task"])
+        .arg(&path)
+        .args(["--h", "1.0", "--d", "0.6"])
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("heavy.toml: task field reba.load.load_kg is -3, allowed [0, 1000]"),
+        "{stderr}"
+    );
+}
+
+#[test]
 fn a_target_beyond_the_safety_bound_is_an_error_and_writes_no_plan() {
     let dir = tempfile::tempdir().unwrap();
     let output = dir.path().join("plan.json");

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use mvnx::rula_core::RulaError;
 use mvnx::rula_core::reba::profile::TaskInputs;
 use serde::{Deserialize, Serialize};
 
@@ -211,6 +212,25 @@ impl TaskDescription {
     /// # Errors
     /// [`HandoverError::InvalidTask`] naming the first bad field.
     pub fn validate(&self) -> Result<(), HandoverError> {
+        // The REBA inputs are rula-core's; a bad one would fail every frame of the recording.
+        self.reba.validate().map_err(|cause| match cause {
+            RulaError::OutOfRange {
+                field,
+                value,
+                min,
+                max,
+            } => invalid(
+                &format!("reba.{field}"),
+                &value.to_string(),
+                &format!("[{min}, {max}]"),
+            ),
+            RulaError::NotFinite { field, value } => invalid(
+                &format!("reba.{field}"),
+                &value.to_string(),
+                "a finite number",
+            ),
+            other => invalid("reba", &other.to_string(), "valid REBA task inputs"),
+        })?;
         let w = &self.worker_to_robot;
         finite(
             "worker_to_robot.base_height_above_floor_m",

@@ -276,6 +276,19 @@ fn bad_task_files_name_the_field() {
         matches!(&error, HandoverError::InvalidTask { field, .. } if field == "targets[1].dwell_s"),
         "{error}"
     );
+    // The REBA inputs too: a negative load would fail every frame of the recording later, and
+    // the search would report only that no frame was left.
+    for (load, allowed) in [("-3.0", "[0, 1000]"), ("nan", "a finite number")] {
+        let heavy = handover::THESIS_TRIAL_TYPE_3_TOML
+            .replace("load_kg = 0.0", &format!("load_kg = {load}"));
+        assert_ne!(heavy, handover::THESIS_TRIAL_TYPE_3_TOML);
+        let error = TaskDescription::from_toml_str(&heavy, "t.toml").unwrap_err();
+        assert!(
+            matches!(&error, HandoverError::InvalidTask { field, allowed: a, .. }
+                if field == "reba.load.load_kg" && a == allowed),
+            "{error}"
+        );
+    }
     let unknown = handover::THESIS_TRIAL_TYPE_3_TOML.replace("cycles = 5", "cycles = 5\nspeed = 1");
     let error = TaskDescription::from_toml_str(&unknown, "t.toml").unwrap_err();
     assert!(

@@ -576,6 +576,48 @@ fn imu_profile_follows_the_thesis_and_fixes_its_bugs() {
 }
 
 #[test]
+fn task_inputs_are_checked_as_the_posture_checks_the_load() {
+    let with_load = |load_kg: f64| TaskInputs {
+        load: rula_core::reba::RebaLoad {
+            load_kg,
+            shock: false,
+        },
+        ..TaskInputs::default()
+    };
+    for load_kg in [0.0, 4.9, 1000.0] {
+        assert!(with_load(load_kg).validate().is_ok(), "{load_kg}");
+        // What validate accepts, scoring accepts.
+        assert!(
+            RebaProfile::standard()
+                .score(&MeasuredPosture::neutral(), &with_load(load_kg))
+                .is_ok()
+        );
+    }
+    for load_kg in [-0.1, 1000.5, f64::NAN, f64::INFINITY] {
+        let error = with_load(load_kg).validate().unwrap_err();
+        assert!(
+            matches!(
+                error,
+                RulaError::OutOfRange {
+                    field: "load.load_kg",
+                    ..
+                } | RulaError::NotFinite {
+                    field: "load.load_kg",
+                    ..
+                }
+            ),
+            "{load_kg}: {error}"
+        );
+        // And what it rejects, scoring rejects: every frame would fail.
+        assert!(
+            RebaProfile::standard()
+                .score(&MeasuredPosture::neutral(), &with_load(load_kg))
+                .is_err()
+        );
+    }
+}
+
+#[test]
 fn arm_only_rula_matches_hand_worked_postures() {
     let s = ArmRulaSettings::default();
     let score = |e: [f64; 3], w: [f64; 3], yaw: f64, roll: f64| {

@@ -113,6 +113,18 @@ pub struct TaskInputs {
     pub sitting: bool,
 }
 
+impl TaskInputs {
+    /// Checks the numbers: the load within 0..=1000 kg, as [`super::RebaPosture::validate`]
+    /// requires of every posture scored with these inputs.
+    ///
+    /// # Errors
+    /// [`RulaError`] naming the field (`load.load_kg`) and its range.
+    pub fn validate(&self) -> Result<(), RulaError> {
+        check("load.load_kg", self.load.load_kg, 0.0, 1000.0)?;
+        Ok(())
+    }
+}
+
 /// How the two knees become the legs score.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
