@@ -112,7 +112,19 @@ struct SynthArgs {
     z16: bool,
 }
 
-fn main() -> Result<()> {
+/// Runs the command. An error is printed on one line, `error: ` and then its chain joined by
+/// `: ` (as mvnx and handover print theirs), and the exit code is 1.
+fn main() -> std::process::ExitCode {
+    match run_command() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run_command() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Score(args) => score(&args),

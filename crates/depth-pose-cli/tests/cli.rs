@@ -138,4 +138,29 @@ fn bad_files_are_reported_and_good_frames_still_scored() {
     assert!(!missing.status.success());
     assert!(String::from_utf8_lossy(&missing.stderr).contains("/nonexistent.json"));
     assert!(!dir.path().join("none.csv").exists());
+
+    // A field out of range: one line, the file, the field and what is allowed.
+    let intrinsics = seq.join("intrinsics.json");
+    let text = std::fs::read_to_string(&intrinsics).expect("read");
+    let broken = text.replace("\"fx\": 615.0", "\"fx\": -1.0");
+    assert_ne!(broken, text);
+    std::fs::write(&intrinsics, broken).expect("write");
+    let bad = Command::new(env!("CARGO_BIN_EXE_depth-pose"))
+        .args(["score", "--keypoints", s, "--depth", s, "--intrinsics"])
+        .arg(&intrinsics)
+        .arg("-o")
+        .arg(dir.path().join("bad.csv"))
+        .output()
+        .expect("runs");
+    assert!(!bad.status.success());
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(
+        stderr.trim_end(),
+        format!(
+            "error: {}: invalid intrinsics field fx: -1 must be a finite number > 0",
+            intrinsics.display()
+        ),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("bad.csv").exists());
 }

@@ -8,6 +8,7 @@
 //! - `ew-builder profile`: print the default operator profile as TOML, to edit.
 
 #![allow(clippy::print_stdout, reason = "a CLI reports on stdout")]
+#![allow(clippy::print_stderr, reason = "a CLI reports its errors on stderr")]
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -61,7 +62,19 @@ enum Command {
     Profile,
 }
 
-fn main() -> Result<()> {
+/// Runs the command. An error is printed on one line, `error: ` and then its chain joined by
+/// `: ` (as mvnx and handover print theirs), and the exit code is 1.
+fn main() -> std::process::ExitCode {
+    match run_command() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run_command() -> Result<()> {
     match Cli::parse().command {
         Command::Build {
             profile,
@@ -95,7 +108,7 @@ fn build(
         // A field out of range is named by the library; the file is named here.
         Some(path) => OperatorProfile::read(path).map_err(|cause| match cause {
             EwBuilderError::InvalidProfile { .. } | EwBuilderError::InvalidRula { .. } => {
-                anyhow::anyhow!("{}: {cause}", path.display())
+                anyhow::Error::new(cause).context(path.display().to_string())
             }
             other => anyhow::Error::new(other),
         })?,
