@@ -887,8 +887,16 @@ fn optimal(args: &OptimalArgs) -> Result<()> {
     let bar = progress_bar(&MultiProgress::new(), &args.file);
     let result = run_pass(&args.file, &pass, bar.as_ref(), |_| Ok(()), false)?;
     let Some(optimal) = result.report.optimal else {
+        // When frames were skipped, they are why: say how many and the first one's reason.
+        let skipped = match result.report.first_errors.first() {
+            Some(first) => format!(
+                " ({} frames skipped, the first: {first})",
+                result.report.frames_with_errors
+            ),
+            None => String::new(),
+        };
         bail!(
-            "{}: no normal frame in the window to search",
+            "{}: no normal frame in the window to search{skipped}",
             args.file.display()
         );
     };

@@ -173,6 +173,31 @@ fn every_command_names_the_bad_recording_once() {
 }
 
 #[test]
+fn optimal_says_why_no_frame_was_left() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&mvnx(&["generate", "good.mvnx", "--frames", "60"], d));
+    // Every joint angle of every frame NaN: each frame is skipped with its own error.
+    let text = std::fs::read_to_string(d.join("good.mvnx")).unwrap();
+    let mut parts = text.split("<jointAngle>");
+    let mut broken = parts.next().unwrap().to_owned();
+    for part in parts {
+        let (_, rest) = part.split_once("</jointAngle>").unwrap();
+        broken.push_str("<jointAngle>nan</jointAngle>");
+        broken.push_str(rest);
+    }
+    std::fs::write(d.join("nan.mvnx"), broken).unwrap();
+    let output = mvnx(&["optimal", "nan.mvnx"], d);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("nan.mvnx: no normal frame in the window to search (60 frames skipped")
+            && stderr.contains("\"nan\" is not a finite number"),
+        "{stderr}"
+    );
+}
+
+#[test]
 fn a_bad_file_fails_alone_and_leaves_no_outputs() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

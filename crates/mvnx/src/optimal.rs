@@ -434,11 +434,21 @@ pub fn optimal_frame_from_reader<R: std::io::BufRead>(
     let scorer = FrameScorer::new(reader.header(), scoring.clone())?;
     let mut search = OptimalSearch::new(*settings)?;
     let mut frame = Frame::default();
+    // Frames skipped, and the first one's reason: when nothing is left to search, they are why.
+    let mut skipped = 0u64;
+    let mut first_skipped = None;
+    let mut skip = |e: MvnxError| {
+        skipped += 1;
+        first_skipped.get_or_insert(e);
+    };
     loop {
         match reader.read_frame(&mut frame) {
             Ok(true) => {}
             Ok(false) => break,
-            Err(e) if e.is_frame_local() => continue,
+            Err(e) if e.is_frame_local() => {
+                skip(e);
+                continue;
+            }
             Err(e) => return Err(e),
         }
         if frame.kind != FrameKind::Normal {
@@ -446,11 +456,16 @@ pub fn optimal_frame_from_reader<R: std::io::BufRead>(
         }
         match scorer.score(&frame) {
             Ok(score) => search.push(&score),
-            Err(MvnxError::Scoring { .. } | MvnxError::Degenerate { .. }) => {}
+            Err(e @ (MvnxError::Scoring { .. } | MvnxError::Degenerate { .. })) => skip(e),
             Err(e) => return Err(e),
         }
     }
-    search.finish()
+    match (search.finish(), first_skipped) {
+        (Err(MvnxError::NoFrames { context }), Some(first)) => Err(MvnxError::NoFrames {
+            context: format!("{context}: {skipped} frames were skipped, the first: {first}"),
+        }),
+        (result, _) => result,
+    }
 }
 
 /// The optimal frame of a recording file (`.mvnx` or `.mvnx.gz`).

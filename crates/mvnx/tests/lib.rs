@@ -579,6 +579,32 @@ fn optimal(levels: &[u8], settings: OptimalSettings) -> mvnx::OptimalFrame {
 }
 
 #[test]
+fn when_every_frame_is_skipped_the_error_says_why() {
+    let h = header(Configuration::FullBody);
+    let bytes = recording(&h, &trace(&[0, 1, 2]), WriterSettings::default());
+    let search = |load_kg: f64| {
+        mvnx::optimal_frame_from_read(
+            std::io::Cursor::new(bytes.clone()),
+            &ScoringSettings::standard(TaskInputs {
+                load: mvnx::rula_core::reba::RebaLoad {
+                    load_kg,
+                    shock: false,
+                },
+                ..TaskInputs::default()
+            }),
+            &OptimalSettings::new(Handedness::Right),
+        )
+    };
+    assert!(search(0.0).is_ok());
+    // A load rula-core rejects fails every frame: the error names the count and the reason.
+    let error = search(-3.0).unwrap_err();
+    let message = error.to_string();
+    assert!(matches!(error, MvnxError::NoFrames { .. }), "{message}");
+    assert!(message.contains("3 frames were skipped"), "{message}");
+    assert!(message.contains("load.load_kg"), "{message}");
+}
+
+#[test]
 fn first_minimum_takes_a_lone_spike_and_the_run_rule_the_plateau_centre() {
     // A one-frame dip at frame 2, then a plateau at the low level over frames 10..=20.
     let mut levels = vec![1u8; 30];
