@@ -15,9 +15,7 @@ use std::time::Duration;
 
 use anyhow::{Context as _, Result, bail};
 use clap::{Parser, Subcommand};
-use ew_builder::{
-    BuildSettings, BuildStage, EwBuilderError, OperatorProfile, SimplifySettings, SweepSettings,
-};
+use ew_builder::{BuildSettings, BuildStage, OperatorProfile, SimplifySettings, SweepSettings};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Debug, Parser)]
@@ -105,13 +103,7 @@ fn build(
     simplify_mm: f64,
 ) -> Result<()> {
     let profile = match &profile_path {
-        // A field out of range is named by the library; the file is named here.
-        Some(path) => OperatorProfile::read(path).map_err(|cause| match cause {
-            EwBuilderError::InvalidProfile { .. } | EwBuilderError::InvalidRula { .. } => {
-                anyhow::Error::new(cause).context(path.display().to_string())
-            }
-            other => anyhow::Error::new(other),
-        })?,
+        Some(path) => OperatorProfile::read(path)?,
         None => OperatorProfile::default(),
     };
     let mut settings = BuildSettings {

@@ -32,6 +32,15 @@ pub enum EwBuilderError {
         /// rula-core's report (names the threshold and its range).
         cause: rula_core::RulaError,
     },
+    /// A profile file failed validation: the file, then the reason.
+    #[error("{path}: {cause}")]
+    InProfileFile {
+        /// The file (or `<string>`).
+        path: PathBuf,
+        /// What validation said ([`EwBuilderError::InvalidProfile`] or
+        /// [`EwBuilderError::InvalidRula`]).
+        cause: Box<EwBuilderError>,
+    },
     /// A profile file could not be parsed.
     #[error("cannot parse profile {path}: {message}")]
     ProfileParse {

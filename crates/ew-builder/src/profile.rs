@@ -357,7 +357,8 @@ impl OperatorProfile {
     /// Parses a TOML profile (missing fields take their defaults) and validates it.
     ///
     /// # Errors
-    /// [`EwBuilderError::ProfileParse`] with the line and column, or a validation error.
+    /// [`EwBuilderError::ProfileParse`] with the line and column, or a validation error in
+    /// [`EwBuilderError::InProfileFile`].
     pub fn from_toml_str(text: &str) -> Result<Self, EwBuilderError> {
         Self::parse_toml(text, Path::new("<string>"))
     }
@@ -365,7 +366,8 @@ impl OperatorProfile {
     /// Parses a JSON profile (missing fields take their defaults) and validates it.
     ///
     /// # Errors
-    /// [`EwBuilderError::ProfileParse`] with the line and column, or a validation error.
+    /// [`EwBuilderError::ProfileParse`] with the line and column, or a validation error in
+    /// [`EwBuilderError::InProfileFile`].
     pub fn from_json_str(text: &str) -> Result<Self, EwBuilderError> {
         Self::parse_json(text, Path::new("<string>"))
     }
@@ -421,8 +423,7 @@ impl OperatorProfile {
                 message: format!("{place}{}", e.message()),
             }
         })?;
-        profile.validate()?;
-        Ok(profile)
+        profile.validated_from(path)
     }
 
     fn parse_json(text: &str, path: &Path) -> Result<Self, EwBuilderError> {
@@ -431,8 +432,19 @@ impl OperatorProfile {
                 path: path.to_owned(),
                 message: e.to_string(),
             })?;
-        profile.validate()?;
-        Ok(profile)
+        profile.validated_from(path)
+    }
+
+    /// The profile once [`OperatorProfile::validate`] accepts it, else its error in
+    /// [`EwBuilderError::InProfileFile`], naming the file.
+    fn validated_from(self, path: &Path) -> Result<Self, EwBuilderError> {
+        match self.validate() {
+            Ok(()) => Ok(self),
+            Err(cause) => Err(EwBuilderError::InProfileFile {
+                path: path.to_owned(),
+                cause: Box::new(cause),
+            }),
+        }
     }
 }
 

@@ -21,9 +21,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use handover::mvnx::{
     AnteroposteriorAxis, Handedness, OptimalFrame, OptimalRule, OptimalSettings, ScoringSettings,
 };
-use handover::{
-    HandoverError, HandoverPlanner, Plan, TargetSet, TargetSolution, TaskDescription, WorkerPoint,
-};
+use handover::{HandoverPlanner, Plan, TargetSet, TargetSolution, TaskDescription, WorkerPoint};
 use serde::Serialize;
 
 /// Plan cobot handover targets from a worker's practice recording.
@@ -160,14 +158,7 @@ fn run(args: Args) -> Result<()> {
 }
 
 fn run_plan(args: &PlanArgs) -> Result<()> {
-    let task = TaskDescription::read(&args.task).map_err(|cause| {
-        // A field out of range is named by the library; the file is named here.
-        if matches!(cause, HandoverError::InvalidTask { .. }) {
-            anyhow::Error::new(cause).context(args.task.display().to_string())
-        } else {
-            anyhow::Error::new(cause)
-        }
-    })?;
+    let task = TaskDescription::read(&args.task)?;
     let (optimal_frame, worker) = match (&args.mvnx, args.h_m, args.d_m) {
         (Some(path), _, _) => {
             let handedness = match args.hand {

@@ -24,6 +24,14 @@ pub enum HandoverError {
         /// The parser's message.
         message: String,
     },
+    /// A task file (or string) failed validation: its name, then the reason.
+    #[error("{source_name}: {cause}")]
+    InTaskFile {
+        /// The file (or `"<string>"`).
+        source_name: String,
+        /// What validation said ([`HandoverError::InvalidTask`]).
+        cause: Box<HandoverError>,
+    },
     /// A task field is out of its allowed range.
     #[error("task field {field} is {value}, allowed {allowed}")]
     InvalidTask {

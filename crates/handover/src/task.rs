@@ -192,13 +192,17 @@ impl TaskDescription {
     ///
     /// # Errors
     /// [`HandoverError::ParseTask`] (with line and column) for invalid TOML or unknown fields,
-    /// [`HandoverError::InvalidTask`] naming the field for values out of range.
+    /// [`HandoverError::InTaskFile`] holding the [`HandoverError::InvalidTask`] that names the
+    /// field for values out of range.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, HandoverError> {
         let mut task: Self = toml::from_str(text).map_err(|e| HandoverError::ParseTask {
             source_name: source_name.to_owned(),
             message: e.to_string(),
         })?;
-        task.validate()?;
+        task.validate().map_err(|cause| HandoverError::InTaskFile {
+            source_name: source_name.to_owned(),
+            cause: Box::new(cause),
+        })?;
         for target in &mut task.targets {
             let q = target.orientation_xyzw;
             let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();

@@ -268,13 +268,33 @@ fn an_unreachable_target_gives_no_plan() {
     }
 }
 
+/// The field and allowed range of a task string's validation error, which names the string's
+/// source (`t.toml`) around it; `None` for any other error.
+fn invalid_field_in_t_toml(text: &str) -> Option<(String, String)> {
+    match TaskDescription::from_toml_str(text, "t.toml") {
+        Err(HandoverError::InTaskFile { source_name, cause }) if source_name == "t.toml" => {
+            match *cause {
+                HandoverError::InvalidTask { field, allowed, .. } => Some((field, allowed)),
+                _ => None,
+            }
+        }
+        _ => None,
+    }
+}
+
 #[test]
 fn bad_task_files_name_the_field() {
     let broken = handover::THESIS_TRIAL_TYPE_3_TOML.replace("dwell_s = 18.0", "dwell_s = -1.0");
     let error = TaskDescription::from_toml_str(&broken, "t.toml").unwrap_err();
     assert!(
-        matches!(&error, HandoverError::InvalidTask { field, .. } if field == "targets[1].dwell_s"),
+        error
+            .to_string()
+            .starts_with("t.toml: task field targets[1].dwell_s is -1"),
         "{error}"
+    );
+    assert_eq!(
+        invalid_field_in_t_toml(&broken).map(|(field, _)| field),
+        Some("targets[1].dwell_s".to_owned())
     );
     // The REBA inputs too: a negative load would fail every frame of the recording later, and
     // the search would report only that no frame was left.
@@ -282,11 +302,10 @@ fn bad_task_files_name_the_field() {
         let heavy = handover::THESIS_TRIAL_TYPE_3_TOML
             .replace("load_kg = 0.0", &format!("load_kg = {load}"));
         assert_ne!(heavy, handover::THESIS_TRIAL_TYPE_3_TOML);
-        let error = TaskDescription::from_toml_str(&heavy, "t.toml").unwrap_err();
-        assert!(
-            matches!(&error, HandoverError::InvalidTask { field, allowed: a, .. }
-                if field == "reba.load.load_kg" && a == allowed),
-            "{error}"
+        assert_eq!(
+            invalid_field_in_t_toml(&heavy),
+            Some(("reba.load.load_kg".to_owned(), allowed.to_owned())),
+            "{load}"
         );
     }
     let unknown = handover::THESIS_TRIAL_TYPE_3_TOML.replace("cycles = 5", "cycles = 5\nspeed = 1");
@@ -299,10 +318,10 @@ fn bad_task_files_name_the_field() {
         "z_offset_m = 0.0\n",
         "z_offset_m = 0.0\nposition_m = [0.1, 0.0, 0.2]\n",
     );
-    assert!(matches!(
-        TaskDescription::from_toml_str(&both, "t.toml"),
-        Err(HandoverError::InvalidTask { field, .. }) if field == "targets[1].z_offset_m/position_m"
-    ));
+    assert_eq!(
+        invalid_field_in_t_toml(&both).map(|(field, _)| field),
+        Some("targets[1].z_offset_m/position_m".to_owned())
+    );
     let short_seed = handover::THESIS_TRIAL_TYPE_3_TOML.replace("-1.1, -1.6, -0.4]", "-1.1]");
     let task = TaskDescription::from_toml_str(&short_seed, "t.toml").unwrap();
     assert!(matches!(
