@@ -1365,7 +1365,8 @@ mod tests {
                 .filter(|t| t.closest(p).distance_sq == reference.closest.distance_sq)
                 .count();
             assert_eq!(ties, 48, "ties at {p:?}");
-            let hints = [u32::MAX, reference.leaf_index, (i * 37 % 672) as u32];
+            let any_leaf = (i * 37 % bvh.triangles.len()) as u32;
+            let hints = [u32::MAX, reference.leaf_index, any_leaf];
             for hint in hints {
                 let found = grid.nearest(bvh, p, hint).expect("the grid answers");
                 assert_eq!(

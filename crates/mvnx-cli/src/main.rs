@@ -151,12 +151,6 @@ struct TaskArgs {
 
 impl TaskArgs {
     fn scoring(&self) -> Result<ScoringSettings> {
-        if !(self.load_kg.is_finite() && self.load_kg >= 0.0) {
-            bail!(
-                "--load-kg {} is invalid: expected a non-negative number of kilograms",
-                self.load_kg
-            );
-        }
         let task = TaskInputs {
             load: RebaLoad {
                 load_kg: self.load_kg,
@@ -180,6 +174,8 @@ impl TaskArgs {
             },
             sitting: self.sitting,
         };
+        // rula-core's range for the load, the one every scored posture must meet.
+        task.validate().context("--load-kg")?;
         Ok(match self.profile {
             Profile::Standard => ScoringSettings::standard(task),
             Profile::ImuThesis => ScoringSettings::imu_thesis(task),
@@ -889,8 +885,9 @@ fn optimal(args: &OptimalArgs) -> Result<()> {
     let Some(optimal) = result.report.optimal else {
         // When frames were skipped, they are why: say how many and the first one's reason.
         let skipped = match result.report.first_errors.first() {
+            // The same words as the library's `MvnxError::NoFrames` from `optimal_frame`.
             Some(first) => format!(
-                " ({} frames skipped, the first: {first})",
+                ": {} frames were skipped, the first: {first}",
                 result.report.frames_with_errors
             ),
             None => String::new(),

@@ -191,8 +191,9 @@ fn optimal_says_why_no_frame_was_left() {
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(
-        stderr.contains("nan.mvnx: no normal frame in the window to search (60 frames skipped")
-            && stderr.contains("\"nan\" is not a finite number"),
+        stderr.contains(
+            "nan.mvnx: no normal frame in the window to search: 60 frames were skipped, the first: "
+        ) && stderr.contains("\"nan\" is not a finite number"),
         "{stderr}"
     );
 }
@@ -300,6 +301,14 @@ fn conflicting_outputs_and_bad_inputs_are_refused_with_a_reason() {
     assert!(String::from_utf8_lossy(&output.stderr).contains("time window"));
     let output = mvnx(&["score", "a.mvnx", "--load-kg=-3"], d);
     assert!(String::from_utf8_lossy(&output.stderr).contains("load-kg"));
+    // Above rula-core's 1000 kg too, before any frame is scored.
+    let output = mvnx(&["score", "a.mvnx", "--load-kg=2000"], d);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(
+        stderr.contains("--load-kg: load.load_kg = 2000 is outside the allowed range [0, 1000]"),
+        "{stderr}"
+    );
     let output = mvnx(&["score", "a.mvnx", "--median-window", "4"], d);
     assert!(String::from_utf8_lossy(&output.stderr).contains("median_window_frames"));
 }

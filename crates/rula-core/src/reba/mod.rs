@@ -149,6 +149,17 @@ pub struct RebaLoad {
     pub shock: bool,
 }
 
+impl RebaLoad {
+    /// Checks the load: finite and within 0..=1000 kg.
+    ///
+    /// # Errors
+    /// [`RulaError`] naming `load.load_kg` and its range.
+    pub fn validate(&self) -> Result<(), RulaError> {
+        check("load.load_kg", self.load_kg, 0.0, 1000.0)?;
+        Ok(())
+    }
+}
+
 /// Coupling (handhold) quality.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -268,7 +279,7 @@ impl RebaPosture {
             -30.0,
             180.0,
         )?;
-        check("load.load_kg", self.load.load_kg, 0.0, 1000.0)?;
+        self.load.validate()?;
         for (arm, names) in [
             (
                 &self.left,

@@ -114,14 +114,13 @@ pub struct TaskInputs {
 }
 
 impl TaskInputs {
-    /// Checks the numbers: the load within 0..=1000 kg, as [`super::RebaPosture::validate`]
-    /// requires of every posture scored with these inputs.
+    /// Checks the numbers: the load ([`super::RebaLoad::validate`], which
+    /// [`super::RebaPosture::validate`] applies to every posture scored with these inputs).
     ///
     /// # Errors
     /// [`RulaError`] naming the field (`load.load_kg`) and its range.
     pub fn validate(&self) -> Result<(), RulaError> {
-        check("load.load_kg", self.load.load_kg, 0.0, 1000.0)?;
-        Ok(())
+        self.load.validate()
     }
 }
 
