@@ -10,6 +10,7 @@
 #![allow(clippy::print_stdout, reason = "a CLI reports on stdout")]
 #![allow(clippy::print_stderr, reason = "a CLI reports its errors on stderr")]
 
+use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -62,9 +63,16 @@ enum Command {
 
 /// Runs the command. An error is printed on one line, `error: ` and then its chain joined by
 /// `: ` (as mvnx and handover print theirs), and the exit code is 1.
+/// A closed stdout (`ew-builder check f | head`) ends quietly with status 141.
 fn main() -> std::process::ExitCode {
-    match run_command() {
+    let result = output_set::remove_temporaries_on_signal()
+        .map_err(anyhow::Error::from)
+        .and_then(|()| run_command());
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) if error.chain().any(output_set::is_broken_pipe) => {
+            std::process::ExitCode::from(output_set::BROKEN_PIPE_EXIT_STATUS)
+        }
         Err(error) => {
             eprintln!("error: {error:#}");
             std::process::ExitCode::FAILURE
@@ -89,7 +97,7 @@ fn run_command() -> Result<()> {
         ),
         Command::Check { file } => check(&file),
         Command::Profile => {
-            print!("{}", OperatorProfile::default().to_toml_string());
+            output_set::print(OperatorProfile::default().to_toml_string())?;
             Ok(())
         }
     }
@@ -164,27 +172,32 @@ fn build(
     bar.set_position(6);
     bar.finish_with_message("done");
 
+    let mut report = String::new();
     let s = &built.sweep;
     let m = &built.mesh;
     let t = &built.timings;
-    println!(
+    writeln!(
+        report,
         "sweep: {} elbow points, {} kept by the filter, {} configurations, {} with RULA 1",
         s.elbow_points, s.elbows_kept, s.configurations, s.per_score[1]
-    );
+    )?;
     if let Some(simplified) = &built.simplification {
-        println!(
+        writeln!(
+            report,
             "simplified within {} mm: {} → {} triangles ({} collapses)",
             simplify_mm,
             simplified.triangles_before,
             simplified.mesh.triangles,
             simplified.collapses
-        );
+        )?;
     }
-    println!(
+    writeln!(
+        report,
         "mesh: {} vertices, {} triangles, {} component(s), volume {:.5} m³, area {:.4} m² (closed, manifold, outward: checked)",
         m.vertices, m.triangles, m.components, m.volume_m3, m.area_m2
-    );
-    println!(
+    )?;
+    writeln!(
+        report,
         "fidelity at {} mm: recall {:.4} ({} samples, within {} mm), precision {:.4} ({} samples, within {} mm), Hausdorff {:.2} mm (mesh→exact {:.2}, exact→mesh {:.2})",
         profile.resolution_m * 1e3,
         f.recall,
@@ -196,17 +209,19 @@ fn build(
         f.hausdorff_m * 1e3,
         f.hausdorff_mesh_to_exact_m * 1e3,
         f.hausdorff_exact_to_mesh_m * 1e3
-    );
+    )?;
     if let Err(e) = verdict {
-        println!("warning: {e}");
+        writeln!(report, "warning: {e}")?;
     }
-    println!(
+    writeln!(
+        report,
         "time: sweep {:.3} s, reconstruct {:.3} s, simplify {:.3} s, fidelity {:.3} s, assemble {:.3} s",
         t.sweep_s, t.reconstruct_s, t.simplify_s, t.fidelity_s, t.assemble_s
-    );
+    )?;
     for path in written {
-        println!("wrote {}", path.display());
+        writeln!(report, "wrote {}", path.display())?;
     }
+    output_set::print(report)?;
     Ok(())
 }
 
@@ -214,39 +229,46 @@ fn check(path: &std::path::Path) -> Result<()> {
     let file = ew_query::EwFile::read(path)?;
     let ew = ew_query::ErgonomicWorkspace::from_file(&file)
         .with_context(|| format!("{} is not a valid workspace mesh", path.display()))?;
+    let mut report = String::new();
     let (lo, hi) = ew.aabb();
     let meta = &file.metadata;
-    println!(
+    writeln!(
+        report,
         "{}: valid EW file (checksum, closed, manifold, outward orientation)",
         path.display()
-    );
-    println!("builder: {}", meta.builder);
-    println!("created by: {}", meta.created_by);
-    println!("resolution: {} mm", meta.resolution_m * 1e3);
-    println!(
+    )?;
+    writeln!(report, "builder: {}", meta.builder)?;
+    writeln!(report, "created by: {}", meta.created_by)?;
+    writeln!(report, "resolution: {} mm", meta.resolution_m * 1e3)?;
+    writeln!(
+        report,
         "mesh: {} vertices, {} triangles, volume {:.5} m³",
         file.vertices.len(),
         file.triangles.len(),
         ew.volume_m3()
-    );
-    println!(
+    )?;
+    writeln!(
+        report,
         "bounds: [{:.3}, {:.3}, {:.3}] .. [{:.3}, {:.3}, {:.3}] m",
         lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
-    );
+    )?;
     match &meta.fidelity {
-        Some(f) => println!(
+        Some(f) => writeln!(
+            report,
             "fidelity: recall {:.4}, precision {:.4}, Hausdorff {:.2} mm",
             f.recall,
             f.precision,
             f.hausdorff_m * 1e3
         ),
-        None => println!("fidelity: not recorded"),
-    }
+        None => writeln!(report, "fidelity: not recorded"),
+    }?;
     if !meta.profile.is_null() {
-        println!(
+        writeln!(
+            report,
             "profile: {}",
             serde_json::to_string(&meta.profile).context("profile JSON")?
-        );
+        )?;
     }
+    output_set::print(report)?;
     Ok(())
 }

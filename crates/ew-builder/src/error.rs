@@ -83,6 +83,9 @@ pub enum EwBuilderError {
     /// A figure could not be drawn or written.
     #[error(transparent)]
     Figure(#[from] figures::FigureError),
+    /// An output file could not be written.
+    #[error(transparent)]
+    Output(#[from] output_set::OutputError),
     /// Reading or writing a file failed.
     #[error("cannot {action} {path}: {cause}")]
     Io {

@@ -4,7 +4,7 @@
 //! Mesh formats are written in their most widely read forms: binary little-endian PLY
 //! (`float x y z`, `list uchar int vertex_indices`), ASCII OBJ (1-based `f` lines) and
 //! binary STL (per-triangle normal). MeshLab, Open3D and trimesh read all three.
-//! Every file is written atomically (temporary file and rename).
+//! The files of a build are written as one set (`output_set`): all of them or none.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -107,16 +107,12 @@ pub fn cloud_to_ply(cloud: &LabelledCloud, profile: &OperatorProfile) -> Vec<u8>
     bytes
 }
 
-fn write(path: &Path, bytes: &[u8]) -> Result<PathBuf, EwBuilderError> {
-    figures::write_atomically(path, bytes)?;
-    Ok(path.to_owned())
-}
-
-/// Writes every output of a build into `dir` (which must exist): `ew.json` (the EW file),
-/// `ew.ply`, `ew.obj`, `ew.stl`, `report.json`, and when given, `cloud.ply` (the labelled
+/// Writes every output of a build into `dir` (which must exist) as one set: `ew.json` (the EW
+/// file), `ew.ply`, `ew.obj`, `ew.stl`, `report.json`, and when given, `cloud.ply` (the labelled
 /// cloud) and `preview.svg`/`preview.png`. Returns the paths written.
 ///
-/// The EW file is written last, so a failure on any other output leaves no EW file.
+/// The files appear together when all of them are complete; on any error none is replaced
+/// and no temporary file is left (`output_set`).
 ///
 /// # Errors
 /// The first write or drawing error.
@@ -127,26 +123,24 @@ pub fn write_outputs(
 ) -> Result<Vec<PathBuf>, EwBuilderError> {
     let vertices = &build.ew_file.vertices;
     let triangles = &build.ew_file.triangles;
-    let mut written = vec![
-        write(&dir.join("ew.ply"), &mesh_to_ply(vertices, triangles))?,
-        write(&dir.join("ew.obj"), &mesh_to_obj(vertices, triangles))?,
-        write(&dir.join("ew.stl"), &mesh_to_stl(vertices, triangles))?,
-    ];
+    let mut outputs = output_set::OutputSet::new();
+    outputs.write(dir.join("ew.ply"), &mesh_to_ply(vertices, triangles))?;
+    outputs.write(dir.join("ew.obj"), &mesh_to_obj(vertices, triangles))?;
+    outputs.write(dir.join("ew.stl"), &mesh_to_stl(vertices, triangles))?;
     let report = serde_json::to_vec_pretty(&build.summary_json()).unwrap_or_default();
-    written.push(write(&dir.join("report.json"), &report)?);
+    outputs.write(dir.join("report.json"), &report)?;
     if let Some(cloud) = labelled {
-        written.push(write(
-            &dir.join("cloud.ply"),
-            &cloud_to_ply(cloud, &build.profile),
-        )?);
+        outputs.write(dir.join("cloud.ply"), &cloud_to_ply(cloud, &build.profile))?;
         let figure = crate::preview::Preview::new(cloud, build);
-        let (svg, png) =
-            figures::save_svg_and_png(&figure, &dir.join("preview"), crate::preview::SIZE_PX)?;
-        written.push(svg);
-        written.push(png);
+        figures::add_svg_and_png(
+            &mut outputs,
+            &figure,
+            &dir.join("preview"),
+            crate::preview::SIZE_PX,
+        )?;
     }
-    let ew_path = dir.join("ew.json");
-    build.ew_file.write(&ew_path)?;
-    written.push(ew_path);
-    Ok(written)
+    build
+        .ew_file
+        .write_into(&mut outputs, &dir.join("ew.json"))?;
+    Ok(outputs.commit()?)
 }

@@ -214,15 +214,24 @@ fn write_outputs_writes_every_file_and_the_preview() {
 }
 
 #[test]
-fn a_failed_write_leaves_no_ew_file() {
+fn a_failed_write_leaves_the_previous_set_and_no_temporary_file() {
     let mut profile = OperatorProfile::default();
     let settings = coarse(&mut profile);
     let built = build(&profile, &settings).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    // A folder where the PLY should go makes that write fail before the EW file is written.
-    std::fs::create_dir(dir.path().join("ew.ply")).unwrap();
-    assert!(write_outputs(&built, None, dir.path()).is_err());
-    assert!(!dir.path().join("ew.json").exists());
+    // The case: a folder where the EW file (the last output) should go, and an older
+    // PLY from an earlier run. The write fails, and the earlier PLY is still the earlier one.
+    std::fs::create_dir(dir.path().join("ew.json")).unwrap();
+    std::fs::write(dir.path().join("ew.ply"), "OLD").unwrap();
+    let error = write_outputs(&built, None, dir.path()).unwrap_err();
+    assert!(error.to_string().contains("ew.json"), "{error}");
+    assert_eq!(std::fs::read(dir.path().join("ew.ply")).unwrap(), b"OLD");
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["ew.json", "ew.ply"]);
 }
 
 #[test]

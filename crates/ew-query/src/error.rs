@@ -17,6 +17,9 @@ pub enum EwError {
         /// What went wrong.
         cause: Box<EwError>,
     },
+    /// An output file could not be written (the path and the reason are in the message).
+    #[error(transparent)]
+    Output(#[from] output_set::OutputError),
     /// The operating system refused a read, write or rename.
     #[error("i/o error: {0}")]
     Io(std::io::Error),

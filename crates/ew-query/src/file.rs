@@ -310,40 +310,37 @@ impl EwFile {
         Ok(out)
     }
 
-    /// Validates and writes the file atomically: the bytes go to a temporary file in the same
-    /// directory, which is synced and then renamed over `path`, so a failed write never leaves a
-    /// partial file that looks whole.
+    /// Validates the file and adds it to `outputs`, the run's output set, under `path`: it
+    /// appears with the set's other files when the set is committed, or not at all.
     ///
     /// # Errors
     ///
-    /// [`EwError::InFile`] wrapping the validation failure or the I/O error.
-    pub fn write(&self, path: &Path) -> Result<(), EwError> {
-        let in_file = |cause: EwError| EwError::InFile {
+    /// [`EwError::InFile`] wrapping the validation failure, or [`EwError::Output`] when `path`
+    /// cannot take the file.
+    pub fn write_into(
+        &self,
+        outputs: &mut output_set::OutputSet,
+        path: &Path,
+    ) -> Result<(), EwError> {
+        let bytes = self.to_vec().map_err(|cause| EwError::InFile {
             path: path.to_owned(),
             cause: Box::new(cause),
-        };
-        let bytes = self.to_vec().map_err(in_file)?;
-        let directory = match path.parent() {
-            Some(parent) if !parent.as_os_str().is_empty() => parent.to_owned(),
-            _ => std::path::PathBuf::from("."),
-        };
-        let file_name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let temporary = directory.join(format!(".{file_name}.{}.tmp", std::process::id()));
-        let result = (|| -> std::io::Result<()> {
-            let mut file = std::fs::File::create(&temporary)?;
-            file.write_all(&bytes)?;
-            file.sync_all()?;
-            drop(file);
-            std::fs::rename(&temporary, path)
-        })();
-        if let Err(error) = result {
-            // Best effort: the temporary file may not exist if creation failed.
-            let _ = std::fs::remove_file(&temporary);
-            return Err(in_file(error.into()));
-        }
+        })?;
+        outputs.write(path, &bytes)?;
+        Ok(())
+    }
+
+    /// Validates and writes the file alone, as a set of one ([`EwFile::write_into`]): the bytes
+    /// go to a temporary file in the same folder, which is synced and renamed over `path`, so a
+    /// failed write never leaves a partial file that looks whole.
+    ///
+    /// # Errors
+    ///
+    /// As [`EwFile::write_into`].
+    pub fn write(&self, path: &Path) -> Result<(), EwError> {
+        let mut outputs = output_set::OutputSet::new();
+        self.write_into(&mut outputs, path)?;
+        outputs.commit()?;
         Ok(())
     }
 }

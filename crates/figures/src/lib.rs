@@ -2,13 +2,12 @@
 //!
 //! One mechanism for every figure the project draws (REBA traces, EW previews,
 //! the teleoperation figures): implement [`Figure`] once, generic over the
-//! plotters backend, and [`save_svg_and_png`] renders it to both formats.
+//! plotters backend, and [`add_svg_and_png`] renders it to both formats.
 //! Text uses an embedded DejaVu Sans font, so figures look the same on any
 //! machine and need no system fonts.
 //!
-//! Every output goes through [`write_atomically`]: the bytes are written to a
-//! temporary file beside the target and renamed into place, so a failed run
-//! never leaves a half-written file that looks whole.
+//! The two files join the caller's [`output_set::OutputSet`], the one writer of every
+//! tool's outputs: they appear with the rest of the run's files, or not at all.
 //!
 //! ```
 //! use figures::{Figure, FigureError, plotters::prelude::*};
@@ -26,12 +25,13 @@
 //!     }
 //! }
 //! let dir = tempfile::tempdir().unwrap();
-//! let (svg, png) = figures::save_svg_and_png(&Line, &dir.path().join("line"), (320, 240)).unwrap();
+//! let mut outputs = output_set::OutputSet::new();
+//! let (svg, png) = figures::add_svg_and_png(&mut outputs, &Line, &dir.path().join("line"), (320, 240)).unwrap();
+//! outputs.commit().unwrap();
 //! assert!(std::fs::read_to_string(svg).unwrap().contains("<svg"));
 //! assert_eq!(&std::fs::read(png).unwrap()[1..4], b"PNG");
 //! ```
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
@@ -58,13 +58,8 @@ pub enum FigureError {
         message: String,
     },
     /// Writing an output file failed.
-    #[error("cannot write {path}: {cause}")]
-    Io {
-        /// The file being written.
-        path: PathBuf,
-        /// The underlying I/O error.
-        cause: std::io::Error,
-    },
+    #[error(transparent)]
+    Output(#[from] output_set::OutputError),
 }
 
 /// Converts a plotters drawing error into a [`FigureError`].
@@ -139,13 +134,14 @@ pub fn render_png(figure: &impl Figure, size_px: (u32, u32)) -> Result<Vec<u8>, 
     Ok(bytes)
 }
 
-/// Renders `figure` to `<path_stem>.svg` and `<path_stem>.png`, each written atomically.
+/// Renders `figure` to `<path_stem>.svg` and `<path_stem>.png` and adds both to `outputs`.
 ///
-/// Returns the two paths written.
+/// Returns the two paths.
 ///
 /// # Errors
-/// Returns a [`FigureError`] when drawing, encoding or writing fails; no partial file is left.
-pub fn save_svg_and_png(
+/// Returns a [`FigureError`] when drawing, encoding or staging fails; nothing is added then.
+pub fn add_svg_and_png(
+    outputs: &mut output_set::OutputSet,
     figure: &impl Figure,
     path_stem: &Path,
     size_px: (u32, u32),
@@ -160,41 +156,9 @@ pub fn save_svg_and_png(
         },
         other => other,
     })?;
-    write_atomically(&svg_path, svg.as_bytes())?;
-    write_atomically(&png_path, &png)?;
+    outputs.write(&svg_path, svg.as_bytes())?;
+    outputs.write(&png_path, &png)?;
     Ok((svg_path, png_path))
-}
-
-/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
-///
-/// A reader never sees a partly written file: either the old content (or none)
-/// or the whole new content.
-///
-/// # Errors
-/// Returns [`FigureError::Io`] naming `path` when any step fails; the temporary file is removed.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FigureError> {
-    let io_error = |cause| FigureError::Io {
-        path: path.to_owned(),
-        cause,
-    };
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| io_error(std::io::Error::other("path has no file name")))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(file_name);
-    tmp_name.push(format!(".{}.tmp", std::process::id()));
-    let tmp_path = path.with_file_name(tmp_name);
-    let result = (|| {
-        let mut file = std::fs::File::create(&tmp_path)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&tmp_path, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp_path);
-        return Err(io_error(e));
-    }
-    Ok(())
 }
 
 /// The thesis's colours for the REBA risk bands (1, 2–3, 4–7, 8–10, 11+) and for RULA scores.
@@ -240,25 +204,6 @@ pub mod palette {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn atomic_write_replaces_and_leaves_no_temp_file() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("out.txt");
-        write_atomically(&path, b"first").unwrap();
-        write_atomically(&path, b"second").unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), b"second");
-        let entries: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
-        assert_eq!(entries.len(), 1);
-    }
-
-    #[test]
-    fn atomic_write_into_missing_folder_fails_naming_the_path() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("missing").join("out.txt");
-        let error = write_atomically(&path, b"x").unwrap_err();
-        assert!(error.to_string().contains("out.txt"), "{error}");
-    }
 
     #[test]
     fn reba_palette_follows_the_risk_bands() {

@@ -212,7 +212,10 @@ fn run_plan(args: &PlanArgs) -> Result<()> {
     let plan = plan?;
     if let Some(path) = &args.output {
         let bytes = serde_json::to_vec_pretty(&plan).context("cannot serialise the plan")?;
-        figures::write_atomically(path, &bytes)
+        let mut outputs = output_set::OutputSet::new();
+        outputs
+            .write(path, &bytes)
+            .and_then(|()| outputs.commit().map(drop))
             .with_context(|| format!("cannot write the plan to {}", path.display()))?;
     }
     Ok(())

@@ -8,7 +8,7 @@
     reason = "a command-line tool reports on stdout and stderr"
 )]
 
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -25,6 +25,7 @@ use mvnx::{
     MvnxError, OptimalFrame, OptimalRule, OptimalSearch, OptimalSettings, Reader, ReaderSettings,
     ScoringSettings, Writer, WriterSettings,
 };
+use output_set::OutputSet;
 use rayon::prelude::*;
 
 /// `println!` that reports a failed write (a closed pipe) instead of panicking.
@@ -338,38 +339,28 @@ struct GenerateArgs {
     decimals: usize,
 }
 
-fn main() {
+fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Score(args) => score(&args),
-        Command::Optimal(args) => optimal(&args),
-        Command::Info { file } => info(&file),
-        Command::Generate(args) => generate(&args),
-    };
-    if let Err(error) = result {
-        // `mvnx ... | head` closes the pipe early: that is not a failure.
-        if error
-            .chain()
-            .filter_map(|e| e.downcast_ref::<std::io::Error>())
-            .any(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
-        {
-            return;
+    let result = output_set::remove_temporaries_on_signal()
+        .map_err(anyhow::Error::from)
+        .and_then(|()| match cli.command {
+            Command::Score(args) => score(&args),
+            Command::Optimal(args) => optimal(&args),
+            Command::Info { file } => info(&file),
+            Command::Generate(args) => generate(&args),
+        });
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        // `mvnx ... | head` closes the pipe early: that ends the run quietly, with the status a
+        // shell reports for a program a closed pipe ended.
+        Err(error) if error.chain().any(output_set::is_broken_pipe) => {
+            std::process::ExitCode::from(output_set::BROKEN_PIPE_EXIT_STATUS)
         }
-        eprintln!("error: {error:#}");
-        std::process::exit(1);
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
     }
-}
-
-/// A temporary-file builder whose files end up readable by everyone, like files the shell creates.
-fn temp_builder(prefix: &str) -> tempfile::Builder<'_, 'static> {
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(prefix);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt as _;
-        builder.permissions(std::fs::Permissions::from_mode(0o644));
-    }
-    builder
 }
 
 /// The file name without `.mvnx`/`.mvnx.gz`.
@@ -402,50 +393,40 @@ struct FileReport {
     outputs: Vec<PathBuf>,
 }
 
-/// The per-frame writer: a temporary file renamed into place on success.
+/// The per-frame writer: one file of the recording's output set, in place with the others once
+/// the recording is scored.
 struct FrameSink {
-    file: BufWriter<tempfile::NamedTempFile>,
+    file: output_set::OutputFile,
     format: Format,
-    path: PathBuf,
 }
 
 impl FrameSink {
-    fn create(path: PathBuf, format: Format) -> Result<Self> {
-        let dir = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        let tmp = temp_builder(".mvnx-frames-")
-            .tempfile_in(dir)
-            .with_context(|| format!("cannot create a file in {}", dir.display()))?;
+    fn create(outputs: &mut OutputSet, path: &Path, format: Format) -> Result<Self> {
         let mut sink = Self {
-            file: BufWriter::with_capacity(1 << 20, tmp),
+            file: outputs.create(path)?,
             format,
-            path,
         };
         if format == Format::Csv {
-            writeln!(sink.file, "{}", CSV_HEADER)?;
+            writeln!(sink.file, "{}", CSV_HEADER).map_err(|e| sink.file.error(e))?;
         }
         Ok(sink)
     }
 
     fn write(&mut self, s: &FrameScore) -> Result<()> {
-        match self.format {
-            Format::Jsonl => {
-                serde_json::to_writer(&mut self.file, s)?;
-                self.file.write_all(b"\n")?;
-            }
-            Format::Csv => write_csv_row(&mut self.file, s)?,
-        }
+        let written = match self.format {
+            Format::Jsonl => serde_json::to_writer(&mut self.file, s)
+                .map_err(std::io::Error::from)
+                .and_then(|()| self.file.write_all(b"\n")),
+            Format::Csv => write_csv_row(&mut self.file, s),
+        };
+        written.map_err(|e| self.file.error(e))?;
         Ok(())
     }
 
     fn finish(self) -> Result<PathBuf> {
-        let tmp = self.file.into_inner().map_err(|e| e.into_error())?;
-        tmp.as_file().sync_all()?;
-        tmp.persist(&self.path)
-            .with_context(|| format!("cannot write {}", self.path.display()))?;
-        Ok(self.path)
+        let path = self.file.path().to_owned();
+        self.file.finish()?;
+        Ok(path)
     }
 }
 
@@ -635,7 +616,7 @@ fn run_pass(
             }
         }
         report.frames_read += 1;
-        if report.frames_read % 512 == 0
+        if report.frames_read.is_multiple_of(512)
             && let Some(bar) = bar
         {
             bar.set_position(progress.bytes_read());
@@ -713,10 +694,12 @@ fn score_file(
             "jsonl"
         }
     ));
+    // The recording's outputs (frames, figure, summary) are one set: all or none.
+    let mut outputs = OutputSet::new();
     let mut sink = if args.no_frames {
         None
     } else {
-        Some(FrameSink::create(frames_path, args.format)?)
+        Some(FrameSink::create(&mut outputs, &frames_path, args.format)?)
     };
     let pass = Pass {
         scoring,
@@ -744,9 +727,10 @@ fn score_file(
             title: format!("REBA, {name} ({})", scoring.profile.name),
             points: trace,
         };
-        let (svg, png) = figures::save_svg_and_png(
+        let (svg, png) = figures::add_svg_and_png(
+            &mut outputs,
             &figure,
-            // `save_svg_and_png` replaces the extension: "x.reba.svg" → x.reba.svg, x.reba.png.
+            // `add_svg_and_png` replaces the extension: "x.reba.svg" → x.reba.svg, x.reba.png.
             &args.output_dir.join(format!("{name}.reba.svg")),
             (1200, 500),
         )?;
@@ -755,8 +739,8 @@ fn score_file(
     }
     let summary_path = args.output_dir.join(format!("{name}.summary.json"));
     let json = serde_json::to_vec_pretty(&report)?;
-    figures::write_atomically(&summary_path, &json)?;
-    report.outputs.push(summary_path);
+    outputs.write(&summary_path, &json)?;
+    report.outputs = outputs.commit()?;
     Ok(report)
 }
 
@@ -992,25 +976,17 @@ fn generate(args: &GenerateArgs) -> Result<()> {
         ConfigurationArg::UpperBody => Configuration::UpperBody,
     };
     let header = synthetic::header(configuration, args.frame_rate, args.mvnx_version);
-    let dir = args
-        .output
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let tmp = temp_builder(".mvnx-generate-")
-        .tempfile_in(dir)
-        .with_context(|| format!("cannot create a file in {}", dir.display()))?;
+    let mut outputs = OutputSet::new();
+    let file = outputs.create(&args.output)?;
     let gzip = args.output.extension().is_some_and(|e| e == "gz");
-    let file = BufWriter::with_capacity(1 << 20, tmp.reopen()?);
     let file = if gzip {
         let encoder = flate2::write::GzEncoder::new(file, flate2::Compression::fast());
         write_recording(encoder, &header, args)?.finish()?
     } else {
         write_recording(file, &header, args)?
     };
-    file.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-    tmp.persist(&args.output)
-        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    file.finish()?;
+    outputs.commit()?;
     let size = std::fs::metadata(&args.output)?.len();
     outln!(
         "wrote {} ({} frames, {:.1} MB)",

@@ -113,7 +113,11 @@ fn run(args: &Args) -> Result<usize> {
         }
     }
     match &args.output {
-        Some(path) => figures::write_atomically(path, &out)?,
+        Some(path) => {
+            let mut outputs = output_set::OutputSet::new();
+            outputs.write(path, &out)?;
+            outputs.commit()?;
+        }
         None => std::io::stdout().lock().write_all(&out)?,
     }
     Ok(failed)

@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use output_set::OutputSet;
 use teleop_sim::output::{write_comparison, write_lean_figure};
 use teleop_sim::scenario::Scenario;
 use teleop_sim::sim::{ControllerKind, OperatorEw, Run, run};
@@ -132,18 +133,38 @@ fn run_all(
     Ok(runs)
 }
 
-fn write(out: &Path, scenario: &Scenario, operator: &OperatorEw, runs: &[Run]) -> Result<String> {
-    let (table, paths) = write_comparison(out, scenario, operator, runs)
+/// Adds one scenario's comparison to the run's outputs; returns its summary table.
+fn write(
+    outputs: &mut OutputSet,
+    out: &Path,
+    scenario: &Scenario,
+    operator: &OperatorEw,
+    runs: &[Run],
+) -> Result<String> {
+    let (table, _) = write_comparison(outputs, out, scenario, operator, runs)
         .with_context(|| format!("cannot write the outputs into {}", out.display()))?;
-    eprintln!("wrote {} files into {}", paths.len(), out.display());
     Ok(table)
+}
+
+/// Puts the run's outputs in place, all together, and says how many.
+fn commit(outputs: OutputSet, out: &Path) -> Result<()> {
+    let written = outputs.commit()?;
+    eprintln!("wrote {} files into {}", written.len(), out.display());
+    Ok(())
 }
 
 /// Runs the command. An error is printed on one line, `error: ` and then its chain joined by
 /// `: ` (as mvnx and handover print theirs), and the exit code is 1.
+/// A closed stdout (`teleop-sim demo | head`) ends quietly with status 141.
 fn main() -> std::process::ExitCode {
-    match run_command() {
+    let result = output_set::remove_temporaries_on_signal()
+        .map_err(anyhow::Error::from)
+        .and_then(|()| run_command());
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) if error.chain().any(output_set::is_broken_pipe) => {
+            std::process::ExitCode::from(output_set::BROKEN_PIPE_EXIT_STATUS)
+        }
         Err(error) => {
             eprintln!("error: {error:#}");
             std::process::ExitCode::FAILURE
@@ -155,25 +176,37 @@ fn run_command() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Demo { out, coarse, all } => {
+            // Every file of the demo is one set: in place together when all are written.
+            let mut outputs = OutputSet::new();
+            let mut tables = Vec::new();
             let operator = build_ew(coarse)?;
             let scenario = Scenario::builtin("thesis_task")?;
             let runs = run_all(&scenario, &operator, &ControllerKind::ALL)?;
-            let table = write(&out, &scenario, &operator, &runs)?;
-            println!("{table}");
+            tables.push(write(&mut outputs, &out, &scenario, &operator, &runs)?);
             if all {
                 let scenario = Scenario::builtin("beyond_reach")?;
                 let runs = run_all(&scenario, &operator, &ControllerKind::ALL)?;
-                let table = write(&out.join("beyond_reach"), &scenario, &operator, &runs)?;
-                println!("beyond_reach:\n{table}");
+                let dir = out.join("beyond_reach");
+                let table = write(&mut outputs, &dir, &scenario, &operator, &runs)?;
+                tables.push(format!("beyond_reach:\n{table}"));
                 let scenario = Scenario::builtin("leaning_forward")?;
                 let runs = run_all(&scenario, &operator, &[ControllerKind::Proposed])?;
                 let dir = out.join("leaning_forward");
-                let table = write(&dir, &scenario, &operator, &runs)?;
+                let table = write(&mut outputs, &dir, &scenario, &operator, &runs)?;
                 if let Some(r) = runs.first() {
-                    write_lean_figure(&dir, "leaning_forward", &scenario, &operator, r)?;
+                    write_lean_figure(
+                        &mut outputs,
+                        &dir,
+                        "leaning_forward",
+                        &scenario,
+                        &operator,
+                        r,
+                    )?;
                 }
-                println!("leaning_forward:\n{table}");
+                tables.push(format!("leaning_forward:\n{table}"));
             }
+            commit(outputs, &out)?;
+            output_set::println(tables.join("\n"))?;
         }
         Command::Run {
             scenario,
@@ -189,7 +222,8 @@ fn run_command() -> Result<()> {
                 .context("bad --controllers")?;
             let operator = build_ew(coarse)?;
             let runs = run_all(&scenario, &operator, &kinds)?;
-            let table = write(&out, &scenario, &operator, &runs)?;
+            let mut outputs = OutputSet::new();
+            let table = write(&mut outputs, &out, &scenario, &operator, &runs)?;
             if scenario
                 .steps
                 .iter()
@@ -197,6 +231,7 @@ fn run_command() -> Result<()> {
             {
                 for r in &runs {
                     write_lean_figure(
+                        &mut outputs,
                         &out,
                         &format!("{}_{}", scenario.name, r.controller.name()),
                         &scenario,
@@ -205,7 +240,8 @@ fn run_command() -> Result<()> {
                     )?;
                 }
             }
-            println!("{table}");
+            commit(outputs, &out)?;
+            output_set::println(table)?;
         }
     }
     Ok(())

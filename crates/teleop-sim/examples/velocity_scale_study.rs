@@ -54,10 +54,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             p.whole_task_rula_mean
         );
     }
-    figures::save_svg_and_png(
+    let mut outputs = output_set::OutputSet::new();
+    figures::add_svg_and_png(
+        &mut outputs,
         &StudyFigure { points },
         &out.join("velocity_scale_study"),
         (1200, 500),
     )?;
+    outputs.commit()?;
     Ok(())
 }

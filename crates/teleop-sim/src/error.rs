@@ -90,6 +90,9 @@ pub enum SimError {
     /// A figure could not be drawn or written.
     #[error(transparent)]
     Figure(#[from] figures::FigureError),
+    /// An output file could not be written.
+    #[error(transparent)]
+    Output(#[from] output_set::OutputError),
 }
 
 /// Shorthand for an [`SimError::InvalidSetting`].

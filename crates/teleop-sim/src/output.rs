@@ -14,6 +14,7 @@ use crate::record::{write_csv, write_mcap};
 use crate::scenario::Scenario;
 use crate::sim::{OperatorEw, Run};
 use crate::summary::markdown_table;
+use output_set::OutputSet;
 
 /// Standard deviation of the Gaussian smoothing in the RULA figure (the thesis gives none).
 pub const RULA_SMOOTHING_SIGMA_S: f64 = 0.5;
@@ -51,15 +52,16 @@ pub fn target_marks(scenario: &Scenario) -> Vec<TargetMark> {
 /// # Errors
 /// [`SimError::Write`] naming the file that failed.
 pub fn write_logs(
+    outputs: &mut OutputSet,
     dir: &Path,
     name: &str,
     scenario: &Scenario,
     run: &Run,
 ) -> Result<Vec<PathBuf>, SimError> {
     let csv = dir.join(format!("{name}.csv"));
-    write_csv(&csv, &run.records)?;
+    write_csv(outputs, &csv, &run.records)?;
     let mcap = dir.join(format!("{name}.mcap"));
-    write_mcap(&mcap, &run.records, &run.metadata(scenario))?;
+    write_mcap(outputs, &mcap, &run.records, &run.metadata(scenario))?;
     Ok(vec![csv, mcap])
 }
 
@@ -68,6 +70,7 @@ pub fn write_logs(
 /// # Errors
 /// [`SimError::Figure`] when drawing or writing fails.
 pub fn write_run_figures(
+    outputs: &mut OutputSet,
     dir: &Path,
     name: &str,
     scenario: &Scenario,
@@ -76,7 +79,8 @@ pub fn write_run_figures(
 ) -> Result<Vec<PathBuf>, SimError> {
     let mut out = Vec::new();
     let title = format!("{} — {} controller", scenario.name, run.controller.name());
-    let (svg, png) = figures::save_svg_and_png(
+    let (svg, png) = figures::add_svg_and_png(
+        outputs,
         &TaskDataFigure {
             title: &title,
             records: &run.records,
@@ -103,8 +107,12 @@ pub fn write_run_figures(
         targets: target_marks(scenario),
         snapshot_times_s: snapshots,
     };
-    let (svg, png) =
-        figures::save_svg_and_png(&figure, &dir.join(format!("fig7_{name}")), (1400, 720))?;
+    let (svg, png) = figures::add_svg_and_png(
+        outputs,
+        &figure,
+        &dir.join(format!("fig7_{name}")),
+        (1400, 720),
+    )?;
     out.extend([svg, png]);
     Ok(out)
 }
@@ -113,7 +121,11 @@ pub fn write_run_figures(
 ///
 /// # Errors
 /// [`SimError::Figure`] when drawing or writing fails.
-pub fn write_rula_figure(dir: &Path, runs: &[Run]) -> Result<Vec<PathBuf>, SimError> {
+pub fn write_rula_figure(
+    outputs: &mut OutputSet,
+    dir: &Path,
+    runs: &[Run],
+) -> Result<Vec<PathBuf>, SimError> {
     let dt_s = runs.first().map_or(1e-3, |r| r.dt_s);
     let figure = RulaFigure {
         runs: runs
@@ -124,7 +136,8 @@ pub fn write_rula_figure(dir: &Path, runs: &[Run]) -> Result<Vec<PathBuf>, SimEr
         sigma_s: RULA_SMOOTHING_SIGMA_S,
     };
     let height = 300 * u32::try_from(runs.len().max(1)).unwrap_or(3);
-    let (svg, png) = figures::save_svg_and_png(&figure, &dir.join("fig10_rula"), (1200, height))?;
+    let (svg, png) =
+        figures::add_svg_and_png(outputs, &figure, &dir.join("fig10_rula"), (1200, height))?;
     Ok(vec![svg, png])
 }
 
@@ -134,6 +147,7 @@ pub fn write_rula_figure(dir: &Path, runs: &[Run]) -> Result<Vec<PathBuf>, SimEr
 /// # Errors
 /// [`SimError::Write`] naming the file that failed.
 pub fn write_summary(
+    outputs: &mut OutputSet,
     dir: &Path,
     scenario: &Scenario,
     runs: &[Run],
@@ -145,7 +159,7 @@ pub fn write_summary(
         scenario.name, scenario.description, table
     );
     let md_path = dir.join("summary.md");
-    figures::write_atomically(&md_path, md.as_bytes())?;
+    outputs.write(&md_path, md.as_bytes())?;
     let json = serde_json::to_vec_pretty(
         &serde_json::json!({ "scenario": scenario.name, "runs": summaries }),
     )
@@ -154,16 +168,18 @@ pub fn write_summary(
         message: e.to_string(),
     })?;
     let json_path = dir.join("summary.json");
-    figures::write_atomically(&json_path, &json)?;
+    outputs.write(&json_path, &json)?;
     Ok((table, vec![md_path, json_path]))
 }
 
-/// Writes everything for a comparison of runs on one scenario: per-run logs and figures,
-/// Fig. 10 across the runs, and the summary table. Returns the table and the paths written.
+/// Adds everything for a comparison of runs on one scenario to `outputs` (creating `dir`):
+/// per-run logs and figures, Fig. 10 across the runs, and the summary table. Returns the table
+/// and the paths; they are in place once the caller commits the set.
 ///
 /// # Errors
 /// [`SimError::Write`] / [`SimError::Figure`] naming the file that failed.
 pub fn write_comparison(
+    outputs: &mut OutputSet,
     dir: &Path,
     scenario: &Scenario,
     operator: &OperatorEw,
@@ -176,11 +192,13 @@ pub fn write_comparison(
     let mut paths = Vec::new();
     for run in runs {
         let name = format!("{}_{}", scenario.name, run.controller.name());
-        paths.extend(write_logs(dir, &name, scenario, run)?);
-        paths.extend(write_run_figures(dir, &name, scenario, operator, run)?);
+        paths.extend(write_logs(outputs, dir, &name, scenario, run)?);
+        paths.extend(write_run_figures(
+            outputs, dir, &name, scenario, operator, run,
+        )?);
     }
-    paths.extend(write_rula_figure(dir, runs)?);
-    let (table, more) = write_summary(dir, scenario, runs)?;
+    paths.extend(write_rula_figure(outputs, dir, runs)?);
+    let (table, more) = write_summary(outputs, dir, scenario, runs)?;
     paths.extend(more);
     Ok((table, paths))
 }
@@ -191,6 +209,7 @@ pub fn write_comparison(
 /// # Errors
 /// [`SimError::Figure`] when drawing or writing fails.
 pub fn write_lean_figure(
+    outputs: &mut OutputSet,
     dir: &Path,
     name: &str,
     scenario: &Scenario,
@@ -217,7 +236,11 @@ pub fn write_lean_figure(
         hand: (hand.y, hand.z),
         device_radius_m: scenario.device.workspace_radius_m,
     };
-    let (svg, png) =
-        figures::save_svg_and_png(&figure, &dir.join(format!("figE1_{name}")), (900, 800))?;
+    let (svg, png) = figures::add_svg_and_png(
+        outputs,
+        &figure,
+        &dir.join(format!("figE1_{name}")),
+        (900, 800),
+    )?;
     Ok(vec![svg, png])
 }

@@ -292,11 +292,15 @@ impl CycleRecord {
     }
 }
 
-/// Writes `records` as CSV (a header row, then one row per cycle), atomically.
+/// Adds `records` as CSV (a header row, then one row per cycle) to `outputs`.
 ///
 /// # Errors
 /// [`SimError::Write`] naming `path` when serialising or writing fails.
-pub fn write_csv(path: &Path, records: &[CycleRecord]) -> Result<(), SimError> {
+pub fn write_csv(
+    outputs: &mut output_set::OutputSet,
+    path: &Path,
+    records: &[CycleRecord],
+) -> Result<(), SimError> {
     let write_error = |message: String| SimError::Write {
         path: path.to_owned(),
         message,
@@ -310,7 +314,7 @@ pub fn write_csv(path: &Path, records: &[CycleRecord]) -> Result<(), SimError> {
     let bytes = writer
         .into_inner()
         .map_err(|e| write_error(e.to_string()))?;
-    figures::write_atomically(path, &bytes)?;
+    outputs.write(path, &bytes)?;
     Ok(())
 }
 
@@ -479,12 +483,13 @@ fn messages(r: &CycleRecord) -> [serde_json::Value; CHANNEL_COUNT] {
 }
 
 /// Writes `records` as an MCAP file with one JSON-schema channel per quantity (see
-/// [`mcap_topics`]), every cycle on every channel, atomically. `metadata` goes into an MCAP
+/// [`mcap_topics`]), every cycle on every channel, to `outputs`. `metadata` goes into an MCAP
 /// metadata record named `teleop_sim`.
 ///
 /// # Errors
 /// [`SimError::Write`] naming `path` when encoding or writing fails.
 pub fn write_mcap(
+    outputs: &mut output_set::OutputSet,
     path: &Path,
     records: &[CycleRecord],
     metadata: &BTreeMap<String, String>,
@@ -535,6 +540,6 @@ pub fn write_mcap(
             .map_err(mcap_error)?;
         writer.finish().map_err(mcap_error)?;
     }
-    figures::write_atomically(path, buffer.get_ref())?;
+    outputs.write(path, buffer.get_ref())?;
     Ok(())
 }

@@ -206,7 +206,11 @@ fn logs_are_written_and_read_back() {
     let s = Scenario::builtin("thesis_task").unwrap();
     let dir = tempfile::tempdir().unwrap();
     let short = &r.records[..2000];
-    teleop_sim::record::write_csv(&dir.path().join("a.csv"), short).unwrap();
+    let mut outputs = output_set::OutputSet::new();
+    teleop_sim::record::write_csv(&mut outputs, &dir.path().join("a.csv"), short).unwrap();
+    let path = dir.path().join("a.mcap");
+    teleop_sim::record::write_mcap(&mut outputs, &path, short, &r.metadata(&s)).unwrap();
+    outputs.commit().unwrap();
     let cols = teleop_sim::record::read_csv_columns(&dir.path().join("a.csv")).unwrap();
     assert_eq!(cols["time_s"].len(), 2000);
     assert_eq!(cols["translation_mode"][0], "pose");
@@ -225,8 +229,6 @@ fn logs_are_written_and_read_back() {
     ] {
         assert_eq!(cols[c].len(), 2000, "{c}");
     }
-    let path = dir.path().join("a.mcap");
-    teleop_sim::record::write_mcap(&path, short, &r.metadata(&s)).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let mut per_topic = std::collections::BTreeMap::<String, usize>::new();
     for message in mcap::MessageStream::new(&bytes).unwrap() {
