@@ -7,7 +7,6 @@
 
 use std::collections::HashMap;
 use std::ffi::OsStr;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result, bail};
@@ -115,8 +114,15 @@ struct SynthArgs {
 /// Runs the command. An error is printed on one line, `error: ` and then its chain joined by
 /// `: ` (as mvnx and handover print theirs), and the exit code is 1.
 fn main() -> std::process::ExitCode {
-    match run_command() {
+    let result = output_set::remove_temporaries_on_signal()
+        .map_err(anyhow::Error::from)
+        .and_then(|()| run_command());
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        // `-o /dev/stdout | head`: a closed pipe ends the run quietly.
+        Err(error) if error.chain().any(output_set::is_broken_pipe) => {
+            std::process::ExitCode::from(output_set::BROKEN_PIPE_EXIT_STATUS)
+        }
         Err(error) => {
             eprintln!("error: {error:#}");
             std::process::ExitCode::FAILURE
@@ -130,28 +136,6 @@ fn run_command() -> Result<()> {
         Command::Score(args) => score(&args),
         Command::Synth(args) => synth(&args),
     }
-}
-
-/// Writes a file through a temporary file and a rename.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path
-        .file_name()
-        .with_context(|| format!("{} has no file name", path.display()))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".{}.tmp", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("cannot write {}", path.display()));
-    }
-    Ok(())
 }
 
 fn sorted_files(dir: &Path, extensions: &[&str]) -> Result<Vec<PathBuf>> {
@@ -409,7 +393,9 @@ fn score(args: &ScoreArgs) -> Result<()> {
     }
     bar.finish_and_clear();
     let bytes = writer.into_inner().context("cannot finish the csv")?;
-    write_atomically(&args.output, &bytes)?;
+    let mut outputs = output_set::OutputSet::new();
+    outputs.write(&args.output, &bytes)?;
+    outputs.commit()?;
     eprintln!(
         "{scored} frames scored, {bad} unreadable; wrote {}",
         args.output.display()
@@ -427,22 +413,24 @@ fn synth(args: &SynthArgs) -> Result<()> {
         .with_context(|| format!("cannot create {}", kp_dir.display()))?;
     std::fs::create_dir_all(&depth_dir)
         .with_context(|| format!("cannot create {}", depth_dir.display()))?;
+    // The sequence's files are one set: in place together when the last frame is written.
+    let mut outputs = output_set::OutputSet::new();
     let scene = Scene::d435_oblique(args.distance_m, args.azimuth_deg);
     let k = scene.intrinsics;
     let intrinsics = serde_json::json!({
         "width": k.width, "height": k.height, "ppx": k.ppx, "ppy": k.ppy, "fx": k.fx, "fy": k.fy,
         "model": k.model.name(), "coeffs": k.coeffs,
     });
-    write_atomically(
-        &args.out.join("intrinsics.json"),
+    outputs.write(
+        args.out.join("intrinsics.json"),
         serde_json::to_string_pretty(&intrinsics)?.as_bytes(),
     )?;
     // The synthetic operator sits: the thighs hide the hips from a camera above hip height,
     // so the torso's up axis is taken from gravity (the trunk is upright in this sequence).
     let mut settings = scene.settings();
     settings.body.up_axis = depth_pose::UpAxis::Gravity;
-    write_atomically(
-        &args.out.join("settings.json"),
+    outputs.write(
+        args.out.join("settings.json"),
         serde_json::to_string_pretty(&settings)?.as_bytes(),
     )?;
     let mut truth = String::from(
@@ -470,8 +458,8 @@ fn synth(args: &SynthArgs) -> Result<()> {
             bbox: None,
             bbox_score: Some(0.99),
         };
-        write_atomically(
-            &kp_dir.join(format!("{name}.json")),
+        outputs.write(
+            kp_dir.join(format!("{name}.json")),
             to_inferencer_json(&[instance]).as_bytes(),
         )?;
         let (file, bytes) = if args.z16 {
@@ -479,7 +467,7 @@ fn synth(args: &SynthArgs) -> Result<()> {
         } else {
             (format!("{name}.png"), frame.depth.to_png_bytes()?)
         };
-        write_atomically(&depth_dir.join(file), &bytes)?;
+        outputs.write(depth_dir.join(file), &bytes)?;
         let truth_skeleton = depth_pose::Skeleton3d::from_points(frame.truth_in_camera);
         let truth_result = depth_pose::evaluate(&truth_skeleton, t, None, &settings);
         let a = truth_result.right.angles.known().copied();
@@ -512,8 +500,9 @@ fn synth(args: &SynthArgs) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    write_atomically(&args.out.join("truth.csv"), truth.as_bytes())?;
-    write_atomically(&args.out.join("handle.csv"), handle.as_bytes())?;
+    outputs.write(args.out.join("truth.csv"), truth.as_bytes())?;
+    outputs.write(args.out.join("handle.csv"), handle.as_bytes())?;
+    outputs.commit()?;
     eprintln!(
         "wrote {} frames to {}; try: depth-pose score --keypoints {}/keypoints --depth {}/depth --intrinsics {}/intrinsics.json --settings {}/settings.json --handle {}/handle.csv -o rula.csv",
         args.frames,
