@@ -106,6 +106,7 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
         }
     }
     errors.extend(error_convention_violations()?);
+    errors.extend(writes_outside_output_set()?);
     if errors.is_empty() {
         Ok(())
     } else {
@@ -113,8 +114,50 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
     }
 }
 
+/// The calls that create or replace a file; outside `crates/output-set` only its `OutputSet`
+/// may (docs/ARCHITECTURE.md, "Outputs"). Test modules (after `#[cfg(test)]`) are exempt.
+const FILE_WRITES: [&str; 4] = ["fs::write(", "File::create(", "fs::rename(", "OpenOptions"];
+
+/// Lines of library and CLI code that write a file without the output set.
+fn writes_outside_output_set() -> Result<Vec<String>, Vec<String>> {
+    let mut errors = Vec::new();
+    for (path, text) in crate_sources()? {
+        if path.components().any(|c| c.as_os_str() == "output-set") {
+            continue;
+        }
+        for (index, line) in file_writes_in(&text) {
+            errors.push(format!(
+                "{}:{index}: `{line}` writes a file outside output-set's OutputSet",
+                path.display()
+            ));
+        }
+    }
+    Ok(errors)
+}
+
+/// The non-test lines of `text` that call one of [`FILE_WRITES`], with their line numbers.
+fn file_writes_in(text: &str) -> Vec<(usize, String)> {
+    text.lines()
+        .enumerate()
+        .take_while(|(_, line)| line.trim_start() != "#[cfg(test)]")
+        .filter(|(_, line)| {
+            let code = line.trim_start();
+            !code.starts_with("//") && FILE_WRITES.iter().any(|w| code.contains(w))
+        })
+        .map(|(index, line)| (index + 1, line.trim().to_owned()))
+        .collect()
+}
+
 /// The `.rs` files under `crates/*/src` that derive `thiserror::Error`.
 fn error_sources() -> Result<Vec<(std::path::PathBuf, String)>, Vec<String>> {
+    Ok(crate_sources()?
+        .into_iter()
+        .filter(|(_, text)| text.contains("thiserror::Error"))
+        .collect())
+}
+
+/// Every `.rs` file under `crates/*/src`, with its text.
+fn crate_sources() -> Result<Vec<(std::path::PathBuf, String)>, Vec<String>> {
     fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) -> std::io::Result<()> {
         for entry in std::fs::read_dir(dir)? {
             let path = entry?.path();
@@ -139,9 +182,7 @@ fn error_sources() -> Result<Vec<(std::path::PathBuf, String)>, Vec<String>> {
     for path in files {
         let text = std::fs::read_to_string(&path)
             .map_err(|e| vec![format!("cannot read {}: {e}", path.display())])?;
-        if text.contains("thiserror::Error") {
-            out.push((path, text));
-        }
+        out.push((path, text));
     }
     Ok(out)
 }
@@ -230,6 +271,22 @@ mod tests {
         .join("\n");
         let lines: Vec<usize> = super::violations_in(&text).iter().map(|v| v.0).collect();
         assert_eq!(lines, [6, 9, 12], "{:?}", super::violations_in(&text));
+    }
+
+    #[test]
+    fn the_write_check_finds_file_writes_outside_tests() {
+        let text = [
+            "fn save() {",
+            "    std::fs::write(path, bytes)?;",
+            "    // std::fs::write in a comment",
+            "    let f = std::fs::File::create(path)?;",
+            "}",
+            "#[cfg(test)]",
+            "mod tests { fn t() { std::fs::write(p, b).unwrap(); } }",
+        ]
+        .join("\n");
+        let lines: Vec<usize> = super::file_writes_in(&text).iter().map(|v| v.0).collect();
+        assert_eq!(lines, [2, 4]);
     }
 
     #[test]
