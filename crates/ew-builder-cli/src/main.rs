@@ -33,25 +33,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Build an EW from the default profile or a TOML/JSON profile.
-    Build {
-        /// Operator profile (.toml or .json); the thesis's operator when omitted.
-        #[arg(long)]
-        profile: Option<PathBuf>,
-        /// Output folder (created if missing).
-        #[arg(long, default_value = "ew-out")]
-        out: PathBuf,
-        /// Skip the labelled cloud and the preview figure.
-        #[arg(long)]
-        no_preview: bool,
-        /// Write the EW even when the fidelity misses the targets (recall >= 0.995,
-        /// precision >= 0.99, Hausdorff <= 5 mm).
-        #[arg(long)]
-        allow_low_fidelity: bool,
-        /// Simplification bound, millimetres: how far a merged vertex may move from the planes
-        /// of the triangles it replaces (0 to 50). 0 keeps the marching-tetrahedra mesh.
-        #[arg(long, default_value_t = 0.5)]
-        simplify_mm: f64,
-    },
+    Build(BuildArgs),
     /// Validate an EW file and print its metadata and fidelity.
     Check {
         /// The EW file.
@@ -59,6 +41,28 @@ enum Command {
     },
     /// Print the default operator profile as TOML.
     Profile,
+}
+
+/// `ew-builder build`'s options.
+#[derive(Debug, clap::Args)]
+struct BuildArgs {
+    /// Operator profile (.toml or .json); the thesis's operator when omitted.
+    #[arg(long)]
+    profile: Option<PathBuf>,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "ew-out")]
+    out: PathBuf,
+    /// Skip the labelled cloud and the preview figure.
+    #[arg(long)]
+    no_preview: bool,
+    /// Write the EW even when the fidelity misses the targets (recall >= 0.995,
+    /// precision >= 0.99, Hausdorff <= 5 mm).
+    #[arg(long)]
+    allow_low_fidelity: bool,
+    /// Simplification bound, millimetres: how far a merged vertex may move from the planes
+    /// of the triangles it replaces (0 to 50). 0 keeps the marching-tetrahedra mesh.
+    #[arg(long, default_value_t = 0.5)]
+    simplify_mm: f64,
 }
 
 /// Runs the command. An error is printed on one line, `error: ` and then its chain joined by
@@ -82,19 +86,7 @@ fn main() -> std::process::ExitCode {
 
 fn run_command() -> Result<()> {
     match Cli::parse().command {
-        Command::Build {
-            profile,
-            out,
-            no_preview,
-            allow_low_fidelity,
-            simplify_mm,
-        } => build(
-            profile.as_deref(),
-            &out,
-            no_preview,
-            allow_low_fidelity,
-            simplify_mm,
-        ),
+        Command::Build(args) => build(&args),
         Command::Check { file } => check(&file),
         Command::Profile => {
             output_set::print(OperatorProfile::default().to_toml_string())?;
@@ -103,13 +95,16 @@ fn run_command() -> Result<()> {
     }
 }
 
-fn build(
-    profile_path: Option<&std::path::Path>,
-    out: &std::path::Path,
-    no_preview: bool,
-    allow_low_fidelity: bool,
-    simplify_mm: f64,
-) -> Result<()> {
+fn build(args: &BuildArgs) -> Result<()> {
+    let BuildArgs {
+        profile: profile_path,
+        out,
+        no_preview,
+        allow_low_fidelity,
+        simplify_mm,
+    } = args;
+    let (no_preview, allow_low_fidelity, simplify_mm) =
+        (*no_preview, *allow_low_fidelity, *simplify_mm);
     let profile = match &profile_path {
         Some(path) => OperatorProfile::read(path)?,
         None => OperatorProfile::default(),

@@ -180,31 +180,35 @@ pub enum RulaForce {
     Heavy,
 }
 
+/// How a load is held (the worksheet's words for RULA steps 7 and 13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum LoadPattern {
+    /// Held now and then.
+    #[default]
+    Intermittent,
+    /// Held static, or repeated.
+    StaticOrRepeated,
+    /// Shocks or forces with a rapid build-up (3 whatever the load).
+    Shock,
+}
+
 impl RulaForce {
-    /// The worksheet's band from a load in kg (`[0, 2] → Light`, `(2, 10]`, `> 10`).
+    /// The worksheet's band from a load in kg (`[0, 2] → Light`, `(2, 10]`, `> 10`) and how
+    /// it is held.
     ///
     /// # Errors
     /// [`RulaError`] when `load_kg` is negative, non-finite or above 1000 kg.
-    pub fn from_load(
-        load_kg: f64,
-        static_or_repeated: bool,
-        shock: bool,
-    ) -> Result<Self, RulaError> {
+    pub fn from_load(load_kg: f64, pattern: LoadPattern) -> Result<Self, RulaError> {
         check("load_kg", load_kg, 0.0, 1000.0)?;
-        Ok(if shock {
-            Self::Heavy
-        } else if load_kg <= 2.0 {
-            Self::Light
-        } else if load_kg <= 10.0 {
-            if static_or_repeated {
-                Self::Static2To10Kg
-            } else {
-                Self::Intermittent2To10Kg
-            }
-        } else if static_or_repeated {
-            Self::Heavy
-        } else {
-            Self::Static2To10Kg
+        Ok(match pattern {
+            LoadPattern::Shock => Self::Heavy,
+            _ if load_kg <= 2.0 => Self::Light,
+            LoadPattern::Intermittent if load_kg <= 10.0 => Self::Intermittent2To10Kg,
+            LoadPattern::Intermittent => Self::Static2To10Kg,
+            LoadPattern::StaticOrRepeated if load_kg <= 10.0 => Self::Static2To10Kg,
+            LoadPattern::StaticOrRepeated => Self::Heavy,
         })
     }
 

@@ -14,7 +14,7 @@ use rula_core::reba::{
     Coupling, LegSupport, RebaPosture, RebaRisk, RebaSettings, WorseSide, score_reba,
 };
 use rula_core::rula::{
-    RulaAction, RulaForce, RulaLegs, RulaPosture, RulaSettings, WristTwist, score_rula,
+    LoadPattern, RulaAction, RulaForce, RulaLegs, RulaPosture, RulaSettings, WristTwist, score_rula,
 };
 use rula_core::{RulaError, tables};
 
@@ -289,30 +289,30 @@ fn rula_adjustments_add_one_each_and_supported_never_goes_below_one() {
 #[test]
 fn rula_force_bands_from_load() {
     assert_eq!(
-        RulaForce::from_load(2.0, true, false).unwrap(),
+        RulaForce::from_load(2.0, LoadPattern::StaticOrRepeated).unwrap(),
         RulaForce::Light
     );
     assert_eq!(
-        RulaForce::from_load(2.01, false, false).unwrap(),
+        RulaForce::from_load(2.01, LoadPattern::Intermittent).unwrap(),
         RulaForce::Intermittent2To10Kg
     );
     assert_eq!(
-        RulaForce::from_load(10.0, true, false).unwrap(),
+        RulaForce::from_load(10.0, LoadPattern::StaticOrRepeated).unwrap(),
         RulaForce::Static2To10Kg
     );
     assert_eq!(
-        RulaForce::from_load(10.01, true, false).unwrap(),
+        RulaForce::from_load(10.01, LoadPattern::StaticOrRepeated).unwrap(),
         RulaForce::Heavy
     );
     assert_eq!(
-        RulaForce::from_load(12.0, false, false).unwrap(),
+        RulaForce::from_load(12.0, LoadPattern::Intermittent).unwrap(),
         RulaForce::Static2To10Kg
     );
     assert_eq!(
-        RulaForce::from_load(0.5, false, true).unwrap(),
+        RulaForce::from_load(0.5, LoadPattern::Shock).unwrap(),
         RulaForce::Heavy
     );
-    assert!(RulaForce::from_load(-1.0, false, false).is_err());
+    assert!(RulaForce::from_load(-1.0, LoadPattern::Intermittent).is_err());
 }
 
 #[test]
