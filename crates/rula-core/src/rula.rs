@@ -296,9 +296,12 @@ impl RulaPosture {
         }
     }
 
-    /// Checks every angle: finite and within the human range.
+    /// Checks every angle: finite and within its allowed range.
     ///
-    /// Ranges: upper arm, wrist, neck and trunk ±180°; elbow flexion −30°..=180°.
+    /// Ranges: every angle (upper arm, lower arm, wrist, neck, trunk) −180°..=180°, the range
+    /// of a rotation about one axis. No anatomical limit is imposed inside it: a value beyond
+    /// a band's last edge scores in that end band (a hyperextended elbow, flexion < 60°, scores
+    /// lower arm 2), as the worksheet's open-ended bands do.
     ///
     /// # Errors
     /// [`RulaError`] naming the first offending field.
@@ -312,7 +315,7 @@ impl RulaPosture {
         check(
             "lower_arm.flexion_deg",
             self.lower_arm.flexion_deg,
-            -30.0,
+            -180.0,
             180.0,
         )?;
         check("wrist.flexion_deg", self.wrist.flexion_deg, -180.0, 180.0)?;

@@ -511,6 +511,79 @@ fn invalid_inputs_are_errors_naming_the_field() {
 }
 
 #[test]
+fn values_beyond_a_bands_end_score_in_the_end_band_and_only_impossible_ones_are_errors() {
+    let reba = |f: &dyn Fn(&mut RebaPosture)| {
+        let mut p = RebaPosture::neutral();
+        f(&mut p);
+        score_reba(&p, &RebaSettings::default())
+    };
+    // A real hyperextended elbow (test_mocap.mvnx, jLeftElbow Z = -32.105178 in frame 37):
+    // the worksheet's lower-arm bands are [60, 100] → 1 and "< 60 or > 100" → 2, so -32° is 2.
+    // Table B (UA 1, LA 2, W 1) = 1 as printed, the same as the other side's (1, 1, 1) = 1.
+    let s = reba(&|p| p.left.elbow_flexion_deg = -32.105_178).unwrap();
+    assert_eq!((s.left.lower_arm.base, s.left.lower_arm.total), (2, 2));
+    assert_eq!(s.left.table_b, 1);
+    assert_eq!(s.score, 1);
+    // At the ends of the allowed range, and just inside the old -30° limit.
+    for elbow in [-180.0, -30.000_001, -90.0, 180.0] {
+        let s = reba(&|p| p.right.elbow_flexion_deg = elbow).unwrap();
+        assert_eq!(s.right.lower_arm.total, 2, "{elbow}");
+    }
+    // A hyperextended knee: the knee adjustment's first band is "≤ 30°" → +0.
+    for knee in [-5.0, -45.0, -180.0] {
+        let s = reba(&|p| p.legs.knee_flexion_deg = knee).unwrap();
+        assert_eq!((s.legs.adjustment, s.legs.total), (0, 1), "{knee}");
+    }
+    // Beyond a half turn is not a rotation angle any system reports; NaN and infinities are not numbers.
+    for bad in [-180.000_001, 180.5, -1e9, f64::NAN, f64::NEG_INFINITY] {
+        let e = reba(&|p| p.left.elbow_flexion_deg = bad).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                RulaError::OutOfRange {
+                    field: "left.elbow_flexion_deg",
+                    min: -180.0,
+                    max: 180.0,
+                    ..
+                } | RulaError::NotFinite {
+                    field: "left.elbow_flexion_deg",
+                    ..
+                }
+            ),
+            "{bad}: {e}"
+        );
+        assert!(reba(&|p| p.legs.knee_flexion_deg = bad).is_err(), "{bad}");
+    }
+    assert_eq!(
+        reba(&|p| p.right.elbow_flexion_deg = -200.0)
+            .unwrap_err()
+            .to_string(),
+        "right.elbow_flexion_deg = -200 is outside the allowed range [-180, 180]"
+    );
+    // The measured-angle profile: a hyperextended knee and elbow are scored, not rejected.
+    let mut m = MeasuredPosture::neutral();
+    m.left_knee_flexion_deg = -35.0;
+    m.right_arm.elbow_flexion_deg = -40.0;
+    let s = RebaProfile::standard()
+        .score(&m, &TaskInputs::default())
+        .unwrap();
+    assert_eq!((s.legs.total, s.right.lower_arm.total), (1, 2));
+    m.left_knee_flexion_deg = -181.0;
+    assert!(
+        RebaProfile::standard()
+            .score(&m, &TaskInputs::default())
+            .is_err()
+    );
+    // RULA: lower arm "< 60° or > 100°" → 2, hyperextension included.
+    let mut p = rula_posture();
+    p.lower_arm.flexion_deg = -31.0;
+    let s = score_rula(&p, &RulaSettings::default()).unwrap();
+    assert_eq!(s.lower_arm.base, 2);
+    p.lower_arm.flexion_deg = -180.5;
+    assert!(score_rula(&p, &RulaSettings::default()).is_err());
+}
+
+#[test]
 fn imu_profile_follows_the_thesis_and_fixes_its_bugs() {
     let profile = RebaProfile::imu_thesis();
     let task = TaskInputs::default();
@@ -651,7 +724,7 @@ fn any_rula_posture() -> impl Strategy<Value = RulaPosture> {
             any::<bool>(),
             any::<bool>(),
         ),
-        (-30.0..180.0f64, any::<bool>()),
+        (-180.0..=180.0f64, any::<bool>()),
         (-180.0..180.0f64, any::<bool>(), any::<bool>()),
         (-180.0..180.0f64, any::<bool>(), any::<bool>()),
         (
@@ -709,7 +782,7 @@ fn any_reba_posture() -> impl Strategy<Value = RebaPosture> {
         any::<bool>(),
         any::<bool>(),
         any::<bool>(),
-        -30.0..180.0f64,
+        -180.0..=180.0f64,
         -180.0..180.0f64,
         any::<bool>(),
     )
@@ -729,7 +802,7 @@ fn any_reba_posture() -> impl Strategy<Value = RebaPosture> {
             -180.0..180.0f64,
             any::<bool>(),
         ),
-        (any::<bool>(), -30.0..180.0f64, any::<bool>()),
+        (any::<bool>(), -180.0..=180.0f64, any::<bool>()),
         arm.clone(),
         arm,
         (

@@ -88,7 +88,8 @@ pub struct RebaLegs {
     /// Weight bearing.
     #[cfg_attr(feature = "serde", serde(default))]
     pub support: LegSupport,
-    /// Flexion of the more flexed knee, degrees: `(30, 60] → +1`, `> 60 → +2` (not when sitting).
+    /// Flexion of the more flexed knee, degrees (negative = hyperextended): `≤ 30 → +0`,
+    /// `(30, 60] → +1`, `> 60 → +2` (not when sitting).
     pub knee_flexion_deg: f64,
     /// Sitting: the `> 60°` knee rule does not apply.
     #[cfg_attr(feature = "serde", serde(default))]
@@ -111,7 +112,8 @@ pub struct RebaArm {
     /// Arm supported or the person leaning, or gravity-assisted: −1 (never below 1).
     #[cfg_attr(feature = "serde", serde(default))]
     pub supported_or_gravity_assisted: bool,
-    /// Elbow flexion, degrees (0 = straight).
+    /// Elbow flexion, degrees (0 = straight, negative = hyperextended): `[60, 100] → 1`,
+    /// `< 60` (hyperextension included) or `> 100 → 2`.
     pub elbow_flexion_deg: f64,
     /// Wrist flexion (positive) or extension (negative), degrees.
     pub wrist_flexion_deg: f64,
@@ -264,9 +266,14 @@ impl RebaPosture {
         }
     }
 
-    /// Checks every number: finite and within the human range.
+    /// Checks every number: finite and within its allowed range.
     ///
-    /// Ranges: neck, trunk, upper arm and wrist ±180°; elbow and knee −30°..=180°; load 0..=1000 kg.
+    /// Ranges: every angle (neck, trunk, knee, upper arm, elbow, wrist) −180°..=180°, the range
+    /// of a rotation about one axis (an angle beyond a half turn is the same rotation as one
+    /// within it); load 0..=1000 kg. No anatomical limit is imposed inside that range: measured
+    /// joints go past textbook ranges (an elbow hyperextended to −32°), and a value beyond a
+    /// band's last edge scores in that end band, as the worksheet's open-ended bands do
+    /// (elbow < 60° → lower arm 2, knee ≤ 30° → +0, neck in extension → 2).
     ///
     /// # Errors
     /// [`RulaError`] naming the first offending field.
@@ -276,7 +283,7 @@ impl RebaPosture {
         check(
             "legs.knee_flexion_deg",
             self.legs.knee_flexion_deg,
-            -30.0,
+            -180.0,
             180.0,
         )?;
         self.load.validate()?;
@@ -299,7 +306,7 @@ impl RebaPosture {
             ),
         ] {
             check(names[0], arm.upper_arm_flexion_deg, -180.0, 180.0)?;
-            check(names[1], arm.elbow_flexion_deg, -30.0, 180.0)?;
+            check(names[1], arm.elbow_flexion_deg, -180.0, 180.0)?;
             check(names[2], arm.wrist_flexion_deg, -180.0, 180.0)?;
         }
         Ok(())

@@ -206,7 +206,8 @@ impl RebaProfile {
     /// The worksheet inputs for a measured posture and the task.
     ///
     /// # Errors
-    /// [`RulaError`] when a measured angle is non-finite or outside ±180°, or the result is invalid.
+    /// [`RulaError`] when a measured angle is non-finite or outside −180°..=180° (every angle,
+    /// knees and elbows included: see [`RebaPosture::validate`]).
     pub fn posture(
         &self,
         m: &MeasuredPosture,
@@ -241,13 +242,13 @@ impl RebaProfile {
         check(
             "left_knee_flexion_deg",
             m.left_knee_flexion_deg,
-            -30.0,
+            -180.0,
             180.0,
         )?;
         check(
             "right_knee_flexion_deg",
             m.right_knee_flexion_deg,
-            -30.0,
+            -180.0,
             180.0,
         )?;
 
