@@ -21,17 +21,36 @@ use mvnx::rula_core::reba::{Activity, Coupling, LegSupport, RebaLoad, WorseSide}
 use mvnx::summary::{RISK_BANDS, Summary, SummaryBuilder, risk_name};
 use mvnx::synthetic;
 use mvnx::{
-    AnteroposteriorAxis, Configuration, Frame, FrameKind, FrameScore, FrameScorer, Handedness,
-    MvnxError, OptimalFrame, OptimalRule, OptimalSearch, OptimalSettings, Reader, ReaderSettings,
+    AnteroposteriorAxis, Configuration, Frame, FrameScore, FrameScorer, Handedness, MvnxError,
+    OptimalFrame, OptimalRule, OptimalSearch, OptimalSettings, Reader, ReaderSettings,
     ScoringSettings, Writer, WriterSettings,
 };
 use rayon::prelude::*;
 
-/// `println!` that reports a failed write (a closed pipe) instead of panicking.
+/// `println!` that reports a failed write (a closed pipe, a full disk) as an error naming
+/// standard output, instead of panicking.
 macro_rules! outln {
     ($($arg:tt)*) => {
-        writeln!(std::io::stdout().lock(), $($arg)*)?
+        writeln!(std::io::stdout().lock(), $($arg)*).map_err(stdout_error)?
     };
+}
+
+/// A failed write to standard output, said as such (`cannot write to standard output: No
+/// space left on device`); the io error stays in the chain for [`is_broken_pipe`].
+fn stdout_error(cause: std::io::Error) -> anyhow::Error {
+    anyhow::Error::new(cause).context("cannot write to standard output")
+}
+
+/// The exit status after a closed standard output (`mvnx info f | head -c1`): 128 + SIGPIPE,
+/// what a shell reports for a program a closed pipe ended (`yes | head`).
+const BROKEN_PIPE_EXIT_STATUS: i32 = 141;
+
+/// Whether an error chain holds a closed pipe.
+fn is_broken_pipe(error: &anyhow::Error) -> bool {
+    error
+        .chain()
+        .filter_map(|e| e.downcast_ref::<std::io::Error>())
+        .any(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
 }
 
 /// Files above this size get a progress bar.
@@ -215,6 +234,16 @@ impl WindowArgs {
         Ok(())
     }
 
+    /// The window as the user gave it: `--from 5 s --to 9 s`, `--from 100 s`, `(none)`.
+    fn describe(&self) -> String {
+        match (self.from, self.to) {
+            (None, None) => "(the whole recording)".to_owned(),
+            (Some(f), None) => format!("--from {f} s"),
+            (None, Some(t)) => format!("--to {t} s"),
+            (Some(f), Some(t)) => format!("--from {f} s --to {t} s"),
+        }
+    }
+
     fn contains(&self, time_s: f64) -> bool {
         self.from.is_none_or(|f| time_s >= f) && self.to.is_none_or(|t| time_s <= t)
     }
@@ -300,7 +329,8 @@ struct ScoreArgs {
     /// otherwise only counted): checks that every value in the file is a number.
     #[arg(long)]
     all_channels: bool,
-    /// Files processed at once (default: all cores).
+    /// Files processed at once (default and most: the machine's cores; a larger number is
+    /// lowered to that, with a note).
     #[arg(long, short)]
     jobs: Option<usize>,
 }
@@ -321,10 +351,10 @@ struct OptimalArgs {
 struct GenerateArgs {
     /// Output file; a name ending in .gz is gzip-compressed.
     output: PathBuf,
-    /// Normal frames to write.
+    /// Normal frames to write (at least 1).
     #[arg(long, default_value_t = 3600)]
     frames: u64,
-    /// Frame rate, Hz.
+    /// Frame rate, Hz (above 0, at most 1000: frame times are whole milliseconds).
     #[arg(long, default_value_t = 60.0)]
     frame_rate: f64,
     /// Suit configuration.
@@ -333,7 +363,8 @@ struct GenerateArgs {
     /// MVNX version to write (3 or 4).
     #[arg(long, default_value_t = 4)]
     mvnx_version: u32,
-    /// Digits after the decimal point (MVN Studio writes 6).
+    /// Digits after the decimal point, 3..=17 (MVN Studio writes 6; fewer than 3 moves
+    /// positions by more than half a millimetre and can round a quaternion to zero).
     #[arg(long, default_value_t = 6)]
     decimals: usize,
 }
@@ -347,13 +378,10 @@ fn main() {
         Command::Generate(args) => generate(&args),
     };
     if let Err(error) = result {
-        // `mvnx ... | head` closes the pipe early: that is not a failure.
-        if error
-            .chain()
-            .filter_map(|e| e.downcast_ref::<std::io::Error>())
-            .any(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
-        {
-            return;
+        // `mvnx ... | head` closes the pipe early: end quietly, with the status a shell gives
+        // a program the closed pipe ended.
+        if is_broken_pipe(&error) {
+            std::process::exit(BROKEN_PIPE_EXIT_STATUS);
         }
         eprintln!("error: {error:#}");
         std::process::exit(1);
@@ -389,7 +417,14 @@ struct FileReport {
     configuration: String,
     frame_rate_hz: f64,
     profile: String,
+    /// Normal frames read (`type="normal"`, no negative index).
     frames_read: u64,
+    /// Special frames (calibration poses, or a negative index), never scored.
+    special_frames: u64,
+    /// Frames of a `type` nobody knows (no negative index), not scored.
+    unknown_type_frames: u64,
+    /// The first of those: its index, type and place.
+    first_unknown_type: Option<String>,
     frames_scored: u64,
     frames_in_window: u64,
     idle_frames_dropped: u64,
@@ -397,9 +432,59 @@ struct FileReport {
     first_errors: Vec<String>,
     truncated: Option<String>,
     legs_assumed: bool,
-    summary: Summary,
+    /// Statistics of the frames kept; null when none was kept (no mean of nothing).
+    summary: Option<Summary>,
     optimal: Option<OptimalFrame>,
+    /// What a reader of the numbers should know (legs assumed, h not measured).
+    notes: Vec<String>,
+    /// Normal frames' first and last time, seconds (for a window that missed them all).
+    #[serde(skip)]
+    span_s: Option<(f64, f64)>,
     outputs: Vec<PathBuf>,
+}
+
+/// What the output says of the optimal frame's `h` when the recording's legs were not tracked.
+const H_NOT_MEASURED: &str = "h is not measured: the legs of this recording are not tracked \
+(upper body), so its toe is where MVN's model draws it, not on the worker's floor; measure h \
+and give it (handover plan --h H --d D)";
+
+impl FileReport {
+    /// Why nothing could be summarised, or `None` when something was.
+    fn nothing_scored(&self, window: &WindowArgs) -> Option<String> {
+        if self.summary.is_some() {
+            return None;
+        }
+        let unknown = if self.unknown_type_frames > 0 {
+            format!(
+                " ({} frames of an unknown type were not scored)",
+                self.unknown_type_frames
+            )
+        } else {
+            String::new()
+        };
+        Some(if self.frames_read == 0 {
+            format!("the recording has no normal frame to score{unknown}")
+        } else if self.frames_in_window == 0 {
+            let (first, last) = self.span_s.unwrap_or_default();
+            format!(
+                "no normal frame lies in the window {} (the {} normal frames span {first:.3}..={last:.3} s)",
+                window.describe(),
+                self.frames_read
+            )
+        } else if self.frames_scored == 0 {
+            format!(
+                "none of the {} frames in the window could be scored ({} skipped, the first: {})",
+                self.frames_in_window,
+                self.frames_with_errors,
+                self.first_errors.first().map_or("", String::as_str)
+            )
+        } else {
+            format!(
+                "all {} scored frames were dropped as idle standing (--drop-idle)",
+                self.frames_scored
+            )
+        })
+    }
 }
 
 /// The per-frame writer: a temporary file renamed into place on success.
@@ -587,6 +672,9 @@ fn run_pass(
         frame_rate_hz: header.subject.frame_rate_hz,
         profile: pass.scoring.profile.name.clone(),
         frames_read: 0,
+        special_frames: 0,
+        unknown_type_frames: 0,
+        first_unknown_type: None,
         frames_scored: 0,
         frames_in_window: 0,
         idle_frames_dropped: 0,
@@ -594,8 +682,10 @@ fn run_pass(
         first_errors: Vec::new(),
         truncated: None,
         legs_assumed: !header.subject.configuration.legs_measured(),
-        summary: Summary::default(),
+        summary: None,
         optimal: None,
+        notes: Vec::new(),
+        span_s: None,
         outputs: Vec::new(),
     };
     let mut row_error: Option<anyhow::Error> = None;
@@ -615,17 +705,19 @@ fn run_pass(
             row_error = Some(e);
         }
     };
+    let skip = |report: &mut FileReport, e: &MvnxError| {
+        report.frames_with_errors += 1;
+        if report.first_errors.len() < 10 {
+            report.first_errors.push(e.to_string());
+        }
+    };
     loop {
-        match reader.read_frame(&mut frame) {
-            Ok(true) => {}
+        // A frame-local error spoils the frame's arrays, not its attributes: the frame still
+        // counts where it belongs (normal, in the window) before it is skipped.
+        let read_error = match reader.read_frame(&mut frame) {
+            Ok(true) => None,
             Ok(false) => break,
-            Err(e) if e.is_frame_local() => {
-                report.frames_with_errors += 1;
-                if report.first_errors.len() < 10 {
-                    report.first_errors.push(e.to_string());
-                }
-                continue;
-            }
+            Err(e) if e.is_frame_local() => Some(e),
             Err(e) => {
                 if pass.allow_truncated {
                     report.truncated = Some(e.to_string());
@@ -633,24 +725,49 @@ fn run_pass(
                 }
                 return Err(in_recording(path, e));
             }
-        }
-        report.frames_read += 1;
-        if report.frames_read % 512 == 0
+        };
+        if frame.ordinal % 512 == 0
             && let Some(bar) = bar
         {
             bar.set_position(progress.bytes_read());
         }
-        if frame.kind != FrameKind::Normal || !pass.window.contains(frame.time_s()) {
+        if !frame.is_normal() && read_error.is_some() {
+            if let Some(e) = &read_error {
+                skip(&mut report, e);
+            }
+            continue;
+        }
+        if !frame.is_normal() {
+            if frame.is_special() {
+                report.special_frames += 1;
+            } else {
+                report.unknown_type_frames += 1;
+                report.first_unknown_type.get_or_insert_with(|| {
+                    format!(
+                        "frame {} at {}: type {:?}",
+                        frame.id(),
+                        frame.location,
+                        frame.kind.as_str()
+                    )
+                });
+            }
+            continue;
+        }
+        report.frames_read += 1;
+        let t = frame.time_s();
+        report.span_s = Some(report.span_s.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
+        if !pass.window.contains(t) {
             continue;
         }
         report.frames_in_window += 1;
+        if let Some(e) = &read_error {
+            skip(&mut report, e);
+            continue;
+        }
         let s = match scorer.score(&frame) {
             Ok(s) => s,
             Err(e) => {
-                report.frames_with_errors += 1;
-                if report.first_errors.len() < 10 {
-                    report.first_errors.push(e.to_string());
-                }
+                skip(&mut report, &e);
                 continue;
             }
         };
@@ -675,6 +792,14 @@ fn run_pass(
     } else {
         None
     };
+    if report.legs_assumed {
+        report
+            .notes
+            .push("legs not tracked (UpperBody): legs scored as assumed, not measured".to_owned());
+    }
+    if report.optimal.as_ref().is_some_and(|o| !o.h_measured) {
+        report.notes.push(H_NOT_MEASURED.to_owned());
+    }
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
@@ -757,7 +882,27 @@ fn score_file(
     let json = serde_json::to_vec_pretty(&report)?;
     figures::write_atomically(&summary_path, &json)?;
     report.outputs.push(summary_path);
+    // The summary says what was read and why nothing was kept; the run still failed.
+    if let Some(why) = report.nothing_scored(&args.window) {
+        bail!("{}: nothing to summarise: {why}", path.display());
+    }
     Ok(report)
+}
+
+/// The number of files scored at once: `--jobs` (at least 1) lowered to the machine's cores
+/// and to the number of files; without `--jobs`, the cores. Says so when it lowers `--jobs`.
+fn jobs(requested: Option<usize>, files: usize) -> Result<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    let jobs = match requested {
+        Some(0) => bail!("--jobs 0 is invalid: expected at least 1 (at most the {cores} cores)"),
+        Some(n) if n > cores => {
+            eprintln!("note: --jobs {n} is more than this machine's {cores} cores: using {cores}");
+            cores
+        }
+        Some(n) => n,
+        None => cores,
+    };
+    Ok(jobs.min(files.max(1)))
 }
 
 fn score(args: &ScoreArgs) -> Result<()> {
@@ -777,9 +922,10 @@ fn score(args: &ScoreArgs) -> Result<()> {
             );
         }
     }
+    let jobs = jobs(args.jobs, args.files.len())?;
     let bars = MultiProgress::new();
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.jobs.unwrap_or(0))
+        .num_threads(jobs)
         .thread_name(|i| format!("mvnx-score-{i}"))
         .build()?;
     let reports: Vec<(PathBuf, Result<FileReport>)> = pool.install(|| {
@@ -815,7 +961,11 @@ fn print_table(reports: &[(PathBuf, Result<FileReport>)]) -> Result<()> {
     for (file, report) in reports {
         match report {
             Ok(r) => {
-                let s = &r.summary.reba;
+                // A report without a summary is an error (`score_file`): it never gets here.
+                let Some(summary) = &r.summary else {
+                    continue;
+                };
+                let s = &summary.reba;
                 let bands: Vec<String> = (0..RISK_BANDS.len())
                     .map(|i| format!("{:>6.1}", 100.0 * s.band_share[i]))
                     .collect();
@@ -823,11 +973,12 @@ fn print_table(reports: &[(PathBuf, Result<FileReport>)]) -> Result<()> {
                     || "-".to_owned(),
                     |o| {
                         format!(
-                            "frame {} t={:.2}s REBA {} h={:.3} m d={:.3} m{}",
+                            "frame {} t={:.2}s REBA {} h={:.3} m{} d={:.3} m{}",
                             o.frame_index,
                             o.time_s,
                             o.reba,
                             o.h_m,
+                            if o.h_measured { "" } else { " (not measured)" },
                             o.d_m,
                             if o.d_clamped { " (clamped)" } else { "" }
                         )
@@ -841,16 +992,14 @@ fn print_table(reports: &[(PathBuf, Result<FileReport>)]) -> Result<()> {
                     s.median,
                     s.max,
                     bands.join(" "),
-                    r.summary.left.mean,
-                    r.summary.right.mean,
+                    summary.left.mean,
+                    summary.right.mean,
                     optimal
                 );
-                if r.legs_assumed {
-                    outln!(
-                        "{:<28} legs not tracked (UpperBody): legs scored as assumed, not measured",
-                        ""
-                    );
+                for note in &r.notes {
+                    outln!("{:<28} {note}", "");
                 }
+                warn_unknown_types(file, r);
                 if r.frames_with_errors > 0 {
                     eprintln!(
                         "warning: {}: {} frames skipped, first: {}",
@@ -870,6 +1019,18 @@ fn print_table(reports: &[(PathBuf, Result<FileReport>)]) -> Result<()> {
     Ok(())
 }
 
+/// A warning for frames of an unknown `type`: they are not scored, and the user should know.
+fn warn_unknown_types(file: &Path, report: &FileReport) {
+    if let Some(first) = &report.first_unknown_type {
+        eprintln!(
+            "warning: {}: {} frames of an unknown type were not scored (not normal, not a \
+             calibration pose, no negative index), the first: {first}",
+            file.display(),
+            report.unknown_type_frames
+        );
+    }
+}
+
 fn optimal(args: &OptimalArgs) -> Result<()> {
     let scoring = args.task.scoring()?;
     args.window.check()?;
@@ -882,6 +1043,7 @@ fn optimal(args: &OptimalArgs) -> Result<()> {
     };
     let bar = progress_bar(&MultiProgress::new(), &args.file);
     let result = run_pass(&args.file, &pass, bar.as_ref(), |_| Ok(()), false)?;
+    warn_unknown_types(&args.file, &result.report);
     let Some(optimal) = result.report.optimal else {
         // When frames were skipped, they are why: say how many and the first one's reason.
         let skipped = match result.report.first_errors.first() {
@@ -900,6 +1062,9 @@ fn optimal(args: &OptimalArgs) -> Result<()> {
     outln!("{}", serde_json::to_string_pretty(&optimal)?);
     if optimal.legs.assumed() {
         eprintln!("note: the legs of this recording are not measured; their REBA score is assumed");
+    }
+    if !optimal.h_measured {
+        eprintln!("note: {H_NOT_MEASURED}");
     }
     Ok(())
 }
@@ -960,8 +1125,9 @@ fn write_recording<W: Write>(out: W, header: &mvnx::Header, args: &GenerateArgs)
         decimals: Some(args.decimals),
     };
     let mut writer = Writer::new(out, header, settings)?;
-    for kind in [FrameKind::Identity, FrameKind::TPose, FrameKind::TPoseIsb] {
-        writer.write_frame(&synthetic::special_frame(header, kind))?;
+    // As a real export of this version starts (identity, tpose, tpose-isb; MVNX 3: npose -3, tpose -2).
+    for frame in synthetic::special_frames(header) {
+        writer.write_frame(&frame)?;
     }
     for i in 0..args.frames {
         #[allow(
@@ -980,13 +1146,51 @@ fn write_recording<W: Write>(out: W, header: &mvnx::Header, args: &GenerateArgs)
     Ok(writer.finish()?)
 }
 
-fn generate(args: &GenerateArgs) -> Result<()> {
-    if !(args.frame_rate.is_finite() && args.frame_rate > 0.0) {
+/// Highest `--frame-rate`: frame times are whole milliseconds, so faster frames share a time.
+const MAX_FRAME_RATE_HZ: f64 = 1000.0;
+
+/// `--decimals` the scorer is safe with: 3 keeps positions within 0.5 mm and quaternions of a
+/// rotation non-zero; 17 is all an f64 holds.
+const DECIMALS: std::ops::RangeInclusive<usize> = 3..=17;
+
+/// Refuses parameters whose output `mvnx score` would reject or misread, before any file exists.
+fn check_generate(args: &GenerateArgs) -> Result<()> {
+    if !(args.frame_rate.is_finite()
+        && args.frame_rate > 0.0
+        && args.frame_rate <= MAX_FRAME_RATE_HZ)
+    {
         bail!(
-            "--frame-rate {} is invalid: expected a positive number of Hz",
+            "--frame-rate {} is invalid: expected a number of Hz above 0 and at most {MAX_FRAME_RATE_HZ} \
+             (frame times are whole milliseconds)",
             args.frame_rate
         );
     }
+    if args.frames == 0 {
+        bail!(
+            "--frames 0 is invalid: expected at least 1 (a recording without frames scores nothing)"
+        );
+    }
+    if !DECIMALS.contains(&args.decimals) {
+        bail!(
+            "--decimals {} is invalid: expected {}..={} (fewer than {} rounds positions by more \
+             than 0.5 mm and can round a quaternion to zero, which scoring rejects)",
+            args.decimals,
+            DECIMALS.start(),
+            DECIMALS.end(),
+            DECIMALS.start()
+        );
+    }
+    if !matches!(args.mvnx_version, 3 | 4) {
+        bail!(
+            "--mvnx-version {} is invalid: expected 3 or 4",
+            args.mvnx_version
+        );
+    }
+    Ok(())
+}
+
+fn generate(args: &GenerateArgs) -> Result<()> {
+    check_generate(args)?;
     let configuration = match args.configuration {
         ConfigurationArg::FullBody => Configuration::FullBody,
         ConfigurationArg::UpperBody => Configuration::UpperBody,

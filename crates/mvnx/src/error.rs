@@ -130,7 +130,7 @@ pub enum MvnxError {
         /// The element holding the list.
         element: String,
         /// The frame's `index` (or its position among all frames when it has none).
-        frame: u64,
+        frame: i64,
         /// 0-based position of the value in the list.
         position: usize,
         /// The text found.
@@ -146,7 +146,7 @@ pub enum MvnxError {
         /// The element holding the list.
         element: String,
         /// The frame's `index` (or its position among all frames when it has none).
-        frame: u64,
+        frame: i64,
         /// How many values the header implies.
         expected: usize,
         /// How many values the element holds.
@@ -194,15 +194,47 @@ pub enum MvnxError {
     #[error("frame {frame} has no <{channel}>: export the recording with that channel")]
     MissingChannel {
         /// The frame's index.
-        frame: u64,
+        frame: i64,
         /// The channel's element name.
         channel: &'static str,
+    },
+    /// A segment's orientation is not a rotation: its quaternion has zero (or non-finite) norm.
+    #[error(
+        "frame {frame} at {location}: <orientation> of segment {segment} is ({w}, {x}, {y}, {z}), of norm {norm}: expected a rotation (a quaternion of finite, non-zero norm)"
+    )]
+    NotARotation {
+        /// The frame's index.
+        frame: i64,
+        /// The segment's label.
+        segment: String,
+        /// The quaternion as stored, w.
+        w: f64,
+        /// x.
+        x: f64,
+        /// y.
+        y: f64,
+        /// z.
+        z: f64,
+        /// Its norm.
+        norm: f64,
+        /// Where the frame starts.
+        location: Location,
+    },
+    /// The file goes on after the root element closed (two recordings concatenated, say).
+    #[error(
+        "content after the root element at {location}: found {found}, expected the end of the file (only one <mvnx> per file; were two recordings concatenated?)"
+    )]
+    AfterRoot {
+        /// Where the content starts.
+        location: Location,
+        /// What was found, e.g. `<mvnx>` or `text`.
+        found: String,
     },
     /// A frame's geometry does not allow a measurement (coinciding points, a vertical axis).
     #[error("frame {frame}: {what}")]
     Degenerate {
         /// The frame's index.
-        frame: u64,
+        frame: i64,
         /// What could not be computed.
         what: String,
     },
@@ -220,7 +252,7 @@ pub enum MvnxError {
     #[error("cannot write frame {frame}: {what}")]
     FrameMismatch {
         /// The frame's index.
-        frame: u64,
+        frame: i64,
         /// What disagrees.
         what: String,
     },
@@ -228,7 +260,7 @@ pub enum MvnxError {
     #[error("cannot score frame {frame}: {cause}")]
     Scoring {
         /// The frame's index.
-        frame: u64,
+        frame: i64,
         /// What rula-core said.
         cause: rula_core::RulaError,
     },
@@ -272,7 +304,9 @@ impl MvnxError {
             | Self::InvalidNumber { location, .. }
             | Self::WrongCount { location, .. }
             | Self::HeaderMismatch { location, .. }
-            | Self::TooLarge { location, .. } => Some(*location),
+            | Self::TooLarge { location, .. }
+            | Self::NotARotation { location, .. }
+            | Self::AfterRoot { location, .. } => Some(*location),
             _ => None,
         }
     }

@@ -2,6 +2,7 @@
 
 use nalgebra::{Point3, Quaternion, Vector3};
 
+use crate::Location;
 use crate::header::{JointId, SegmentId};
 
 /// A per-frame array of an MVNX `<frame>` (its element name in the file).
@@ -181,6 +182,8 @@ pub enum FrameKind {
     TPose,
     /// The T-pose in ISB convention (`tpose-isb`).
     TPoseIsb,
+    /// The calibration N-pose (`npose`; MVN 4.x writes it with `index="-3"`).
+    NPose,
     /// Any other value, verbatim.
     Other(String),
 }
@@ -194,6 +197,7 @@ impl FrameKind {
             "identity" => Self::Identity,
             "tpose" => Self::TPose,
             "tpose-isb" => Self::TPoseIsb,
+            "npose" => Self::NPose,
             other => Self::Other(other.to_owned()),
         }
     }
@@ -206,8 +210,18 @@ impl FrameKind {
             Self::Identity => "identity",
             Self::TPose => "tpose",
             Self::TPoseIsb => "tpose-isb",
+            Self::NPose => "npose",
             Self::Other(v) => v,
         }
+    }
+
+    /// Whether this is one of MVN's calibration frames (`identity`, `tpose`, `tpose-isb`, `npose`).
+    #[must_use]
+    pub fn is_calibration(&self) -> bool {
+        matches!(
+            self,
+            Self::Identity | Self::TPose | Self::TPoseIsb | Self::NPose
+        )
     }
 }
 
@@ -221,8 +235,9 @@ impl FrameKind {
 pub struct Frame {
     /// `type`.
     pub kind: FrameKind,
-    /// `index` (normal frames; special frames have none).
-    pub index: Option<u64>,
+    /// `index`: 0, 1, … for normal frames; special frames have none (MVN 2019+) or a negative
+    /// one (MVN 4.x: `npose` -3, `tpose` -2).
+    pub index: Option<i64>,
     /// `time`: milliseconds since the start of the recording.
     pub time_ms: f64,
     /// `tc`: timecode "hh:mm:ss:ff", when present.
@@ -231,6 +246,9 @@ pub struct Frame {
     pub ms_since_epoch: Option<i64>,
     /// The position of this frame among all `<frame>` elements, 0-based.
     pub ordinal: u64,
+    /// Where the `<frame>` element starts in the (decompressed) XML (zero for frames not read
+    /// from a file).
+    pub location: Location,
     /// Parsed arrays, indexed by [`Channel::index`]; empty when the file has none.
     values: Vec<Vec<f64>>,
     /// Which entries of `values` the file carried (an array can be present and empty).
@@ -242,7 +260,7 @@ pub struct Frame {
 impl Frame {
     /// A frame with no arrays.
     #[must_use]
-    pub fn new(kind: FrameKind, index: Option<u64>, time_ms: f64) -> Self {
+    pub fn new(kind: FrameKind, index: Option<i64>, time_ms: f64) -> Self {
         Self {
             kind,
             index,
@@ -253,8 +271,34 @@ impl Frame {
 
     /// The frame's `index`, or its ordinal when it has none (special frames).
     #[must_use]
-    pub fn id(&self) -> u64 {
-        self.index.unwrap_or(self.ordinal)
+    pub fn id(&self) -> i64 {
+        self.index
+            .unwrap_or_else(|| i64::try_from(self.ordinal).unwrap_or(i64::MAX))
+    }
+
+    /// Whether this is a recorded sample: `type="normal"` and no negative `index`.
+    ///
+    /// MVN numbers its special frames below zero (MVN 4.x: `npose` -3, `tpose` -2), so a
+    /// negative index marks a special frame whatever its `type`. Frames that are neither
+    /// normal nor calibration frames ([`FrameKind::Other`] with no negative index) are neither:
+    /// see [`Frame::is_unknown_kind`].
+    #[must_use]
+    pub fn is_normal(&self) -> bool {
+        self.kind == FrameKind::Normal && self.index.is_none_or(|i| i >= 0)
+    }
+
+    /// Whether this is a special frame: a calibration pose ([`FrameKind::is_calibration`]) or
+    /// any frame with a negative `index`.
+    #[must_use]
+    pub fn is_special(&self) -> bool {
+        self.kind.is_calibration() || self.index.is_some_and(|i| i < 0)
+    }
+
+    /// Whether the frame's `type` is one the reader does not know and it is not numbered as a
+    /// special frame: neither scored nor a calibration pose (a tool should say so).
+    #[must_use]
+    pub fn is_unknown_kind(&self) -> bool {
+        !self.is_normal() && !self.is_special()
     }
 
     /// Time since the start of the recording, seconds.
@@ -307,6 +351,7 @@ impl Frame {
     pub(crate) fn reset(&mut self) {
         self.kind = FrameKind::Normal;
         self.index = None;
+        self.location = Location::default();
         self.time_ms = 0.0;
         self.timecode = None;
         self.ms_since_epoch = None;

@@ -181,7 +181,7 @@ mod tests {
             .unwrap();
         let p = Point3::new(0.0, 0.0, 1.0);
         FrameScore {
-            frame_index: ordinal,
+            frame_index: i64::try_from(ordinal).unwrap(),
             ordinal,
             #[allow(clippy::cast_precision_loss, reason = "small test ordinals")]
             time_s: ordinal as f64 / 10.0,

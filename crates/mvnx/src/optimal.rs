@@ -27,7 +27,7 @@ use rula_core::reba::RebaScore;
 
 use crate::reader::{Reader, ReaderSettings};
 use crate::scoring::{FrameScore, FrameScorer, LegsSource, ScoringSettings};
-use crate::{Frame, FrameKind, MvnxError};
+use crate::{Frame, MvnxError};
 
 /// The worker's dominant hand (a user input in the thesis).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -174,7 +174,7 @@ pub struct OptimalFrame {
     /// The hand used.
     pub handedness: Handedness,
     /// The frame's `index`.
-    pub frame_index: u64,
+    pub frame_index: i64,
     /// Its position among all `<frame>` elements.
     pub ordinal: u64,
     /// Its time since the start, seconds.
@@ -204,6 +204,12 @@ pub struct OptimalFrame {
     pub axis: Vector3<f64>,
     /// `h = |z_hand − z_toe|`, metres.
     pub h_m: f64,
+    /// Whether `h_m` rests on a tracked toe: false when the chosen frame's legs were not
+    /// measured ([`LegsSource::assumed`]: an upper-body recording, whose pelvis MVN pins and
+    /// whose legs it draws in a default pose, or a frame with all leg angles exactly zero).
+    /// The toe is then not on the worker's floor and `h_m` is not the hand's height above it:
+    /// measure `h` instead, or take it from the task.
+    pub h_measured: bool,
     /// `d` before clamping, metres (negative: hand behind the pelvis).
     pub d_unclamped_m: f64,
     /// `d` clamped to `[d_min_m, d_max_m]`, metres.
@@ -394,6 +400,7 @@ impl OptimalSearch {
             pelvis_m: points.pelvis_m,
             axis,
             h_m,
+            h_measured: !chosen.legs.assumed(),
             d_unclamped_m,
             d_m,
             d_clamped: d_m != d_unclamped_m,
@@ -419,8 +426,10 @@ fn longest_run(frames: &[FrameScore]) -> (usize, usize) {
 
 /// Scores every normal frame of an opened reader and searches the optimal frame.
 ///
-/// Frames with errors of their own (a wrong count, an angle rula-core
-/// rejects) are skipped; a stream error (malformed or truncated XML) ends
+/// Only normal frames are scored ([`Frame::is_normal`]: special frames, also those MVN 4.x
+/// numbers below zero, and frames of an unknown `type` are passed over). Frames with errors
+/// of their own (a wrong count, an angle rula-core rejects, a pelvis orientation that is no
+/// rotation) are skipped; a stream error (malformed or truncated XML) ends
 /// the search with that error.
 ///
 /// # Errors
@@ -451,12 +460,16 @@ pub fn optimal_frame_from_reader<R: std::io::BufRead>(
             }
             Err(e) => return Err(e),
         }
-        if frame.kind != FrameKind::Normal {
+        if !frame.is_normal() {
             continue;
         }
         match scorer.score(&frame) {
             Ok(score) => search.push(&score),
-            Err(e @ (MvnxError::Scoring { .. } | MvnxError::Degenerate { .. })) => skip(e),
+            Err(
+                e @ (MvnxError::Scoring { .. }
+                | MvnxError::Degenerate { .. }
+                | MvnxError::NotARotation { .. }),
+            ) => skip(e),
             Err(e) => return Err(e),
         }
     }

@@ -917,6 +917,7 @@ impl<R: BufRead> Reader<R> {
                     }
                 }
                 HeaderEvent::Start(..) => self.skip_open()?,
+                HeaderEvent::End if self.stack.is_empty() => return self.check_after_root(),
                 HeaderEvent::Eof => {
                     if self.stack.is_empty() {
                         return Ok(());
@@ -925,6 +926,32 @@ impl<R: BufRead> Reader<R> {
                 }
                 _ => {}
             }
+        }
+    }
+
+    /// After `</mvnx>`: only white space, comments and processing instructions may follow
+    /// (XML's one root element); anything else, such as a second recording appended to the
+    /// first, is [`MvnxError::AfterRoot`] instead of being ignored.
+    fn check_after_root(&mut self) -> Result<(), MvnxError> {
+        loop {
+            self.buf.clear();
+            let result = self.xml.read_event_into(&mut self.buf);
+            let event = match result {
+                Ok(event) => event,
+                Err(e) => return Err(self.map_xml_error(e)),
+            };
+            let location = location_of(&self.xml);
+            let found = match event {
+                Event::Eof => return Ok(()),
+                Event::Start(e) | Event::Empty(e) => {
+                    format!("<{}>", e.name().as_ref() as &str)
+                }
+                Event::Text(t) if t.as_bytes().iter().all(u8::is_ascii_whitespace) => continue,
+                Event::Text(_) | Event::CData(_) | Event::GeneralRef(_) => "text".to_owned(),
+                Event::End(e) => format!("</{}>", e.name().as_ref() as &str),
+                Event::Comment(_) | Event::PI(_) | Event::Decl(_) | Event::DocType(_) => continue,
+            };
+            return Err(MvnxError::AfterRoot { location, found });
         }
     }
 
@@ -974,6 +1001,7 @@ impl<R: BufRead> Reader<R> {
                     let start = start.into_owned();
                     let location = self.location();
                     frame.reset();
+                    frame.location = location;
                     frame.ordinal = self.next_ordinal;
                     self.next_ordinal += 1;
                     return self
@@ -1024,11 +1052,12 @@ impl<R: BufRead> Reader<R> {
                     frame.kind = FrameKind::parse(value);
                     Ok(())
                 }
+                // Negative for MVN 4.x's special frames (npose -3, tpose -2).
                 "index" => value
                     .trim()
-                    .parse::<u64>()
+                    .parse::<i64>()
                     .map(|v| frame.index = Some(v))
-                    .map_err(|_| invalid("index", "a non-negative integer")),
+                    .map_err(|_| invalid("index", "an integer")),
                 "time" => match numbers::parse_token(value.trim().as_bytes()) {
                     Some(v) => {
                         frame.time_ms = v;
@@ -1062,6 +1091,7 @@ impl<R: BufRead> Reader<R> {
     ) -> Result<(), MvnxError> {
         let frame_location = self.location();
         frame.reset();
+        frame.location = frame_location;
         frame.ordinal = self.next_ordinal;
         self.next_ordinal += 1;
         let mut first_error = self.frame_attributes(start, frame, frame_location).err();
@@ -1204,7 +1234,7 @@ impl<R: BufRead> Reader<R> {
         frame: &mut Frame,
         location: Location,
     ) -> Result<(), MvnxError> {
-        let frame_id = frame.index.unwrap_or(frame.ordinal);
+        let frame_id = frame.id();
         let found = if self.settings.channels.contains(channel) {
             let values = frame.slot(channel);
             if let Err(bad) = numbers::parse_list(&self.text, values) {

@@ -134,7 +134,7 @@ pub struct BodyPoints {
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct FrameScore {
     /// The frame's `index` (its ordinal when it has none).
-    pub frame_index: u64,
+    pub frame_index: i64,
     /// Position among all `<frame>` elements, 0-based.
     pub ordinal: u64,
     /// Time since the start of the recording, seconds.
@@ -168,6 +168,7 @@ pub struct FrameScorer {
     left: ArmJoints,
     leg_joints: Vec<JointId>,
     pelvis: SegmentId,
+    pelvis_label: String,
     neck_segment: SegmentId,
     right_hand: SegmentId,
     left_hand: SegmentId,
@@ -214,6 +215,7 @@ impl FrameScorer {
                 .filter_map(|name| header.joint(name).ok())
                 .collect(),
             pelvis: header.segment("Pelvis")?,
+            pelvis_label: "Pelvis".to_owned(),
             neck_segment: header.segment("Neck")?,
             right_hand: header.segment("RightHand")?,
             left_hand: header.segment("LeftHand")?,
@@ -249,21 +251,40 @@ impl FrameScorer {
     /// The body points of a frame.
     ///
     /// # Errors
-    /// [`MvnxError::MissingChannel`] when the frame has no `position`.
+    /// [`MvnxError::MissingChannel`] when the frame has no `position`;
+    /// [`MvnxError::NotARotation`] when the pelvis orientation (which gives the heading) is a
+    /// quaternion of zero or non-finite norm.
     pub fn points(&self, frame: &Frame) -> Result<BodyPoints, MvnxError> {
         let missing = || MvnxError::MissingChannel {
             frame: frame.id(),
             channel: "position",
         };
         let p = |s: SegmentId| frame.position(s).ok_or_else(missing);
-        let pelvis_forward = frame.orientation(self.pelvis).and_then(|q| {
-            let (w, x, y, z) = (q.w, q.i, q.j, q.k);
-            // The rotated x axis, made horizontal; valid for any non-zero quaternion scale.
-            let n2 = w * w + x * x + y * y + z * z;
-            let fx = (w * w + x * x - y * y - z * z) / n2;
-            let fy = 2.0 * (x * y + w * z) / n2;
-            Vector3::new(fx, fy, 0.0).try_normalize(1e-9)
-        });
+        let pelvis_forward = match frame.orientation(self.pelvis) {
+            None => None,
+            Some(q) => {
+                let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+                let n2 = w * w + x * x + y * y + z * z;
+                // A zero quaternion is no rotation at all: dividing by its norm would give NaN
+                // (a NaN heading, a NaN d that the clamp would hide). Subnormal norms count as zero.
+                if !(n2.is_finite() && n2 >= f64::MIN_POSITIVE) {
+                    return Err(MvnxError::NotARotation {
+                        frame: frame.id(),
+                        segment: self.pelvis_label.clone(),
+                        w,
+                        x,
+                        y,
+                        z,
+                        norm: n2.sqrt(),
+                        location: frame.location,
+                    });
+                }
+                // The rotated x axis, made horizontal; valid for any non-zero quaternion scale.
+                let fx = (w * w + x * x - y * y - z * z) / n2;
+                let fy = 2.0 * (x * y + w * z) / n2;
+                Vector3::new(fx, fy, 0.0).try_normalize(1e-9)
+            }
+        };
         Ok(BodyPoints {
             pelvis_m: p(self.pelvis)?,
             neck_m: p(self.neck_segment)?,
@@ -370,7 +391,7 @@ impl FrameScorer {
     ///
     /// # Errors
     /// As [`FrameScorer::measure`], and [`MvnxError::Scoring`] when rula-core
-    /// rejects an angle (outside ±180°, knee outside [−30, 180]°).
+    /// rejects an angle (non-finite or outside −180°..=180°).
     pub fn score(&self, frame: &Frame) -> Result<FrameScore, MvnxError> {
         let points = self.points(frame)?;
         let (measured, legs) = self.measure(frame, &points)?;

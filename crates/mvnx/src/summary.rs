@@ -59,10 +59,11 @@ impl Histogram {
         self.counts[usize::from(score.min(15))] += 1;
     }
 
-    fn stats(&self) -> ScoreStats {
+    /// The statistics, or `None` for no frame: a mean of nothing is not 0.
+    fn stats(&self) -> Option<ScoreStats> {
         let frames: u64 = self.counts.iter().sum();
         if frames == 0 {
-            return ScoreStats::default();
+            return None;
         }
         let mut weighted = 0u64;
         let mut band = [0u64; 5];
@@ -94,14 +95,14 @@ impl Histogram {
             reason = "frame counts are far below 2^52"
         )]
         let mean = weighted as f64 / frames as f64;
-        ScoreStats {
+        Some(ScoreStats {
             frames,
             mean,
             median,
             max: u8::try_from(max).unwrap_or(15),
             min: u8::try_from(min).unwrap_or(15),
             band_share: share,
-        }
+        })
     }
 }
 
@@ -178,15 +179,22 @@ impl SummaryBuilder {
         self.summary.end_s = frame.time_s;
     }
 
-    /// The summary so far.
+    /// Frames counted so far.
     #[must_use]
-    pub fn summary(&self) -> Summary {
-        Summary {
-            reba: self.reba.stats(),
-            left: self.left.stats(),
-            right: self.right.stats(),
+    pub fn frames(&self) -> u64 {
+        self.reba.counts.iter().sum()
+    }
+
+    /// The summary so far, or `None` when no frame was counted: there are no statistics of
+    /// nothing (not a mean, median, maximum and minimum of 0, which REBA's 1..=15 never takes).
+    #[must_use]
+    pub fn summary(&self) -> Option<Summary> {
+        Some(Summary {
+            reba: self.reba.stats()?,
+            left: self.left.stats()?,
+            right: self.right.stats()?,
             ..self.summary
-        }
+        })
     }
 }
 
@@ -201,7 +209,7 @@ mod tests {
         for &s in &scores {
             h.push(s);
         }
-        let stats = h.stats();
+        let stats = h.stats().unwrap();
         let mut sorted = scores.to_vec();
         sorted.sort_unstable();
         assert_eq!(stats.median, sorted[(sorted.len() - 1) / 2]);
@@ -210,6 +218,7 @@ mod tests {
         assert_eq!((stats.min, stats.max), (1, 11));
         // 1 → negligible; 2, 2, 3, 3 → low; 4, 5, 7 → medium; 8 → high; 11 → very high.
         assert_eq!(stats.band_share, [0.1, 0.4, 0.3, 0.1, 0.1]);
-        assert_eq!(Histogram::default().stats(), ScoreStats::default());
+        assert_eq!(Histogram::default().stats(), None);
+        assert_eq!(SummaryBuilder::new().summary(), None);
     }
 }

@@ -113,8 +113,15 @@ const ERGONOMIC: [(&str, &str, &str); 6] = [
 ///
 /// `configuration` decides the sensors (17 for full body, 11 for upper body)
 /// and is written to the subject; segments and joints are always MVN's 23 and 22.
+///
+/// The layout follows a real export of the version asked for (the recordings in
+/// `tests/data/`): version 4 as MVN 2019+ writes it (`recDateMSecsSinceEpoch`,
+/// `userScenario`, `processingQuality`, ergonomic joint angles, foot contacts); version 3 as
+/// MVN 4.x writes it (`Meri-020.mvnx`): none of those, an `mvn` version of 4.x, and a
+/// `recDate` without milliseconds.
 #[must_use]
 pub fn header(configuration: Configuration, frame_rate_hz: f64, mvnx_version: u32) -> Header {
+    let mvn3 = mvnx_version == 3;
     let mut children: std::collections::HashMap<&str, Vec<&str>> = std::collections::HashMap::new();
     let mut parents: std::collections::HashMap<&str, &str> = std::collections::HashMap::new();
     for (joint, parent, child) in JOINTS {
@@ -186,10 +193,15 @@ pub fn header(configuration: Configuration, frame_rate_hz: f64, mvnx_version: u3
         index,
     })
     .collect();
+    let (ergonomic_joint_angles, foot_contacts) = if mvn3 {
+        (Vec::new(), Vec::new())
+    } else {
+        (ergonomic_joint_angles, foot_contacts)
+    };
     Header {
         mvnx_version,
         mvn: Some(MvnInfo {
-            version: "2022.0.0".to_owned(),
+            version: if mvn3 { "4.2.4" } else { "2022.0.0" }.to_owned(),
             build: "mvnx crate synthetic writer".to_owned(),
         }),
         comment: "synthetic recording with known joint angles".to_owned(),
@@ -197,12 +209,17 @@ pub fn header(configuration: Configuration, frame_rate_hz: f64, mvnx_version: u3
             label: "synthetic".to_owned(),
             frame_rate_hz,
             segment_count: SEGMENTS.len(),
-            rec_date: "Mon Dec 14 00:00:00.000 2026".to_owned(),
-            rec_date_ms_since_epoch: Some(1_797_120_000_000),
+            rec_date: if mvn3 {
+                "Mon Dec 14 00:00:00 2026"
+            } else {
+                "Mon Dec 14 00:00:00.000 2026"
+            }
+            .to_owned(),
+            rec_date_ms_since_epoch: (!mvn3).then_some(1_797_120_000_000),
             original_filename: "synthetic.mvn".to_owned(),
             configuration,
-            user_scenario: "singleLevel".to_owned(),
-            processing_quality: Some("HD".to_owned()),
+            user_scenario: if mvn3 { "" } else { "singleLevel" }.to_owned(),
+            processing_quality: (!mvn3).then(|| "HD".to_owned()),
             torso_color: Some("#ea6852".to_owned()),
             comment: String::new(),
         },
@@ -359,19 +376,47 @@ pub fn joint_angles(pose: &SyntheticPose) -> Vec<f64> {
 /// repeat the orientation of their segment; `jointAngleXZY` repeats
 /// `jointAngle`; ergonomic angles repeat the matching joint angles;
 /// `footContacts` are all 1; the centre of mass is 0.1 above the pelvis.
+///
+/// Version 3 frames carry the channels MVN 4.x writes (`Meri-020.mvnx`): no `footContacts`,
+/// `sensorFreeAcceleration` or ergonomic angles, but `sensorAcceleration` and
+/// `sensorAngularVelocity` (both zero).
 #[must_use]
 pub fn frame(header: &Header, pose: &SyntheticPose, index: u64, time_ms: f64) -> Frame {
-    let mut frame = Frame::new(FrameKind::Normal, Some(index), time_ms);
+    let signed = i64::try_from(index).unwrap_or(i64::MAX);
+    let mut frame = Frame::new(FrameKind::Normal, Some(signed), time_ms);
     frame.timecode = Some(timecode(time_ms, header.subject.frame_rate_hz));
-    frame.ms_since_epoch = header
-        .subject
-        .rec_date_ms_since_epoch
-        .map(|t| t + i64::try_from(index).unwrap_or(0) * 17);
+    // Milliseconds since the epoch: MVN counts from the recording's start.
+    #[allow(
+        clippy::cast_possible_truncation,
+        reason = "times of a recording are far below 2^63 ms"
+    )]
+    let elapsed_ms = time_ms.round() as i64;
+    frame.ms_since_epoch = Some(
+        header
+            .subject
+            .rec_date_ms_since_epoch
+            .unwrap_or(1_797_120_000_000)
+            .saturating_add(elapsed_ms),
+    );
     fill(&mut frame, header, pose);
+    if header.mvnx_version == 3 {
+        for channel in [
+            Channel::FootContacts,
+            Channel::SensorFreeAcceleration,
+            Channel::JointAngleErgo,
+            Channel::JointAngleErgoXzy,
+        ] {
+            frame.clear_channel(channel);
+        }
+        let n_sen = header.sensors.len();
+        frame.set_channel(Channel::SensorAcceleration, vec![0.0; 3 * n_sen]);
+        frame.set_channel(Channel::SensorAngularVelocity, vec![0.0; 3 * n_sen]);
+    }
     frame
 }
 
-/// MVN's timecode "hh:mm:ss:ff" of a time since the start.
+/// MVN's timecode "hh:mm:ss:ff" of a time since the start (three frame digits above 100 Hz,
+/// as MVN writes at 240 Hz: "15:59:46:065").
 fn timecode(time_ms: f64, frame_rate_hz: f64) -> String {
     #[allow(
         clippy::cast_possible_truncation,
@@ -386,8 +431,9 @@ fn timecode(time_ms: f64, frame_rate_hz: f64) -> String {
     )]
     let rate = frame_rate_hz.round().max(1.0) as u64;
     let seconds = total_frames / rate;
+    let digits = if rate > 100 { 3 } else { 2 };
     format!(
-        "{:02}:{:02}:{:02}:{:02}",
+        "{:02}:{:02}:{:02}:{:0digits$}",
         seconds / 3600,
         seconds / 60 % 60,
         seconds % 60,
@@ -395,10 +441,37 @@ fn timecode(time_ms: f64, frame_rate_hz: f64) -> String {
     )
 }
 
-/// One of the special frames (identity, T-pose) for `header`, standing neutral.
+/// The special frames a real export of `header`'s version starts with:
+/// version 4 (MVN 2019+, `test_mocap.mvnx`): `identity`, `tpose`, `tpose-isb`, without `index`;
+/// version 3 (MVN 4.x, `Meri-020.mvnx`): `npose` with `index="-3"`, `tpose` with `index="-2"`.
+#[must_use]
+pub fn special_frames(header: &Header) -> Vec<Frame> {
+    let kinds: &[FrameKind] = if header.mvnx_version == 3 {
+        &[FrameKind::NPose, FrameKind::TPose]
+    } else {
+        &[FrameKind::Identity, FrameKind::TPose, FrameKind::TPoseIsb]
+    };
+    kinds
+        .iter()
+        .map(|kind| special_frame(header, kind.clone()))
+        .collect()
+}
+
+/// One of the special frames (identity, T-pose, N-pose) for `header`, standing neutral, with
+/// the attributes MVN gives it: time 0, timecode 0, `ms="0"`, and in version 3 MVN 4.x's
+/// negative `index` (`npose` -3, `tpose` -2, `tpose-isb` -1, `identity` -4).
 #[must_use]
 pub fn special_frame(header: &Header, kind: FrameKind) -> Frame {
-    let mut frame = Frame::new(kind, None, 0.0);
+    let mvn4_index = match kind {
+        FrameKind::TPose => -2,
+        FrameKind::TPoseIsb => -1,
+        FrameKind::Identity => -4,
+        _ => -3,
+    };
+    let index = (header.mvnx_version == 3).then_some(mvn4_index);
+    let mut frame = Frame::new(kind, index, 0.0);
+    frame.timecode = Some(timecode(0.0, header.subject.frame_rate_hz));
+    frame.ms_since_epoch = Some(0);
     let pose = SyntheticPose::default();
     let positions = positions(&pose);
     frame.set_channel(

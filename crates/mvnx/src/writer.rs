@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 use std::io::Write;
 
 use crate::frame::{Channel, Frame};
-use crate::header::{Header, Joint, Segment};
+use crate::header::{Configuration, Header, Joint, Segment};
 use crate::reader::MVNX_NAMESPACE;
 use crate::{Location, MvnxError};
 
@@ -104,6 +104,12 @@ impl<W: Write> Writer<W> {
     }
 
     fn write_segments(&mut self, element: &str, segments: &[Segment]) -> Result<(), MvnxError> {
+        // MVN 2019+ (MVNX 4) writes a point's position as <pos_b>, MVN 4.x (MVNX 3) as <pos_s>.
+        let pos = if self.header.mvnx_version == 3 {
+            "pos_s"
+        } else {
+            "pos_b"
+        };
         let _ = writeln!(self.line, "\t\t<{element}>");
         for segment in segments {
             let _ = writeln!(
@@ -115,7 +121,7 @@ impl<W: Write> Writer<W> {
             for point in &segment.points {
                 let _ = write!(
                     self.line,
-                    "\t\t\t\t\t<point label=\"{}\">\n\t\t\t\t\t\t<pos_b>",
+                    "\t\t\t\t\t<point label=\"{}\">\n\t\t\t\t\t\t<{pos}>",
                     escape(&point.label)
                 );
                 let p = point.position_in_segment_m;
@@ -125,7 +131,7 @@ impl<W: Write> Writer<W> {
                     }
                     self.number(v);
                 }
-                self.line.push_str("</pos_b>\n\t\t\t\t\t</point>\n");
+                let _ = writeln!(self.line, "</{pos}>\n\t\t\t\t\t</point>");
             }
             self.line.push_str("\t\t\t\t</points>\n\t\t\t</segment>\n");
             self.flush_line()?;
@@ -181,11 +187,20 @@ impl<W: Write> Writer<W> {
         }
         let _ = write!(
             self.line,
-            " originalFilename=\"{}\" configuration=\"{}\" userScenario=\"{}\"",
-            escape(&s.original_filename),
-            escape(s.configuration.as_str()),
-            escape(&s.user_scenario)
+            " originalFilename=\"{}\"",
+            escape(&s.original_filename)
         );
+        // MVN 4.x's MVNX 3 has no `configuration` for a full body (the reader's default).
+        if h.mvnx_version != 3 || s.configuration != Configuration::FullBody {
+            let _ = write!(
+                self.line,
+                " configuration=\"{}\"",
+                escape(s.configuration.as_str())
+            );
+        }
+        if !s.user_scenario.is_empty() {
+            let _ = write!(self.line, " userScenario=\"{}\"", escape(&s.user_scenario));
+        }
         if let Some(quality) = &s.processing_quality {
             let _ = write!(self.line, " processingQuality=\"{}\"", escape(quality));
         }

@@ -85,7 +85,7 @@ fn write_then_read_gives_identical_header_and_frames() {
         let expected = synthetic::frame(&h, pose, i as u64, (i as f64) * 1000.0 / 60.0);
         let got = &frames[i + 3];
         assert_eq!(got.kind, FrameKind::Normal);
-        assert_eq!(got.index, Some(i as u64));
+        assert_eq!(got.index, Some(i as i64));
         assert_eq!(got.ordinal, i as u64 + 3);
         assert_eq!(got.time_ms.to_bits(), expected.time_ms.to_bits());
         for channel in Channel::ALL {
@@ -328,7 +328,11 @@ fn prefixed_namespace_and_mvnx_3_files_read_the_same() {
     assert_eq!(plain_header, prefixed_header);
     assert_eq!(plain_frames.len(), prefixed_frames.len());
     for (a, b) in plain_frames.iter().zip(&prefixed_frames) {
-        assert_eq!(a.as_ref().unwrap(), b.as_ref().unwrap());
+        let (mut a, mut b) = (a.as_ref().unwrap().clone(), b.as_ref().unwrap().clone());
+        // The prefixes move every element: the same frames, at other bytes.
+        assert_eq!(a.location.line, b.location.line);
+        (a.location, b.location) = (mvnx::Location::default(), mvnx::Location::default());
+        assert_eq!(a, b);
     }
 }
 
