@@ -190,6 +190,17 @@ fn run_plan(args: &PlanArgs) -> Result<()> {
             let result = handover::optimal_worker_point(path, &scoring, &settings, &task);
             spinner.finish_and_clear();
             let (frame, point) = result?;
+            if !frame.h_measured {
+                // The toe of an upper-body recording is not tracked: its h is no measurement.
+                let _ = writeln!(
+                    std::io::stderr().lock(),
+                    "note: {}: h = {:.3} m is not measured: the legs of this recording are not \
+                     tracked (upper body), so the toe h is taken from is not on the worker's \
+                     floor; measure h and d and give them instead (--h H --d D)",
+                    path.display(),
+                    point.h_m
+                );
+            }
             (Some(frame), point)
         }
         (None, Some(h_m), Some(d_m)) => (None, WorkerPoint { h_m, d_m }),

@@ -154,3 +154,33 @@ fn prints_the_example_task() {
     assert!(run.status.success());
     assert!(String::from_utf8_lossy(&run.stdout).contains("z_offset_m = 0.475"));
 }
+
+/// The real MVNX exports the mvnx crate keeps as test data (not written by this project).
+fn real(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../mvnx/tests/data")
+        .join(name)
+}
+
+#[test]
+fn an_upper_body_recordings_h_is_said_to_be_not_measured() {
+    for (name, upper_body) in [("test_mocap.mvnx", true), ("Meri-020.mvnx", false)] {
+        let run = handover()
+            .args(["plan", "--task"])
+            .arg(task_file("thesis_trial_type_3.toml"))
+            .arg("--mvnx")
+            .arg(real(name))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(
+            stderr.contains("is not measured: the legs of this recording are not tracked"),
+            upper_body,
+            "{name}: {stderr}"
+        );
+        // Whether or not the plan is reachable, the report carries the flag.
+        if let Ok(report) = serde_json::from_slice::<serde_json::Value>(&run.stdout) {
+            assert_eq!(report["optimal_frame"]["h_measured"], !upper_body, "{name}");
+        }
+    }
+}

@@ -731,14 +731,10 @@ fn run_pass(
         {
             bar.set_position(progress.bytes_read());
         }
-        if !frame.is_normal() && read_error.is_some() {
+        if !frame.is_normal() {
             if let Some(e) = &read_error {
                 skip(&mut report, e);
-            }
-            continue;
-        }
-        if !frame.is_normal() {
-            if frame.is_special() {
+            } else if frame.is_special() {
                 report.special_frames += 1;
             } else {
                 report.unknown_type_frames += 1;

@@ -390,7 +390,7 @@ impl FrameScorer {
     /// Scores one frame.
     ///
     /// # Errors
-    /// As [`FrameScorer::measure`], and [`MvnxError::Scoring`] when rula-core
+    /// As [`FrameScorer::points`] and [`FrameScorer::measure`], and [`MvnxError::Scoring`] when rula-core
     /// rejects an angle (non-finite or outside −180°..=180°).
     pub fn score(&self, frame: &Frame) -> Result<FrameScore, MvnxError> {
         let points = self.points(frame)?;
