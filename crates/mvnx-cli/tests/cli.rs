@@ -524,6 +524,27 @@ fn nothing_scored_fails_and_the_summary_holds_no_statistics() {
     let table = String::from_utf8_lossy(&output.stdout);
     assert!(table.contains("good") && !table.contains("nan "), "{table}");
     assert!(json(&d.join("s/nan.summary.json"))["summary"].is_null());
+    // Every frame idle: the task cycle's first 2 s stand still (a 2 mm sway).
+    ok(&mvnx(&["generate", "idle.mvnx", "--frames", "100"], d));
+    let stderr = failed(&mvnx(
+        &[
+            "score",
+            "idle.mvnx",
+            "--drop-idle",
+            "--idle-min-s",
+            "1",
+            "-o",
+            "i",
+        ],
+        d,
+    ));
+    assert!(
+        stderr.contains(
+            "idle.mvnx: nothing to summarise: all 100 scored frames were dropped as idle"
+        ),
+        "{stderr}"
+    );
+    assert!(json(&d.join("i/idle.summary.json"))["summary"].is_null());
     assert!(
         json(&d.join("s/good.summary.json"))["summary"]["reba"]["mean"]
             .as_f64()
