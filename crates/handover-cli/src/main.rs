@@ -192,14 +192,25 @@ fn run_plan(args: &PlanArgs) -> Result<()> {
             let (frame, point) = result?;
             if !frame.h_measured {
                 // The toe of an upper-body recording is not tracked: its h is no measurement.
-                let _ = writeln!(
-                    std::io::stderr().lock(),
-                    "note: {}: h = {:.3} m is not measured: the legs of this recording are not \
-                     tracked (upper body), so the toe h is taken from is not on the worker's \
-                     floor; measure h and d and give them instead (--h H --d D)",
-                    path.display(),
-                    point.h_m
-                );
+                let _ = if task.worker_to_robot.hand_height_m.is_some() {
+                    writeln!(
+                        std::io::stderr().lock(),
+                        "note: {}: the legs of this recording are not tracked (upper body): \
+                         h = {:.3} m is the task file's worker_to_robot.hand_height_m",
+                        path.display(),
+                        point.h_m
+                    )
+                } else {
+                    writeln!(
+                        std::io::stderr().lock(),
+                        "note: {}: h = {:.3} m is not measured: the legs of this recording are \
+                         not tracked (upper body), so the toe h is taken from is not on the \
+                         worker's floor; measure h and set worker_to_robot.hand_height_m in the \
+                         task file, or give h and d (--h H --d D)",
+                        path.display(),
+                        point.h_m
+                    )
+                };
             }
             (Some(frame), point)
         }

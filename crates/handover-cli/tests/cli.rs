@@ -184,3 +184,53 @@ fn an_upper_body_recordings_h_is_said_to_be_not_measured() {
         }
     }
 }
+
+#[test]
+fn an_upper_body_recording_takes_h_from_the_task_file_when_it_gives_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = std::fs::read_to_string(task_file("thesis_trial_type_3.toml")).unwrap();
+    let with_h = task.replace(
+        "pelvis_distance_from_base_m = 1.2",
+        "pelvis_distance_from_base_m = 1.2\nhand_height_m = 1.05",
+    );
+    assert_ne!(with_h, task);
+    let path = dir.path().join("measured.toml");
+    std::fs::write(&path, with_h).unwrap();
+    let run = handover()
+        .args(["plan", "--task"])
+        .arg(&path)
+        .arg("--mvnx")
+        .arg(real("test_mocap.mvnx"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("h = 1.050 m is the task file's worker_to_robot.hand_height_m"),
+        "{stderr}"
+    );
+    // The task's rule: z_center = h - 0.92 (base height), bottom = z_center + 0.475.
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let z = report["targets"]["targets"][0]["position_m"][2]
+        .as_f64()
+        .unwrap();
+    assert!((z - (1.05 - 0.92 + 0.475)).abs() < 1e-12, "{z}");
+    assert_eq!(report["optimal_frame"]["h_measured"], false);
+    // Out of its range, it is refused with the file and the field.
+    let bad = task.replace(
+        "pelvis_distance_from_base_m = 1.2",
+        "pelvis_distance_from_base_m = 1.2\nhand_height_m = -1.0",
+    );
+    std::fs::write(&path, bad).unwrap();
+    let run = handover()
+        .args(["plan", "--task"])
+        .arg(&path)
+        .args(["--h", "1", "--d", "0.6"])
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("measured.toml") && stderr.contains("worker_to_robot.hand_height_m"),
+        "{stderr}"
+    );
+}

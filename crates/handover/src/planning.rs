@@ -22,7 +22,9 @@ pub struct WorkerPoint {
 /// The optimal point of a practice recording: scores every frame with REBA (`scoring`), finds
 /// the optimal frame (`settings`: hand, rule, axis; its `d` bounds are replaced by the task's)
 /// with the mvnx crate, and returns it with its `(h, d)`. `d` is returned unclamped: the task's
-/// safety policy applies it in [`targets`].
+/// safety policy applies it in [`targets`]. When the frame's `h` is no measurement (its legs
+/// were not tracked: `frame.h_measured` is false) and the task gives the worker's
+/// `worker_to_robot.hand_height_m`, that is `h`; otherwise `h` is the frame's.
 ///
 /// # Errors
 /// [`HandoverError::Mvnx`] when the recording cannot be read or has no scorable frame.
@@ -43,8 +45,12 @@ pub fn optimal_worker_point(
             cause,
         }
     })?;
+    let h_m = match task.worker_to_robot.hand_height_m {
+        Some(h) if !frame.h_measured => h,
+        _ => frame.h_m,
+    };
     let point = WorkerPoint {
-        h_m: frame.h_m,
+        h_m,
         d_m: frame.d_unclamped_m,
     };
     Ok((frame, point))

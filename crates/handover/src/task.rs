@@ -51,6 +51,13 @@ pub struct WorkerToRobot {
     /// `y_m`. Default 0 (the thesis).
     #[serde(default)]
     pub lateral_offset_m: f64,
+    /// The worker's dominant-hand height above their floor at the ergonomic working height
+    /// (m), measured: `h` when the recording cannot give it, i.e. when the optimal frame's
+    /// legs were not tracked (an upper-body recording, whose toe is not on the floor:
+    /// `mvnx::OptimalFrame::h_measured` is false). A recording that measures `h` wins.
+    /// Allowed (0, 3] m. Default: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hand_height_m: Option<f64>,
 }
 
 /// What happens to a value outside its bound.
@@ -245,6 +252,15 @@ impl TaskDescription {
             w.pelvis_distance_from_base_m,
         )?;
         finite("worker_to_robot.lateral_offset_m", w.lateral_offset_m)?;
+        if let Some(h) = w.hand_height_m
+            && !(h.is_finite() && h > 0.0 && h <= 3.0)
+        {
+            return Err(invalid(
+                "worker_to_robot.hand_height_m",
+                &h.to_string(),
+                "(0, 3] m, a hand above the worker's floor",
+            ));
+        }
         let s = &self.safety;
         range("safety.d_range_m", s.d_range_m)?;
         finite("safety.x_max_m", s.x_max_m)?;

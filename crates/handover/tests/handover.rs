@@ -395,3 +395,46 @@ fn an_mvnx_recording_gives_h_and_d_then_a_plan() {
     .unwrap_err();
     assert!(error.to_string().contains("missing.mvnx"), "{error}");
 }
+
+/// The real MVNX exports the mvnx crate keeps as test data (not written by this project).
+fn real(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../mvnx/tests/data")
+        .join(name)
+}
+
+#[test]
+fn h_comes_from_the_task_only_where_the_recording_cannot_measure_it() {
+    let point = |name: &str, hand_height_m: Option<f64>| {
+        let mut task = thesis();
+        task.worker_to_robot.hand_height_m = hand_height_m;
+        handover::optimal_worker_point(
+            &real(name),
+            &ScoringSettings::imu_thesis(task.reba),
+            &OptimalSettings::new(Handedness::Right),
+            &task,
+        )
+        .unwrap()
+    };
+    // Upper body (test_mocap.mvnx): the toe is not tracked, so the task's h is used...
+    let (frame, measured) = point("test_mocap.mvnx", Some(1.05));
+    assert!(!frame.h_measured);
+    assert_eq!(measured.h_m, 1.05);
+    // ... and without one, the frame's h, flagged as not measured.
+    let (frame, unmeasured) = point("test_mocap.mvnx", None);
+    assert!(!frame.h_measured);
+    assert_eq!(unmeasured.h_m, frame.h_m);
+    assert_eq!(unmeasured.d_m, measured.d_m);
+    // Full body (Meri-020.mvnx): the recording's h wins over the task's.
+    let (frame, full) = point("Meri-020.mvnx", Some(1.05));
+    assert!(frame.h_measured);
+    assert_eq!(full.h_m, frame.h_m);
+    assert_ne!(full.h_m, 1.05);
+    // Out of range in the task: refused when the task is checked.
+    let mut task = thesis();
+    for bad in [0.0, -1.0, 3.5, f64::NAN] {
+        task.worker_to_robot.hand_height_m = Some(bad);
+        let error = task.validate().unwrap_err().to_string();
+        assert!(error.contains("worker_to_robot.hand_height_m"), "{error}");
+    }
+}

@@ -446,7 +446,7 @@ struct FileReport {
 /// What the output says of the optimal frame's `h` when the recording's legs were not tracked.
 const H_NOT_MEASURED: &str = "h is not measured: the legs of this recording are not tracked \
 (upper body), so its toe is where MVN's model draws it, not on the worker's floor; measure h \
-and give it (handover plan --h H --d D)";
+and give it (the handover task's worker_to_robot.hand_height_m, or handover plan --h H --d D)";
 
 impl FileReport {
     /// Why nothing could be summarised, or `None` when something was.
