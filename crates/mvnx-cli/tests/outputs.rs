@@ -185,6 +185,6 @@ fn a_closed_stdout_ends_quietly_and_a_full_one_is_an_error() {
     assert_eq!(full.status.code(), Some(1));
     assert_eq!(
         String::from_utf8_lossy(&full.stderr),
-        "error: No space left on device (os error 28)\n"
+        "error: cannot write to standard output: No space left on device (os error 28)\n"
     );
 }
