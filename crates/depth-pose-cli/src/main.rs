@@ -1,13 +1,9 @@
 //! `depth-pose`: RULA over a recorded sequence of RGB-D keypoint frames, and synthetic
 //! sequences to try it on.
-#![allow(
-    clippy::print_stderr,
-    reason = "a CLI reports warnings and its summary on stderr"
-)]
 
 use std::collections::HashMap;
 use std::ffi::OsStr;
-use std::io::Write as _;
+use std::io::{IsTerminal as _, Write as _};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result, bail};
@@ -75,7 +71,7 @@ struct ScoreArgs {
     /// How to pick the operator among several people.
     #[arg(long, value_enum, default_value_t = Select::HighestScore)]
     select: Select,
-    /// The output CSV (written atomically).
+    /// The output CSV (written atomically), or `-` for stdout.
     #[arg(long, short)]
     output: PathBuf,
 }
@@ -95,14 +91,14 @@ struct SynthArgs {
     /// Output folder (created; must be empty or absent).
     #[arg(long)]
     out: PathBuf,
-    /// Number of frames (30 frames/s).
+    /// Number of frames (30 frames/s), in [1, 36000].
     #[arg(long, default_value_t = 90)]
     frames: u32,
-    /// Camera distance from the shoulders, metres.
-    #[arg(long, default_value_t = 1.0)]
+    /// Camera distance from the shoulders, metres, in [0.3, 5].
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     distance_m: f64,
-    /// Camera azimuth toward the operator's right, degrees.
-    #[arg(long, default_value_t = 25.0)]
+    /// Camera azimuth toward the operator's right, degrees, in [-180, 180].
+    #[arg(long, default_value_t = 25.0, allow_negative_numbers = true)]
     azimuth_deg: f64,
     /// Noise seed.
     #[arg(long, default_value_t = 1)]
@@ -112,24 +108,70 @@ struct SynthArgs {
     z16: bool,
 }
 
+/// The exit status of a run whose stdout was closed early (`depth-pose ... -o - | head`):
+/// 128 + SIGPIPE (13), what a shell reports for a program a broken pipe ended.
+const EXIT_BROKEN_PIPE: u8 = 141;
+
 /// Runs the command. An error is printed on one line, `error: ` and then its chain joined by
-/// `: ` (as mvnx and handover print theirs), and the exit code is 1.
+/// `: ` (as mvnx and handover print theirs), and the exit code is 1; a broken pipe on stdout
+/// ends the run quietly with [`EXIT_BROKEN_PIPE`].
 fn main() -> std::process::ExitCode {
-    match run_command() {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // Usage errors go to stderr (exit 2), and help on a terminal keeps clap's colours.
+        Err(error) if error.use_stderr() || std::io::stdout().is_terminal() => error.exit(),
+        // `--help` or `--version` into a pipe or a file: written here, so that a closed pipe
+        // or a full disk is seen.
+        Err(error) => return finish(write_stdout(error.render().to_string().as_bytes())),
+    };
+    finish(match cli.command {
+        Command::Score(args) => score(&args),
+        Command::Synth(args) => synth(&args),
+    })
+}
+
+/// The exit code of a run, after printing its error.
+fn finish(result: Result<()>) -> std::process::ExitCode {
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error)
+            if error
+                .downcast_ref::<StdoutError>()
+                .is_some_and(|e| e.0.kind() == std::io::ErrorKind::BrokenPipe) =>
+        {
+            std::process::ExitCode::from(EXIT_BROKEN_PIPE)
+        }
         Err(error) => {
-            eprintln!("error: {error:#}");
+            warn(format_args!("error: {error:#}"));
             std::process::ExitCode::FAILURE
         }
     }
 }
 
-fn run_command() -> Result<()> {
-    let cli = Cli::parse();
-    match cli.command {
-        Command::Score(args) => score(&args),
-        Command::Synth(args) => synth(&args),
+/// A line on stderr. A stderr that cannot be written to (`2> /dev/full`) is no reason to
+/// fail or panic: the exit status still tells the outcome.
+fn warn(line: std::fmt::Arguments<'_>) {
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
+}
+
+/// Writing to stdout failed (a closed pipe, a full disk).
+#[derive(Debug)]
+struct StdoutError(std::io::Error);
+
+impl std::fmt::Display for StdoutError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot write to stdout: {}", self.0)
     }
+}
+
+impl std::error::Error for StdoutError {}
+
+/// Writes `bytes` to stdout and flushes it.
+fn write_stdout(bytes: &[u8]) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(bytes)
+        .and_then(|()| out.flush())
+        .map_err(|e| StdoutError(e).into())
 }
 
 /// Writes a file through a temporary file and a rename.
@@ -240,12 +282,12 @@ fn pair_inputs(args: &ScoreArgs) -> Result<Vec<Item>> {
         let frames = read_mmpose(&args.keypoints)
             .with_context(|| format!("{}", args.keypoints.display()))?;
         if frames.len() != depth_files.len() {
-            eprintln!(
+            warn(format_args!(
                 "warning: {} keypoint frames but {} depth images; pairing the first {}",
                 frames.len(),
                 depth_files.len(),
                 frames.len().min(depth_files.len())
-            );
+            ));
         }
         return Ok(frames
             .into_iter()
@@ -287,7 +329,7 @@ fn pair_inputs(args: &ScoreArgs) -> Result<Vec<Item>> {
 
 fn read_depth(path: &Path, intrinsics: &Intrinsics, scale: f64) -> Result<DepthImage, String> {
     let result = match path.extension().and_then(OsStr::to_str) {
-        Some("png") => DepthImage::read_png(path, scale),
+        Some("png") => DepthImage::read_png_sized(path, intrinsics.width, intrinsics.height, scale),
         _ => DepthImage::read_z16(path, intrinsics.width, intrinsics.height, scale),
     };
     result.map_err(|e| format!("{}: {e}", path.display()))
@@ -394,7 +436,12 @@ fn score(args: &ScoreArgs) -> Result<()> {
                 })
             }
             Err(message) => {
-                bar.suspend(|| eprintln!("warning: frame {:?} skipped: {message}", item.name));
+                bar.suspend(|| {
+                    warn(format_args!(
+                        "warning: frame {:?} skipped: {message}",
+                        item.name
+                    ));
+                });
                 bad += 1;
                 FrameResult::all_unknown(
                     time_s,
@@ -408,16 +455,71 @@ fn score(args: &ScoreArgs) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
+    // Nothing scored is a failed run, not an empty result: no csv, no summary, exit 1.
+    if items.is_empty() {
+        bail!(
+            "nothing to score: no keypoint frame is paired with a depth image in {}; no csv written",
+            args.depth.display()
+        );
+    }
+    if scored == 0 {
+        bail!(
+            "nothing could be scored: {bad} of {bad} frames unreadable (see the warnings); no csv written"
+        );
+    }
     let bytes = writer.into_inner().context("cannot finish the csv")?;
-    write_atomically(&args.output, &bytes)?;
-    eprintln!(
+    let to_stdout = args.output.as_os_str() == "-";
+    if to_stdout {
+        write_stdout(&bytes).context("cannot write the csv")?;
+    } else {
+        write_atomically(&args.output, &bytes)?;
+    }
+    warn(format_args!(
         "{scored} frames scored, {bad} unreadable; wrote {}",
-        args.output.display()
-    );
+        if to_stdout {
+            "the csv to stdout".into()
+        } else {
+            args.output.display().to_string()
+        }
+    ));
     Ok(())
 }
 
+/// The most frames `synth` writes: 20 minutes at 30 frames/s (about 200 kB of PNG depth and
+/// 2 kB of keypoints per frame, so some 7 GB).
+const MAX_SYNTH_FRAMES: u32 = 36_000;
+
+/// Checks `synth`'s numeric parameters: each has a bounded range, so that the sequence written
+/// is one `score` reads. The scene's ranges are the library's ([`Scene::try_d435_oblique`]).
+fn check_synth_args(args: &SynthArgs) -> Result<Scene> {
+    if !(1..=MAX_SYNTH_FRAMES).contains(&args.frames) {
+        bail!(
+            "--frames {} is outside the allowed range [1, {MAX_SYNTH_FRAMES}]",
+            args.frames
+        );
+    }
+    let check = |flag: &str, value: f64, [lo, hi]: [f64; 2], unit: &str| {
+        if value.is_finite() && (lo..=hi).contains(&value) {
+            Ok(())
+        } else {
+            Err(anyhow::anyhow!(
+                "--{flag} {value} is outside the allowed range [{lo}, {hi}] {unit}"
+            ))
+        }
+    };
+    check("distance-m", args.distance_m, Scene::DISTANCE_RANGE_M, "m")?;
+    check(
+        "azimuth-deg",
+        args.azimuth_deg,
+        Scene::AZIMUTH_RANGE_DEG,
+        "deg",
+    )?;
+    // `--seed` is any u64 (clap refuses the rest); every seed gives a valid sequence.
+    Ok(Scene::try_d435_oblique(args.distance_m, args.azimuth_deg)?)
+}
+
 fn synth(args: &SynthArgs) -> Result<()> {
+    let scene = check_synth_args(args)?;
     if args.out.exists() && std::fs::read_dir(&args.out)?.next().is_some() {
         bail!("{} exists and is not empty", args.out.display());
     }
@@ -427,7 +529,6 @@ fn synth(args: &SynthArgs) -> Result<()> {
         .with_context(|| format!("cannot create {}", kp_dir.display()))?;
     std::fs::create_dir_all(&depth_dir)
         .with_context(|| format!("cannot create {}", depth_dir.display()))?;
-    let scene = Scene::d435_oblique(args.distance_m, args.azimuth_deg);
     let k = scene.intrinsics;
     let intrinsics = serde_json::json!({
         "width": k.width, "height": k.height, "ppx": k.ppx, "ppy": k.ppy, "fx": k.fx, "fy": k.fy,
@@ -514,7 +615,7 @@ fn synth(args: &SynthArgs) -> Result<()> {
     bar.finish_and_clear();
     write_atomically(&args.out.join("truth.csv"), truth.as_bytes())?;
     write_atomically(&args.out.join("handle.csv"), handle.as_bytes())?;
-    eprintln!(
+    warn(format_args!(
         "wrote {} frames to {}; try: depth-pose score --keypoints {}/keypoints --depth {}/depth --intrinsics {}/intrinsics.json --settings {}/settings.json --handle {}/handle.csv -o rula.csv",
         args.frames,
         args.out.display(),
@@ -523,6 +624,6 @@ fn synth(args: &SynthArgs) -> Result<()> {
         args.out.display(),
         args.out.display(),
         args.out.display()
-    );
+    ));
     Ok(())
 }

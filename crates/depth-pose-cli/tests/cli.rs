@@ -2,7 +2,7 @@
 //! whose angles agree with the sequence's truth.
 
 use std::path::Path;
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 fn run(args: &[&str]) -> std::process::Output {
     let out = Command::new(env!("CARGO_BIN_EXE_depth-pose"))
@@ -163,4 +163,316 @@ fn bad_files_are_reported_and_good_frames_still_scored() {
         "{stderr}"
     );
     assert!(!dir.path().join("bad.csv").exists());
+}
+
+/// Runs the binary on `args` with the given stdout and stderr, without checking the outcome.
+fn run_with(args: &[&str], stdout: Stdio, stderr: Stdio) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_depth-pose"))
+        .args(args)
+        .stdout(stdout)
+        .stderr(stderr)
+        .output()
+        .expect("the binary runs")
+}
+
+/// The write end of a pipe whose read end is already closed: every write gets EPIPE, as in
+/// `depth-pose ... | head` once `head` has exited. (`true` holds the read end and exits.)
+fn closed_pipe() -> Stdio {
+    let mut reader = Command::new("true")
+        .stdin(Stdio::piped())
+        .spawn()
+        .expect("true runs");
+    let writer = reader.stdin.take().expect("a pipe");
+    assert!(reader.wait().expect("true ends").success());
+    Stdio::from(writer)
+}
+
+/// `/dev/full`: every write fails with ENOSPC, as on a full disk.
+fn full_disk() -> Stdio {
+    Stdio::from(
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .expect("/dev/full"),
+    )
+}
+
+fn score_args(s: &str, output: &str) -> Vec<String> {
+    [
+        "score",
+        "--keypoints",
+        &format!("{s}/keypoints"),
+        "--depth",
+        &format!("{s}/depth"),
+        "--intrinsics",
+        &format!("{s}/intrinsics.json"),
+        "--neutral-handle",
+        "-o",
+        output,
+    ]
+    .map(str::to_owned)
+    .to_vec()
+}
+
+fn strs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
+#[test]
+fn a_run_that_scores_nothing_fails_without_statistics_and_keeps_the_old_csv() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let seq = dir.path().join("seq");
+    let s = seq.to_str().expect("utf-8 path");
+    run(&["synth", "--out", s, "--frames", "3"]);
+    for i in 0..3 {
+        std::fs::write(seq.join(format!("depth/frame_{i:06}.png")), "not a png").expect("write");
+    }
+    let csv_path = dir.path().join("rula.csv");
+    std::fs::write(&csv_path, "OLD\n").expect("write");
+    let args = score_args(s, csv_path.to_str().expect("utf-8 path"));
+    let out = run_with(&strs(&args), Stdio::null(), Stdio::piped());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 4, "{stderr}");
+    assert!(
+        lines[..3].iter().all(|l| l.starts_with("warning: frame")),
+        "{stderr}"
+    );
+    assert_eq!(
+        lines[3],
+        "error: nothing could be scored: 3 of 3 frames unreadable (see the warnings); no csv written"
+    );
+    assert!(!stderr.contains("frames scored"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&csv_path).expect("read"), "OLD\n");
+
+    // No frames at all: an MMPose video file whose frames have no depth image to pair with.
+    let instances = std::fs::read_to_string(seq.join("keypoints/frame_000000.json")).expect("read");
+    let video = dir.path().join("video.json");
+    std::fs::write(
+        &video,
+        format!("[{{\"frame_id\": 0, \"instances\": {instances}}}]"),
+    )
+    .expect("write");
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).expect("mkdir");
+    let out = run_with(
+        &[
+            "score",
+            "--keypoints",
+            video.to_str().expect("utf-8"),
+            "--depth",
+            empty.to_str().expect("utf-8"),
+            "--intrinsics",
+            &format!("{s}/intrinsics.json"),
+            "--neutral-handle",
+            "-o",
+            csv_path.to_str().expect("utf-8"),
+        ],
+        Stdio::null(),
+        Stdio::piped(),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert_eq!(
+        stderr.lines().last(),
+        Some(
+            format!(
+                "error: nothing to score: no keypoint frame is paired with a depth image in {}; no csv written",
+                empty.display()
+            )
+            .as_str()
+        ),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("frames scored"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&csv_path).expect("read"), "OLD\n");
+}
+
+#[test]
+fn synth_refuses_parameters_outside_their_ranges_and_writes_nothing() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out_dir = dir.path().join("seq");
+    let o = out_dir.to_str().expect("utf-8 path");
+    // Ranges as the README documents them: frames [1, 36000], distance [0.3, 5] m (the D435's
+    // minimum depth to the scorer's default maximum depth of 6 m), azimuth [-180, 180] deg.
+    for (flag, value, range) in [
+        ("--distance-m", "NaN", "[0.3, 5] m"),
+        ("--distance-m", "inf", "[0.3, 5] m"),
+        ("--distance-m", "0", "[0.3, 5] m"),
+        ("--distance-m", "-1", "[0.3, 5] m"),
+        ("--distance-m", "0.29", "[0.3, 5] m"),
+        ("--distance-m", "5.01", "[0.3, 5] m"),
+        ("--azimuth-deg", "NaN", "[-180, 180] deg"),
+        ("--azimuth-deg", "-inf", "[-180, 180] deg"),
+        ("--azimuth-deg", "180.5", "[-180, 180] deg"),
+        ("--frames", "0", "[1, 36000]"),
+        ("--frames", "36001", "[1, 36000]"),
+    ] {
+        let out = run_with(
+            &["synth", "--out", o, &format!("{flag}={value}")],
+            Stdio::null(),
+            Stdio::piped(),
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{flag} {value}: {stderr}");
+        let shown = value.parse::<f64>().expect("a number");
+        assert_eq!(
+            stderr.trim_end(),
+            format!("error: {flag} {shown} is outside the allowed range {range}"),
+            "{flag} {value}"
+        );
+        assert!(!out_dir.exists(), "{flag} {value} wrote {o}");
+    }
+    // The ends of the ranges are allowed, and what they write is scored.
+    for (distance, azimuth) in [("0.3", "-180"), ("5", "180")] {
+        let seq = dir.path().join(format!("seq-{distance}"));
+        let s = seq.to_str().expect("utf-8 path");
+        run(&[
+            "synth",
+            "--out",
+            s,
+            "--frames",
+            "1",
+            "--distance-m",
+            distance,
+            "--azimuth-deg",
+            azimuth,
+        ]);
+        let csv_path = dir.path().join(format!("rula-{distance}.csv"));
+        let mut args = score_args(s, csv_path.to_str().expect("utf-8 path"));
+        args.extend(["--settings".to_owned(), format!("{s}/settings.json")]);
+        run(&strs(&args));
+        assert_eq!(read_csv(&csv_path).1.len(), 1);
+    }
+}
+
+/// CRC-32 (ISO 3309, the PNG chunk checksum), bit by bit.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = 0xFFFF_FFFF_u32;
+    for &b in bytes {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+#[test]
+fn a_depth_png_of_another_size_than_the_intrinsics_is_refused_naming_both() {
+    assert_eq!(
+        crc32(b"123456789"),
+        0xCBF4_3926,
+        "the published CRC-32 check value"
+    );
+    let dir = tempfile::tempdir().expect("tempdir");
+    let seq = dir.path().join("seq");
+    let s = seq.to_str().expect("utf-8 path");
+    run(&["synth", "--out", s, "--frames", "3"]);
+    // Frame 1: a whole, valid 16-bit PNG of 1280 x 720 (the intrinsics say 640 x 480).
+    let wrong = depth_pose::DepthImage::try_new(1280, 720, vec![1000; 1280 * 720], 0.001)
+        .expect("image")
+        .to_png_bytes()
+        .expect("png");
+    let wrong_path = seq.join("depth/frame_000001.png");
+    std::fs::write(&wrong_path, wrong).expect("write");
+    // Frame 2: only a PNG header declaring 20000 x 20000 (800 MB of pixels). Refused from the
+    // header alone, so no decoder reads on to find that the image data are missing.
+    let mut ihdr = b"IHDR".to_vec();
+    ihdr.extend(20_000_u32.to_be_bytes());
+    ihdr.extend(20_000_u32.to_be_bytes());
+    ihdr.extend([16, 0, 0, 0, 0]);
+    let mut huge = vec![0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1A, b'\n'];
+    huge.extend(13_u32.to_be_bytes());
+    huge.extend(&ihdr);
+    huge.extend(crc32(&ihdr).to_be_bytes());
+    let huge_path = seq.join("depth/frame_000002.png");
+    std::fs::write(&huge_path, huge).expect("write");
+
+    let csv_path = dir.path().join("rula.csv");
+    let args = score_args(s, csv_path.to_str().expect("utf-8 path"));
+    let out = run(&strs(&args));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    for (frame, path, size) in [
+        ("frame_000001", &wrong_path, "1280x720"),
+        ("frame_000002", &huge_path, "20000x20000"),
+    ] {
+        let line = format!(
+            "warning: frame \"{frame}\" skipped: {}: depth image is {size} but the intrinsics describe 640x480",
+            path.display()
+        );
+        assert!(stderr.lines().any(|l| l == line), "{line}\n{stderr}");
+    }
+    assert!(stderr.contains("1 frames scored, 2 unreadable"), "{stderr}");
+    assert_eq!(read_csv(&csv_path).1.len(), 3);
+}
+
+#[test]
+fn stdout_broken_pipe_exits_141_quietly_and_a_full_disk_is_a_one_line_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let seq = dir.path().join("seq");
+    let s = seq.to_str().expect("utf-8 path");
+    run(&["synth", "--out", s, "--frames", "2", "--z16"]);
+    let csv_path = dir.path().join("rula.csv");
+    let to_file = score_args(s, csv_path.to_str().expect("utf-8 path"));
+    run(&strs(&to_file));
+    let to_stdout = score_args(s, "-");
+
+    // `-o -` writes the same csv to stdout.
+    let out = run_with(&strs(&to_stdout), Stdio::piped(), Stdio::piped());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(out.stdout, std::fs::read(&csv_path).expect("read"));
+
+    let no_space = "error: cannot write to stdout: No space left on device (os error 28)";
+    for (args, full_message) in [
+        (vec!["--help"], no_space.to_owned()),
+        (vec!["--version"], no_space.to_owned()),
+        (
+            strs(&to_stdout),
+            format!(
+                "error: cannot write the csv: {}",
+                &no_space["error: ".len()..]
+            ),
+        ),
+    ] {
+        // Broken pipe: exit status 141 (128 + SIGPIPE), nothing on stderr but the warnings.
+        let out = run_with(&args, closed_pipe(), Stdio::piped());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(141), "{args:?}: {stderr}");
+        assert!(
+            !stderr.contains("error") && !stderr.contains("panicked"),
+            "{args:?}: {stderr}"
+        );
+        // Full disk: one line, exit status 1.
+        let out = run_with(&args, full_disk(), Stdio::piped());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert_eq!(
+            stderr.lines().last(),
+            Some(full_message.as_str()),
+            "{args:?}"
+        );
+        assert_eq!(
+            stderr.lines().filter(|l| l.starts_with("error")).count(),
+            1,
+            "{args:?}: {stderr}"
+        );
+    }
+    // A stderr that cannot be written is no panic: the exit status still tells (1 for a
+    // missing intrinsics file, 0 for a good run).
+    let mut missing = to_file.clone();
+    missing[6] = "/nonexistent.json".to_owned();
+    let out = run_with(&strs(&missing), Stdio::null(), full_disk());
+    assert_eq!(out.status.code(), Some(1));
+    let out = run_with(&strs(&to_file), Stdio::null(), full_disk());
+    assert_eq!(out.status.code(), Some(0));
 }

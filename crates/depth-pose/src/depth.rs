@@ -1,6 +1,7 @@
 //! Depth images (16-bit PNG, raw Z16) and the robust depth of a keypoint.
 
-use std::io::Cursor;
+use std::fs::File;
+use std::io::{BufRead, BufReader, Cursor, Seek};
 use std::path::Path;
 
 use nalgebra::Point2;
@@ -151,52 +152,55 @@ impl DepthImage {
     }
 
     /// Decodes a 16-bit single-channel (grayscale) PNG, as `cv2.imwrite` and the RealSense
-    /// tools write depth.
+    /// tools write depth, of any size up to [`MAX_PNG_PIXELS`]. Where the size is known (the
+    /// intrinsics'), [`DepthImage::from_png_bytes_sized`] checks it instead.
     ///
     /// # Errors
-    /// [`DepthPoseError::Png`] when the bytes are not a PNG or the PNG is not 16-bit grayscale.
+    /// [`DepthPoseError::Png`] when the bytes are not a PNG or the PNG is not 16-bit grayscale;
+    /// [`DepthPoseError::PngTooLarge`] when its header declares more than [`MAX_PNG_PIXELS`]
+    /// (checked before any pixel is decoded).
     pub fn from_png_bytes(bytes: &[u8], depth_scale_m: f64) -> Result<Self, DepthPoseError> {
-        check_scale(depth_scale_m)?;
-        let png_err = |reason: String| DepthPoseError::Png { reason };
-        let mut decoder = png::Decoder::new(Cursor::new(bytes));
-        decoder.set_transformations(png::Transformations::IDENTITY);
-        let mut reader = decoder.read_info().map_err(|e| png_err(e.to_string()))?;
-        let (color, depth) = reader.output_color_type();
-        if color != png::ColorType::Grayscale || depth != png::BitDepth::Sixteen {
-            return Err(png_err(format!(
-                "expected a 16-bit grayscale image, got {color:?} with {depth:?} bits per sample"
-            )));
-        }
-        let size = reader
-            .output_buffer_size()
-            .ok_or_else(|| png_err("image too large".to_owned()))?;
-        let mut buf = vec![0; size];
-        let info = reader
-            .next_frame(&mut buf)
-            .map_err(|e| png_err(e.to_string()))?;
-        let (width, height) = (info.width, info.height);
-        let row_bytes = info.line_size;
-        let mut data = Vec::with_capacity(width as usize * height as usize);
-        for row in buf.chunks_exact(row_bytes).take(height as usize) {
-            data.extend(
-                row[..2 * width as usize]
-                    .chunks_exact(2)
-                    .map(|b| u16::from_be_bytes([b[0], b[1]])),
-            );
-        }
-        Self::try_new(width, height, data, depth_scale_m)
+        decode_png(Cursor::new(bytes), None, depth_scale_m)
     }
 
-    /// Reads a 16-bit PNG depth file (see [`DepthImage::from_png_bytes`]).
+    /// Decodes a 16-bit grayscale PNG that must be `width` × `height` pixels (the intrinsics'
+    /// size). The size the PNG's header (IHDR) declares is checked before anything is decoded
+    /// or allocated, so a small file declaring a huge image costs nothing.
     ///
     /// # Errors
-    /// [`DepthPoseError::Io`] when the file cannot be read, else as [`DepthImage::from_png_bytes`].
+    /// [`DepthPoseError::SizeMismatch`] when the header declares another size, otherwise as
+    /// [`DepthImage::from_png_bytes`].
+    pub fn from_png_bytes_sized(
+        bytes: &[u8],
+        width: u32,
+        height: u32,
+        depth_scale_m: f64,
+    ) -> Result<Self, DepthPoseError> {
+        decode_png(Cursor::new(bytes), Some((width, height)), depth_scale_m)
+    }
+
+    /// Reads a 16-bit PNG depth file (see [`DepthImage::from_png_bytes`]); the file is decoded
+    /// as it is read, never held whole.
+    ///
+    /// # Errors
+    /// [`DepthPoseError::Io`] when the file cannot be opened, else as [`DepthImage::from_png_bytes`].
     pub fn read_png(path: &Path, depth_scale_m: f64) -> Result<Self, DepthPoseError> {
-        let bytes = std::fs::read(path).map_err(|cause| DepthPoseError::Io {
-            path: path.to_owned(),
-            cause,
-        })?;
-        Self::from_png_bytes(&bytes, depth_scale_m)
+        decode_png(open(path)?, None, depth_scale_m)
+    }
+
+    /// Reads a 16-bit PNG depth file that must be `width` × `height` pixels (see
+    /// [`DepthImage::from_png_bytes_sized`]).
+    ///
+    /// # Errors
+    /// [`DepthPoseError::Io`] when the file cannot be opened, else as
+    /// [`DepthImage::from_png_bytes_sized`].
+    pub fn read_png_sized(
+        path: &Path,
+        width: u32,
+        height: u32,
+        depth_scale_m: f64,
+    ) -> Result<Self, DepthPoseError> {
+        decode_png(open(path)?, Some((width, height)), depth_scale_m)
     }
 
     /// Reads a raw Z16 file (see [`DepthImage::from_z16_bytes`]).
@@ -209,10 +213,22 @@ impl DepthImage {
         height: u32,
         depth_scale_m: f64,
     ) -> Result<Self, DepthPoseError> {
-        let bytes = std::fs::read(path).map_err(|cause| DepthPoseError::Io {
+        let io = |cause| DepthPoseError::Io {
             path: path.to_owned(),
             cause,
-        })?;
+        };
+        // A file of the wrong length is refused before it is read (it may be any size).
+        let expected = 2 * width as usize * height as usize;
+        let length = std::fs::metadata(path).map_err(io)?.len();
+        if usize::try_from(length).map_or(true, |length| length != expected) {
+            return Err(DepthPoseError::Z16Length {
+                width,
+                height,
+                expected_bytes: expected,
+                got_bytes: usize::try_from(length).unwrap_or(usize::MAX),
+            });
+        }
+        let bytes = std::fs::read(path).map_err(io)?;
         Self::from_z16_bytes(width, height, &bytes, depth_scale_m)
     }
 
@@ -266,6 +282,91 @@ impl DepthImage {
     pub fn height(&self) -> u32 {
         self.height
     }
+}
+
+/// The most pixels [`DepthImage::from_png_bytes`] and [`DepthImage::read_png`] accept when the
+/// image size is not given: 4096 × 4096 (32 MiB decoded), beyond any depth camera's resolution
+/// (RealSense D400: 1280 × 720).
+pub const MAX_PNG_PIXELS: u64 = 4096 * 4096;
+
+fn open(path: &Path) -> Result<BufReader<File>, DepthPoseError> {
+    File::open(path)
+        .map(BufReader::new)
+        .map_err(|cause| DepthPoseError::Io {
+            path: path.to_owned(),
+            cause,
+        })
+}
+
+/// Decodes a 16-bit grayscale PNG; the size its header declares is checked (against
+/// `expected`, else against [`MAX_PNG_PIXELS`]) before the image buffer is allocated.
+fn decode_png<R: BufRead + Seek>(
+    input: R,
+    expected: Option<(u32, u32)>,
+    depth_scale_m: f64,
+) -> Result<DepthImage, DepthPoseError> {
+    check_scale(depth_scale_m)?;
+    let png_err = |reason: String| DepthPoseError::Png { reason };
+    let mut decoder = png::Decoder::new(input);
+    decoder.set_transformations(png::Transformations::IDENTITY);
+    let header = decoder
+        .read_header_info()
+        .map_err(|e| png_err(e.to_string()))?;
+    let (declared_width, declared_height) = (header.width, header.height);
+    match expected {
+        Some((width, height)) if (declared_width, declared_height) != (width, height) => {
+            return Err(DepthPoseError::SizeMismatch {
+                width,
+                height,
+                depth_width: declared_width,
+                depth_height: declared_height,
+            });
+        }
+        None if u64::from(declared_width) * u64::from(declared_height) > MAX_PNG_PIXELS => {
+            return Err(DepthPoseError::PngTooLarge {
+                width: declared_width,
+                height: declared_height,
+                max_pixels: MAX_PNG_PIXELS,
+            });
+        }
+        _ => {}
+    }
+    let mut reader = decoder.read_info().map_err(|e| png_err(e.to_string()))?;
+    let (color, depth) = reader.output_color_type();
+    if color != png::ColorType::Grayscale || depth != png::BitDepth::Sixteen {
+        return Err(png_err(format!(
+            "expected a 16-bit grayscale image, got {color:?} with {depth:?} bits per sample"
+        )));
+    }
+    let size = reader
+        .output_buffer_size()
+        .ok_or_else(|| png_err("image too large".to_owned()))?;
+    let mut buf = vec![0; size];
+    let info = reader
+        .next_frame(&mut buf)
+        .map_err(|e| png_err(e.to_string()))?;
+    let (width, height) = (info.width, info.height);
+    if let Some((expected_width, expected_height)) = expected {
+        // An animated PNG's first frame may be smaller than the declared canvas.
+        if (width, height) != (expected_width, expected_height) {
+            return Err(DepthPoseError::SizeMismatch {
+                width: expected_width,
+                height: expected_height,
+                depth_width: width,
+                depth_height: height,
+            });
+        }
+    }
+    let row_bytes = info.line_size;
+    let mut data = Vec::with_capacity(width as usize * height as usize);
+    for row in buf.chunks_exact(row_bytes).take(height as usize) {
+        data.extend(
+            row[..2 * width as usize]
+                .chunks_exact(2)
+                .map(|b| u16::from_be_bytes([b[0], b[1]])),
+        );
+    }
+    DepthImage::try_new(width, height, data, depth_scale_m)
 }
 
 /// How the depth of a keypoint is taken from the pixels around it.
@@ -561,5 +662,129 @@ mod tests {
         }
         let e = DepthImage::from_png_bytes(&out, 0.001).unwrap_err();
         assert!(e.to_string().contains("16-bit grayscale"), "{e}");
+    }
+
+    /// CRC-32 (ISO 3309, the PNG chunk checksum), bit by bit: the test's own, not the decoder's.
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut crc = 0xFFFF_FFFF_u32;
+        for &b in bytes {
+            crc ^= u32::from(b);
+            for _ in 0..8 {
+                crc = if crc & 1 == 1 {
+                    (crc >> 1) ^ 0xEDB8_8320
+                } else {
+                    crc >> 1
+                };
+            }
+        }
+        !crc
+    }
+
+    /// The PNG signature and an IHDR chunk (16-bit grayscale) declaring `width` x `height`,
+    /// and nothing else: a decoder that reads past the header fails on the missing IDAT.
+    fn png_header_only(width: u32, height: u32) -> Vec<u8> {
+        let mut ihdr = b"IHDR".to_vec();
+        ihdr.extend(width.to_be_bytes());
+        ihdr.extend(height.to_be_bytes());
+        ihdr.extend([16, 0, 0, 0, 0]); // bit depth 16, grayscale, deflate, adaptive, no interlace
+        let mut png = vec![0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1A, b'\n'];
+        png.extend(13_u32.to_be_bytes());
+        png.extend(&ihdr);
+        png.extend(crc32(&ihdr).to_be_bytes());
+        png
+    }
+
+    #[test]
+    fn the_test_crc_is_the_published_one() {
+        // The CRC-32 check value of "123456789" (the catalogue of parametrised CRCs, CRC-32/ISO-HDLC).
+        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
+    }
+
+    #[test]
+    fn a_png_declaring_another_size_is_refused_from_its_header() {
+        let png = png_header_only(20_000, 20_000);
+        let e = DepthImage::from_png_bytes_sized(&png, 640, 480, 0.001).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                DepthPoseError::SizeMismatch {
+                    width: 640,
+                    height: 480,
+                    depth_width: 20_000,
+                    depth_height: 20_000
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "depth image is 20000x20000 but the intrinsics describe 640x480"
+        );
+        // The header of the right size passes the check, and decoding then fails (no IDAT):
+        // so the refusal above came from the header alone.
+        let e = DepthImage::from_png_bytes_sized(&png_header_only(640, 480), 640, 480, 0.001)
+            .unwrap_err();
+        assert!(matches!(e, DepthPoseError::Png { .. }), "{e:?}");
+        // Without a size, more than 4096 x 4096 pixels is refused from the header too.
+        let e = DepthImage::from_png_bytes(&png, 0.001).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                DepthPoseError::PngTooLarge {
+                    width: 20_000,
+                    height: 20_000,
+                    max_pixels: 16_777_216
+                }
+            ),
+            "{e:?}"
+        );
+        let e = DepthImage::from_png_bytes(&png_header_only(4096, 4097), 0.001).unwrap_err();
+        assert!(matches!(e, DepthPoseError::PngTooLarge { .. }), "{e:?}");
+        let e = DepthImage::from_png_bytes(&png_header_only(4096, 4096), 0.001).unwrap_err();
+        assert!(matches!(e, DepthPoseError::Png { .. }), "{e:?}");
+    }
+
+    #[test]
+    fn a_png_of_the_expected_size_decodes_and_of_another_size_does_not() {
+        let img = image(3, 2, |x, y| (1000 + 10 * y + x) as u16);
+        let png = img.to_png_bytes().unwrap();
+        assert_eq!(
+            DepthImage::from_png_bytes_sized(&png, 3, 2, 0.001).unwrap(),
+            img
+        );
+        let e = DepthImage::from_png_bytes_sized(&png, 2, 3, 0.001).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "depth image is 3x2 but the intrinsics describe 2x3"
+        );
+        // From a file, streamed; a missing file names itself.
+        let path =
+            std::env::temp_dir().join(format!("depth-pose-{}-sized.png", std::process::id()));
+        std::fs::write(&path, &png).unwrap();
+        assert_eq!(DepthImage::read_png_sized(&path, 3, 2, 0.001).unwrap(), img);
+        assert!(matches!(
+            DepthImage::read_png_sized(&path, 640, 480, 0.001),
+            Err(DepthPoseError::SizeMismatch {
+                depth_width: 3,
+                depth_height: 2,
+                ..
+            })
+        ));
+        // A raw file of the wrong length is refused before it is read.
+        let e = DepthImage::read_z16(&path, 640, 480, 0.001).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                DepthPoseError::Z16Length {
+                    expected_bytes: 614_400,
+                    got_bytes,
+                    ..
+                } if got_bytes == png.len()
+            ),
+            "{e:?}"
+        );
+        std::fs::remove_file(&path).unwrap();
+        let e = DepthImage::read_png_sized(&path, 3, 2, 0.001).unwrap_err();
+        assert!(e.to_string().contains(&*path.to_string_lossy()), "{e}");
     }
 }

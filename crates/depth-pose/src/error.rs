@@ -57,7 +57,20 @@ pub enum DepthPoseError {
         /// Bytes given.
         got_bytes: usize,
     },
-    /// A depth image and the intrinsics disagree on the image size.
+    /// A depth PNG declares more pixels than a PNG of unknown size may have.
+    #[error(
+        "depth png declares {width}x{height} pixels, more than the {max_pixels} allowed (4096x4096)"
+    )]
+    PngTooLarge {
+        /// Width the PNG's header declares.
+        width: u32,
+        /// Height the PNG's header declares.
+        height: u32,
+        /// The most pixels allowed ([`crate::depth::MAX_PNG_PIXELS`]).
+        max_pixels: u64,
+    },
+    /// A depth image and the intrinsics disagree on the image size (for a PNG, the size its
+    /// header declares, checked before decoding).
     #[error(
         "depth image is {depth_width}x{depth_height} but the intrinsics describe {width}x{height}"
     )]

@@ -15,7 +15,7 @@ use nalgebra::{Isometry3, Point2, Point3, Translation3, Unit, UnitQuaternion, Ve
 use crate::camera::{DistortionModel, Intrinsics};
 use crate::coco::{Joint, Keypoint2d, Keypoints2d};
 use crate::depth::DepthImage;
-use crate::error::DepthPoseError;
+use crate::error::{DepthPoseError, check_setting};
 use crate::live::LiveSettings;
 
 /// A small deterministic random number generator (SplitMix64), so synthetic data are
@@ -358,11 +358,34 @@ impl Scene {
         }
     }
 
+    /// The camera distances [`Scene::try_d435_oblique`] accepts, metres: from the D435's
+    /// minimum depth at 640 × 480 (about 0.3 m) to 5 m, where the far side of the body is still
+    /// inside the scorer's default depth range (`depth.max_depth_m`, 6 m) and the wall behind
+    /// the operator (1.5 m farther) fits a 16-bit depth image at 1 mm per unit.
+    pub const DISTANCE_RANGE_M: [f64; 2] = [0.3, 5.0];
+    /// The camera azimuths [`Scene::try_d435_oblique`] accepts, degrees (one full turn).
+    pub const AZIMUTH_RANGE_DEG: [f64; 2] = [-180.0, 180.0];
+
+    /// [`Scene::d435_oblique`] for a distance in [`Scene::DISTANCE_RANGE_M`] and an azimuth in
+    /// [`Scene::AZIMUTH_RANGE_DEG`]: a scene whose frames the scorer can read.
+    ///
+    /// # Errors
+    /// [`DepthPoseError::InvalidSetting`] naming `distance_m` or `azimuth_deg` (NaN, infinite or
+    /// out of range) and the allowed range.
+    pub fn try_d435_oblique(distance_m: f64, azimuth_deg: f64) -> Result<Self, DepthPoseError> {
+        let [lo, hi] = Self::DISTANCE_RANGE_M;
+        check_setting("distance_m", distance_m, lo, hi, "[0.3, 5] m")?;
+        let [lo, hi] = Self::AZIMUTH_RANGE_DEG;
+        check_setting("azimuth_deg", azimuth_deg, lo, hi, "[-180, 180] deg")?;
+        Ok(Self::d435_oblique(distance_m, azimuth_deg))
+    }
+
     /// A camera `distance_m` (horizontally) from the operator's trunk, 5 cm below shoulder
     /// height, turned `azimuth_deg` toward the operator's right (0 = straight in front),
     /// looking at the middle of the trunk, with a wall 1.5 m behind the operator. At 1 m the
     /// D435's 42° vertical field of view spans the hips to the shoulders and arms; the ears
-    /// enter it from about 1.2 m.
+    /// enter it from about 1.2 m. Values are not checked: a distance of 0 or NaN gives a scene
+    /// without a valid camera pose; [`Scene::try_d435_oblique`] refuses them.
     #[must_use]
     pub fn d435_oblique(distance_m: f64, azimuth_deg: f64) -> Self {
         let target = Point3::new(0.0, 0.0, 0.27);
@@ -603,4 +626,50 @@ fn sphere(c: &Vector3<f64>, r: f64, d: &Vector3<f64>) -> Option<f64> {
     }
     let t = b - disc.sqrt();
     (t > 0.0).then_some(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scene_outside_the_documented_ranges_is_refused() {
+        // The ranges documented on Scene::DISTANCE_RANGE_M and AZIMUTH_RANGE_DEG.
+        for distance in [f64::NAN, f64::INFINITY, -1.0, 0.0, 0.299, 5.001] {
+            let e = Scene::try_d435_oblique(distance, 25.0).unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                format!("setting distance_m = {distance} is invalid: [0.3, 5] m")
+            );
+        }
+        for azimuth in [f64::NAN, f64::NEG_INFINITY, -180.001, 180.001] {
+            let e = Scene::try_d435_oblique(1.0, azimuth).unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                format!("setting azimuth_deg = {azimuth} is invalid: [-180, 180] deg")
+            );
+        }
+        for (distance, azimuth) in [(0.3, -180.0), (5.0, 180.0), (1.0, 25.0)] {
+            let scene = Scene::try_d435_oblique(distance, azimuth).unwrap();
+            assert_eq!(scene, Scene::d435_oblique(distance, azimuth));
+            // A scene the scorer can use: a finite camera pose and a settings file that
+            // validates (a NaN scene's gravity direction does not).
+            assert!(
+                scene
+                    .camera_from_body
+                    .translation
+                    .vector
+                    .iter()
+                    .all(|v| v.is_finite())
+            );
+            assert!(crate::LiveRula::new(scene.intrinsics, scene.settings()).is_ok());
+        }
+        assert!(
+            crate::LiveRula::new(
+                Scene::d435_oblique(f64::NAN, 0.0).intrinsics,
+                Scene::d435_oblique(f64::NAN, 0.0).settings()
+            )
+            .is_err()
+        );
+    }
 }
