@@ -10,13 +10,21 @@ pub const IIWA14_URDF: &str = include_str!("../urdf/iiwa14.urdf");
 /// URDF of the Rethink Robotics Sawyer (kinematics and limits, no meshes).
 pub const SAWYER_URDF: &str = include_str!("../urdf/sawyer.urdf");
 
-/// The iiwa 14 chain from `iiwa_link_0` to the media flange `iiwa_link_ee` (7 joints).
+/// The iiwa 14 chain from `iiwa_link_0` to the media flange `iiwa_link_ee_kuka` (7 joints),
+/// oriented as `iiwa_link_7`.
+///
+/// The frames carry Drake's names: Drake's `iiwa_link_ee` (also in the file) is at the same
+/// point, rotated by Ry(−90°) from the flange (its x axis along the flange's z axis); what
+/// IFL-CAMP/iiwa_stack calls `iiwa_link_ee` is this flange frame.
 ///
 /// # Errors
 /// None in practice (the shipped file is tested); the parser's errors otherwise.
 pub fn iiwa14() -> Result<Chain, KinematicsError> {
-    Chain::from_urdf_str(IIWA14_URDF, "iiwa_link_0", "iiwa_link_ee")
+    Chain::from_urdf_str(IIWA14_URDF, "iiwa_link_0", IIWA14_FLANGE_LINK)
 }
+
+/// The link [`iiwa14`] ends at: the media flange, Drake's `iiwa_link_ee_kuka`.
+pub const IIWA14_FLANGE_LINK: &str = "iiwa_link_ee_kuka";
 
 /// The Sawyer arm chain from `base` to `right_hand` (7 joints), the frames of the vendor's IK
 /// service. The URDF has no acceleration limits: set them with

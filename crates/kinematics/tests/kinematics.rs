@@ -85,7 +85,11 @@ fn iiwa_forward_kinematics_matches_standard_dh() {
         let frames = iiwa_dh_frames(&q);
         let origin = |m: &Matrix4<f64>| Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
         // Elbow (J4), wrist centre (J6) and flange.
-        for (link_name, dh_index) in [("iiwa_link_4", 2), ("iiwa_link_6", 4), ("iiwa_link_ee", 6)] {
+        for (link_name, dh_index) in [
+            ("iiwa_link_4", 2),
+            ("iiwa_link_6", 4),
+            (robots::IIWA14_FLANGE_LINK, 6),
+        ] {
             assert_relative_eq!(
                 poses[link(link_name)].translation.vector,
                 origin(&frames[dh_index]),
@@ -93,7 +97,11 @@ fn iiwa_forward_kinematics_matches_standard_dh() {
             );
         }
         let tip = chain.tip_pose(&q).unwrap();
-        assert_relative_eq!(tip, poses[link("iiwa_link_ee")], epsilon = 1e-12);
+        assert_relative_eq!(
+            tip,
+            poses[link(robots::IIWA14_FLANGE_LINK)],
+            epsilon = 1e-12
+        );
         // The flange frame differs from DH frame 7 by one constant rotation.
         let dh_rotation =
             UnitQuaternion::from_matrix(&frames[6].fixed_view::<3, 3>(0, 0).into_owned());
@@ -111,10 +119,191 @@ fn iiwa_forward_kinematics_matches_standard_dh() {
     );
 }
 
+/// One joint of Drake's iiwa 14: name, parent, child, origin xyz, origin rpy, and for a
+/// revolute joint (upper limit = -lower, velocity, effort, drake:acceleration).
+type DrakeJoint = (
+    &'static str,
+    &'static str,
+    &'static str,
+    [f64; 3],
+    [f64; 3],
+    Option<(f64, f64, f64, f64)>,
+);
+
+/// RobotLocomotion/drake, commit 007f5fc9322b48985b40574638e0e6b5697668f7,
+/// `manipulation/models/iiwa_description/urdf/iiwa14_no_collision.urdf`: every number as the
+/// file prints it (the position limits are 170, 120 and 175 degrees to 11 decimals, the
+/// velocity limits KUKA's 85, 100, 75, 130 and 135 deg/s to f64 precision).
+#[allow(
+    clippy::approx_constant,
+    reason = "Drake's digits as printed; its 1.570796326794897 is 2 ulp above FRAC_PI_2"
+)]
+const DRAKE_IIWA14: [DrakeJoint; 9] = [
+    (
+        "iiwa_joint_1",
+        "iiwa_link_0",
+        "iiwa_link_1",
+        [0.0, 0.0, 0.1575],
+        [0.0, 0.0, 0.0],
+        Some((2.96705972839, 1.4835298641951802, 320.0, 8.57)),
+    ),
+    (
+        "iiwa_joint_2",
+        "iiwa_link_1",
+        "iiwa_link_2",
+        [0.0, 0.0, 0.2025],
+        [1.570796326794897, 0.0, 3.141592653589793],
+        Some((2.09439510239, 1.4835298641951802, 320.0, 8.57)),
+    ),
+    (
+        "iiwa_joint_3",
+        "iiwa_link_2",
+        "iiwa_link_3",
+        [0.0, 0.2045, 0.0],
+        [1.570796326794897, 0.0, 3.141592653589793],
+        Some((2.96705972839, 1.7453292519943295, 176.0, 8.74)),
+    ),
+    (
+        "iiwa_joint_4",
+        "iiwa_link_3",
+        "iiwa_link_4",
+        [0.0, 0.0, 0.2155],
+        [1.570796326794897, 0.0, 0.0],
+        Some((2.09439510239, 1.3089969389957472, 176.0, 11.36)),
+    ),
+    (
+        "iiwa_joint_5",
+        "iiwa_link_4",
+        "iiwa_link_5",
+        [0.0, 0.1845, 0.0],
+        [-1.570796326794897, 3.141592653589793, 0.0],
+        Some((2.96705972839, 2.2689280275926285, 110.0, 12.23)),
+    ),
+    (
+        "iiwa_joint_6",
+        "iiwa_link_5",
+        "iiwa_link_6",
+        [0.0, 0.0, 0.2155],
+        [1.570796326794897, 0.0, 0.0],
+        Some((2.09439510239, 2.356194490192345, 40.0, 15.72)),
+    ),
+    (
+        "iiwa_joint_7",
+        "iiwa_link_6",
+        "iiwa_link_7",
+        [0.0, 0.081, 0.0],
+        [-1.570796326794897, 3.141592653589793, 0.0],
+        Some((3.05432619099, 2.356194490192345, 40.0, 15.72)),
+    ),
+    (
+        "iiwa_joint_ee",
+        "iiwa_link_7",
+        "iiwa_link_ee_kuka",
+        [0.0, 0.0, 0.045],
+        [3.141592653589793, 3.141592653589793, 3.141592653589793],
+        None,
+    ),
+    (
+        "tool0_joint",
+        "iiwa_link_7",
+        "iiwa_link_ee",
+        [0.0, 0.0, 0.045],
+        [0.0, -1.570796326794897, 0.0],
+        None,
+    ),
+];
+
+#[test]
+fn iiwa_joints_and_frames_are_drakes_as_published() {
+    let robot = urdf_rs::read_from_string(robots::IIWA14_URDF).unwrap();
+    assert_eq!(robot.joints.len(), DRAKE_IIWA14.len());
+    for (name, parent, child, xyz, rpy, limits) in DRAKE_IIWA14 {
+        let joint = robot.joints.iter().find(|j| j.name == name).expect(name);
+        assert_eq!(
+            (joint.parent.link.as_str(), joint.child.link.as_str()),
+            (parent, child),
+            "{name}"
+        );
+        // Exact: the shipped text parses to the same f64 as Drake's.
+        assert_eq!(joint.origin.xyz.0, xyz, "{name} origin xyz");
+        assert_eq!(joint.origin.rpy.0, rpy, "{name} origin rpy");
+        match limits {
+            Some((upper, velocity, effort, acceleration)) => {
+                assert_eq!(joint.joint_type, urdf_rs::JointType::Revolute, "{name}");
+                assert_eq!(joint.axis.xyz.0, [0.0, 0.0, 1.0], "{name} axis");
+                let l = &joint.limit;
+                assert_eq!(
+                    [l.lower, l.upper, l.velocity, l.effort, l.acceleration],
+                    [-upper, upper, velocity, effort, acceleration],
+                    "{name} limits (lower, upper, velocity, effort, acceleration)"
+                );
+            }
+            None => assert_eq!(joint.joint_type, urdf_rs::JointType::Fixed, "{name}"),
+        }
+    }
+    // The chain carries the same limits.
+    let chain = robots::iiwa14().unwrap();
+    for (joint, (name, .., limits)) in chain.joints().iter().zip(DRAKE_IIWA14) {
+        let (upper, velocity, effort, acceleration) = limits.unwrap();
+        assert_eq!(joint.name, name);
+        let l = &joint.limits;
+        assert_eq!(
+            [l.lower, l.upper, l.velocity, l.effort, l.acceleration],
+            [-upper, upper, velocity, effort, acceleration],
+            "{name}"
+        );
+    }
+    // KUKA's velocity limits in deg/s (LBR iiwa data sheet, as lbr_fri_ros2_stack's
+    // joint_limits.yaml and Drake's values restate them), to f64 rounding.
+    for (joint, deg_per_s) in chain
+        .joints()
+        .iter()
+        .zip([85.0_f64, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0])
+    {
+        assert!(
+            (joint.limits.velocity - deg_per_s.to_radians()).abs() <= 4e-16,
+            "{}: {} rad/s vs {deg_per_s} deg/s",
+            joint.name,
+            joint.limits.velocity
+        );
+    }
+}
+
+#[test]
+fn iiwa_flange_and_drakes_ee_frame_differ_by_ry_minus_90_degrees() {
+    let flange = robots::iiwa14().unwrap();
+    assert_eq!(flange.tip_link(), "iiwa_link_ee_kuka");
+    let ee = Chain::from_urdf_str(robots::IIWA14_URDF, "iiwa_link_0", "iiwa_link_ee").unwrap();
+    let link_7 = Chain::from_urdf_str(robots::IIWA14_URDF, "iiwa_link_0", "iiwa_link_7").unwrap();
+    // Ry(-90 deg) written out: x' = (0, 0, 1), y' = y, z' = (-1, 0, 0) in the flange's axes.
+    let ry_minus_90 = UnitQuaternion::from_matrix(&kinematics::nalgebra::Matrix3::new(
+        0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0,
+    ));
+    for seed in 200..220 {
+        let q = random_positions(&flange, seed, 0.0);
+        let (f, e, l7) = (
+            flange.tip_pose(&q).unwrap(),
+            ee.tip_pose(&q).unwrap(),
+            link_7.tip_pose(&q).unwrap(),
+        );
+        assert_relative_eq!(f.translation.vector, e.translation.vector, epsilon = 1e-12);
+        assert!((f.rotation.inverse() * e.rotation).angle_to(&ry_minus_90) < 1e-12);
+        // The flange is oriented as link 7 (rpy pi pi pi is the identity), 0.045 m along its z.
+        assert!(f.rotation.angle_to(&l7.rotation) < 1e-12);
+        assert_relative_eq!(
+            f.translation.vector,
+            l7.translation.vector + l7.rotation * Vector3::new(0.0, 0.0, 0.045),
+            epsilon = 1e-12
+        );
+    }
+}
+
 #[test]
 fn iiwa_forward_kinematics_and_jacobian_match_the_k_crate() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/iiwa14.urdf");
-    let reference = k::SerialChain::new_unchecked(k::Chain::<f64>::from_urdf_file(path).unwrap());
+    // The file is a tree (two end frames on link 7): take k's serial chain to the flange.
+    let tree = k::Chain::<f64>::from_urdf_file(path).unwrap();
+    let reference = k::SerialChain::from_end(tree.find_link(robots::IIWA14_FLANGE_LINK).unwrap());
     let chain = robots::iiwa14().unwrap();
     for seed in 100..120 {
         let q = random_positions(&chain, seed, 0.0);

@@ -80,9 +80,8 @@ pub struct FollowerSettings {
     /// at 1 kHz), the tracker's own default. Allowed (0, 1000].
     pub error_gain_per_s: f64,
     /// *(iiwa14)* Fraction of the URDF joint velocity limits the tracker may command. Default
-    /// 0.999: the URDF's limits are radians rounded to five decimals (joint 4's 1.30900 rad/s is
-    /// 75.00017°/s, 2·10⁻⁶ above KUKA's published 75°/s); the 0.1 % margin keeps the published
-    /// limits strict. Allowed (0, 1].
+    /// 0.999: the URDF holds KUKA's published limits (Drake's values, 85–135°/s in radians);
+    /// the 0.1 % margin keeps the commanded velocities strictly below them. Allowed (0, 1].
     pub joint_velocity_scale: f64,
     /// A cycle whose position tracking error exceeds this counts as off track (the reference
     /// outran the follower or lies out of reach). Default 0.005 m: twice the 2.5 mm that bounds
