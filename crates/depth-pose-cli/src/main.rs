@@ -91,7 +91,7 @@ struct SynthArgs {
     /// Output folder (created; must be empty or absent).
     #[arg(long)]
     out: PathBuf,
-    /// Number of frames (30 frames/s), in [1, 36000].
+    /// Number of frames (30 frames/s), in [1, 18000].
     #[arg(long, default_value_t = 90)]
     frames: u32,
     /// Camera distance from the shoulders, metres, in [0.3, 5].
@@ -485,9 +485,9 @@ fn score(args: &ScoreArgs) -> Result<()> {
     Ok(())
 }
 
-/// The most frames `synth` writes: 20 minutes at 30 frames/s (about 200 kB of PNG depth and
-/// 2 kB of keypoints per frame, so some 7 GB).
-const MAX_SYNTH_FRAMES: u32 = 36_000;
+/// The most frames `synth` writes: 10 minutes at 30 frames/s (about 330 kB of PNG depth, or
+/// 614 kB of Z16, and 2.4 kB of keypoints per frame: some 6 GB, or 11 GB).
+const MAX_SYNTH_FRAMES: u32 = 18_000;
 
 /// Checks `synth`'s numeric parameters: each has a bounded range, so that the sequence written
 /// is one `score` reads. The scene's ranges are the library's ([`Scene::try_d435_oblique`]).

@@ -294,7 +294,7 @@ fn synth_refuses_parameters_outside_their_ranges_and_writes_nothing() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out_dir = dir.path().join("seq");
     let o = out_dir.to_str().expect("utf-8 path");
-    // Ranges as the README documents them: frames [1, 36000], distance [0.3, 5] m (the D435's
+    // Ranges as the README documents them: frames [1, 18000], distance [0.3, 5] m (the D435's
     // minimum depth to the scorer's default maximum depth of 6 m), azimuth [-180, 180] deg.
     for (flag, value, range) in [
         ("--distance-m", "NaN", "[0.3, 5] m"),
@@ -306,8 +306,8 @@ fn synth_refuses_parameters_outside_their_ranges_and_writes_nothing() {
         ("--azimuth-deg", "NaN", "[-180, 180] deg"),
         ("--azimuth-deg", "-inf", "[-180, 180] deg"),
         ("--azimuth-deg", "180.5", "[-180, 180] deg"),
-        ("--frames", "0", "[1, 36000]"),
-        ("--frames", "36001", "[1, 36000]"),
+        ("--frames", "0", "[1, 18000]"),
+        ("--frames", "18001", "[1, 18000]"),
     ] {
         let out = run_with(
             &["synth", "--out", o, &format!("{flag}={value}")],

@@ -220,12 +220,13 @@ impl DepthImage {
         // A file of the wrong length is refused before it is read (it may be any size).
         let expected = 2 * width as usize * height as usize;
         let length = std::fs::metadata(path).map_err(io)?.len();
-        if usize::try_from(length).map_or(true, |length| length != expected) {
+        let got_bytes = usize::try_from(length).unwrap_or(usize::MAX);
+        if got_bytes != expected {
             return Err(DepthPoseError::Z16Length {
                 width,
                 height,
                 expected_bytes: expected,
-                got_bytes: usize::try_from(length).unwrap_or(usize::MAX),
+                got_bytes,
             });
         }
         let bytes = std::fs::read(path).map_err(io)?;
