@@ -13,9 +13,9 @@ pub const SAWYER_URDF: &str = include_str!("../urdf/sawyer.urdf");
 /// The iiwa 14 chain from `iiwa_link_0` to the media flange `iiwa_link_ee_kuka` (7 joints),
 /// oriented as `iiwa_link_7`.
 ///
-/// The frames carry Drake's names: Drake's `iiwa_link_ee` (also in the file) is at the same
-/// point, rotated by Ry(−90°) from the flange (its x axis along the flange's z axis); what
-/// IFL-CAMP/iiwa_stack calls `iiwa_link_ee` is this flange frame.
+/// The frame carries Drake's name. Drake's `iiwa_link_ee` (not in the shipped file, which
+/// stays one serial chain) is the same point rotated by Ry(−90°) from the flange (its x axis
+/// along the flange's z axis); what IFL-CAMP/iiwa_stack calls `iiwa_link_ee` is this flange.
 ///
 /// # Errors
 /// None in practice (the shipped file is tested); the parser's errors otherwise.

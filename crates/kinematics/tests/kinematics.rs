@@ -138,7 +138,7 @@ type DrakeJoint = (
     clippy::approx_constant,
     reason = "Drake's digits as printed; its 1.570796326794897 is 2 ulp above FRAC_PI_2"
 )]
-const DRAKE_IIWA14: [DrakeJoint; 9] = [
+const DRAKE_IIWA14: [DrakeJoint; 8] = [
     (
         "iiwa_joint_1",
         "iiwa_link_0",
@@ -203,15 +203,12 @@ const DRAKE_IIWA14: [DrakeJoint; 9] = [
         [3.141592653589793, 3.141592653589793, 3.141592653589793],
         None,
     ),
-    (
-        "tool0_joint",
-        "iiwa_link_7",
-        "iiwa_link_ee",
-        [0.0, 0.0, 0.045],
-        [0.0, -1.570796326794897, 0.0],
-        None,
-    ),
 ];
+
+/// Drake's `tool0_joint` (same file): `iiwa_link_7` to Drake's `iiwa_link_ee`, origin xyz and
+/// rpy. Not shipped; the docs give its relation to the flange.
+#[allow(clippy::approx_constant, reason = "Drake's digits as printed")]
+const DRAKE_TOOL0: ([f64; 3], [f64; 3]) = ([0.0, 0.0, 0.045], [0.0, -1.570796326794897, 0.0]);
 
 #[test]
 fn iiwa_joints_and_frames_are_drakes_as_published() {
@@ -270,24 +267,15 @@ fn iiwa_joints_and_frames_are_drakes_as_published() {
 }
 
 #[test]
-fn iiwa_flange_and_drakes_ee_frame_differ_by_ry_minus_90_degrees() {
+fn iiwa_flange_is_drakes_iiwa_link_ee_kuka_and_drakes_iiwa_link_ee_is_ry_minus_90_from_it() {
     let flange = robots::iiwa14().unwrap();
     assert_eq!(flange.tip_link(), "iiwa_link_ee_kuka");
-    let ee = Chain::from_urdf_str(robots::IIWA14_URDF, "iiwa_link_0", "iiwa_link_ee").unwrap();
+    // Drake's other name is not there to be taken for the flange by mistake.
+    assert!(Chain::from_urdf_str(robots::IIWA14_URDF, "iiwa_link_0", "iiwa_link_ee").is_err());
     let link_7 = Chain::from_urdf_str(robots::IIWA14_URDF, "iiwa_link_0", "iiwa_link_7").unwrap();
-    // Ry(-90 deg) written out: x' = (0, 0, 1), y' = y, z' = (-1, 0, 0) in the flange's axes.
-    let ry_minus_90 = UnitQuaternion::from_matrix(&kinematics::nalgebra::Matrix3::new(
-        0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0,
-    ));
     for seed in 200..220 {
         let q = random_positions(&flange, seed, 0.0);
-        let (f, e, l7) = (
-            flange.tip_pose(&q).unwrap(),
-            ee.tip_pose(&q).unwrap(),
-            link_7.tip_pose(&q).unwrap(),
-        );
-        assert_relative_eq!(f.translation.vector, e.translation.vector, epsilon = 1e-12);
-        assert!((f.rotation.inverse() * e.rotation).angle_to(&ry_minus_90) < 1e-12);
+        let (f, l7) = (flange.tip_pose(&q).unwrap(), link_7.tip_pose(&q).unwrap());
         // The flange is oriented as link 7 (rpy pi pi pi is the identity), 0.045 m along its z.
         assert!(f.rotation.angle_to(&l7.rotation) < 1e-12);
         assert_relative_eq!(
@@ -296,6 +284,17 @@ fn iiwa_flange_and_drakes_ee_frame_differ_by_ry_minus_90_degrees() {
             epsilon = 1e-12
         );
     }
+    // What the docs say of Drake's two frames, from Drake's numbers with URDF's convention
+    // R = Rz(yaw) Ry(pitch) Rx(roll): same point, flange_from_ee = Ry(-90 deg), written out as
+    // x' = (0, 0, 1), y' = y, z' = (-1, 0, 0) in the flange's axes.
+    let rpy = |r: [f64; 3]| UnitQuaternion::from_euler_angles(r[0], r[1], r[2]);
+    let (_, _, _, kuka_xyz, kuka_rpy, _) = DRAKE_IIWA14[7];
+    let (ee_xyz, ee_rpy) = DRAKE_TOOL0;
+    assert_eq!(kuka_xyz, ee_xyz);
+    let ry_minus_90 = UnitQuaternion::from_matrix(&kinematics::nalgebra::Matrix3::new(
+        0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0,
+    ));
+    assert!((rpy(kuka_rpy).inverse() * rpy(ee_rpy)).angle_to(&ry_minus_90) < 1e-12);
 }
 
 #[test]

@@ -1,16 +1,17 @@
 <?xml version="1.0"?>
 <!--
   KUKA LBR iiwa 14 R820: kinematic model (no meshes, no inertia).
-  Joint origins, axes, position/velocity/effort limits, the two end frames and their names are
+  Joint origins, axes, position/velocity/effort limits and the flange frame with its name are
   Drake's, with the digits Drake prints (RobotLocomotion/drake, commit 007f5fc9,
   manipulation/models/iiwa_description/urdf/iiwa14_no_collision.urdf); acceleration limits are
   Drake's drake:acceleration, written as URDF 1.2's acceleration attribute (hence
   version="1.2": parsers of URDF 1.0 ignore it). Drake's root link "base" and its fixed
   iiwa_base_joint (identity) are left out: the chain starts at iiwa_link_0.
-  End frames, both 0.045 m beyond iiwa_link_7 (at q = 0 at (0, 0, 1.306) m):
-    iiwa_link_ee_kuka: the media flange, oriented as iiwa_link_7 (rpy pi pi pi is the identity);
-      IFL-CAMP/iiwa_stack calls this frame iiwa_link_ee. robots::iiwa14() ends here.
-    iiwa_link_ee: Drake's tool0 frame, Ry(-pi/2) from the flange (its x axis along the flange's z).
+  iiwa_link_ee_kuka is the media flange, 0.045 m beyond iiwa_link_7 and oriented as it (rpy
+  pi pi pi is the identity); at q = 0 it is at (0, 0, 1.306) m. robots::iiwa14() ends here.
+  IFL-CAMP/iiwa_stack calls this frame iiwa_link_ee. Drake's iiwa_link_ee (its tool0_joint) is
+  the same point rotated by Ry(-pi/2) (x axis along the flange's z); it is left out so that the
+  file stays one serial chain (tools such as k's SerialChain::new_unchecked take the last link).
   Written for the kinematics crate from Drake's file; docs/kinematics.md has the table.
 -->
 <robot name="iiwa14" version="1.2">
@@ -23,7 +24,6 @@
   <link name="iiwa_link_6"/>
   <link name="iiwa_link_7"/>
   <link name="iiwa_link_ee_kuka"/>
-  <link name="iiwa_link_ee"/>
   <joint name="iiwa_joint_1" type="revolute">
     <parent link="iiwa_link_0"/>
     <child link="iiwa_link_1"/>
@@ -77,10 +77,5 @@
     <parent link="iiwa_link_7"/>
     <child link="iiwa_link_ee_kuka"/>
     <origin xyz="0 0 0.045" rpy="3.141592653589793 3.141592653589793 3.141592653589793"/>
-  </joint>
-  <joint name="tool0_joint" type="fixed">
-    <parent link="iiwa_link_7"/>
-    <child link="iiwa_link_ee"/>
-    <origin xyz="0 0 0.045" rpy="0 -1.570796326794897 0"/>
   </joint>
 </robot>
