@@ -6,11 +6,9 @@
 //! joint solutions, reachability, plan) is printed as JSON; `--output` also writes the plan.
 //! A target beyond a safety bound or out of reach is an error (exit status 1): no plan is
 //! written. `handover example-task` prints the thesis's task file to start from.
-
-#![allow(
-    clippy::print_stdout,
-    reason = "a CLI prints its JSON report on stdout"
-)]
+//!
+//! Standard output goes through `output_set::print`: a closed pipe ends quietly with status
+//! 141, a full disk is a one-line error with status 1 (never a panic).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -81,7 +79,8 @@ struct PlanArgs {
     /// Give d directly (m) instead of a recording.
     #[arg(long = "d", requires = "h_m")]
     d_m: Option<f64>,
-    /// Also write the plan (JSON) to this file, atomically, only when every target is reachable.
+    /// Also write the plan (JSON) to this file, only when every target is reachable: whole or
+    /// not at all (a device or FIFO is written into; a symlink's target is replaced).
     #[arg(short, long)]
     output: Option<PathBuf>,
 }
@@ -132,8 +131,15 @@ struct Report<'a> {
 }
 
 fn main() -> std::process::ExitCode {
-    match run(Args::parse()) {
+    let result = output_set::remove_temporaries_on_signal()
+        .map_err(anyhow::Error::from)
+        .and_then(|()| run(Args::parse()));
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        // `handover ... | head`: the reader has gone; end quietly, as a shell reports it.
+        Err(error) if error.chain().any(output_set::is_broken_pipe) => {
+            std::process::ExitCode::from(output_set::BROKEN_PIPE_EXIT_STATUS)
+        }
         Err(error) => {
             // Every cause, outermost first, on stderr.
             let mut stderr = std::io::stderr().lock();
@@ -150,7 +156,7 @@ fn run(args: Args) -> Result<()> {
                 Trial::Collaborative => handover::THESIS_TRIAL_TYPE_3_TOML,
                 Trial::Fixed => handover::THESIS_TRIAL_TYPE_2_TOML,
             };
-            print!("{text}");
+            output_set::print(text)?;
             Ok(())
         }
         Command::Plan(plan) => run_plan(&plan),
@@ -208,12 +214,17 @@ fn run_plan(args: &PlanArgs) -> Result<()> {
         plan: plan.as_ref().ok(),
     };
     let json = serde_json::to_string_pretty(&report).context("cannot serialise the report")?;
-    println!("{json}");
-    let plan = plan?;
-    if let Some(path) = &args.output {
-        let bytes = serde_json::to_vec_pretty(&plan).context("cannot serialise the plan")?;
-        figures::write_atomically(path, &bytes)
-            .with_context(|| format!("cannot write the plan to {}", path.display()))?;
+    // The plan file is staged before the report is printed and put in place after it, so a
+    // run that cannot print its report (a closed or full stdout) leaves no new plan either.
+    let mut outputs = output_set::OutputSet::new();
+    if let (Some(path), Ok(plan)) = (&args.output, &plan) {
+        let bytes = serde_json::to_vec_pretty(plan).context("cannot serialise the plan")?;
+        outputs
+            .write(path, &bytes)
+            .context("cannot write the plan")?;
     }
+    output_set::println(json)?;
+    plan?;
+    outputs.commit().context("cannot write the plan")?;
     Ok(())
 }

@@ -154,3 +154,238 @@ fn prints_the_example_task() {
     assert!(run.status.success());
     assert!(String::from_utf8_lossy(&run.stdout).contains("z_offset_m = 0.475"));
 }
+
+/// `handover plan` on the shipped task at a reachable (h, d), with `--output OUTPUT`.
+fn plan_to(output: &std::path::Path) -> std::process::Output {
+    handover()
+        .args(["plan", "--task"])
+        .arg(task_file("thesis_trial_type_3.toml"))
+        .args(["--h", "1.05", "--d", "0.6", "--output"])
+        .arg(output)
+        .output()
+        .expect("handover runs")
+}
+
+#[test]
+fn the_plan_goes_into_a_fifo_which_stays_a_fifo() {
+    use std::os::unix::fs::FileTypeExt as _;
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("plan.fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::Builder::new()
+            .name("fifo-reader".to_owned())
+            .spawn(move || std::fs::read(fifo).unwrap())
+            .unwrap()
+    };
+    let run = plan_to(&fifo);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    // Still a FIFO (checked first: had it been replaced, the reader would wait for ever).
+    assert!(
+        std::fs::symlink_metadata(&fifo)
+            .unwrap()
+            .file_type()
+            .is_fifo()
+    );
+    let plan: serde_json::Value = serde_json::from_slice(&reader.join().unwrap()).unwrap();
+    assert_eq!(plan["steps"].as_array().unwrap().len(), 20);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
+
+#[test]
+fn the_plan_to_dev_null_leaves_the_device() {
+    use std::os::unix::fs::FileTypeExt as _;
+    let run = plan_to(std::path::Path::new("/dev/null"));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        std::fs::symlink_metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+}
+
+#[test]
+fn the_plan_through_a_symlink_replaces_its_target_and_keeps_the_link() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("real.json");
+    std::fs::write(&target, "OLD").unwrap();
+    let link = dir.path().join("plan.json");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let run = plan_to(&link);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert_eq!(std::fs::read_link(&link).unwrap(), target);
+    let plan: serde_json::Value = serde_json::from_slice(&std::fs::read(&target).unwrap()).unwrap();
+    assert_eq!(plan["cycles"], 5);
+}
+
+#[test]
+fn a_read_only_plan_file_is_refused_and_kept() {
+    use std::os::unix::fs::PermissionsExt as _;
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("plan.json");
+    std::fs::write(&output, "OLD").unwrap();
+    std::fs::set_permissions(&output, std::fs::Permissions::from_mode(0o444)).unwrap();
+    let run = plan_to(&output);
+    assert_eq!(run.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.starts_with("error: cannot write the plan: ") && stderr.contains("read-only"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert_eq!(std::fs::read_to_string(&output).unwrap(), "OLD");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
+
+/// The write end of a pipe whose read end is already closed: every write into it fails with a
+/// broken pipe, however soon the child writes. A FIFO opened at both ends (the reader on a
+/// thread, as each open waits for the other), then the reader closed. (`std::io::pipe` needs
+/// Rust 1.87, above the workspace's MSRV.)
+fn closed_pipe(dir: &std::path::Path) -> std::fs::File {
+    let fifo = dir.join("closed.fifo");
+    let made = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::Builder::new()
+            .name("fifo-reader".to_owned())
+            .spawn(move || std::fs::File::open(fifo).expect("the read end opens"))
+            .expect("a thread starts")
+    };
+    let writer = std::fs::OpenOptions::new()
+        .write(true)
+        .open(&fifo)
+        .expect("the write end opens");
+    drop(reader.join().expect("the reader thread ends"));
+    writer
+}
+
+/// Runs `handover ARGS` with its stdout a pipe whose read end is already closed.
+fn with_closed_stdout(args: &[&str]) -> std::process::Output {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    handover()
+        .args(args)
+        .stdout(closed_pipe(dir.path()))
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .expect("handover runs")
+}
+
+/// Runs `handover ARGS` with its stdout `/dev/full`.
+fn with_full_stdout(args: &[&str]) -> std::process::Output {
+    handover()
+        .args(args)
+        .stdout(std::fs::File::create("/dev/full").expect("/dev/full opens"))
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .expect("handover runs")
+}
+
+fn plan_args(task: &str) -> Vec<&str> {
+    vec!["plan", "--task", task, "--h", "1.05", "--d", "0.6"]
+}
+
+#[test]
+fn a_closed_stdout_ends_every_printing_command_quietly_with_status_141() {
+    let task = task_file("thesis_trial_type_3.toml");
+    let task = task.to_str().unwrap();
+    for args in [
+        vec!["example-task"],
+        vec!["example-task", "--trial", "fixed"],
+        plan_args(task),
+    ] {
+        let run = with_closed_stdout(&args);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(141), "{args:?}: {stderr}");
+        assert!(stderr.is_empty(), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn a_full_stdout_is_a_one_line_error_with_status_1_for_every_printing_command() {
+    let task = task_file("thesis_trial_type_3.toml");
+    let task = task.to_str().unwrap();
+    for args in [vec!["example-task"], plan_args(task)] {
+        let run = with_full_stdout(&args);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.starts_with("error: cannot write to standard output: "),
+            "{args:?}: {stderr}"
+        );
+        assert_eq!(stderr.lines().count(), 1, "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn a_report_that_cannot_be_printed_writes_no_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("plan.json");
+    std::fs::write(&output, "OLD").unwrap();
+    let task = task_file("thesis_trial_type_3.toml");
+    let mut args = plan_args(task.to_str().unwrap());
+    args.extend(["--output", output.to_str().unwrap()]);
+    let run = with_full_stdout(&args);
+    assert_eq!(run.status.code(), Some(1));
+    assert_eq!(std::fs::read_to_string(&output).unwrap(), "OLD");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
+
+#[test]
+fn cycles_beyond_the_bound_are_refused_with_the_field_value_and_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = std::fs::read_to_string(task_file("thesis_trial_type_3.toml")).unwrap();
+    for cycles in ["10001", "1000000", "0"] {
+        let text = task.replace("cycles = 5", &format!("cycles = {cycles}"));
+        assert_ne!(text, task);
+        let path = dir.path().join("long.toml");
+        std::fs::write(&path, text).unwrap();
+        let output = dir.path().join("plan.json");
+        let run = handover()
+            .args(["plan", "--task"])
+            .arg(&path)
+            .args(["--h", "1.05", "--d", "0.6", "--output"])
+            .arg(&output)
+            .output()
+            .unwrap();
+        assert_eq!(run.status.code(), Some(1));
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(
+            stderr.contains(&format!(
+                "long.toml: task field plan.cycles is {cycles}, allowed [1, 10000]"
+            )),
+            "{stderr}"
+        );
+        assert!(run.stdout.is_empty());
+        assert!(!output.exists());
+    }
+}

@@ -42,6 +42,6 @@ pub use planning::{
     WorkerPoint, optimal_worker_point, targets,
 };
 pub use task::{
-    Advance, BoundPolicy, DEFAULT_EVENT, IkSpec, PlanSpec, Safety, THESIS_TRIAL_TYPE_2_TOML,
-    THESIS_TRIAL_TYPE_3_TOML, TargetSpec, TaskDescription, WorkerToRobot,
+    Advance, BoundPolicy, DEFAULT_EVENT, IkSpec, MAX_CYCLES, PlanSpec, Safety,
+    THESIS_TRIAL_TYPE_2_TOML, THESIS_TRIAL_TYPE_3_TOML, TargetSpec, TaskDescription, WorkerToRobot,
 };

@@ -231,12 +231,18 @@ pub struct HandoverPlanner {
 }
 
 impl HandoverPlanner {
-    /// A planner for `task` on `chain` (the Sawyer: [`HandoverPlanner::sawyer`]).
+    /// A planner for `task` on `chain` (the Sawyer: [`HandoverPlanner::sawyer`]). The task is
+    /// validated ([`TaskDescription::validate`]) whether or not it came from a file, so a task
+    /// built in code is held to the same ranges (`plan.cycles` within 1..=[`MAX_CYCLES`]
+    /// among them).
     ///
     /// # Errors
-    /// [`HandoverError::InvalidTask`] when the seed or posture does not fit the chain,
-    /// [`HandoverError::Kinematics`] when the IK cannot be set up.
+    /// [`HandoverError::InvalidTask`] for a field out of range or when the seed or posture
+    /// does not fit the chain, [`HandoverError::Kinematics`] when the IK cannot be set up.
+    ///
+    /// [`MAX_CYCLES`]: crate::MAX_CYCLES
     pub fn new(chain: Chain, task: TaskDescription) -> Result<Self, HandoverError> {
+        task.validate()?;
         if task.ik.seed_rad.len() != chain.dof() {
             return Err(HandoverError::InvalidTask {
                 field: "ik.seed_rad".to_owned(),

@@ -154,7 +154,7 @@ pub enum Advance {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanSpec {
-    /// Passes through all targets. The thesis: 5.
+    /// Passes through all targets, 1..=[`MAX_CYCLES`]. The thesis: 5.
     pub cycles: u32,
     /// Timer or event.
     pub advance: Advance,
@@ -163,6 +163,14 @@ pub struct PlanSpec {
     /// Fraction of each joint's maximum acceleration for the moves, in (0, 1]. The thesis: 0.1.
     pub max_joint_accel_ratio: f64,
 }
+
+/// The most passes a plan may make through its targets ([`PlanSpec::cycles`]).
+///
+/// A plan holds one step per target and cycle, so its size grows with `cycles` (1,000,000
+/// cycles of four targets took 4.8 GB and wrote a 2 GB plan). 10,000 passes is about nine days
+/// of the thesis's 76-s cycle without a break, far beyond a shift or an assembly study
+/// (the thesis ran 5); a longer session is several plans.
+pub const MAX_CYCLES: u32 = 10_000;
 
 /// The default event name of a target without one.
 pub const DEFAULT_EVENT: &str = "operator_ready";
@@ -335,8 +343,12 @@ impl TaskDescription {
                 return Err(invalid(name, &value.to_string(), "a finite number > 0"));
             }
         }
-        if self.plan.cycles == 0 {
-            return Err(invalid("plan.cycles", "0", ">= 1"));
+        if !(1..=MAX_CYCLES).contains(&self.plan.cycles) {
+            return Err(invalid(
+                "plan.cycles",
+                &self.plan.cycles.to_string(),
+                &format!("[1, {MAX_CYCLES}]"),
+            ));
         }
         for (name, value) in [
             (

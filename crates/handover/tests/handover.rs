@@ -330,6 +330,49 @@ fn bad_task_files_name_the_field() {
     ));
 }
 
+#[test]
+fn cycles_are_bounded_in_the_file_and_in_code() {
+    // The bound holds at the file's validation ...
+    for (cycles, ok) in [
+        ("1", true),
+        ("10000", true),
+        ("10001", false),
+        ("1000000", false),
+        ("0", false),
+    ] {
+        let text =
+            handover::THESIS_TRIAL_TYPE_3_TOML.replace("cycles = 5", &format!("cycles = {cycles}"));
+        let result = invalid_field_in_t_toml(&text);
+        if ok {
+            assert_eq!(result, None, "{cycles}");
+            assert!(
+                TaskDescription::from_toml_str(&text, "t.toml").is_ok(),
+                "{cycles}"
+            );
+        } else {
+            assert_eq!(
+                result,
+                Some((
+                    "plan.cycles".to_owned(),
+                    format!("[1, {}]", handover::MAX_CYCLES)
+                )),
+                "{cycles}"
+            );
+        }
+    }
+    assert_eq!(handover::MAX_CYCLES, 10_000);
+    // ... and for a task built in code, which the planner validates before it plans.
+    let mut task = thesis();
+    task.plan.cycles = 1_000_000;
+    let Err(error) = HandoverPlanner::sawyer(task) else {
+        panic!("a task of 1,000,000 cycles was accepted")
+    };
+    assert_eq!(
+        error.to_string(),
+        "task field plan.cycles is 1000000, allowed [1, 10000]"
+    );
+}
+
 /// A practice recording: 1 s bent over (trunk flexed 50°), 1 s upright with the right hand at a
 /// known point, 1 s bent over again. The upright second has the lowest REBA.
 fn write_recording(path: &std::path::Path, hand: Point3<f64>) {

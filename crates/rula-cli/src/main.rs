@@ -1,18 +1,20 @@
 //! `rula`: score postures (full RULA, the arm-only RULA, REBA) from JSON Lines.
 //!
 //! One request per line (schema in this crate's README, examples in
-//! `examples/postures.jsonl`); one result per line out, as JSON Lines or CSV.
+//! `examples/postures.jsonl`); one result per line out, as JSON Lines or CSV, written as each
+//! line is scored (memory stays bounded by one line whatever the input's size).
 //! A bad line is reported on stderr with its line number and field, the other lines
-//! are still scored, and the exit status is 1 if any line failed.
+//! are still scored and written, and the exit status is 1 if any line failed.
 
 #![allow(clippy::print_stderr, reason = "a CLI reports bad lines on stderr")]
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufRead, BufReader, BufWriter, Read, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
+use output_set::{OutputFile, OutputSet};
 use rula_core::request::{Outcome, Request};
 
 /// Score postures with RULA, the arm-only RULA or REBA.
@@ -21,7 +23,8 @@ use rula_core::request::{Outcome, Request};
 struct Args {
     /// Input JSON Lines file (`-` or absent: standard input).
     input: Option<PathBuf>,
-    /// Output file (absent: standard output). Written atomically.
+    /// Output file (absent: standard output). Written to a temporary name and put in place
+    /// when the run ends (a device or FIFO is written into; a symlink's target is replaced).
     #[arg(short, long)]
     output: Option<PathBuf>,
     /// Output format.
@@ -65,11 +68,23 @@ const CSV_COLUMNS: &[&str] = &[
 ];
 
 fn main() -> ExitCode {
+    if let Err(e) = output_set::remove_temporaries_on_signal() {
+        eprintln!("rula: {e}");
+        return ExitCode::from(2);
+    }
     match run(&Args::parse()) {
-        Ok(0) => ExitCode::SUCCESS,
-        Ok(failed) => {
-            eprintln!("rula: {failed} line(s) failed");
+        Ok(Summary { requests: 0, .. }) => {
+            eprintln!("rula: no requests in the input (nothing scored)");
+            ExitCode::SUCCESS
+        }
+        Ok(Summary { failed: 0, .. }) => ExitCode::SUCCESS,
+        Ok(Summary { failed, requests }) => {
+            eprintln!("rula: {failed} of {requests} line(s) failed");
             ExitCode::FAILURE
+        }
+        // `rula ... | head`: the reader has gone; end quietly, as a shell reports it.
+        Err(e) if e.chain().any(output_set::is_broken_pipe) => {
+            ExitCode::from(output_set::BROKEN_PIPE_EXIT_STATUS)
         }
         Err(e) => {
             eprintln!("rula: {e:#}");
@@ -78,8 +93,75 @@ fn main() -> ExitCode {
     }
 }
 
-/// Scores every line; returns how many failed.
-fn run(args: &Args) -> Result<usize> {
+/// What a run did.
+#[derive(Debug, Clone, Copy)]
+struct Summary {
+    /// Lines holding a request (not blank, not a `//` comment).
+    requests: usize,
+    /// Requests that could not be scored.
+    failed: usize,
+}
+
+/// Where the results go: standard output, or one file of an output set.
+enum Sink {
+    Stdout(BufWriter<std::io::StdoutLock<'static>>),
+    File { set: OutputSet, file: OutputFile },
+}
+
+impl Sink {
+    fn open(output: Option<&PathBuf>) -> Result<Self> {
+        Ok(match output {
+            Some(path) => {
+                let mut set = OutputSet::new();
+                let file = set.create(path)?;
+                Self::File { set, file }
+            }
+            None => Self::Stdout(BufWriter::with_capacity(1 << 16, std::io::stdout().lock())),
+        })
+    }
+
+    fn writer(&mut self) -> &mut dyn Write {
+        match self {
+            Self::Stdout(out) => out,
+            Self::File { file, .. } => file,
+        }
+    }
+
+    /// The error of a write, naming where it went.
+    fn error(&self, cause: std::io::Error) -> output_set::OutputError {
+        match self {
+            Self::Stdout(_) => output_set::OutputError::Stdout { cause },
+            Self::File { file, .. } => file.error(cause),
+        }
+    }
+
+    /// Writes one record.
+    fn write(&mut self, record: &[u8]) -> Result<(), output_set::OutputError> {
+        self.writer()
+            .write_all(record)
+            .map_err(|cause| self.error(cause))
+    }
+
+    /// Flushes standard output, or finishes the file and puts it in place.
+    fn finish(self) -> Result<(), output_set::OutputError> {
+        match self {
+            Self::Stdout(mut out) => out
+                .flush()
+                .map_err(|cause| output_set::OutputError::Stdout { cause }),
+            Self::File { set, file } => {
+                file.finish()?;
+                set.commit().map(drop)
+            }
+        }
+    }
+}
+
+/// Scores every line, writing each result as it is scored.
+///
+/// A line that fails is reported and counted; the others are still written and the output
+/// is committed. An input that cannot be read, or an output that cannot be written, is an
+/// error: an output file is then left as it was.
+fn run(args: &Args) -> Result<Summary> {
     let reader: Box<dyn Read> = match &args.input {
         Some(path) if path.as_os_str() != "-" => Box::new(
             std::fs::File::open(path)
@@ -91,32 +173,37 @@ fn run(args: &Args) -> Result<usize> {
         .input
         .as_ref()
         .map_or_else(|| "<stdin>".to_owned(), |p| p.display().to_string());
-    let mut out = Vec::new();
+    let mut sink = Sink::open(args.output.as_ref())?;
+    let mut record = Vec::with_capacity(1024);
     if matches!(args.format, Format::Csv) {
-        writeln!(out, "{}", CSV_COLUMNS.join(","))?;
+        writeln!(record, "{}", CSV_COLUMNS.join(","))?;
+        sink.write(&record)?;
     }
-    let mut failed = 0;
+    let mut summary = Summary {
+        requests: 0,
+        failed: 0,
+    };
     for (index, line) in BufReader::new(reader).lines().enumerate() {
         let number = index + 1;
         let line = line.with_context(|| format!("cannot read {source} line {number}"))?;
         if line.trim().is_empty() || line.trim_start().starts_with("//") {
             continue;
         }
+        summary.requests += 1;
         match score_line(&line) {
             Ok((id, outcome)) => {
-                write_result(&mut out, args.format, number, id.as_ref(), &outcome)?;
+                record.clear();
+                write_result(&mut record, args.format, number, id.as_ref(), &outcome)?;
+                sink.write(&record)?;
             }
             Err(message) => {
-                failed += 1;
+                summary.failed += 1;
                 eprintln!("{source}:{number}: {message}");
             }
         }
     }
-    match &args.output {
-        Some(path) => figures::write_atomically(path, &out)?,
-        None => std::io::stdout().lock().write_all(&out)?,
-    }
-    Ok(failed)
+    sink.finish()?;
+    Ok(summary)
 }
 
 /// Parses and scores one line; the error names the field.

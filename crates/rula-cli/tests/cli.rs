@@ -90,3 +90,293 @@ fn reads_standard_input() {
     // Pitch 90° → 3, straight elbow → 2: Table A (3, 2, 1, 1) = 3.
     assert_eq!(v["score"], 3);
 }
+
+const ARM_LINE: &str = r#"{"method":"arm","posture":{"elbow_in_shoulder_m":[0,0.3,0],"wrist_in_shoulder_m":[0,0.59,0]}}"#;
+
+/// `n` scorable lines.
+fn arm_lines(n: usize) -> String {
+    format!("{ARM_LINE}\n").repeat(n)
+}
+
+/// Runs `rula ARGS` on `input` (written to a file in `dir`) with stdout and stderr captured.
+fn rula_on(dir: &std::path::Path, input: &str, args: &[&std::ffi::OsStr]) -> std::process::Output {
+    let path = dir.join("in.jsonl");
+    std::fs::write(&path, input).expect("the input is written");
+    rula().arg(&path).args(args).output().expect("rula runs")
+}
+
+/// The write end of a pipe whose read end is already closed: every write into it fails with a
+/// broken pipe, however soon the child writes. A FIFO opened at both ends (the reader on a
+/// thread, as each open waits for the other), then the reader closed. (`std::io::pipe` needs
+/// Rust 1.87, above the workspace's MSRV.)
+fn closed_pipe(dir: &std::path::Path) -> std::fs::File {
+    let fifo = dir.join("closed.fifo");
+    let made = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::Builder::new()
+            .name("fifo-reader".to_owned())
+            .spawn(move || std::fs::File::open(fifo).expect("the read end opens"))
+            .expect("a thread starts")
+    };
+    let writer = std::fs::OpenOptions::new()
+        .write(true)
+        .open(&fifo)
+        .expect("the write end opens");
+    drop(reader.join().expect("the reader thread ends"));
+    writer
+}
+
+#[test]
+fn output_to_a_fifo_is_written_into_and_the_fifo_stays() {
+    use std::os::unix::fs::FileTypeExt as _;
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("results.fifo");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::Builder::new()
+            .name("fifo-reader".to_owned())
+            .spawn(move || std::fs::read_to_string(fifo).unwrap())
+            .unwrap()
+    };
+    let out = rula_on(
+        dir.path(),
+        &arm_lines(3),
+        &["-o".as_ref(), fifo.as_os_str()],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Still a FIFO: written into, not renamed over (checked first: had it been replaced, the
+    // reader would wait for ever for a writer).
+    assert!(
+        std::fs::symlink_metadata(&fifo)
+            .unwrap()
+            .file_type()
+            .is_fifo()
+    );
+    let received = reader.join().unwrap();
+    assert_eq!(received.lines().count(), 3, "{received}");
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 2, "only the input and the FIFO: {left:?}");
+}
+
+#[test]
+fn output_to_dev_null_leaves_the_device() {
+    use std::os::unix::fs::FileTypeExt as _;
+    let dir = tempfile::tempdir().unwrap();
+    let out = rula_on(
+        dir.path(),
+        &arm_lines(2),
+        &["-o".as_ref(), "/dev/null".as_ref()],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let kind = std::fs::symlink_metadata("/dev/null").unwrap().file_type();
+    assert!(kind.is_char_device());
+}
+
+#[test]
+fn output_through_a_symlink_replaces_its_target_and_keeps_the_link() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("real.jsonl");
+    std::fs::write(&target, "OLD\n").unwrap();
+    let link = dir.path().join("link.jsonl");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let out = rula_on(
+        dir.path(),
+        &arm_lines(2),
+        &["-o".as_ref(), link.as_os_str()],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert_eq!(std::fs::read_link(&link).unwrap(), target);
+    let written = std::fs::read_to_string(&target).unwrap();
+    assert_eq!(written.lines().count(), 2, "{written}");
+    assert!(!written.contains("OLD"));
+}
+
+#[test]
+fn a_read_only_output_is_refused_and_kept() {
+    use std::os::unix::fs::PermissionsExt as _;
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("kept.jsonl");
+    std::fs::write(&output, "OLD\n").unwrap();
+    std::fs::set_permissions(&output, std::fs::Permissions::from_mode(0o444)).unwrap();
+    let out = rula_on(
+        dir.path(),
+        &arm_lines(2),
+        &["-o".as_ref(), output.as_os_str()],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.starts_with("rula: ") && stderr.contains("kept.jsonl is read-only"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert_eq!(std::fs::read_to_string(&output).unwrap(), "OLD\n");
+    let mode = std::fs::metadata(&output).unwrap().permissions().mode();
+    assert_eq!(mode & 0o777, 0o444);
+}
+
+#[test]
+fn a_run_with_failed_lines_still_puts_the_good_results_in_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("out.jsonl");
+    std::fs::write(&output, "OLD\n").unwrap();
+    let input = format!("{ARM_LINE}\nnot json\n{ARM_LINE}\n");
+    let out = rula_on(dir.path(), &input, &["-o".as_ref(), output.as_os_str()]);
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("in.jsonl:2: invalid JSON"), "{stderr}");
+    assert!(stderr.contains("rula: 1 of 3 line(s) failed"), "{stderr}");
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&output)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    assert_eq!(
+        (lines[0]["line"].clone(), lines[1]["line"].clone()),
+        (1.into(), 3.into())
+    );
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 2, "no temporary file left: {left:?}");
+}
+
+#[test]
+fn an_unreadable_input_leaves_the_previous_output_and_no_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("out.jsonl");
+    std::fs::write(&output, "OLD\n").unwrap();
+    // Line 2 is not UTF-8: reading stops there, a fatal error.
+    let path = dir.path().join("in.jsonl");
+    let mut bytes = format!("{ARM_LINE}\n").into_bytes();
+    bytes.extend_from_slice(b"\xff\xfe\n");
+    std::fs::write(&path, bytes).unwrap();
+    let out = rula().arg(&path).arg("-o").arg(&output).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 2"));
+    assert_eq!(std::fs::read_to_string(&output).unwrap(), "OLD\n");
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 2, "no temporary file left: {left:?}");
+}
+
+#[test]
+fn empty_input_scores_nothing_says_so_and_exits_0() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("out.csv");
+    let out = rula_on(
+        dir.path(),
+        "// only a comment\n\n",
+        &[
+            "--format".as_ref(),
+            "csv".as_ref(),
+            "-o".as_ref(),
+            output.as_os_str(),
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("rula: no requests in the input"),
+        "{stderr}"
+    );
+    // The CSV holds its header only.
+    assert_eq!(std::fs::read_to_string(&output).unwrap().lines().count(), 1);
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_with_status_141() {
+    use std::io::Write as _;
+    let dir = tempfile::tempdir().unwrap();
+    // The read end is closed before rula writes anything: every write is a broken pipe.
+    let writer = closed_pipe(dir.path());
+    let mut child = rula()
+        .stdin(std::process::Stdio::piped())
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(arm_lines(10).as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(141),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_closed_pipe_mid_stream_ends_quietly_with_status_141() {
+    // More output than a pipe holds, so rula writes after `head` has gone.
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.jsonl");
+    std::fs::write(&input, arm_lines(5000)).unwrap();
+    // `sh` reports the pipeline's last status; rula's own is read through a status file.
+    let status = dir.path().join("status");
+    let script = format!(
+        "{{ '{}' '{}'; echo $? > '{}'; }} | head -c 1 > /dev/null",
+        env!("CARGO_BIN_EXE_rula"),
+        input.display(),
+        status.display()
+    );
+    let out = Command::new("sh").arg("-c").arg(&script).output().unwrap();
+    assert!(out.status.success());
+    assert_eq!(std::fs::read_to_string(&status).unwrap().trim(), "141");
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_full_stdout_is_a_one_line_error_with_status_2() {
+    let full = std::fs::File::create("/dev/full").unwrap();
+    let out = rula()
+        .arg(EXAMPLES)
+        .stdout(full)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.starts_with("rula: cannot write to standard output"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+}

@@ -4,7 +4,6 @@
 //! conventional and the clutch controller, and writes logs (CSV, MCAP), figures (thesis Figs. 7,
 //! 9, 10) and the summary table into one folder; `teleop-sim run` does the same for any
 //! scenario file.
-#![allow(clippy::print_stdout, reason = "the CLI prints the summary table")]
 #![allow(clippy::print_stderr, reason = "the CLI reports progress and errors")]
 
 use std::path::{Path, PathBuf};
@@ -140,10 +139,17 @@ fn write(out: &Path, scenario: &Scenario, operator: &OperatorEw, runs: &[Run]) -
 }
 
 /// Runs the command. An error is printed on one line, `error: ` and then its chain joined by
-/// `: ` (as mvnx and handover print theirs), and the exit code is 1.
+/// `: ` (as mvnx and handover print theirs), and the exit code is 1; a closed stdout
+/// (`teleop-sim ... | head`) ends quietly with status 141.
 fn main() -> std::process::ExitCode {
-    match run_command() {
+    let result = output_set::remove_temporaries_on_signal()
+        .map_err(anyhow::Error::from)
+        .and_then(|()| run_command());
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) if error.chain().any(output_set::is_broken_pipe) => {
+            std::process::ExitCode::from(output_set::BROKEN_PIPE_EXIT_STATUS)
+        }
         Err(error) => {
             eprintln!("error: {error:#}");
             std::process::ExitCode::FAILURE
@@ -159,12 +165,12 @@ fn run_command() -> Result<()> {
             let scenario = Scenario::builtin("thesis_task")?;
             let runs = run_all(&scenario, &operator, &ControllerKind::ALL)?;
             let table = write(&out, &scenario, &operator, &runs)?;
-            println!("{table}");
+            output_set::println(&table)?;
             if all {
                 let scenario = Scenario::builtin("beyond_reach")?;
                 let runs = run_all(&scenario, &operator, &ControllerKind::ALL)?;
                 let table = write(&out.join("beyond_reach"), &scenario, &operator, &runs)?;
-                println!("beyond_reach:\n{table}");
+                output_set::println(format_args!("beyond_reach:\n{table}"))?;
                 let scenario = Scenario::builtin("leaning_forward")?;
                 let runs = run_all(&scenario, &operator, &[ControllerKind::Proposed])?;
                 let dir = out.join("leaning_forward");
@@ -172,7 +178,7 @@ fn run_command() -> Result<()> {
                 if let Some(r) = runs.first() {
                     write_lean_figure(&dir, "leaning_forward", &scenario, &operator, r)?;
                 }
-                println!("leaning_forward:\n{table}");
+                output_set::println(format_args!("leaning_forward:\n{table}"))?;
             }
         }
         Command::Run {
@@ -205,7 +211,7 @@ fn run_command() -> Result<()> {
                     )?;
                 }
             }
-            println!("{table}");
+            output_set::println(&table)?;
         }
     }
     Ok(())

@@ -220,7 +220,8 @@ fn default_timeout_s() -> f64 {
 /// A validated scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
-    /// Short name (used in file names).
+    /// Short name, the start of its output files' names (`NAME_proposed.csv`): non-empty,
+    /// without `/`, `\`, `..` or control characters (see [`check_name`]).
     pub name: String,
     /// Free text.
     pub description: String,
@@ -245,6 +246,30 @@ pub struct Scenario {
     pub controller: ControllerSettings,
     /// The task.
     pub steps: Vec<TaskStep>,
+}
+
+/// What a scenario's name may be, in words.
+pub const NAME_ALLOWED: &str = "a non-empty name without '/', '\\', '..' or control characters (it starts the output files' names)";
+
+/// Checks a scenario's name: it is joined to the output folder as the start of file names, so
+/// a name with a path separator or `..` would write outside the folder
+/// (`../../escape_proposed.csv`), and an empty one gives files named `_proposed.csv`.
+///
+/// # Errors
+/// [`SimError::InvalidSetting`] for field `name`, the value quoted.
+pub fn check_name(name: &str) -> Result<(), SimError> {
+    let bad = name.trim().is_empty()
+        || name.contains(['/', '\\'])
+        || name.contains("..")
+        || name.chars().any(char::is_control);
+    if bad {
+        return Err(crate::error::invalid(
+            "name",
+            format!("{name:?}"),
+            NAME_ALLOWED,
+        ));
+    }
+    Ok(())
 }
 
 fn set<T: Copy>(target: &mut T, value: Option<T>) {
@@ -335,6 +360,7 @@ impl Scenario {
     /// # Errors
     /// [`SimError::InvalidSetting`] naming the field.
     pub fn validate(&self) -> Result<(), SimError> {
+        check_name(&self.name)?;
         crate::error::check_range("simulation.rate_hz", self.rate_hz, 50.0, 20_000.0)?;
         crate::error::check_positive("simulation.max_duration_s", self.max_duration_s, 36_000.0)?;
         self.seating.validate()?;
@@ -565,6 +591,41 @@ mod tests {
             m.contains("bad.toml") && m.contains("line 3") && m.contains("push_forse_n"),
             "{m}"
         );
+    }
+
+    #[test]
+    fn a_name_that_is_not_a_plain_file_name_part_is_refused() {
+        let steps = "[[steps]]\nkind = \"pause\"\nduration_s = 1.0\n";
+        for bad in [
+            "../../escape",
+            "a/b",
+            "..",
+            "a..b",
+            "",
+            "  ",
+            "a\\\\b",
+            "tab\\there",
+        ] {
+            let text = format!("name = \"{bad}\"\n{steps}");
+            let e = Scenario::from_toml_str(&text, Path::new("bad.toml")).unwrap_err();
+            let m = e.to_string();
+            assert!(
+                m.starts_with("invalid scenario bad.toml, field name = \"")
+                    && m.contains(NAME_ALLOWED),
+                "{bad:?}: {m}"
+            );
+        }
+        for good in ["thesis_task", "run-2.b", "Ü x"] {
+            let text = format!("name = \"{good}\"\n{steps}");
+            assert!(
+                Scenario::from_toml_str(&text, Path::new("ok.toml")).is_ok(),
+                "{good}"
+            );
+        }
+        // A scenario built in code is checked by validate (which `sim::run` calls) too.
+        let mut s = Scenario::builtin("thesis_task").unwrap();
+        s.name = "../up".to_owned();
+        assert!(s.validate().unwrap_err().to_string().contains("name"));
     }
 
     #[test]
