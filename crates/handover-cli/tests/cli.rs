@@ -389,3 +389,36 @@ fn cycles_beyond_the_bound_are_refused_with_the_field_value_and_range() {
         assert!(!output.exists());
     }
 }
+
+#[test]
+fn a_recording_without_frames_plans_nothing_and_exits_1() {
+    use handover::mvnx::{Configuration, Writer, WriterSettings, synthetic};
+    let dir = tempfile::tempdir().unwrap();
+    let recording = dir.path().join("no-frames.mvnx");
+    let header = synthetic::header(Configuration::FullBody, 60.0, 4);
+    let file = std::fs::File::create(&recording).unwrap();
+    Writer::new(file, &header, WriterSettings::default())
+        .unwrap()
+        .finish()
+        .unwrap();
+    let output = dir.path().join("plan.json");
+    let run = handover()
+        .args(["plan", "--task"])
+        .arg(task_file("thesis_trial_type_3.toml"))
+        .arg("--mvnx")
+        .arg(&recording)
+        .arg("--output")
+        .arg(&output)
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.starts_with("error: recording ")
+            && stderr.contains("no-frames.mvnx: no normal frame to search for the optimal frame"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(run.stdout.is_empty());
+    assert!(!output.exists());
+}

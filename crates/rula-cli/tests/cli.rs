@@ -380,3 +380,43 @@ fn a_full_stdout_is_a_one_line_error_with_status_2() {
     );
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
 }
+
+#[test]
+fn sigterm_mid_run_leaves_the_previous_output_and_no_temporary_file() {
+    use std::io::Write as _;
+    let dir = tempfile::tempdir().unwrap();
+    let output = dir.path().join("out.jsonl");
+    std::fs::write(&output, "OLD\n").unwrap();
+    let mut child = rula()
+        .arg("-o")
+        .arg(&output)
+        .stdin(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    stdin.write_all(arm_lines(100).as_bytes()).unwrap();
+    stdin.flush().unwrap();
+    // rula is now streaming into its temporary file and waiting for more input.
+    let temporary = || {
+        std::fs::read_dir(dir.path())
+            .unwrap()
+            .filter_map(Result::ok)
+            .any(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+    };
+    let start = std::time::Instant::now();
+    while !temporary() {
+        assert!(start.elapsed().as_secs() < 30, "no temporary file appeared");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    drop(stdin);
+    assert_eq!(out.status.code(), Some(128 + 15));
+    assert!(!temporary(), "a temporary file was left");
+    assert_eq!(std::fs::read_to_string(&output).unwrap(), "OLD\n");
+}
