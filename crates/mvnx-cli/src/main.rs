@@ -1118,6 +1118,10 @@ const MAX_FRAME_RATE_HZ: f64 = 1000.0;
 /// rotation non-zero; 17 is all an f64 holds.
 const DECIMALS: std::ops::RangeInclusive<usize> = 3..=17;
 
+/// The most frames `generate` writes: 4.6 hours at 60 Hz, about 5 GB of MVNX (a full-body
+/// frame is about 5 kB), so that a mistyped count cannot fill a disk.
+const MAX_GENERATED_FRAMES: u64 = 1_000_000;
+
 /// Refuses parameters whose output `mvnx score` would reject or misread, before any file exists.
 fn check_generate(args: &GenerateArgs) -> Result<()> {
     if !(args.frame_rate.is_finite()
@@ -1133,6 +1137,12 @@ fn check_generate(args: &GenerateArgs) -> Result<()> {
     if args.frames == 0 {
         bail!(
             "--frames 0 is invalid: expected at least 1 (a recording without frames scores nothing)"
+        );
+    }
+    if args.frames > MAX_GENERATED_FRAMES {
+        bail!(
+            "--frames {} is invalid: expected at most {MAX_GENERATED_FRAMES}",
+            args.frames
         );
     }
     if !DECIMALS.contains(&args.decimals) {

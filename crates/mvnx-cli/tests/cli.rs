@@ -665,6 +665,10 @@ fn generate_refuses_what_its_scorer_would_reject_and_writes_mvn_4_style_mvnx_3()
         (&["--decimals", "2"], "--decimals 2 is invalid"),
         (&["--decimals", "18"], "--decimals 18 is invalid"),
         (&["--frames", "0"], "--frames 0 is invalid"),
+        (
+            &["--frames", "1000001"],
+            "--frames 1000001 is invalid: expected at most 1000000",
+        ),
         (&["--frame-rate", "0"], "--frame-rate 0 is invalid"),
         (&["--frame-rate", "NaN"], "--frame-rate NaN is invalid"),
         (&["--frame-rate", "5000"], "--frame-rate 5000 is invalid"),
