@@ -7,7 +7,17 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::process::Command;
 
 /// Crates that run inside the haptic loop: pure state and math.
-const REAL_TIME: &[&str] = &["ew-query", "haptics", "modal-controller"];
+const REAL_TIME: &[&str] = &["ew-query", "haptics", "modal-controller", "teleop-runtime"];
+/// teleop-runtime is below its adapters: they depend on it, never the reverse, and it knows
+/// no middleware, simulation, robot model or EW building.
+const BELOW_RUNTIME: &[&str] = &[
+    "drivers-ros",
+    "teleop-sim",
+    "teleop-sim-cli",
+    "kinematics",
+    "ew-builder",
+    "figures",
+];
 /// Dependencies the real-time crates must never have (threads, I/O stacks, ROS, the builder).
 const FORBIDDEN_IN_REAL_TIME: &[&str] = &[
     "rayon",
@@ -86,6 +96,14 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
                     "{crate_name} must not depend on {forbidden} (real-time crate)"
                 ));
             }
+        }
+    }
+    let runtime_deps = reachable(&graph, "teleop-runtime");
+    for &adapter in BELOW_RUNTIME {
+        if runtime_deps.contains(adapter) {
+            errors.push(format!(
+                "teleop-runtime must not depend on {adapter}: adapters depend on teleop-runtime, never the reverse"
+            ));
         }
     }
     for (name, deps) in &graph {

@@ -8,28 +8,16 @@
 use std::path::PathBuf;
 
 use ew_query::{Acceleration, ErgonomicWorkspace, EwFile, RotationalWorkspace};
+pub use modal_controller::ControllerKind;
 use modal_controller::{
-    BaselineSettings, Boundary, Command, Controller, ConventionalController, Fault, LeaderSample,
-    Mode, MotionLimits, MultimodalController, MultimodalSettings, RotationLaw, WatchdogSettings,
-    Workspaces,
+    Boundary, Command, Controller, Fault, LeaderSample, Mode, MotionLimits, MultimodalSettings,
+    RotationLaw, WatchdogSettings, Workspaces,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::Error;
 use crate::gate::{PoseGate, PoseGateSettings, PoseInput, Rejection, Stamp, StampSource};
 use crate::params::{self, ParamSource};
-
-/// Which controller the commander runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ControllerKind {
-    /// [`MultimodalController`] with [`MultimodalSettings::default`] and the parameter overrides.
-    Multimodal,
-    /// [`MultimodalController`] with [`MultimodalSettings::thesis`] (Fig. 4 as published) and
-    /// the parameter overrides.
-    Thesis,
-    /// [`ConventionalController`]: pose–pose 1:1, the thesis's baseline.
-    Conventional,
-}
 
 /// When the loop steps the controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -59,7 +47,8 @@ pub struct CommanderParams {
     pub rate_hz: f64,
     /// `~sync`: `timer` (default) or `leader`, see [`SyncMode`].
     pub sync: SyncMode,
-    /// `~controller`: `multimodal` (default), `thesis` or `conventional`.
+    /// `~controller`: `proposed` (default), `proposed-thesis` (Fig. 4 as published),
+    /// `conventional` or `clutch` ([`ControllerKind`]'s names).
     pub controller: ControllerKind,
     /// `~leader_frame`: the only accepted `frame_id` of leader poses. Default `"leader_base"`.
     pub leader_frame: String,
@@ -72,7 +61,7 @@ pub struct CommanderParams {
     pub quaternion_tolerance: f64,
     /// The controller's settings: [`ControllerKind`]'s base with these overrides (each unset
     /// parameter keeps the base's value):
-    /// `~position_scale_m_per_n_s`, `~rotation_scale_rad_per_n_m_s`, `~rotation_law`
+    /// `~velocity_scale_m_per_s_per_n`, `~rotation_scale_rad_per_s_per_n_m`, `~rotation_law`
     /// (`so3` / `thesis_euler`), `~hysteresis_band_m` and `~hysteresis_band_deg` (both 0: sharp
     /// boundary), `~stiffness_n_per_m`, `~max_force_n`, `~stale_after_s`, and the follower limits
     /// `~max_linear_velocity_m_per_s`, `~max_linear_acceleration_m_per_s2`,
@@ -120,23 +109,18 @@ impl CommanderParams {
             "leader" => SyncMode::Leader,
             _ => SyncMode::Timer,
         };
-        let controller =
-            match params::choice(p, "~controller", &["multimodal", "thesis", "conventional"])? {
-                "thesis" => ControllerKind::Thesis,
-                "conventional" => ControllerKind::Conventional,
-                _ => ControllerKind::Multimodal,
-            };
+        const KINDS: [&str; 4] = [
+            ControllerKind::Proposed.name(),
+            ControllerKind::ProposedThesis.name(),
+            ControllerKind::Conventional.name(),
+            ControllerKind::Clutch.name(),
+        ];
+        let controller = ControllerKind::from_name(params::choice(p, "~controller", &KINDS)?)?;
         let stamp_source = match params::choice(p, "~stamp_source", &["header", "receive"])? {
             "receive" => StampSource::Receive,
             _ => StampSource::Header,
         };
-        let base = match controller {
-            ControllerKind::Thesis => MultimodalSettings::thesis(),
-            ControllerKind::Multimodal | ControllerKind::Conventional => {
-                MultimodalSettings::default()
-            }
-        };
-        let settings = settings_from(p, base)?;
+        let settings = settings_from(p, controller.default_settings())?;
         let period_us = 1e6 / rate_hz;
         Ok(Self {
             ew_file,
@@ -196,17 +180,17 @@ fn settings_from(
     base: MultimodalSettings,
 ) -> Result<MultimodalSettings, Error> {
     let mut s = base;
-    s.position_scale_m_per_n_s = params::f64_in(
+    s.velocity_scale_m_per_s_per_n = params::f64_in(
         p,
-        "~position_scale_m_per_n_s",
-        s.position_scale_m_per_n_s,
+        "~velocity_scale_m_per_s_per_n",
+        s.velocity_scale_m_per_s_per_n,
         0.0,
         10.0,
     )?;
-    s.rotation_scale_rad_per_n_m_s = params::f64_in(
+    s.rotation_scale_rad_per_s_per_n_m = params::f64_in(
         p,
-        "~rotation_scale_rad_per_n_m_s",
-        s.rotation_scale_rad_per_n_m_s,
+        "~rotation_scale_rad_per_s_per_n_m",
+        s.rotation_scale_rad_per_s_per_n_m,
         0.0,
         1000.0,
     )?;
@@ -359,61 +343,12 @@ impl std::fmt::Display for WatchdogEvent {
         match self {
             Self::Holding(fault) => write!(
                 f,
-                "watchdog: {}: holding the follower reference and zeroing the leader wrench",
-                describe_fault(fault)
+                "watchdog: {fault}: holding the follower reference and zeroing the leader wrench"
             ),
             Self::Resumed => {
                 f.write_str("watchdog: fresh leader samples again: re-anchored, control resumed")
             }
         }
-    }
-}
-
-/// A fault in words.
-#[must_use]
-pub fn describe_fault(fault: &Fault) -> String {
-    match fault {
-        Fault::NoSample => "no leader sample received yet".to_owned(),
-        Fault::Stale { age_s } => format!("no fresh leader sample for {:.1} ms", age_s * 1e3),
-        Fault::TimestampBackwards {
-            previous_s,
-            received_s,
-        } => {
-            format!("leader timestamp went backwards ({received_s} s after {previous_s} s)")
-        }
-        Fault::NonFiniteSample => "leader sample not finite".to_owned(),
-        Fault::NonUnitRotation { norm } => format!("leader rotation quaternion has norm {norm}"),
-        Fault::NonFiniteWorkspace => "EW placement not finite or EW query failed".to_owned(),
-        Fault::InvalidTimeStep { dt_s } => format!("invalid time step {dt_s} s"),
-        Fault::NonFiniteOutput => "controller output not finite".to_owned(),
-        other => format!("{other:?}"),
-    }
-}
-
-/// A short name for a fault (`stale`, `no_sample`, ...), for the modes topic and diagnostics.
-#[must_use]
-pub fn fault_name(fault: &Fault) -> &'static str {
-    match fault {
-        Fault::NoSample => "no_sample",
-        Fault::Stale { .. } => "stale",
-        Fault::TimestampBackwards { .. } => "timestamp_backwards",
-        Fault::NonFiniteSample => "non_finite_sample",
-        Fault::NonUnitRotation { .. } => "non_unit_rotation",
-        Fault::NonFiniteWorkspace => "non_finite_workspace",
-        Fault::InvalidTimeStep { .. } => "invalid_time_step",
-        Fault::NonFiniteOutput => "non_finite_output",
-        _ => "other",
-    }
-}
-
-/// A mode's name (`pose`, `velocity`, `clutched`, `held`).
-#[must_use]
-pub fn mode_name(mode: Mode) -> &'static str {
-    match mode {
-        Mode::Pose => "pose",
-        Mode::Velocity => "velocity",
-        Mode::Clutched => "clutched",
-        Mode::Held => "held",
     }
 }
 
@@ -428,7 +363,7 @@ pub fn modes_key(command: &Command) -> ModesKey {
     (
         command.translation_mode,
         command.rotation_mode,
-        command.diagnostics.fault.as_ref().map(fault_name),
+        command.diagnostics.fault.as_ref().map(Fault::name),
     )
 }
 
@@ -437,11 +372,7 @@ pub fn modes_key(command: &Command) -> ModesKey {
 #[must_use]
 pub fn modes_line(command: &Command) -> String {
     let (translation, rotation, fault) = modes_key(command);
-    let mut line = format!(
-        "translation={} rotation={}",
-        mode_name(translation),
-        mode_name(rotation)
-    );
+    let mut line = format!("translation={translation} rotation={rotation}");
     if let Some(fault) = fault {
         line.push_str(" fault=");
         line.push_str(fault);
@@ -510,18 +441,9 @@ impl CommanderCore {
     ///
     /// [`Error::Controller`] / [`Error::InvalidParameter`] for bad settings.
     pub fn with_workspace(params: &CommanderParams, ew: ErgonomicWorkspace) -> Result<Self, Error> {
-        let controller: Box<dyn Controller + Send> = match params.controller {
-            ControllerKind::Multimodal | ControllerKind::Thesis => Box::new(
-                MultimodalController::new(params.settings, &params.initial_reference)?,
-            ),
-            ControllerKind::Conventional => Box::new(ConventionalController::new(
-                BaselineSettings {
-                    limits: params.settings.limits,
-                    watchdog: params.settings.watchdog,
-                },
-                &params.initial_reference,
-            )?),
-        };
+        let controller = params
+            .controller
+            .build(&params.settings, &params.initial_reference)?;
         let rotational = RotationalWorkspace::symmetric_deg(params.rotational_half_width_deg)
             .map_err(|e| {
                 Error::invalid(
@@ -572,7 +494,7 @@ impl CommanderCore {
             Some(s) => self.controller.step(s, &workspaces, dt_s),
             None => self.controller.step_without_sample(&workspaces, dt_s),
         };
-        let now_holding = command.diagnostics.fault.as_ref().map(fault_name);
+        let now_holding = command.diagnostics.fault.as_ref().map(Fault::name);
         let event = match (self.holding, now_holding) {
             (None, Some(_)) => command.diagnostics.fault.map(WatchdogEvent::Holding),
             (Some(before), Some(now)) if before != now => {
@@ -690,7 +612,7 @@ mod tests {
         assert_eq!(p.rate_hz, 1000.0);
         assert_eq!(p.period_ns(), 1_000_000);
         assert_eq!(p.sync, SyncMode::Timer);
-        assert_eq!(p.controller, ControllerKind::Multimodal);
+        assert_eq!(p.controller, ControllerKind::Proposed);
         assert_eq!(p.leader_frame, "leader_base");
         assert_eq!(p.settings, MultimodalSettings::default());
         assert_eq!(p.rotational_half_width_deg, 15.0);
@@ -729,15 +651,15 @@ mod tests {
     fn overrides_reach_the_controller_settings() {
         let p = CommanderParams::from_source(
             &params()
-                .with("~controller", ParamValue::String("thesis".into()))
-                .with("~position_scale_m_per_n_s", ParamValue::Double(0.05))
+                .with("~controller", ParamValue::String("proposed-thesis".into()))
+                .with("~velocity_scale_m_per_s_per_n", ParamValue::Double(0.05))
                 .with("~hysteresis_band_m", ParamValue::Double(0.003))
                 .with("~max_linear_velocity_m_per_s", ParamValue::Double(0.1))
                 .with("~stale_after_s", ParamValue::Double(0.05)),
         )
         .unwrap();
         assert_eq!(p.settings.rotation_law, RotationLaw::ThesisEuler);
-        assert_eq!(p.settings.position_scale_m_per_n_s, 0.05);
+        assert_eq!(p.settings.velocity_scale_m_per_s_per_n, 0.05);
         assert_eq!(
             p.settings.boundary,
             Boundary::Hysteresis {

@@ -42,9 +42,11 @@ pub mod gate;
 pub mod leader_sim;
 pub mod params;
 pub mod rula_node;
-pub mod timing;
 
 pub use error::Error;
+
+/// Loop pacing and statistics: teleop-runtime's (moved there so every adapter shares them).
+pub use teleop_runtime::timing;
 
 #[cfg(feature = "ros")]
 pub mod ros;

@@ -20,6 +20,11 @@ use crate::error::{HapticsError, positive};
 
 /// Settings of the passivity observer/controller, for both ports.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct PassivitySettings {
     /// Cap on the injected translational damping α. Default 30 N·s/m: the sigma.7's maximum
     /// linear damping in CHAI3D's device table and Sai2's `_max_alpha_force`.

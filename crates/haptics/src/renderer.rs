@@ -13,6 +13,11 @@ use crate::wrench::Wrench;
 /// is the thesis's bare spring (no damping, no slew limit, no passivity layer), still saturated
 /// to the device limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct GuidanceSettings {
     /// Translational spring stiffness `k` of eq. B.2. Default 100 N/m, the thesis's value
     /// ("just felt at the boundary"); 2.5 % of the sigma.7's 4000 N/m.
@@ -224,6 +229,18 @@ impl Renderer {
     #[must_use]
     pub fn settings(&self) -> &GuidanceSettings {
         &self.settings
+    }
+
+    /// Takes new settings at a cycle boundary, keeping the state (the previous wrench the slew
+    /// limit starts from, the passivity observers), so the wrench stays continuous.
+    ///
+    /// # Errors
+    ///
+    /// [`HapticsError::InvalidSetting`] if a setting is out of range (the renderer is unchanged).
+    pub fn set_settings(&mut self, settings: GuidanceSettings) -> Result<(), HapticsError> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
     }
 
     /// The wrench rendered last cycle.

@@ -9,7 +9,7 @@ use crate::Controller;
 use crate::error::ControllerError;
 use crate::multimodal::check_reference;
 use crate::safety::{Admission, Limiter, Watchdog};
-use crate::settings::BaselineSettings;
+use crate::settings::{BaselineSettings, MultimodalSettings};
 use crate::types::{ClutchPedal, Command, Diagnostics, Fault, LeaderSample, Mode, Workspaces};
 use crate::warm::NextQuery;
 
@@ -167,6 +167,14 @@ impl PosePose {
         }
     }
 
+    fn update_settings(&mut self, settings: &BaselineSettings) -> Result<(), ControllerError> {
+        settings.validate()?;
+        self.limiter.set_limits(settings.limits);
+        self.watchdog.set_settings(settings.watchdog);
+        self.settings = *settings;
+        Ok(())
+    }
+
     fn reset(&mut self, reference: &Isometry3<f64>) -> Result<(), ControllerError> {
         check_reference(reference)?;
         self.limiter.reset(reference);
@@ -177,6 +185,51 @@ impl PosePose {
         self.desired_rotation = reference.rotation;
         Ok(())
     }
+}
+
+/// The one [`Controller`] implementation of the pose–pose baselines: both delegate to their
+/// [`PosePose`] core (they differ only in whether the core reads the pedal).
+macro_rules! pose_pose_controller {
+    ($controller:ty) => {
+        impl Controller for $controller {
+            fn step(
+                &mut self,
+                sample: &LeaderSample,
+                workspaces: &Workspaces<'_>,
+                dt_s: f64,
+            ) -> Command {
+                let admission = self.core.watchdog.admit(Some(sample), dt_s);
+                self.core.run(admission, workspaces, dt_s)
+            }
+
+            fn step_without_sample(&mut self, workspaces: &Workspaces<'_>, dt_s: f64) -> Command {
+                let admission = self.core.watchdog.admit(None, dt_s);
+                self.core.run(admission, workspaces, dt_s)
+            }
+
+            fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {
+                self.core.next_query.warm(workspaces);
+            }
+
+            fn update_settings(
+                &mut self,
+                settings: &MultimodalSettings,
+            ) -> Result<(), ControllerError> {
+                self.core.update_settings(&BaselineSettings::from(settings))
+            }
+
+            fn follower_reference(&self) -> Isometry3<f64> {
+                self.core.limiter.reference()
+            }
+
+            fn reset(
+                &mut self,
+                follower_reference: &Isometry3<f64>,
+            ) -> Result<(), ControllerError> {
+                self.core.reset(follower_reference)
+            }
+        }
+    };
 }
 
 /// The conventional controller the thesis compares against: pose–pose, 1:1, no scaling and no
@@ -210,29 +263,7 @@ impl ConventionalController {
     }
 }
 
-impl Controller for ConventionalController {
-    fn step(&mut self, sample: &LeaderSample, workspaces: &Workspaces<'_>, dt_s: f64) -> Command {
-        let admission = self.core.watchdog.admit(Some(sample), dt_s);
-        self.core.run(admission, workspaces, dt_s)
-    }
-
-    fn step_without_sample(&mut self, workspaces: &Workspaces<'_>, dt_s: f64) -> Command {
-        let admission = self.core.watchdog.admit(None, dt_s);
-        self.core.run(admission, workspaces, dt_s)
-    }
-
-    fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {
-        self.core.next_query.warm(workspaces);
-    }
-
-    fn follower_reference(&self) -> Isometry3<f64> {
-        self.core.limiter.reference()
-    }
-
-    fn reset(&mut self, follower_reference: &Isometry3<f64>) -> Result<(), ControllerError> {
-        self.core.reset(follower_reference)
-    }
-}
+pose_pose_controller!(ConventionalController);
 
 /// The classic clutch-based indexing controller: pose–pose 1:1 while the pedal is released;
 /// while it is pressed ([`LeaderSample::clutch`]) the follower holds and the handle can be
@@ -265,26 +296,4 @@ impl ClutchController {
     }
 }
 
-impl Controller for ClutchController {
-    fn step(&mut self, sample: &LeaderSample, workspaces: &Workspaces<'_>, dt_s: f64) -> Command {
-        let admission = self.core.watchdog.admit(Some(sample), dt_s);
-        self.core.run(admission, workspaces, dt_s)
-    }
-
-    fn step_without_sample(&mut self, workspaces: &Workspaces<'_>, dt_s: f64) -> Command {
-        let admission = self.core.watchdog.admit(None, dt_s);
-        self.core.run(admission, workspaces, dt_s)
-    }
-
-    fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {
-        self.core.next_query.warm(workspaces);
-    }
-
-    fn follower_reference(&self) -> Isometry3<f64> {
-        self.core.limiter.reference()
-    }
-
-    fn reset(&mut self, follower_reference: &Isometry3<f64>) -> Result<(), ControllerError> {
-        self.core.reset(follower_reference)
-    }
-}
+pose_pose_controller!(ClutchController);

@@ -7,7 +7,7 @@ pub enum ControllerError {
     /// A numeric setting is NaN, infinite or out of range.
     #[error("setting `{field}` is {value}, allowed {allowed}")]
     InvalidSetting {
-        /// The settings field (`position_scale_m_per_n_s`, `limits.max_linear_velocity_m_per_s`, ...).
+        /// The settings field (`velocity_scale_m_per_s_per_n`, `limits.max_linear_velocity_m_per_s`, ...).
         field: &'static str,
         /// The value given.
         value: f64,
@@ -17,6 +17,23 @@ pub enum ControllerError {
     /// A guidance (haptics) setting is out of range.
     #[error("guidance settings: {0}")]
     Guidance(haptics::HapticsError),
+    /// A setting that a running controller cannot take (it would change the meaning of its
+    /// state); build a new controller instead.
+    #[error(
+        "setting `{field}` cannot change while the controller runs: build a new controller with it"
+    )]
+    NotChangeableWhileRunning {
+        /// The settings field.
+        field: &'static str,
+    },
+    /// A controller name that is none of [`crate::ControllerKind::name`]'s.
+    #[error(
+        "controller `{name}` is unknown, allowed proposed, proposed-thesis, conventional or clutch"
+    )]
+    UnknownKind {
+        /// The name given.
+        name: String,
+    },
     /// The follower reference given to `new` or `reset` has a NaN or infinite component.
     #[error("follower reference is not finite: {what}")]
     NonFiniteReference {

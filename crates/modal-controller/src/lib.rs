@@ -52,12 +52,18 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+// The README's sketch is compiled and run with the doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
 pub use ew_query;
 pub use haptics;
 pub use nalgebra;
 
 mod baselines;
 mod error;
+mod kind;
 mod multimodal;
 mod safety;
 mod settings;
@@ -67,6 +73,7 @@ mod warm;
 
 pub use baselines::{ClutchController, ConventionalController};
 pub use error::ControllerError;
+pub use kind::ControllerKind;
 pub use multimodal::MultimodalController;
 pub use settings::{
     BaselineSettings, Boundary, EwQueryPolicy, ModeSwitch, MotionLimits, MultimodalSettings,
@@ -100,6 +107,17 @@ pub trait Controller {
     fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {
         let _ = workspaces;
     }
+
+    /// Takes new settings at a cycle boundary (between two steps), keeping the state, so the
+    /// reference and the wrench stay continuous. The pose–pose baselines read only `limits` and
+    /// `watchdog`.
+    ///
+    /// # Errors
+    ///
+    /// [`ControllerError::InvalidSetting`] / [`ControllerError::Guidance`] for a setting out of
+    /// range, [`ControllerError::NotChangeableWhileRunning`] for `rotation_law` (the rotation
+    /// state has another form); the controller is then unchanged.
+    fn update_settings(&mut self, settings: &MultimodalSettings) -> Result<(), ControllerError>;
 
     /// The current follower reference.
     fn follower_reference(&self) -> Isometry3<f64>;

@@ -290,7 +290,7 @@ impl MultimodalController {
         let bumpless = self.settings.mode_switch == ModeSwitch::Bumpless;
         let entering_rotation_pose =
             rotation_mode == Mode::Pose && self.rotation_mode != Mode::Pose;
-        let s_r = self.settings.rotation_scale_rad_per_n_m_s;
+        let s_r = self.settings.rotation_scale_rad_per_s_per_n_m;
         let mut commanded_angular = Vector3::zeros();
         match &mut self.rotation {
             RotationState::So3 {
@@ -349,7 +349,7 @@ impl MultimodalController {
             Vector3::zeros()
         } else {
             let velocity = workspace_rotation
-                * (rendered.spring_force_n * -self.settings.position_scale_m_per_n_s);
+                * (rendered.spring_force_n * -self.settings.velocity_scale_m_per_s_per_n);
             self.desired_position += velocity * dt_s;
             velocity
         };
@@ -436,6 +436,25 @@ impl Controller for MultimodalController {
 
     fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {
         self.next_query.warm(workspaces);
+    }
+
+    fn update_settings(&mut self, settings: &MultimodalSettings) -> Result<(), ControllerError> {
+        settings.validate()?;
+        if settings.rotation_law != self.settings.rotation_law {
+            return Err(ControllerError::NotChangeableWhileRunning {
+                field: "rotation_law",
+            });
+        }
+        self.renderer.set_settings(settings.guidance)?;
+        self.limiter.set_limits(settings.limits);
+        self.watchdog.set_settings(settings.watchdog);
+        self.filter
+            .set_cutoff_hz(settings.velocity_filter_cutoff_hz);
+        if settings.ew_query != self.settings.ew_query {
+            self.inside_bound = None;
+        }
+        self.settings = *settings;
+        Ok(())
     }
 
     fn follower_reference(&self) -> Isometry3<f64> {

@@ -43,6 +43,11 @@ impl Watchdog {
         }
     }
 
+    /// Takes new settings at a cycle boundary; the state (the last sample, its age) is kept.
+    pub(crate) fn set_settings(&mut self, settings: WatchdogSettings) {
+        self.settings = settings;
+    }
+
     /// Time since the last fresh sample (0 before any).
     pub(crate) fn age_s(&self) -> f64 {
         self.fresh_at_s.map_or(0.0, |t| self.clock_s - t)
@@ -163,6 +168,16 @@ impl Limiter {
     /// Jumps to `reference` at rest (an explicit reset, never used inside a run).
     pub(crate) fn reset(&mut self, reference: &Isometry3<f64>) {
         *self = Self::new(self.limits, reference);
+    }
+
+    /// Takes new limits at a cycle boundary. Without limits the output equals the desired
+    /// reference, so the lag starts from zero when limits are switched on.
+    pub(crate) fn set_limits(&mut self, limits: MotionLimits) {
+        if self.limits.is_none() {
+            self.target_position = self.position;
+            self.target_rotation = self.rotation;
+        }
+        self.limits = limits;
     }
 
     pub(crate) fn reference(&self) -> Isometry3<f64> {
@@ -343,6 +358,13 @@ impl VelocityFilter {
             last_interval_s: 0.0,
             last_beta: 0.0,
         }
+    }
+
+    /// A new cut-off at a cycle boundary (the filtered velocity is kept).
+    pub(crate) fn set_cutoff_hz(&mut self, cutoff_hz: f64) {
+        self.cutoff_hz = cutoff_hz;
+        // Forces the smoothing factor to be recomputed at the next update.
+        self.last_interval_s = 0.0;
     }
 
     pub(crate) fn reset(&mut self) {

@@ -6,6 +6,11 @@ use crate::error::{ControllerError, non_negative, optional_positive, positive};
 
 /// How rotations are represented and composed in the multimodal controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum RotationLaw {
     /// Rotations composed on SO(3) (unit quaternions): `R_ref = R_t R_h C` in pose mode, with
     /// `R_t` the accumulated rotation offset and `C` the constant handle-to-tool alignment; in
@@ -21,6 +26,11 @@ pub enum RotationLaw {
 
 /// When a channel switches between pose and velocity mode.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum Boundary {
     /// At the EW boundary itself, as the thesis does (the mode flickers when the handle rests
     /// on the boundary). The default, so that the thesis's behaviour is reproduced.
@@ -41,6 +51,11 @@ pub enum Boundary {
 
 /// What the pose law does in the cycle a channel enters pose mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum ModeSwitch {
     /// Bumpless transfer: the channel re-anchors to the current handle pose, so the reference
     /// does not move in the switching cycle (no increment from outside the EW is passed on).
@@ -58,6 +73,11 @@ pub enum ModeSwitch {
 
 /// How the translational EW is queried each cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum EwQueryPolicy {
     /// An exact query every cycle; [`crate::Diagnostics::ew_query`] is always set. The default.
     #[default]
@@ -77,6 +97,11 @@ pub enum EwQueryPolicy {
 /// tracks the desired reference within these limits and catches up, so pose mode stays 1:1).
 /// `None` disables a limit.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct MotionLimits {
     /// Maximum linear speed. Default `Some(0.25)` m/s, the reduced speed of collaborative
     /// operation (ISO 10218-1).
@@ -144,6 +169,11 @@ impl MotionLimits {
 
 /// The watchdog on the leader samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct WatchdogSettings {
     /// A sample counts as stale when no fresh one (a later timestamp) arrived for this long in
     /// controller time (the sum of `dt_s`); `dt_s` above it is rejected too. Default 0.02 s:
@@ -173,15 +203,20 @@ impl WatchdogSettings {
 
 /// Settings of [`crate::MultimodalController`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct MultimodalSettings {
     /// `s_p` of the velocity law `ṗ_ref = −s_p f_h` (the thesis gives no value). Default
     /// 0.02 m/(N·s): the sigma.7's 12 N force limit maps to 0.24 m/s, just under the 0.25 m/s
     /// collaborative speed; 1 cm past the EW (1 N at 100 N/m) gives 2 cm/s, 5 cm gives 10 cm/s.
-    pub position_scale_m_per_n_s: f64,
+    pub velocity_scale_m_per_s_per_n: f64,
     /// `s_r` of `ṙ_ref = −s_r t_h` (no value in the thesis). Default 2.5 rad/(N·m·s): the
     /// 0.2 N·m torque limit maps to 0.5 rad/s (29°/s); 10° past the box (0.087 N·m at
     /// 0.5 N·m/rad) gives 0.22 rad/s.
-    pub rotation_scale_rad_per_n_m_s: f64,
+    pub rotation_scale_rad_per_s_per_n_m: f64,
     /// How rotations are composed. Default [`RotationLaw::So3`].
     pub rotation_law: RotationLaw,
     /// Mode switching at the EW boundary. Default [`Boundary::Sharp`] (the thesis).
@@ -206,8 +241,8 @@ pub struct MultimodalSettings {
 impl Default for MultimodalSettings {
     fn default() -> Self {
         Self {
-            position_scale_m_per_n_s: 0.02,
-            rotation_scale_rad_per_n_m_s: 2.5,
+            velocity_scale_m_per_s_per_n: 0.02,
+            rotation_scale_rad_per_s_per_n_m: 2.5,
             rotation_law: RotationLaw::So3,
             boundary: Boundary::Sharp,
             mode_switch: ModeSwitch::Bumpless,
@@ -244,10 +279,13 @@ impl MultimodalSettings {
     /// [`ControllerError::InvalidSetting`] or [`ControllerError::Guidance`] naming the first
     /// field out of range.
     pub fn validate(&self) -> Result<(), ControllerError> {
-        non_negative("position_scale_m_per_n_s", self.position_scale_m_per_n_s)?;
         non_negative(
-            "rotation_scale_rad_per_n_m_s",
-            self.rotation_scale_rad_per_n_m_s,
+            "velocity_scale_m_per_s_per_n",
+            self.velocity_scale_m_per_s_per_n,
+        )?;
+        non_negative(
+            "rotation_scale_rad_per_s_per_n_m",
+            self.rotation_scale_rad_per_s_per_n_m,
         )?;
         if let Boundary::Hysteresis { band_m, band_rad } = self.boundary {
             non_negative("boundary.band_m", band_m)?;
@@ -263,6 +301,11 @@ impl MultimodalSettings {
 /// Settings of the pose–pose baselines ([`crate::ConventionalController`],
 /// [`crate::ClutchController`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct BaselineSettings {
     /// Follower reference limits. Default [`MotionLimits::default`]; the thesis's conventional
     /// controller had none ([`BaselineSettings::thesis`]).
@@ -289,5 +332,15 @@ impl BaselineSettings {
     pub fn validate(&self) -> Result<(), ControllerError> {
         self.limits.validate()?;
         self.watchdog.validate()
+    }
+}
+
+impl From<&MultimodalSettings> for BaselineSettings {
+    /// The parts of the multimodal settings the baselines share: `limits` and `watchdog`.
+    fn from(settings: &MultimodalSettings) -> Self {
+        Self {
+            limits: settings.limits,
+            watchdog: settings.watchdog,
+        }
     }
 }

@@ -81,6 +81,35 @@ pub enum Mode {
     Held,
 }
 
+impl Mode {
+    /// Every mode, in declaration order.
+    pub const ALL: [Self; 4] = [Self::Pose, Self::Velocity, Self::Clutched, Self::Held];
+
+    /// The mode's one spelling in logs, topics and files: `pose`, `velocity`, `clutched` or
+    /// `held` (what [`std::fmt::Display`] writes).
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Pose => "pose",
+            Self::Velocity => "velocity",
+            Self::Clutched => "clutched",
+            Self::Held => "held",
+        }
+    }
+
+    /// The mode written by [`Mode::as_str`], or `None` for any other text.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.as_str() == name)
+    }
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// Why a cycle held the follower and zeroed the wrench.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -118,6 +147,53 @@ pub enum Fault {
     },
     /// The computed reference was not finite (should not happen; kept as a last guard).
     NonFiniteOutput,
+}
+
+impl Fault {
+    /// The fault's one short name in logs, topics and files (`no_sample`, `stale`, ...); its
+    /// [`std::fmt::Display`] says the same in words, with the values.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::NoSample => "no_sample",
+            Self::Stale { .. } => "stale",
+            Self::AwaitingFreshSample => "awaiting_fresh_sample",
+            Self::TimestampBackwards { .. } => "timestamp_backwards",
+            Self::NonFiniteSample => "non_finite_sample",
+            Self::NonUnitRotation { .. } => "non_unit_rotation",
+            Self::NonFiniteWorkspace => "non_finite_workspace",
+            Self::InvalidTimeStep { .. } => "invalid_time_step",
+            Self::NonFiniteOutput => "non_finite_output",
+        }
+    }
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::NoSample => f.write_str("no leader sample received yet"),
+            Self::Stale { age_s } => {
+                write!(f, "no fresh leader sample for {:.1} ms", age_s * 1e3)
+            }
+            Self::AwaitingFreshSample => {
+                f.write_str("waiting for a leader sample newer than any before")
+            }
+            Self::TimestampBackwards {
+                previous_s,
+                received_s,
+            } => write!(
+                f,
+                "leader timestamp went backwards ({received_s} s after {previous_s} s)"
+            ),
+            Self::NonFiniteSample => f.write_str("leader sample not finite"),
+            Self::NonUnitRotation { norm } => {
+                write!(f, "leader rotation quaternion has norm {norm}")
+            }
+            Self::NonFiniteWorkspace => f.write_str("EW placement not finite or EW query failed"),
+            Self::InvalidTimeStep { dt_s } => write!(f, "invalid time step {dt_s} s"),
+            Self::NonFiniteOutput => f.write_str("controller output not finite"),
+        }
+    }
 }
 
 /// Which follower-reference limits acted this cycle.

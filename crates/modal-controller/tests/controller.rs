@@ -582,13 +582,13 @@ fn a_fault_while_moving_brakes_within_the_acceleration_limit_then_holds() {
 #[test]
 fn settings_and_references_are_validated() {
     let bad = MultimodalSettings {
-        position_scale_m_per_n_s: -1.0,
+        velocity_scale_m_per_s_per_n: -1.0,
         ..MultimodalSettings::default()
     };
     assert!(matches!(
         MultimodalController::new(bad, &Isometry3::identity()),
         Err(ControllerError::InvalidSetting {
-            field: "position_scale_m_per_n_s",
+            field: "velocity_scale_m_per_s_per_n",
             ..
         })
     ));

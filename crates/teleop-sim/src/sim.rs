@@ -88,10 +88,10 @@ pub fn multimodal_settings(scenario: &Scenario) -> MultimodalSettings {
         ControllerPreset::Thesis => MultimodalSettings::thesis(),
     };
     if let Some(v) = c.velocity_scale_m_per_s_per_n {
-        s.position_scale_m_per_n_s = v;
+        s.velocity_scale_m_per_s_per_n = v;
     }
     if let Some(v) = c.rotation_scale_rad_per_s_per_n_m {
-        s.rotation_scale_rad_per_n_m_s = v;
+        s.rotation_scale_rad_per_s_per_n_m = v;
     }
     if let Some(v) = c.stiffness_n_per_m {
         s.guidance.stiffness_n_per_m = v;

@@ -15,8 +15,7 @@ use super::{
     pose_stamped, to_time,
 };
 use crate::commander::{
-    CommanderCore, CommanderParams, LeaderInput, SyncMode, WatchdogEvent, describe_fault,
-    modes_key, modes_line,
+    CommanderCore, CommanderParams, LeaderInput, SyncMode, WatchdogEvent, modes_key, modes_line,
 };
 use crate::gate::LogThrottle;
 use crate::timing::{Histogram, LoopStats, Pacer, sleep_until};
@@ -81,7 +80,7 @@ pub fn run() -> i32 {
         }
     };
     rosrust::ros_info!(
-        "commander: EW {} ({} triangles, {}), {:?} controller at {} Hz, sync {:?}, leader frame {:?}",
+        "commander: EW {} ({} triangles, {}), {} controller at {} Hz, sync {:?}, leader frame {:?}",
         params.ew_file.display(),
         core.ew_triangles(),
         core.ew_checksum(),
@@ -459,7 +458,7 @@ fn diagnostics(
 ) -> super::msg::diagnostic_msgs::DiagnosticArray {
     let (level, message) = match &c.diagnostics.fault {
         None => (Level::Ok, modes_line(c)),
-        Some(fault) => (Level::Warn, format!("holding: {}", describe_fault(fault))),
+        Some(fault) => (Level::Warn, format!("holding: {fault}")),
     };
     let mut values = vec![
         ("modes".to_owned(), modes_line(c)),
