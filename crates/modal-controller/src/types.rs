@@ -68,7 +68,12 @@ pub struct Workspaces<'a> {
 }
 
 /// The control mode of one channel (translation or rotation) in one cycle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum Mode {
     /// Pose–pose: the follower follows the handle's increments (thesis control mode 1).
     Pose,

@@ -47,9 +47,10 @@
 //!     let report = lp.step();
 //!     lp.ports_mut().clock.advance_ns(1_000_000);
 //!     if k == 0 {
-//!         // The reference starts at the measured pose, never at a constant.
+//!         // The reference starts at the measured pose, never at a constant; the handle is
+//!         // inside the EW, so the loop armed at once.
 //!         assert_eq!(report.reference_sent, Some(measured));
-//!         assert_eq!(report.phase, Phase::WaitingForFollower);
+//!         assert!(report.armed);
 //!     }
 //! }
 //! assert_eq!(lp.phase(), Phase::Running);
@@ -84,6 +85,6 @@ pub use supervisor::{
     BoxViolation, LoopFault, OrientationLimit, RATE_WINDOW, SafetyBox, StaleSettings,
 };
 pub use teleop_loop::{
-    Arming, CycleReport, FAULT_CLEARED_AFTER_S, LoopSettings, LoopTiming, ParameterChange, Phase,
-    Ports, TeleopLoop,
+    Arming, CycleReport, FAULT_CLEARED_AFTER_S, IdleWork, LoopSettings, LoopTiming,
+    ParameterChange, Phase, Ports, TeleopLoop,
 };

@@ -32,6 +32,17 @@ pub enum Arming {
     Explicit,
 }
 
+/// What the idle part of a cycle (after the outputs are sent) does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IdleWork {
+    /// [`Controller::prepare_next`]: the next step's EW query finds its memory in the cache
+    /// (changes no output). The default.
+    #[default]
+    PrepareNext,
+    /// Nothing (a simulation, which has no idle time to fill).
+    Nothing,
+}
+
 /// Everything the loop needs besides its ports and the EW.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoopSettings {
@@ -58,6 +69,8 @@ pub struct LoopSettings {
     pub stale: StaleSettings,
     /// How the loop arms. Default [`Arming::WhenInsideEw`].
     pub arming: Arming,
+    /// What the idle part of a cycle does. Default [`IdleWork::PrepareNext`].
+    pub idle: IdleWork,
     /// The last part of each period [`TeleopLoop::run_paced`] busy-waits instead of sleeping,
     /// ns. Default 100 µs (sleep alone overshoots by up to ~100 µs on Linux).
     pub spin_ns: u64,
@@ -77,6 +90,7 @@ impl LoopSettings {
             orientation_limit: Some(OrientationLimit::default()),
             stale: StaleSettings::default(),
             arming: Arming::WhenInsideEw,
+            idle: IdleWork::PrepareNext,
             spin_ns: 100_000,
         }
     }
@@ -128,8 +142,7 @@ pub enum Phase {
     /// the follower, the wrench is zero.
     WaitingForFollower,
     /// The reference holds the follower's measured pose and the wrench is zero until the loop
-    /// arms ([`Arming`]); the leader's rate is measured meanwhile (arming needs two fresh
-    /// samples).
+    /// arms ([`Arming`]).
     Arming,
     /// The controller runs under the supervisor.
     Running,
@@ -158,7 +171,8 @@ impl std::fmt::Display for Phase {
 pub struct CycleReport {
     /// The cycle's number, from 0.
     pub cycle: u64,
-    /// The phase the cycle ran in.
+    /// The phase at the end of the cycle (start-up can pass from
+    /// [`Phase::WaitingForFollower`] to [`Phase::Running`] in one cycle).
     pub phase: Phase,
     /// The controller's output, in [`Phase::Running`] (before the supervisor's checks).
     pub command: Option<Command>,
@@ -393,8 +407,8 @@ where
         self.last_sent
     }
 
-    /// The documented arming step: in [`Phase::Arming`], the loop arms at the next cycle with
-    /// a valid sample (after two fresh samples), even with the handle outside the EW.
+    /// The documented arming step: the loop arms at the next cycle with a valid sample once
+    /// the follower is measured, even with the handle outside the EW.
     pub fn arm(&mut self) {
         self.arm_requested = true;
     }
@@ -496,12 +510,22 @@ where
             self.rate.observe(s.timestamp_s);
         }
         let slow = self.update_stale_limit(false);
+        // Start-up falls through within a cycle: a follower measured now and a handle inside
+        // the EW now run the controller's first (anchoring) step in this cycle.
+        let mut out = None;
+        if self.phase == Phase::WaitingForFollower {
+            out = self.wait_for_follower();
+        }
+        let mut armed = false;
+        if out.is_none() && self.phase == Phase::Arming {
+            armed = self.arming(sample.as_ref());
+            if !armed {
+                out = Some(Outputs::held(None, Some(self.start_reference)));
+            }
+        }
+        let mut out = out.unwrap_or_else(|| self.running(sample.as_ref()));
+        out.armed = armed;
         let phase = self.phase;
-        let mut out = match phase {
-            Phase::WaitingForFollower => self.wait_for_follower(),
-            Phase::Arming => self.arming(sample.as_ref()),
-            Phase::Running => self.running(sample.as_ref()),
-        };
         // A slow leader is the cause of the controller's stale holds: say that instead.
         if let Some(slow) = slow {
             if matches!(
@@ -543,7 +567,7 @@ where
         };
         self.cycles += 1;
         // The idle part of the cycle: the outputs are out.
-        if self.phase == Phase::Running {
+        if self.phase == Phase::Running && self.settings.idle == IdleWork::PrepareNext {
             let workspaces = Workspaces {
                 translational: self.ew.borrow(),
                 device_from_shoulder: self.device_from_shoulder,
@@ -634,20 +658,23 @@ where
         slow
     }
 
-    fn wait_for_follower(&mut self) -> Outputs {
+    /// Takes the follower's measured pose as the start (then `None`, and the phase is
+    /// [`Phase::Arming`]), or says why not.
+    fn wait_for_follower(&mut self) -> Option<Outputs> {
+        let not_yet = |fault| Some(Outputs::held(Some(fault), None));
         let Some(measured) = self.ports.follower.measured_state() else {
-            return Outputs::held(Some(LoopFault::FollowerNotMeasured), None);
+            return not_yet(LoopFault::FollowerNotMeasured);
         };
         let pose = measured.base_from_tool;
         if !pose_is_finite(&pose) || !measured.joints.is_none_or(|j| j.is_finite()) {
-            return Outputs::held(Some(LoopFault::FollowerMeasurementNotFinite), None);
+            return not_yet(LoopFault::FollowerMeasurementNotFinite);
         }
         if let Some(v) = self
             .settings
             .safety_box
             .violation(&pose.translation.vector.into())
         {
-            return Outputs::held(Some(LoopFault::StartOutsideSafetyBox(v)), None);
+            return not_yet(LoopFault::StartOutsideSafetyBox(v));
         }
         let nominal = self
             .settings
@@ -657,33 +684,27 @@ where
         if let Some(limit) = &self.settings.orientation_limit {
             let angle_rad = angle_from(&nominal, &pose.rotation);
             if angle_rad > limit.max_angle_rad {
-                return Outputs::held(
-                    Some(LoopFault::StartBeyondOrientationLimit {
-                        angle_rad,
-                        max_angle_rad: limit.max_angle_rad,
-                    }),
-                    None,
-                );
+                return not_yet(LoopFault::StartBeyondOrientationLimit {
+                    angle_rad,
+                    max_angle_rad: limit.max_angle_rad,
+                });
             }
         }
         if self.controller.reset(&pose).is_err() {
-            return Outputs::held(Some(LoopFault::FollowerMeasurementNotFinite), None);
+            return not_yet(LoopFault::FollowerMeasurementNotFinite);
         }
         self.start_reference = pose;
+        self.last_sent = pose;
         self.nominal_rotation = nominal;
         self.phase = Phase::Arming;
-        // Hold the follower where it is.
-        Outputs::held(None, Some(pose))
+        None
     }
 
-    fn arming(&mut self, sample: Option<&LeaderSample>) -> Outputs {
-        let hold = Outputs::held(None, Some(self.start_reference));
+    /// Whether the loop arms now (then the phase is [`Phase::Running`]).
+    fn arming(&mut self, sample: Option<&LeaderSample>) -> bool {
         let Some(sample) = sample.filter(|s| sample_is_valid(s)) else {
-            return hold;
+            return false;
         };
-        if self.rate.interval_s().is_none() {
-            return hold;
-        }
         let inside = || {
             let ew = self.ew.borrow();
             let q = ew.query_placed(&self.device_from_shoulder, &sample.position_in_device_m);
@@ -696,14 +717,11 @@ where
         let armed =
             self.arm_requested || (self.settings.arming == Arming::WhenInsideEw && inside());
         if !armed || self.controller.reset(&self.start_reference).is_err() {
-            return hold;
+            return false;
         }
         self.arm_requested = false;
         self.phase = Phase::Running;
-        Outputs {
-            armed: true,
-            ..hold
-        }
+        true
     }
 
     fn running(&mut self, sample: Option<&LeaderSample>) -> Outputs {

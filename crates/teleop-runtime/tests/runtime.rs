@@ -103,12 +103,15 @@ fn start_up_waits_for_a_measured_follower_and_refuses_one_outside_the_box() {
         r.fault.unwrap()
     );
 
-    // A measured pose inside: the first reference is that pose, exactly.
+    // A measured pose inside: the first reference is that pose, exactly; the handle is inside
+    // the EW, so the loop arms and the controller's anchoring step runs in the same cycle.
     let measured = Isometry3::translation(0.673, 0.0, 0.576);
     lp.ports_mut().follower = FakeFollower::at(measured);
     let r = cycle(&mut lp, Some(sample(0.002, 0.0, 0.0, 0.0)));
     assert_eq!(r.reference_sent, Some(measured));
-    assert_eq!(lp.phase(), Phase::Arming);
+    assert!(r.armed);
+    assert_eq!(lp.phase(), Phase::Running);
+    assert_eq!(r.translation_mode, Mode::Pose);
 }
 
 #[test]
@@ -135,8 +138,8 @@ fn arming_holds_with_zero_wrench_until_the_handle_is_inside_the_ew() {
     assert_eq!(lp.phase(), Phase::Running);
     let last = reports.last().unwrap();
     assert_eq!(last.translation_mode, Mode::Pose);
-    // The next sample anchors: from there the reference moved as the handle (1:1).
-    let anchor = path(u32::try_from(armed[0].cycle).unwrap() + 1);
+    // The arming cycle's sample anchors: from there the reference moved as the handle (1:1).
+    let anchor = path(u32::try_from(armed[0].cycle).unwrap());
     assert!(anchor.x <= 0.05, "{anchor}");
     let moved = last.reference_sent.unwrap().translation.vector - start_pose().translation.vector;
     assert!((moved - (path(899) - anchor)).norm() < 1e-9, "{moved}");

@@ -15,7 +15,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use teleop_sim::output::{write_comparison, write_lean_figure};
 use teleop_sim::scenario::Scenario;
-use teleop_sim::sim::{ControllerKind, OperatorEw, Run, run};
+use teleop_sim::sim::{COMPARED, ControllerKind, OperatorEw, Run, parse_controller, run};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -50,7 +50,7 @@ enum Command {
         /// Output folder (created if missing).
         #[arg(long, default_value = "teleop-sim-out")]
         out: PathBuf,
-        /// Controllers to run, comma-separated: proposed, conventional, clutch.
+        /// Controllers to run, comma-separated: proposed, proposed-thesis, conventional, clutch.
         #[arg(
             long,
             value_delimiter = ',',
@@ -157,12 +157,12 @@ fn run_command() -> Result<()> {
         Command::Demo { out, coarse, all } => {
             let operator = build_ew(coarse)?;
             let scenario = Scenario::builtin("thesis_task")?;
-            let runs = run_all(&scenario, &operator, &ControllerKind::ALL)?;
+            let runs = run_all(&scenario, &operator, &COMPARED)?;
             let table = write(&out, &scenario, &operator, &runs)?;
             println!("{table}");
             if all {
                 let scenario = Scenario::builtin("beyond_reach")?;
-                let runs = run_all(&scenario, &operator, &ControllerKind::ALL)?;
+                let runs = run_all(&scenario, &operator, &COMPARED)?;
                 let table = write(&out.join("beyond_reach"), &scenario, &operator, &runs)?;
                 println!("beyond_reach:\n{table}");
                 let scenario = Scenario::builtin("leaning_forward")?;
@@ -184,7 +184,7 @@ fn run_command() -> Result<()> {
             let scenario = load_scenario(&scenario)?;
             let kinds = controllers
                 .iter()
-                .map(|c| ControllerKind::parse(c.trim()))
+                .map(|c| parse_controller(c.trim()))
                 .collect::<Result<Vec<_>, _>>()
                 .context("bad --controllers")?;
             let operator = build_ew(coarse)?;

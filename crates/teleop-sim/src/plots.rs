@@ -13,8 +13,9 @@ use figures::plotters::prelude::*;
 use figures::{Figure, FigureError, draw_error};
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 
-use crate::record::{ChannelMode, CycleRecord};
+use crate::record::CycleRecord;
 use crate::smoothing::gaussian_smooth;
+use modal_controller::Mode;
 
 const POSE_SHADE: RGBColor = RGBColor(200, 225, 250);
 const INTERACTION: RGBColor = RGBColor(46, 160, 67);
@@ -100,7 +101,7 @@ fn time_panel<DB: DrawingBackend>(
         .map_err(draw_error)?;
     if shade_pose {
         let pose = intervals(records, |r| {
-            r.translation_mode == ChannelMode::Pose && r.rotation_mode == ChannelMode::Pose
+            r.translation_mode == Mode::Pose && r.rotation_mode == Mode::Pose
         });
         chart
             .draw_series(

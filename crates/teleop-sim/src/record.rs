@@ -7,34 +7,9 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use modal_controller::Mode;
+
 use crate::error::SimError;
-
-/// What a controller channel (translation or rotation) did in a cycle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ChannelMode {
-    /// The follower follows the handle (inside the EW, or the conventional controller).
-    Pose,
-    /// The follower moves at a velocity set by the guidance force or torque (reindexing).
-    Velocity,
-    /// The clutch is held: the follower holds while the handle moves freely.
-    Clutched,
-    /// The controller holds a safe state (bad or stale input).
-    Hold,
-}
-
-impl ChannelMode {
-    /// The mode's name as written in the logs.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Pose => "pose",
-            Self::Velocity => "velocity",
-            Self::Clutched => "clutched",
-            Self::Hold => "hold",
-        }
-    }
-}
 
 /// The operator policy's phase in a cycle (what the virtual operator is doing, not a controller mode).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -147,9 +122,9 @@ pub struct CycleRecord {
     /// Follower yaw.
     pub follower_yaw_rad: f64,
     /// The translation channel's mode.
-    pub translation_mode: ChannelMode,
+    pub translation_mode: Mode,
     /// The rotation channel's mode.
-    pub rotation_mode: ChannelMode,
+    pub rotation_mode: Mode,
     /// Whether the operator holds the clutch.
     pub clutch_pressed: bool,
     /// Arm-only RULA score (Table A, 1..=9).
@@ -369,7 +344,7 @@ const CHANNELS: &[(&str, &str, &str); CHANNEL_COUNT] = &[
     (
         "/controller/mode",
         "teleop_sim.Mode",
-        r##"{"type":"object","title":"Mode","description":"Each channel's control mode and the operator's phase","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"translation":{"type":"string","enum":["pose","velocity","clutched","hold"]},"rotation":{"type":"string","enum":["pose","velocity","clutched","hold"]},"clutch_pressed":{"type":"boolean"},"phase":{"type":"string"},"step":{"type":"integer"},"interaction":{"type":"boolean"}}}"##,
+        r##"{"type":"object","title":"Mode","description":"Each channel's control mode and the operator's phase","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"translation":{"type":"string","enum":["pose","velocity","clutched","held"]},"rotation":{"type":"string","enum":["pose","velocity","clutched","held"]},"clutch_pressed":{"type":"boolean"},"phase":{"type":"string"},"step":{"type":"integer"},"interaction":{"type":"boolean"}}}"##,
     ),
     (
         "/operator/rula",

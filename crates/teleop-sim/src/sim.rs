@@ -10,82 +10,77 @@ use std::collections::BTreeMap;
 
 use ew_builder::{BuildSettings, OperatorProfile};
 use ew_query::{ErgonomicWorkspace, RotationalWorkspace};
-use modal_controller::{
-    BaselineSettings, ClutchController, ClutchPedal, Command, Controller, ConventionalController,
-    LeaderSample, Mode, MultimodalController, MultimodalSettings, Workspaces,
-};
+use modal_controller::haptics::Wrench;
+use modal_controller::{BaselineSettings, ClutchPedal, Command, LeaderSample, MultimodalSettings};
 use nalgebra::{Isometry3, Point3, Vector3};
 use rula_core::arm::ArmRulaSettings;
+use teleop_runtime::fakes::FakeClock;
+use teleop_runtime::{
+    Arming, FixedPlacement, IdleWork, LoopSettings, Ports, SafetyBox, StaleSettings, TeleopLoop,
+};
 
 use crate::device::{HandleState, LeaderDevice};
 use crate::error::SimError;
 use crate::follower::{Follower, TrackStatus};
 use crate::operator::{ArmModel, ArmSettings};
 use crate::policy::{DelayLine, OperatorPolicy, Perception, StepOutcome, Strategy, yaw_of};
-use crate::record::{ChannelMode, CycleRecord};
+use crate::record::CycleRecord;
 use crate::scenario::{ControllerPreset, Scenario};
 use crate::summary::{RunSummary, summarize};
 
-/// Which controller a run uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum ControllerKind {
-    /// The thesis's multimodal controller (pose inside the EW, force–velocity outside).
-    Proposed,
-    /// Pose–pose 1:1, the thesis's baseline.
-    Conventional,
-    /// Pose–pose 1:1 with clutch indexing.
-    Clutch,
+/// Which controller a run uses: modal-controller's one [`ControllerKind`] (its names are the
+/// ones written in files and tables).
+pub use modal_controller::ControllerKind;
+
+/// The controllers the demo compares, in the order it runs them.
+pub const COMPARED: [ControllerKind; 3] = [
+    ControllerKind::Proposed,
+    ControllerKind::Conventional,
+    ControllerKind::Clutch,
+];
+
+/// The operator's strategy for a controller.
+#[must_use]
+pub fn strategy(kind: ControllerKind) -> Strategy {
+    match kind {
+        ControllerKind::Proposed | ControllerKind::ProposedThesis => Strategy::Reindex,
+        ControllerKind::Conventional => Strategy::Direct,
+        ControllerKind::Clutch => Strategy::Clutch,
+    }
 }
 
-impl ControllerKind {
-    /// All three, in the order the demo runs them.
-    pub const ALL: [ControllerKind; 3] = [Self::Proposed, Self::Conventional, Self::Clutch];
-
-    /// The name used in files and tables.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Proposed => "proposed",
-            Self::Conventional => "conventional",
-            Self::Clutch => "clutch",
-        }
-    }
-
-    /// The operator's strategy for this controller.
-    #[must_use]
-    pub fn strategy(self) -> Strategy {
-        match self {
-            Self::Proposed => Strategy::Reindex,
-            Self::Conventional => Strategy::Direct,
-            Self::Clutch => Strategy::Clutch,
-        }
-    }
-
-    /// Parses a name as written by [`ControllerKind::name`].
-    ///
-    /// # Errors
-    /// [`SimError::InvalidSetting`] for an unknown name.
-    pub fn parse(name: &str) -> Result<Self, SimError> {
-        match name {
-            "proposed" => Ok(Self::Proposed),
-            "conventional" => Ok(Self::Conventional),
-            "clutch" => Ok(Self::Clutch),
-            other => Err(crate::error::invalid(
-                "controller",
-                other,
-                "proposed, conventional or clutch",
-            )),
-        }
-    }
+/// Parses a controller's name ([`ControllerKind::name`]).
+///
+/// # Errors
+/// [`SimError::InvalidSetting`] for an unknown name.
+pub fn parse_controller(name: &str) -> Result<ControllerKind, SimError> {
+    ControllerKind::from_name(name).map_err(|_| {
+        crate::error::invalid(
+            "controller",
+            name,
+            "proposed, proposed-thesis, conventional or clutch",
+        )
+    })
 }
 
 /// The multimodal controller's settings for a scenario: the preset with the scenario's overrides.
 #[must_use]
 pub fn multimodal_settings(scenario: &Scenario) -> MultimodalSettings {
+    controller_settings(scenario, ControllerKind::Proposed)
+}
+
+/// The settings a run of `kind` gives [`ControllerKind::build`]: the scenario's preset
+/// ([`ControllerKind::ProposedThesis`] is the thesis preset whatever the scenario says) with its
+/// overrides. The baselines read only `limits` and `watchdog`, which are the preset's
+/// ([`baseline_settings`]).
+#[must_use]
+pub fn controller_settings(scenario: &Scenario, kind: ControllerKind) -> MultimodalSettings {
     let c = &scenario.controller;
-    let mut s = match c.preset {
-        ControllerPreset::Default => MultimodalSettings::default(),
-        ControllerPreset::Thesis => MultimodalSettings::thesis(),
+    let mut s = match (c.preset, kind) {
+        (ControllerPreset::Thesis, _) | (_, ControllerKind::ProposedThesis) => {
+            MultimodalSettings::thesis()
+        }
+        (ControllerPreset::Default, _) => MultimodalSettings::default(),
     };
     if let Some(v) = c.velocity_scale_m_per_s_per_n {
         s.velocity_scale_m_per_s_per_n = v;
@@ -258,29 +253,98 @@ impl Run {
     }
 }
 
-enum AnyController {
-    Proposed(Box<MultimodalController>),
-    Conventional(Box<ConventionalController>),
-    Clutch(Box<ClutchController>),
+/// The simulated leader device as teleop-runtime's port: the cycle sets the handle's sample,
+/// the loop renders the wrench here (the device saturates it).
+#[derive(Debug, Clone, Copy)]
+struct LeaderPort {
+    sample: LeaderSample,
+    wrench: Wrench,
 }
 
-impl AnyController {
-    fn step(&mut self, sample: &LeaderSample, ws: &Workspaces<'_>, dt_s: f64) -> Command {
-        match self {
-            Self::Proposed(c) => c.step(sample, ws, dt_s),
-            Self::Conventional(c) => c.step(sample, ws, dt_s),
-            Self::Clutch(c) => c.step(sample, ws, dt_s),
+impl teleop_runtime::LeaderDevice for LeaderPort {
+    fn latest_sample(&mut self) -> Option<LeaderSample> {
+        Some(self.sample)
+    }
+
+    fn render_wrench(&mut self, wrench: &Wrench) {
+        self.wrench = *wrench;
+    }
+}
+
+/// The simulated follower as teleop-runtime's port: the cycle sets its achieved pose, the loop
+/// leaves the reference here (the follower tracks it after the step).
+#[derive(Debug, Clone, Copy)]
+struct FollowerPort {
+    measured: Isometry3<f64>,
+    reference: Option<Isometry3<f64>>,
+}
+
+impl teleop_runtime::FollowerRobot for FollowerPort {
+    fn measured_state(&mut self) -> Option<teleop_runtime::FollowerState> {
+        Some(teleop_runtime::FollowerState {
+            base_from_tool: self.measured,
+            joints: None,
+        })
+    }
+
+    fn send_reference(&mut self, reference: &teleop_runtime::FollowerReference) {
+        if let teleop_runtime::FollowerReference::Cartesian { base_from_tool } = reference {
+            self.reference = Some(*base_from_tool);
         }
     }
 }
 
-fn channel(mode: Mode) -> ChannelMode {
-    match mode {
-        Mode::Pose => ChannelMode::Pose,
-        Mode::Velocity => ChannelMode::Velocity,
-        Mode::Clutched => ChannelMode::Clutched,
-        Mode::Held => ChannelMode::Hold,
-    }
+type SimLoop<'a> =
+    TeleopLoop<&'a ErgonomicWorkspace, LeaderPort, FollowerPort, FixedPlacement, FakeClock>;
+
+/// teleop-runtime's loop over the simulation, stepped by the caller: the controller from the
+/// factory, started at the follower's pose, armed at the first cycle (the simulated operator is
+/// ready: the documented arming step), no idle-time warm-up (a simulation has no idle time).
+/// The simulated follower's frame `G` has no work cell, so the safety box is unbounded
+/// (±1 km) and there is no orientation limit; the stale limit is the controller's watchdog.
+fn sim_loop<'a>(
+    scenario: &Scenario,
+    kind: ControllerKind,
+    ew: &'a ErgonomicWorkspace,
+    rotational: RotationalWorkspace,
+    start: &LeaderSample,
+    follower_pose: &Isometry3<f64>,
+) -> Result<SimLoop<'a>, SimError> {
+    let controller = controller_settings(scenario, kind);
+    let mut settings = LoopSettings::new(kind);
+    settings.rate_hz = scenario.rate_hz;
+    settings.controller = controller;
+    settings.rotational = rotational;
+    settings.device_from_shoulder = scenario.seating.device_from_shoulder(0.0);
+    settings.safety_box = SafetyBox::new(Point3::new(-1e3, -1e3, -1e3), Point3::new(1e3, 1e3, 1e3));
+    settings.orientation_limit = None;
+    settings.stale = StaleSettings {
+        min_stale_after_s: controller
+            .watchdog
+            .stale_after_s
+            .max(1.0 / scenario.rate_hz),
+        ..StaleSettings::default()
+    };
+    settings.arming = Arming::Explicit;
+    settings.idle = IdleWork::Nothing;
+    let ports = Ports {
+        leader: LeaderPort {
+            sample: *start,
+            wrench: Wrench::zero(),
+        },
+        follower: FollowerPort {
+            measured: *follower_pose,
+            reference: None,
+        },
+        body: FixedPlacement(settings.device_from_shoulder),
+        clock: FakeClock::default(),
+    };
+    let mut lp = TeleopLoop::new(settings, ew, ports).map_err(|e| SimError::Controller {
+        controller: kind.name().to_owned(),
+        message: e.to_string(),
+    })?;
+    lp.arm();
+    Ok(lp)
 }
 
 /// Runs `scenario` with controller `kind` for the operator `operator` (their EW and the arm it
@@ -303,30 +367,22 @@ pub fn run(
         ..ArmSettings::from_profile(&operator.profile)
     };
     let dt_s = 1.0 / scenario.rate_hz;
-    let controller_error = |e: modal_controller::ControllerError| SimError::Controller {
-        controller: kind.name().to_owned(),
-        message: e.to_string(),
-    };
-    let start = Isometry3::identity();
-    let mut controller = match kind {
-        ControllerKind::Proposed => AnyController::Proposed(Box::new(
-            MultimodalController::new(multimodal_settings(scenario), &start)
-                .map_err(controller_error)?,
-        )),
-        ControllerKind::Conventional => AnyController::Conventional(Box::new(
-            ConventionalController::new(baseline_settings(scenario), &start)
-                .map_err(controller_error)?,
-        )),
-        ControllerKind::Clutch => AnyController::Clutch(Box::new(
-            ClutchController::new(baseline_settings(scenario), &start).map_err(controller_error)?,
-        )),
-    };
     let rotational = rotational_workspace(scenario)?;
     let mut device = LeaderDevice::new(scenario.device.clone())?;
     let rest = HandleState::at_rest(Point3::origin());
     device.reset(rest);
     let mut follower = Follower::new(&scenario.follower)?;
     let base_from_follower_origin = follower.base_from_origin().copied();
+    // The reference starts at the follower's pose (the origin of `G`, the identity).
+    let start = *follower.pose();
+    let first = LeaderSample::new(0.0, rest.position_m, rest.orientation());
+    let mut lp = sim_loop(scenario, kind, ew, rotational, &first, &start)?;
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "a period of at most 1 s"
+    )]
+    let period_ns = (1e9 / scenario.rate_hz).round() as u64;
     let arm = ArmModel::new(arm_settings, rula)?;
     scenario.hand.validate()?;
     let mut policy_settings = scenario.policy.clone();
@@ -334,7 +390,7 @@ pub fn run(
         multimodal_settings(scenario).guidance.stiffness_n_per_m;
     let mut policy = OperatorPolicy::new(
         policy_settings,
-        kind.strategy(),
+        strategy(kind),
         scenario.steps.clone(),
         &rest,
     )?;
@@ -351,15 +407,31 @@ pub fn run(
     for k in 0..max_cycles {
         let t = k as f64 * dt_s;
         let device_from_shoulder = scenario.seating.device_from_shoulder(lean_rad);
-        let workspaces = Workspaces {
-            translational: ew,
-            device_from_shoulder,
-            rotational,
-        };
         let handle = *device.state();
         let mut sample = LeaderSample::new(t, handle.position_m, handle.orientation());
         sample.clutch = clutch;
-        let command = controller.step(&sample, &workspaces, dt_s);
+        let ports = lp.ports_mut();
+        ports.leader.sample = sample;
+        ports.body = FixedPlacement(device_from_shoulder);
+        ports.follower.measured = *follower.pose();
+        let report = lp.step();
+        lp.ports_mut().clock.advance_ns(period_ns);
+        let Some(mut command) = report.command else {
+            return Err(SimError::Controller {
+                controller: kind.name().to_owned(),
+                message: format!(
+                    "the loop did not run the controller at {t} s: {}",
+                    report
+                        .fault
+                        .map_or_else(|| report.phase.to_string(), |f| f.to_string())
+                ),
+            });
+        };
+        // What the loop sent (the supervisor's box and limit never act here, see `sim_loop`).
+        command.follower_reference = report.reference_sent.unwrap_or(command.follower_reference);
+        command.leader_wrench = report.wrench_sent;
+        command.translation_mode = report.translation_mode;
+        command.rotation_mode = report.rotation_mode;
         let (force, torque) = device.settings().saturate(
             command.leader_wrench.force_n,
             command.leader_wrench.torque_n_m,
@@ -563,8 +635,8 @@ fn record(
         follower_y_m: f.y,
         follower_z_m: f.z,
         follower_yaw_rad: yaw_of(&follower.rotation),
-        translation_mode: channel(command.translation_mode),
-        rotation_mode: channel(command.rotation_mode),
+        translation_mode: command.translation_mode,
+        rotation_mode: command.rotation_mode,
         clutch_pressed: clutch == ClutchPedal::Pressed,
         rula: pose.rula.score,
         rula_upper_arm: pose.rula.upper_arm.total,

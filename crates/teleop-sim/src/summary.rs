@@ -5,7 +5,8 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
-use crate::record::{ChannelMode, CycleRecord};
+use crate::record::CycleRecord;
+use modal_controller::Mode;
 
 /// Time-weighted RULA statistics over a set of cycles.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -155,9 +156,7 @@ pub fn summarize(
     }
     let reindexing = records
         .iter()
-        .filter(|r| {
-            r.translation_mode == ChannelMode::Velocity || r.rotation_mode == ChannelMode::Velocity
-        })
+        .filter(|r| r.translation_mode == Mode::Velocity || r.rotation_mode == Mode::Velocity)
         .count();
     let clutched = records.iter().filter(|r| r.clutch_pressed).count();
     let presses = rising_edges(records, |r| r.clutch_pressed);

@@ -7,11 +7,12 @@
 use std::sync::OnceLock;
 
 use ew_builder::ExactSet;
+use modal_controller::Mode;
 use nalgebra::Point3;
 use teleop_sim::operator::{ArmModel, ArmSettings};
-use teleop_sim::record::{ChannelMode, OperatorPhase};
+use teleop_sim::record::OperatorPhase;
 use teleop_sim::scenario::Scenario;
-use teleop_sim::sim::{ControllerKind, OperatorEw, Run, run};
+use teleop_sim::sim::{COMPARED, ControllerKind, OperatorEw, Run, run};
 
 fn operator() -> &'static OperatorEw {
     static EW: OnceLock<OperatorEw> = OnceLock::new();
@@ -22,9 +23,9 @@ fn thesis_run(kind: ControllerKind) -> &'static Run {
     static RUNS: OnceLock<[Run; 3]> = OnceLock::new();
     let runs = RUNS.get_or_init(|| {
         let s = Scenario::builtin("thesis_task").expect("shipped scenario parses");
-        ControllerKind::ALL.map(|k| run(&s, operator(), k).expect("thesis task runs"))
+        COMPARED.map(|k| run(&s, operator(), k).expect("thesis task runs"))
     });
-    &runs[ControllerKind::ALL
+    &runs[COMPARED
         .iter()
         .position(|k| *k == kind)
         .expect("a known controller")]
@@ -47,15 +48,11 @@ fn proposed_controller_keeps_rula_1_in_every_interaction_period() {
     }
     // Reindexing happened, and only through the physics: velocity mode while the operator pushes.
     assert!(r.summary.reindexing_s > 1.0, "{}", r.summary.reindexing_s);
+    assert!(r.records.iter().any(|c| c.rotation_mode == Mode::Velocity));
     assert!(
         r.records
             .iter()
-            .any(|c| c.rotation_mode == ChannelMode::Velocity)
-    );
-    assert!(
-        r.records
-            .iter()
-            .any(|c| c.translation_mode == ChannelMode::Velocity)
+            .any(|c| c.translation_mode == Mode::Velocity)
     );
     // Outside the interaction periods the arm leaves RULA 1 at some point (it pushes outside the EW).
     assert!(r.summary.whole_task.max > 1);
@@ -70,7 +67,7 @@ fn proposed_controller_completes_without_clutching() {
     assert!(
         r.records
             .iter()
-            .all(|c| c.translation_mode != ChannelMode::Clutched)
+            .all(|c| c.translation_mode != Mode::Clutched)
     );
 }
 
@@ -86,11 +83,7 @@ fn conventional_controller_scores_at_least_3_in_every_interaction_period() {
     for p in &r.summary.periods {
         assert!(p.rula.min >= 3, "period {p:?}");
     }
-    assert!(
-        r.records
-            .iter()
-            .all(|c| c.translation_mode == ChannelMode::Pose)
-    );
+    assert!(r.records.iter().all(|c| c.translation_mode == Mode::Pose));
     // The proposed controller is better where it matters.
     let proposed = thesis_run(ControllerKind::Proposed);
     assert!(proposed.summary.interaction.mean < r.summary.interaction.mean);
@@ -107,9 +100,9 @@ fn beyond_reach_run(kind: ControllerKind) -> &'static Run {
     static RUNS: OnceLock<[Run; 3]> = OnceLock::new();
     let runs = RUNS.get_or_init(|| {
         let s = Scenario::builtin("beyond_reach").expect("shipped scenario parses");
-        ControllerKind::ALL.map(|k| run(&s, operator(), k).expect("beyond-reach task runs"))
+        COMPARED.map(|k| run(&s, operator(), k).expect("beyond-reach task runs"))
     });
-    &runs[ControllerKind::ALL
+    &runs[COMPARED
         .iter()
         .position(|k| *k == kind)
         .expect("a known controller")]
@@ -158,8 +151,8 @@ fn leaning_forward_moves_the_ew_with_the_shoulder() {
     };
     assert!(error(before) > 0.005 && before.rula > 1, "{before:?}");
     assert!(error(after) < 1e-12 && after.rula == 1, "{after:?}");
-    assert!(before.translation_mode == ChannelMode::Velocity);
-    assert_eq!(after.translation_mode, ChannelMode::Pose);
+    assert!(before.translation_mode == Mode::Velocity);
+    assert_eq!(after.translation_mode, Mode::Pose);
     // The shoulder moved as a trunk rotating about the hips: independent geometry.
     let lean = after.lean_forward_rad;
     let h = s.seating.shoulder_above_hip_m;
@@ -262,7 +255,7 @@ const START_DEG: [f64; 7] = [20.0, 35.0, 0.0, -100.0, 0.0, 45.0, 0.0];
 const FRAME_YAW_DEG: f64 = -90.0;
 
 fn all_iiwa_runs() -> Vec<&'static Run> {
-    ControllerKind::ALL
+    COMPARED
         .iter()
         .flat_map(|&k| [thesis_run(k), beyond_reach_run(k)])
         .collect()
@@ -396,7 +389,7 @@ fn iiwa_tracking_error_stays_below_the_bound_set_by_the_reference_limits() {
     let dt = 1.0 / s.rate_hz;
     let bound_m = 1.1 * limits.max_linear_velocity_m_per_s.unwrap() * dt;
     let bound_rad = 1.1 * limits.max_angular_velocity_rad_per_s.unwrap() * dt;
-    for k in ControllerKind::ALL {
+    for k in COMPARED {
         let r = thesis_run(k);
         assert!(
             r.records
@@ -426,7 +419,7 @@ fn iiwa_tracking_error_stays_below_the_bound_set_by_the_reference_limits() {
     // 2.5 m/s² asks for more than the iiwa's joint accelerations: the error may grow then, but
     // only while (or just after: the error decays by (1 − g dt) per cycle, below the bound within
     // 0.1 s) a limit binds, and above the off-track threshold it is reported.
-    for k in ControllerKind::ALL {
+    for k in COMPARED {
         let r = beyond_reach_run(k);
         let window = (0.1 / r.dt_s) as usize;
         let mut last_limited: Option<usize> = None;
