@@ -15,6 +15,9 @@ use modal_controller::{
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
+use teleop_runtime::MonotonicClock;
+use teleop_runtime::startup::{StartupProgress, build_workspace};
+
 use crate::Error;
 use crate::gate::{PoseGate, PoseGateSettings, PoseInput, Rejection, Stamp, StampSource};
 use crate::params::{self, ParamSource};
@@ -422,14 +425,32 @@ impl CommanderCore {
     /// says which check failed), [`Error::Controller`] / [`Error::InvalidParameter`] for bad
     /// settings.
     pub fn load(params: &CommanderParams) -> Result<Self, Error> {
+        Self::load_with_progress(params, &mut |_| {})
+    }
+
+    /// As [`CommanderCore::load`], reporting when the EW's query structure starts building
+    /// and how long it took (the surface grid takes seconds to minutes on a fine EW).
+    ///
+    /// # Errors
+    ///
+    /// As [`CommanderCore::load`].
+    pub fn load_with_progress(
+        params: &CommanderParams,
+        progress: &mut dyn FnMut(StartupProgress),
+    ) -> Result<Self, Error> {
         let ew_error = |cause| Error::EwFile {
             path: params.ew_file.clone(),
             cause,
         };
         let file = EwFile::read(&params.ew_file).map_err(ew_error)?;
         let checksum = file.checksum();
-        let ew =
-            ErgonomicWorkspace::from_file_with(&file, params.ew_acceleration).map_err(ew_error)?;
+        let ew = build_workspace(
+            &file,
+            params.ew_acceleration,
+            &MonotonicClock::start(),
+            progress,
+        )
+        .map_err(ew_error)?;
         let mut core = Self::with_workspace(params, ew)?;
         core.ew_checksum = checksum;
         Ok(core)
@@ -632,6 +653,32 @@ mod tests {
         let p = CommanderParams::from_source(&params()).unwrap();
         let e = CommanderCore::load(&p).unwrap_err().to_string();
         assert!(e.starts_with("ew file /nonexistent/ew.json: "), "{e}");
+    }
+
+    #[test]
+    fn loading_reports_the_ew_build_and_its_time() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/ew_box.json");
+        let p = CommanderParams::from_source(
+            &params().with("~ew_file", ParamValue::String(path.display().to_string())),
+        )
+        .unwrap();
+        let mut lines = Vec::new();
+        let core =
+            CommanderCore::load_with_progress(&p, &mut |e| lines.push(e.to_string())).unwrap();
+        assert_eq!(lines.len(), 2, "{lines:?}");
+        assert_eq!(
+            lines[0],
+            format!(
+                "ew query structure (bvh and surface grid): started ({} triangles)",
+                core.ew_triangles()
+            )
+        );
+        assert!(
+            lines[1].starts_with("ew query structure (bvh and surface grid): done in "),
+            "{}",
+            lines[1]
+        );
     }
 
     #[test]

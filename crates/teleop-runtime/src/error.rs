@@ -3,7 +3,7 @@
 use modal_controller::ControllerError;
 
 /// A loop could not be built, or a change was refused.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum RuntimeError {
     /// A numeric setting is NaN, infinite or out of range.
@@ -21,12 +21,6 @@ pub enum RuntimeError {
     Controller {
         /// modal-controller's error.
         cause: ControllerError,
-    },
-    /// The EW could not be built from its file.
-    #[error("ew: {cause}")]
-    Workspace {
-        /// ew-query's error.
-        cause: ew_query::EwError,
     },
     /// A change of parameters at run time was refused; nothing changed.
     #[error("change of `{parameter}` refused: {reason}")]

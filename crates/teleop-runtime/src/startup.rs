@@ -1,9 +1,8 @@
 //! Start-up work that takes long, with progress: building the EW's query structure (the
 //! surface grid takes seconds on the default EW, minutes on a fine one).
 
-use ew_query::{Acceleration, ErgonomicWorkspace, EwFile};
+use ew_query::{Acceleration, ErgonomicWorkspace, EwError, EwFile};
 
-use crate::error::RuntimeError;
 use crate::ports::Clock;
 
 /// A start-up step's progress, for the adapter to log.
@@ -39,13 +38,13 @@ impl std::fmt::Display for StartupProgress {
 ///
 /// # Errors
 ///
-/// [`RuntimeError::Workspace`] with ew-query's reason.
+/// ew-query's [`EwError`] when the mesh is rejected (the adapter names the file).
 pub fn build_workspace(
     file: &EwFile,
     acceleration: Acceleration,
     clock: &impl Clock,
     progress: &mut dyn FnMut(StartupProgress),
-) -> Result<ErgonomicWorkspace, RuntimeError> {
+) -> Result<ErgonomicWorkspace, EwError> {
     let step = match acceleration {
         Acceleration::Bvh => "ew query structure (bvh)",
         _ => "ew query structure (bvh and surface grid)",
@@ -55,8 +54,7 @@ pub fn build_workspace(
         size: file.triangles.len(),
     });
     let start_ns = clock.now_ns();
-    let ew = ErgonomicWorkspace::from_file_with(file, acceleration)
-        .map_err(|cause| RuntimeError::Workspace { cause })?;
+    let ew = ErgonomicWorkspace::from_file_with(file, acceleration)?;
     #[allow(clippy::cast_precision_loss, reason = "seconds for a log line")]
     let elapsed_s = clock.now_ns().saturating_sub(start_ns) as f64 * 1e-9;
     progress(StartupProgress::Finished { step, elapsed_s });

@@ -4,11 +4,12 @@
 use std::ops::ControlFlow;
 use std::sync::OnceLock;
 
-use modal_controller::ew_query::{ErgonomicWorkspace, shapes};
+use modal_controller::ew_query::{Acceleration, ErgonomicWorkspace, EwFile, EwMetadata, shapes};
 use modal_controller::nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use modal_controller::{ControllerKind, Fault, LeaderSample, Mode, RotationLaw};
 use proptest::prelude::*;
 use teleop_runtime::fakes::{FakeBodyTracker, FakeClock, FakeFollower, FakeLeader};
+use teleop_runtime::startup::{StartupProgress, build_workspace};
 use teleop_runtime::{
     Arming, CycleReport, LoopFault, LoopSettings, ParameterChange, Phase, Ports, SafetyBox,
     StaleSettings, TeleopLoop,
@@ -208,7 +209,10 @@ proptest! {
         // The handle starts at the path's first point, possibly outside the EW.
         let reports = run(&mut lp, 0, cycles, |k| interpolate(&path, k));
         let sent: Vec<Isometry3<f64>> = reports.iter().filter_map(|r| r.reference_sent).collect();
-        prop_assert_eq!(sent[0], measured, "the first reference is the measured pose");
+        // The first reference is the measured pose (to rounding: the controller's first step
+        // renormalises the quaternion).
+        prop_assert!((sent[0].translation.vector - measured.translation.vector).norm() < 1e-12, "{:?}", sent[0]);
+        prop_assert!(sent[0].rotation.angle_to(&measured.rotation) < 1e-9, "{:?}", sent[0]);
         let limits = settings.controller.limits;
         let (dp, da) = largest_steps(&sent);
         let v_max = limits.max_linear_velocity_m_per_s.unwrap();
@@ -538,4 +542,52 @@ fn paced_cycles_keep_their_deadlines_and_count_overruns() {
     assert_eq!(lp.timing().step_time.count(), 100);
     let rate = lp.timing().period.rate_hz().unwrap();
     assert!(rate < 1000.0 && rate > 900.0, "{rate}");
+}
+
+#[test]
+fn building_the_ew_reports_its_start_and_its_time() {
+    let (vertices, triangles) = shapes::axis_aligned_box(
+        Point3::new(-0.05, -0.05, -0.05),
+        Point3::new(0.05, 0.05, 0.05),
+    );
+    let file = EwFile {
+        metadata: EwMetadata {
+            builder: "teleop-runtime tests".to_owned(),
+            created_by: "runtime.rs".to_owned(),
+            resolution_m: 0.01,
+            profile: serde_json::Value::Null,
+            fidelity: None,
+        },
+        vertices,
+        triangles,
+    };
+    let mut events = Vec::new();
+    let clock = FakeClock::at(7);
+    let ew = build_workspace(&file, Acceleration::BvhAndSurfaceGrid, &clock, &mut |e| {
+        events.push(e);
+    })
+    .expect("a closed box");
+    assert_eq!(ew.triangles().len(), 12);
+    assert_eq!(
+        events,
+        [
+            StartupProgress::Started {
+                step: "ew query structure (bvh and surface grid)",
+                size: 12
+            },
+            StartupProgress::Finished {
+                step: "ew query structure (bvh and surface grid)",
+                elapsed_s: 0.0
+            }
+        ]
+    );
+    assert_eq!(
+        events[1].to_string(),
+        "ew query structure (bvh and surface grid): done in 0.00 s"
+    );
+    let mut open = file;
+    open.triangles.pop();
+    let mut events = Vec::new();
+    assert!(build_workspace(&open, Acceleration::Bvh, &clock, &mut |e| events.push(e)).is_err());
+    assert_eq!(events.len(), 1, "started, never finished: {events:?}");
 }

@@ -72,7 +72,9 @@ pub fn run() -> i32 {
             return 2;
         }
     };
-    let core = match CommanderCore::load(&params) {
+    let core = match CommanderCore::load_with_progress(&params, &mut |p| {
+        rosrust::ros_info!("commander: {p}");
+    }) {
         Ok(c) => c,
         Err(e) => {
             rosrust::ros_fatal!("commander refuses to start: {e}");
