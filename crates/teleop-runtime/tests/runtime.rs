@@ -11,8 +11,8 @@ use proptest::prelude::*;
 use teleop_runtime::fakes::{FakeBodyTracker, FakeClock, FakeFollower, FakeLeader};
 use teleop_runtime::startup::{StartupProgress, build_workspace};
 use teleop_runtime::{
-    Arming, CycleReport, LoopFault, LoopSettings, ParameterChange, Phase, Ports, SafetyBox,
-    StaleSettings, TeleopLoop,
+    Arming, CycleReport, IdleWork, LoopFault, LoopSettings, OrientationLimit, ParameterChange,
+    Phase, Ports, SafetyBox, StaleSettings, TeleopLoop,
 };
 
 type Loop =
@@ -590,4 +590,89 @@ fn building_the_ew_reports_its_start_and_its_time() {
     let mut events = Vec::new();
     assert!(build_workspace(&open, Acceleration::Bvh, &clock, &mut |e| events.push(e)).is_err());
     assert_eq!(events.len(), 1, "started, never finished: {events:?}");
+}
+
+#[test]
+fn the_reference_never_turns_beyond_the_orientation_limit() {
+    let mut settings = LoopSettings::new(ControllerKind::Proposed);
+    settings.orientation_limit = Some(OrientationLimit {
+        nominal: None,
+        max_angle_rad: 20_f64.to_radians(),
+    });
+    let mut lp = new_loop(settings, start_pose());
+    // The handle turns 30 degrees in yaw over 0.3 s and holds there, 15 degrees past the
+    // rotational box: velocity mode turns the reference on and on.
+    let mut reached = None;
+    for k in 0..3000_u32 {
+        let yaw = (f64::from(k) / 300.0).min(1.0) * 30_f64.to_radians();
+        let mut s = sample(f64::from(k) * DT_S, 0.0, 0.0, 0.0);
+        s.rotation = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+        let r = cycle(&mut lp, Some(s));
+        let sent = r.reference_sent.unwrap();
+        let angle = start_pose().rotation.angle_to(&sent.rotation);
+        assert!(
+            angle <= 20_f64.to_radians() + 1e-12,
+            "cycle {k}: {} deg",
+            angle.to_degrees()
+        );
+        if reached.is_none() && matches!(r.fault, Some(LoopFault::OrientationLimit { .. })) {
+            reached = Some((k, r.fault.unwrap()));
+        }
+    }
+    let (k, fault) = reached.expect("the limit was reached");
+    assert!(k > 300, "{k}");
+    assert!(
+        fault
+            .to_string()
+            .starts_with("reference orientation reached the limit ("),
+        "{fault}"
+    );
+    // The reference ends at the limit, not short of it.
+    let angle = start_pose()
+        .rotation
+        .angle_to(&lp.last_reference_sent().rotation);
+    assert!(angle > 19.9_f64.to_radians(), "{}", angle.to_degrees());
+}
+
+#[test]
+fn the_body_tracker_moves_the_ew_with_the_shoulder() {
+    // Appendix E: the handle at the device's centre is inside the cube, and 6 cm outside its
+    // +x face once the shoulder (the cube's centre) is 11 cm along -x.
+    let mut lp = new_loop(LoopSettings::new(ControllerKind::Proposed), start_pose());
+    let r = run(&mut lp, 0, 100, |_| Vector3::zeros()).pop().unwrap();
+    assert_eq!(r.translation_mode, Mode::Pose);
+    lp.ports_mut().body.device_from_shoulder = Some(Isometry3::translation(-0.11, 0.0, 0.0));
+    let r = run(&mut lp, 100, 300, |_| Vector3::zeros()).pop().unwrap();
+    assert_eq!(r.translation_mode, Mode::Velocity);
+    assert!(
+        (r.wrench_sent.force_n.x + 6.0).abs() < 1e-6,
+        "{:?}",
+        r.wrench_sent
+    );
+    // A non-finite estimate is ignored: the last one stays.
+    lp.ports_mut().body.device_from_shoulder = Some(Isometry3::translation(f64::NAN, 0.0, 0.0));
+    let r = run(&mut lp, 300, 301, |_| Vector3::zeros()).pop().unwrap();
+    assert_eq!(r.translation_mode, Mode::Velocity);
+    assert!(r.fault.is_none());
+}
+
+#[test]
+fn the_idle_time_warm_up_changes_no_output() {
+    let mut plain_settings = LoopSettings::new(ControllerKind::Proposed);
+    plain_settings.idle = IdleWork::Nothing;
+    let mut plain = new_loop(plain_settings, start_pose());
+    let mut warmed = new_loop(LoopSettings::new(ControllerKind::Proposed), start_pose());
+    let path = |k: u32| {
+        Vector3::new(
+            0.09 * (f64::from(k) * 0.004).sin(),
+            0.02 * (f64::from(k) * 0.003).cos(),
+            0.0,
+        )
+    };
+    let a = run(&mut plain, 0, 3000, path);
+    let b = run(&mut warmed, 0, 3000, path);
+    assert!(a.iter().any(|r| r.translation_mode == Mode::Velocity));
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x, y, "cycle {}", x.cycle);
+    }
 }
