@@ -676,3 +676,22 @@ fn the_idle_time_warm_up_changes_no_output() {
         assert_eq!(x, y, "cycle {}", x.cycle);
     }
 }
+
+#[cfg(feature = "serde")]
+#[test]
+fn the_supervisor_settings_read_from_json() {
+    let b: SafetyBox = serde_json::from_str(
+        r#"{"min_in_base_m": [0.2, -0.6, 0.1], "max_in_base_m": [0.9, 0.6, 1.1]}"#,
+    )
+    .expect("a box");
+    assert_eq!(b, SafetyBox::iiwa14_front_cell());
+    let s: StaleSettings = serde_json::from_str(r#"{"max_stale_after_s": 0.5}"#).expect("stale");
+    assert_eq!(
+        s,
+        StaleSettings {
+            max_stale_after_s: 0.5,
+            ..StaleSettings::default()
+        }
+    );
+    assert!(serde_json::from_str::<StaleSettings>(r#"{"stale_s": 1}"#).is_err());
+}
