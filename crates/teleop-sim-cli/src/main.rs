@@ -16,7 +16,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use output_set::OutputSet;
 use teleop_sim::output::{write_comparison, write_lean_figure};
 use teleop_sim::scenario::Scenario;
-use teleop_sim::sim::{ControllerKind, OperatorEw, Run, run};
+use teleop_sim::sim::{COMPARED, ControllerKind, OperatorEw, Run, parse_controller, run};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -51,7 +51,7 @@ enum Command {
         /// Output folder (created if missing).
         #[arg(long, default_value = "teleop-sim-out")]
         out: PathBuf,
-        /// Controllers to run, comma-separated: proposed, conventional, clutch.
+        /// Controllers to run, comma-separated: proposed, proposed-thesis, conventional, clutch.
         #[arg(
             long,
             value_delimiter = ',',
@@ -181,11 +181,11 @@ fn run_command() -> Result<()> {
             let mut tables = Vec::new();
             let operator = build_ew(coarse)?;
             let scenario = Scenario::builtin("thesis_task")?;
-            let runs = run_all(&scenario, &operator, &ControllerKind::ALL)?;
+            let runs = run_all(&scenario, &operator, &COMPARED)?;
             tables.push(write(&mut outputs, &out, &scenario, &operator, &runs)?);
             if all {
                 let scenario = Scenario::builtin("beyond_reach")?;
-                let runs = run_all(&scenario, &operator, &ControllerKind::ALL)?;
+                let runs = run_all(&scenario, &operator, &COMPARED)?;
                 let dir = out.join("beyond_reach");
                 let table = write(&mut outputs, &dir, &scenario, &operator, &runs)?;
                 tables.push(format!("beyond_reach:\n{table}"));
@@ -217,7 +217,7 @@ fn run_command() -> Result<()> {
             let scenario = load_scenario(&scenario)?;
             let kinds = controllers
                 .iter()
-                .map(|c| ControllerKind::parse(c.trim()))
+                .map(|c| parse_controller(c.trim()))
                 .collect::<Result<Vec<_>, _>>()
                 .context("bad --controllers")?;
             let operator = build_ew(coarse)?;

@@ -15,8 +15,7 @@ use super::{
     pose_stamped, to_time,
 };
 use crate::commander::{
-    CommanderCore, CommanderParams, LeaderInput, SyncMode, WatchdogEvent, describe_fault,
-    modes_key, modes_line,
+    CommanderCore, CommanderParams, LeaderInput, SyncMode, WatchdogEvent, modes_key, modes_line,
 };
 use crate::gate::LogThrottle;
 use crate::timing::{Histogram, LoopStats, Pacer, sleep_until};
@@ -73,7 +72,9 @@ pub fn run() -> i32 {
             return 2;
         }
     };
-    let core = match CommanderCore::load(&params) {
+    let core = match CommanderCore::load_with_progress(&params, &mut |p| {
+        rosrust::ros_info!("commander: {p}");
+    }) {
         Ok(c) => c,
         Err(e) => {
             rosrust::ros_fatal!("commander refuses to start: {e}");
@@ -81,7 +82,7 @@ pub fn run() -> i32 {
         }
     };
     rosrust::ros_info!(
-        "commander: EW {} ({} triangles, {}), {:?} controller at {} Hz, sync {:?}, leader frame {:?}",
+        "commander: EW {} ({} triangles, {}), {} controller at {} Hz, sync {:?}, leader frame {:?}",
         params.ew_file.display(),
         core.ew_triangles(),
         core.ew_checksum(),
@@ -459,7 +460,7 @@ fn diagnostics(
 ) -> super::msg::diagnostic_msgs::DiagnosticArray {
     let (level, message) = match &c.diagnostics.fault {
         None => (Level::Ok, modes_line(c)),
-        Some(fault) => (Level::Warn, format!("holding: {}", describe_fault(fault))),
+        Some(fault) => (Level::Warn, format!("holding: {fault}")),
     };
     let mut values = vec![
         ("modes".to_owned(), modes_line(c)),
