@@ -43,6 +43,7 @@ mod error;
 #[cfg(feature = "figure")]
 pub mod figure;
 mod frame;
+pub mod frames_csv;
 mod header;
 pub mod idle;
 mod numbers;
