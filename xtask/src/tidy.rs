@@ -20,6 +20,8 @@ const FORBIDDEN_IN_REAL_TIME: &[&str] = &[
     "mcap",
     "tokio",
 ];
+/// The Python package (crates/python): a leaf, no crate may depend on it.
+const PYTHON_PACKAGE: &str = "ergo-teleop-python";
 /// Only the CLI crates and xtask may use these.
 const CLI_ONLY: &[&str] = &["clap", "anyhow", "indicatif"];
 
@@ -98,6 +100,11 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
                     ));
                 }
             }
+        }
+        if deps.contains(PYTHON_PACKAGE) {
+            errors.push(format!(
+                "{name} must not depend on {PYTHON_PACKAGE}: the Python package depends on the libraries, never the reverse"
+            ));
         }
         if name != "drivers-ros" && reachable(&graph, name).contains("rosrust") {
             errors.push(format!(

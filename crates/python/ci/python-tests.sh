@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds the ergo_teleop wheel with maturin (from PyPI), installs it into a fresh virtual
-# environment and runs the pytest suite against it and the workspace's CLIs.
+# environment and runs the pytest suite against it and the workspace's CLIs (no test skipped:
+# ERGO_TELEOP_REQUIRE_DASK=1 makes the Dask test fail rather than skip without dask).
 #
 # Called by .ci/run after `cargo xtask ci`. The wheel is built with the release profile in the
 # workspace's target/ (a cold build is about 2 minutes on 2 cores, a warm one seconds); the
@@ -15,7 +16,8 @@ wheels=$(mktemp -d "${TMPDIR:-/tmp}/ergo-teleop-wheels.XXXXXX")
 trap 'rm -rf "$venv" "$wheels"' EXIT
 
 python3 -m venv "$venv"
-"$venv/bin/pip" install --quiet --disable-pip-version-check maturin numpy pandas pytest
+# dask[distributed]: the scaling example's test runs a local cluster of two workers.
+"$venv/bin/pip" install --quiet --disable-pip-version-check maturin numpy pandas pytest "dask[distributed]"
 
 start=$(date +%s)
 "$venv/bin/maturin" build --release --locked --manifest-path crates/python/Cargo.toml --out "$wheels"
@@ -31,8 +33,8 @@ echo "python-tests: CLIs ready in $(( $(date +%s) - start )) s"
 
 start=$(date +%s)
 status=0
-(cd "$root/crates/python" && ERGO_TELEOP_BIN="$root/target/debug" \
-  "$venv/bin/python" -m pytest -q tests) || status=$?
+(cd "$root/crates/python" && ERGO_TELEOP_BIN="$root/target/debug" ERGO_TELEOP_REQUIRE_DASK=1 \
+  "$venv/bin/python" -m pytest -q -s -rs tests) || status=$?
 echo "python-tests: pytest ran in $(( $(date +%s) - start )) s (exit status $status)"
 if [ "$status" -eq 5 ]; then
   echo "python-tests: pytest collected no test" >&2

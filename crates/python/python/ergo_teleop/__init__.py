@@ -212,7 +212,9 @@ def _rows_frame(rows: bytes):
     return pd.read_csv(
         io.BytesIO(CSV_HEADER_BYTES + rows),
         dtype={"risk": str, "worse_side": str, "legs_source": str},
+        # Only Rust's "NaN" is missing; no text cell is ever taken for one.
         keep_default_na=False,
+        na_values=["NaN"],
     )
 
 
