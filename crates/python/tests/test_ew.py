@@ -137,3 +137,17 @@ def test_bad_points_raise(built):
         ew.query(np.zeros((4, 2)))
     with pytest.raises(et.ErgoError, match=r"points\[1\]"):
         ew.query([[0, 0, 0], [np.nan, 0, 0]])
+
+
+def test_default_ew_equals_cli(cli, tmp_path):
+    """The thesis's operator (no profile), as `ew-builder build` writes it."""
+    cli("ew-builder", "build", "--out", tmp_path, "--no-preview")
+    ref = et.read_ew(tmp_path / "ew.json")
+    ew = et.build_ew()
+    assert np.array_equal(ew.vertices, ref.vertices)
+    assert np.array_equal(ew.triangles, ref.triangles)
+    assert ew.metadata["fidelity"] == ref.metadata["fidelity"]
+    points = ref.vertices.mean(axis=0) + np.linspace(-0.5, 0.5, 101)[:, None] * np.array([0.0, 1.0, 0.2])
+    q = ew.query(points)
+    assert np.array_equal(q["inside"], ray_parity_inside(ref.vertices, ref.triangles, points, np.array([0.5773, 0.5774, 0.5775])))
+    assert q["inside"].any() and not q["inside"].all()

@@ -3,6 +3,7 @@ independent XML parse and the `mvnx` CLI on the real fixtures."""
 
 import gzip
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -136,7 +137,8 @@ def test_errors_name_file_and_field(tmp_path):
         et.score_frames(truncated)
 
 
-LARGE_FRAMES = 6500  # about 50 MB
+# About 50 MB (7.75 kB a full-body frame); ERGO_TELEOP_LARGE_FRAMES=32000 gives the issue's 250 MB.
+LARGE_FRAMES = int(os.environ.get("ERGO_TELEOP_LARGE_FRAMES", "6500"))
 
 MEASURE = textwrap.dedent(
     """
@@ -157,7 +159,7 @@ def test_large_recording_bounded_memory(cli, tmp_path):
     path = tmp_path / "large.mvnx"
     cli("mvnx", "generate", path, "--frames", LARGE_FRAMES)
     size_mib = path.stat().st_size / 2**20
-    assert size_mib > 40, size_mib
+    assert size_mib > LARGE_FRAMES * 7e-3, size_mib
     out = subprocess.run([sys.executable, "-c", MEASURE, str(path)], capture_output=True, text=True, check=True)
     m = json.loads(out.stdout)
     cli("mvnx", "score", path, "--output-dir", tmp_path, "--no-frames")
