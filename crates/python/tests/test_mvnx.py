@@ -171,3 +171,49 @@ def test_large_recording_bounded_memory(cli, tmp_path):
           f"(+{grown_mib:.0f} MiB over the imports)")
     # Bounded by a chunk, not the file: far below the file's size.
     assert grown_mib < 40, grown_mib
+
+
+def count_during(call):
+    """Iterations of a Python loop in this thread while another thread runs `call`, from 0.1 s
+    after it starts to its end, as a share of the loop's rate alone: about 0 while `call`
+    holds the GIL, far above while it has released it."""
+    import threading
+    import time
+
+    t0, alone = time.perf_counter(), 0
+    while time.perf_counter() - t0 < 0.2:
+        alone += 1
+    rate_alone = alone / (time.perf_counter() - t0)
+    done, span = threading.Event(), {}
+
+    def work():
+        span["start"] = time.perf_counter()
+        span["result"] = call()
+        span["end"] = time.perf_counter()
+        done.set()
+
+    thread = threading.Thread(target=work)
+    thread.start()
+    while "start" not in span:
+        pass
+    counted = 0
+    while not done.is_set():
+        if time.perf_counter() - span["start"] > 0.1:
+            counted += 1
+    thread.join()
+    window = span["end"] - span["start"] - 0.1
+    assert window > 0.1, f"the call took only {window + 0.1:.3f} s: too short to tell"
+    return counted / (rate_alone * window), span["result"]
+
+
+def test_scoring_releases_the_gil(cli, tmp_path):
+    """Another Python thread runs while one long native call scores a recording."""
+    from ergo_teleop import _native
+
+    path = tmp_path / "gil.mvnx"
+    cli("mvnx", "generate", path, "--frames", 10000)
+    score = _native.ScorePass(str(path))
+    share, frames = count_during(lambda: score.next_chunk(10**9, False)[0])
+    assert frames == 10000
+    # A call that holds the GIL (sorting a long list of floats) gave 0.016 here, this one 0.77.
+    assert share > 0.1, share
