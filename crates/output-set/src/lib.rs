@@ -24,7 +24,7 @@
 //!   dangling link is refused);
 //! - anything else (a folder, a block device, a socket) is refused with the reason.
 //!
-//! Standard output is written with [`print`], which reports a closed or full stdout as an
+//! Standard output is written with [`print()`], which reports a closed or full stdout as an
 //! error instead of a panic; [`is_broken_pipe`] tells a closed pipe (`tool | head`), which the
 //! tools end quietly with status [`BROKEN_PIPE_EXIT_STATUS`], from a real failure.
 //!
@@ -168,10 +168,10 @@ pub fn print(text: impl std::fmt::Display) -> Result<(), OutputError> {
         .map_err(|cause| OutputError::Stdout { cause })
 }
 
-/// [`print`] followed by a newline.
+/// [`print()`] followed by a newline.
 ///
 /// # Errors
-/// As [`print`].
+/// As [`print()`].
 pub fn println(text: impl std::fmt::Display) -> Result<(), OutputError> {
     print(format_args!("{text}\n"))
 }
