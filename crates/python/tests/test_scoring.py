@@ -117,3 +117,24 @@ def test_batch_error_names_the_posture():
     postures[3]["trunk"]["flexion_deg"] = float("nan")
     with pytest.raises(et.ErgoError, match=r"^posture 3: "):
         et.score_postures(postures, "reba")
+
+
+@pytest.mark.parametrize("method", ["rula", "arm", "reba_measured"])
+def test_postures_dataframe_of_each_method_equals_cli(cli, method):
+    lines = [l for l in example_lines() if l["method"] == method]
+    assert lines
+    expected = cli_results(cli, lines)
+    key = "measured" if method == "reba_measured" else "posture"
+    rows = []
+    for l in lines:
+        row = dict(l[key])
+        if method == "reba_measured":
+            row.update({k: l[k] for k in ("task", "profile") if k in l})
+        rows.append(row)
+    # Nested fields as dotted columns; vectors (arm positions) stay list cells.
+    table = pd.json_normalize(rows, sep=".")
+    scored = et.score_postures(table, method)
+    want = pd.json_normalize(
+        [{"score": r["score"], "level": r["level"], **r["breakdown"]} for r in expected], sep="."
+    )
+    pd.testing.assert_frame_equal(scored[want.columns], want)
