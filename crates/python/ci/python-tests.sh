@@ -33,7 +33,9 @@ echo "python-tests: CLIs ready in $(( $(date +%s) - start )) s"
 
 start=$(date +%s)
 status=0
+# ERGO_TELEOP_LARGE_FRAMES=32000: the bounded-memory test scores the 250 MB recording.
 (cd "$root/crates/python" && ERGO_TELEOP_BIN="$root/target/debug" ERGO_TELEOP_REQUIRE_DASK=1 \
+  ERGO_TELEOP_LARGE_FRAMES="${ERGO_TELEOP_LARGE_FRAMES:-32000}" \
   "$venv/bin/python" -m pytest -q -s -rs tests) || status=$?
 echo "python-tests: pytest ran in $(( $(date +%s) - start )) s (exit status $status)"
 if [ "$status" -eq 5 ]; then
