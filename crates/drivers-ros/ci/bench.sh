@@ -36,6 +36,13 @@ for _ in $(seq 100); do
   sleep 0.1
 done
 
+# The commander's reference starts at the follower's measured flange pose: a fake follower
+# publishes one (inside the default safety box, tool down) for the whole bench.
+/usr/bin/python3 /usr/bin/rostopic pub -s -r 20 /follower/flange_pose geometry_msgs/PoseStamped \
+  "{header: {stamp: now, frame_id: iiwa_link_0}, pose: {position: {x: 0.6, y: 0.0, z: 0.5}, orientation: {x: 1.0, y: 0.0, z: 0.0, w: 0.0}}}" \
+  >"$WORK/bench_flange.log" 2>&1 &
+PIDS+=($!)
+
 # Each configuration twice: as an ordinary process, and under SCHED_FIFO priority 40 (how a
 # lab runs a control node; MoveIt Servo's default thread priority), where chrt is allowed.
 SCHEDULERS=(plain)
@@ -47,7 +54,6 @@ for sched in "${SCHEDULERS[@]}"; do
   for sync in timer leader; do
     tag="${sched}_$sync"
     "${RUN[@]}" "$BIN_DIR/commander_node" "__name:=commander_$tag" "_ew_file:=$EW" "_sync:=$sync" \
-      "_initial_reference_xyz:=[0.0,0.0,0.0]" "_initial_reference_rpy_deg:=[0.0,0.0,0.0]" \
       >"$WORK/bench_commander_$tag.log" 2>&1 &
     CMD=$!
     PIDS+=($CMD)

@@ -1,22 +1,29 @@
-//! The commander's ROS-free core: parameters, the leader input gate, the controller with its
-//! EW, the watchdog's messages and the output conversions.
+//! The commander's ROS-free core: parameters, the leader input gate, teleop-runtime's
+//! [`TeleopLoop`] (the controller with its EW under the safety supervisor) behind in-memory
+//! ports, the log lines, the run-time parameter changes and the output conversions.
 //!
 //! The ROS adapter (`ros::commander`, feature `ros`) only moves messages in and out: the
-//! subscriber callback feeds [`LeaderInput`], the loop thread calls [`CommanderCore::step`] at
-//! the rate of [`CommanderParams::rate_hz`] and publishes what it returns.
+//! subscriber callbacks feed [`LeaderInput`] and the follower's measured flange pose, the loop
+//! thread calls [`CommanderCore::step`] at the rate of [`CommanderParams::rate_hz`] and
+//! publishes what it returns; a poller reads the parameter server once a second and hands
+//! [`plan_changes`]'s result to the loop, which applies it at a cycle boundary
+//! ([`CommanderCore::apply`]) or refuses it with the reason.
 
 use std::path::PathBuf;
 
 use ew_query::{Acceleration, ErgonomicWorkspace, EwFile, RotationalWorkspace};
 pub use modal_controller::ControllerKind;
 use modal_controller::{
-    Boundary, Command, Controller, Fault, LeaderSample, Mode, MotionLimits, MultimodalSettings,
-    RotationLaw, WatchdogSettings, Workspaces,
+    Boundary, LeaderSample, Mode, MotionLimits, MultimodalSettings, RotationLaw, WatchdogSettings,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use teleop_runtime::MonotonicClock;
 use teleop_runtime::startup::{StartupProgress, build_workspace};
+use teleop_runtime::{
+    BodyTracker, CycleReport, FollowerReference, FollowerRobot, FollowerState, LeaderDevice,
+    LoopFault, LoopSettings, MonotonicClock, OrientationLimit, ParameterChange, Phase, Ports,
+    SafetyBox, StaleSettings, TeleopLoop,
+};
 
 use crate::Error;
 use crate::gate::{PoseGate, PoseGateSettings, PoseInput, Rejection, Stamp, StampSource};
@@ -31,8 +38,9 @@ pub enum SyncMode {
     Timer,
     /// On each fresh leader sample (the loop locks onto the leader's phase), and on the timer
     /// when no sample came for 1.5 periods after the last one (then every period), so the
-    /// watchdog still runs; `dt` is the time between the samples' stamps (the nominal period on
-    /// timer steps). Latency is the transport alone.
+    /// watchdog still runs; `dt` is the time between the samples' stamps, at most the current
+    /// stale limit (the nominal period on timer steps; [`TeleopLoop::step_with_dt`]). Latency
+    /// is the transport alone.
     Leader,
 }
 
@@ -66,7 +74,7 @@ pub struct CommanderParams {
     /// parameter keeps the base's value):
     /// `~velocity_scale_m_per_s_per_n`, `~rotation_scale_rad_per_s_per_n_m`, `~rotation_law`
     /// (`so3` / `thesis_euler`), `~hysteresis_band_m` and `~hysteresis_band_deg` (both 0: sharp
-    /// boundary), `~stiffness_n_per_m`, `~max_force_n`, `~stale_after_s`, and the follower limits
+    /// boundary), `~stiffness_n_per_m`, `~max_force_n`, and the follower limits
     /// `~max_linear_velocity_m_per_s`, `~max_linear_acceleration_m_per_s2`,
     /// `~max_angular_velocity_rad_per_s`, `~max_angular_acceleration_rad_per_s2` (0 switches a
     /// limit off).
@@ -78,10 +86,18 @@ pub struct CommanderParams {
     /// about y, yaw about z, degrees): where the operator's shoulder frame is in the leader
     /// device's frame. Default the identity; set it for your seat and device.
     pub device_from_shoulder: Isometry3<f64>,
-    /// `~initial_reference_xyz` (m) and `~initial_reference_rpy_deg`: the follower reference
-    /// before the first sample (the follower's pose at start). Default 0.5 m ahead and 0.5 m
-    /// above the iiwa's base, tool pointing down (`[0.5, 0, 0.5]`, `[180, 0, 0]`).
-    pub initial_reference: Isometry3<f64>,
+    /// `~safety_box_min_xyz` and `~safety_box_max_xyz` (m, in the follower's base frame): the
+    /// box the reference never leaves ([`SafetyBox`]). Default the iiwa 14's front work cell,
+    /// `[0.2, -0.6, 0.1]` to `[0.9, 0.6, 1.1]`, around its start flange (0.673, 0, 0.576).
+    pub safety_box: SafetyBox,
+    /// `~max_orientation_deg`: the reference's largest rotation from the follower's measured
+    /// start orientation, degrees ([`OrientationLimit`]). Default 60; allowed 0.1 to 180.
+    pub max_orientation_deg: f64,
+    /// `~stale_intervals`, `~min_stale_after_s`, `~max_stale_after_s`: the watchdog's stale
+    /// limit is `stale_intervals` × the leader's measured sample interval, within
+    /// `[min_stale_after_s, max_stale_after_s]` ([`StaleSettings`]; defaults 2.5, 0.02 s,
+    /// 0.3 s). A leader too slow for the ceiling (below 8.3 Hz by default) is reported.
+    pub stale: StaleSettings,
     /// `~diagnostics_rate_hz`: rate of the `diagnostics` topic. Default 10 Hz; allowed 0.1 to 100.
     pub diagnostics_rate_hz: f64,
     /// `~spin_us`: the last part of each period the loop busy-waits instead of sleeping, µs.
@@ -123,8 +139,46 @@ impl CommanderParams {
             "receive" => StampSource::Receive,
             _ => StampSource::Header,
         };
+        for (removed, why) in REMOVED {
+            if p.get(removed)?.is_some() {
+                return Err(Error::invalid(removed, "set", format!("unset ({why})")));
+            }
+        }
         let settings = settings_from(p, controller.default_settings())?;
         let period_us = 1e6 / rate_hz;
+        let safety_box = SafetyBox::new(
+            params::f64_array(p, "~safety_box_min_xyz", [0.2, -0.6, 0.1])?.into(),
+            params::f64_array(p, "~safety_box_max_xyz", [0.9, 0.6, 1.1])?.into(),
+        );
+        safety_box.validate().map_err(|e| {
+            Error::invalid(
+                "~safety_box_min_xyz / ~safety_box_max_xyz",
+                format!(
+                    "{:?} / {:?}",
+                    safety_box.min_in_base_m, safety_box.max_in_base_m
+                ),
+                e.to_string(),
+            )
+        })?;
+        let stale = StaleSettings {
+            intervals: params::f64_in(p, "~stale_intervals", 2.5, 1.0, 100.0)?,
+            min_stale_after_s: params::f64_in(p, "~min_stale_after_s", 0.02, 1e-4, 10.0)?,
+            max_stale_after_s: params::f64_in(p, "~max_stale_after_s", 0.3, 1e-4, 10.0)?,
+        };
+        if stale.max_stale_after_s < stale.min_stale_after_s {
+            return Err(Error::invalid(
+                "~max_stale_after_s",
+                stale.max_stale_after_s,
+                "at least ~min_stale_after_s",
+            ));
+        }
+        if stale.min_stale_after_s < 1.0 / rate_hz {
+            return Err(Error::invalid(
+                "~min_stale_after_s",
+                stale.min_stale_after_s,
+                "at least one control period (1 / ~rate_hz)",
+            ));
+        }
         Ok(Self {
             ew_file,
             ew_acceleration,
@@ -144,12 +198,9 @@ impl CommanderParams {
                 90.0,
             )?,
             device_from_shoulder: pose_param(p, "~shoulder_in_device", [0.0; 3], [0.0; 3])?,
-            initial_reference: pose_param(
-                p,
-                "~initial_reference",
-                [0.5, 0.0, 0.5],
-                [180.0, 0.0, 0.0],
-            )?,
+            safety_box,
+            max_orientation_deg: params::f64_in(p, "~max_orientation_deg", 60.0, 0.1, 180.0)?,
+            stale,
             diagnostics_rate_hz: params::f64_in(p, "~diagnostics_rate_hz", 10.0, 0.1, 100.0)?,
             spin_us: params::f64_in(p, "~spin_us", 100.0_f64.min(period_us), 0.0, period_us)?,
         })
@@ -167,6 +218,56 @@ impl CommanderParams {
         ns
     }
 
+    /// The settings of [`TeleopLoop`] these parameters give.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for `~rotational_half_width_deg` out of ew-query's range,
+    /// [`Error::Runtime`] for a combination the loop refuses.
+    pub fn loop_settings(&self) -> Result<LoopSettings, Error> {
+        let mut s = LoopSettings::new(self.controller);
+        s.rate_hz = self.rate_hz;
+        s.controller = self.settings;
+        s.rotational = self.rotational()?;
+        s.device_from_shoulder = self.device_from_shoulder;
+        s.safety_box = self.safety_box;
+        s.orientation_limit = Some(self.orientation_limit());
+        s.stale = self.stale;
+        #[allow(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            reason = "spin within the period"
+        )]
+        let spin_ns = (self.spin_us * 1e3) as u64;
+        s.spin_ns = spin_ns;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// The rotational EW of `~rotational_half_width_deg`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] when ew-query refuses the width.
+    pub fn rotational(&self) -> Result<RotationalWorkspace, Error> {
+        RotationalWorkspace::symmetric_deg(self.rotational_half_width_deg).map_err(|e| {
+            Error::invalid(
+                "~rotational_half_width_deg",
+                self.rotational_half_width_deg,
+                e.to_string(),
+            )
+        })
+    }
+
+    /// The orientation limit of `~max_orientation_deg` around the measured start orientation.
+    #[must_use]
+    pub fn orientation_limit(&self) -> OrientationLimit {
+        OrientationLimit {
+            nominal: None,
+            max_angle_rad: self.max_orientation_deg.to_radians(),
+        }
+    }
+
     /// The settings of the leader input gate.
     #[must_use]
     pub fn gate_settings(&self) -> PoseGateSettings {
@@ -177,6 +278,22 @@ impl CommanderParams {
         }
     }
 }
+
+/// Parameters that no longer exist: setting one refuses start-up with the reason.
+const REMOVED: [(&str, &str); 3] = [
+    (
+        "~initial_reference_xyz",
+        "removed: the reference starts at the follower's measured flange pose (follower/flange_pose), never at a constant",
+    ),
+    (
+        "~initial_reference_rpy_deg",
+        "removed: the reference starts at the follower's measured flange pose (follower/flange_pose), never at a constant",
+    ),
+    (
+        "~stale_after_s",
+        "replaced: the stale limit follows the leader's measured rate; set ~min_stale_after_s (floor), ~max_stale_after_s (ceiling), ~stale_intervals",
+    ),
+];
 
 fn settings_from(
     p: &dyn ParamSource,
@@ -229,8 +346,10 @@ fn settings_from(
         10_000.0,
     )?;
     s.guidance.max_force_n = params::f64_in(p, "~max_force_n", s.guidance.max_force_n, 0.0, 100.0)?;
+    // The stale limit follows the leader's rate (`~min_stale_after_s` and friends); the loop
+    // replaces this value.
     s.watchdog = WatchdogSettings {
-        stale_after_s: params::f64_in(p, "~stale_after_s", s.watchdog.stale_after_s, 1e-4, 10.0)?,
+        stale_after_s: s.watchdog.stale_after_s,
     };
     let l = s.limits;
     s.limits = MotionLimits {
@@ -332,49 +451,27 @@ impl LeaderInput {
     }
 }
 
-/// A change of the watchdog's state, to be logged once.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum WatchdogEvent {
-    /// The controller started holding the follower and zeroing the wrench.
-    Holding(Fault),
-    /// Fresh, valid samples are flowing again: the controller re-anchored and resumed.
-    Resumed,
-}
-
-impl std::fmt::Display for WatchdogEvent {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Holding(fault) => write!(
-                f,
-                "watchdog: {fault}: holding the follower reference and zeroing the leader wrench"
-            ),
-            Self::Resumed => {
-                f.write_str("watchdog: fresh leader samples again: re-anchored, control resumed")
-            }
-        }
-    }
-}
-
-/// What the modes line says of a command: the translation and rotation modes and the fault's
+/// What the modes line says of a cycle: the translation and rotation modes and the fault's
 /// name. Equal keys make equal lines, so a loop compares keys each cycle (no allocation) and
 /// formats the line only when the key changes.
 pub type ModesKey = (Mode, Mode, Option<&'static str>);
 
-/// The [`ModesKey`] of a command.
+/// The [`ModesKey`] of a cycle.
 #[must_use]
-pub fn modes_key(command: &Command) -> ModesKey {
+pub fn modes_key(report: &CycleReport) -> ModesKey {
     (
-        command.translation_mode,
-        command.rotation_mode,
-        command.diagnostics.fault.as_ref().map(Fault::name),
+        report.translation_mode,
+        report.rotation_mode,
+        report.fault.as_ref().map(LoopFault::name),
     )
 }
 
 /// The modes line, published when it changes: `translation=<mode> rotation=<mode>`, followed
-/// by ` fault=<name>` while the controller holds.
+/// by ` fault=<name>` while the loop holds (`fault=stale`, `fault=safety_box`,
+/// `fault=follower_not_measured`, ...).
 #[must_use]
-pub fn modes_line(command: &Command) -> String {
-    let (translation, rotation, fault) = modes_key(command);
+pub fn modes_line(report: &CycleReport) -> String {
+    let (translation, rotation, fault) = modes_key(report);
     let mut line = format!("translation={translation} rotation={rotation}");
     if let Some(fault) = fault {
         line.push_str(" fault=");
@@ -383,23 +480,153 @@ pub fn modes_line(command: &Command) -> String {
     line
 }
 
-/// One step's result.
-#[derive(Debug, Clone, Copy)]
-pub struct Step {
-    /// The controller's output.
-    pub command: Command,
-    /// A watchdog state change to log, if any.
-    pub event: Option<WatchdogEvent>,
+/// How loud a log line is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogLevel {
+    /// Progress and recoveries.
+    Info,
+    /// Holding, refusals.
+    Warn,
 }
 
-/// The controller with its EW and placement, and the watchdog's state for logging.
+/// A state change of the loop, to be logged once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CommanderEvent {
+    /// The follower's measured pose arrived: the reference starts there (`armed`: and the
+    /// loop armed in the same cycle, the handle being inside the EW).
+    Started {
+        /// The measured pose, the reference's start.
+        at: Isometry3<f64>,
+        /// Whether the loop armed in the same cycle.
+        armed: bool,
+    },
+    /// The loop armed (the handle is inside the EW): the controller runs.
+    Armed,
+    /// The loop holds (zero wrench; the reference held, or nothing sent before the follower
+    /// was measured) for this reason.
+    Holding(LoopFault),
+    /// The fault logged before has not recurred for
+    /// [`teleop_runtime::FAULT_CLEARED_AFTER_S`].
+    Cleared(LoopFault),
+}
+
+impl CommanderEvent {
+    /// The level to log it at.
+    #[must_use]
+    pub fn level(&self) -> LogLevel {
+        match self {
+            Self::Holding(_) => LogLevel::Warn,
+            _ => LogLevel::Info,
+        }
+    }
+}
+
+impl std::fmt::Display for CommanderEvent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Started { at, armed } => {
+                let (xyz, q) = pose_fields(at);
+                write!(
+                    f,
+                    "commander: follower measured at {xyz:?} m (quaternion xyzw {q:?}): the reference starts there; {}",
+                    if *armed {
+                        "armed at once: the handle is inside the EW, control running"
+                    } else {
+                        "zero wrench until the handle is inside the EW"
+                    }
+                )
+            }
+            Self::Armed => {
+                f.write_str("commander: armed: the handle is inside the EW, control running")
+            }
+            Self::Holding(LoopFault::FollowerNotMeasured) => f.write_str(
+                "commander: waiting for the follower's measured pose on follower/flange_pose: \
+                 nothing sent to the follower, zero wrench",
+            ),
+            Self::Holding(LoopFault::Controller(fault)) => write!(
+                f,
+                "watchdog: {fault}: holding the follower reference and zeroing the leader wrench"
+            ),
+            Self::Holding(fault) => write!(f, "commander: {fault} (zero wrench)"),
+            Self::Cleared(LoopFault::Controller(_)) => {
+                f.write_str("watchdog: fresh leader samples again: re-anchored, control resumed")
+            }
+            Self::Cleared(fault) => write!(f, "commander: {} cleared", fault.name()),
+        }
+    }
+}
+
+/// One cycle's result.
+#[derive(Debug, Clone, Copy)]
+pub struct Step {
+    /// What the loop did (the reference sent, if any, the wrench, the modes, the fault).
+    pub report: CycleReport,
+    /// A state change to log, if any.
+    pub event: Option<CommanderEvent>,
+}
+
+/// The leader port: the newest accepted sample (the same again until a newer one is offered)
+/// and the wrench of the last cycle.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LeaderSlot {
+    latest: Option<LeaderSample>,
+    wrench: modal_controller::haptics::Wrench,
+}
+
+impl LeaderDevice for LeaderSlot {
+    fn latest_sample(&mut self) -> Option<LeaderSample> {
+        self.latest
+    }
+
+    fn render_wrench(&mut self, wrench: &modal_controller::haptics::Wrench) {
+        self.wrench = *wrench;
+    }
+}
+
+/// The follower port: the newest measured flange pose and the last reference.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FollowerSlot {
+    measured: Option<Isometry3<f64>>,
+    reference: Option<Isometry3<f64>>,
+}
+
+impl FollowerRobot for FollowerSlot {
+    fn measured_state(&mut self) -> Option<FollowerState> {
+        self.measured.map(|base_from_tool| FollowerState {
+            base_from_tool,
+            joints: None,
+        })
+    }
+
+    fn send_reference(&mut self, reference: &FollowerReference) {
+        if let FollowerReference::Cartesian { base_from_tool } = reference {
+            self.reference = Some(*base_from_tool);
+        }
+    }
+}
+
+/// The body-tracker port: the shoulder pose offered since the last cycle.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ShoulderSlot {
+    pending: Option<Isometry3<f64>>,
+}
+
+impl BodyTracker for ShoulderSlot {
+    fn device_from_shoulder(&mut self) -> Option<Isometry3<f64>> {
+        self.pending.take()
+    }
+}
+
+/// The commander's loop: teleop-runtime's [`TeleopLoop`] over the in-memory ports.
+pub type CommanderLoop =
+    TeleopLoop<ErgonomicWorkspace, LeaderSlot, FollowerSlot, ShoulderSlot, MonotonicClock>;
+
+/// The commander: [`TeleopLoop`] (the controller with its EW under the safety supervisor)
+/// behind ports that the adapter fills between cycles, and what to log.
 pub struct CommanderCore {
-    controller: Box<dyn Controller + Send>,
-    ew: ErgonomicWorkspace,
-    rotational: RotationalWorkspace,
-    device_from_shoulder: Isometry3<f64>,
-    holding: Option<&'static str>,
-    started: bool,
+    lp: CommanderLoop,
+    phase: Phase,
+    logged_fault: Option<LoopFault>,
     ew_checksum: String,
     ew_triangles: usize,
 }
@@ -409,21 +636,19 @@ impl std::fmt::Debug for CommanderCore {
         f.debug_struct("CommanderCore")
             .field("ew_checksum", &self.ew_checksum)
             .field("ew_triangles", &self.ew_triangles)
-            .field("rotational", &self.rotational)
-            .field("device_from_shoulder", &self.device_from_shoulder)
-            .field("holding", &self.holding)
+            .field("phase", &self.phase)
             .finish_non_exhaustive()
     }
 }
 
 impl CommanderCore {
-    /// Reads the EW file named by `params.ew_file` and builds the controller.
+    /// Reads the EW file named by `params.ew_file` and builds the loop.
     ///
     /// # Errors
     ///
     /// [`Error::EwFile`] when the file is missing, unreadable or invalid (ew-query's message
-    /// says which check failed), [`Error::Controller`] / [`Error::InvalidParameter`] for bad
-    /// settings.
+    /// says which check failed), [`Error::Controller`] / [`Error::InvalidParameter`] /
+    /// [`Error::Runtime`] for bad settings.
     pub fn load(params: &CommanderParams) -> Result<Self, Error> {
         Self::load_with_progress(params, &mut |_| {})
     }
@@ -456,32 +681,27 @@ impl CommanderCore {
         Ok(core)
     }
 
-    /// Builds the controller around an EW already in memory.
+    /// Builds the loop around an EW already in memory.
     ///
     /// # Errors
     ///
-    /// [`Error::Controller`] / [`Error::InvalidParameter`] for bad settings.
+    /// [`Error::Controller`] / [`Error::InvalidParameter`] / [`Error::Runtime`] for bad
+    /// settings.
     pub fn with_workspace(params: &CommanderParams, ew: ErgonomicWorkspace) -> Result<Self, Error> {
-        let controller = params
-            .controller
-            .build(&params.settings, &params.initial_reference)?;
-        let rotational = RotationalWorkspace::symmetric_deg(params.rotational_half_width_deg)
-            .map_err(|e| {
-                Error::invalid(
-                    "~rotational_half_width_deg",
-                    params.rotational_half_width_deg,
-                    e.to_string(),
-                )
-            })?;
+        let settings = params.loop_settings()?;
         let ew_triangles = ew.triangles().len();
         let ew_checksum = ew_query::checksum_string(ew.vertices(), ew.triangles());
+        let ports = Ports {
+            leader: LeaderSlot::default(),
+            follower: FollowerSlot::default(),
+            body: ShoulderSlot::default(),
+            clock: MonotonicClock::start(),
+        };
+        let lp = TeleopLoop::new(settings, ew, ports)?;
         Ok(Self {
-            controller,
-            ew,
-            rotational,
-            device_from_shoulder: params.device_from_shoulder,
-            holding: None,
-            started: false,
+            lp,
+            phase: Phase::WaitingForFollower,
+            logged_fault: None,
             ew_checksum,
             ew_triangles,
         })
@@ -499,53 +719,269 @@ impl CommanderCore {
         self.ew_triangles
     }
 
-    /// Moves the EW with the operator's shoulder (Appendix E).
+    /// The loop (its settings, phase, timing).
+    #[must_use]
+    pub fn teleop_loop(&self) -> &CommanderLoop {
+        &self.lp
+    }
+
+    /// Moves the EW with the operator's shoulder (Appendix E), from the next cycle.
     pub fn set_device_from_shoulder(&mut self, device_from_shoulder: Isometry3<f64>) {
-        self.device_from_shoulder = device_from_shoulder;
+        self.lp.ports_mut().body.pending = Some(device_from_shoulder);
     }
 
-    /// One control cycle of `dt_s` with a fresh sample, or without one (the watchdog counts).
-    pub fn step(&mut self, sample: Option<&LeaderSample>, dt_s: f64) -> Step {
-        let workspaces = Workspaces {
-            translational: &self.ew,
-            device_from_shoulder: self.device_from_shoulder,
-            rotational: self.rotational,
-        };
-        let command = match sample {
-            Some(s) => self.controller.step(s, &workspaces, dt_s),
-            None => self.controller.step_without_sample(&workspaces, dt_s),
-        };
-        let now_holding = command.diagnostics.fault.as_ref().map(Fault::name);
-        let event = match (self.holding, now_holding) {
-            (None, Some(_)) => command.diagnostics.fault.map(WatchdogEvent::Holding),
-            (Some(before), Some(now)) if before != now => {
-                command.diagnostics.fault.map(WatchdogEvent::Holding)
+    /// The follower's newest measured flange pose (the reference starts at the first one).
+    pub fn set_follower_pose(&mut self, base_from_flange: Isometry3<f64>) {
+        self.lp.ports_mut().follower.measured = Some(base_from_flange);
+    }
+
+    /// One control cycle with a fresh leader sample, or without one (the last sample again:
+    /// the controller counts a repeat, its watchdog runs), integrating the nominal period.
+    pub fn step(&mut self, sample: Option<&LeaderSample>) -> Step {
+        self.step_with_dt(sample, self.lp.settings().period_s())
+    }
+
+    /// As [`CommanderCore::step`], integrating `dt_s` (`~sync:=leader`).
+    pub fn step_with_dt(&mut self, sample: Option<&LeaderSample>, dt_s: f64) -> Step {
+        if let Some(s) = sample {
+            self.lp.ports_mut().leader.latest = Some(*s);
+        }
+        let report = self.lp.step_with_dt(dt_s);
+        let event = if self.phase == Phase::WaitingForFollower && report.phase != self.phase {
+            Some(CommanderEvent::Started {
+                at: self.lp.start_reference(),
+                armed: report.armed,
+            })
+        } else if report.armed {
+            Some(CommanderEvent::Armed)
+        } else if report.fault_changed {
+            match (report.fault, self.logged_fault) {
+                (Some(now), _) => Some(CommanderEvent::Holding(now)),
+                (None, Some(before)) => Some(CommanderEvent::Cleared(before)),
+                (None, None) => None,
             }
-            (Some(_), None) => Some(WatchdogEvent::Resumed),
-            (None, None) if !self.started => None,
-            _ => None,
+        } else {
+            None
         };
-        self.started = true;
-        self.holding = now_holding;
-        Step { command, event }
+        if report.fault_changed {
+            self.logged_fault = report.fault;
+        }
+        self.phase = report.phase;
+        Step { report, event }
     }
 
-    /// For the idle part of the cycle, after the command is published: warms the caches for the
-    /// next step's EW query ([`Controller::prepare_next`]); changes no output.
-    pub fn prepare_next(&mut self) {
-        let workspaces = Workspaces {
-            translational: &self.ew,
-            device_from_shoulder: self.device_from_shoulder,
-            rotational: self.rotational,
-        };
-        self.controller.prepare_next(&workspaces);
+    /// Applies a run-time change now (between two cycles), or refuses it with the reason.
+    ///
+    /// # Errors
+    ///
+    /// The reason, for the log line: teleop-runtime's refusal.
+    pub fn apply(&mut self, change: &RuntimeChange) -> Result<(), String> {
+        match change {
+            RuntimeChange::Loop(c) => self.lp.request_change(*c).map_err(|e| e.to_string()),
+            RuntimeChange::Shoulder(p) => {
+                self.set_device_from_shoulder(*p);
+                Ok(())
+            }
+        }
     }
 
-    /// The current follower reference.
+    /// The last reference sent to the follower (the measured start before the first cycle
+    /// that ran).
     #[must_use]
     pub fn follower_reference(&self) -> Isometry3<f64> {
-        self.controller.follower_reference()
+        self.lp.last_reference_sent()
     }
+}
+
+/// A run-time change the loop can take at a cycle boundary.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RuntimeChange {
+    /// A change of the loop's settings.
+    Loop(ParameterChange),
+    /// A new `device_from_shoulder` (`~shoulder_in_device_*`).
+    Shoulder(Isometry3<f64>),
+}
+
+/// What to do with parameters that changed on the parameter server.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlannedChange {
+    /// Apply `change` at the next cycle boundary; `parameters` names what changed.
+    Apply {
+        /// The changed parameters, `~a, ~b`.
+        parameters: String,
+        /// The change (boxed: the controller's settings are large, a refusal is not).
+        change: Box<RuntimeChange>,
+    },
+    /// Refused now: the parameter and why.
+    Refuse {
+        /// The parameter(s).
+        parameters: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Whether a parameter can change while the commander runs, and in which group.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Group {
+    /// Only at start-up.
+    Restart,
+    Controller,
+    SafetyBox,
+    Orientation,
+    Stale,
+    Rotational,
+    Shoulder,
+}
+
+/// Every parameter the commander reads, with its group: what the run-time poller watches.
+const WATCHED: [(&str, Group); 33] = [
+    ("~ew_file", Group::Restart),
+    ("~ew_acceleration", Group::Restart),
+    ("~rate_hz", Group::Restart),
+    ("~sync", Group::Restart),
+    ("~controller", Group::Restart),
+    ("~leader_frame", Group::Restart),
+    ("~follower_frame", Group::Restart),
+    ("~stamp_source", Group::Restart),
+    ("~quaternion_tolerance", Group::Restart),
+    ("~rotation_law", Group::Restart),
+    ("~diagnostics_rate_hz", Group::Restart),
+    ("~spin_us", Group::Restart),
+    ("~initial_reference_xyz", Group::Restart),
+    ("~initial_reference_rpy_deg", Group::Restart),
+    ("~stale_after_s", Group::Restart),
+    ("~velocity_scale_m_per_s_per_n", Group::Controller),
+    ("~rotation_scale_rad_per_s_per_n_m", Group::Controller),
+    ("~hysteresis_band_m", Group::Controller),
+    ("~hysteresis_band_deg", Group::Controller),
+    ("~stiffness_n_per_m", Group::Controller),
+    ("~max_force_n", Group::Controller),
+    ("~max_linear_velocity_m_per_s", Group::Controller),
+    ("~max_linear_acceleration_m_per_s2", Group::Controller),
+    ("~max_angular_velocity_rad_per_s", Group::Controller),
+    ("~max_angular_acceleration_rad_per_s2", Group::Controller),
+    ("~safety_box_min_xyz", Group::SafetyBox),
+    ("~safety_box_max_xyz", Group::SafetyBox),
+    ("~max_orientation_deg", Group::Orientation),
+    ("~stale_intervals", Group::Stale),
+    ("~min_stale_after_s", Group::Stale),
+    ("~max_stale_after_s", Group::Stale),
+    ("~rotational_half_width_deg", Group::Rotational),
+    ("~shoulder_in_device_xyz", Group::Shoulder),
+];
+
+/// A snapshot of every watched parameter's raw value (unset: `None`), for [`plan_changes`].
+/// Parameters that cannot be read count as unset.
+#[must_use]
+pub fn snapshot(p: &dyn ParamSource) -> Vec<Option<params::ParamValue>> {
+    WATCHED
+        .iter()
+        .map(|(name, _)| p.get(name).ok().flatten())
+        .chain(std::iter::once(
+            p.get("~shoulder_in_device_rpy_deg").ok().flatten(),
+        ))
+        .collect()
+}
+
+/// Compares two [`snapshot`]s of the parameter server and says what to do with each change:
+/// parameters that only count at start-up are refused (restart the node), a set of values
+/// that does not parse is refused with the parser's message, the others become
+/// [`RuntimeChange`]s (one per group that changed), which the loop may still refuse
+/// ([`CommanderCore::apply`]). `now` is where the new values are read.
+#[must_use]
+pub fn plan_changes(
+    before: &[Option<params::ParamValue>],
+    after: &[Option<params::ParamValue>],
+    now: &dyn ParamSource,
+) -> Vec<PlannedChange> {
+    let mut changed: Vec<(&str, Group)> = WATCHED
+        .iter()
+        .zip(before.iter().zip(after))
+        .filter(|(_, (b, a))| b != a)
+        .map(|(w, _)| *w)
+        .collect();
+    if before.last() != after.last() {
+        changed.push(("~shoulder_in_device_rpy_deg", Group::Shoulder));
+    }
+    if changed.is_empty() {
+        return Vec::new();
+    }
+    let names = |group: Option<Group>| {
+        changed
+            .iter()
+            .filter(|(_, g)| group.is_none_or(|want| *g == want))
+            .map(|(n, _)| *n)
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut plan = Vec::new();
+    let restart = names(Some(Group::Restart));
+    if !restart.is_empty() {
+        plan.push(PlannedChange::Refuse {
+            parameters: restart,
+            reason:
+                "read only at start-up: restart the node to change it (the running value stays)"
+                    .into(),
+        });
+    }
+    if changed.iter().all(|(_, g)| *g == Group::Restart) {
+        return plan;
+    }
+    let parsed = match CommanderParams::from_source(now) {
+        Ok(p) => p,
+        Err(e) => {
+            let all = changed
+                .iter()
+                .filter(|(_, g)| *g != Group::Restart)
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", ");
+            plan.push(PlannedChange::Refuse {
+                parameters: all,
+                reason: format!("{e} (the running values stay)"),
+            });
+            return plan;
+        }
+    };
+    for group in [
+        Group::Controller,
+        Group::SafetyBox,
+        Group::Orientation,
+        Group::Stale,
+        Group::Rotational,
+        Group::Shoulder,
+    ] {
+        let parameters = names(Some(group));
+        if parameters.is_empty() {
+            continue;
+        }
+        let change = match group {
+            Group::Controller => RuntimeChange::Loop(ParameterChange::Controller(parsed.settings)),
+            Group::SafetyBox => RuntimeChange::Loop(ParameterChange::SafetyBox(parsed.safety_box)),
+            Group::Orientation => RuntimeChange::Loop(ParameterChange::OrientationLimit(Some(
+                parsed.orientation_limit(),
+            ))),
+            Group::Stale => RuntimeChange::Loop(ParameterChange::Stale(parsed.stale)),
+            Group::Rotational => match parsed.rotational() {
+                Ok(r) => RuntimeChange::Loop(ParameterChange::RotationalWorkspace(r)),
+                Err(e) => {
+                    plan.push(PlannedChange::Refuse {
+                        parameters,
+                        reason: e.to_string(),
+                    });
+                    continue;
+                }
+            },
+            Group::Shoulder => RuntimeChange::Shoulder(parsed.device_from_shoulder),
+            Group::Restart => continue,
+        };
+        plan.push(PlannedChange::Apply {
+            parameters,
+            change: Box::new(change),
+        });
+    }
+    plan
 }
 
 /// An `Isometry3` as `geometry_msgs/Pose` fields: position (x, y, z) and orientation (x, y, z, w).
@@ -568,26 +1004,22 @@ pub fn wrench_fields(force_n: &Vector3<f64>, torque_n_m: &Vector3<f64>) -> ([f64
 #[cfg(test)]
 mod tests {
     use ew_query::shapes;
+    use modal_controller::Fault;
     use nalgebra::Point3;
 
     use super::*;
     use crate::params::{MapParams, ParamValue};
 
     fn params() -> MapParams {
-        MapParams::new()
-            .with(
-                "~ew_file",
-                ParamValue::String("/nonexistent/ew.json".into()),
-            )
-            // Identity start so that positions compare directly.
-            .with(
-                "~initial_reference_xyz",
-                ParamValue::List(vec![ParamValue::Double(0.0); 3]),
-            )
-            .with(
-                "~initial_reference_rpy_deg",
-                ParamValue::List(vec![ParamValue::Double(0.0); 3]),
-            )
+        MapParams::new().with(
+            "~ew_file",
+            ParamValue::String("/nonexistent/ew.json".into()),
+        )
+    }
+
+    /// The follower's measured start in the tests: inside the default safety box.
+    fn start() -> Isometry3<f64> {
+        Isometry3::translation(0.6, 0.0, 0.5)
     }
 
     fn cube() -> ErgonomicWorkspace {
@@ -598,8 +1030,36 @@ mod tests {
         ErgonomicWorkspace::from_mesh(v, t).unwrap()
     }
 
-    fn msg(nanos: u64, x: f64) -> ([f64; 3], Stamp) {
-        ([x, 0.0, 0.0], Stamp::from_nanos(nanos))
+    fn core_with(p: &MapParams) -> CommanderCore {
+        let p = CommanderParams::from_source(p).unwrap();
+        let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
+        core.set_follower_pose(start());
+        core
+    }
+
+    fn list(v: [f64; 3]) -> ParamValue {
+        ParamValue::List(v.iter().map(|x| ParamValue::Double(*x)).collect())
+    }
+
+    /// The `k`-th leader message of a stream of `interval_ns`, at `x` on the x axis.
+    fn accepted_every(input: &mut LeaderInput, k: u64, interval_ns: u64, x: f64) -> LeaderSample {
+        let stamp = Stamp::from_nanos(1_000_000_000 + k * interval_ns);
+        let m = PoseInput {
+            stamp,
+            frame_id: "leader_base",
+            position_m: [x, 0.0, 0.0],
+            orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+        };
+        input.accept(&m, stamp).unwrap().1
+    }
+
+    /// The `k`-th leader message of a 1 kHz stream, at `x` on the x axis, through the gate.
+    fn accepted(input: &mut LeaderInput, k: u64, x: f64) -> LeaderSample {
+        accepted_every(input, k, 1_000_000, x)
+    }
+
+    fn x_of(step: &Step) -> f64 {
+        step.report.reference_sent.unwrap().translation.vector.x - start().translation.vector.x
     }
 
     #[test]
@@ -637,9 +1097,35 @@ mod tests {
         assert_eq!(p.leader_frame, "leader_base");
         assert_eq!(p.settings, MultimodalSettings::default());
         assert_eq!(p.rotational_half_width_deg, 15.0);
-        let (xyz, q) = pose_fields(&p.initial_reference);
-        assert_eq!(xyz, [0.5, 0.0, 0.5]);
-        assert!((q[0].abs() - 1.0).abs() < 1e-12, "180° about x: {q:?}");
+        assert_eq!(p.safety_box, SafetyBox::iiwa14_front_cell());
+        // The iiwa's start flange (follower_node's default posture) is inside the box.
+        assert!(p.safety_box.contains(&Point3::new(0.673, 0.0, 0.576)));
+        assert_eq!(p.max_orientation_deg, 60.0);
+        assert_eq!(p.stale, StaleSettings::default());
+        let s = p.loop_settings().unwrap();
+        assert_eq!(s.arming, teleop_runtime::Arming::WhenInsideEw);
+        assert_eq!(s.spin_ns, 100_000);
+    }
+
+    #[test]
+    fn removed_parameters_refuse_to_start_with_the_reason() {
+        for name in [
+            "~initial_reference_xyz",
+            "~initial_reference_rpy_deg",
+            "~stale_after_s",
+        ] {
+            let e = CommanderParams::from_source(&params().with(name, list([0.0; 3])))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(name), "{e}");
+            assert!(e.contains("removed") || e.contains("replaced"), "{e}");
+        }
+        let e = CommanderParams::from_source(
+            &params().with("~safety_box_max_xyz", list([0.1, 0.6, 1.1])),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("~safety_box"), "{e}");
     }
 
     #[test]
@@ -702,7 +1188,7 @@ mod tests {
                 .with("~velocity_scale_m_per_s_per_n", ParamValue::Double(0.05))
                 .with("~hysteresis_band_m", ParamValue::Double(0.003))
                 .with("~max_linear_velocity_m_per_s", ParamValue::Double(0.1))
-                .with("~stale_after_s", ParamValue::Double(0.05)),
+                .with("~min_stale_after_s", ParamValue::Double(0.05)),
         )
         .unwrap();
         assert_eq!(p.settings.rotation_law, RotationLaw::ThesisEuler);
@@ -715,7 +1201,7 @@ mod tests {
             }
         );
         assert_eq!(p.settings.limits.max_linear_velocity_m_per_s, Some(0.1));
-        assert_eq!(p.settings.watchdog.stale_after_s, 0.05);
+        assert_eq!(p.stale.min_stale_after_s, 0.05);
         let e = CommanderParams::from_source(
             &params().with("~rotation_law", ParamValue::String("quat".into())),
         )
@@ -723,87 +1209,86 @@ mod tests {
         assert!(e.to_string().contains("~rotation_law"), "{e}");
     }
 
-    /// The `k`-th leader message of a 1 kHz stream, at `x` on the x axis, through the gate.
-    fn accepted(input: &mut LeaderInput, k: u64, x: f64) -> LeaderSample {
-        let stamp = Stamp::from_nanos(1_000_000_000 + k * 1_000_000);
-        let m = PoseInput {
-            stamp,
-            frame_id: "leader_base",
-            position_m: [x, 0.0, 0.0],
-            orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
-        };
-        input.accept(&m, stamp).unwrap().1
+    #[test]
+    fn the_reference_starts_at_the_measured_flange_and_nothing_moves_without_it() {
+        let p = CommanderParams::from_source(&params()).unwrap();
+        let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
+        let mut input = LeaderInput::new(p.gate_settings());
+        // No follower state: nothing sent, zero wrench, said once.
+        let first = core.step(Some(&accepted(&mut input, 0, 0.0)));
+        assert_eq!(first.report.reference_sent, None);
+        assert_eq!(first.report.wrench_sent.force_n.norm(), 0.0);
+        assert_eq!(
+            first.event,
+            Some(CommanderEvent::Holding(LoopFault::FollowerNotMeasured))
+        );
+        assert!(
+            first
+                .event
+                .unwrap()
+                .to_string()
+                .contains("waiting for the follower's measured pose on follower/flange_pose")
+        );
+        for k in 1..50 {
+            let s = core.step(Some(&accepted(&mut input, k, 0.0)));
+            assert_eq!(s.report.reference_sent, None);
+            assert!(s.event.is_none());
+        }
+        // An arbitrary measured flange: the first reference is exactly there.
+        let flange = Isometry3::from_parts(
+            Translation3::new(0.55, 0.12, 0.43),
+            UnitQuaternion::from_euler_angles(3.0, 0.1, -0.4),
+        );
+        core.set_follower_pose(flange);
+        let s = core.step(Some(&accepted(&mut input, 50, 0.0)));
+        let sent = s.report.reference_sent.unwrap();
+        assert_eq!(sent.translation, flange.translation);
+        assert!(sent.rotation.angle_to(&flange.rotation) < 1e-12);
+        assert_eq!(s.report.phase, Phase::Running, "armed inside the EW");
+        assert!(
+            matches!(s.event, Some(CommanderEvent::Started { at, armed: true }) if at == flange)
+        );
     }
 
     #[test]
     fn pose_mode_follows_the_leader_and_the_watchdog_holds_then_resumes() {
-        let p = CommanderParams::from_source(&params()).unwrap();
-        let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
-        let mut input = LeaderInput::new(p.gate_settings());
-        let dt = 1e-3;
-        let mut sample = |nanos, x| {
-            let (position_m, stamp) = msg(nanos, x);
-            let m = PoseInput {
-                stamp,
-                frame_id: "leader_base",
-                position_m,
-                orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
-            };
-            input.accept(&m, stamp).unwrap().1
-        };
-        // Before any sample: held, and that is said once.
-        let s = core.step(None, dt);
-        assert_eq!(s.command.translation_mode, Mode::Held);
-        assert!(matches!(
-            s.event,
-            Some(WatchdogEvent::Holding(Fault::NoSample))
-        ));
-        assert_eq!(
-            modes_line(&s.command),
-            "translation=held rotation=held fault=no_sample"
+        let mut core = core_with(&params());
+        let mut input = LeaderInput::new(
+            CommanderParams::from_source(&params())
+                .unwrap()
+                .gate_settings(),
         );
-        assert!(core.step(None, dt).event.is_none(), "said once");
-        // Samples 1 ms apart, moving 0.1 mm each: 1:1 after the anchoring sample.
-        let first = core.step(Some(&sample(1_000_000_000, 0.0)), dt);
-        assert_eq!(first.event, Some(WatchdogEvent::Resumed));
+        let first = core.step(Some(&accepted(&mut input, 0, 0.0)));
+        assert_eq!(first.report.reference_sent, Some(start()));
         let mut last = first;
-        for i in 1..=10 {
-            last = core.step(
-                Some(&sample(1_000_000_000 + i * 1_000_000, i as f64 * 1e-4)),
-                dt,
-            );
-            // The mode law is 1:1 at once; the output follows within the acceleration limit.
-            assert!(
-                (last
-                    .command
-                    .diagnostics
-                    .desired_reference
-                    .translation
-                    .vector
-                    .x
-                    - i as f64 * 1e-4)
-                    .abs()
-                    < 1e-12
-            );
+        for k in 1..=300_u64 {
+            let x = if k <= 10 { k as f64 * 1e-4 } else { 1e-3 };
+            last = core.step(Some(&accepted(&mut input, k, x)));
         }
-        for i in 11..=300 {
-            last = core.step(Some(&sample(1_000_000_000 + i * 1_000_000, 1e-3)), dt);
-        }
-        assert_eq!(last.command.translation_mode, Mode::Pose);
-        assert!((last.command.follower_reference.translation.vector.x - 1e-3).abs() < 1e-9);
-        assert_eq!(last.command.leader_wrench.force_n.norm(), 0.0);
-        // The leader goes silent: held after stale_after_s (20 ms), wrench zero, said once.
+        assert_eq!(last.report.translation_mode, Mode::Pose);
+        assert!((x_of(&last) - 1e-3).abs() < 1e-9, "{}", x_of(&last));
+        assert_eq!(last.report.wrench_sent.force_n.norm(), 0.0);
+        assert_eq!(modes_line(&last.report), "translation=pose rotation=pose");
+        // The leader goes silent: held after the stale limit (20 ms), wrench zero, said once.
         let held_at = core.follower_reference();
         let mut events = Vec::new();
         for _ in 0..40 {
-            let s = core.step(None, dt);
+            let s = core.step(None);
             events.extend(s.event);
-            if s.command.diagnostics.fault.is_some() {
-                assert_eq!(s.command.leader_wrench.force_n.norm(), 0.0);
-                assert_eq!(s.command.follower_reference, held_at);
+            if s.report.fault.is_some() {
+                assert_eq!(s.report.wrench_sent.force_n.norm(), 0.0);
+                assert_eq!(s.report.reference_sent, Some(held_at));
+                assert_eq!(
+                    modes_line(&s.report),
+                    "translation=held rotation=held fault=stale"
+                );
             }
         }
         assert_eq!(events.len(), 1, "{events:?}");
+        assert!(matches!(
+            events[0],
+            CommanderEvent::Holding(LoopFault::Controller(Fault::Stale { .. }))
+        ));
         assert!(
             events[0]
                 .to_string()
@@ -811,19 +1296,30 @@ mod tests {
             "{}",
             events[0]
         );
-        // It comes back somewhere else: re-anchored, no jump.
-        let back = core.step(Some(&sample(2_000_000_000, 0.02)), dt);
-        assert_eq!(back.event, Some(WatchdogEvent::Resumed));
-        assert_eq!(back.command.follower_reference, held_at);
+        // It comes back somewhere else: re-anchored, no jump; the clear is said once.
+        let mut events = Vec::new();
+        for k in 0..200 {
+            let s = core.step(Some(&accepted(&mut input, 2000 + k, 0.02)));
+            assert_eq!(s.report.reference_sent, Some(held_at), "step {k}");
+            events.extend(s.event);
+        }
+        assert_eq!(events.len(), 1, "{events:?}");
+        assert_eq!(
+            events[0].to_string(),
+            "watchdog: fresh leader samples again: re-anchored, control resumed"
+        );
     }
 
     #[test]
     fn each_reference_reflects_the_sample_of_its_own_step() {
         // The latency probe's premise: in pose mode the k-th step's reference holds the k-th
         // sample. At a steady 1 mm/s ramp (within every default limit once moving).
-        let p = CommanderParams::from_source(&params()).unwrap();
-        let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
-        let mut input = LeaderInput::new(p.gate_settings());
+        let mut core = core_with(&params());
+        let mut input = LeaderInput::new(
+            CommanderParams::from_source(&params())
+                .unwrap()
+                .gate_settings(),
+        );
         let mut lag_free_steps = 0;
         for k in 0..1000_u64 {
             let x = if k < 100 {
@@ -831,14 +1327,7 @@ mod tests {
             } else {
                 (k - 100) as f64 * 1e-6
             };
-            let sample = accepted(&mut input, k, x);
-            let out = core
-                .step(Some(&sample), 1e-3)
-                .command
-                .follower_reference
-                .translation
-                .vector
-                .x;
+            let out = x_of(&core.step(Some(&accepted(&mut input, k, x))));
             if k > 500 {
                 assert!(
                     (out - x).abs() < 1e-9,
@@ -851,73 +1340,156 @@ mod tests {
     }
 
     #[test]
-    fn the_idle_time_warm_up_changes_no_output() {
-        // Two cores on the same samples, one warming the caches after every step: a path out of
-        // the cube and back, with a gap the watchdog reports.
-        let p = CommanderParams::from_source(&params()).unwrap();
-        let mut plain = CommanderCore::with_workspace(&p, cube()).unwrap();
-        let mut warmed = CommanderCore::with_workspace(&p, cube()).unwrap();
-        let mut input = LeaderInput::new(p.gate_settings());
-        let mut outside = 0;
-        for k in 0..600_u64 {
-            let x = 0.3 * (k as f64 * 0.01).sin();
-            let sample = accepted(&mut input, k, x);
-            let sample = (!(300..340).contains(&k)).then_some(sample);
-            let a = plain.step(sample.as_ref(), 1e-3);
-            let b = warmed.step(sample.as_ref(), 1e-3);
-            assert_eq!(a.command, b.command, "step {k}");
-            assert_eq!(a.event, b.event, "step {k}");
-            outside += usize::from(a.command.translation_mode == Mode::Velocity);
-            warmed.prepare_next();
-        }
-        assert!(outside > 100, "{outside} steps outside");
-    }
-
-    #[test]
     fn moving_the_shoulder_moves_the_ew() {
         // Appendix E: the same handle position, inside the cube, is 6 cm outside it once the
         // shoulder (the cube's centre) moves 11 cm along -x.
-        let p = CommanderParams::from_source(&params()).unwrap();
-        let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
-        let mut input = LeaderInput::new(p.gate_settings());
-        let mut step = |core: &mut CommanderCore, k: u64| {
-            let s = accepted(&mut input, k, 0.0);
-            core.step(Some(&s), 1e-3).command
-        };
-        assert_eq!(step(&mut core, 0).translation_mode, Mode::Pose);
+        let mut core = core_with(&params());
+        let mut input = LeaderInput::new(
+            CommanderParams::from_source(&params())
+                .unwrap()
+                .gate_settings(),
+        );
+        let s = core.step(Some(&accepted(&mut input, 0, 0.0)));
+        assert_eq!(s.report.translation_mode, Mode::Pose);
         core.set_device_from_shoulder(Isometry3::translation(-0.11, 0.0, 0.0));
-        let mut c = step(&mut core, 1);
-        for k in 2..200 {
-            c = step(&mut core, k);
+        let mut r = s.report;
+        for k in 1..200 {
+            r = core.step(Some(&accepted(&mut input, k, 0.0))).report;
         }
-        assert_eq!(c.translation_mode, Mode::Velocity);
+        assert_eq!(r.translation_mode, Mode::Velocity);
         assert!(
-            (c.leader_wrench.force_n.x + 6.0).abs() < 1e-6,
+            (r.wrench_sent.force_n.x + 6.0).abs() < 1e-6,
             "{:?}",
-            c.leader_wrench
+            r.wrench_sent
         );
     }
 
     #[test]
-    fn outside_the_ew_the_wrench_pulls_back() {
-        let p = CommanderParams::from_source(&params()).unwrap();
-        let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
-        let mut input = LeaderInput::new(p.gate_settings());
-        let mut last = None;
-        for i in 0..200_u64 {
-            let x = if i < 10 { 0.0 } else { 0.08 };
-            let s = accepted(&mut input, i, x);
-            last = Some(core.step(Some(&s), 1e-3));
-        }
-        let c = last.unwrap().command;
-        assert_eq!(c.translation_mode, Mode::Velocity);
-        // 3 cm past the +x face at 100 N/m: 3 N back along −x once the slew limit has settled.
-        assert!(
-            (c.leader_wrench.force_n.x + 3.0).abs() < 1e-6,
-            "{:?}",
-            c.leader_wrench
+    fn the_reference_never_leaves_the_safety_box_with_the_default_placement() {
+        // The issue's run: the handle far outside the EW (12 N, velocity mode) for 10 s. With
+        // nothing bounding it the reference ran to metres; the box holds it.
+        let mut core = core_with(&params());
+        let mut input = LeaderInput::new(
+            CommanderParams::from_source(&params())
+                .unwrap()
+                .gate_settings(),
         );
-        assert!(c.diagnostics.commanded_velocity_m_per_s.x > 0.0);
+        let b = SafetyBox::iiwa14_front_cell();
+        let mut faults = Vec::new();
+        let mut velocity = 0;
+        for k in 0..10_000_u64 {
+            let x = if k < 10 { 0.0 } else { 0.4 };
+            let s = core.step(Some(&accepted(&mut input, k, x)));
+            let r = s.report.reference_sent.unwrap();
+            assert!(b.contains(&r.translation.vector.into()), "step {k}: {r:?}");
+            velocity += usize::from(s.report.translation_mode == Mode::Velocity);
+            if let Some(CommanderEvent::Holding(f)) = s.event {
+                faults.push(f.name());
+            }
+        }
+        assert!(velocity > 1000, "{velocity} velocity steps");
+        assert!(faults.contains(&"safety_box"), "{faults:?}");
+        let x = core.follower_reference().translation.vector.x;
+        assert!(
+            x > 0.85,
+            "the reference stopped at {x}, short of the box's face"
+        );
+    }
+
+    #[test]
+    fn a_ten_hertz_leader_is_followed_and_a_slower_one_is_reported() {
+        let p = CommanderParams::from_source(&params()).unwrap();
+        for (interval_ms, reported) in [(100, false), (250, true)] {
+            let mut core = core_with(&params());
+            let mut input = LeaderInput::new(p.gate_settings());
+            let mut faults = Vec::new();
+            let mut last = None;
+            // Three samples at rest (until two samples measured the rate, the floor of 20 ms
+            // holds: not counted), a 1 cm ramp over 20 samples, 10 at its end; 1 kHz steps.
+            for k in 0..33_u64 {
+                let x = 0.01 * (k.saturating_sub(3).min(20) as f64) / 20.0;
+                let sample = accepted_every(&mut input, k, interval_ms * 1_000_000, x);
+                for j in 0..interval_ms {
+                    let s = core.step((j == 0).then_some(&sample));
+                    if s.report.fault_changed && (reported || k >= 2) {
+                        faults.extend(s.report.fault.map(|f| f.name()));
+                    }
+                    last = Some(s);
+                }
+            }
+            let last = last.unwrap();
+            if reported {
+                assert!(faults.contains(&"leader_too_slow"), "{faults:?}");
+            } else {
+                assert!(faults.is_empty(), "{faults:?}");
+                assert!((last.report.stale_after_s - 0.25).abs() < 1e-9);
+                assert!((x_of(&last) - 0.01).abs() < 1e-9, "{}", x_of(&last));
+            }
+        }
+    }
+
+    #[test]
+    fn run_time_changes_are_applied_or_refused_with_the_parameter_and_reason() {
+        let mut server = params();
+        let mut core = core_with(&server);
+        let mut input = LeaderInput::new(
+            CommanderParams::from_source(&server)
+                .unwrap()
+                .gate_settings(),
+        );
+        core.step(Some(&accepted(&mut input, 0, 0.0)));
+        let before = snapshot(&server);
+        assert!(plan_changes(&before, &snapshot(&server), &server).is_empty());
+        // A controller setting: applied.
+        server.set("~max_force_n", ParamValue::Double(5.0));
+        let plan = plan_changes(&before, &snapshot(&server), &server);
+        assert_eq!(plan.len(), 1, "{plan:?}");
+        let PlannedChange::Apply { parameters, change } = &plan[0] else {
+            panic!("{plan:?}")
+        };
+        assert_eq!(parameters, "~max_force_n");
+        core.apply(change).unwrap();
+        assert_eq!(
+            core.teleop_loop()
+                .settings()
+                .controller
+                .guidance
+                .max_force_n,
+            5.0
+        );
+        // A start-up parameter: refused, named, with the reason.
+        let before = snapshot(&server);
+        server.set("~rate_hz", ParamValue::Double(500.0));
+        let plan = plan_changes(&before, &snapshot(&server), &server);
+        assert!(
+            matches!(&plan[..], [PlannedChange::Refuse { parameters, reason }]
+                if parameters == "~rate_hz" && reason.contains("restart")),
+            "{plan:?}"
+        );
+        // A value out of range: refused with the parser's message.
+        let before = snapshot(&server);
+        server.set("~max_force_n", ParamValue::Double(-1.0));
+        let plan = plan_changes(&before, &snapshot(&server), &server);
+        assert!(
+            matches!(&plan[..], [PlannedChange::Refuse { parameters, reason }]
+                if parameters == "~max_force_n" && reason.contains("~max_force_n")),
+            "{plan:?}"
+        );
+        server.set("~max_force_n", ParamValue::Double(5.0));
+        // A box the reference is outside: the loop refuses it.
+        let before = snapshot(&server);
+        server.set("~safety_box_min_xyz", list([0.7, -0.6, 0.1]));
+        let plan = plan_changes(&before, &snapshot(&server), &server);
+        let PlannedChange::Apply { parameters, change } = &plan[0] else {
+            panic!("{plan:?}")
+        };
+        assert_eq!(parameters, "~safety_box_min_xyz");
+        let reason = core.apply(change).unwrap_err();
+        assert!(reason.contains("outside the new box"), "{reason}");
+        assert_eq!(
+            core.teleop_loop().settings().safety_box,
+            SafetyBox::iiwa14_front_cell()
+        );
     }
 
     #[test]

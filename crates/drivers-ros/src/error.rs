@@ -38,6 +38,9 @@ pub enum Error {
     /// The controller rejected its settings.
     #[error("controller settings: {0}")]
     Controller(modal_controller::ControllerError),
+    /// teleop-runtime refused the loop's settings (a combination of parameters).
+    #[error("loop settings: {0}")]
+    Runtime(teleop_runtime::RuntimeError),
     /// A recorded leader log could not be read.
     #[error("leader log {}: line {line}: {reason}", path.display())]
     LeaderLog {
@@ -76,5 +79,11 @@ impl Error {
 impl From<modal_controller::ControllerError> for Error {
     fn from(error: modal_controller::ControllerError) -> Self {
         Self::Controller(error)
+    }
+}
+
+impl From<teleop_runtime::RuntimeError> for Error {
+    fn from(error: teleop_runtime::RuntimeError) -> Self {
+        Self::Runtime(error)
     }
 }

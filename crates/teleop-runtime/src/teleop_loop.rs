@@ -498,6 +498,19 @@ where
 
     /// One cycle: read the ports, step, check, send, record; then the idle-time warm-up.
     pub fn step(&mut self) -> CycleReport {
+        self.step_with_dt(self.settings.period_s())
+    }
+
+    /// As [`TeleopLoop::step`], with the controller integrating `dt_s` instead of the
+    /// nominal period: for an adapter that steps on each leader sample and integrates the
+    /// time between the samples' stamps (drivers-ros's `~sync:=leader`). A `dt_s` that is
+    /// not finite and positive is replaced by the nominal period.
+    pub fn step_with_dt(&mut self, dt_s: f64) -> CycleReport {
+        let dt_s = if dt_s.is_finite() && dt_s > 0.0 {
+            dt_s
+        } else {
+            self.settings.period_s()
+        };
         let start_ns = self.ports.clock.now_ns();
         self.timing.period.tick(start_ns);
         if let Some(placement) = self.ports.body.device_from_shoulder() {
@@ -523,7 +536,7 @@ where
                 out = Some(Outputs::held(None, Some(self.start_reference)));
             }
         }
-        let mut out = out.unwrap_or_else(|| self.running(sample.as_ref()));
+        let mut out = out.unwrap_or_else(|| self.running(sample.as_ref(), dt_s));
         out.armed = armed;
         let phase = self.phase;
         // A slow leader is the cause of the controller's stale holds: say that instead.
@@ -724,13 +737,12 @@ where
         true
     }
 
-    fn running(&mut self, sample: Option<&LeaderSample>) -> Outputs {
+    fn running(&mut self, sample: Option<&LeaderSample>, dt_s: f64) -> Outputs {
         let workspaces = Workspaces {
             translational: self.ew.borrow(),
             device_from_shoulder: self.device_from_shoulder,
             rotational: self.settings.rotational,
         };
-        let dt_s = self.settings.period_s();
         let command = match sample {
             Some(s) => self.controller.step(s, &workspaces, dt_s),
             None => self.controller.step_without_sample(&workspaces, dt_s),

@@ -695,3 +695,43 @@ fn the_supervisor_settings_read_from_json() {
     );
     assert!(serde_json::from_str::<StaleSettings>(r#"{"stale_s": 1}"#).is_err());
 }
+
+#[test]
+fn step_with_dt_integrates_the_given_time_step() {
+    // The handle held 3 cm past the cube's +x face (velocity mode) for 0.4 s of controller time:
+    // 400 steps of 1 ms, or 200 steps of 2 ms with `step_with_dt`, travel the same; 200 plain
+    // steps (1 ms each) travel about half as far.
+    let handle = |k: u32| if k < 10 { 0.0 } else { 0.08 };
+    let travel = |steps: u32, dt_ms: u32, with_dt: bool| {
+        let mut lp = new_loop(LoopSettings::new(ControllerKind::Proposed), start_pose());
+        for k in 0..steps {
+            let t_s = f64::from(k * dt_ms) * 1e-3;
+            lp.ports_mut().leader.sample = Some(sample(t_s, handle(k), 0.0, 0.0));
+            if with_dt {
+                lp.step_with_dt(f64::from(dt_ms) * 1e-3);
+            } else {
+                lp.step();
+            }
+            lp.ports_mut().clock.advance_ns(u64::from(dt_ms) * DT_NS);
+        }
+        x_of(&lp.last_reference_sent()) - x_of(&start_pose())
+    };
+    let fine = travel(400, 1, false);
+    let coarse = travel(200, 2, true);
+    let plain = travel(200, 2, false);
+    assert!(fine > 0.02, "velocity mode travelled only {fine} m");
+    assert!((fine - coarse).abs() < 0.05 * fine, "{fine} vs {coarse}");
+    assert!(coarse > 1.8 * plain, "{coarse} vs {plain}");
+    // A time step that is not finite and positive is the nominal period.
+    let mut a = new_loop(LoopSettings::new(ControllerKind::Proposed), start_pose());
+    let mut b = new_loop(LoopSettings::new(ControllerKind::Proposed), start_pose());
+    for k in 0..100 {
+        let s = Some(sample(f64::from(k) * DT_S, handle(k), 0.0, 0.0));
+        a.ports_mut().leader.sample = s;
+        b.ports_mut().leader.sample = s;
+        let (ra, rb) = (a.step(), b.step_with_dt(f64::NAN));
+        assert_eq!(ra.reference_sent, rb.reference_sent, "cycle {k}");
+        a.ports_mut().clock.advance_ns(DT_NS);
+        b.ports_mut().clock.advance_ns(DT_NS);
+    }
+}

@@ -1,5 +1,8 @@
-//! The commander node: `leader/pose` in; `follower/reference`, `leader/wrench`, `~modes` and
-//! `diagnostics` out, at `~rate_hz`.
+//! The commander node: `leader/pose`, `follower/flange_pose` (the follower's measured flange)
+//! and `operator/shoulder_pose` in; `follower/reference`, `leader/wrench`, `~modes` and
+//! `diagnostics` out, at `~rate_hz`, on teleop-runtime's `TeleopLoop` (the core in
+//! `crate::commander`). Run-time `rosparam set`s are polled once a second and applied at a
+//! cycle boundary or refused with a log line.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, TrySendError};
@@ -15,7 +18,8 @@ use super::{
     pose_stamped, to_time,
 };
 use crate::commander::{
-    CommanderCore, CommanderParams, LeaderInput, SyncMode, WatchdogEvent, modes_key, modes_line,
+    CommanderCore, CommanderParams, LeaderInput, LogLevel, PlannedChange, SyncMode, modes_key,
+    modes_line, plan_changes, snapshot,
 };
 use crate::gate::LogThrottle;
 use crate::timing::{Histogram, LoopStats, Pacer, sleep_until};
@@ -24,6 +28,11 @@ use crate::timing::{Histogram, LoopStats, Pacer, sleep_until};
 const LEADER_POSE: &str = "leader/pose";
 /// `device_from_shoulder` as a pose in the leader frame (depth-pose's shoulder, Appendix E).
 const SHOULDER_POSE: &str = "operator/shoulder_pose";
+/// The follower's measured flange pose (`follower_node` publishes it): the reference starts
+/// there.
+const FLANGE_POSE: &str = "follower/flange_pose";
+/// How often the parameter server is polled for run-time changes.
+const PARAM_POLL: Duration = Duration::from_secs(1);
 const REFERENCE: &str = "follower/reference";
 const WRENCH: &str = "leader/wrench";
 const MODES: &str = "~modes";
@@ -90,6 +99,18 @@ pub fn run() -> i32 {
         params.rate_hz,
         params.sync,
         params.leader_frame
+    );
+    rosrust::ros_info!(
+        "commander: safety box {:?} to {:?} m in {}, orientation limit {} deg from the measured start, \
+         stale limit {} x the leader's interval within [{}, {}] s; the reference starts at the follower's \
+         measured pose on {FLANGE_POSE}",
+        params.safety_box.min_in_base_m.coords.as_slice(),
+        params.safety_box.max_in_base_m.coords.as_slice(),
+        params.follower_frame,
+        params.max_orientation_deg,
+        params.stale.intervals,
+        params.stale.min_stale_after_s,
+        params.stale.max_stale_after_s
     );
     let publishers = match Publishers::advertise() {
         Ok(p) => p,
@@ -172,7 +193,64 @@ pub fn run() -> i32 {
         rosrust::ros_fatal!("commander cannot subscribe to {SHOULDER_POSE}");
         return 1;
     };
+    // The follower's measured flange, in the follower's base frame: validated like the leader's
+    // poses (finite, unit quaternion, `~follower_frame`, newer stamps).
+    let (flange_tx, flange_rx) = mpsc::sync_channel::<nalgebra::Isometry3<f64>>(64);
+    let flange_subscriber = {
+        let gate = Mutex::new((
+            crate::gate::PoseGate::new(crate::gate::PoseGateSettings {
+                frame_id: params.follower_frame.clone(),
+                quaternion_tolerance: params.quaternion_tolerance,
+                stamp_source: params.stamp_source,
+            }),
+            LogThrottle::default(),
+        ));
+        let rejections = Rejections::default();
+        rosrust::subscribe(FLANGE_POSE, 10, move |m: PoseStamped| {
+            let Ok(mut guard) = gate.lock() else { return };
+            let (gate, throttle) = &mut *guard;
+            match gate.accept(&pose_input(&m), now_stamp()) {
+                Ok(accepted) => {
+                    let _ = flange_tx.try_send(accepted.pose);
+                }
+                Err(rejection) => {
+                    rejections.rejected(FLANGE_POSE, &rejection, throttle, clock.ns());
+                }
+            }
+        })
+    };
+    let Ok(flange_subscriber) = flange_subscriber else {
+        rosrust::ros_fatal!("commander cannot subscribe to {FLANGE_POSE}");
+        return 1;
+    };
+    // Run-time parameter changes: polled here, applied (or refused) by the loop at a cycle
+    // boundary.
+    let (changes_tx, changes_rx) = mpsc::sync_channel::<PlannedChange>(64);
     let running = Arc::new(AtomicBool::new(true));
+    let poller = {
+        let running = Arc::clone(&running);
+        std::thread::Builder::new()
+            .name("commander-params".into())
+            .spawn(move || {
+                let mut before = snapshot(&RosParams);
+                while running.load(Ordering::Relaxed) && rosrust::is_ok() {
+                    std::thread::sleep(PARAM_POLL);
+                    let after = snapshot(&RosParams);
+                    for planned in plan_changes(&before, &after, &RosParams) {
+                        if changes_tx.try_send(planned).is_err() {
+                            rosrust::ros_warn!(
+                                "commander: run-time parameter changes are not being taken; dropped"
+                            );
+                        }
+                    }
+                    before = after;
+                }
+            })
+    };
+    let Ok(poller) = poller else {
+        rosrust::ros_fatal!("commander cannot start its parameter poller");
+        return 1;
+    };
     let loop_thread = {
         let running = Arc::clone(&running);
         let rejections = Arc::clone(&rejections);
@@ -186,6 +264,8 @@ pub fn run() -> i32 {
                     &Inputs {
                         leader: rx,
                         shoulder: shoulder_rx,
+                        flange: flange_rx,
+                        changes: changes_rx,
                     },
                     &publishers,
                     &rejections,
@@ -210,7 +290,9 @@ pub fn run() -> i32 {
             // own callback does nothing, so each message is still handled once.
             let s = rosrust::subscribe(LEADER_POSE, 1, |_: PoseStamped| {})?;
             let t = rosrust::subscribe(SHOULDER_POSE, 1, |_: PoseStamped| {})?;
+            let u = rosrust::subscribe(FLANGE_POSE, 1, |_: PoseStamped| {})?;
             Ok(vec![
+                Box::new(u),
                 Box::new(p.reference),
                 Box::new(p.wrench),
                 Box::new(p.modes),
@@ -222,7 +304,8 @@ pub fn run() -> i32 {
         || !loop_thread.is_finished(),
     );
     running.store(false, Ordering::Relaxed);
-    drop((subscriber, shoulder_subscriber));
+    drop((subscriber, shoulder_subscriber, flange_subscriber));
+    let _ = poller.join();
     match loop_thread.join() {
         Ok(()) => 0,
         Err(_) => {
@@ -232,13 +315,15 @@ pub fn run() -> i32 {
     }
 }
 
-#[allow(clippy::too_many_lines, reason = "one loop, read top to bottom")]
-/// What the subscriber callbacks hand to the loop.
+/// What the subscriber callbacks and the parameter poller hand to the loop.
 struct Inputs {
     leader: Receiver<Fresh>,
     shoulder: Receiver<nalgebra::Isometry3<f64>>,
+    flange: Receiver<nalgebra::Isometry3<f64>>,
+    changes: Receiver<PlannedChange>,
 }
 
+#[allow(clippy::too_many_lines, reason = "one loop, read top to bottom")]
 fn control_loop(
     mut core: CommanderCore,
     params: &CommanderParams,
@@ -251,12 +336,7 @@ fn control_loop(
     let period_ns = params.period_ns();
     #[allow(clippy::cast_precision_loss, reason = "period below 1 s")]
     let period_s = period_ns as f64 * 1e-9;
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        reason = "spin within the period"
-    )]
-    let spin = Duration::from_nanos((params.spin_us * 1e3) as u64);
+    let spin = Duration::from_nanos(core.teleop_loop().settings().spin_ns);
     let mut pacer = Pacer::new(period_ns, clock.ns());
     let mut window = LoopStats::new(period_ns);
     let mut total = LoopStats::new(period_ns);
@@ -272,14 +352,39 @@ fn control_loop(
     let mut next_diagnostics_ns = clock.ns() + diagnostics_every_ns;
     // Controller time already integrated, on the leader's clock (sync = leader).
     let mut integrated_s: Option<f64> = None;
-    let max_dt_s = params.settings.watchdog.stale_after_s;
-    let mut last_command = None;
+    let mut max_dt_s = params.stale.min_stale_after_s;
+    let mut last_report = None;
     let rx = &inputs.leader;
     let mut last_early = false;
     let mut last_modes = None;
     while running.load(Ordering::Relaxed) && rosrust::is_ok() {
+        // The cycle boundary: run-time changes, the shoulder, the follower's measured pose.
+        while let Ok(planned) = inputs.changes.try_recv() {
+            match planned {
+                PlannedChange::Apply { parameters, change } => match core.apply(&change) {
+                    Ok(()) => {
+                        rosrust::ros_info!(
+                            "commander: parameter {parameters} changed at run time: applied at a cycle boundary"
+                        );
+                    }
+                    Err(reason) => {
+                        rosrust::ros_warn!(
+                            "commander: parameter {parameters} changed at run time: refused: {reason} (the running value stays)"
+                        );
+                    }
+                },
+                PlannedChange::Refuse { parameters, reason } => {
+                    rosrust::ros_warn!(
+                        "commander: parameter {parameters} changed at run time: refused: {reason}"
+                    );
+                }
+            }
+        }
         while let Ok(device_from_shoulder) = inputs.shoulder.try_recv() {
             core.set_device_from_shoulder(device_from_shoulder);
+        }
+        while let Ok(flange) = inputs.flange.try_recv() {
+            core.set_follower_pose(flange);
         }
         let mut fresh: Option<Fresh> = None;
         let mut early = false;
@@ -331,20 +436,25 @@ fn control_loop(
             }
             (SyncMode::Timer, _) => period_s,
         };
-        let step = core.step(fresh.as_ref().map(|f| &f.sample), dt_s);
+        let step = core.step_with_dt(fresh.as_ref().map(|f| &f.sample), dt_s);
+        let report = &step.report;
+        max_dt_s = report.stale_after_s;
         let stamp = now_stamp();
-        let c = &step.command;
         // Publishing fails only once rosrust shuts down; the loop then ends on `is_ok`.
-        let _ = publishers.reference.send(pose_stamped(
-            &c.follower_reference,
-            &params.follower_frame,
-            stamp,
-        ));
+        // Nothing is sent to the follower before its measured pose arrived.
+        if let Some(reference) = &report.reference_sent {
+            let _ =
+                publishers
+                    .reference
+                    .send(pose_stamped(reference, &params.follower_frame, stamp));
+        }
         let mut wrench = WrenchStamped::default();
         wrench.header.stamp = to_time(stamp);
         wrench.header.frame_id.clone_from(&params.leader_frame);
-        let (f, t) =
-            crate::commander::wrench_fields(&c.leader_wrench.force_n, &c.leader_wrench.torque_n_m);
+        let (f, t) = crate::commander::wrench_fields(
+            &report.wrench_sent.force_n,
+            &report.wrench_sent.torque_n_m,
+        );
         (
             wrench.wrench.force.x,
             wrench.wrench.force.y,
@@ -356,11 +466,11 @@ fn control_loop(
             wrench.wrench.torque.z,
         ) = (t[0], t[1], t[2]);
         let _ = publishers.wrench.send(wrench);
-        let modes = modes_key(c);
+        let modes = modes_key(report);
         if last_modes != Some(modes) {
             last_modes = Some(modes);
             let _ = publishers.modes.send(std_msgs::String {
-                data: modes_line(c),
+                data: modes_line(report),
             });
         }
         if let Some(f) = &fresh {
@@ -370,10 +480,10 @@ fn control_loop(
             transport.record(f.transport_ns);
         }
         match step.event {
-            Some(event @ WatchdogEvent::Holding(_)) => {
+            Some(event) if event.level() == LogLevel::Warn => {
                 rosrust::ros_warn!("{event}");
             }
-            Some(event @ WatchdogEvent::Resumed) => {
+            Some(event) => {
                 rosrust::ros_info!("{event}");
             }
             None => {}
@@ -391,7 +501,7 @@ fn control_loop(
             let _ = publishers.diagnostics.send(diagnostics(
                 &core,
                 params,
-                c,
+                report,
                 &window,
                 &latency_window,
                 rejections,
@@ -400,11 +510,10 @@ fn control_loop(
             window.clear();
             latency_window.clear();
         }
-        last_command = Some(step.command);
-        // Idle until the next tick: warm the caches for the next step's EW query.
-        core.prepare_next();
+        // The loop's idle part (prepare_next) ran inside the step, after the outputs.
+        last_report = Some(step.report);
     }
-    let _ = last_command;
+    let _ = last_report;
     rosrust::ros_info!(
         "commander: {}",
         summary(&total, &latency, pacer.overruns(), rejections)
@@ -452,21 +561,52 @@ fn summary(
 fn diagnostics(
     core: &CommanderCore,
     params: &CommanderParams,
-    c: &modal_controller::Command,
+    report: &teleop_runtime::CycleReport,
     window: &LoopStats,
     latency: &Histogram,
     rejections: &Rejections,
     overruns: u64,
 ) -> super::msg::diagnostic_msgs::DiagnosticArray {
-    let (level, message) = match &c.diagnostics.fault {
-        None => (Level::Ok, modes_line(c)),
+    let (level, message) = match &report.fault {
+        None => (Level::Ok, modes_line(report)),
         Some(fault) => (Level::Warn, format!("holding: {fault}")),
     };
+    let sb = core.teleop_loop().settings().safety_box;
     let mut values = vec![
-        ("modes".to_owned(), modes_line(c)),
+        ("modes".to_owned(), modes_line(report)),
+        ("phase".to_owned(), report.phase.to_string()),
+        (
+            "fault".to_owned(),
+            report.fault.map_or_else(String::new, |f| f.to_string()),
+        ),
         (
             "sample_age_s".to_owned(),
-            format!("{:.6}", c.diagnostics.sample_age_s),
+            report.command.map_or_else(
+                || "-".to_owned(),
+                |c| format!("{:.6}", c.diagnostics.sample_age_s),
+            ),
+        ),
+        (
+            "stale_after_s".to_owned(),
+            format!("{:.4}", report.stale_after_s),
+        ),
+        (
+            "leader_interval_s".to_owned(),
+            report
+                .leader_interval_s
+                .map_or_else(|| "-".to_owned(), |s| format!("{s:.6}")),
+        ),
+        (
+            "safety_box".to_owned(),
+            format!(
+                "[{}, {}, {}] to [{}, {}, {}] m",
+                sb.min_in_base_m.x,
+                sb.min_in_base_m.y,
+                sb.min_in_base_m.z,
+                sb.max_in_base_m.x,
+                sb.max_in_base_m.y,
+                sb.max_in_base_m.z
+            ),
         ),
         (
             "loop_rate_hz".to_owned(),

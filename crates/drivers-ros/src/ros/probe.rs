@@ -139,8 +139,8 @@ pub fn run() -> i32 {
         let _ = publisher.send(pose_stamped(&rest, &frame, now_stamp()));
         pacer.advance(clock.ns());
     }
-    // The ramp follows the rest without a pause: a gap longer than the commander's
-    // `~stale_after_s` makes it hold and re-anchor on the first ramp message, whose step then
+    // The ramp follows the rest without a pause: a gap longer than the commander's stale
+    // limit makes it hold and re-anchor on the first ramp message, whose step then
     // never reaches the reference, and every reference would lag the ramp by one message (the
     // "one-period hold" this probe once reported). Rest references still arriving map to step 0.
     ramp_started.store(true, Ordering::Release);

@@ -64,6 +64,9 @@ class Proc:
         return self.popen.poll() is None
 
     def stop(self, timeout=10.0):
+        flange = getattr(self, "flange", None)
+        if flange is not None:
+            flange.stop()
         if self.popen.poll() is None:
             # The whole group: rosbag's wrapper forwards SIGINT badly to its recorder.
             try:
@@ -289,10 +292,51 @@ def diag_values(array):
     return {kv.key: kv.value for kv in array.status[0].values}
 
 
-def commander(name="commander", **params):
+# Where the fake follower's flange is (in the iiwa's base frame, tool down): inside the default
+# safety box, as the iiwa's start flange (0.673, 0, 0.576) is.
+FLANGE_XYZ = (0.6, 0.0, 0.5)
+FLANGE_XYZW = (1.0, 0.0, 0.0, 0.0)
+
+
+class FlangePublisher:
+    """A fake follower: publishes a measured flange pose on follower/flange_pose at 50 Hz from a
+    thread (the commander's reference starts there), until stopped."""
+
+    def __init__(self, xyz=FLANGE_XYZ, xyzw=FLANGE_XYZW):
+        self.xyz, self.xyzw = xyz, xyzw
+        self.pub = rospy.Publisher("/follower/flange_pose", PoseStamped, queue_size=10)
+        self.running = True
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def message(self):
+        m = PoseStamped()
+        m.header.stamp = rospy.Time.now()
+        m.header.frame_id = "iiwa_link_0"
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = self.xyz
+        (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w) = self.xyzw
+        return m
+
+    def _run(self):
+        while self.running:
+            self.pub.publish(self.message())
+            time.sleep(0.02)
+
+    def stop(self):
+        if self.running:
+            self.running = False
+            self.thread.join(5)
+            self.pub.unregister()
+
+
+def commander(name="commander", flange=True, **params):
+    """A commander with the fixture EW and, unless `flange=False`, a fake follower's flange pose
+    (stopped with it)."""
     p = {"ew_file": os.path.join(ARGS.fixtures, "ew_box.json")}
     p.update(params)
-    return node("commander_node", name, p)
+    proc = node("commander_node", name, p)
+    proc.flange = FlangePublisher() if flange else None
+    return proc
 
 
 # --------------------------------------------------------------------------- iiwa forward kinematics
@@ -331,6 +375,9 @@ def test_refuses_to_start_without_a_valid_ew_file():
     with open(corrupt, "w") as f:
         f.write(text.replace("-0.05", "-0.06", 1))
     cases.append(({"ew_file": corrupt}, "checksum mismatch"))
+    # The constant start is gone: the reference starts at the follower's measured flange pose.
+    cases.append(({"ew_file": os.path.join(ARGS.fixtures, "ew_box.json"), "initial_reference_xyz": "[0.5,0,0.5]"},
+                  "parameter `~initial_reference_xyz` is set, allowed unset (removed: the reference starts at the follower's measured flange pose"))
     for i, (params, needle) in enumerate(cases):
         argv = [os.path.join(ARGS.bin_dir, "commander_node"), f"__name:=refuse{i}"]
         argv += [f"_{k}:={v}" for k, v in params.items()]
@@ -412,9 +459,10 @@ def test_rostopic_hz_sees_one_kilohertz():
 
 # The leader streams of the tests below come from this Python script, which a VM with steal
 # time stalls for tens of milliseconds now and then; the commander's watchdog would take each
-# stall for a silent leader (`~stale_after_s` defaults to 20 ms). These tests give it 100 ms:
+# stall for a silent leader (the stale limit's floor, `~min_stale_after_s`, is 20 ms, and a
+# 500 Hz stream's 2.5 intervals are below it). These tests give it 100 ms:
 # the watchdog is still tested (the leader goes silent for 300 ms), the stalls are not.
-STREAMED = {"stale_after_s": 0.1}
+STREAMED = {"min_stale_after_s": 0.1}
 
 
 def test_pose_mode_velocity_mode_and_the_watchdog():
@@ -466,7 +514,8 @@ def test_pose_mode_velocity_mode_and_the_watchdog():
         first = refs.msgs()[0].pose.position
         check(abs(first.x - held.x) < 1e-12, f"jump on resume: {held.x} -> {first.x}")
         check(abs(last.x - held.x) < 1e-12, "resumed reference moved without handle motion")
-        check("fresh leader samples again" in cmd.output(), "resume not said")
+        # Said once the fault has stayed away for 0.1 s.
+        wait_for(lambda: "fresh leader samples again" in cmd.output(), 5, "resume said")
     finally:
         for c in (refs, wrenches, modes):
             c.close()
@@ -585,7 +634,7 @@ def record_and_replay(attempt):
     # step needs a 75 ms gap, and the watchdog (100 ms here) sees none either.
     unlimited = {"sync": "leader", "max_linear_velocity_m_per_s": 0.0, "max_linear_acceleration_m_per_s2": 0.0,
                  "max_angular_velocity_rad_per_s": 0.0, "max_angular_acceleration_rad_per_s2": 0.0,
-                 "rate_hz": 20.0, "stale_after_s": 0.1}
+                 "rate_hz": 20.0, "min_stale_after_s": 0.1}
     cmd = commander(**unlimited)
     rec = Proc("rosbag-record", ["/usr/bin/python3", "/usr/bin/rosbag", "record", "-O", bag1,
                                  "/leader/pose", "/follower/reference"])
@@ -643,16 +692,23 @@ def test_follower_turns_references_into_iiwa_joint_commands():
     joints = Collector("/follower/joint_command", JointState)
     flanges = Collector("/follower/flange_pose", PoseStamped)
     refs = Collector("/follower/reference", PoseStamped)
-    # The commander starts its reference at the follower's flange pose.
+    # The commander starts its reference at the follower's measured flange pose, which it reads
+    # from follower/flange_pose: no initial reference to configure.
     flange_msg = rospy.wait_for_message("/follower/flange_pose", PoseStamped, timeout=20)
-    q = flange_msg.pose.orientation
-    roll = math.degrees(math.atan2(2 * (q.w * q.x + q.y * q.z), 1 - 2 * (q.x * q.x + q.y * q.y)))
-    pitch = math.degrees(math.asin(max(-1.0, min(1.0, 2 * (q.w * q.y - q.z * q.x)))))
-    yaw = math.degrees(math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z)))
-    cmd = commander(initial_reference_xyz=flange, initial_reference_rpy_deg=[roll, pitch, yaw])
+    cmd = commander(flange=False)
     sim = node("leader_sim_node", "leader_sim", {"amplitude_xyz": [0.03, 0.0, 0.0], "yaw_amplitude_deg": 0.0, "period_s": 2.0})
     try:
         refs.wait_count(200, 20)
+        # The commander says where it started (this subscriber may connect after its first
+        # references): exactly the flange the follower published, the values printed in full.
+        wait_for(lambda: "follower measured at" in cmd.output(), 10, "the commander's start line")
+        start = re.search(r"follower measured at \[([^\]]+)\] m \(quaternion xyzw \[([^\]]+)\]", cmd.output())
+        xyz = [float(v) for v in start.group(1).split(",")]
+        xyzw = [float(v) for v in start.group(2).split(",")]
+        p, q = flange_msg.pose.position, flange_msg.pose.orientation
+        check(math.dist(xyz, (p.x, p.y, p.z)) < 1e-9, f"the reference started at {xyz}, not at the follower's flange {p}")
+        dot = abs(xyzw[0] * q.x + xyzw[1] * q.y + xyzw[2] * q.z + xyzw[3] * q.w)
+        check(dot > 1 - 1e-12, f"the reference started at orientation {xyzw}, not at the flange's {q}")
         canary = Canary(3.0)
         time.sleep(3)
         js = joints.msgs()
@@ -691,6 +747,127 @@ def test_follower_turns_references_into_iiwa_joint_commands():
         sim.stop()
         cmd.stop()
         fol.stop()
+
+
+def test_the_reference_starts_at_the_published_flange_pose_and_holds_without_one():
+    cmd = commander(flange=False, **STREAMED)
+    refs = Collector("/follower/reference", PoseStamped)
+    wrenches = Collector("/leader/wrench", WrenchStamped)
+    pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=1000, tcp_nodelay=True)
+    flange = None
+    try:
+        # No follower state: nothing sent to the follower, zero wrench, said in the log.
+        wait_for(lambda: "waiting for the follower's measured pose on follower/flange_pose" in cmd.output(), 20,
+                 "the commander says it waits for the follower")
+        wait_connected(pub)
+        stream(pub, [lambda: leader_pose(x=0.01)] * 250, 500)
+        wrenches.wait_count(100, 10)
+        check(not refs.msgs(), f"{len(refs.msgs())} references sent without a measured follower pose")
+        check(all(w.wrench.force.x == w.wrench.force.y == w.wrench.force.z == 0.0 for w in wrenches.msgs()),
+              "a non-zero wrench without a measured follower pose")
+        # A follower at an arbitrary pose (30 deg about z from tool-down): the first reference is exactly there.
+        xyz, xyzw = (0.55, 0.12, 0.43), (math.cos(math.radians(15)), math.sin(math.radians(15)), 0.0, 0.0)
+        flange = FlangePublisher(xyz, xyzw)
+        refs.wait_count(10, 20)
+        first = refs.msgs()[0].pose
+        got = (first.position.x, first.position.y, first.position.z)
+        check(math.dist(got, xyz) < 1e-9, f"the first reference {got} is not the measured flange {xyz}")
+        o = first.orientation
+        dot = abs(o.x * xyzw[0] + o.y * xyzw[1] + o.z * xyzw[2] + o.w * xyzw[3])
+        check(dot > 1 - 1e-12, f"the first reference's orientation {o} is not the flange's {xyzw}")
+        wait_for(lambda: "follower measured at" in cmd.output(), 5, "the start said")
+    finally:
+        refs.close()
+        wrenches.close()
+        pub.unregister()
+        if flange is not None:
+            flange.stop()
+        cmd.stop()
+
+
+def test_the_reference_never_leaves_the_safety_box_with_the_default_placement():
+    # The issue's run: the default shoulder placement (identity), the handle far outside the EW
+    # (12 N, velocity mode) for 4 s. At the 0.25 m/s speed limit the reference would run 1 m,
+    # past the box's +x face 0.3 m from the start: the supervisor holds it inside.
+    cmd = commander(**STREAMED)
+    pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=1000, tcp_nodelay=True)
+    refs = Collector("/follower/reference", PoseStamped)
+    modes = Collector(f"/{cmd.node_name}/modes", String)
+    try:
+        wait_connected(pub)
+        refs.wait_count(10, 20)
+        stream(pub, [lambda: leader_pose()] * 100, 500)
+        stream(pub, [lambda: leader_pose(x=0.4)] * 2000, 500)
+        refs.at(time.time())
+        xs = [m.pose.position for m in refs.msgs()]
+        lo, hi = (0.2, -0.6, 0.1), (0.9, 0.6, 1.1)
+        outside = [p for p in xs if not all(a <= v <= b for a, v, b in zip(lo, (p.x, p.y, p.z), hi))]
+        check(not outside, f"{len(outside)} references outside the safety box, e.g. {outside[:1]}")
+        top = max(p.x for p in xs)
+        print(f"     the reference stopped at x = {top:.4f} m (the box's face at 0.9 m)", flush=True)
+        check(top > 0.85, f"the reference stopped at x = {top}, short of the box's face")
+        check(any("fault=safety_box" in m.data for m in modes.msgs()), f"modes: {[m.data for m in modes.msgs()][-5:]}")
+        check("reference reached the safety box (x = " in cmd.output(), cmd.output()[-1500:])
+    finally:
+        refs.close()
+        modes.close()
+        pub.unregister()
+        cmd.stop()
+
+
+def test_a_ten_hertz_leader_is_followed_and_a_slower_one_is_reported():
+    cmd = commander()
+    pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=1000, tcp_nodelay=True)
+    refs = Collector("/follower/reference", PoseStamped)
+    try:
+        wait_connected(pub)
+        refs.wait_count(10, 20)
+        # 10 Hz: three samples at rest (the rate is measured), a 1 cm ramp in 20, 5 at its end.
+        ramp = [0.0] * 3 + [0.01 * i / 20 for i in range(1, 21)] + [0.01] * 5
+        stream(pub, [lambda x=x: leader_pose(x=x) for x in ramp], 10)
+        moved = refs.at(time.time()).pose.position.x - FLANGE_XYZ[0]
+        print(f"     a 10 Hz leader's 1 cm ramp moved the reference {moved * 1e3:.3f} mm", flush=True)
+        check(abs(moved - 0.01) < 1e-6, f"a 10 Hz leader moved the reference {moved} m, commanded 0.01")
+        check("too slow" not in cmd.output(), cmd.output()[-1000:])
+        # 4 Hz: slower than the stale limit's ceiling (0.3 s): reported, not silently frozen.
+        stream(pub, [lambda: leader_pose(x=0.01)] * 8, 4)
+        wait_for(lambda: "too slow for the stale limit's ceiling" in cmd.output(), 5, "the slow leader reported")
+    finally:
+        refs.close()
+        pub.unregister()
+        cmd.stop()
+
+
+def test_rosparam_set_is_applied_or_refused_with_a_log_line():
+    cmd = commander(**STREAMED)
+    pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=1000, tcp_nodelay=True)
+    wrenches = Collector("/leader/wrench", WrenchStamped)
+    name = cmd.node_name
+    try:
+        wait_connected(pub)
+        wait_for(lambda: "follower measured at" in cmd.output(), 20, "the commander started")
+        stream(pub, [lambda: leader_pose()] * 100, 500)
+        # A controller setting: applied at a cycle boundary (polled once a second), and it acts.
+        tool("rosparam", "set", f"/{name}/max_force_n", "5.0")
+        wait_for(lambda: "parameter ~max_force_n changed at run time: applied" in cmd.output(), 5,
+                 "the change applied and said")
+        stream(pub, [lambda: leader_pose(x=0.4)] * 300, 500)
+        f = wrenches.at(time.time()).wrench.force
+        norm = math.sqrt(f.x ** 2 + f.y ** 2 + f.z ** 2)
+        check(abs(norm - 5.0) < 1e-6, f"guidance force {norm} N after ~max_force_n := 5")
+        # A start-up parameter: refused, named, with the reason.
+        tool("rosparam", "set", f"/{name}/rate_hz", "500")
+        wait_for(lambda: "parameter ~rate_hz changed at run time: refused: read only at start-up" in cmd.output(), 5,
+                 "the refusal said")
+        # A safety box the current reference is outside: refused by the supervisor.
+        tool("rosparam", "set", f"/{name}/safety_box_min_xyz", "[0.8, -0.6, 0.1]")
+        wait_for(lambda: "parameter ~safety_box_min_xyz changed at run time: refused" in cmd.output(), 5,
+                 "the box refusal said")
+        check("outside the new box" in cmd.output(), cmd.output()[-1500:])
+    finally:
+        wrenches.close()
+        pub.unregister()
+        cmd.stop()
 
 
 def keypoints(points, stamp=None, frame="operator_body"):
@@ -811,6 +988,10 @@ def main():
             test_malformed_nan_and_out_of_order_messages_are_rejected_with_one_line_each,
             test_rosbag_record_plays_back_into_the_commander_with_the_same_output,
             test_follower_turns_references_into_iiwa_joint_commands,
+            test_the_reference_starts_at_the_published_flange_pose_and_holds_without_one,
+            test_the_reference_never_leaves_the_safety_box_with_the_default_placement,
+            test_a_ten_hertz_leader_is_followed_and_a_slower_one_is_reported,
+            test_rosparam_set_is_applied_or_refused_with_a_log_line,
             test_rula_node_scores_the_arm_with_its_components,
         ]
         for test in tests:
