@@ -22,6 +22,22 @@ pub enum RuntimeError {
         /// modal-controller's error.
         cause: ControllerError,
     },
+    /// A partial settings table names a key the settings do not have ([`crate::overlay`]).
+    #[error("unknown setting {path}; allowed there: {known}")]
+    UnknownSetting {
+        /// The key's dotted path (`controller.settings.guidance.stifness_n_per_m`).
+        path: String,
+        /// The keys allowed at that level, comma-separated.
+        known: String,
+    },
+    /// A partial settings table gives a value of the wrong type or shape.
+    #[error("setting {path}: {message}")]
+    BadSetting {
+        /// The value's dotted path.
+        path: String,
+        /// What was expected and found.
+        message: String,
+    },
     /// A change of parameters at run time was refused; nothing changed.
     #[error("change of `{parameter}` refused: {reason}")]
     ChangeRefused {

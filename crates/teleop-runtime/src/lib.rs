@@ -70,6 +70,8 @@ pub use nalgebra;
 
 mod error;
 pub mod fakes;
+#[cfg(feature = "serde")]
+pub mod overlay;
 pub mod ports;
 pub mod startup;
 mod supervisor;

@@ -57,6 +57,13 @@ pub enum SimError {
         /// What went wrong.
         message: String,
     },
+    /// A scenario's `[controller.settings]` names a setting that does not exist, gives it the
+    /// wrong type, or a value the controller rejects.
+    #[error("{message}")]
+    Settings {
+        /// What is wrong, with the setting's dotted path (`controller.settings.guidance...`).
+        message: String,
+    },
     /// A controller rejected its settings.
     #[error("controller {controller}: {message}")]
     Controller {

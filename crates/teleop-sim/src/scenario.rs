@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
+use modal_controller::ControllerKind;
 use nalgebra::{Point3, Vector3};
 use serde::Deserialize;
 
@@ -161,14 +162,12 @@ pub struct ControllerSettings {
     /// The settings the overrides start from. Default [`ControllerPreset::Default`].
     #[serde(default)]
     pub preset: ControllerPreset,
-    /// Translational velocity scale `s_p` (follower m/s per N of guidance force).
-    pub velocity_scale_m_per_s_per_n: Option<f64>,
-    /// Rotational velocity scale `s_r` (follower rad/s per N·m of guidance torque).
-    pub rotation_scale_rad_per_s_per_n_m: Option<f64>,
-    /// Translational guidance stiffness `k`.
-    pub stiffness_n_per_m: Option<f64>,
-    /// Rotational guidance stiffness `k_t`.
-    pub rotational_stiffness_n_m_per_rad: Option<f64>,
+    /// Any of modal-controller's `MultimodalSettings` fields, nested as they are
+    /// (`velocity_scale_m_per_s_per_n`, `[controller.settings.guidance] stiffness_n_per_m`, ...),
+    /// merged over the preset by `teleop_runtime::overlay` (a key the settings do not have is
+    /// an error naming its path). Empty: the preset as it is.
+    #[serde(default)]
+    pub settings: serde_json::Value,
     /// Half width of the rotational EW box.
     pub rotational_half_width_deg: Option<f64>,
 }
@@ -370,24 +369,13 @@ impl Scenario {
         self.device.validate()?;
         self.follower.validate()?;
         let c = &self.controller;
-        for (name, v) in [
-            (
-                "controller.velocity_scale_m_per_s_per_n",
-                c.velocity_scale_m_per_s_per_n,
-            ),
-            (
-                "controller.rotation_scale_rad_per_s_per_n_m",
-                c.rotation_scale_rad_per_s_per_n_m,
-            ),
-            ("controller.stiffness_n_per_m", c.stiffness_n_per_m),
-            (
-                "controller.rotational_stiffness_n_m_per_rad",
-                c.rotational_stiffness_n_m_per_rad,
-            ),
-        ] {
-            if let Some(v) = v {
-                crate::error::check_positive(name, v, 1e4)?;
-            }
+        // The merged settings are checked as the controller checks them (typos, types, ranges).
+        for kind in [ControllerKind::Proposed, ControllerKind::ProposedThesis] {
+            crate::sim::controller_settings(self, kind)?
+                .validate()
+                .map_err(|e| SimError::Settings {
+                    message: format!("controller.settings: {e}"),
+                })?;
         }
         if let Some(v) = c.rotational_half_width_deg {
             crate::error::check_positive("controller.rotational_half_width_deg", v, 90.0)?;
@@ -580,6 +568,44 @@ mod tests {
             let s = Scenario::builtin(name).unwrap();
             assert!(!s.steps.is_empty(), "{name}");
         }
+    }
+
+    #[test]
+    fn controller_settings_are_the_preset_with_the_tables_fields_and_a_typo_is_named() {
+        use modal_controller::MultimodalSettings;
+        let steps = "[[steps]]\nkind = \"pause\"\nduration_s = 1.0\n";
+        let text = format!(
+            "name = \"x\"\n[controller]\npreset = \"thesis\"\n[controller.settings]\n\
+             velocity_scale_m_per_s_per_n = 0.03\n[controller.settings.guidance]\n\
+             stiffness_n_per_m = 150.0\n{steps}"
+        );
+        let s = Scenario::from_toml_str(&text, Path::new("ok.toml")).unwrap();
+        let got = crate::sim::controller_settings(&s, ControllerKind::Proposed).unwrap();
+        let mut want = MultimodalSettings::thesis();
+        want.velocity_scale_m_per_s_per_n = 0.03;
+        want.guidance.stiffness_n_per_m = 150.0;
+        assert_eq!(got, want);
+
+        let typo = text.replace(
+            "[controller.settings.guidance]\nstiffness",
+            "[controller.settings.guidance]\nstifness",
+        );
+        let m = Scenario::from_toml_str(&typo, Path::new("typo.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("unknown setting controller.settings.guidance.stifness_n_per_m")
+                && m.contains("stiffness_n_per_m"),
+            "{m}"
+        );
+        let negative = text.replace("stiffness_n_per_m = 150.0", "stiffness_n_per_m = -150.0");
+        let m = Scenario::from_toml_str(&negative, Path::new("neg.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("controller.settings") && m.contains("stiffness"),
+            "{m}"
+        );
     }
 
     #[test]

@@ -64,8 +64,10 @@ pub fn parse_controller(name: &str) -> Result<ControllerKind, SimError> {
 }
 
 /// The multimodal controller's settings for a scenario: the preset with the scenario's overrides.
-#[must_use]
-pub fn multimodal_settings(scenario: &Scenario) -> MultimodalSettings {
+///
+/// # Errors
+/// As [`controller_settings`].
+pub fn multimodal_settings(scenario: &Scenario) -> Result<MultimodalSettings, SimError> {
     controller_settings(scenario, ControllerKind::Proposed)
 }
 
@@ -73,28 +75,29 @@ pub fn multimodal_settings(scenario: &Scenario) -> MultimodalSettings {
 /// ([`ControllerKind::ProposedThesis`] is the thesis preset whatever the scenario says) with its
 /// overrides. The baselines read only `limits` and `watchdog`, which are the preset's
 /// ([`baseline_settings`]).
-#[must_use]
-pub fn controller_settings(scenario: &Scenario, kind: ControllerKind) -> MultimodalSettings {
+///
+/// # Errors
+/// [`SimError::Settings`] naming the key of `[controller.settings]` that the settings do not
+/// have, or whose value has the wrong type.
+pub fn controller_settings(
+    scenario: &Scenario,
+    kind: ControllerKind,
+) -> Result<MultimodalSettings, SimError> {
     let c = &scenario.controller;
-    let mut s = match (c.preset, kind) {
+    let preset = match (c.preset, kind) {
         (ControllerPreset::Thesis, _) | (_, ControllerKind::ProposedThesis) => {
             MultimodalSettings::thesis()
         }
         (ControllerPreset::Default, _) => MultimodalSettings::default(),
     };
-    if let Some(v) = c.velocity_scale_m_per_s_per_n {
-        s.velocity_scale_m_per_s_per_n = v;
+    if c.settings.is_null() {
+        return Ok(preset);
     }
-    if let Some(v) = c.rotation_scale_rad_per_s_per_n_m {
-        s.rotation_scale_rad_per_s_per_n_m = v;
-    }
-    if let Some(v) = c.stiffness_n_per_m {
-        s.guidance.stiffness_n_per_m = v;
-    }
-    if let Some(v) = c.rotational_stiffness_n_m_per_rad {
-        s.guidance.rotational_stiffness_n_m_per_rad = v;
-    }
-    s
+    teleop_runtime::overlay::overlay(&preset, &c.settings, "controller.settings").map_err(|e| {
+        SimError::Settings {
+            message: e.to_string(),
+        }
+    })
 }
 
 /// The baselines' settings for a scenario.
@@ -310,7 +313,7 @@ fn sim_loop<'a>(
     start: &LeaderSample,
     follower_pose: &Isometry3<f64>,
 ) -> Result<SimLoop<'a>, SimError> {
-    let controller = controller_settings(scenario, kind);
+    let controller = controller_settings(scenario, kind)?;
     let mut settings = LoopSettings::new(kind);
     settings.rate_hz = scenario.rate_hz;
     settings.controller = controller;
@@ -387,7 +390,7 @@ pub fn run(
     scenario.hand.validate()?;
     let mut policy_settings = scenario.policy.clone();
     policy_settings.guidance_stiffness_n_per_m =
-        multimodal_settings(scenario).guidance.stiffness_n_per_m;
+        multimodal_settings(scenario)?.guidance.stiffness_n_per_m;
     let mut policy = OperatorPolicy::new(
         policy_settings,
         strategy(kind),

@@ -19,9 +19,11 @@ pub fn velocity_scale_study(
     let mut points = Vec::with_capacity(scales_m_per_s_per_n.len());
     for &scale in scales_m_per_s_per_n {
         let mut s = scenario.clone();
-        s.controller.velocity_scale_m_per_s_per_n = Some(scale);
         // Rotation reindexing is scaled alike (the default pair: 0.02 m/(N·s) with 2.5 rad/(N·m·s)).
-        s.controller.rotation_scale_rad_per_s_per_n_m = Some(scale * 125.0);
+        s.controller.settings = serde_json::json!({
+            "velocity_scale_m_per_s_per_n": scale,
+            "rotation_scale_rad_per_s_per_n_m": scale * 125.0,
+        });
         let r = run(&s, operator, ControllerKind::Proposed)?;
         points.push(StudyPoint {
             velocity_scale_m_per_s_per_n: scale,
