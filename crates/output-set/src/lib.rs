@@ -536,8 +536,11 @@ fn classify(named: &Path) -> Result<Target, OutputError> {
     let Some(metadata) = metadata else {
         let folder = folder_of(&path);
         return if folder.is_dir() {
+            // The folder resolved, so that two names of one file (`d/x`, `d/sub/../x`, a
+            // linked folder) are one destination of the set.
+            let folder = fs::canonicalize(folder).map_err(io_error)?;
             Ok(Target::Regular {
-                path,
+                path: folder.join(path.file_name().unwrap_or_default()),
                 replaced: None,
             })
         } else {
@@ -555,7 +558,7 @@ fn classify(named: &Path) -> Result<Target, OutputError> {
             });
         }
         return Ok(Target::Regular {
-            path,
+            path: fs::canonicalize(&path).map_err(io_error)?,
             replaced: Some(metadata),
         });
     }

@@ -79,6 +79,20 @@ fn the_same_file_twice_is_refused() {
     set.write(dir.path().join("x"), b"1").unwrap();
     let error = set.write(dir.path().join(".").join("x"), b"2").unwrap_err();
     assert!(matches!(error, OutputError::Duplicate { .. }), "{error}");
+    // Another spelling of the same file, through a folder and `..`, is the same destination.
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    let error = set
+        .write(dir.path().join("sub").join("..").join("x"), b"3")
+        .unwrap_err();
+    assert!(matches!(error, OutputError::Duplicate { .. }), "{error}");
+    drop(set);
+    // And for a file that exists, through a linked folder.
+    std::fs::write(dir.path().join("y"), "old").unwrap();
+    std::os::unix::fs::symlink(dir.path(), dir.path().join("sub/up")).unwrap();
+    let mut set = OutputSet::new();
+    set.write(dir.path().join("y"), b"1").unwrap();
+    let error = set.write(dir.path().join("sub/up/y"), b"2").unwrap_err();
+    assert!(matches!(error, OutputError::Duplicate { .. }), "{error}");
 }
 
 #[test]
