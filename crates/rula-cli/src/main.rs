@@ -74,8 +74,9 @@ fn main() -> ExitCode {
     }
     match run(&Args::parse()) {
         Ok(Summary { requests: 0, .. }) => {
+            // The exit status says whether anything was done: here, nothing was.
             eprintln!("rula: no requests in the input (nothing scored)");
-            ExitCode::SUCCESS
+            ExitCode::FAILURE
         }
         Ok(Summary { failed: 0, .. }) => ExitCode::SUCCESS,
         Ok(Summary { failed, requests }) => {

@@ -284,7 +284,7 @@ fn an_unreadable_input_leaves_the_previous_output_and_no_temporary_file() {
 }
 
 #[test]
-fn empty_input_scores_nothing_says_so_and_exits_0() {
+fn empty_input_scores_nothing_says_so_and_exits_1() {
     let dir = tempfile::tempdir().unwrap();
     let output = dir.path().join("out.csv");
     let out = rula_on(
@@ -297,7 +297,7 @@ fn empty_input_scores_nothing_says_so_and_exits_0() {
             output.as_os_str(),
         ],
     );
-    assert_eq!(out.status.code(), Some(0));
+    assert_eq!(out.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
         stderr.contains("rula: no requests in the input"),
