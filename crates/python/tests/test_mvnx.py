@@ -207,13 +207,24 @@ def count_during(call):
 
 
 def test_scoring_releases_the_gil(cli, tmp_path):
-    """Another Python thread runs while one long native call scores a recording."""
+    """Another Python thread runs while native calls score a recording."""
+    import time
+
     from ergo_teleop import _native
 
     path = tmp_path / "gil.mvnx"
     cli("mvnx", "generate", path, "--frames", 10000)
-    score = _native.ScorePass(str(path))
-    share, frames = count_during(lambda: score.next_chunk(10**9, False)[0])
-    assert frames == 10000
+    # Enough whole-file passes for about a second of scoring on any machine (one pass took 0.15 s
+    # on CI's, 0.5 s here: a single pass was too short to tell on a fast one). Between two passes
+    # Python runs for microseconds only, so a call that held the GIL would still give about 0.
+    t0 = time.perf_counter()
+    _native.ScorePass(str(path)).next_chunk(10**9, False)
+    passes = max(2, min(100, round(1.0 / (time.perf_counter() - t0))))
+
+    def score_passes():
+        return sum(_native.ScorePass(str(path)).next_chunk(10**9, False)[0] for _ in range(passes))
+
+    share, frames = count_during(score_passes)
+    assert frames == 10000 * passes
     # A call that holds the GIL (sorting a long list of floats) gave 0.016 here, this one 0.77.
     assert share > 0.1, share
