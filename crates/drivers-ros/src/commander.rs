@@ -13,16 +13,14 @@ use std::path::PathBuf;
 
 use ew_query::{Acceleration, ErgonomicWorkspace, EwFile, RotationalWorkspace};
 pub use modal_controller::ControllerKind;
-use modal_controller::{
-    Boundary, LeaderSample, Mode, MotionLimits, MultimodalSettings, RotationLaw, WatchdogSettings,
-};
+use modal_controller::{LeaderSample, Mode, MultimodalSettings};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use teleop_runtime::startup::{StartupProgress, build_workspace};
 use teleop_runtime::{
-    BodyTracker, CycleReport, FollowerReference, FollowerRobot, FollowerState, LeaderDevice,
-    LoopFault, LoopSettings, MonotonicClock, OrientationLimit, ParameterChange, Phase, Ports,
-    SafetyBox, StaleSettings, TeleopLoop,
+    Arming, BodyTracker, CycleReport, FollowerReference, FollowerRobot, FollowerState,
+    LeaderDevice, LoopFault, LoopSettings, MonotonicClock, OrientationLimit, ParameterChange,
+    Phase, Ports, SafetyBox, StaleSettings, TeleopLoop,
 };
 
 use crate::Error;
@@ -70,14 +68,14 @@ pub struct CommanderParams {
     /// `~quaternion_tolerance`: accepted deviation of a leader quaternion's norm from 1.
     /// Default 1e-3; allowed 0 to 0.1.
     pub quaternion_tolerance: f64,
-    /// The controller's settings: [`ControllerKind`]'s base with these overrides (each unset
-    /// parameter keeps the base's value):
-    /// `~velocity_scale_m_per_s_per_n`, `~rotation_scale_rad_per_s_per_n_m`, `~rotation_law`
-    /// (`so3` / `thesis_euler`), `~hysteresis_band_m` and `~hysteresis_band_deg` (both 0: sharp
-    /// boundary), `~stiffness_n_per_m`, `~max_force_n`, and the follower limits
-    /// `~max_linear_velocity_m_per_s`, `~max_linear_acceleration_m_per_s2`,
-    /// `~max_angular_velocity_rad_per_s`, `~max_angular_acceleration_rad_per_s2` (0 switches a
-    /// limit off).
+    /// `~settings`: the controller's settings, [`ControllerKind`]'s base with this table merged
+    /// over it (teleop-runtime's `overlay`): any field of [`MultimodalSettings`] under its own
+    /// name, nested as it is, e.g. `~settings/velocity_scale_m_per_s_per_n`,
+    /// `~settings/guidance/max_force_n`, `~settings/limits/max_linear_velocity_m_per_s`,
+    /// `~settings/boundary/hysteresis/{band_m, band_rad}`, `~settings/rotation_law`
+    /// (`so3` / `thesis_euler`). A key that is not a field is refused with the keys allowed
+    /// there. The follower limits cannot be switched off from ROS (a real robot keeps them);
+    /// the watchdog's stale limit is the loop's (`~stale_intervals` and friends).
     pub settings: MultimodalSettings,
     /// `~rotational_half_width_deg`: the rotational EW box, `±` this on each axis. Default 15°
     /// (the thesis); allowed 0.1 to 90.
@@ -98,6 +96,10 @@ pub struct CommanderParams {
     /// `[min_stale_after_s, max_stale_after_s]` ([`StaleSettings`]; defaults 2.5, 0.02 s,
     /// 0.3 s). A leader too slow for the ceiling (below 8.3 Hz by default) is reported.
     pub stale: StaleSettings,
+    /// `~arming`: `when_inside_ew` (default: the loop arms once the handle is inside the EW, or
+    /// on a message on `~arm`) or `explicit` (only on a `std_msgs/Empty` on `~arm`: an
+    /// operator's button or a GUI), see [`Arming`].
+    pub arming: Arming,
     /// `~diagnostics_rate_hz`: rate of the `diagnostics` topic. Default 10 Hz; allowed 0.1 to 100.
     pub diagnostics_rate_hz: f64,
     /// `~spin_us`: the last part of each period the loop busy-waits instead of sleeping, µs.
@@ -135,6 +137,10 @@ impl CommanderParams {
             ControllerKind::Clutch.name(),
         ];
         let controller = ControllerKind::from_name(params::choice(p, "~controller", &KINDS)?)?;
+        let arming = match params::choice(p, "~arming", &["when_inside_ew", "explicit"])? {
+            "explicit" => Arming::Explicit,
+            _ => Arming::WhenInsideEw,
+        };
         let stamp_source = match params::choice(p, "~stamp_source", &["header", "receive"])? {
             "receive" => StampSource::Receive,
             _ => StampSource::Header,
@@ -142,6 +148,15 @@ impl CommanderParams {
         for (removed, why) in REMOVED {
             if p.get(removed)?.is_some() {
                 return Err(Error::invalid(removed, "set", format!("unset ({why})")));
+            }
+        }
+        for (moved, field) in MOVED_TO_SETTINGS {
+            if p.get(moved)?.is_some() {
+                return Err(Error::invalid(
+                    moved,
+                    "set",
+                    format!("unset (moved to ~settings/{field})"),
+                ));
             }
         }
         let settings = settings_from(p, controller.default_settings())?;
@@ -201,6 +216,7 @@ impl CommanderParams {
             safety_box,
             max_orientation_deg: params::f64_in(p, "~max_orientation_deg", 60.0, 0.1, 180.0)?,
             stale,
+            arming,
             diagnostics_rate_hz: params::f64_in(p, "~diagnostics_rate_hz", 10.0, 0.1, 100.0)?,
             spin_us: params::f64_in(p, "~spin_us", 100.0_f64.min(period_us), 0.0, period_us)?,
         })
@@ -233,6 +249,7 @@ impl CommanderParams {
         s.safety_box = self.safety_box;
         s.orientation_limit = Some(self.orientation_limit());
         s.stale = self.stale;
+        s.arming = self.arming;
         #[allow(
             clippy::cast_possible_truncation,
             clippy::cast_sign_loss,
@@ -295,91 +312,110 @@ const REMOVED: [(&str, &str); 3] = [
     ),
 ];
 
+/// The flat controller parameters of earlier releases, each now a field of `~settings`.
+const MOVED_TO_SETTINGS: [(&str, &str); 11] = [
+    (
+        "~velocity_scale_m_per_s_per_n",
+        "velocity_scale_m_per_s_per_n",
+    ),
+    (
+        "~rotation_scale_rad_per_s_per_n_m",
+        "rotation_scale_rad_per_s_per_n_m",
+    ),
+    ("~rotation_law", "rotation_law"),
+    ("~hysteresis_band_m", "boundary/hysteresis/band_m"),
+    (
+        "~hysteresis_band_deg",
+        "boundary/hysteresis/band_rad (radians)",
+    ),
+    ("~stiffness_n_per_m", "guidance/stiffness_n_per_m"),
+    ("~max_force_n", "guidance/max_force_n"),
+    (
+        "~max_linear_velocity_m_per_s",
+        "limits/max_linear_velocity_m_per_s",
+    ),
+    (
+        "~max_linear_acceleration_m_per_s2",
+        "limits/max_linear_acceleration_m_per_s2",
+    ),
+    (
+        "~max_angular_velocity_rad_per_s",
+        "limits/max_angular_velocity_rad_per_s",
+    ),
+    (
+        "~max_angular_acceleration_rad_per_s2",
+        "limits/max_angular_acceleration_rad_per_s2",
+    ),
+];
+
+/// A dotted settings path (`~settings.guidance.max_force_n`, as teleop-runtime's overlay and
+/// modal-controller name it) in ROS's spelling (`~settings/guidance/max_force_n`).
+fn ros_path(dotted: &str) -> String {
+    match dotted.strip_prefix("~settings") {
+        Some(rest) => format!("~settings{}", rest.replace('.', "/")),
+        None => format!("~settings/{}", dotted.replace('.', "/")),
+    }
+}
+
+/// The controller's settings: `base` (the controller kind's) with the `~settings` table merged
+/// over it by teleop-runtime's overlay, the same mechanism as teleop-sim's scenario files:
+/// every field of `MultimodalSettings` under its own name, nested as it is
+/// (`~settings/guidance/max_force_n`), a typo or a wrong type named by its path, then the
+/// controller's own range checks.
 fn settings_from(
     p: &dyn ParamSource,
     base: MultimodalSettings,
 ) -> Result<MultimodalSettings, Error> {
-    let mut s = base;
-    s.velocity_scale_m_per_s_per_n = params::f64_in(
-        p,
-        "~velocity_scale_m_per_s_per_n",
-        s.velocity_scale_m_per_s_per_n,
-        0.0,
-        10.0,
-    )?;
-    s.rotation_scale_rad_per_s_per_n_m = params::f64_in(
-        p,
-        "~rotation_scale_rad_per_s_per_n_m",
-        s.rotation_scale_rad_per_s_per_n_m,
-        0.0,
-        1000.0,
-    )?;
-    let law_default = match s.rotation_law {
-        RotationLaw::ThesisEuler => "thesis_euler",
-        RotationLaw::So3 => "so3",
-    };
-    let law = params::string(p, "~rotation_law", law_default)?;
-    s.rotation_law = match law.as_str() {
-        "so3" => RotationLaw::So3,
-        "thesis_euler" => RotationLaw::ThesisEuler,
-        other => {
+    let settings = match p.get("~settings")? {
+        None => base,
+        Some(table @ params::ParamValue::Struct(_)) => {
+            if let params::ParamValue::Struct(fields) = &table
+                && fields.contains_key("watchdog")
+            {
+                return Err(Error::invalid(
+                    "~settings/watchdog",
+                    "set",
+                    "unset: the stale limit follows the leader's measured rate (~stale_intervals, \
+                     ~min_stale_after_s, ~max_stale_after_s)",
+                ));
+            }
+            teleop_runtime::overlay::overlay(&base, &table.to_json(), "~settings").map_err(|e| {
+                match e {
+                    teleop_runtime::RuntimeError::UnknownSetting { path, known } => {
+                        Error::invalid(&ros_path(&path), "set", format!("one of: {known}"))
+                    }
+                    teleop_runtime::RuntimeError::BadSetting { path, message } => {
+                        Error::invalid(&ros_path(&path), "unreadable", message)
+                    }
+                    other => Error::Runtime(other),
+                }
+            })?
+        }
+        Some(other) => {
             return Err(Error::invalid(
-                "~rotation_law",
-                format!("{other:?}"),
-                "one of [\"so3\", \"thesis_euler\"]",
+                "~settings",
+                other,
+                "a table of the controller's settings (MultimodalSettings' fields, e.g. \
+                 {guidance: {max_force_n: 5.0}})",
             ));
         }
     };
-    let band_m = params::f64_in(p, "~hysteresis_band_m", 0.0, 0.0, 0.1)?;
-    let band_deg = params::f64_in(p, "~hysteresis_band_deg", 0.0, 0.0, 30.0)?;
-    if band_m > 0.0 || band_deg > 0.0 {
-        s.boundary = Boundary::Hysteresis {
-            band_m,
-            band_rad: band_deg.to_radians(),
-        };
-    }
-    s.guidance.stiffness_n_per_m = params::f64_in(
-        p,
-        "~stiffness_n_per_m",
-        s.guidance.stiffness_n_per_m,
-        0.0,
-        10_000.0,
-    )?;
-    s.guidance.max_force_n = params::f64_in(p, "~max_force_n", s.guidance.max_force_n, 0.0, 100.0)?;
-    // The stale limit follows the leader's rate (`~min_stale_after_s` and friends); the loop
-    // replaces this value.
-    s.watchdog = WatchdogSettings {
-        stale_after_s: s.watchdog.stale_after_s,
-    };
-    let l = s.limits;
-    s.limits = MotionLimits {
-        max_linear_velocity_m_per_s: params::optional_limit(
-            p,
-            "~max_linear_velocity_m_per_s",
-            l.max_linear_velocity_m_per_s,
-            10.0,
-        )?,
-        max_linear_acceleration_m_per_s2: params::optional_limit(
-            p,
-            "~max_linear_acceleration_m_per_s2",
-            l.max_linear_acceleration_m_per_s2,
-            1000.0,
-        )?,
-        max_angular_velocity_rad_per_s: params::optional_limit(
-            p,
-            "~max_angular_velocity_rad_per_s",
-            l.max_angular_velocity_rad_per_s,
-            100.0,
-        )?,
-        max_angular_acceleration_rad_per_s2: params::optional_limit(
-            p,
-            "~max_angular_acceleration_rad_per_s2",
-            l.max_angular_acceleration_rad_per_s2,
-            10_000.0,
-        )?,
-    };
-    s.validate()?;
-    Ok(s)
+    settings.validate().map_err(|e| match e {
+        modal_controller::ControllerError::InvalidSetting {
+            field,
+            value,
+            allowed,
+        } => Error::invalid(&ros_path(field), value, allowed),
+        modal_controller::ControllerError::Guidance(
+            modal_controller::haptics::HapticsError::InvalidSetting {
+                field,
+                value,
+                allowed,
+            },
+        ) => Error::invalid(&ros_path(&format!("guidance.{field}")), value, allowed),
+        other => Error::Controller(other),
+    })?;
+    Ok(settings)
 }
 
 /// A pose from `<prefix>_xyz` (m) and `<prefix>_rpy_deg` (roll x, pitch y, yaw z in degrees,
@@ -493,21 +529,41 @@ pub enum LogLevel {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CommanderEvent {
     /// The follower's measured pose arrived: the reference starts there (`armed`: and the
-    /// loop armed in the same cycle, the handle being inside the EW).
+    /// loop armed in the same cycle).
     Started {
         /// The measured pose, the reference's start.
         at: Isometry3<f64>,
-        /// Whether the loop armed in the same cycle.
-        armed: bool,
+        /// How the loop armed in the same cycle, if it did.
+        armed: Option<ArmedBy>,
+        /// How the loop arms ([`CommanderParams::arming`]), for the line while it has not.
+        arming: Arming,
     },
-    /// The loop armed (the handle is inside the EW): the controller runs.
-    Armed,
+    /// The loop armed: the controller runs.
+    Armed(ArmedBy),
     /// The loop holds (zero wrench; the reference held, or nothing sent before the follower
     /// was measured) for this reason.
     Holding(LoopFault),
     /// The fault logged before has not recurred for
     /// [`teleop_runtime::FAULT_CLEARED_AFTER_S`].
     Cleared(LoopFault),
+}
+
+/// What armed the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ArmedBy {
+    /// The handle was inside the EW ([`Arming::WhenInsideEw`]).
+    HandleInsideEw,
+    /// The arming step on `~arm` ([`CommanderCore::arm`]).
+    Request,
+}
+
+impl std::fmt::Display for ArmedBy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::HandleInsideEw => "the handle is inside the EW",
+            Self::Request => "the arming step on ~arm",
+        })
+    }
 }
 
 impl CommanderEvent {
@@ -524,21 +580,23 @@ impl CommanderEvent {
 impl std::fmt::Display for CommanderEvent {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Self::Started { at, armed } => {
+            Self::Started { at, armed, arming } => {
                 let (xyz, q) = pose_fields(at);
                 write!(
                     f,
-                    "commander: follower measured at {xyz:?} m (quaternion xyzw {q:?}): the reference starts there; {}",
-                    if *armed {
-                        "armed at once: the handle is inside the EW, control running"
-                    } else {
-                        "zero wrench until the handle is inside the EW"
+                    "commander: follower measured at {xyz:?} m (quaternion xyzw {q:?}): the reference starts there; "
+                )?;
+                match (armed, arming) {
+                    (Some(by), _) => write!(f, "armed at once: {by}, control running"),
+                    (None, Arming::WhenInsideEw) => f.write_str(
+                        "zero wrench until the handle is inside the EW (or the arming step on ~arm)",
+                    ),
+                    (None, Arming::Explicit) => {
+                        f.write_str("zero wrench until the arming step on ~arm (~arming: explicit)")
                     }
-                )
+                }
             }
-            Self::Armed => {
-                f.write_str("commander: armed: the handle is inside the EW, control running")
-            }
+            Self::Armed(by) => write!(f, "commander: armed: {by}, control running"),
             Self::Holding(LoopFault::FollowerNotMeasured) => f.write_str(
                 "commander: waiting for the follower's measured pose on follower/flange_pose: \
                  nothing sent to the follower, zero wrench",
@@ -627,6 +685,8 @@ pub struct CommanderCore {
     lp: CommanderLoop,
     phase: Phase,
     logged_fault: Option<LoopFault>,
+    /// [`CommanderCore::arm`] was called and the loop has not armed since.
+    arm_requested: bool,
     ew_checksum: String,
     ew_triangles: usize,
 }
@@ -702,6 +762,7 @@ impl CommanderCore {
             lp,
             phase: Phase::WaitingForFollower,
             logged_fault: None,
+            arm_requested: false,
             ew_checksum,
             ew_triangles,
         })
@@ -730,6 +791,28 @@ impl CommanderCore {
         self.lp.ports_mut().body.pending = Some(device_from_shoulder);
     }
 
+    /// The documented arming step (`~arm`): the loop arms at its next cycle with a valid
+    /// sample once the follower is measured, even with the handle outside the EW
+    /// ([`TeleopLoop::arm`]). Returns whether it was still arming (a request while running
+    /// does nothing).
+    pub fn arm(&mut self) -> bool {
+        let arming = matches!(self.lp.phase(), Phase::Arming | Phase::WaitingForFollower);
+        if arming {
+            self.lp.arm();
+            self.arm_requested = true;
+        }
+        arming
+    }
+
+    /// What armed the loop in the cycle that just ran.
+    fn armed_by(&mut self) -> ArmedBy {
+        if std::mem::take(&mut self.arm_requested) {
+            ArmedBy::Request
+        } else {
+            ArmedBy::HandleInsideEw
+        }
+    }
+
     /// The follower's newest measured flange pose (the reference starts at the first one).
     pub fn set_follower_pose(&mut self, base_from_flange: Isometry3<f64>) {
         self.lp.ports_mut().follower.measured = Some(base_from_flange);
@@ -750,10 +833,11 @@ impl CommanderCore {
         let event = if self.phase == Phase::WaitingForFollower && report.phase != self.phase {
             Some(CommanderEvent::Started {
                 at: self.lp.start_reference(),
-                armed: report.armed,
+                armed: report.armed.then_some(self.armed_by()),
+                arming: self.lp.settings().arming,
             })
         } else if report.armed {
-            Some(CommanderEvent::Armed)
+            Some(CommanderEvent::Armed(self.armed_by()))
         } else if report.fault_changed {
             match (report.fault, self.logged_fault) {
                 (Some(now), _) => Some(CommanderEvent::Holding(now)),
@@ -835,7 +919,7 @@ enum Group {
 }
 
 /// Every parameter the commander reads, with its group: what the run-time poller watches.
-const WATCHED: [(&str, Group); 33] = [
+const WATCHED: [(&str, Group); 24] = [
     ("~ew_file", Group::Restart),
     ("~ew_acceleration", Group::Restart),
     ("~rate_hz", Group::Restart),
@@ -845,22 +929,13 @@ const WATCHED: [(&str, Group); 33] = [
     ("~follower_frame", Group::Restart),
     ("~stamp_source", Group::Restart),
     ("~quaternion_tolerance", Group::Restart),
-    ("~rotation_law", Group::Restart),
+    ("~arming", Group::Restart),
     ("~diagnostics_rate_hz", Group::Restart),
     ("~spin_us", Group::Restart),
     ("~initial_reference_xyz", Group::Restart),
     ("~initial_reference_rpy_deg", Group::Restart),
     ("~stale_after_s", Group::Restart),
-    ("~velocity_scale_m_per_s_per_n", Group::Controller),
-    ("~rotation_scale_rad_per_s_per_n_m", Group::Controller),
-    ("~hysteresis_band_m", Group::Controller),
-    ("~hysteresis_band_deg", Group::Controller),
-    ("~stiffness_n_per_m", Group::Controller),
-    ("~max_force_n", Group::Controller),
-    ("~max_linear_velocity_m_per_s", Group::Controller),
-    ("~max_linear_acceleration_m_per_s2", Group::Controller),
-    ("~max_angular_velocity_rad_per_s", Group::Controller),
-    ("~max_angular_acceleration_rad_per_s2", Group::Controller),
+    ("~settings", Group::Controller),
     ("~safety_box_min_xyz", Group::SafetyBox),
     ("~safety_box_max_xyz", Group::SafetyBox),
     ("~max_orientation_deg", Group::Orientation),
@@ -877,10 +952,10 @@ const WATCHED: [(&str, Group); 33] = [
 pub fn snapshot(p: &dyn ParamSource) -> Vec<Option<params::ParamValue>> {
     WATCHED
         .iter()
-        .map(|(name, _)| p.get(name).ok().flatten())
-        .chain(std::iter::once(
-            p.get("~shoulder_in_device_rpy_deg").ok().flatten(),
-        ))
+        .map(|(name, _)| *name)
+        .chain(MOVED_TO_SETTINGS.iter().map(|(name, _)| *name))
+        .chain(std::iter::once("~shoulder_in_device_rpy_deg"))
+        .map(|name| p.get(name).ok().flatten())
         .collect()
 }
 
@@ -904,8 +979,21 @@ pub fn plan_changes(
     if before.last() != after.last() {
         changed.push(("~shoulder_in_device_rpy_deg", Group::Shoulder));
     }
+    let mut plan = Vec::new();
+    // A parameter of an earlier release set at run time: refused with where it went.
+    for ((name, field), (b, a)) in MOVED_TO_SETTINGS
+        .iter()
+        .zip(before.iter().zip(after).skip(WATCHED.len()))
+    {
+        if b != a {
+            plan.push(PlannedChange::Refuse {
+                parameters: (*name).to_owned(),
+                reason: format!("no longer read: moved to ~settings/{field}"),
+            });
+        }
+    }
     if changed.is_empty() {
-        return Vec::new();
+        return plan;
     }
     let names = |group: Option<Group>| {
         changed
@@ -915,7 +1003,6 @@ pub fn plan_changes(
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let mut plan = Vec::new();
     let restart = names(Some(Group::Restart));
     if !restart.is_empty() {
         plan.push(PlannedChange::Refuse {
@@ -1180,33 +1267,126 @@ mod tests {
         assert!(e.contains("invalid ew json"), "{e}");
     }
 
+    /// A parameter-server value from JSON (objects become structs, as `rosparam` loads YAML).
+    fn value(json: &serde_json::Value) -> ParamValue {
+        match json {
+            serde_json::Value::Bool(b) => ParamValue::Bool(*b),
+            serde_json::Value::Number(n) => n
+                .as_i64()
+                .map_or_else(|| ParamValue::Double(n.as_f64().unwrap()), ParamValue::Int),
+            serde_json::Value::String(s) => ParamValue::String(s.clone()),
+            serde_json::Value::Array(items) => ParamValue::List(items.iter().map(value).collect()),
+            serde_json::Value::Object(fields) => {
+                ParamValue::Struct(fields.iter().map(|(k, v)| (k.clone(), value(v))).collect())
+            }
+            serde_json::Value::Null => unreachable!("the parameter server has no null"),
+        }
+    }
+
     #[test]
-    fn overrides_reach_the_controller_settings() {
+    fn the_settings_table_reaches_the_controller_settings_field_by_field() {
         let p = CommanderParams::from_source(
             &params()
                 .with("~controller", ParamValue::String("proposed-thesis".into()))
-                .with("~velocity_scale_m_per_s_per_n", ParamValue::Double(0.05))
-                .with("~hysteresis_band_m", ParamValue::Double(0.003))
-                .with("~max_linear_velocity_m_per_s", ParamValue::Double(0.1))
+                .with(
+                    "~settings",
+                    value(&serde_json::json!({
+                        "velocity_scale_m_per_s_per_n": 0.05,
+                        "boundary": { "hysteresis": { "band_m": 0.003, "band_rad": 0 } },
+                        "limits": { "max_linear_velocity_m_per_s": 0.1 },
+                        "guidance": { "max_force_n": 5 },
+                    })),
+                )
                 .with("~min_stale_after_s", ParamValue::Double(0.05)),
         )
         .unwrap();
-        assert_eq!(p.settings.rotation_law, RotationLaw::ThesisEuler);
-        assert_eq!(p.settings.velocity_scale_m_per_s_per_n, 0.05);
+        // Everything not in the table is the kind's preset (Fig. 4 as published).
+        let mut want = ControllerKind::ProposedThesis.default_settings();
+        want.velocity_scale_m_per_s_per_n = 0.05;
+        want.boundary = modal_controller::Boundary::Hysteresis {
+            band_m: 0.003,
+            band_rad: 0.0,
+        };
+        want.limits.max_linear_velocity_m_per_s = Some(0.1);
+        want.guidance.max_force_n = 5.0;
+        assert_eq!(p.settings, want);
         assert_eq!(
-            p.settings.boundary,
-            Boundary::Hysteresis {
-                band_m: 0.003,
-                band_rad: 0.0
-            }
+            p.settings.rotation_law,
+            modal_controller::RotationLaw::ThesisEuler
         );
-        assert_eq!(p.settings.limits.max_linear_velocity_m_per_s, Some(0.1));
         assert_eq!(p.stale.min_stale_after_s, 0.05);
-        let e = CommanderParams::from_source(
-            &params().with("~rotation_law", ParamValue::String("quat".into())),
-        )
-        .unwrap_err();
-        assert!(e.to_string().contains("~rotation_law"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_settings_table_is_refused_by_its_ros_path() {
+        let refused = |table: serde_json::Value| {
+            CommanderParams::from_source(&params().with("~settings", value(&table)))
+                .unwrap_err()
+                .to_string()
+        };
+        let e = refused(serde_json::json!({ "guidance": { "stifness_n_per_m": 1.0 } }));
+        assert!(
+            e.contains("~settings/guidance/stifness_n_per_m") && e.contains("stiffness_n_per_m"),
+            "{e}"
+        );
+        let e = refused(serde_json::json!({ "rotation_law": "quat" }));
+        assert!(
+            e.contains("~settings/rotation_law") && e.contains("quat"),
+            "{e}"
+        );
+        // The controller's own range check, named in ROS's spelling.
+        let e = refused(serde_json::json!({ "limits": { "max_linear_velocity_m_per_s": -1.0 } }));
+        assert!(
+            e.contains("~settings/limits/max_linear_velocity_m_per_s"),
+            "{e}"
+        );
+        let e = refused(serde_json::json!({ "watchdog": { "stale_after_s": 0.1 } }));
+        assert!(
+            e.contains("~settings/watchdog") && e.contains("~min_stale_after_s"),
+            "{e}"
+        );
+        let e = CommanderParams::from_source(&params().with("~settings", ParamValue::Double(1.0)))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("~settings") && e.contains("table"), "{e}");
+        // A flat parameter of an earlier release says where it went.
+        let e =
+            CommanderParams::from_source(&params().with("~max_force_n", ParamValue::Double(5.0)))
+                .unwrap_err()
+                .to_string();
+        assert!(
+            e.contains("~max_force_n") && e.contains("~settings/guidance/max_force_n"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn explicit_arming_waits_for_the_arm_step_with_the_handle_outside_the_ew() {
+        let server = params().with("~arming", ParamValue::String("explicit".into()));
+        let p = CommanderParams::from_source(&server).unwrap();
+        assert_eq!(p.arming, Arming::Explicit);
+        let mut core = CommanderCore::with_workspace(&p, cube()).unwrap();
+        let mut input = LeaderInput::new(p.gate_settings());
+        core.set_follower_pose(start());
+        // Inside the cube: with explicit arming the loop still waits, wrench zero.
+        for k in 0..5 {
+            let s = core.step(Some(&accepted(&mut input, k, 0.0)));
+            assert_eq!(s.report.phase, Phase::Arming);
+        }
+        assert!(core.arm());
+        let s = core.step(Some(&accepted(&mut input, 5, 0.0)));
+        assert_eq!(s.report.phase, Phase::Running);
+        assert_eq!(s.event, Some(CommanderEvent::Armed(ArmedBy::Request)));
+        assert!(
+            s.event
+                .unwrap()
+                .to_string()
+                .contains("the arming step on ~arm"),
+            "{:?}",
+            s.event
+        );
+        // Once running, another request does nothing.
+        assert!(!core.arm());
     }
 
     #[test]
@@ -1246,7 +1426,7 @@ mod tests {
         assert!(sent.rotation.angle_to(&flange.rotation) < 1e-12);
         assert_eq!(s.report.phase, Phase::Running, "armed inside the EW");
         assert!(
-            matches!(s.event, Some(CommanderEvent::Started { at, armed: true }) if at == flange)
+            matches!(s.event, Some(CommanderEvent::Started { at, armed: Some(ArmedBy::HandleInsideEw), .. }) if at == flange)
         );
     }
 
@@ -1441,13 +1621,14 @@ mod tests {
         let before = snapshot(&server);
         assert!(plan_changes(&before, &snapshot(&server), &server).is_empty());
         // A controller setting: applied.
-        server.set("~max_force_n", ParamValue::Double(5.0));
+        let force = |n: f64| value(&serde_json::json!({ "guidance": { "max_force_n": n } }));
+        server.set("~settings", force(5.0));
         let plan = plan_changes(&before, &snapshot(&server), &server);
         assert_eq!(plan.len(), 1, "{plan:?}");
         let PlannedChange::Apply { parameters, change } = &plan[0] else {
             panic!("{plan:?}")
         };
-        assert_eq!(parameters, "~max_force_n");
+        assert_eq!(parameters, "~settings");
         core.apply(change).unwrap();
         assert_eq!(
             core.teleop_loop()
@@ -1468,14 +1649,28 @@ mod tests {
         );
         // A value out of range: refused with the parser's message.
         let before = snapshot(&server);
-        server.set("~max_force_n", ParamValue::Double(-1.0));
+        server.set("~settings", force(-1.0));
         let plan = plan_changes(&before, &snapshot(&server), &server);
         assert!(
             matches!(&plan[..], [PlannedChange::Refuse { parameters, reason }]
-                if parameters == "~max_force_n" && reason.contains("~max_force_n")),
+                if parameters == "~settings" && reason.contains("~settings/guidance/max_force_n")),
             "{plan:?}"
         );
+        server.set("~settings", force(5.0));
+        // A flat parameter of an earlier release set at run time: refused with where it went.
+        let before = snapshot(&server);
         server.set("~max_force_n", ParamValue::Double(5.0));
+        let plan = plan_changes(&before, &snapshot(&server), &server);
+        assert!(
+            matches!(&plan[..], [PlannedChange::Refuse { parameters, reason }]
+                if parameters == "~max_force_n" && reason.contains("~settings/guidance/max_force_n")),
+            "{plan:?}"
+        );
+        let mut server = {
+            let mut s = params();
+            s.set("~settings", force(5.0));
+            s
+        };
         // A box the reference is outside: the loop refuses it.
         let before = snapshot(&server);
         server.set("~safety_box_min_xyz", list([0.7, -0.6, 0.1]));

@@ -21,6 +21,30 @@ pub enum ParamValue {
     String(String),
     /// A list (only lists of numbers are read here).
     List(Vec<ParamValue>),
+    /// A struct (a namespace of parameters read as one value, e.g. `~settings`).
+    Struct(BTreeMap<String, ParamValue>),
+}
+
+impl ParamValue {
+    /// The value as JSON (a struct as an object, an integer as a number), for settings tables
+    /// merged with teleop-runtime's `overlay`.
+    #[must_use]
+    pub fn to_json(&self) -> serde_json::Value {
+        use serde_json::Value;
+        match self {
+            Self::Bool(b) => Value::Bool(*b),
+            Self::Int(i) => Value::from(*i),
+            Self::Double(x) => serde_json::Number::from_f64(*x).map_or(Value::Null, Value::Number),
+            Self::String(s) => Value::String(s.clone()),
+            Self::List(items) => Value::Array(items.iter().map(Self::to_json).collect()),
+            Self::Struct(fields) => Value::Object(
+                fields
+                    .iter()
+                    .map(|(k, v)| (k.clone(), v.to_json()))
+                    .collect(),
+            ),
+        }
+    }
 }
 
 impl std::fmt::Display for ParamValue {
@@ -39,6 +63,16 @@ impl std::fmt::Display for ParamValue {
                     write!(f, "{item}")?;
                 }
                 f.write_str("]")
+            }
+            Self::Struct(fields) => {
+                f.write_str("{")?;
+                for (i, (key, item)) in fields.iter().enumerate() {
+                    if i > 0 {
+                        f.write_str(", ")?;
+                    }
+                    write!(f, "{key}: {item}")?;
+                }
+                f.write_str("}")
             }
         }
     }
@@ -79,6 +113,18 @@ impl MapParams {
     /// Sets `name`.
     pub fn set(&mut self, name: &str, value: ParamValue) {
         self.values.insert(name.to_owned(), value);
+    }
+
+    /// A node's private parameters from its namespace read as one struct (one `getParam` of
+    /// the node's name instead of one per parameter): each member `key` becomes `~key`.
+    #[must_use]
+    pub fn from_private_namespace(namespace: BTreeMap<String, ParamValue>) -> Self {
+        Self {
+            values: namespace
+                .into_iter()
+                .map(|(k, v)| (format!("~{k}"), v))
+                .collect(),
+        }
     }
 }
 

@@ -29,13 +29,32 @@ pub fn overlay<T: Serialize + DeserializeOwned>(
         message: e.to_string(),
     })?;
     merge(&mut merged, overrides, prefix)?;
-    serde_json::from_value(merged).map_err(|e| RuntimeError::BadSetting {
-        path: prefix.to_owned(),
-        message: e.to_string(),
+    serde_path_to_error::deserialize(merged).map_err(|e| {
+        let at = e.path().to_string();
+        RuntimeError::BadSetting {
+            path: if at == "." {
+                prefix.to_owned()
+            } else {
+                format!("{prefix}.{at}")
+            },
+            message: e.into_inner().to_string(),
+        }
     })
 }
 
+/// Whether `a` and `b` are the two shapes of one enum field: a unit variant (`"sharp"`) and a
+/// variant with fields (`{"hysteresis": {...}}`), which replace each other whole.
+fn enum_variants(a: &Value, b: &Value) -> bool {
+    let one_key = |v: &Value| v.as_object().is_some_and(|o| o.len() == 1);
+    (a.is_string() && one_key(b)) || (one_key(a) && b.is_string())
+}
+
 fn merge(base: &mut Value, overrides: &Value, path: &str) -> Result<(), RuntimeError> {
+    if enum_variants(base, overrides) {
+        // Deserialising the merged value checks the variant's name and fields.
+        *base = overrides.clone();
+        return Ok(());
+    }
     let (Value::Object(base), Value::Object(overrides)) = (&mut *base, overrides) else {
         return match (base.is_object(), overrides.is_object()) {
             (true, false) => Err(RuntimeError::BadSetting {
@@ -95,6 +114,49 @@ mod tests {
         let same: MultimodalSettings =
             overlay(&base, &serde_json::json!({}), "controller.settings").unwrap();
         assert_eq!(same, base);
+    }
+
+    #[test]
+    fn an_enum_field_takes_a_variant_with_fields_or_a_unit_one() {
+        use modal_controller::Boundary;
+        let sharp = MultimodalSettings::default();
+        assert_eq!(sharp.boundary, Boundary::Sharp);
+        let banded: MultimodalSettings = overlay(
+            &sharp,
+            &serde_json::json!({ "boundary": { "hysteresis": { "band_m": 0.003, "band_rad": 0.0175 } } }),
+            "s",
+        )
+        .unwrap();
+        assert_eq!(
+            banded.boundary,
+            Boundary::Hysteresis {
+                band_m: 0.003,
+                band_rad: 0.0175
+            }
+        );
+        let back: MultimodalSettings =
+            overlay(&banded, &serde_json::json!({ "boundary": "sharp" }), "s").unwrap();
+        assert_eq!(back.boundary, Boundary::Sharp);
+        // Fields of the variant merge over the variant's: one band changed, the other kept.
+        let wider: MultimodalSettings = overlay(
+            &banded,
+            &serde_json::json!({ "boundary": { "hysteresis": { "band_m": 0.005 } } }),
+            "s",
+        )
+        .unwrap();
+        assert_eq!(
+            wider.boundary,
+            Boundary::Hysteresis {
+                band_m: 0.005,
+                band_rad: 0.0175
+            }
+        );
+        // A variant that does not exist is refused by name, at its path.
+        let e = overlay(&sharp, &serde_json::json!({ "boundary": "soft" }), "s").unwrap_err();
+        assert!(
+            e.to_string().starts_with("setting s.boundary: ") && e.to_string().contains("soft"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -1,5 +1,5 @@
-//! The commander node: `leader/pose`, `follower/flange_pose` (the follower's measured flange)
-//! and `operator/shoulder_pose` in; `follower/reference`, `leader/wrench`, `~modes` and
+//! The commander node: `leader/pose`, `follower/flange_pose` (the follower's measured flange),
+//! `operator/shoulder_pose` and `~arm` (the arming step) in; `follower/reference`, `leader/wrench`, `~modes` and
 //! `diagnostics` out, at `~rate_hz`, on teleop-runtime's `TeleopLoop` (the core in
 //! `crate::commander`). Run-time `rosparam set`s are polled once a second and applied at a
 //! cycle boundary or refused with a log line.
@@ -15,7 +15,7 @@ use super::msg::geometry_msgs::{PoseStamped, WrenchStamped};
 use super::msg::std_msgs;
 use super::{
     Level, MasterWatch, Monotonic, Rejections, RosParams, diagnostic_array, now_stamp, pose_input,
-    pose_stamped, to_time,
+    pose_stamped, private_params, to_time,
 };
 use crate::commander::{
     CommanderCore, CommanderParams, LeaderInput, LogLevel, PlannedChange, SyncMode, modes_key,
@@ -33,6 +33,8 @@ const SHOULDER_POSE: &str = "operator/shoulder_pose";
 const FLANGE_POSE: &str = "follower/flange_pose";
 /// How often the parameter server is polled for run-time changes.
 const PARAM_POLL: Duration = Duration::from_secs(1);
+/// The documented arming step (`std_msgs/Empty`), for `~arming:=explicit`.
+const ARM: &str = "~arm";
 const REFERENCE: &str = "follower/reference";
 const WRENCH: &str = "leader/wrench";
 const MODES: &str = "~modes";
@@ -223,6 +225,14 @@ pub fn run() -> i32 {
         rosrust::ros_fatal!("commander cannot subscribe to {FLANGE_POSE}");
         return 1;
     };
+    // The documented arming step: a message on `~arm` (an operator's button, a GUI).
+    let (arm_tx, arm_rx) = mpsc::sync_channel::<()>(4);
+    let Ok(arm_subscriber) = rosrust::subscribe(ARM, 4, move |_: std_msgs::Empty| {
+        let _ = arm_tx.try_send(());
+    }) else {
+        rosrust::ros_fatal!("commander cannot subscribe to {ARM}");
+        return 1;
+    };
     // Run-time parameter changes: polled here, applied (or refused) by the loop at a cycle
     // boundary.
     let (changes_tx, changes_rx) = mpsc::sync_channel::<PlannedChange>(64);
@@ -232,11 +242,20 @@ pub fn run() -> i32 {
         std::thread::Builder::new()
             .name("commander-params".into())
             .spawn(move || {
-                let mut before = snapshot(&RosParams);
+                // One `getParam` of the node's namespace per poll (not one per parameter).
+                let read = || match private_params() {
+                    Ok(p) => Some(p),
+                    Err(e) => {
+                        rosrust::ros_warn!("commander: cannot read its parameters: {e}");
+                        None
+                    }
+                };
+                let mut before = read().map_or_else(|| snapshot(&RosParams), |p| snapshot(&p));
                 while running.load(Ordering::Relaxed) && rosrust::is_ok() {
                     std::thread::sleep(PARAM_POLL);
-                    let after = snapshot(&RosParams);
-                    for planned in plan_changes(&before, &after, &RosParams) {
+                    let Some(now) = read() else { continue };
+                    let after = snapshot(&now);
+                    for planned in plan_changes(&before, &after, &now) {
                         if changes_tx.try_send(planned).is_err() {
                             rosrust::ros_warn!(
                                 "commander: run-time parameter changes are not being taken; dropped"
@@ -266,6 +285,7 @@ pub fn run() -> i32 {
                         shoulder: shoulder_rx,
                         flange: flange_rx,
                         changes: changes_rx,
+                        arm: arm_rx,
                     },
                     &publishers,
                     &rejections,
@@ -291,8 +311,10 @@ pub fn run() -> i32 {
             let s = rosrust::subscribe(LEADER_POSE, 1, |_: PoseStamped| {})?;
             let t = rosrust::subscribe(SHOULDER_POSE, 1, |_: PoseStamped| {})?;
             let u = rosrust::subscribe(FLANGE_POSE, 1, |_: PoseStamped| {})?;
+            let a = rosrust::subscribe(ARM, 1, |_: std_msgs::Empty| {})?;
             Ok(vec![
                 Box::new(u),
+                Box::new(a),
                 Box::new(p.reference),
                 Box::new(p.wrench),
                 Box::new(p.modes),
@@ -304,7 +326,12 @@ pub fn run() -> i32 {
         || !loop_thread.is_finished(),
     );
     running.store(false, Ordering::Relaxed);
-    drop((subscriber, shoulder_subscriber, flange_subscriber));
+    drop((
+        subscriber,
+        shoulder_subscriber,
+        flange_subscriber,
+        arm_subscriber,
+    ));
     let _ = poller.join();
     match loop_thread.join() {
         Ok(()) => 0,
@@ -321,6 +348,7 @@ struct Inputs {
     shoulder: Receiver<nalgebra::Isometry3<f64>>,
     flange: Receiver<nalgebra::Isometry3<f64>>,
     changes: Receiver<PlannedChange>,
+    arm: Receiver<()>,
 }
 
 #[allow(clippy::too_many_lines, reason = "one loop, read top to bottom")]
@@ -385,6 +413,17 @@ fn control_loop(
         }
         while let Ok(flange) = inputs.flange.try_recv() {
             core.set_follower_pose(flange);
+        }
+        while let Ok(()) = inputs.arm.try_recv() {
+            if core.arm() {
+                rosrust::ros_info!(
+                    "commander: arming requested on {ARM}: arms at the next valid sample"
+                );
+            } else {
+                rosrust::ros_info!(
+                    "commander: arming requested on {ARM}: already running, ignored"
+                );
+            }
         }
         let mut fresh: Option<Fresh> = None;
         let mut early = false;

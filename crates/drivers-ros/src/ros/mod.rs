@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use crate::Error;
 use crate::gate::{LogDecision, LogThrottle, PoseInput, Rejection, RejectionKind, Stamp};
-use crate::params::{ParamSource, ParamValue};
+use crate::params::{MapParams, ParamSource, ParamValue};
 
 /// The ROS message types the nodes use, generated at build time by `rosmsg_include!` from the
 /// `.msg` files found through `ROSRUST_MSG_PATH`: the crate's vendored `msg/` (Debian's
@@ -33,6 +33,7 @@ pub mod msg {
     rosrust::rosmsg_include!(
         std_msgs / String,
         std_msgs / UInt8,
+        std_msgs / Empty,
         geometry_msgs / PoseStamped,
         geometry_msgs / PoseArray,
         geometry_msgs / WrenchStamped,
@@ -57,6 +58,7 @@ enum RawParam {
     Double(f64),
     String(String),
     List(Vec<RawParam>),
+    Struct(std::collections::BTreeMap<String, RawParam>),
 }
 
 impl From<RawParam> for ParamValue {
@@ -67,6 +69,9 @@ impl From<RawParam> for ParamValue {
             RawParam::Double(x) => Self::Double(x),
             RawParam::String(s) => Self::String(s),
             RawParam::List(items) => Self::List(items.into_iter().map(Into::into).collect()),
+            RawParam::Struct(fields) => {
+                Self::Struct(fields.into_iter().map(|(k, v)| (k, v.into())).collect())
+            }
         }
     }
 }
@@ -87,8 +92,36 @@ impl ParamSource for RosParams {
         }
         let raw: RawParam = param
             .get()
-            .map_err(|e| unreadable(format!("a bool, number, string or list ({e})")))?;
+            .map_err(|e| unreadable(format!("a bool, number, string, list or table ({e})")))?;
         Ok(Some(raw.into()))
+    }
+}
+
+/// The node's private parameters in one `getParam` of its namespace (the parameter server
+/// returns a namespace as a struct), as a [`MapParams`] of `~name`s: what a poller reads
+/// each second instead of asking for every parameter by name (two XML-RPC calls each).
+///
+/// # Errors
+///
+/// [`Error::InvalidParameter`] when the namespace exists but cannot be read.
+pub fn private_params() -> Result<MapParams, Error> {
+    let name = rosrust::name();
+    let unreadable = |why: String| Error::InvalidParameter {
+        name: format!("{name}/"),
+        value: "unreadable".to_owned(),
+        allowed: why,
+    };
+    let param = rosrust::param(&name).ok_or_else(|| unreadable("a valid ROS name".to_owned()))?;
+    match param.get::<RawParam>() {
+        Ok(RawParam::Struct(fields)) => Ok(MapParams::from_private_namespace(
+            fields.into_iter().map(|(k, v)| (k, v.into())).collect(),
+        )),
+        Ok(_) => Err(unreadable("a namespace of parameters".to_owned())),
+        // An unset namespace is an error from getParam: no parameters.
+        Err(e) => match param.exists() {
+            Ok(false) => Ok(MapParams::new()),
+            _ => Err(unreadable(format!("a readable namespace ({e})"))),
+        },
     }
 }
 

@@ -25,7 +25,7 @@ import rospy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped, WrenchStamped
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String, UInt8
+from std_msgs.msg import Empty, String, UInt8
 
 ARGS = None
 STARTED = []  # every Popen this script started, stopped at exit
@@ -87,6 +87,9 @@ def yaml_value(v):
         return "true" if v else "false"
     if isinstance(v, (list, tuple)):
         return "[" + ",".join(yaml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        # A flow mapping: rosrust loads `_name:=` values as YAML, a mapping as a struct.
+        return "{" + ", ".join(f"{k}: {yaml_value(x)}" for k, x in v.items()) + "}"
     if isinstance(v, str):
         return v
     return repr(float(v)) if isinstance(v, float) else str(v)
@@ -625,27 +628,36 @@ def record_and_replay(attempt):
     bag1 = os.path.join(ARGS.work, f"session{attempt}.bag")
     bag2 = os.path.join(ARGS.work, f"replay{attempt}.bag")
     # sync=leader steps once per leader message, in order, with the stamps' time steps. The
-    # follower limits are off: with them the reference's catch-up depends on when timer steps
+    # follower limits never bind: where they do, the reference's catch-up depends on when timer steps
     # fall between messages, which no replay reproduces; without them each reference is a
-    # function of the messages so far. The loop's own (timer) steps are pushed out of the way:
+    # function of the messages so far (a real robot's limits cannot be switched off from ROS:
+    # here they are set far above anything the log asks, 1000 m/s and rad/s, so they never
+    # bind). The loop's own (timer) steps are pushed out of the way:
     # sync=leader runs one when a message is 1.5 periods late, and in velocity mode it moves the
     # reference on with the last velocity, so the output would depend on which messages came late,
     # which no replay reproduces (a VM with steal time delays some by 2-30 ms). At 20 Hz a timer
     # step needs a 75 ms gap, and the watchdog (100 ms here) sees none either.
-    unlimited = {"sync": "leader", "max_linear_velocity_m_per_s": 0.0, "max_linear_acceleration_m_per_s2": 0.0,
-                 "max_angular_velocity_rad_per_s": 0.0, "max_angular_acceleration_rad_per_s2": 0.0,
-                 "rate_hz": 20.0, "min_stale_after_s": 0.1}
+    never_binding = {"max_linear_velocity_m_per_s": 1000.0, "max_linear_acceleration_m_per_s2": 1.0e6,
+                     "max_angular_velocity_rad_per_s": 1000.0, "max_angular_acceleration_rad_per_s2": 1.0e6}
+    unlimited = {"sync": "leader", "settings": {"limits": never_binding}, "rate_hz": 20.0, "min_stale_after_s": 0.1}
     cmd = commander(**unlimited)
     rec = Proc("rosbag-record", ["/usr/bin/python3", "/usr/bin/rosbag", "record", "-O", bag1,
                                  "/leader/pose", "/follower/reference"])
-    time.sleep(2.0)
-    sim = node("leader_sim_node", "leader_sim",
-               {"log_file": os.path.join(ARGS.fixtures, "leader_log.csv"), "at_end": "exit",
-                "wait_for_subscribers": 2})
-    sim.popen.wait(30)
-    time.sleep(0.5)
-    stop_recorder(rec, bag1)
-    cmd.stop()
+    try:
+        time.sleep(2.0)
+        sim = node("leader_sim_node", "leader_sim",
+                   {"log_file": os.path.join(ARGS.fixtures, "leader_log.csv"), "at_end": "exit",
+                    "wait_for_subscribers": 2})
+        try:
+            sim.popen.wait(30)
+        except subprocess.TimeoutExpired:
+            sim.stop()
+            raise AssertionError("the leader simulator did not finish; commander: " + cmd.output()[-800:])
+        time.sleep(0.5)
+    finally:
+        # Whatever failed, nothing of this session (the fake flange publisher above all) outlives it.
+        stop_recorder(rec, bag1)
+        cmd.stop()
     session_log = cmd.output()
     check("replaying" in sim.output() and "published 1100 poses" in sim.output(), sim.output()[-500:])
     n = len(read_poses(bag1, "/leader/pose"))
@@ -848,13 +860,26 @@ def test_rosparam_set_is_applied_or_refused_with_a_log_line():
         wait_for(lambda: "follower measured at" in cmd.output(), 20, "the commander started")
         stream(pub, [lambda: leader_pose()] * 100, 500)
         # A controller setting: applied at a cycle boundary (polled once a second), and it acts.
-        tool("rosparam", "set", f"/{name}/max_force_n", "5.0")
-        wait_for(lambda: "parameter ~max_force_n changed at run time: applied" in cmd.output(), 5,
+        # One field of the `~settings` table, as a lab sets it (the poller reads the node's
+        # whole namespace in one getParam).
+        tool("rosparam", "set", f"/{name}/settings/guidance/max_force_n", "5.0")
+        wait_for(lambda: "parameter ~settings changed at run time: applied" in cmd.output(), 5,
                  "the change applied and said")
         stream(pub, [lambda: leader_pose(x=0.4)] * 300, 500)
         f = wrenches.at(time.time()).wrench.force
         norm = math.sqrt(f.x ** 2 + f.y ** 2 + f.z ** 2)
-        check(abs(norm - 5.0) < 1e-6, f"guidance force {norm} N after ~max_force_n := 5")
+        check(abs(norm - 5.0) < 1e-6, f"guidance force {norm} N after ~settings/guidance/max_force_n := 5")
+        # A typo in the table: refused with the path and the keys allowed there.
+        tool("rosparam", "set", f"/{name}/settings/guidance/max_forse_n", "3.0")
+        wait_for(lambda: "~settings/guidance/max_forse_n" in cmd.output(), 5, "the typo named")
+        check("max_force_n" in cmd.output().split("~settings/guidance/max_forse_n", 1)[1][:2000],
+              cmd.output()[-1500:])
+        tool("rosparam", "delete", f"/{name}/settings/guidance/max_forse_n")
+        # A flat parameter of an earlier release: refused with where it went.
+        tool("rosparam", "set", f"/{name}/max_force_n", "5.0")
+        wait_for(lambda: "parameter ~max_force_n changed at run time: refused: no longer read: moved to "
+                 "~settings/guidance/max_force_n" in cmd.output(), 5, "the moved parameter said")
+        tool("rosparam", "delete", f"/{name}/max_force_n")
         # A start-up parameter: refused, named, with the reason.
         tool("rosparam", "set", f"/{name}/rate_hz", "500")
         wait_for(lambda: "parameter ~rate_hz changed at run time: refused: read only at start-up" in cmd.output(), 5,
@@ -866,6 +891,39 @@ def test_rosparam_set_is_applied_or_refused_with_a_log_line():
         check("outside the new box" in cmd.output(), cmd.output()[-1500:])
     finally:
         wrenches.close()
+        pub.unregister()
+        cmd.stop()
+
+
+def test_explicit_arming_waits_for_the_arm_topic():
+    # The handle rests inside the EW, but with `~arming:=explicit` nothing moves until the
+    # operator's arming step (a std_msgs/Empty on ~arm).
+    cmd = commander(arming="explicit", **STREAMED)
+    refs = Collector("/follower/reference", PoseStamped)
+    wrenches = Collector("/leader/wrench", WrenchStamped)
+    pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=1000, tcp_nodelay=True)
+    arm = rospy.Publisher(f"/{cmd.node_name}/arm", Empty, queue_size=1, latch=True)
+    try:
+        wait_connected(pub)
+        wait_for(lambda: "zero wrench until the arming step on ~arm" in cmd.output(), 20,
+                 "the commander says it waits for the arming step")
+        stream(pub, [lambda: leader_pose(x=0.01)] * 250, 500)
+        check("armed:" not in cmd.output(), cmd.output()[-1500:])
+        held = refs.msgs()
+        check(held and all(math.dist((r.pose.position.x, r.pose.position.y, r.pose.position.z),
+                                     (held[0].pose.position.x, held[0].pose.position.y, held[0].pose.position.z)) == 0.0
+                           for r in held), "the reference moved before the arming step")
+        wait_connected(arm)
+        arm.publish(Empty())
+        wait_for(lambda: "armed: the arming step on ~arm, control running" in cmd.output(), 5, "armed on ~arm")
+        before = refs.msgs()[-1].pose.position.x
+        stream(pub, [lambda: leader_pose(x=0.03)] * 250, 500)
+        after = refs.msgs()[-1].pose.position.x
+        check(abs((after - before) - 0.02) < 1e-3, f"the reference moved {after - before} m for a 2 cm handle step")
+    finally:
+        refs.close()
+        wrenches.close()
+        arm.unregister()
         pub.unregister()
         cmd.stop()
 
@@ -992,6 +1050,7 @@ def main():
             test_the_reference_never_leaves_the_safety_box_with_the_default_placement,
             test_a_ten_hertz_leader_is_followed_and_a_slower_one_is_reported,
             test_rosparam_set_is_applied_or_refused_with_a_log_line,
+            test_explicit_arming_waits_for_the_arm_topic,
             test_rula_node_scores_the_arm_with_its_components,
         ]
         for test in tests:
