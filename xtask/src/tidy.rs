@@ -8,15 +8,26 @@ use std::process::Command;
 
 /// Crates that run inside the haptic loop: pure state and math.
 const REAL_TIME: &[&str] = &["ew-query", "haptics", "modal-controller", "teleop-runtime"];
-/// teleop-runtime is below its adapters: they depend on it, never the reverse, and it knows
-/// no middleware, simulation, robot model or EW building.
-const BELOW_RUNTIME: &[&str] = &[
-    "drivers-ros",
-    "teleop-sim",
-    "teleop-sim-cli",
-    "kinematics",
-    "ew-builder",
-    "figures",
+/// The workspace crates each of these may reach at all (docs/ARCHITECTURE.md's "depends
+/// only on" rules, transitive): the real-time crates sit on top of each other and nothing else
+/// (only ew-query and haptics below modal-controller; teleop-runtime below its adapters, never
+/// the reverse), rula-core and output-set on no workspace crate.
+const WORKSPACE_REACH: &[(&str, &[&str])] = &[
+    ("rula-core", &[]),
+    ("output-set", &[]),
+    ("haptics", &[]),
+    ("ew-query", &["output-set"]),
+    ("modal-controller", &["ew-query", "haptics", "output-set"]),
+    (
+        "teleop-runtime",
+        &["modal-controller", "ew-query", "haptics", "output-set"],
+    ),
+];
+/// The only direct dependencies of these (ARCHITECTURE.md: rula-core "nothing heavier than
+/// nalgebra", output-set "nothing but thiserror and signal-hook").
+const DIRECT_DEPS_ONLY: &[(&str, &[&str])] = &[
+    ("rula-core", &["nalgebra", "serde", "thiserror"]),
+    ("output-set", &["thiserror", "signal-hook"]),
 ];
 /// Dependencies the real-time crates must never have (threads, I/O stacks, ROS, the builder).
 const FORBIDDEN_IN_REAL_TIME: &[&str] = &[
@@ -35,16 +46,20 @@ const PYTHON_PACKAGE: &str = "ergo-teleop-python";
 /// Only the CLI crates and xtask may use these.
 const CLI_ONLY: &[&str] = &["clap", "anyhow", "indicatif"];
 
-/// Reads the workspace's dependency graph (normal dependencies only).
-fn workspace_dependencies() -> Result<BTreeMap<String, BTreeSet<String>>, String> {
+/// The workspace as `cargo metadata` resolves it.
+struct Workspace {
+    /// Every package of the resolved graph (workspace members and their dependencies, for the
+    /// features the workspace turns on by default) → the names of its normal dependencies.
+    graph: BTreeMap<String, BTreeSet<String>>,
+    /// The workspace's own packages → their `license` field (empty when unset).
+    members: BTreeMap<String, String>,
+}
+
+/// Reads the resolved dependency graph (normal dependencies only, through external crates
+/// too: a rule on a crate holds for everything it pulls in).
+fn workspace() -> Result<Workspace, String> {
     let output = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned()))
-        .args([
-            "metadata",
-            "--format-version",
-            "1",
-            "--no-deps",
-            "--offline",
-        ])
+        .args(["metadata", "--format-version", "1", "--offline"])
         .output()
         .map_err(|e| format!("cannot run cargo metadata: {e}"))?;
     if !output.status.success() {
@@ -55,22 +70,59 @@ fn workspace_dependencies() -> Result<BTreeMap<String, BTreeSet<String>>, String
     }
     let metadata: serde_json::Value = serde_json::from_slice(&output.stdout)
         .map_err(|e| format!("cargo metadata printed invalid JSON: {e}"))?;
-    let mut graph = BTreeMap::new();
+    let mut names = BTreeMap::new();
     for package in metadata["packages"].as_array().into_iter().flatten() {
-        let name = package["name"].as_str().unwrap_or_default().to_owned();
-        let deps = package["dependencies"]
+        names.insert(
+            package["id"].as_str().unwrap_or_default().to_owned(),
+            package["name"].as_str().unwrap_or_default().to_owned(),
+        );
+    }
+    let ids: BTreeSet<&str> = metadata["workspace_members"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(serde_json::Value::as_str)
+        .collect();
+    let members = metadata["packages"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter(|p| ids.contains(p["id"].as_str().unwrap_or_default()))
+        .map(|p| {
+            (
+                p["name"].as_str().unwrap_or_default().to_owned(),
+                p["license"].as_str().unwrap_or_default().to_owned(),
+            )
+        })
+        .collect();
+    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for node in metadata["resolve"]["nodes"]
+        .as_array()
+        .into_iter()
+        .flatten()
+    {
+        let name = names
+            .get(node["id"].as_str().unwrap_or_default())
+            .cloned()
+            .unwrap_or_default();
+        let deps = node["deps"]
             .as_array()
             .into_iter()
             .flatten()
-            .filter(|d| d["kind"].is_null())
-            .filter_map(|d| d["name"].as_str().map(str::to_owned))
-            .collect();
-        graph.insert(name, deps);
+            .filter(|d| {
+                d["dep_kinds"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .any(|k| k["kind"].is_null())
+            })
+            .filter_map(|d| names.get(d["pkg"].as_str().unwrap_or_default()).cloned());
+        graph.entry(name).or_default().extend(deps);
     }
-    Ok(graph)
+    Ok(Workspace { graph, members })
 }
 
-/// All crates reachable from `root` through workspace-internal edges, plus their direct external deps.
+/// Every crate `root` depends on, directly or through others.
 fn reachable(graph: &BTreeMap<String, BTreeSet<String>>, root: &str) -> BTreeSet<String> {
     let mut seen = BTreeSet::new();
     let mut stack = vec![root.to_owned()];
@@ -88,28 +140,44 @@ fn reachable(graph: &BTreeMap<String, BTreeSet<String>>, root: &str) -> BTreeSet
 
 /// Checks every invariant and returns all violations at once.
 pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
-    let graph = workspace_dependencies().map_err(|e| vec![e])?;
+    let Workspace { graph, members } = workspace().map_err(|e| vec![e])?;
     let mut errors = Vec::new();
     for &crate_name in REAL_TIME {
         let deps = reachable(&graph, crate_name);
         for &forbidden in FORBIDDEN_IN_REAL_TIME {
             if deps.contains(forbidden) {
                 errors.push(format!(
-                    "{crate_name} must not depend on {forbidden} (real-time crate)"
+                    "{crate_name} must not depend on {forbidden}, directly or through another crate (real-time crate)"
                 ));
             }
         }
     }
-    let runtime_deps = reachable(&graph, "teleop-runtime");
-    for &adapter in BELOW_RUNTIME {
-        if runtime_deps.contains(adapter) {
-            errors.push(format!(
-                "teleop-runtime must not depend on {adapter}: adapters depend on teleop-runtime, never the reverse"
-            ));
+    for &(crate_name, allowed) in WORKSPACE_REACH {
+        for dep in reachable(&graph, crate_name) {
+            if members.contains_key(&dep) && !allowed.contains(&dep.as_str()) {
+                errors.push(format!(
+                    "{crate_name} must not depend on {dep}, directly or not (it may reach only {allowed:?}: docs/ARCHITECTURE.md)"
+                ));
+            }
         }
     }
-    for (name, deps) in &graph {
-        let is_cli = name.ends_with("-cli") || name == "xtask" || name == "drivers-ros";
+    for &(crate_name, allowed) in DIRECT_DEPS_ONLY {
+        for dep in graph.get(crate_name).into_iter().flatten() {
+            if !allowed.contains(&dep.as_str()) {
+                errors.push(format!(
+                    "{crate_name} must not depend on {dep} (its dependencies are only {allowed:?}: docs/ARCHITECTURE.md)"
+                ));
+            }
+        }
+    }
+    for (name, license) in &members {
+        if license.trim().is_empty() {
+            errors.push(format!(
+                "{name}: no `license` in its Cargo.toml (`license.workspace = true`)"
+            ));
+        }
+        let deps = graph.get(name).cloned().unwrap_or_default();
+        let is_cli = name.ends_with("-cli") || name == "xtask" || name.starts_with("drivers-ros");
         if !is_cli {
             for &cli_only in CLI_ONLY {
                 if deps.contains(cli_only) {
@@ -130,6 +198,9 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
             ));
         }
     }
+    errors.extend(files_without_module_docs()?);
+    errors.extend(references_outside_the_repository()?);
+    errors.extend(data_without_licence()?);
     errors.extend(error_convention_violations()?);
     errors.extend(writes_outside_output_set()?);
     if errors.is_empty() {
@@ -171,6 +242,121 @@ fn file_writes_in(text: &str) -> Vec<(usize, String)> {
         })
         .map(|(index, line)| (index + 1, line.trim().to_owned()))
         .collect()
+}
+
+/// Source files whose first line is not a module doc (`//!`): every file says what it is for.
+fn files_without_module_docs() -> Result<Vec<String>, Vec<String>> {
+    Ok(crate_sources()?
+        .into_iter()
+        .filter(|(_, text)| !has_module_doc(text))
+        .map(|(path, _)| {
+            format!(
+                "{}: no module doc (`//!` on its first line)",
+                path.display()
+            )
+        })
+        .collect())
+}
+
+fn has_module_doc(text: &str) -> bool {
+    text.lines()
+        .find(|l| !l.trim().is_empty())
+        .is_some_and(|l| l.trim_start().starts_with("//!"))
+}
+
+/// Spellings of a path outside the repository: the team's shared folder beside the checkout,
+/// the tool library, a machine's work folder. Built from pieces so this file does not match.
+fn outside_paths() -> [String; 3] {
+    [
+        ["..", "/shared/"].concat(),
+        ["..", "/.library"].concat(),
+        ["/wo", "rk/"].concat(),
+    ]
+}
+
+/// Tracked text files that refer to a path outside the repository (a user's clone has none of
+/// it).
+fn references_outside_the_repository() -> Result<Vec<String>, Vec<String>> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let output = Command::new("git")
+        .arg("-C")
+        .arg(&root)
+        .args(["ls-files", "-z"])
+        .output()
+        .map_err(|e| vec![format!("cannot run git ls-files: {e}")])?;
+    if !output.status.success() {
+        return Err(vec![format!(
+            "git ls-files failed: {}",
+            String::from_utf8_lossy(&output.stderr)
+        )]);
+    }
+    let patterns = outside_paths();
+    let mut errors = Vec::new();
+    for name in output.stdout.split(|b| *b == 0).filter(|n| !n.is_empty()) {
+        let name = String::from_utf8_lossy(name);
+        let Ok(bytes) = std::fs::read(root.join(&*name)) else {
+            continue; // deleted in the work tree, or a submodule
+        };
+        if bytes.contains(&0) {
+            continue; // binary
+        }
+        let text = String::from_utf8_lossy(&bytes);
+        for (index, line) in text.lines().enumerate() {
+            if let Some(p) = patterns.iter().find(|p| line.contains(p.as_str())) {
+                errors.push(format!(
+                    "{name}:{}: refers to `{p}`, outside the repository",
+                    index + 1
+                ));
+            }
+        }
+    }
+    Ok(errors)
+}
+
+/// Third-party data lives in folders named `data` (our own fixtures in `fixtures`): each has a
+/// README.md saying where it came from and a LICENSE file of its terms.
+fn data_without_licence() -> Result<Vec<String>, Vec<String>> {
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) -> std::io::Result<()> {
+        for entry in std::fs::read_dir(dir)? {
+            let path = entry?.path();
+            if path.is_dir()
+                && path
+                    .file_name()
+                    .is_some_and(|n| n != "target" && n != ".git")
+            {
+                if path.file_name().is_some_and(|n| n == "data") {
+                    out.push(path.clone());
+                }
+                walk(&path, out)?;
+            }
+        }
+        Ok(())
+    }
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut dirs = Vec::new();
+    for top in ["crates", "examples"] {
+        let dir = root.join(top);
+        if dir.is_dir() {
+            walk(&dir, &mut dirs)
+                .map_err(|e| vec![format!("cannot list {}: {e}", dir.display())])?;
+        }
+    }
+    let mut errors = Vec::new();
+    for dir in dirs {
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .map_err(|e| vec![format!("cannot list {}: {e}", dir.display())])?
+            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+            .collect();
+        if !names.iter().any(|n| n == "README.md")
+            || !names.iter().any(|n| n.starts_with("LICENSE"))
+        {
+            errors.push(format!(
+                "{}: third-party data needs a README.md (its source) and a LICENSE* file (its terms)",
+                dir.display()
+            ));
+        }
+    }
+    Ok(errors)
 }
 
 /// The `.rs` files under `crates/*/src` that derive `thiserror::Error`.
@@ -312,6 +498,13 @@ mod tests {
         .join("\n");
         let lines: Vec<usize> = super::file_writes_in(&text).iter().map(|v| v.0).collect();
         assert_eq!(lines, [2, 4]);
+    }
+
+    #[test]
+    fn module_docs_are_the_first_line() {
+        assert!(super::has_module_doc("\n//! What this is.\nuse x;"));
+        assert!(!super::has_module_doc("use x;\n//! late"));
+        assert!(!super::has_module_doc("/// an item doc\nfn f() {}"));
     }
 
     #[test]
