@@ -12,6 +12,7 @@ const REAL_TIME: &[&str] = &["ew-query", "haptics", "modal-controller", "teleop-
 /// no middleware, simulation, robot model or EW building.
 const BELOW_RUNTIME: &[&str] = &[
     "drivers-ros",
+    "drivers-ros2",
     "teleop-sim",
     "teleop-sim-cli",
     "kinematics",
@@ -23,6 +24,7 @@ const FORBIDDEN_IN_REAL_TIME: &[&str] = &[
     "rayon",
     "ew-builder",
     "rosrust",
+    "ros2-client",
     "clap",
     "anyhow",
     "indicatif",
@@ -124,9 +126,21 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
                 "{name} must not depend on {PYTHON_PACKAGE}: the Python package depends on the libraries, never the reverse"
             ));
         }
-        if name != "drivers-ros" && reachable(&graph, name).contains("rosrust") {
+        // drivers-ros2 uses drivers-ros's ROS-free cores, never its `ros` feature (its own
+        // Cargo.toml asks for none), so rosrust is reachable there only as an optional edge.
+        if name != "drivers-ros"
+            && name != "drivers-ros2"
+            && reachable(&graph, name).contains("rosrust")
+        {
             errors.push(format!(
                 "{name} must not depend on rosrust: only drivers-ros knows ROS"
+            ));
+        }
+    }
+    for name in graph.keys() {
+        if name != "drivers-ros2" && reachable(&graph, name).contains("ros2-client") {
+            errors.push(format!(
+                "{name} must not depend on ros2-client: only drivers-ros2 knows ROS 2"
             ));
         }
     }
