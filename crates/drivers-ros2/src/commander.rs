@@ -156,6 +156,26 @@ impl CommanderRun {
         Ok(())
     }
 
+    /// The operator's shoulder in the device frame (a body tracker's `operator/shoulder_pose`),
+    /// taken at the next step; a non-finite pose is ignored (counted as malformed).
+    pub fn shoulder(&mut self, device_from_shoulder: Isometry3<f64>) {
+        let finite = device_from_shoulder
+            .translation
+            .vector
+            .iter()
+            .all(|v| v.is_finite())
+            && device_from_shoulder
+                .rotation
+                .coords
+                .iter()
+                .all(|v| v.is_finite());
+        if finite {
+            self.core.set_device_from_shoulder(device_from_shoulder);
+        } else {
+            self.rejections.malformed += 1;
+        }
+    }
+
     /// A leader message as the gate's input, received at `received`.
     ///
     /// # Errors

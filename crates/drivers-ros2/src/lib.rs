@@ -37,3 +37,6 @@ pub mod params;
 pub mod qos;
 
 pub use error::Error;
+
+#[cfg(feature = "ros2")]
+pub mod ros2;
