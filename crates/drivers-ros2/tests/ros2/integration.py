@@ -1,0 +1,581 @@
+#!/usr/bin/env python3
+"""Integration tests of the ROS 2 nodes against a real DDS peer: Eclipse Cyclone DDS's Python
+binding, with the ROS 2 message types declared under their ROS 2 DDS names (ros2_types.py) on
+the ROS 2 topics (`rt/...`), as a ROS 2 node on rmw_cyclonedds sees them.
+
+Each test starts the nodes it needs in its own DDS domain (ROS_DOMAIN_ID), on the loopback
+interface only (ROS_LOCALHOST_ONLY for RustDDS, CYCLONEDDS_URI for Cyclone), and stops them.
+Run by crates/drivers-ros2/ci/ros2-integration.sh; exit status 0 when every test passed.
+Latencies are reported (stdout and WORK/ros2-latency.json), never asserted on.
+"""
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import traceback
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from cyclonedds.core import Policy, Qos  # noqa: E402
+from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.pub import DataWriter  # noqa: E402
+from cyclonedds.sub import DataReader  # noqa: E402
+from cyclonedds.topic import Topic  # noqa: E402
+from cyclonedds.util import duration  # noqa: E402
+
+import ros2_types as T  # noqa: E402
+
+# Loopback only; lo has no multicast, so discovery is unicast to the well-known ports of
+# participant indices on 127.0.0.1 (RustDDS announces to them too).
+CYCLONE_LO = (
+    '<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo"/></Interfaces>'
+    "</General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
+    "<MaxAutoParticipantIndex>30</MaxAutoParticipantIndex>"
+    '<Peers><Peer address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
+)
+os.environ["CYCLONEDDS_URI"] = CYCLONE_LO
+
+JOINTS = ["A1", "A2", "A3", "A4", "A5", "A6", "A7"]
+Q0 = [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0]
+RATE_HZ = 1000.0
+
+STREAM = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(100000))
+RELIABLE = Qos(
+    Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(100000)
+)
+LATCHED = Qos(
+    Policy.Reliability.Reliable(duration(milliseconds=100)),
+    Policy.Durability.TransientLocal,
+    Policy.History.KeepLast(100),
+)
+
+
+def fk_position(q):
+    """iiwa 14 flange position by the Denavit-Hartenberg parameters (KUKA's: d1 0.36, d3 0.42,
+    d5 0.4, d7 0.126 m to the media flange): a formulation independent of the kinematics
+    crate's URDF chain."""
+    d = [0.36, 0.0, 0.42, 0.0, 0.4, 0.0, 0.126]
+    al = [-math.pi / 2, math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, math.pi / 2, 0.0]
+    t = [[1.0 if i == j else 0.0 for j in range(4)] for i in range(4)]
+    for i in range(7):
+        ca, sa, ct, st = math.cos(al[i]), math.sin(al[i]), math.cos(q[i]), math.sin(q[i])
+        a = [[ct, -st * ca, st * sa, 0.0], [st, ct * ca, -ct * sa, 0.0], [0.0, sa, ca, d[i]],
+             [0.0, 0.0, 0.0, 1.0]]
+        t = [[sum(t[r][k] * a[k][c] for k in range(4)) for c in range(4)] for r in range(4)]
+    return [t[0][3], t[1][3], t[2][3]]
+
+
+def quantile(xs, q):
+    xs = sorted(xs)
+    if not xs:
+        return float("nan")
+    return xs[min(len(xs) - 1, int(q * (len(xs) - 1) + 0.5))]
+
+
+class Ctx:
+    def __init__(self, a):
+        self.bin_dir = a.bin_dir
+        self.work = a.work
+        self.ew = a.ew
+        self.config = a.config
+        self.domain = a.domain_base
+        self.report = {}
+
+    def next_domain(self):
+        self.domain += 1
+        return self.domain
+
+
+class Node:
+    """A node process in a domain; its log in WORK/<label>.log."""
+
+    def __init__(self, ctx, binary, label, args, domain):
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOCALHOST_ONLY="1")
+        self.log_path = os.path.join(ctx.work, f"{label}.log")
+        self.log = open(self.log_path, "ab")
+        self.p = subprocess.Popen(
+            [os.path.join(ctx.bin_dir, binary), "--ros-args", *args],
+            stdout=self.log, stderr=subprocess.STDOUT, env=env)
+
+    def stop(self):
+        if self.p.poll() is None:
+            self.p.send_signal(signal.SIGINT)
+            try:
+                self.p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.p.kill()
+                self.p.wait()
+        self.log.close()
+        return self.p.returncode
+
+
+def commander_args(ctx, *extra):
+    return ["--params-file", os.path.join(ctx.config, "commander.yaml"),
+            "-p", f"ew_file:={ctx.ew}", *extra]
+
+
+class Peer:
+    """The Cyclone DDS side of a test: writers and readers on the ROS 2 topics."""
+
+    def __init__(self, domain):
+        self.dp = DomainParticipant(domain)
+        self.topics = {}
+
+    def topic(self, name, ty):
+        if name not in self.topics:
+            self.topics[name] = Topic(self.dp, name, ty)
+        return self.topics[name]
+
+    def writer(self, name, ty, qos=STREAM):
+        return DataWriter(self.dp, self.topic(name, ty), qos=qos)
+
+    def reader(self, name, ty, qos=RELIABLE):
+        return DataReader(self.dp, self.topic(name, ty), qos=qos)
+
+
+def joint_state():
+    return T.JointState(name=list(JOINTS), position=list(Q0))
+
+
+def pose_msg(stamp_ns, xyz, yaw=0.0, frame="leader_base"):
+    m = T.PoseStamped()
+    m.header.stamp = T.Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+    m.header.frame_id = frame
+    m.pose.position = T.Point(x=xyz[0], y=xyz[1], z=xyz[2])
+    m.pose.orientation = T.Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+    return m
+
+
+def stamp_ns(header):
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def wait_for(reader, predicate, timeout_s, what):
+    """Takes samples until one satisfies predicate; returns it (fails after timeout_s)."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        for s in reader.take(N=1000):
+            if predicate(s):
+                return s
+        time.sleep(0.005)
+    raise AssertionError(f"no {what} within {timeout_s} s")
+
+
+def diag_values(d):
+    return {kv.key: kv.value for st in d.status for kv in st.values}
+
+
+def wait_until_running(peer, js, timeout_s=20.0):
+    """Publishes /joint_states until the commander's diagnostics say it left
+    waiting_for_follower; returns the diagnostics reader."""
+    diags = peer.reader("rt/diagnostics", T.DiagnosticArray)
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        js.write(joint_state())
+        for d in diags.take(N=100):
+            if diag_values(d).get("phase") not in (None, "waiting_for_follower"):
+                return diags
+        time.sleep(0.02)
+    raise AssertionError("the commander never took the measured /joint_states")
+
+
+def stream(writer, n, make, extra=None, readers=()):
+    """Writes make(k, stamp_ns) at 1 kHz on an absolute schedule; returns [(stamp, msg)].
+    Between writes, `extra(k)` runs (e.g. /joint_states) and readers are drained into their
+    lists every 10 samples."""
+    sent = []
+    t0 = time.perf_counter()
+    for k in range(n):
+        target = t0 + k / RATE_HZ
+        while True:
+            left = target - time.perf_counter()
+            if left <= 0:
+                break
+            if left > 3e-4:
+                time.sleep(left - 2.5e-4)
+        st = time.time_ns()
+        m = make(k, st)
+        if m is not None:
+            writer.write(m)
+            sent.append((st, m))
+        if extra is not None:
+            extra(k)
+        if k % 10 == 0:
+            for reader, out in readers:
+                out.extend(reader.take(N=100000))
+    return sent
+
+
+def test_values_rate_latency_match_the_library(ctx):
+    """The commander (sync leader) on a 4 s 1 kHz stream: every reference equals what the
+    library computes from the same messages (commander_replay), the reference rate is 1 kHz
+    within 2 %, the leader-to-reference latency is reported; /tf and /diagnostics are there."""
+    domain = ctx.next_domain()
+    node = Node(ctx, "ros2_commander", "values", commander_args(
+        ctx, "-p", "sync:=leader", "-p", "leader_timeout_periods:=1000.0",
+                "-p", "qos.reference.depth:=10000"), domain)
+    try:
+        peer = Peer(domain)
+        js = peer.writer("rt/joint_states", T.JointState)
+        leader = peer.writer("rt/leader/pose", T.PoseStamped)
+        refs = peer.reader("rt/follower/reference", T.PoseStamped)
+        tf = peer.reader("rt/tf", T.TFMessage)
+        diags = wait_until_running(peer, js)
+        time.sleep(0.5)
+        refs.take(N=100000)
+        got = []
+
+        def make(k, st):
+            t = k / RATE_HZ
+            # Out of the 10 cm EW and back along x (pose and velocity modes), a little yaw.
+            return pose_msg(st, [0.07 * math.sin(math.pi * t / 2), 0.01 * math.sin(math.pi * t),
+                                 0.0], yaw=0.1 * math.sin(math.pi * t))
+
+        sent = stream(leader, 4000, make, extra=lambda k: k % 20 == 0 and js.write(joint_state()),
+                      readers=[(refs, got)])
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            got.extend(refs.take(N=100000))
+            time.sleep(0.01)
+        first = {}
+        for s in got:
+            first.setdefault(stamp_ns(s.header), s)
+        sent_stamps = [st for st, _ in sent]
+        used = [st for st in sent_stamps if st in first]
+        last_diag = {}
+        for d in diags.take(N=1000):
+            last_diag = diag_values(d)
+        assert len(used) >= 0.98 * len(sent), f"{last_diag}: only {len(used)} of {len(sent)} leader poses made a reference"
+        # The library on the same messages.
+        lines = ["J," + ",".join(repr(q) for q in Q0)]
+        by_stamp = dict(sent)
+        for st in used:
+            p = by_stamp[st].pose
+            lines.append(f"L,{st},leader_base,{p.position.x!r},{p.position.y!r},{p.position.z!r},"
+                         f"{p.orientation.x!r},{p.orientation.y!r},{p.orientation.z!r},{p.orientation.w!r}")
+        out = subprocess.run(
+            [os.path.join(ctx.bin_dir, "commander_replay"), "--ros-args", *commander_args(
+                ctx, "-p", "sync:=leader", "-p", "leader_timeout_periods:=1000.0",
+                "-p", "qos.reference.depth:=10000")],
+            input="\n".join(lines) + "\n", capture_output=True, text=True, check=True).stdout
+        expected = {}
+        for line in out.splitlines():
+            f = line.split(",")
+            expected[int(f[0])] = [float(x) for x in f[1:]]
+        worst_m, worst_q = 0.0, 0.0
+        moved = 0.0
+        first_bad = None
+        for i, st in enumerate(used):
+            r = first[st].pose
+            if first_bad is None and math.dist([r.position.x, r.position.y, r.position.z], expected[st][:3]) > 1e-9:
+                first_bad = i
+        if first_bad is not None:
+            print(f"    first difference at leader message {first_bad} of {len(used)} "
+                  f"(stamp gap before it {(used[first_bad] - used[first_bad - 1]) * 1e-6 if first_bad else 0:.3f} ms)")
+            with open(os.path.join(ctx.work, "values-replay-input.csv"), "w") as f:
+                f.write("\n".join(lines) + "\n")
+        for st in used:
+            r = first[st].pose
+            e = expected[st]
+            worst_m = max(worst_m, math.dist([r.position.x, r.position.y, r.position.z], e[:3]))
+            dot = abs(r.orientation.x * e[3] + r.orientation.y * e[4] + r.orientation.z * e[5]
+                      + r.orientation.w * e[6])
+            worst_q = max(worst_q, 1.0 - min(1.0, dot))
+            moved = max(moved, math.dist(e[:3], expected[used[0]][:3]))
+        assert moved > 0.01, f"the reference moved only {moved} m: the test would prove nothing"
+        assert worst_m < 1e-9 and worst_q < 1e-12, f"node differs from the library by {worst_m} m, 1-|dot| {worst_q}"
+        # Rate and latency from the references' source timestamps (the node's write time).
+        src = sorted(first[st].sample_info.source_timestamp for st in used)
+        rate = (len(src) - 1) / ((src[-1] - src[0]) * 1e-9)
+        sent_rate = (len(sent) - 1) / ((sent[-1][0] - sent[0][0]) * 1e-9)
+        lat_us = [(first[st].sample_info.source_timestamp - st) * 1e-3 for st in used]
+        ctx.report.update({
+            "reference_rate_hz": rate, "leader_rate_hz": sent_rate, "references": len(used),
+            "latency_p50_us": quantile(lat_us, 0.5), "latency_p99_us": quantile(lat_us, 0.99),
+            "latency_max_us": max(lat_us)})
+        print(f"    {len(used)} references equal to the library's (worst {worst_m:.2e} m); "
+              f"rate {rate:.1f} Hz (leader {sent_rate:.1f} Hz); leader-to-reference latency "
+              f"p50 {quantile(lat_us, 0.5):.0f} us, p99 {quantile(lat_us, 0.99):.0f} us")
+        assert abs(rate - RATE_HZ) <= 0.02 * RATE_HZ, f"reference rate {rate:.1f} Hz"
+        t = wait_for(tf, lambda m: len(m.transforms) == 2, 2.0, "/tf")
+        frames = [(x.header.frame_id, x.child_frame_id) for x in t.transforms]
+        assert frames == [("iiwa_link_0", "leader_base"), ("leader_base", "shoulder")], frames
+        d = wait_for(diags, lambda m: True, 2.0, "/diagnostics")
+        v = diag_values(d)
+        for key in ("rate_hz", "latency_p99_us", "rejected_non_finite", "rejected_wrong_frame",
+                    "stale_after_ms", "phase", "fault"):
+            assert key in v, f"diagnostics lack {key}: {sorted(v)}"
+    finally:
+        assert node.stop() == 0, "the commander did not exit cleanly"
+
+
+def test_stalled_publisher_holds_within_one_stale_period(ctx):
+    """The leader stops: the commander says fault=stale on ~/modes within its stale limit
+    (plus 10 ms for scheduling), and the reference stays where it was."""
+    domain = ctx.next_domain()
+    node = Node(ctx, "ros2_commander", "stall", commander_args(ctx), domain)
+    try:
+        peer = Peer(domain)
+        js = peer.writer("rt/joint_states", T.JointState)
+        leader = peer.writer("rt/leader/pose", T.PoseStamped)
+        modes = peer.reader("rt/commander/modes", T.String, qos=LATCHED)
+        refs = peer.reader("rt/follower/reference", T.PoseStamped)
+        diags = wait_until_running(peer, js)
+        sent = stream(leader, 1500, lambda k, st: pose_msg(st, [0.01 * math.sin(k / 300), 0, 0]),
+                      extra=lambda k: k % 20 == 0 and js.write(joint_state()))
+        last_write = time.monotonic()
+        held_at = None
+        while time.monotonic() < last_write + 1.0 and held_at is None:
+            for m in modes.take(N=100):
+                if "fault=stale" in m.data or "fault=leader_too_slow" in m.data:
+                    held_at = time.monotonic()
+            time.sleep(0.0005)
+        assert held_at is not None, "no hold after the leader stopped"
+        stale_ms = float(diag_values(wait_for(diags, lambda m: True, 2.0, "/diagnostics"))["stale_after_ms"])
+        after_ms = (held_at - last_write) * 1e3
+        ctx.report["stall_hold_after_ms"] = after_ms
+        ctx.report["stale_after_ms"] = stale_ms
+        print(f"    hold {after_ms:.1f} ms after the last leader pose (stale limit {stale_ms:.1f} ms)")
+        assert after_ms <= stale_ms + 10.0, f"hold after {after_ms:.1f} ms, stale limit {stale_ms} ms"
+        time.sleep(0.2)
+        refs.take(N=100000)
+        time.sleep(0.2)
+        held = refs.take(N=100000)
+        assert held, "no references while holding"
+        xs = {(r.pose.position.x, r.pose.position.y, r.pose.position.z) for r in held}
+        assert len(xs) == 1, f"the reference moved while holding: {len(xs)} distinct positions"
+        assert sent
+    finally:
+        assert node.stop() == 0
+
+
+def test_nan_and_wrong_frame_are_rejected_and_counted(ctx):
+    """NaN positions and a foreign frame_id are refused, never reach the reference, and are
+    counted apart on /diagnostics (reliable QoS set by parameter, so every message arrives)."""
+    domain = ctx.next_domain()
+    node = Node(ctx, "ros2_commander", "reject", commander_args(
+        ctx, "-p", "qos.leader.reliability:=reliable", "-p", "qos.leader.depth:=1000"), domain)
+    try:
+        peer = Peer(domain)
+        js = peer.writer("rt/joint_states", T.JointState)
+        leader = peer.writer("rt/leader/pose", T.PoseStamped, qos=RELIABLE)
+        refs = peer.reader("rt/follower/reference", T.PoseStamped)
+        diags = wait_until_running(peer, js)
+        n_nan, n_frame = 0, 0
+
+        def make(k, st):
+            nonlocal n_nan, n_frame
+            if k % 150 == 75:
+                n_nan += 1
+                return pose_msg(st, [float("nan"), 0.0, 0.0])
+            if k % 200 == 110:
+                n_frame += 1
+                return pose_msg(st, [0.0, 0.0, 0.0], frame="world")
+            return pose_msg(st, [0.005 * math.sin(k / 100), 0.0, 0.0])
+
+        got = []
+        sent = stream(leader, 2000, make, extra=lambda k: k % 20 == 0 and js.write(joint_state()),
+                      readers=[(refs, got)])
+        time.sleep(0.5)
+        got.extend(refs.take(N=100000))
+        bad = {st for st, m in sent if m.header.frame_id != "leader_base" or math.isnan(m.pose.position.x)}
+        assert not any(stamp_ns(r.header) in bad for r in got), "a rejected pose reached the reference"
+        assert all(math.isfinite(r.pose.position.x) for r in got)
+        time.sleep(0.3)
+        v = {}
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end:
+            for d in diags.take(N=100):
+                v = diag_values(d)
+            if v.get("rejected_non_finite") == str(n_nan) and v.get("rejected_wrong_frame") == str(n_frame):
+                break
+            time.sleep(0.05)
+        print(f"    sent {n_nan} NaN and {n_frame} wrong-frame poses; diagnostics count "
+              f"{v.get('rejected_non_finite')} and {v.get('rejected_wrong_frame')}")
+        assert v.get("rejected_non_finite") == str(n_nan), v
+        assert v.get("rejected_wrong_frame") == str(n_frame), v
+        assert n_nan > 5 and n_frame > 5
+    finally:
+        assert node.stop() == 0
+
+
+def test_restarted_commander_reconnects(ctx):
+    """The commander is stopped and started again while the leader streams: the new process
+    discovers the peer and its references come at the leader's rate again."""
+    domain = ctx.next_domain()
+    node = Node(ctx, "ros2_commander", "restart-1", commander_args(ctx), domain)
+    second = None
+    try:
+        peer = Peer(domain)
+        js = peer.writer("rt/joint_states", T.JointState)
+        leader = peer.writer("rt/leader/pose", T.PoseStamped)
+        refs = peer.reader("rt/follower/reference", T.PoseStamped)
+        wait_until_running(peer, js)
+        got = []
+        restarted = {}
+
+        def extra(k):
+            nonlocal second
+            if k % 20 == 0:
+                js.write(joint_state())
+            if k == 1000:
+                assert node.stop() == 0
+                restarted["at"] = time.time_ns()
+                second = Node(ctx, "ros2_commander", "restart-2", commander_args(ctx), domain)
+
+        stream(leader, 7000, lambda k, st: pose_msg(st, [0.0, 0.0, 0.0]), extra=extra,
+               readers=[(refs, got)])
+        got.extend(refs.take(N=100000))
+        after = sorted(r.sample_info.source_timestamp for r in got
+                       if r.sample_info.source_timestamp > restarted["at"])
+        assert after, "no reference after the restart"
+        last_s = [t for t in after if t > after[-1] - 1_000_000_000]
+        gap_ms = (after[0] - restarted["at"]) * 1e-6
+        ctx.report["restart_first_reference_after_ms"] = gap_ms
+        print(f"    first reference {gap_ms:.0f} ms after the restart; {len(last_s)} in the last second")
+        assert len(last_s) >= 0.98 * RATE_HZ, f"{len(last_s)} references in the last second"
+    finally:
+        if second is not None:
+            assert second.stop() == 0
+
+
+def start_reference(ctx):
+    """The commander's start reference for Q0 (the flange pose of the kinematics crate), from
+    commander_replay."""
+    out = subprocess.run(
+        [os.path.join(ctx.bin_dir, "commander_replay"), "--ros-args", *commander_args(ctx)],
+        input="J," + ",".join(repr(q) for q in Q0) + "\nL,1000000000,leader_base,0,0,0,0,0,0,1\n",
+        capture_output=True, text=True, check=True).stdout
+    return [float(x) for x in out.split(",")[1:]]
+
+
+def test_follower_tracks_on_a_forward_command_controller(ctx):
+    """The follower node with `output: forward_command`: Float64MultiArray joint positions on
+    /lbr/forward_position_controller/commands at 1 kHz within 2 %, whose forward kinematics
+    (Denavit-Hartenberg, independent of the node) reaches a reference 1 cm from the start."""
+    start = start_reference(ctx)
+    assert math.dist(start[:3], fk_position(Q0)) < 1e-4, (start, fk_position(Q0))
+    domain = ctx.next_domain()
+    node = Node(ctx, "ros2_follower", "follower", [
+        "--params-file", os.path.join(ctx.config, "follower.yaml"),
+        "-p", "output:=forward_command", "-p", "controller:=lbr/forward_position_controller"],
+        domain)
+    try:
+        peer = Peer(domain)
+        ref = peer.writer("rt/follower/reference", T.PoseStamped, qos=RELIABLE)
+        cmds = peer.reader("rt/lbr/forward_position_controller/commands", T.Float64MultiArray)
+        wait_for(cmds, lambda m: len(m.data) == 7, 20.0, "joint command")
+        target = [start[0] + 0.01, start[1], start[2]]
+        got = []
+        end = time.monotonic() + 2.0
+        k = 0
+        while time.monotonic() < end:
+            m = T.PoseStamped()
+            st = time.time_ns()
+            m.header.stamp = T.Time(sec=st // 1_000_000_000, nanosec=st % 1_000_000_000)
+            m.header.frame_id = "iiwa_link_0"
+            m.pose.position = T.Point(x=target[0], y=target[1], z=target[2])
+            m.pose.orientation = T.Quaternion(x=start[3], y=start[4], z=start[5], w=start[6])
+            ref.write(m)
+            k += 1
+            got.extend(cmds.take(N=100000))
+            time.sleep(0.005)
+        got.extend(cmds.take(N=100000))
+        src = sorted(c.sample_info.source_timestamp for c in got)
+        last_s = [t for t in src if t > src[-1] - 1_000_000_000]
+        reached = fk_position(list(got[-1].data))
+        err_mm = math.dist(reached, target) * 1e3
+        print(f"    {len(last_s)} commands in the last second; flange {err_mm:.3f} mm from the reference")
+        assert abs(len(last_s) - RATE_HZ) <= 0.02 * RATE_HZ + 1, len(last_s)
+        assert all(len(c.data) == 7 for c in got)
+        assert err_mm < 1.0, f"flange {err_mm} mm from the reference"
+    finally:
+        assert node.stop() == 0
+
+
+def test_point_leader_and_empty_frames_by_configuration(ctx):
+    """ros_force_dimension's position-only Point on leader/position (remapped from
+    /robot/feedback/position), and a PoseStamped driver with an empty frame_id, both taken
+    by parameters alone."""
+    domain = ctx.next_domain()
+    node = Node(ctx, "ros2_commander", "point", commander_args(
+        ctx, "-p", "leader_input:=point", "-r", "leader/position:=/robot/feedback/position"),
+        domain)
+    try:
+        peer = Peer(domain)
+        js = peer.writer("rt/joint_states", T.JointState)
+        pos = peer.writer("rt/robot/feedback/position", T.Point)
+        diags = wait_until_running(peer, js)
+        stream(pos, 1000, lambda k, st: T.Point(x=0.0, y=0.0, z=0.0),
+               extra=lambda k: k % 20 == 0 and js.write(joint_state()))
+        v = diag_values(wait_for(diags, lambda m: True, 2.0, "/diagnostics"))
+        assert v["phase"] == "running", v
+        assert v["fault"] == "none", v
+    finally:
+        assert node.stop() == 0
+    domain = ctx.next_domain()
+    node = Node(ctx, "ros2_commander", "empty-frame", commander_args(
+        ctx, "-p", "accept_empty_frame:=true"), domain)
+    try:
+        peer = Peer(domain)
+        js = peer.writer("rt/joint_states", T.JointState)
+        leader = peer.writer("rt/leader/pose", T.PoseStamped)
+        diags = wait_until_running(peer, js)
+        stream(leader, 1000, lambda k, st: pose_msg(st, [0.0, 0.0, 0.0], frame=""),
+               extra=lambda k: k % 20 == 0 and js.write(joint_state()))
+        v = diag_values(wait_for(diags, lambda m: True, 2.0, "/diagnostics"))
+        assert v["phase"] == "running" and v["rejected_wrong_frame"] == "0", v
+    finally:
+        assert node.stop() == 0
+
+
+TESTS = [
+    test_values_rate_latency_match_the_library,
+    test_stalled_publisher_holds_within_one_stale_period,
+    test_nan_and_wrong_frame_are_rejected_and_counted,
+    test_restarted_commander_reconnects,
+    test_follower_tracks_on_a_forward_command_controller,
+    test_point_leader_and_empty_frames_by_configuration,
+]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--bin-dir", required=True)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--ew", required=True)
+    ap.add_argument("--config", required=True)
+    ap.add_argument("--domain-base", type=int, default=100 + os.getpid() % 100)
+    ap.add_argument("--only", default="")
+    a = ap.parse_args()
+    if not 0 <= a.domain_base <= 232 - len(TESTS) - 2:
+        sys.exit(f"--domain-base {a.domain_base}: allowed 0 to {232 - len(TESTS) - 2}")
+    ctx = Ctx(a)
+    failed = []
+    for test in TESTS:
+        if a.only and a.only not in test.__name__:
+            continue
+        print(f"ros2-integration: {test.__name__} (domain {ctx.domain + 1})", flush=True)
+        t0 = time.monotonic()
+        try:
+            test(ctx)
+            print(f"    ok ({time.monotonic() - t0:.1f} s)", flush=True)
+        except Exception:  # noqa: BLE001 - report every failure, run the rest
+            traceback.print_exc()
+            failed.append(test.__name__)
+            # Domains of failed tests are not reused.
+    with open(os.path.join(a.work, "ros2-latency.json"), "w") as f:
+        json.dump(ctx.report, f, indent=2)
+    print("ros2-integration: report " + json.dumps(ctx.report))
+    if failed:
+        print("ros2-integration: FAILED: " + ", ".join(failed))
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
