@@ -12,6 +12,7 @@
 #                         `cargo xtask ci`'s test step built, found by running its exact
 #                         command with --no-run, which builds nothing after that step;
 #                         another profile, e.g. release, builds the nodes alone)
+#   DRIVERS_ROS2_BIN_DIR  take the node binaries from this folder and build nothing
 #   DRIVERS_ROS2_VENV     the virtual environment (default target/ros2-venv; reused when it
 #                         already has cyclonedds)
 #   DRIVERS_ROS2_DOMAIN   the first DDS domain id (default: from the process id, 100 to 199)
@@ -23,7 +24,9 @@ cd "$ROOT"
 START_S=$(date +%s)
 
 PROFILE="${DRIVERS_ROS2_PROFILE:-test}"
-if [[ "$PROFILE" == test ]]; then
+if [[ -n "${DRIVERS_ROS2_BIN_DIR:-}" ]]; then
+  echo "ros2-integration: the nodes in $DRIVERS_ROS2_BIN_DIR"
+elif [[ "$PROFILE" == test ]]; then
   # The very command of `cargo xtask ci`'s test step (xtask/src/main.rs, TEST_ARGS).
   echo "ros2-integration: the nodes of the test build (cargo test --workspace --all-features)"
   cargo test --workspace --all-features --locked --no-run
@@ -33,6 +36,7 @@ else
 fi
 TARGET_DIR="$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')"
 case "$PROFILE" in dev | test) BIN_DIR="$TARGET_DIR/debug" ;; bench) BIN_DIR="$TARGET_DIR/release" ;; *) BIN_DIR="$TARGET_DIR/$PROFILE" ;; esac
+BIN_DIR="${DRIVERS_ROS2_BIN_DIR:-$BIN_DIR}"
 
 VENV="${DRIVERS_ROS2_VENV:-$TARGET_DIR/ros2-venv}"
 if ! "$VENV/bin/python" -c 'import cyclonedds' 2>/dev/null; then

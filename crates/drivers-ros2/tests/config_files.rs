@@ -14,7 +14,9 @@ use drivers_ros2::params::ParamSet;
 fn load(file: Option<&str>, node: &str) -> ParamSet {
     let mut argv = vec!["--ros-args".to_owned()];
     if let Some(f) = file {
-        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config").join(f);
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("config")
+            .join(f);
         argv.extend(["--params-file".to_owned(), path.display().to_string()]);
     }
     let args = RosArgs::parse(argv).unwrap();
@@ -28,7 +30,11 @@ fn commander_yaml_holds_the_defaults() {
     let file = load(Some("commander.yaml"), "commander");
     let none = load(None, "commander");
     // Every key of the file is one the commander reads: a default is not a typo.
-    assert!(file.names().count() > 40, "{:?}", file.names().collect::<Vec<_>>());
+    assert!(
+        file.names().count() > 40,
+        "{:?}",
+        file.names().collect::<Vec<_>>()
+    );
     assert_eq!(
         CommanderParams::from_source(&file).unwrap(),
         CommanderParams::from_source(&none).unwrap()
