@@ -19,8 +19,8 @@ fn load(file: Option<&str>, node: &str) -> ParamSet {
             .join(f);
         argv.extend(["--params-file".to_owned(), path.display().to_string()]);
     }
-    let args = RosArgs::parse(argv).unwrap();
-    let mut set = ParamSet::load(&args, "/", node).unwrap();
+    let args = RosArgs::parse(argv).expect("the arguments parse");
+    let mut set = ParamSet::load(&args, "/", node).expect("the file reads");
     set.set("ew_file", ParamValue::String("ew.json".into()));
     set
 }
