@@ -34,8 +34,8 @@ commander:
     qos:
       leader: {reliability: best_effort, durability: volatile, depth: 10}
       joint_states: {reliability: best_effort, durability: volatile, depth: 10}
-      reference: {reliability: reliable, durability: volatile, depth: 1000}
-      wrench: {reliability: reliable, durability: volatile, depth: 1000}
+      reference: {reliability: reliable, durability: volatile, depth: 10}
+      wrench: {reliability: reliable, durability: volatile, depth: 10}
       modes: {reliability: reliable, durability: transient_local, depth: 1}
       diagnostics: {reliability: reliable, durability: volatile, depth: 10}
       tf: {reliability: reliable, durability: volatile, depth: 10}

@@ -16,5 +16,5 @@ follower:
     max_angular_speed_rad_per_s: 1.0
     qos:
       reference: {reliability: reliable, durability: volatile, depth: 10}
-      command: {reliability: reliable, durability: volatile, depth: 1000}
+      command: {reliability: reliable, durability: volatile, depth: 10}
       joint_states: {reliability: best_effort, durability: volatile, depth: 10}

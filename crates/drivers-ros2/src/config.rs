@@ -72,7 +72,7 @@ pub struct CommanderIo {
     /// 1000.
     pub leader_timeout_periods: f64,
     /// QoS of `leader` (default sensor data), `joint_states` (sensor data), `reference`
-    /// (command stream), `wrench` (command stream), `modes` (latched), `diagnostics` (command), `tf`
+    /// (command), `wrench` (command), `modes` (latched), `diagnostics` (command), `tf`
     /// (command).
     pub qos: CommanderQos,
 }
@@ -133,8 +133,8 @@ impl CommanderIo {
             qos: CommanderQos {
                 leader: TopicQos::from_params(p, "leader", TopicQos::SENSOR)?,
                 joint_states: TopicQos::from_params(p, "joint_states", TopicQos::SENSOR)?,
-                reference: TopicQos::from_params(p, "reference", TopicQos::COMMAND_STREAM)?,
-                wrench: TopicQos::from_params(p, "wrench", TopicQos::COMMAND_STREAM)?,
+                reference: TopicQos::from_params(p, "reference", TopicQos::COMMAND)?,
+                wrench: TopicQos::from_params(p, "wrench", TopicQos::COMMAND)?,
                 modes: TopicQos::from_params(p, "modes", TopicQos::LATCHED)?,
                 diagnostics: TopicQos::from_params(p, "diagnostics", TopicQos::COMMAND)?,
                 tf: TopicQos::from_params(p, "tf", TopicQos::COMMAND)?,
@@ -198,7 +198,7 @@ pub struct FollowerIo {
     /// `joint_names`: the names in `/joint_states` and the output, in chain order. Default
     /// A1 to A7.
     pub joint_names: Vec<String>,
-    /// QoS of `reference` (command), `command` (command stream), `joint_states` (sensor data).
+    /// QoS of `reference` (command), `command` (command), `joint_states` (sensor data).
     pub qos_reference: TopicQos,
     /// See [`FollowerIo::qos_reference`].
     pub qos_command: TopicQos,
@@ -235,7 +235,7 @@ impl FollowerIo {
             publish_joint_states: bool_param(p, "~publish_joint_states", false)?,
             joint_names,
             qos_reference: TopicQos::from_params(p, "reference", TopicQos::COMMAND)?,
-            qos_command: TopicQos::from_params(p, "command", TopicQos::COMMAND_STREAM)?,
+            qos_command: TopicQos::from_params(p, "command", TopicQos::COMMAND)?,
             qos_joint_states: TopicQos::from_params(p, "joint_states", TopicQos::SENSOR)?,
         })
     }

@@ -3,8 +3,7 @@
 //! `qos.<topic key>.durability` (`volatile` / `transient_local`).
 //!
 //! Defaults follow ROS 2 practice: streams of sensor data (the leader's pose, the measured
-//! `/joint_states`) best effort, commands and references reliable (at the loop's rate with a
-//! deep history, [`TopicQos::COMMAND_STREAM`]), states that late joiners
+//! `/joint_states`) best effort, commands and references reliable, states that late joiners
 //! need (`~/modes`, the static part of `/tf`) transient local.
 
 use drivers_ros::params::{self, ParamSource};
@@ -53,15 +52,6 @@ impl TopicQos {
         reliability: Reliability::Reliable,
         durability: Durability::Volatile,
         depth: 10,
-    };
-    /// A command stream at the loop's rate: reliable, volatile, depth 1000. RustDDS's reliable
-    /// writer holds back a sample until the readers have acknowledged those a history depth
-    /// before it, and readers acknowledge on heartbeats (every 100 ms): at 1 kHz a depth of 10
-    /// would refuse most samples (seen: 250 of 1000 a second delivered), 1000 leaves a margin.
-    pub const COMMAND_STREAM: Self = Self {
-        reliability: Reliability::Reliable,
-        durability: Durability::Volatile,
-        depth: 1000,
     };
     /// A state for late joiners: reliable, transient local, depth 1.
     pub const LATCHED: Self = Self {
