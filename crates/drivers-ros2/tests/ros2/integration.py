@@ -565,6 +565,59 @@ def test_point_leader_and_empty_frames_by_configuration(ctx):
         assert node.stop() == 0
 
 
+def test_twist_for_moveit_servo_matches_the_library(ctx):
+    """`reference_type: twist_stamped` (MoveIt Servo's twist input): each TwistStamped's linear
+    velocity is the library's reference displacement over the stamps' interval."""
+    domain = ctx.next_domain()
+    node = Node(ctx, "ros2_commander", "twist", commander_args(
+        ctx, *VALUES_ARGS, "-p", "reference_type:=twist_stamped"), domain)
+    try:
+        peer = Peer(domain)
+        js = peer.writer("rt/joint_states", T.JointState)
+        leader = peer.writer("rt/leader/pose", T.PoseStamped)
+        twists = peer.reader("rt/follower/reference", T.TwistStamped)
+        wait_until_running(peer, js)
+        time.sleep(0.5)
+        twists.take(N=100000)
+        got = []
+        sent = stream(leader, 2000, lambda k, st: pose_msg(st, [0.03 * math.sin(math.pi * k / 1000), 0.0, 0.0]),
+                      extra=lambda k: k % 20 == 0 and js.write(joint_state()), readers=[(twists, got)])
+        time.sleep(0.5)
+        got.extend(twists.take(N=100000))
+        first = {}
+        for m in got:
+            first.setdefault(stamp_ns(m.header), m)
+        used = [st for st, _ in sent if st in first]
+        assert len(used) >= 0.98 * len(sent), f"only {len(used)} of {len(sent)} leader poses made a twist"
+        by_stamp = dict(sent)
+        lines = ["J," + ",".join(repr(q) for q in Q0)]
+        for st in used:
+            p = by_stamp[st].pose
+            lines.append(f"L,{st},leader_base,{p.position.x!r},{p.position.y!r},{p.position.z!r},"
+                         f"{p.orientation.x!r},{p.orientation.y!r},{p.orientation.z!r},{p.orientation.w!r}")
+        out = subprocess.run(
+            [os.path.join(ctx.bin_dir, "commander_replay"), "--ros-args", *commander_args(ctx, *VALUES_ARGS)],
+            input="\n".join(lines) + "\n", capture_output=True, text=True, check=True).stdout
+        poses = {int(f[0]): [float(x) for x in f[1:4]] for f in (l.split(",") for l in out.splitlines())}
+        worst, fastest = 0.0, 0.0
+        worst_gap_ms = 0.0
+        for a, b in zip(used, used[1:]):
+            # The interval the loop integrated: the stamps' (at most its 20 ms stale limit).
+            dt = min((b - a) * 1e-9, 0.02)
+            v = [(poses[b][i] - poses[a][i]) / dt for i in range(3)]
+            t = first[b].twist.linear
+            d = math.dist(v, [t.x, t.y, t.z])
+            if d > worst:
+                worst, worst_gap_ms = d, (b - a) * 1e-6
+            fastest = max(fastest, abs(v[0]))
+        print(f"    {len(used)} twists; worst difference {worst:.2e} m/s (at a {worst_gap_ms:.2f} ms "
+              f"interval; fastest {fastest:.3f} m/s)")
+        assert fastest > 0.01, f"the reference hardly moved ({fastest} m/s): the test would prove nothing"
+        assert worst < 1e-6, f"twist differs from the library's displacement by {worst} m/s"
+    finally:
+        assert node.stop() == 0
+
+
 TESTS = [
     test_values_rate_latency_match_the_library,
     test_stalled_publisher_holds_within_one_stale_period,
@@ -572,6 +625,7 @@ TESTS = [
     test_restarted_commander_reconnects,
     test_follower_tracks_on_a_forward_command_controller,
     test_point_leader_and_empty_frames_by_configuration,
+    test_twist_for_moveit_servo_matches_the_library,
 ]
 
 
