@@ -29,6 +29,9 @@ use mvnx::{
 use output_set::OutputSet;
 use rayon::prelude::*;
 
+mod live;
+mod replay;
+
 /// `println!` that reports a failed write (a closed pipe, a full disk) as an error naming
 /// standard output, instead of panicking.
 macro_rules! outln {
@@ -64,6 +67,10 @@ enum Command {
     },
     /// Write a synthetic recording of a pick-and-place task (demos, benchmarks).
     Generate(GenerateArgs),
+    /// Send a recording as MVN network-stream datagrams (UDP, MXTP02/20/24/25/12/13).
+    Replay(replay::ReplayArgs),
+    /// REBA from MVN's network stream: a table, live.frames.csv, and live.summary.json on Ctrl-C.
+    Live(live::LiveArgs),
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -355,14 +362,20 @@ struct GenerateArgs {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result = output_set::remove_temporaries_on_signal()
-        .map_err(anyhow::Error::from)
-        .and_then(|()| match cli.command {
-            Command::Score(args) => score(&args),
-            Command::Optimal(args) => optimal(&args),
-            Command::Info { file } => info(&file),
-            Command::Generate(args) => generate(&args),
-        });
+    let result = match cli.command {
+        // `live` ends on Ctrl-C by writing its outputs: it handles the signal itself.
+        Command::Live(args) => live::live(&args),
+        command => output_set::remove_temporaries_on_signal()
+            .map_err(anyhow::Error::from)
+            .and_then(|()| match command {
+                Command::Score(args) => score(&args),
+                Command::Optimal(args) => optimal(&args),
+                Command::Info { file } => info(&file),
+                Command::Generate(args) => generate(&args),
+                Command::Replay(args) => replay::replay(&args),
+                Command::Live(args) => live::live(&args),
+            }),
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         // `mvnx ... | head` closes the pipe early: that ends the run quietly, with the status a
