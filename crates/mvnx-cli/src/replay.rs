@@ -101,14 +101,14 @@ pub(crate) fn replay(args: &ReplayArgs) -> Result<()> {
         if let Some(wait) = (t0 + due).checked_duration_since(Instant::now()) {
             std::thread::sleep(wait);
         }
-        if frame.time_ms - last_meta_ms >= 1000.0 {
-            sent.send(&socket, target, &encoder.meta_datagram(0))?;
-            last_meta_ms = frame.time_ms;
-        }
         let counter = frame
             .index
             .and_then(|i| u32::try_from(i).ok())
             .unwrap_or_else(|| u32::try_from(sent.frames).unwrap_or(u32::MAX));
+        if frame.time_ms - last_meta_ms >= 1000.0 {
+            sent.send(&socket, target, &encoder.meta_datagram(counter))?;
+            last_meta_ms = frame.time_ms;
+        }
         datagrams.clear();
         if let Err(e) = encoder.frame_datagrams(&frame, counter, &mut datagrams) {
             skipped += 1;
