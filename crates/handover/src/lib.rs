@@ -10,6 +10,9 @@
 //! 3. [`HandoverPlanner::solve`]: IK for every target on the Sawyer, with reachability.
 //! 4. [`HandoverPlanner::plan`]: the moves through the targets, each ended by a dwell time or an
 //!    event. A target beyond a safety bound or out of reach is an error: no plan is made.
+//! 5. [`TargetFollower`]: live `(h, d)` (from `mvn-stream`'s live optimal frame) to targets
+//!    that follow the worker, with hysteresis, a rate limit, the safety workspace and the IK
+//!    checked at every move.
 //!
 //! # Examples
 //!
@@ -32,10 +35,12 @@
 //! ```
 
 mod error;
+pub mod follow;
 mod planning;
 mod task;
 
 pub use error::HandoverError;
+pub use follow::{FollowSettings, FollowState, FollowUpdate, TargetFollower, worker_point_of};
 pub use mvnx;
 pub use planning::{
     HandoverPlanner, Plan, PlanStep, StepEnd, Target, TargetKind, TargetSet, TargetSolution,

@@ -45,14 +45,7 @@ pub fn optimal_worker_point(
             cause,
         }
     })?;
-    let h_m = match task.worker_to_robot.hand_height_m {
-        Some(h) if !frame.h_measured => h,
-        _ => frame.h_m,
-    };
-    let point = WorkerPoint {
-        h_m,
-        d_m: frame.d_unclamped_m,
-    };
+    let point = crate::follow::worker_point_of(&frame, task);
     Ok((frame, point))
 }
 
