@@ -22,6 +22,8 @@ use handover::mvnx::{
 use handover::{HandoverPlanner, Plan, TargetSet, TargetSolution, TaskDescription, WorkerPoint};
 use serde::Serialize;
 
+mod follow;
+
 /// Plan cobot handover targets from a worker's practice recording.
 #[derive(Debug, Parser)]
 #[command(version, about, long_about = None)]
@@ -34,6 +36,9 @@ struct Args {
 enum Command {
     /// Targets, IK solutions, reachability and the plan, as JSON on stdout.
     Plan(PlanArgs),
+    /// Targets that follow the worker, from MVN's network stream: one JSON line per update
+    /// (deadband, rate limit, safety box, IK), until Ctrl-C.
+    Follow(follow::FollowArgs),
     /// Print a shipped task file (the thesis's trials) to start a new one from.
     ExampleTask {
         /// Which of the thesis's trials.
@@ -131,9 +136,15 @@ struct Report<'a> {
 }
 
 fn main() -> std::process::ExitCode {
-    let result = output_set::remove_temporaries_on_signal()
-        .map_err(anyhow::Error::from)
-        .and_then(|()| run(Args::parse()));
+    let args = Args::parse();
+    let result = if let Command::Follow(follow) = &args.command {
+        // `follow` ends on Ctrl-C by finishing its output: it handles the signal itself.
+        follow::run_follow(follow)
+    } else {
+        output_set::remove_temporaries_on_signal()
+            .map_err(anyhow::Error::from)
+            .and_then(|()| run(args))
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         // `handover ... | head`: the reader has gone; end quietly, as a shell reports it.
@@ -160,6 +171,7 @@ fn run(args: Args) -> Result<()> {
             Ok(())
         }
         Command::Plan(plan) => run_plan(&plan),
+        Command::Follow(follow) => follow::run_follow(&follow),
     }
 }
 
