@@ -39,6 +39,7 @@ mod error;
 pub mod commander;
 pub mod follower;
 pub mod gate;
+pub mod handover_node;
 pub mod leader_sim;
 pub mod params;
 pub mod rula_node;

@@ -6,6 +6,7 @@
 
 pub mod commander;
 pub mod follower;
+pub mod handover;
 pub mod leader_sim;
 pub mod probe;
 pub mod rula;
