@@ -50,7 +50,12 @@ struct ScoreArgs {
     /// Metres per depth unit (D400 default 0.001).
     #[arg(long, default_value_t = 0.001)]
     depth_scale: f64,
-    /// Frame rate used for the time column when no --timestamps file is given.
+    /// With one video keypoint file: the `frame_id` of the first depth image (MMPose's demo
+    /// counts from 1).
+    #[arg(long, default_value_t = 1)]
+    first_frame_id: u64,
+    /// Frame rate used for the time column when no --timestamps file is given and the depth
+    /// images are not named by their capture time.
     #[arg(long, default_value_t = 30.0)]
     fps: f64,
     /// CSV with columns `frame,time_s` (frame = file stem or 0-based index).
@@ -150,6 +155,54 @@ fn warn(line: std::fmt::Arguments<'_>) {
     let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
+/// Compares names in natural order: runs of digits by their value, so `2.png` comes before
+/// `10.png` (a plain sort puts `10` first); ties (`01` and `1`) fall back to the bytes.
+fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
+    use std::cmp::Ordering;
+    let (ab, bb) = (a.as_bytes(), b.as_bytes());
+    let (mut i, mut j) = (0, 0);
+    while i < ab.len() && j < bb.len() {
+        if ab[i].is_ascii_digit() && bb[j].is_ascii_digit() {
+            let (si, sj) = (i, j);
+            while i < ab.len() && ab[i].is_ascii_digit() {
+                i += 1;
+            }
+            while j < bb.len() && bb[j].is_ascii_digit() {
+                j += 1;
+            }
+            let x = a[si..i].trim_start_matches('0');
+            let y = b[sj..j].trim_start_matches('0');
+            match x.len().cmp(&y.len()).then_with(|| x.cmp(y)) {
+                Ordering::Equal => {}
+                other => return other,
+            }
+        } else {
+            match ab[i].cmp(&bb[j]) {
+                Ordering::Equal => {
+                    i += 1;
+                    j += 1;
+                }
+                other => return other,
+            }
+        }
+    }
+    (ab.len() - i).cmp(&(bb.len() - j)).then_with(|| a.cmp(b))
+}
+
+/// A stem that is a capture time (`1634567890.123456`), seconds.
+fn stem_time_s(stem: &str) -> Option<f64> {
+    let t: f64 = stem.parse().ok()?;
+    (t.is_finite() && stem.contains('.')).then_some(t)
+}
+
+/// The frame number at the end of a stem (`frame_000012` → 12, `000000000785` → 785).
+fn stem_number(stem: &str) -> Option<u64> {
+    let digits = stem.len() - stem.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+    stem[stem.len() - digits..].parse().ok()
+}
+
+/// Files with one of the extensions, in natural order of their stems; when every stem is a
+/// capture time (a decimal point in each), in order of that time.
 fn sorted_files(dir: &Path, extensions: &[&str]) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("cannot list {}", dir.display()))?
@@ -161,8 +214,23 @@ fn sorted_files(dir: &Path, extensions: &[&str]) -> Result<Vec<PathBuf>> {
                     .is_some_and(|x| extensions.contains(&x))
         })
         .collect();
-    files.sort();
+    sort_names(&mut files, |p| stem(p));
     Ok(files)
+}
+
+/// Sorts by name: by capture time when every name is one, else in natural order.
+fn sort_names<T>(items: &mut [T], name: impl Fn(&T) -> String) {
+    if !items.is_empty() && items.iter().all(|i| stem_time_s(&name(i)).is_some()) {
+        items.sort_by(|a, b| {
+            let (x, y) = (name(a), name(b));
+            stem_time_s(&x)
+                .partial_cmp(&stem_time_s(&y))
+                .unwrap_or(std::cmp::Ordering::Equal)
+                .then_with(|| x.cmp(&y))
+        });
+    } else {
+        items.sort_by(|a, b| natural_cmp(&name(a), &name(b)));
+    }
 }
 
 fn stem(path: &Path) -> String {
@@ -171,7 +239,8 @@ fn stem(path: &Path) -> String {
         .unwrap_or_default()
 }
 
-/// A `frame,...` CSV keyed by the frame column.
+/// A `frame,...` CSV keyed by the frame column. A frame given twice is an error naming both
+/// lines (which of the two rows is meant cannot be guessed).
 fn read_keyed_csv(path: &Path, columns: &[&str]) -> Result<HashMap<String, Vec<f64>>> {
     let mut reader =
         csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
@@ -194,10 +263,18 @@ fn read_keyed_csv(path: &Path, columns: &[&str]) -> Result<HashMap<String, Vec<f
     let frame_col = index("frame")?;
     let cols: Vec<usize> = columns.iter().map(|c| index(c)).collect::<Result<_>>()?;
     let mut map = HashMap::new();
+    let mut first_line: HashMap<String, usize> = HashMap::new();
     for (i, record) in reader.records().enumerate() {
         let line = i + 2;
         let record = record.with_context(|| format!("{}: line {line}", path.display()))?;
         let key = record.get(frame_col).unwrap_or_default().trim().to_owned();
+        if let Some(first) = first_line.get(&key) {
+            bail!(
+                "{}: line {line}: frame {key:?} is already given on line {first}; each frame may appear once",
+                path.display()
+            );
+        }
+        first_line.insert(key.clone(), line);
         let values = cols
             .iter()
             .zip(columns)
@@ -223,60 +300,183 @@ fn read_keyed_csv(path: &Path, columns: &[&str]) -> Result<HashMap<String, Vec<f
     Ok(map)
 }
 
-/// One frame of the sequence: its name, keypoints (or the error reading them) and depth file.
+/// One frame of the sequence: its name, keypoints (or why there are none) and depth file.
 struct Item {
     name: String,
     frame: Result<MmposeFrame, String>,
     depth: Option<PathBuf>,
 }
 
+/// The per-image file name MMPose's demo writes (`results_<stem>.json`) paired with `<stem>`.
+fn keypoint_key(path: &Path) -> String {
+    let s = stem(path);
+    match s.strip_prefix("results_") {
+        Some(rest) if !rest.is_empty() => rest.to_owned(),
+        _ => s,
+    }
+}
+
+/// A frame's keypoint file and depth image, either of which may be missing.
+type FramePaths = (Option<PathBuf>, Option<PathBuf>);
+
 fn pair_inputs(args: &ScoreArgs) -> Result<Vec<Item>> {
     let depth_files = sorted_files(&args.depth, &["png", "raw", "z16"])?;
     if args.keypoints.is_file() {
         let frames = read_mmpose(&args.keypoints)
             .with_context(|| format!("{}", args.keypoints.display()))?;
-        if frames.len() != depth_files.len() {
-            warn(format_args!(
-                "warning: {} keypoint frames but {} depth images; pairing the first {}",
-                frames.len(),
-                depth_files.len(),
-                frames.len().min(depth_files.len())
-            ));
-        }
-        return Ok(frames
-            .into_iter()
-            .zip(depth_files)
-            .enumerate()
-            .map(|(i, (frame, depth))| Item {
-                name: i.to_string(),
-                frame: Ok(frame),
-                depth: Some(depth),
-            })
-            .collect());
+        return pair_one_file(args, frames, depth_files);
     }
-    let by_stem: HashMap<String, PathBuf> =
-        depth_files.into_iter().map(|p| (stem(&p), p)).collect();
     let keypoint_files = sorted_files(&args.keypoints, &["json"])?;
     if keypoint_files.is_empty() {
         bail!("no .json keypoint files in {}", args.keypoints.display());
     }
-    Ok(keypoint_files
+    // Every frame that has a depth image or a keypoint file keeps its slot (and so its index
+    // and time), whichever of the two is missing.
+    let mut by_key: HashMap<String, FramePaths> = HashMap::new();
+    for path in keypoint_files {
+        let key = keypoint_key(&path);
+        let slot = by_key.entry(key.clone()).or_default();
+        if let Some(other) = &slot.0 {
+            bail!(
+                "{} and {} are keypoints for the same frame {key:?}",
+                other.display(),
+                path.display()
+            );
+        }
+        slot.0 = Some(path);
+    }
+    for path in depth_files {
+        let key = stem(&path);
+        let slot = by_key.entry(key.clone()).or_default();
+        if let Some(other) = &slot.1 {
+            bail!(
+                "{} and {} are depth images for the same frame {key:?}",
+                other.display(),
+                path.display()
+            );
+        }
+        slot.1 = Some(path);
+    }
+    let mut keys: Vec<(String, FramePaths)> = by_key.into_iter().collect();
+    sort_names(&mut keys, |(k, _)| k.clone());
+    Ok(keys
         .into_iter()
-        .map(|path| {
-            let name = stem(&path);
-            let frame = match read_mmpose(&path) {
-                Ok(frames) if frames.len() == 1 => {
-                    Ok(frames.into_iter().next().unwrap_or_default())
-                }
-                Ok(frames) => Err(format!(
-                    "{}: holds {} frames, expected one",
-                    path.display(),
-                    frames.len()
+        .map(|(name, (keypoints, depth))| {
+            let frame = match keypoints {
+                None => Err(format!(
+                    "no keypoint file for frame {name:?} in {}",
+                    args.keypoints.display()
                 )),
-                Err(e) => Err(format!("{}: {e}", path.display())),
+                Some(path) => match read_mmpose(&path) {
+                    Ok(frames) if frames.len() == 1 => {
+                        Ok(frames.into_iter().next().unwrap_or_default())
+                    }
+                    Ok(frames) => Err(format!(
+                        "{}: holds {} frames, expected one",
+                        path.display(),
+                        frames.len()
+                    )),
+                    Err(e) => Err(format!("{}: {e}", path.display())),
+                },
             };
-            let depth = by_stem.get(&name).cloned();
             Item { name, frame, depth }
+        })
+        .collect())
+}
+
+/// One keypoint file for the whole sequence: a video JSON paired by `frame_id` (the depth
+/// image at natural-order position `frame_id - --first-frame-id`), a COCO results file split
+/// by `image_id` (the depth image whose stem ends in that number), or, without ids, by
+/// position.
+fn pair_one_file(
+    args: &ScoreArgs,
+    frames: Vec<MmposeFrame>,
+    depth_files: Vec<PathBuf>,
+) -> Result<Vec<Item>> {
+    let file = args.keypoints.display();
+    if frames.iter().any(|f| f.image_id.is_some()) {
+        let mut by_id: HashMap<u64, MmposeFrame> = HashMap::new();
+        for f in frames {
+            by_id.insert(f.image_id.unwrap_or_default(), f);
+        }
+        let mut items = Vec::with_capacity(depth_files.len());
+        for depth in depth_files {
+            let name = stem(&depth);
+            let id = stem_number(&name).with_context(|| {
+                format!(
+                    "{}: a COCO results file pairs depth images by the number their name ends in; {name:?} has none",
+                    depth.display()
+                )
+            })?;
+            let frame = by_id
+                .remove(&id)
+                .ok_or_else(|| format!("{file}: no instances with image_id {id}"));
+            items.push(Item {
+                name,
+                frame,
+                depth: Some(depth),
+            });
+        }
+        if !by_id.is_empty() {
+            let mut ids: Vec<u64> = by_id.into_keys().collect();
+            ids.sort_unstable();
+            warn(format_args!(
+                "warning: {file}: {} image_id(s) without a depth image, first {}",
+                ids.len(),
+                ids[0]
+            ));
+        }
+        return Ok(items);
+    }
+    if frames.iter().any(|f| f.frame_id.is_some()) {
+        let mut by_id: HashMap<u64, MmposeFrame> = HashMap::new();
+        for (i, f) in frames.into_iter().enumerate() {
+            let Some(id) = f.frame_id else {
+                bail!("{file}: frame [{i}] has no frame_id while others have one");
+            };
+            if by_id.insert(id, f).is_some() {
+                bail!("{file}: frame_id {id} appears twice");
+            }
+        }
+        let items = depth_files
+            .into_iter()
+            .enumerate()
+            .map(|(position, depth)| {
+                let id = position as u64 + args.first_frame_id;
+                let frame = by_id
+                    .remove(&id)
+                    .ok_or_else(|| format!("{file}: no frame with frame_id {id}"));
+                Item {
+                    name: stem(&depth),
+                    frame,
+                    depth: Some(depth),
+                }
+            })
+            .collect();
+        if !by_id.is_empty() {
+            warn(format_args!(
+                "warning: {file}: {} frame(s) beyond the depth images (frame_id counted from --first-frame-id {})",
+                by_id.len(),
+                args.first_frame_id
+            ));
+        }
+        return Ok(items);
+    }
+    if frames.len() != depth_files.len() {
+        warn(format_args!(
+            "warning: {} keypoint frames but {} depth images; pairing the first {}",
+            frames.len(),
+            depth_files.len(),
+            frames.len().min(depth_files.len())
+        ));
+    }
+    Ok(frames
+        .into_iter()
+        .zip(depth_files)
+        .map(|(frame, depth)| Item {
+            name: stem(&depth),
+            frame: Ok(frame),
+            depth: Some(depth),
         })
         .collect())
 }
@@ -326,6 +526,8 @@ fn score(args: &ScoreArgs) -> Result<()> {
         Select::First => OperatorSelection::Index(0),
     };
     let items = pair_inputs(args)?;
+    // Depth images named by their capture time give the time column themselves.
+    let named_by_time = !items.is_empty() && items.iter().all(|i| stem_time_s(&i.name).is_some());
 
     let bar = ProgressBar::new(items.len() as u64);
     bar.set_style(
@@ -355,6 +557,7 @@ fn score(args: &ScoreArgs) -> Result<()> {
                     )
                 }
             },
+            None if named_by_time => stem_time_s(&item.name).unwrap_or_default(),
             None => index as f64 / args.fps,
         };
         let handle = if args.neutral_handle {

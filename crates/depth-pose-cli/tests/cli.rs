@@ -476,3 +476,132 @@ fn stdout_broken_pipe_exits_141_quietly_and_a_full_disk_is_a_one_line_error() {
     let out = run_with(&strs(&to_file), Stdio::null(), full_disk());
     assert_eq!(out.status.code(), Some(0));
 }
+
+/// Renames the synth sequence's frames `frame_00000i` to `i` (unpadded), so that a plain
+/// sort would put `10` before `2`.
+fn unpad(seq: &Path, frames: usize) {
+    for i in 0..frames {
+        for (dir, ext) in [("keypoints", "json"), ("depth", "png")] {
+            std::fs::rename(
+                seq.join(format!("{dir}/frame_{i:06}.{ext}")),
+                seq.join(format!("{dir}/{i}.{ext}")),
+            )
+            .expect("rename");
+        }
+    }
+}
+
+#[test]
+fn a_missing_keypoint_file_keeps_its_slot_and_time_and_frames_are_in_natural_order() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let seq = dir.path().join("seq");
+    let s = seq.to_str().expect("utf-8 path");
+    run(&["synth", "--out", s, "--frames", "12"]);
+    unpad(&seq, 12);
+    std::fs::remove_file(seq.join("keypoints/3.json")).expect("remove");
+    let csv_path = dir.path().join("rula.csv");
+    let args = score_args(s, csv_path.to_str().expect("utf-8 path"));
+    let out = run(&strs(&args));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("warning: frame \"3\" skipped: no keypoint file for frame \"3\""),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("11 frames scored, 1 unreadable"),
+        "{stderr}"
+    );
+    let (header, rows) = read_csv(&csv_path);
+    let names: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    let expected: Vec<String> = (0..12).map(|i| i.to_string()).collect();
+    assert_eq!(
+        names,
+        expected.iter().map(String::as_str).collect::<Vec<_>>()
+    );
+    let time = header.iter().position(|h| h == "time_s").expect("column");
+    for (i, row) in rows.iter().enumerate() {
+        let t: f64 = row[time].parse().expect("a time");
+        assert!((t - i as f64 / 30.0).abs() < 1e-6, "frame {i}: {t}");
+    }
+    let reason = header
+        .iter()
+        .position(|h| h == "right_full_rula_reason")
+        .expect("column");
+    assert!(rows[3][reason].contains("invalid frame"), "{:?}", rows[3]);
+}
+
+#[test]
+fn duplicate_rows_in_handle_and_timestamps_are_errors_naming_both_lines() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let seq = dir.path().join("seq");
+    let s = seq.to_str().expect("utf-8 path");
+    run(&["synth", "--out", s, "--frames", "2"]);
+    let csv_path = dir.path().join("rula.csv");
+    for (flag, file, text) in [
+        (
+            "--handle",
+            "handle_dup.csv",
+            "frame,yaw_deg,roll_deg\nframe_000000,1,2\nframe_000001,1,2\nframe_000000,3,4\n",
+        ),
+        (
+            "--timestamps",
+            "time_dup.csv",
+            "frame,time_s\nframe_000000,0.0\nframe_000000,0.5\n",
+        ),
+    ] {
+        let path = seq.join(file);
+        std::fs::write(&path, text).expect("write");
+        let mut args = score_args(s, csv_path.to_str().expect("utf-8 path"));
+        if flag == "--handle" {
+            args.retain(|a| a != "--neutral-handle");
+        }
+        args.push(flag.to_owned());
+        args.push(path.to_str().expect("utf-8").to_owned());
+        let out = run_with(&strs(&args), Stdio::null(), Stdio::piped());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stderr}");
+        let line = if flag == "--handle" { 4 } else { 3 };
+        assert!(
+            stderr.contains(&format!(
+                "{}: line {line}: frame \"frame_000000\" is already given on line 2",
+                path.display()
+            )),
+            "{stderr}"
+        );
+        assert!(!csv_path.exists());
+    }
+}
+
+#[test]
+fn depth_images_named_by_capture_time_give_the_time_column() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let seq = dir.path().join("seq");
+    let s = seq.to_str().expect("utf-8 path");
+    run(&["synth", "--out", s, "--frames", "3"]);
+    // Times whose plain and natural orders both differ from their numeric order.
+    let times = ["9.5", "10.25", "10.5"];
+    for (i, t) in times.iter().enumerate() {
+        for (d, ext) in [("keypoints", "json"), ("depth", "png")] {
+            std::fs::rename(
+                seq.join(format!("{d}/frame_{i:06}.{ext}")),
+                seq.join(format!("{d}/{t}.{ext}")),
+            )
+            .expect("rename");
+        }
+    }
+    let csv_path = dir.path().join("rula.csv");
+    run(&strs(&score_args(s, csv_path.to_str().expect("utf-8"))));
+    let (_, rows) = read_csv(&csv_path);
+    let got: Vec<(&str, &str)> = rows
+        .iter()
+        .map(|r| (r[0].as_str(), r[1].as_str()))
+        .collect();
+    assert_eq!(
+        got,
+        [
+            ("9.5", "9.500000"),
+            ("10.25", "10.250000"),
+            ("10.5", "10.500000")
+        ]
+    );
+}

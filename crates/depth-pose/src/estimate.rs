@@ -62,6 +62,17 @@ pub enum Unknown {
         /// What is wrong.
         what: &'static str,
     },
+    /// The depth image's size is not the intrinsics' (the frame cannot be scored at all).
+    DepthSizeMismatch {
+        /// Width of the depth image, pixels.
+        depth_width: u32,
+        /// Height of the depth image, pixels.
+        depth_height: u32,
+        /// Width the intrinsics describe, pixels.
+        width: u32,
+        /// Height the intrinsics describe, pixels.
+        height: u32,
+    },
     /// rula-core rejected the values (an angle outside the human range).
     Rejected(RulaError),
 }
@@ -96,6 +107,15 @@ impl std::fmt::Display for Unknown {
             }
             Self::HandleRotationNotSupplied => f.write_str("handle rotation not supplied"),
             Self::InvalidFrame { what } => write!(f, "invalid frame: {what}"),
+            Self::DepthSizeMismatch {
+                depth_width,
+                depth_height,
+                width,
+                height,
+            } => write!(
+                f,
+                "invalid frame: depth image is {depth_width}x{depth_height} but the intrinsics describe {width}x{height}"
+            ),
             Self::Rejected(e) => write!(f, "rejected by rula-core: {e}"),
         }
     }

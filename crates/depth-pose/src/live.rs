@@ -496,8 +496,11 @@ impl LiveRula {
         {
             return FrameResult::all_unknown(
                 frame.time_s,
-                &Unknown::InvalidFrame {
-                    what: "depth image size differs from the intrinsics",
+                &Unknown::DepthSizeMismatch {
+                    depth_width: frame.depth.width(),
+                    depth_height: frame.depth.height(),
+                    width: self.intrinsics.width,
+                    height: self.intrinsics.height,
                 },
             );
         }
@@ -566,8 +569,21 @@ fn body_group(
     settings: &LiveSettings,
 ) -> Result<(RulaNeck, RulaTrunk), Unknown> {
     let p = &settings.posture;
-    let trunk = trunk.map_err(Clone::clone)?;
     let neck = neck.map_err(Clone::clone)?;
+    let supported = settings.worksheet.trunk_well_supported_sitting;
+    let trunk = match trunk {
+        Ok(t) => *t,
+        // A seated operator whose trunk the observer says is well supported scores trunk 1
+        // whatever its flexion; hips out of frame (under the desk) then do not make the full
+        // RULA unknown. Twist and side bend cannot be measured without the hips and are taken
+        // as absent: that is the worksheet's statement, not a measurement.
+        Err(Unknown::Keypoint { .. }) if supported => TrunkAngles {
+            flexion_deg: 0.0,
+            side_bend_deg: 0.0,
+            twist_deg: 0.0,
+        },
+        Err(u) => return Err(u.clone()),
+    };
     let neck_flexion =
         if neck.flexion_deg < 0.0 && neck.flexion_deg >= -p.neck_neutral_tolerance_deg {
             0.0
@@ -584,7 +600,7 @@ fn body_group(
             flexion_deg: trunk.flexion_deg,
             twisted: trunk.twist_deg.abs() > p.trunk_twist_deg,
             side_bent: trunk.side_bend_deg.abs() > p.trunk_side_bend_deg,
-            well_supported_sitting: settings.worksheet.trunk_well_supported_sitting,
+            well_supported_sitting: supported,
         },
     ))
 }

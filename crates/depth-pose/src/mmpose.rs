@@ -35,8 +35,11 @@ pub const ACCEPTED_KEYPOINT_COUNTS: [usize; 3] = [17, 26, 133];
 /// The people detected in one image.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MmposeFrame {
-    /// The file's frame number, where it gives one (video layouts).
+    /// The file's frame number, where it gives one (video layouts). MMPose's demo counts
+    /// video frames from 1.
     pub frame_id: Option<u64>,
+    /// The COCO `image_id` of the frame's instances (COCO results files, split by it).
+    pub image_id: Option<u64>,
     /// The people, in the file's order.
     pub instances: Vec<Instance>,
 }
@@ -47,9 +50,58 @@ pub struct MmposeFrame {
 /// [`DepthPoseError::Json`] when the text is not JSON, [`DepthPoseError::Keypoints`] naming
 /// the JSON path when it is not one of the accepted layouts.
 pub fn parse_mmpose(text: &str) -> Result<Vec<MmposeFrame>, DepthPoseError> {
+    let text = non_finite_to_null(text);
     let value: Value =
-        serde_json::from_str(text).map_err(|e| DepthPoseError::json("mmpose keypoints", &e))?;
+        serde_json::from_str(&text).map_err(|e| DepthPoseError::json("mmpose keypoints", &e))?;
     parse_value(&value)
+}
+
+/// Python's `json.dump` (what MMPose writes with) spells a non-finite float as the bare
+/// tokens `NaN`, `Infinity` and `-Infinity`, which are not JSON. Outside strings they are
+/// replaced by `null` (a keypoint or score that is not a number is "not detected"); the
+/// replacement keeps every other byte and every line break, so the line numbers of later
+/// errors hold.
+pub(crate) fn non_finite_to_null(text: &str) -> std::borrow::Cow<'_, str> {
+    if !(text.contains("NaN") || text.contains("Infinity")) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let bytes = text.as_bytes();
+    let mut out = String::with_capacity(text.len());
+    let (mut i, mut in_string, mut escaped) = (0, false, false);
+    let mut copied = 0;
+    while i < bytes.len() {
+        let b = bytes[i];
+        if in_string {
+            if escaped {
+                escaped = false;
+            } else if b == b'\\' {
+                escaped = true;
+            } else if b == b'"' {
+                in_string = false;
+            }
+            i += 1;
+            continue;
+        }
+        if b == b'"' {
+            in_string = true;
+            i += 1;
+            continue;
+        }
+        let token = ["-Infinity", "Infinity", "NaN"]
+            .into_iter()
+            .find(|t| text[i..].starts_with(t));
+        let boundary = |j: usize| j >= bytes.len() || !bytes[j].is_ascii_alphanumeric();
+        if let Some(t) = token.filter(|t| boundary(i + t.len()) && (i == 0 || boundary(i - 1))) {
+            out.push_str(&text[copied..i]);
+            out.push_str("null");
+            i += t.len();
+            copied = i;
+        } else {
+            i += 1;
+        }
+    }
+    out.push_str(&text[copied..]);
+    std::borrow::Cow::Owned(out)
 }
 
 /// Reads an MMPose JSON file (see [`parse_mmpose`]).
@@ -92,6 +144,7 @@ fn parse_value(value: &Value) -> Result<Vec<MmposeFrame>, DepthPoseError> {
             } else if map.contains_key("keypoints") {
                 Ok(vec![MmposeFrame {
                     frame_id: None,
+                    image_id: None,
                     instances: vec![parse_instance(value, "")?],
                 }])
             } else {
@@ -130,6 +183,7 @@ fn parse_list(items: &[Value], at: &str) -> Result<Vec<MmposeFrame>, DepthPoseEr
                 let instances = parse_instances(instances, &format!("{here}.instances"))?;
                 Ok(MmposeFrame {
                     frame_id,
+                    image_id: None,
                     instances,
                 })
             })
@@ -145,13 +199,36 @@ fn parse_list(items: &[Value], at: &str) -> Result<Vec<MmposeFrame>, DepthPoseEr
                 };
                 Ok(MmposeFrame {
                     frame_id: None,
+                    image_id: None,
                     instances: parse_instances(instances, &here)?,
                 })
             })
             .collect()
+    } else if items.iter().all(|v| v.get("image_id").is_some()) {
+        // A COCO results file: one list for a whole data set, split by `image_id` (in the
+        // order each id first appears).
+        let mut frames: Vec<MmposeFrame> = Vec::new();
+        for (i, item) in items.iter().enumerate() {
+            let here = format!("{at}[{i}]");
+            let id = item
+                .get("image_id")
+                .and_then(Value::as_u64)
+                .ok_or_else(|| err(&format!("{here}.image_id"), "expected an integer >= 0"))?;
+            let instance = parse_instance(item, &here)?;
+            match frames.iter_mut().find(|f| f.image_id == Some(id)) {
+                Some(frame) => frame.instances.push(instance),
+                None => frames.push(MmposeFrame {
+                    frame_id: None,
+                    image_id: Some(id),
+                    instances: vec![instance],
+                }),
+            }
+        }
+        Ok(frames)
     } else {
         Ok(vec![MmposeFrame {
             frame_id: None,
+            image_id: None,
             instances: parse_instances(items, at)?,
         }])
     }
@@ -284,6 +361,15 @@ fn parse_instance(value: &Value, at: &str) -> Result<Instance, DepthPoseError> {
         None | Some(Value::Null) => None,
         Some(b) => Some(parse_bbox(b, &format!("{at}.bbox"))?),
     };
+    // COCO results (`image_id`, `category_id`) give the box as [x, y, width, height].
+    let coco_xywh = map.contains_key("image_id") && map.contains_key("category_id");
+    let bbox = bbox.map(|(b, score)| {
+        if coco_xywh {
+            ([b[0], b[1], b[0] + b[2], b[1] + b[3]], score)
+        } else {
+            (b, score)
+        }
+    });
     let bbox_score = match map.get("bbox_score").or_else(|| map.get("score")) {
         None | Some(Value::Null) => bbox.and_then(|(_, s)| s),
         Some(Value::Array(a)) if a.len() == 1 => number(&a[0], &format!("{at}.bbox_score"))?,
@@ -390,6 +476,37 @@ mod tests {
         assert!((rs.score - 0.56).abs() < 1e-12);
         assert_eq!(inst.bbox, Some([1.0, 2.0, 300.0, 400.0]));
         assert_eq!(inst.bbox_score, Some(0.97));
+    }
+
+    #[test]
+    fn python_nan_and_infinity_tokens_are_missing_keypoints_not_a_broken_frame() {
+        // What `json.dump` writes for float('nan') and float('inf'): bare tokens.
+        let mut points: Vec<String> = (0..17)
+            .map(|i| format!("[{}, {}]", 100 + i, 200 + i))
+            .collect();
+        points[9] = "[NaN, NaN]".to_owned();
+        points[10] = "[Infinity, -Infinity]".to_owned();
+        let mut scores: Vec<String> = (0..17).map(|_| "0.9".to_owned()).collect();
+        scores[5] = "NaN".to_owned();
+        let text = format!(
+            "[{{\"keypoints\": [{}], \"keypoint_scores\": [{}], \"note\": \"NaN stays in strings\"}}]",
+            points.join(", "),
+            scores.join(", ")
+        );
+        let frames = parse_mmpose(&text).unwrap();
+        let k = &frames[0].instances[0].keypoints;
+        assert_eq!(k.get(Joint::LeftWrist), None);
+        assert_eq!(k.get(Joint::RightWrist), None);
+        assert_eq!(
+            k.get(Joint::LeftShoulder),
+            None,
+            "a NaN score is no detection"
+        );
+        assert!(k.get(Joint::RightShoulder).is_some());
+        assert_eq!(
+            non_finite_to_null(r#"{"a": "NaN", "b": NaN, "c": [-Infinity]}"#),
+            r#"{"a": "NaN", "b": null, "c": [null]}"#
+        );
     }
 
     #[test]

@@ -635,7 +635,11 @@ fn holes_and_low_confidence_make_only_the_affected_scores_unknown() {
     });
     assert!(matches!(
         r.left.angles.reason(),
-        Some(Unknown::InvalidFrame { .. })
+        Some(Unknown::DepthSizeMismatch {
+            depth_width: 4,
+            depth_height: 4,
+            ..
+        })
     ));
     // A NaN handle is rejected by rula-core and reported, not scored.
     let bad_handle = Some(HandleRotation {
@@ -788,4 +792,70 @@ mod robustness {
             }
         }
     }
+}
+
+#[test]
+fn a_seated_operator_with_the_hips_out_of_frame_gets_a_full_rula_when_the_trunk_is_supported() {
+    let scene = Scene::d435_oblique(1.2, 20.0);
+    let operator = Operator {
+        stance: Stance::Seated,
+        ..Operator::default()
+    };
+    let mut frame = scene
+        .render(&operator, &RenderSettings::noiseless(), 3)
+        .unwrap();
+    // Under the desk: the detector finds no hips.
+    frame.keypoints.set(Joint::LeftHip, None);
+    frame.keypoints.set(Joint::RightHip, None);
+    let mut settings = LiveSettings {
+        filter: None,
+        ..scene.settings()
+    };
+    settings.body.up_axis = UpAxis::Gravity;
+    let unsupported = process_once(&scene, settings, &frame);
+    assert!(matches!(
+        unsupported.right.full_rula.reason(),
+        Some(Unknown::Keypoint {
+            joint: Joint::LeftHip | Joint::RightHip,
+            ..
+        })
+    ));
+    settings.worksheet.trunk_well_supported_sitting = true;
+    let supported = process_once(&scene, settings, &frame);
+    assert!(
+        supported.trunk.reason().is_some(),
+        "the trunk angles stay unknown"
+    );
+    let full = supported
+        .right
+        .full_rula
+        .known()
+        .expect("the worksheet says the trunk is supported");
+    assert_eq!((full.trunk.base, full.trunk.total), (1, 1));
+}
+
+#[test]
+fn a_depth_image_of_another_size_names_both_sizes() {
+    let scene = Scene::d435_oblique(1.2, 20.0);
+    let frame = scene
+        .render(&Operator::default(), &RenderSettings::noiseless(), 3)
+        .unwrap();
+    let small = vec![1000_u16; 320 * 240];
+    let mut live = LiveRula::new(scene.intrinsics, scene.settings()).unwrap();
+    let result = live.process(&Frame {
+        time_s: 0.0,
+        keypoints: Some(&frame.keypoints),
+        depth: depth_pose::DepthView::try_new(320, 240, &small, 0.001).unwrap(),
+        handle: NEUTRAL,
+    });
+    let reason = result
+        .right
+        .full_rula
+        .reason()
+        .expect("unknown")
+        .to_string();
+    assert_eq!(
+        reason,
+        "invalid frame: depth image is 320x240 but the intrinsics describe 640x480"
+    );
 }
