@@ -8,11 +8,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
+use depth_pose::intrinsics_io::{IntrinsicsOptions, read_intrinsics};
 use depth_pose::mmpose::{MmposeFrame, read_mmpose, to_inferencer_json};
 use depth_pose::synthetic::{Operator, RenderSettings, Scene};
 use depth_pose::{
-    DepthImage, Frame, FrameResult, HandleRotation, Instance, Intrinsics, LiveRula, LiveSettings,
-    OperatorSelection, Unknown, report,
+    DepthImage, DepthPoseError, DistortionModel, Frame, FrameResult, HandleRotation, Instance,
+    Intrinsics, LiveRula, LiveSettings, OperatorSelection, Unknown, report,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -44,9 +45,21 @@ struct ScoreArgs {
     /// The folder of depth images: 16-bit PNG (`.png`) or raw little-endian Z16 (`.raw`, `.z16`).
     #[arg(long)]
     depth: PathBuf,
-    /// Intrinsics JSON with RealSense's fields (width, height, ppx, ppy, fx, fy, model, coeffs).
+    /// Intrinsics: RealSense JSON (or a pyrealsense2 dump or print), `rs-enumerate-devices -c`
+    /// text, Open3D's camera_intrinsic.json, or a ROS camera_info (YAML or JSON, ROS 1 or 2).
     #[arg(long)]
     intrinsics: PathBuf,
+    /// The stream to take from an intrinsics file that lists several (`rs-enumerate-devices -c`,
+    /// a dump with `color` and `depth`).
+    #[arg(long, default_value = "Color")]
+    stream: String,
+    /// The image size to take from `rs-enumerate-devices -c`, as WIDTHxHEIGHT.
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(u32, u32)>,
+    /// What a ROS camera_info's `plumb_bob` means: `brown_conrady` (ROS and OpenCV), or
+    /// `inverse_brown_conrady` for a D400 colour stream from realsense-ros.
+    #[arg(long, default_value = "brown_conrady", value_parser = parse_model)]
+    plumb_bob_as: DistortionModel,
     /// Metres per depth unit (D400 default 0.001).
     #[arg(long, default_value_t = 0.001)]
     depth_scale: f64,
@@ -79,6 +92,22 @@ struct ScoreArgs {
     /// The output CSV (written atomically), or `-` for stdout.
     #[arg(long, short)]
     output: PathBuf,
+}
+
+fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    text.split_once('x')
+        .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
+        .filter(|&(w, h): &(u32, u32)| (1..=65_535).contains(&w) && (1..=65_535).contains(&h))
+        .ok_or_else(|| format!("{text:?} is not WIDTHxHEIGHT with sizes in [1, 65535]"))
+}
+
+fn parse_model(text: &str) -> Result<DistortionModel, String> {
+    match DistortionModel::from_name(text) {
+        Some(m @ (DistortionModel::BrownConrady | DistortionModel::InverseBrownConrady)) => Ok(m),
+        _ => Err(format!(
+            "{text:?}: allowed brown_conrady, inverse_brown_conrady"
+        )),
+    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -490,10 +519,16 @@ fn read_depth(path: &Path, intrinsics: &Intrinsics, scale: f64) -> Result<DepthI
 }
 
 fn score(args: &ScoreArgs) -> Result<()> {
-    let intrinsics_text = std::fs::read_to_string(&args.intrinsics)
-        .with_context(|| format!("cannot read {}", args.intrinsics.display()))?;
-    let intrinsics = Intrinsics::from_json_str(&intrinsics_text)
-        .with_context(|| args.intrinsics.display().to_string())?;
+    let options = IntrinsicsOptions {
+        stream: args.stream.clone(),
+        size: args.size,
+        plumb_bob_as: args.plumb_bob_as,
+    };
+    let (intrinsics, _format) = match read_intrinsics(&args.intrinsics, &options) {
+        Ok(read) => read,
+        Err(e @ DepthPoseError::Io { .. }) => return Err(e.into()),
+        Err(e) => return Err(anyhow::Error::new(e).context(args.intrinsics.display().to_string())),
+    };
     let mut settings = match &args.settings {
         Some(path) => {
             let text = std::fs::read_to_string(path)

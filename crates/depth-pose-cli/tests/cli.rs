@@ -605,3 +605,172 @@ fn depth_images_named_by_capture_time_give_the_time_column() {
         ]
     );
 }
+
+/// The synth sequence's keypoints of frame `i`: (x, y, score) per COCO keypoint.
+fn synth_keypoints(seq: &Path, i: usize) -> Vec<(f64, f64, f64)> {
+    let text =
+        std::fs::read_to_string(seq.join(format!("keypoints/frame_{i:06}.json"))).expect("read");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let inst = &v[0];
+    let points = inst["keypoints"].as_array().expect("list");
+    let scores = inst["keypoint_scores"].as_array().expect("list");
+    points
+        .iter()
+        .zip(scores)
+        .map(|(p, s)| {
+            (
+                p[0].as_f64().expect("x"),
+                p[1].as_f64().expect("y"),
+                s.as_f64().expect("score"),
+            )
+        })
+        .collect()
+}
+
+/// One instance as MMPose's `split_instances` writes it (the demo's `--save-predictions`).
+fn mmpose_instance(kp: &[(f64, f64, f64)]) -> serde_json::Value {
+    let xs: Vec<f64> = kp.iter().map(|k| k.0).collect();
+    let ys: Vec<f64> = kp.iter().map(|k| k.1).collect();
+    let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    serde_json::json!({
+        "keypoints": kp.iter().map(|k| [k.0, k.1]).collect::<Vec<_>>(),
+        "keypoint_scores": kp.iter().map(|k| k.2).collect::<Vec<_>>(),
+        "bbox": [[min(&xs), min(&ys), max(&xs), max(&ys)]],
+        "bbox_score": 0.98,
+    })
+}
+
+fn column(path: &Path, name: &str) -> Vec<String> {
+    let (header, rows) = read_csv(path);
+    let c = header.iter().position(|h| h == name).expect(name);
+    rows.into_iter().map(|r| r[c].clone()).collect()
+}
+
+#[test]
+fn mmpose_per_image_results_coco_results_and_video_json_pair_with_the_right_depth() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let seq = dir.path().join("seq");
+    let s = seq.to_str().expect("utf-8 path");
+    let n = 4;
+    run(&["synth", "--out", s, "--frames", "4", "--azimuth-deg", "35"]);
+    let base = dir.path().join("base.csv");
+    let mut args = score_args(s, base.to_str().expect("utf-8"));
+    args.push("--no-filter".to_owned());
+    run(&strs(&args));
+    let want = column(&base, "right_pitch_deg");
+    assert!(
+        want.iter().filter(|c| !c.is_empty()).count() >= 2,
+        "{want:?}"
+    );
+    let kps: Vec<Vec<(f64, f64, f64)>> = (0..n).map(|i| synth_keypoints(&seq, i)).collect();
+    let score_with = |keypoints: &Path, depth: &Path, out: &str| {
+        let out = dir.path().join(out);
+        let mut a = score_args(s, out.to_str().expect("utf-8"));
+        a[2] = keypoints.to_str().expect("utf-8").to_owned();
+        a[4] = depth.to_str().expect("utf-8").to_owned();
+        a.push("--no-filter".to_owned());
+        run(&strs(&a));
+        out
+    };
+
+    // 1. The demo's per-image `results_<stem>.json`, paired with `<stem>.png`.
+    let per_image = dir.path().join("per_image");
+    std::fs::create_dir(&per_image).expect("mkdir");
+    for (i, kp) in kps.iter().enumerate() {
+        let doc = serde_json::json!({
+            "meta_info": {"dataset_name": "coco", "num_keypoints": 17},
+            "instance_info": [mmpose_instance(kp)],
+        });
+        std::fs::write(
+            per_image.join(format!("results_frame_{i:06}.json")),
+            serde_json::to_string_pretty(&doc).expect("json"),
+        )
+        .expect("write");
+    }
+    let out = score_with(&per_image, &seq.join("depth"), "per_image.csv");
+    assert_eq!(column(&out, "right_pitch_deg"), want);
+
+    // 2. A COCO results file for the whole set, in another order, with a second person on
+    // one image; depth images named by the COCO image_id.
+    let coco_depth = dir.path().join("coco_depth");
+    std::fs::create_dir(&coco_depth).expect("mkdir");
+    let mut results = Vec::new();
+    for i in [2, 0, 3, 1] {
+        let id = 100 + i;
+        std::fs::copy(
+            seq.join(format!("depth/frame_{i:06}.png")),
+            coco_depth.join(format!("{id:012}.png")),
+        )
+        .expect("copy");
+        let flat: Vec<f64> = kps[i].iter().flat_map(|k| [k.0, k.1, k.2]).collect();
+        results.push(serde_json::json!({
+            "image_id": id, "category_id": 1, "keypoints": flat, "score": 0.97,
+            "bbox": [10.0, 20.0, 300.0, 400.0],
+        }));
+        if i == 3 {
+            let faint: Vec<f64> = kps[i].iter().flat_map(|k| [k.0 + 5.0, k.1, 0.1]).collect();
+            results.push(serde_json::json!({
+                "image_id": id, "category_id": 1, "keypoints": faint, "score": 0.2,
+            }));
+        }
+    }
+    let coco = dir.path().join("person_keypoints_results.json");
+    std::fs::write(&coco, serde_json::to_string(&results).expect("json")).expect("write");
+    let out = score_with(&coco, &coco_depth, "coco.csv");
+    assert_eq!(column(&out, "right_pitch_deg"), want);
+
+    // 3. The demo's video JSON, frame_id counted from 1 and listed out of order, frame 3
+    // (frame_id 3) missing: paired by frame_id, not by position.
+    let frames: Vec<serde_json::Value> = [3, 0, 1]
+        .iter()
+        .map(|&i| serde_json::json!({"frame_id": i + 1, "instances": [mmpose_instance(&kps[i])]}))
+        .collect();
+    let video = dir.path().join("results_video.json");
+    std::fs::write(
+        &video,
+        serde_json::to_string(&serde_json::json!({"meta_info": {}, "instance_info": frames}))
+            .expect("json"),
+    )
+    .expect("write");
+    let out = score_with(&video, &seq.join("depth"), "video.csv");
+    let got = column(&out, "right_pitch_deg");
+    assert_eq!(got.len(), n);
+    for i in [0, 1, 3] {
+        assert_eq!(got[i], want[i], "frame {i}");
+    }
+    assert_eq!(got[2], "");
+    assert!(column(&out, "right_angles_reason")[2].contains("invalid frame"));
+}
+
+#[test]
+fn intrinsics_from_a_ros_camera_info_and_rs_enumerate_devices_score_like_realsense_json() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let seq = dir.path().join("seq");
+    let s = seq.to_str().expect("utf-8 path");
+    run(&["synth", "--out", s, "--frames", "2"]);
+    let base = dir.path().join("base.csv");
+    run(&strs(&score_args(s, base.to_str().expect("utf-8"))));
+    let want = column(&base, "right_pitch_deg");
+    // The synth camera (fx 615, principal point 320.5, 239.5) as ROS 2 and
+    // rs-enumerate-devices print it.
+    let ros2 = dir.path().join("camera_info.yaml");
+    std::fs::write(
+        &ros2,
+        "header:\n  stamp:\n    sec: 0\n    nanosec: 0\n  frame_id: camera_color_optical_frame\nheight: 480\nwidth: 640\ndistortion_model: plumb_bob\nd:\n- 0.0\n- 0.0\n- 0.0\n- 0.0\n- 0.0\nk:\n- 615.0\n- 0.0\n- 320.5\n- 0.0\n- 615.0\n- 239.5\n- 0.0\n- 0.0\n- 1.0\nr:\n- 1.0\n- 0.0\n- 0.0\n- 0.0\n- 1.0\n- 0.0\n- 0.0\n- 0.0\n- 1.0\np:\n- 615.0\n- 0.0\n- 320.5\n- 0.0\n- 0.0\n- 615.0\n- 239.5\n- 0.0\n- 0.0\n- 0.0\n- 1.0\n- 0.0\nbinning_x: 0\nbinning_y: 0\nroi:\n  x_offset: 0\n  y_offset: 0\n  height: 0\n  width: 0\n  do_rectify: false\n---\n",
+    )
+    .expect("write");
+    let rs = dir.path().join("calib.txt");
+    std::fs::write(
+        &rs,
+        " Intrinsic of \"Color\" / 640x480 / {YUYV/RGB8/BGR8/RGBA8/BGRA8/Y16}\n  Width:      \t640\n  Height:     \t480\n  PPX:        \t320.5\n  PPY:        \t239.5\n  Fx:         \t615\n  Fy:         \t615\n  Distortion: \tInverse Brown Conrady\n  Coeffs:     \t0  \t0  \t0  \t0  \t0  \n  FOV (deg):  \t54.97 x 42.63\n\n",
+    )
+    .expect("write");
+    for (file, name) in [(&ros2, "ros2.csv"), (&rs, "rs.csv")] {
+        let out = dir.path().join(name);
+        let mut a = score_args(s, out.to_str().expect("utf-8"));
+        a[6] = file.to_str().expect("utf-8").to_owned();
+        run(&strs(&a));
+        assert_eq!(column(&out, "right_pitch_deg"), want, "{name}");
+    }
+}

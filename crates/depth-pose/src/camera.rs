@@ -30,6 +30,10 @@ pub enum DistortionModel {
     BrownConrady,
     /// The Kannala–Brandt equidistant fisheye model with four coefficients.
     KannalaBrandt4,
+    /// OpenCV's rational model (ROS `rational_polynomial`): the radial factor
+    /// `(1 + k1 r² + k2 r⁴ + k3 r⁶) / (1 + k4 r² + k5 r⁴ + k6 r⁶)` with the tangential terms
+    /// of `plumb_bob`; `k4..k6` are [`Intrinsics::rational_coeffs`].
+    RationalPolynomial,
 }
 
 impl DistortionModel {
@@ -52,6 +56,7 @@ impl DistortionModel {
             "ftheta" | "3" => Self::Ftheta,
             "brown_conrady" | "plumb_bob" | "4" => Self::BrownConrady,
             "kannala_brandt4" | "kannala_brandt_4" | "equidistant" | "5" => Self::KannalaBrandt4,
+            "rational_polynomial" => Self::RationalPolynomial,
             _ => return None,
         })
     }
@@ -66,6 +71,7 @@ impl DistortionModel {
             Self::Ftheta => "ftheta",
             Self::BrownConrady => "brown_conrady",
             Self::KannalaBrandt4 => "kannala_brandt4",
+            Self::RationalPolynomial => "rational_polynomial",
         }
     }
 }
@@ -108,6 +114,10 @@ pub struct Intrinsics {
     /// Distortion coefficients `[k1, k2, p1, p2, k3]` (Kannala–Brandt: `[k1, k2, k3, k4, 0]`;
     /// F-theta: `[w, 0, 0, 0, 0]`).
     pub coeffs: [f64; 5],
+    /// `[k4, k5, k6]` of [`DistortionModel::RationalPolynomial`] (the denominator of its
+    /// radial factor); zero and unused for every other model.
+    #[serde(default)]
+    pub rational_coeffs: [f64; 3],
 }
 
 /// The JSON form: the model may be a name or a number, and `coeffs` may be shorter than 5.
@@ -123,6 +133,16 @@ struct IntrinsicsJson {
     model: Option<serde_json::Value>,
     #[serde(default)]
     coeffs: Vec<f64>,
+}
+
+/// The radial factor's numerator and denominator of the Brown–Conrady family at `r2`.
+fn radial(coeffs: &[f64; 5], rational: &[f64; 3], r2: f64) -> (f64, f64) {
+    let [k1, k2, _, _, k3] = *coeffs;
+    let [k4, k5, k6] = *rational;
+    (
+        1.0 + ((k3 * r2 + k2) * r2 + k1) * r2,
+        1.0 + ((k6 * r2 + k5) * r2 + k4) * r2,
+    )
 }
 
 impl Intrinsics {
@@ -195,7 +215,33 @@ impl Intrinsics {
             fy,
             model,
             coeffs,
+            rational_coeffs: [0.0; 3],
         })
+    }
+
+    /// Sets `[k4, k5, k6]` of [`DistortionModel::RationalPolynomial`].
+    ///
+    /// # Errors
+    /// [`DepthPoseError::InvalidIntrinsics`] when a coefficient is not finite, or non-zero for
+    /// another model (they would be ignored).
+    pub fn with_rational_coeffs(mut self, k4_k6: [f64; 3]) -> Result<Self, DepthPoseError> {
+        if let Some(i) = k4_k6.iter().position(|c| !c.is_finite()) {
+            return Err(DepthPoseError::InvalidIntrinsics {
+                field: "coeffs",
+                reason: format!("coeffs[{}] = {} must be finite", i + 5, k4_k6[i]),
+            });
+        }
+        if self.model != DistortionModel::RationalPolynomial && k4_k6.iter().any(|c| *c != 0.0) {
+            return Err(DepthPoseError::InvalidIntrinsics {
+                field: "coeffs",
+                reason: format!(
+                    "{} takes 5 coefficients; k4..k6 {k4_k6:?} belong to rational_polynomial",
+                    self.model.name()
+                ),
+            });
+        }
+        self.rational_coeffs = k4_k6;
+        Ok(self)
     }
 
     /// Pinhole intrinsics without distortion (model `none`).
@@ -249,20 +295,11 @@ impl Intrinsics {
                     .map_or_else(String::new, ToString::to_string)
             ),
         })?;
-        if raw.coeffs.len() > 5 {
-            return Err(DepthPoseError::InvalidIntrinsics {
-                field: "coeffs",
-                reason: format!(
-                    "{} coefficients given, at most 5 allowed ([k1, k2, p1, p2, k3])",
-                    raw.coeffs.len()
-                ),
-            });
-        }
-        let mut coeffs = [0.0; 5];
-        coeffs[..raw.coeffs.len()].copy_from_slice(&raw.coeffs);
+        let (coeffs, rational) = split_coeffs(model, &raw.coeffs)?;
         Self::try_new(
             raw.width, raw.height, raw.ppx, raw.ppy, raw.fx, raw.fy, model, coeffs,
-        )
+        )?
+        .with_rational_coeffs(rational)
     }
 
     /// Deprojects a pixel with a depth (the point's `z`, metres) to a point in the camera frame,
@@ -292,7 +329,13 @@ impl Intrinsics {
         let zero = self.coeffs.iter().all(|c| *c == 0.0);
         match self.model {
             DistortionModel::None | DistortionModel::ModifiedBrownConrady => (x, y),
-            DistortionModel::InverseBrownConrady | DistortionModel::BrownConrady if zero => (x, y),
+            DistortionModel::InverseBrownConrady
+            | DistortionModel::BrownConrady
+            | DistortionModel::RationalPolynomial
+                if zero && self.rational_coeffs.iter().all(|c| *c == 0.0) =>
+            {
+                (x, y)
+            }
             DistortionModel::InverseBrownConrady => match variant {
                 DeprojectionVariant::ClosedForm => {
                     let r2 = x * x + y * y;
@@ -318,11 +361,19 @@ impl Intrinsics {
                     (ux, uy)
                 }
             },
-            DistortionModel::BrownConrady => {
+            DistortionModel::BrownConrady | DistortionModel::RationalPolynomial => {
+                // OpenCV's `undistortPoints` fixed point (the rational model's denominator is
+                // 1 for plain Brown-Conrady).
+                let rational = if self.model == DistortionModel::RationalPolynomial {
+                    self.rational_coeffs
+                } else {
+                    [0.0; 3]
+                };
                 let (mut ux, mut uy) = (x, y);
                 for _ in 0..10 {
                     let r2 = ux * ux + uy * uy;
-                    let icdist = 1.0 / (1.0 + ((k3 * r2 + k2) * r2 + k1) * r2);
+                    let (num, den) = radial(&self.coeffs, &rational, r2);
+                    let icdist = den / num;
                     let dx = 2.0 * p1 * ux * uy + p2 * (r2 + 2.0 * ux * ux);
                     let dy = 2.0 * p2 * ux * uy + p1 * (r2 + 2.0 * uy * uy);
                     ux = (x - dx) * icdist;
@@ -385,9 +436,10 @@ impl Intrinsics {
                 x = dx;
                 y = dy;
             }
-            DistortionModel::BrownConrady => {
+            DistortionModel::BrownConrady | DistortionModel::RationalPolynomial => {
                 let r2 = x * x + y * y;
-                let f = 1.0 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2;
+                let (num, den) = radial(&self.coeffs, &self.rational_coeffs, r2);
+                let f = num / den;
                 let dx = x * f + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
                 let dy = y * f + 2.0 * p2 * x * y + p1 * (r2 + 2.0 * y * y);
                 x = dx;
@@ -423,6 +475,44 @@ impl Intrinsics {
             && pixel.x < f64::from(self.width) - 0.5
             && pixel.y < f64::from(self.height) - 0.5
     }
+}
+
+/// Splits a coefficient list into `[k1, k2, p1, p2, k3]` and the rational model's
+/// `[k4, k5, k6]`; missing trailing coefficients are zero.
+pub(crate) fn split_coeffs(
+    model: DistortionModel,
+    given: &[f64],
+) -> Result<([f64; 5], [f64; 3]), DepthPoseError> {
+    let max = if model == DistortionModel::RationalPolynomial {
+        8
+    } else {
+        5
+    };
+    if given.len() > max {
+        return Err(DepthPoseError::InvalidIntrinsics {
+            field: "coeffs",
+            reason: format!(
+                "{} coefficients given, at most {max} allowed for {} ({})",
+                given.len(),
+                model.name(),
+                if max == 8 {
+                    "[k1, k2, p1, p2, k3, k4, k5, k6]"
+                } else {
+                    "[k1, k2, p1, p2, k3]"
+                }
+            ),
+        });
+    }
+    let mut coeffs = [0.0; 5];
+    let mut rational = [0.0; 3];
+    for (i, c) in given.iter().enumerate() {
+        if i < 5 {
+            coeffs[i] = *c;
+        } else {
+            rational[i - 5] = *c;
+        }
+    }
+    Ok((coeffs, rational))
 }
 
 impl<'de> Deserialize<'de> for Intrinsics {

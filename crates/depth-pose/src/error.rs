@@ -17,6 +17,16 @@ pub enum DepthPoseError {
         /// What is wrong and what is allowed.
         reason: String,
     },
+    /// An intrinsics file in one of the tools' formats lacks a field or holds a bad value.
+    #[error("{format} intrinsics at {at}: {reason}")]
+    IntrinsicsFile {
+        /// The format it was read as (`ros camera_info`, `rs-enumerate-devices -c`, ...).
+        format: &'static str,
+        /// The field, line or stream.
+        at: String,
+        /// What is wrong and what is expected.
+        reason: String,
+    },
     /// A JSON document does not parse.
     #[error("invalid {what} json at line {line}, column {column}: {message}")]
     Json {

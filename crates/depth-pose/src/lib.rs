@@ -40,6 +40,7 @@ pub mod depth;
 mod error;
 mod estimate;
 pub mod filter;
+pub mod intrinsics_io;
 mod live;
 pub mod mmpose;
 pub mod report;

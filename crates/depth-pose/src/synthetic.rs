@@ -355,6 +355,7 @@ impl Scene {
             fy: 615.0,
             model: DistortionModel::InverseBrownConrady,
             coeffs: [0.0; 5],
+            rational_coeffs: [0.0; 3],
         }
     }
 

@@ -859,3 +859,321 @@ fn a_depth_image_of_another_size_names_both_sizes() {
         "invalid frame: depth image is 320x240 but the intrinsics describe 640x480"
     );
 }
+
+/// The intrinsics formats, each read from a fixture written as its tool writes it; the
+/// expected values are transcribed from the fixture's text.
+mod intrinsics_formats {
+    use super::*;
+    use depth_pose::intrinsics_io::{IntrinsicsFormat, IntrinsicsOptions, read_intrinsics};
+    use depth_pose::nalgebra::Point3;
+    use std::path::PathBuf;
+
+    fn fixture(name: &str) -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/intrinsics")
+            .join(name)
+    }
+
+    #[track_caller]
+    fn check(
+        name: &str,
+        options: &IntrinsicsOptions,
+        format: IntrinsicsFormat,
+        size: (u32, u32),
+        [fx, fy, ppx, ppy]: [f64; 4],
+        model: DistortionModel,
+        coeffs: &[f64],
+    ) -> Intrinsics {
+        let (k, got_format) =
+            read_intrinsics(&fixture(name), options).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(got_format, format, "{name}");
+        assert_eq!((k.width, k.height), size, "{name}");
+        for (got, want, what) in [
+            (k.fx, fx, "fx"),
+            (k.fy, fy, "fy"),
+            (k.ppx, ppx, "ppx"),
+            (k.ppy, ppy, "ppy"),
+        ] {
+            assert!((got - want).abs() < 1e-9, "{name} {what}: {got} vs {want}");
+        }
+        assert_eq!(k.model, model, "{name}");
+        let all: Vec<f64> = k.coeffs.iter().chain(&k.rational_coeffs).copied().collect();
+        for (i, want) in coeffs.iter().enumerate() {
+            assert!((all[i] - want).abs() < 1e-12, "{name} coeffs[{i}]");
+        }
+        assert!(all[coeffs.len()..].iter().all(|c| *c == 0.0), "{name}");
+        k
+    }
+
+    const D435_COLOR: [f64; 4] = [
+        615.359_497_070_312_5,
+        615.597_229_003_906_2,
+        321.247_467_041_015_6,
+        238.940_124_511_718_75,
+    ];
+
+    #[test]
+    fn ros_camera_info_in_yaml_and_json_from_ros_1_and_ros_2() {
+        let default = IntrinsicsOptions::default();
+        for name in [
+            "ros1_rostopic_echo_camera_info.yaml",
+            "ros1_rosbridge_camera_info.json",
+        ] {
+            check(
+                name,
+                &default,
+                IntrinsicsFormat::RosCameraInfo,
+                (640, 480),
+                D435_COLOR,
+                DistortionModel::BrownConrady,
+                &[],
+            );
+        }
+        // A D455 colour stream from realsense-ros: its coefficients are inverse
+        // Brown-Conrady, labelled plumb_bob; the option says so.
+        let d455 = [
+            -0.055_522_385_984_659_2,
+            0.068_148_814_141_750_3,
+            -0.000_710_911_850_910_634,
+            0.000_287_693_098_653_108,
+            -0.022_311_732_172_966,
+        ];
+        let k455 = [
+            641.005_065_917_968_8,
+            640.281_616_210_937_5,
+            644.570_312_5,
+            360.949_859_619_140_6,
+        ];
+        check(
+            "ros2_topic_echo_camera_info.yaml",
+            &default,
+            IntrinsicsFormat::RosCameraInfo,
+            (1280, 720),
+            k455,
+            DistortionModel::BrownConrady,
+            &d455,
+        );
+        let realsense_ros = IntrinsicsOptions {
+            plumb_bob_as: DistortionModel::InverseBrownConrady,
+            ..IntrinsicsOptions::default()
+        };
+        check(
+            "ros2_topic_echo_camera_info.yaml",
+            &realsense_ros,
+            IntrinsicsFormat::RosCameraInfo,
+            (1280, 720),
+            k455,
+            DistortionModel::InverseBrownConrady,
+            &d455,
+        );
+        check(
+            "ros2_rosbridge_camera_info_rational.json",
+            &default,
+            IntrinsicsFormat::RosCameraInfo,
+            (1280, 720),
+            [
+                608.934_692_382_812_5,
+                608.832_397_460_937_5,
+                637.955_688_476_562_5,
+                366.563_568_115_234_4,
+            ],
+            DistortionModel::RationalPolynomial,
+            &[
+                0.493_816_345_930_099_5,
+                -2.710_266_113_281_25,
+                0.000_715_022_664_517_164_2,
+                -0.000_254_226_402_612_403_1,
+                1.572_233_915_328_979_5,
+                0.373_034_000_396_728_5,
+                -2.537_773_132_324_218_8,
+                1.502_768_397_331_237_8,
+            ],
+        );
+        check(
+            "ros_calibration_ost.yaml",
+            &default,
+            IntrinsicsFormat::RosCalibrationFile,
+            (640, 480),
+            [612.718_417, 613.095_215, 316.453_207, 243.104_56],
+            DistortionModel::BrownConrady,
+            &[0.126_521, -0.253_114, 0.001_472, -0.002_153, 0.0],
+        );
+    }
+
+    #[test]
+    fn realsense_tools_open3d_and_python_dumps() {
+        let default = IntrinsicsOptions::default();
+        let color_640 = IntrinsicsOptions {
+            size: Some((640, 480)),
+            ..IntrinsicsOptions::default()
+        };
+        check(
+            "rs_enumerate_devices_c.txt",
+            &color_640,
+            IntrinsicsFormat::RsEnumerateDevices,
+            (640, 480),
+            [
+                615.359_497_070_312,
+                615.597_229_003_906,
+                321.247_467_041_016,
+                238.940_124_511_719,
+            ],
+            DistortionModel::InverseBrownConrady,
+            &[],
+        );
+        let depth_1280 = IntrinsicsOptions {
+            stream: "Depth".to_owned(),
+            size: Some((1280, 720)),
+            ..IntrinsicsOptions::default()
+        };
+        check(
+            "rs_enumerate_devices_c.txt",
+            &depth_1280,
+            IntrinsicsFormat::RsEnumerateDevices,
+            (1280, 720),
+            [
+                639.078_796_386_719,
+                639.078_796_386_719,
+                639.204_162_597_656,
+                356.401_855_468_75,
+            ],
+            DistortionModel::BrownConrady,
+            &[],
+        );
+        // Two colour sizes listed and none chosen: an error naming both.
+        let e = read_intrinsics(&fixture("rs_enumerate_devices_c.txt"), &default)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("640x480, 1280x720"), "{e}");
+        check(
+            "open3d_camera_intrinsic.json",
+            &default,
+            IntrinsicsFormat::Open3d,
+            (640, 480),
+            D435_COLOR,
+            DistortionModel::None,
+            &[],
+        );
+        check(
+            "pyrealsense2_dump.json",
+            &default,
+            IntrinsicsFormat::RealSenseJson,
+            (640, 480),
+            D435_COLOR,
+            DistortionModel::InverseBrownConrady,
+            &[],
+        );
+        let depth = IntrinsicsOptions {
+            stream: "depth".to_owned(),
+            ..IntrinsicsOptions::default()
+        };
+        check(
+            "pyrealsense2_dump.json",
+            &depth,
+            IntrinsicsFormat::RealSenseJson,
+            (640, 480),
+            [
+                383.447_296_142_578_1,
+                383.447_296_142_578_1,
+                319.522_521_972_656_2,
+                237.841_110_229_492_2,
+            ],
+            DistortionModel::BrownConrady,
+            &[],
+        );
+        check(
+            "pyrealsense2_print.txt",
+            &default,
+            IntrinsicsFormat::PyRealSensePrint,
+            (1280, 720),
+            [641.005, 640.282, 644.57, 360.95],
+            DistortionModel::InverseBrownConrady,
+            &[
+                -0.055_522_4,
+                0.068_148_8,
+                -0.000_710_912,
+                0.000_287_693,
+                -0.022_311_7,
+            ],
+        );
+        check(
+            "pyrealsense2_print_old.txt",
+            &default,
+            IntrinsicsFormat::PyRealSensePrint,
+            (640, 480),
+            [597.267, 597.267, 319.115, 234.382],
+            DistortionModel::BrownConrady,
+            &[],
+        );
+        // The RealSense JSON of the crate's own example is still read.
+        check(
+            "../intrinsics_d435_color.json",
+            &default,
+            IntrinsicsFormat::RealSenseJson,
+            (640, 480),
+            {
+                let k = Intrinsics::from_json_str(
+                    &std::fs::read_to_string(fixture("../intrinsics_d435_color.json")).unwrap(),
+                )
+                .unwrap();
+                [k.fx, k.fy, k.ppx, k.ppy]
+            },
+            DistortionModel::InverseBrownConrady,
+            &[],
+        );
+    }
+
+    #[test]
+    fn a_row_major_matrix_in_an_open3d_file_is_refused() {
+        let text = r#"{"width": 640, "height": 480, "intrinsic_matrix": [615.0, 0.0, 320.0, 0.0, 615.0, 240.0, 0.0, 0.0, 1.0]}"#;
+        let e = depth_pose::intrinsics_io::parse_intrinsics(text, &IntrinsicsOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("column-major"), "{e}");
+    }
+
+    /// OpenCV's rational projection (`projectPoints` with CALIB_RATIONAL_MODEL), written out
+    /// here: the deprojection must invert it.
+    fn opencv_rational_project(k: &Intrinsics, d: &[f64; 8], p: &Point3<f64>) -> Point2<f64> {
+        let (x, y) = (p.x / p.z, p.y / p.z);
+        let r2 = x * x + y * y;
+        let [k1, k2, p1, p2, k3, k4, k5, k6] = *d;
+        let radial = (1.0 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2)
+            / (1.0 + k4 * r2 + k5 * r2 * r2 + k6 * r2 * r2 * r2);
+        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        Point2::new(k.fx * xd + k.ppx, k.fy * yd + k.ppy)
+    }
+
+    #[test]
+    fn rational_polynomial_deprojection_inverts_opencvs_projection() {
+        let (k, _) = read_intrinsics(
+            &fixture("ros2_rosbridge_camera_info_rational.json"),
+            &IntrinsicsOptions::default(),
+        )
+        .unwrap();
+        let d = [
+            k.coeffs[0],
+            k.coeffs[1],
+            k.coeffs[2],
+            k.coeffs[3],
+            k.coeffs[4],
+            k.rational_coeffs[0],
+            k.rational_coeffs[1],
+            k.rational_coeffs[2],
+        ];
+        let mut worst: f64 = 0.0;
+        for i in -4..=4 {
+            for j in -3..=3 {
+                let p = Point3::new(0.12 * f64::from(i), 0.1 * f64::from(j), 1.0);
+                let pixel = opencv_rational_project(&k, &d, &p);
+                let q = k.deproject(pixel, 1.0, depth_pose::DeprojectionVariant::Iterative);
+                worst = worst.max((q - p).norm());
+                // And our own projection agrees with OpenCV's formula.
+                let back = k.project(&p).unwrap();
+                assert!((back - pixel).norm() < 1e-9, "{back} vs {pixel}");
+            }
+        }
+        assert!(worst < 1e-4, "worst deprojection error {worst} m at 1 m");
+    }
+}
