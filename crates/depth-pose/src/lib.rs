@@ -54,8 +54,8 @@ pub use error::DepthPoseError;
 pub use estimate::{Estimate, KeypointMiss, Unknown};
 pub use filter::OneEuroSettings;
 pub use live::{
-    ArmAngles, ArmResult, Frame, FrameResult, HandleRotation, JointDepthOffsets, LiveRula,
-    LiveSettings, PostureSettings, WorksheetInputs, device_from_shoulder, evaluate,
+    ArmAngles, ArmResult, Frame, FrameResult, HandleRotation, HeadModel, JointDepthOffsets,
+    LiveRula, LiveSettings, PostureSettings, WorksheetInputs, device_from_shoulder, evaluate,
 };
 pub use nalgebra;
 pub use rula_core;

@@ -109,6 +109,53 @@ impl JointDepthOffsets {
     }
 }
 
+/// The head model that places the ears (and so the neck angles) without a fixed ear depth.
+///
+/// The head is a sphere: the ray through the ears' pixel midpoint meets its visible surface
+/// (robust patch depth there), and its centre lies `head_radius_m` farther along that ray (exact
+/// for a sphere from any direction). Each ear is where its own pixel ray meets the sphere of
+/// radius `ear_half_width_m` about that centre; of the near and far meeting points, the pair
+/// that puts the ears on opposite sides of the centre is taken (the far ear of an oblique view
+/// is on the far side: its patch depth, which belongs to the face or the near side of the head,
+/// is not used). An ear ray that misses that sphere (noise) takes its closest point to the
+/// centre.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HeadModel {
+    /// Head radius, metres. Default 0.09 (an adult head's half breadth and depth, about).
+    pub head_radius_m: f64,
+    /// Head centre to each ear keypoint, metres. Default 0.075.
+    pub ear_half_width_m: f64,
+}
+
+impl Default for HeadModel {
+    fn default() -> Self {
+        Self {
+            head_radius_m: 0.09,
+            ear_half_width_m: 0.075,
+        }
+    }
+}
+
+impl HeadModel {
+    fn validate(&self) -> Result<(), DepthPoseError> {
+        check_setting(
+            "head.head_radius_m",
+            self.head_radius_m,
+            0.03,
+            0.2,
+            "[0.03, 0.2] m",
+        )?;
+        check_setting(
+            "head.ear_half_width_m",
+            self.ear_half_width_m,
+            0.03,
+            0.15,
+            "[0.03, 0.15] m",
+        )
+    }
+}
+
 /// Thresholds for the neck and trunk adjustments, degrees. RULA gives no numbers for
 /// "twisted" and "side-bent"; these are ours, and each is a parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -208,6 +255,9 @@ pub struct LiveSettings {
     pub depth: PatchDepthSettings,
     /// Surface-to-joint-centre offsets.
     pub offsets: JointDepthOffsets,
+    /// The head model placing the ears. Default on; `None` moves each ear's own patch depth
+    /// by `offsets.ear_m` instead (biased in oblique views: the far ear's depth is the face's).
+    pub head: Option<HeadModel>,
     /// One Euro filter of the 3D keypoints; `None` scores each frame on its own. Default on.
     pub filter: Option<OneEuroSettings>,
     /// Stick model.
@@ -230,6 +280,7 @@ impl Default for LiveSettings {
             deprojection: DeprojectionVariant::Iterative,
             depth: PatchDepthSettings::default(),
             offsets: JointDepthOffsets::default(),
+            head: Some(HeadModel::default()),
             filter: Some(OneEuroSettings::default()),
             body: BodySettings::default(),
             posture: PostureSettings::default(),
@@ -259,6 +310,9 @@ impl LiveSettings {
         )?;
         self.depth.validate()?;
         self.offsets.validate()?;
+        if let Some(h) = &self.head {
+            h.validate()?;
+        }
         if let Some(f) = &self.filter {
             f.validate()?;
         }
@@ -308,8 +362,17 @@ pub struct Frame<'a> {
 pub struct ArmAngles {
     /// Shoulder pitch `atan2(y, -z)` of the elbow, degrees.
     pub pitch_deg: f64,
-    /// Shoulder abduction `atan2(x, -z)` of the elbow, degrees.
+    /// Shoulder abduction: the upper arm's angle out of the sagittal plane,
+    /// `asin(x / |e|)` of the elbow `e` in the shoulder frame, degrees, positive away from the
+    /// body. Continuous through and above 90° of flexion (the thesis's `atan2(x, -z)` flips to
+    /// ±180° there); equal to it for an arm in the frontal plane.
     pub abduction_deg: f64,
+    /// ISB's shoulder convention (Wu et al. 2005, Y-X-Y): the angle of the plane of elevation,
+    /// `atan2(x, y)`, 0° forward (flexion), 90° sideways (abduction); undefined, and reported
+    /// as 0, for a hanging arm.
+    pub elevation_plane_deg: f64,
+    /// ISB's elevation: the upper arm's angle from hanging, `acos(-z / |e|)`, degrees.
+    pub elevation_deg: f64,
     /// Elbow bend (0 = straight), degrees.
     pub elbow_bend_deg: f64,
     /// The wrist's lateral coordinate in the shoulder frame, metres.
@@ -520,8 +583,101 @@ impl LiveRula {
                 (other, _) => other,
             };
         }
+        if let Some(head) = self.settings.head {
+            let ears = self.head_model_ears(keypoints, &frame.depth, &head);
+            for (joint, ear) in [(Joint::LeftEar, ears.0), (Joint::RightEar, ears.1)] {
+                let i = joint.index();
+                points[i] = match (ear, self.settings.filter.is_some()) {
+                    (Ok(p), true) => Ok(self.filters[i].filter(frame.time_s, p)),
+                    (other, _) => other,
+                };
+            }
+        }
         let skeleton = Skeleton3d::new(points);
         evaluate(&skeleton, frame.time_s, frame.handle, &self.settings)
+    }
+
+    /// The ears from [`HeadModel`]: (left, right).
+    fn head_model_ears(
+        &self,
+        keypoints: &Keypoints2d,
+        depth: &DepthView<'_>,
+        head: &HeadModel,
+    ) -> (
+        Result<Point3<f64>, KeypointMiss>,
+        Result<Point3<f64>, KeypointMiss>,
+    ) {
+        let s = &self.settings;
+        let pixel = |joint| -> Result<Point2<f64>, KeypointMiss> {
+            let k = keypoints.get(joint).ok_or(KeypointMiss::NotDetected)?;
+            if k.score.is_nan() || k.score < s.confidence_threshold {
+                return Err(KeypointMiss::LowConfidence {
+                    score: k.score,
+                    threshold: s.confidence_threshold,
+                });
+            }
+            if !(k.pixel.x.is_finite()
+                && k.pixel.y.is_finite()
+                && self.intrinsics.contains(k.pixel))
+            {
+                return Err(KeypointMiss::OutsideImage);
+            }
+            Ok(k.pixel)
+        };
+        let (left, right) = match (pixel(Joint::LeftEar), pixel(Joint::RightEar)) {
+            (Ok(l), Ok(r)) => (l, r),
+            (l, r) => {
+                // One ear alone cannot place the head: both are unknown.
+                let miss = l.err().or(r.err()).unwrap_or(KeypointMiss::NotDetected);
+                return (Err(miss), Err(miss));
+            }
+        };
+        let mid = Point2::new((left.x + right.x) / 2.0, (left.y + right.y) / 2.0);
+        let z = match patch_depth_m(depth, mid, &s.depth) {
+            Ok(z) => z,
+            Err(m) => {
+                let miss = match m {
+                    DepthMiss::OutsideImage => KeypointMiss::OutsideImage,
+                    DepthMiss::TooFewValid { inliers, required } => {
+                        KeypointMiss::NoDepth { inliers, required }
+                    }
+                };
+                return (Err(miss), Err(miss));
+            }
+        };
+        let surface = self.intrinsics.deproject(mid, z, s.deprojection).coords;
+        let Some(toward) = surface.try_normalize(1e-9) else {
+            return (
+                Err(KeypointMiss::OutsideImage),
+                Err(KeypointMiss::OutsideImage),
+            );
+        };
+        let centre = surface + head.head_radius_m * toward;
+        let h = head.ear_half_width_m;
+        // Near and far points of an ear's ray on the sphere of radius h about the centre.
+        let candidates = |p: Point2<f64>| {
+            let d = self
+                .intrinsics
+                .deproject(p, 1.0, s.deprojection)
+                .coords
+                .try_normalize(1e-12)
+                .unwrap_or_else(nalgebra::Vector3::z);
+            let b = d.dot(&centre);
+            let disc = b * b - centre.norm_squared() + h * h;
+            let root = disc.max(0.0).sqrt();
+            [(b - root) * d, (b + root) * d]
+        };
+        let (cl, cr) = (candidates(left), candidates(right));
+        let mut best = (f64::INFINITY, cl[0], cr[0]);
+        for l in cl {
+            for r in cr {
+                let asym = ((l - centre) + (r - centre)).norm();
+                if asym < best.0 {
+                    best = (asym, l, r);
+                }
+            }
+        }
+        (Ok(Point3::from(best.1)), Ok(Point3::from(best.2)))
     }
 }
 
@@ -621,9 +777,18 @@ fn arm_result(
         .and_then(|t| body::arm_geometry(skeleton, t, side, &settings.body));
     let angles = geometry.as_ref().map_err(Clone::clone).map(|g| {
         let a = arm::shoulder_angles(&g.elbow_in_shoulder_m);
+        let e = g.elbow_in_shoulder_m.coords;
+        let r = e.norm().max(f64::MIN_POSITIVE);
+        let hanging = e.x.hypot(e.y) < 1e-9;
         ArmAngles {
             pitch_deg: a.pitch_deg,
-            abduction_deg: a.abduction_deg,
+            abduction_deg: (e.x / r).clamp(-1.0, 1.0).asin().to_degrees(),
+            elevation_plane_deg: if hanging {
+                0.0
+            } else {
+                e.x.atan2(e.y).to_degrees()
+            },
+            elevation_deg: (-e.z / r).clamp(-1.0, 1.0).acos().to_degrees(),
             elbow_bend_deg: arm::elbow_bend_deg(&g.elbow_in_shoulder_m, &g.wrist_in_shoulder_m),
             wrist_x_m: g.wrist_in_shoulder_m.x,
         }

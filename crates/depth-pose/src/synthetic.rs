@@ -111,6 +111,10 @@ pub struct Operator {
     pub trunk_flexion_deg: f64,
     /// Forward bend of the head and neck against the trunk, degrees. Default 0.
     pub neck_flexion_deg: f64,
+    /// Rotation of the head about its own up axis, degrees, positive turning the right ear
+    /// forward (the face toward the operator's left); the sign of
+    /// [`crate::body::NeckAngles::twist_deg`]. Default 0.
+    pub neck_twist_deg: f64,
     /// The right arm.
     pub right: ArmPose,
     /// The left arm.
@@ -129,6 +133,7 @@ impl Default for Operator {
             trunk_m: 0.50,
             trunk_flexion_deg: 0.0,
             neck_flexion_deg: 0.0,
+            neck_twist_deg: 0.0,
             right: ArmPose::default(),
             left: ArmPose::default(),
             stance: Stance::Seated,
@@ -192,7 +197,11 @@ impl Operator {
         let (le, lw) = self.arm(-1.0, &self.left, ls);
         let n = self.neck_flexion_deg.to_radians();
         let head_up = n.cos() * z + n.sin() * y;
-        let head_fwd = n.cos() * y - n.sin() * z;
+        let head_fwd0 = n.cos() * y - n.sin() * z;
+        let tw = self.neck_twist_deg.to_radians();
+        // Turning about head_up by tw: the right axis x goes toward forward.
+        let head_fwd = tw.cos() * head_fwd0 - tw.sin() * x;
+        let x = tw.cos() * x + tw.sin() * head_fwd0;
         let head = mid_sh + 0.17 * head_up;
         let rh = mid_hip + self.hip_width_m / 2.0 * Vector3::x();
         let lh = mid_hip - self.hip_width_m / 2.0 * Vector3::x();

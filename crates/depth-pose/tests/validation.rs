@@ -1,7 +1,7 @@
 //! Validation without a camera: synthetic frames rendered from known skeletons.
 //!
-//! The true arm angles come from the generator's parameters (analytically: the pitch is the
-//! flexion, the bend is the bend, the abduction is `atan2(sin a, cos a cos f)`), not from the
+//! The true arm angles come from the generator's parameters (the pitch is the flexion, the
+//! bend is the bend, the abduction out of the sagittal plane is the abduction), not from the
 //! code under test.
 
 #![allow(
@@ -23,16 +23,10 @@ const NEUTRAL: Option<HandleRotation> = Some(HandleRotation {
     roll_deg: 0.0,
 });
 
+/// The generator raises the arm forward by `f`, then outward by `a` out of the sagittal plane:
+/// the pitch `atan2(y, -z)` is `f` and the abduction (the angle out of the sagittal plane) `a`.
 fn truth(pose: &ArmPose) -> (f64, f64, f64) {
-    let (f, a) = (
-        pose.flexion_deg.to_radians(),
-        pose.abduction_deg.to_radians(),
-    );
-    (
-        pose.flexion_deg,
-        a.sin().atan2(a.cos() * f.cos()).to_degrees(),
-        pose.elbow_bend_deg,
-    )
+    (pose.flexion_deg, pose.abduction_deg, pose.elbow_bend_deg)
 }
 
 fn random_pose(rng: &mut Rng) -> ArmPose {
@@ -306,7 +300,14 @@ fn arm_rula_matches_the_truth_away_from_band_edges() {
     let mut compared = 0;
     for i in 0..40 {
         let pose = random_pose(&mut rng);
-        let (pitch, abduction, bend) = truth(&pose);
+        let (pitch, _, bend) = truth(&pose);
+        // The arm-only RULA keeps the thesis's abduction `atan2(x, -z)`, which for the
+        // generator's arm is `atan2(sin a, cos a cos f)`.
+        let (f, a) = (
+            pose.flexion_deg.to_radians(),
+            pose.abduction_deg.to_radians(),
+        );
+        let abduction = a.sin().atan2(a.cos() * f.cos()).to_degrees();
         let edges = [
             (pitch, [-20.0, 20.0, 45.0, 90.0].as_slice()),
             (abduction, &[20.0]),
