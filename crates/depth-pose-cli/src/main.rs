@@ -571,7 +571,7 @@ fn score(args: &ScoreArgs) -> Result<()> {
     );
     let mut writer = csv::Writer::from_writer(Vec::new());
     writer.write_record(report::csv_header())?;
-    let (mut bad, mut scored) = (0_usize, 0_usize);
+    let (mut bad, mut scored, mut occluded) = (0_usize, 0_usize, 0_usize);
     for (index, item) in items.iter().enumerate() {
         let lookup = |map: &HashMap<String, Vec<f64>>| {
             map.get(&item.name)
@@ -643,6 +643,9 @@ fn score(args: &ScoreArgs) -> Result<()> {
                 )
             }
         };
+        if !report::occluded_joints(&result).is_empty() {
+            occluded += 1;
+        }
         writer.write_record(report::csv_record(&item.name, &result))?;
         bar.inc(1);
     }
@@ -670,7 +673,7 @@ fn score(args: &ScoreArgs) -> Result<()> {
         outputs.commit()?;
     }
     warn(format_args!(
-        "{scored} frames scored, {bad} unreadable; wrote {}",
+        "{scored} frames scored, {bad} unreadable, {occluded} with a self-occluded keypoint; wrote {}",
         if to_stdout {
             "the csv to stdout".into()
         } else {

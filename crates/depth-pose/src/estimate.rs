@@ -25,6 +25,15 @@ pub enum KeypointMiss {
         /// Agreeing pixels required.
         required: u32,
     },
+    /// Self-occlusion: the keypoint's depth lies in front of every place the calibrated limb
+    /// length allows for it (its depth is another body part's, usually the forearm or the hand
+    /// in front of it).
+    Occluded {
+        /// How far in front of the nearest allowed place, metres.
+        in_front_m: f64,
+        /// The segment whose length was used (`right upper arm`).
+        segment: &'static str,
+    },
 }
 
 /// Why a value is unknown in this frame.
@@ -86,6 +95,13 @@ impl std::fmt::Display for Unknown {
                     write!(f, "{joint} confidence {score:.3} below {threshold}")
                 }
                 KeypointMiss::OutsideImage => write!(f, "{joint} outside the depth image"),
+                KeypointMiss::Occluded {
+                    in_front_m,
+                    segment,
+                } => write!(
+                    f,
+                    "{joint} occluded: its depth is {in_front_m:.3} m in front of where the calibrated {segment} length allows"
+                ),
                 KeypointMiss::NoDepth { inliers, required } => {
                     write!(
                         f,

@@ -55,7 +55,8 @@ pub use estimate::{Estimate, KeypointMiss, Unknown};
 pub use filter::OneEuroSettings;
 pub use live::{
     ArmAngles, ArmResult, Frame, FrameResult, HandleRotation, HeadModel, JointDepthOffsets,
-    LiveRula, LiveSettings, PostureSettings, WorksheetInputs, device_from_shoulder, evaluate,
+    LiveRula, LiveSettings, OcclusionSettings, PostureSettings, WorksheetInputs,
+    device_from_shoulder, evaluate,
 };
 pub use nalgebra;
 pub use rula_core;

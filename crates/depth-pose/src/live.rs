@@ -126,6 +126,8 @@ pub struct HeadModel {
     pub head_radius_m: f64,
     /// Head centre to each ear keypoint, metres. Default 0.075.
     pub ear_half_width_m: f64,
+    /// Head centre to the nose keypoint, metres; 0 leaves the nose out. Default 0.092.
+    pub nose_from_centre_m: f64,
 }
 
 impl Default for HeadModel {
@@ -133,6 +135,7 @@ impl Default for HeadModel {
         Self {
             head_radius_m: 0.09,
             ear_half_width_m: 0.075,
+            nose_from_centre_m: 0.092,
         }
     }
 }
@@ -152,7 +155,74 @@ impl HeadModel {
             0.03,
             0.15,
             "[0.03, 0.15] m",
-        )
+        )?;
+        if self.nose_from_centre_m != 0.0 {
+            check_setting(
+                "head.nose_from_centre_m",
+                self.nose_from_centre_m,
+                0.03,
+                0.2,
+                "0 (unused) or [0.03, 0.2] m",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Self-occlusion detection from calibrated limb lengths.
+///
+/// The first `calibration_frames` plausible lengths of each upper arm and forearm (shoulder to
+/// elbow, elbow to wrist; plausible: inside [`BodySettings`]' ranges) give its length (their
+/// median). Afterwards an elbow (wrist) whose lifted joint centre lies more than `tolerance_m`
+/// nearer the camera than the nearest point of its pixel ray at that length from the shoulder
+/// (elbow) is [`KeypointMiss::Occluded`]: its depth belongs to something in front of it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OcclusionSettings {
+    /// Frames whose lengths calibrate each segment, in [1, 64]. Default 15.
+    pub calibration_frames: u32,
+    /// Depth in front of the allowed place that counts as occlusion, metres. Default 0.04.
+    pub tolerance_m: f64,
+}
+
+impl Default for OcclusionSettings {
+    fn default() -> Self {
+        Self {
+            calibration_frames: 15,
+            tolerance_m: 0.04,
+        }
+    }
+}
+
+/// The most calibration samples kept per segment.
+const MAX_CALIBRATION: usize = 64;
+
+/// Lengths of one segment gathered for calibration (fixed memory).
+#[derive(Debug, Clone, Copy)]
+struct SegmentCalibration {
+    samples: [f64; MAX_CALIBRATION],
+    count: usize,
+    length_m: Option<f64>,
+}
+
+impl SegmentCalibration {
+    const EMPTY: Self = Self {
+        samples: [0.0; MAX_CALIBRATION],
+        count: 0,
+        length_m: None,
+    };
+
+    fn add(&mut self, length_m: f64, wanted: usize) {
+        if self.length_m.is_some() || self.count >= wanted.min(MAX_CALIBRATION) {
+            return;
+        }
+        self.samples[self.count] = length_m;
+        self.count += 1;
+        if self.count == wanted.min(MAX_CALIBRATION) {
+            let s = &mut self.samples[..self.count];
+            s.sort_by(f64::total_cmp);
+            self.length_m = Some(s[s.len() / 2]);
+        }
     }
 }
 
@@ -258,6 +328,8 @@ pub struct LiveSettings {
     /// The head model placing the ears. Default on; `None` moves each ear's own patch depth
     /// by `offsets.ear_m` instead (biased in oblique views: the far ear's depth is the face's).
     pub head: Option<HeadModel>,
+    /// Self-occlusion detection from calibrated limb lengths. Default on; `None` turns it off.
+    pub occlusion: Option<OcclusionSettings>,
     /// One Euro filter of the 3D keypoints; `None` scores each frame on its own. Default on.
     pub filter: Option<OneEuroSettings>,
     /// Stick model.
@@ -281,6 +353,7 @@ impl Default for LiveSettings {
             depth: PatchDepthSettings::default(),
             offsets: JointDepthOffsets::default(),
             head: Some(HeadModel::default()),
+            occlusion: Some(OcclusionSettings::default()),
             filter: Some(OneEuroSettings::default()),
             body: BodySettings::default(),
             posture: PostureSettings::default(),
@@ -312,6 +385,22 @@ impl LiveSettings {
         self.offsets.validate()?;
         if let Some(h) = &self.head {
             h.validate()?;
+        }
+        if let Some(o) = &self.occlusion {
+            check_setting(
+                "occlusion.calibration_frames",
+                f64::from(o.calibration_frames),
+                1.0,
+                64.0,
+                "[1, 64]",
+            )?;
+            check_setting(
+                "occlusion.tolerance_m",
+                o.tolerance_m,
+                0.005,
+                0.5,
+                "[0.005, 0.5] m",
+            )?;
         }
         if let Some(f) = &self.filter {
             f.validate()?;
@@ -468,6 +557,8 @@ pub struct LiveRula {
     intrinsics: Intrinsics,
     settings: LiveSettings,
     filters: [PointFilter; 17],
+    /// Right upper arm, right forearm, left upper arm, left forearm.
+    segments: [SegmentCalibration; 4],
 }
 
 impl LiveRula {
@@ -482,6 +573,7 @@ impl LiveRula {
             intrinsics,
             settings,
             filters: [filter; 17],
+            segments: [SegmentCalibration::EMPTY; 4],
         })
     }
 
@@ -501,6 +593,89 @@ impl LiveRula {
     pub fn reset(&mut self) {
         for f in &mut self.filters {
             f.reset();
+        }
+    }
+
+    /// Forgets the calibrated limb lengths too (a change of operator).
+    pub fn reset_calibration(&mut self) {
+        self.reset();
+        self.segments = [SegmentCalibration::EMPTY; 4];
+    }
+
+    /// The calibrated lengths, metres: right upper arm, right forearm, left upper arm, left
+    /// forearm (`None` while still calibrating).
+    #[must_use]
+    pub fn calibrated_lengths_m(&self) -> [Option<f64>; 4] {
+        self.segments.map(|s| s.length_m)
+    }
+
+    /// Marks elbows and wrists whose depth is in front of where the calibrated lengths allow,
+    /// and gathers calibration lengths from the others.
+    fn check_occlusion(
+        &mut self,
+        points: &mut [Result<Point3<f64>, KeypointMiss>; 17],
+        occlusion: &OcclusionSettings,
+    ) {
+        let chains = [
+            (
+                0,
+                Joint::RightShoulder,
+                Joint::RightElbow,
+                "right upper arm",
+                self.settings.body.upper_arm_m,
+            ),
+            (
+                1,
+                Joint::RightElbow,
+                Joint::RightWrist,
+                "right forearm",
+                self.settings.body.forearm_m,
+            ),
+            (
+                2,
+                Joint::LeftShoulder,
+                Joint::LeftElbow,
+                "left upper arm",
+                self.settings.body.upper_arm_m,
+            ),
+            (
+                3,
+                Joint::LeftElbow,
+                Joint::LeftWrist,
+                "left forearm",
+                self.settings.body.forearm_m,
+            ),
+        ];
+        for (i, from, to, segment, [min_m, max_m]) in chains {
+            let (Ok(a), Ok(b)) = (points[from.index()], points[to.index()]) else {
+                continue;
+            };
+            match self.segments[i].length_m {
+                None => {
+                    let l = (b - a).norm();
+                    if (min_m..=max_m).contains(&l) {
+                        self.segments[i].add(l, occlusion.calibration_frames as usize);
+                    }
+                }
+                Some(length) => {
+                    let range = b.coords.norm();
+                    let Some(d) = b.coords.try_normalize(1e-9) else {
+                        continue;
+                    };
+                    let proj = d.dot(&a.coords);
+                    let disc = proj * proj - a.coords.norm_squared() + length * length;
+                    if disc < 0.0 {
+                        continue;
+                    }
+                    let nearest = proj - disc.sqrt();
+                    if range < nearest - occlusion.tolerance_m {
+                        points[to.index()] = Err(KeypointMiss::Occluded {
+                            in_front_m: nearest - range,
+                            segment,
+                        });
+                    }
+                }
+            }
         }
     }
 
@@ -577,11 +752,22 @@ impl LiveRula {
         };
         let mut points = [Err(KeypointMiss::NotDetected); 17];
         for joint in Joint::ALL {
-            let lifted = self.lift_joint(keypoints, &frame.depth, joint);
-            points[joint.index()] = match (lifted, self.settings.filter.is_some()) {
-                (Ok(p), true) => Ok(self.filters[joint.index()].filter(frame.time_s, p)),
-                (other, _) => other,
-            };
+            points[joint.index()] = self.lift_joint(keypoints, &frame.depth, joint);
+        }
+        if let Some(occlusion) = self.settings.occlusion {
+            self.check_occlusion(&mut points, &occlusion);
+        }
+        if self.settings.filter.is_some() {
+            for joint in Joint::ALL {
+                let i = joint.index();
+                if matches!(joint, Joint::LeftEar | Joint::RightEar) && self.settings.head.is_some()
+                {
+                    continue;
+                }
+                if let Ok(p) = points[i] {
+                    points[i] = Ok(self.filters[i].filter(frame.time_s, p));
+                }
+            }
         }
         if let Some(head) = self.settings.head {
             let ears = self.head_model_ears(keypoints, &frame.depth, &head);
@@ -654,8 +840,10 @@ impl LiveRula {
         };
         let centre = surface + head.head_radius_m * toward;
         let h = head.ear_half_width_m;
-        // Near and far points of an ear's ray on the sphere of radius h about the centre.
-        let candidates = |p: Point2<f64>| {
+        // Near and far points of a ray on the sphere of radius `radius` about the centre, and
+        // how well the depth along the ray is conditioned there (the cosine between the ray
+        // and the sphere's normal: 0 where the ray grazes the sphere).
+        let candidates = |p: Point2<f64>, radius: f64| {
             let d = self
                 .intrinsics
                 .deproject(p, 1.0, s.deprojection)
@@ -663,11 +851,11 @@ impl LiveRula {
                 .try_normalize(1e-12)
                 .unwrap_or_else(nalgebra::Vector3::z);
             let b = d.dot(&centre);
-            let disc = b * b - centre.norm_squared() + h * h;
+            let disc = b * b - centre.norm_squared() + radius * radius;
             let root = disc.max(0.0).sqrt();
-            [(b - root) * d, (b + root) * d]
+            ([(b - root) * d, (b + root) * d], root / radius)
         };
-        let (cl, cr) = (candidates(left), candidates(right));
+        let ((cl, wl), (cr, wr)) = (candidates(left, h), candidates(right, h));
         let mut best = (f64::INFINITY, cl[0], cr[0]);
         for l in cl {
             for r in cr {
@@ -677,7 +865,36 @@ impl LiveRula {
                 }
             }
         }
-        (Ok(Point3::from(best.1)), Ok(Point3::from(best.2)))
+        let ear_line = best.2 - best.1;
+        // In a frontal view both ear rays graze the sphere and the ear line's depth is poorly
+        // conditioned, while the nose faces the camera: the nose (on the sphere of
+        // `nose_from_centre_m`, near point) then gives the head's right axis as
+        // forward x up. The two estimates are blended by their conditioning.
+        let up = self.settings.body.up_in_camera;
+        let nose = pixel(Joint::Nose)
+            .ok()
+            .map(|p| candidates(p, head.nose_from_centre_m));
+        let fused = match nose {
+            Some((points, w_nose)) if head.nose_from_centre_m > 0.0 => {
+                let forward = points[0] - centre;
+                let forward = forward - forward.dot(&up) * up;
+                match forward.cross(&up).try_normalize(1e-9) {
+                    Some(right) => {
+                        let w_ears = wl.min(wr);
+                        let from_ears = ear_line.try_normalize(1e-9).unwrap_or(right);
+                        let blend =
+                            (w_ears * from_ears + w_nose * right) / (w_ears + w_nose).max(1e-9);
+                        blend.try_normalize(1e-9).unwrap_or(from_ears) * (2.0 * h)
+                    }
+                    None => ear_line,
+                }
+            }
+            _ => ear_line,
+        };
+        (
+            Ok(Point3::from(centre - fused / 2.0)),
+            Ok(Point3::from(centre + fused / 2.0)),
+        )
     }
 }
 

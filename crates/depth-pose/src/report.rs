@@ -42,7 +42,25 @@ pub fn csv_header() -> Vec<String> {
             h.push(format!("{part}_{c}"));
         }
     }
+    h.push("occluded_keypoints".to_owned());
     h
+}
+
+/// The keypoints found self-occluded in this frame ([`crate::KeypointMiss::Occluded`]).
+#[must_use]
+pub fn occluded_joints(result: &FrameResult) -> Vec<crate::Joint> {
+    crate::Joint::ALL
+        .into_iter()
+        .filter(|j| {
+            matches!(
+                result.joints[j.index()].reason(),
+                Some(crate::Unknown::Keypoint {
+                    miss: crate::KeypointMiss::Occluded { .. },
+                    ..
+                })
+            )
+        })
+        .collect()
 }
 
 fn num(v: f64, decimals: usize) -> String {
@@ -113,7 +131,7 @@ fn arm_cells(arm: &ArmResult, out: &mut Vec<String>) {
 /// The cells of one frame, in [`csv_header`]'s order.
 #[must_use]
 pub fn csv_record(frame: &str, result: &FrameResult) -> Vec<String> {
-    let mut out = Vec::with_capacity(2 + 2 * ARM_COLUMNS.len() + 8);
+    let mut out = Vec::with_capacity(2 + 2 * ARM_COLUMNS.len() + 9);
     out.push(frame.to_owned());
     out.push(num(result.time_s, 6));
     arm_cells(&result.right, &mut out);
@@ -136,6 +154,13 @@ pub fn csv_record(frame: &str, result: &FrameResult) -> Vec<String> {
         None => out.extend(std::iter::repeat_n(String::new(), 3)),
     }
     out.push(reason(&result.neck));
+    out.push(
+        occluded_joints(result)
+            .iter()
+            .map(|j| j.name())
+            .collect::<Vec<_>>()
+            .join(";"),
+    );
     out
 }
 

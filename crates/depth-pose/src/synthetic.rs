@@ -337,6 +337,11 @@ pub struct SyntheticFrame {
     pub truth_in_camera: [Point3<f64>; 17],
     /// Whether each joint's own surface is what the camera sees at its pixel.
     pub visible: [bool; 17],
+    /// Whether the first surface on each joint's ray belongs to one of the joint's own body
+    /// parts and lies within the joint's depth offset + 6 cm of its centre (nothing, not even
+    /// its own limb, passes in front; a looser test than `visible`, which also needs the
+    /// surface where the offset model puts it).
+    pub unoccluded: [bool; 17],
 }
 
 /// A camera looking at an operator.
@@ -405,6 +410,34 @@ impl Scene {
         let down = unit(-Vector3::z() - (-Vector3::z()).dot(&forward) * forward);
         let right = down.cross(&forward);
         // body_from_camera has the camera's axes (right, down, forward) as columns.
+        let rot = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
+            right, down, forward,
+        ]));
+        let body_from_camera = Isometry3::from_parts(
+            Translation3::from(eye.coords),
+            UnitQuaternion::from_rotation_matrix(&rot),
+        );
+        Self {
+            intrinsics: Self::d435_intrinsics(),
+            camera_from_body: body_from_camera.inverse(),
+            background_m: Some(distance_m + 1.5),
+        }
+    }
+
+    /// A camera `distance_m` from the operator along its line of sight, `azimuth_deg` toward
+    /// the operator's right (0 = in front) and `elevation_deg` above the horizontal (looking
+    /// down; negative looks up), aimed at a point midway between the hips and the ears so that
+    /// the full RULA's keypoints fit the frame from about 1.2 m. Wall 1.5 m behind the operator.
+    /// Values are not checked.
+    #[must_use]
+    pub fn d435_placed(distance_m: f64, azimuth_deg: f64, elevation_deg: f64) -> Self {
+        let target = Point3::new(0.0, 0.0, 0.33);
+        let (az, el) = (azimuth_deg.to_radians(), elevation_deg.to_radians());
+        let eye =
+            target + distance_m * Vector3::new(az.sin() * el.cos(), az.cos() * el.cos(), el.sin());
+        let forward = unit(target - eye);
+        let down = unit(-Vector3::z() - (-Vector3::z()).dot(&forward) * forward);
+        let right = down.cross(&forward);
         let rot = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
             right, down, forward,
         ]));
@@ -554,15 +587,27 @@ impl Scene {
         let offsets = crate::JointDepthOffsets::default();
         let mut keypoints = Keypoints2d::default();
         let mut visible = [false; 17];
+        let mut unoccluded = [false; 17];
         for joint in Joint::ALL {
             let c = truth[joint.index()];
             let Some(px) = k.project(&c) else { continue };
             let surface_z = c.z * (c.coords.norm() - offsets.of(joint)) / c.coords.norm();
             // Visible: the first surface on the joint's ray belongs to the joint (its sphere or
             // a segment attached to it) and lies within 1.5 cm of where the offset expects it.
+            let hit = hit_part(&self.ray(px.x, px.y));
             visible[joint.index()] = k.contains(px)
-                && hit_part(&self.ray(px.x, px.y)).is_some_and(|(z, i)| {
+                && hit.is_some_and(|(z, i)| {
                     owners[i].contains(&Some(joint)) && (z - surface_z).abs() < 0.015
+                });
+            // The first surface point lies on the ray at depth z; it must be the joint's own
+            // and near it (within its offset + 6 cm), not its own limb passing in front.
+            unoccluded[joint.index()] = k.contains(px)
+                && hit.is_some_and(|(z, i)| {
+                    // A hip's surface from above is the lower trunk's as much as the pelvis's.
+                    let hip_on_trunk = matches!(joint, Joint::LeftHip | Joint::RightHip)
+                        && owners[i] == [None, None];
+                    (owners[i].contains(&Some(joint)) || hip_on_trunk)
+                        && (c.coords * (z / c.z) - c.coords).norm() <= offsets.of(joint) + 0.06
                 });
             let noisy = Point2::new(
                 px.x + settings.keypoint_noise_px * rng.normal(),
@@ -586,6 +631,7 @@ impl Scene {
             depth,
             truth_in_camera: truth,
             visible,
+            unoccluded,
         })
     }
 }

@@ -1178,3 +1178,318 @@ mod intrinsics_formats {
         assert!(worst < 1e-4, "worst deprojection error {worst} m at 1 m");
     }
 }
+
+/// The full RULA at real camera placements: azimuth 0-60 deg, elevation -10..30 deg,
+/// distance 1-3 m, against the truth scored by rula-core from the generator's own parameters.
+mod placements {
+    use super::*;
+    use depth_pose::rula_core::rula::{
+        RulaLegs, RulaLowerArm, RulaNeck, RulaPosture, RulaTrunk, RulaUpperArm, RulaWrist,
+        WristTwist, score_rula,
+    };
+
+    /// Agreement counts, per sub-score and for the final score.
+    #[derive(Debug, Default, Clone, Copy)]
+    pub(super) struct Agreement {
+        pub frames: u32,
+        pub scored: u32,
+        pub upper_arm: u32,
+        pub lower_arm: u32,
+        pub neck: u32,
+        pub trunk: u32,
+        pub score: u32,
+    }
+
+    fn truth_posture(op: &Operator, settings: &LiveSettings) -> RulaPosture {
+        let j = op.joints();
+        let wrist_x = (j[Joint::RightWrist.index()] - j[Joint::RightShoulder.index()]).x;
+        let a = &settings.arm;
+        RulaPosture {
+            upper_arm: RulaUpperArm {
+                flexion_deg: op.right.flexion_deg,
+                shoulder_raised: false,
+                abducted: op.right.abduction_deg >= a.abduction_deg,
+                supported_or_leaning: false,
+            },
+            lower_arm: RulaLowerArm {
+                flexion_deg: op.right.elbow_bend_deg,
+                across_midline_or_out_to_side: wrist_x < a.wrist_x_min_m
+                    || wrist_x > a.wrist_x_max_m,
+            },
+            wrist: RulaWrist {
+                flexion_deg: 0.0,
+                deviated: false,
+                twist: WristTwist::MidRange,
+            },
+            neck: RulaNeck {
+                flexion_deg: op.neck_flexion_deg,
+                twisted: op.neck_twist_deg.abs() > settings.posture.neck_twist_deg,
+                side_bent: false,
+            },
+            trunk: RulaTrunk {
+                flexion_deg: op.trunk_flexion_deg,
+                twisted: false,
+                side_bent: false,
+                well_supported_sitting: false,
+            },
+            legs: RulaLegs::Supported,
+            arm_load: Default::default(),
+            body_load: Default::default(),
+        }
+    }
+
+    /// Whether a true angle lies within `margin` of one of RULA's band edges (or the
+    /// settings' thresholds), where any measurement error can change the score.
+    fn near_an_edge(op: &Operator, settings: &LiveSettings, margin: f64) -> bool {
+        let a = &settings.arm;
+        let j = op.joints();
+        let wrist_x = (j[Joint::RightWrist.index()] - j[Joint::RightShoulder.index()]).x;
+        let near = |v: f64, edges: &[f64]| edges.iter().any(|e| (v - e).abs() < margin);
+        near(op.right.flexion_deg, &[-20.0, 20.0, 45.0, 90.0])
+            || near(op.right.abduction_deg, &[a.abduction_deg])
+            || near(op.right.elbow_bend_deg, &[60.0, 100.0])
+            || near(op.neck_flexion_deg, &[0.0, 10.0, 20.0])
+            || near(op.neck_twist_deg.abs(), &[settings.posture.neck_twist_deg])
+            || near(
+                op.trunk_flexion_deg,
+                &[settings.rula.trunk_upright_tolerance_deg, 20.0, 60.0],
+            )
+            || [a.wrist_x_min_m, a.wrist_x_max_m]
+                .iter()
+                .any(|e| (wrist_x - e).abs() < 0.02)
+    }
+
+    /// Renders `frames` random postures (away from the band edges by `margin`) at random
+    /// placements and compares the full RULA of
+    /// the right arm with the truth, over the frames where every keypoint it needs is seen.
+    pub(super) fn sweep(frames: u32, seed: u64, render: &RenderSettings, margin: f64) -> Agreement {
+        let mut rng = Rng::new(seed);
+        let mut agree = Agreement::default();
+        let mut rendered = 0;
+        for i in 0..frames * 50 {
+            if rendered == frames {
+                break;
+            }
+            let scene = Scene::d435_placed(
+                rng.range(1.0, 3.0),
+                rng.range(0.0, 60.0),
+                rng.range(-10.0, 30.0),
+            );
+            let op = Operator {
+                stance: Stance::Standing,
+                trunk_flexion_deg: rng.range(0.0, 30.0),
+                neck_flexion_deg: rng.range(0.0, 25.0),
+                neck_twist_deg: rng.range(-30.0, 30.0),
+                right: ArmPose {
+                    flexion_deg: rng.range(-15.0, 110.0),
+                    abduction_deg: rng.range(0.0, 40.0),
+                    elbow_bend_deg: rng.range(30.0, 120.0),
+                    humeral_rotation_deg: rng.range(-20.0, 20.0),
+                },
+                ..Operator::default()
+            };
+            let settings = LiveSettings {
+                filter: None,
+                ..scene.settings()
+            };
+            if near_an_edge(&op, &settings, margin) {
+                continue;
+            }
+            rendered += 1;
+            let frame = scene
+                .render(&op, render, seed * 7919 + u64::from(i))
+                .unwrap();
+            let seen = |j: Joint| frame.unoccluded[j.index()];
+            let inside = |j: Joint| {
+                frame
+                    .keypoints
+                    .get(j)
+                    .is_some_and(|k| scene.intrinsics.contains(k.pixel))
+            };
+            let needed = [
+                Joint::LeftShoulder,
+                Joint::RightShoulder,
+                Joint::RightElbow,
+                Joint::RightWrist,
+                Joint::LeftHip,
+                Joint::RightHip,
+            ];
+            if !(needed.iter().all(|j| seen(*j))
+                && inside(Joint::LeftEar)
+                && inside(Joint::RightEar))
+            {
+                continue;
+            }
+            agree.frames += 1;
+            let want = score_rula(&truth_posture(&op, &settings), &settings.rula).unwrap();
+            let result = process_once(&scene, settings, &frame);
+            let Some(got) = result.right.full_rula.known() else {
+                continue;
+            };
+            agree.scored += 1;
+            agree.upper_arm += u32::from(got.upper_arm.total == want.upper_arm.total);
+            agree.lower_arm += u32::from(got.lower_arm.total == want.lower_arm.total);
+            agree.neck += u32::from(got.neck.total == want.neck.total);
+            agree.trunk += u32::from(got.trunk.total == want.trunk.total);
+            agree.score += u32::from(got.score == want.score);
+        }
+        agree
+    }
+}
+
+fn percent(n: u32, of: u32) -> f64 {
+    100.0 * f64::from(n) / f64::from(of.max(1))
+}
+
+#[track_caller]
+#[allow(
+    clippy::print_stdout,
+    reason = "the sweep's figures, shown with --nocapture, are what docs/depth-pose.md reports"
+)]
+fn report_and_check(what: &str, a: placements::Agreement, at_least_percent: f64) {
+    println!(
+        "{what}: {} frames with the keypoints seen, {} scored; agreement: score {:.1} %, upper arm {:.1} %, lower arm {:.1} %, neck {:.1} %, trunk {:.1} %",
+        a.frames,
+        a.scored,
+        percent(a.score, a.frames),
+        percent(a.upper_arm, a.frames),
+        percent(a.lower_arm, a.frames),
+        percent(a.neck, a.frames),
+        percent(a.trunk, a.frames),
+    );
+    assert!(
+        a.frames >= 5,
+        "{what}: too few frames with the keypoints seen"
+    );
+    assert!(
+        percent(a.score, a.frames) >= at_least_percent,
+        "{what}: full RULA agrees in {} of {} frames",
+        a.score,
+        a.frames
+    );
+}
+
+#[test]
+fn full_rula_agrees_at_real_camera_placements() {
+    // A small sweep, always run; `full_rula_agreement_sweep` is the large one (its figures are
+    // in docs/depth-pose.md). The 95 % is not reached with noise: see the doc.
+    report_and_check(
+        "noise-free",
+        placements::sweep(30, 1, &RenderSettings::noiseless(), 3.0),
+        90.0,
+    );
+    report_and_check(
+        "noisy",
+        placements::sweep(30, 2, &RenderSettings::default(), 3.0),
+        70.0,
+    );
+}
+
+#[test]
+#[ignore = "a large sweep: cargo test --release -p depth-pose --test validation -- --ignored --nocapture"]
+fn full_rula_agreement_sweep() {
+    for (what, render, seed) in [
+        ("noise-free", RenderSettings::noiseless(), 11),
+        ("noisy", RenderSettings::default(), 12),
+    ] {
+        for margin in [0.0, 3.0] {
+            let a = placements::sweep(600, seed, &render, margin);
+            report_and_check(&format!("{what}, band-edge margin {margin} deg"), a, 0.0);
+        }
+    }
+}
+
+#[test]
+fn an_elbow_hidden_behind_its_forearm_is_reported_occluded_after_calibration() {
+    let scene = Scene::d435_front(1.3);
+    let settings = LiveSettings {
+        filter: None,
+        ..scene.settings()
+    };
+    let mut live = LiveRula::new(scene.intrinsics, settings).unwrap();
+    let process = |live: &mut LiveRula, op: &Operator, seed: u64, t: f64| {
+        let frame = scene.render(op, &RenderSettings::default(), seed).unwrap();
+        let r = live.process(&Frame {
+            time_s: t,
+            keypoints: Some(&frame.keypoints),
+            depth: frame.depth.view(),
+            handle: NEUTRAL,
+        });
+        (frame, r)
+    };
+    // Calibration: arms hanging, slightly bent, every joint in view.
+    let relaxed = Operator {
+        stance: Stance::Standing,
+        right: ArmPose {
+            flexion_deg: 10.0,
+            abduction_deg: 15.0,
+            elbow_bend_deg: 20.0,
+            humeral_rotation_deg: 0.0,
+        },
+        ..Operator::default()
+    };
+    for i in 0..30 {
+        let (frame, r) = process(&mut live, &relaxed, 100 + i, i as f64 / 30.0);
+        assert!(frame.visible[Joint::RightElbow.index()]);
+        assert!(report_has_no_occlusion(&r), "frame {i}");
+    }
+    let lengths = live.calibrated_lengths_m();
+    let upper = lengths[0].expect("calibrated after 15 of 30 frames");
+    assert!((upper - 0.30).abs() < 0.03, "right upper arm {upper}");
+    // The forearm points at the camera: the renderer says the elbow's surface is hidden.
+    let reaching = Operator {
+        right: ArmPose {
+            flexion_deg: 20.0,
+            abduction_deg: 10.0,
+            elbow_bend_deg: 80.0,
+            humeral_rotation_deg: 0.0,
+        },
+        ..relaxed
+    };
+    let (frame, r) = process(&mut live, &reaching, 7, 1.0);
+    assert!(!frame.unoccluded[Joint::RightElbow.index()]);
+    let reason = r
+        .right
+        .angles
+        .reason()
+        .expect("the elbow is unknown")
+        .clone();
+    assert!(
+        matches!(
+            reason,
+            Unknown::Keypoint {
+                joint: Joint::RightElbow,
+                miss: KeypointMiss::Occluded { in_front_m, .. },
+            } if in_front_m > 0.04
+        ),
+        "{reason}"
+    );
+    assert!(
+        reason.to_string().contains("right_elbow occluded"),
+        "{reason}"
+    );
+    assert_eq!(
+        depth_pose::report::occluded_joints(&r),
+        vec![Joint::RightElbow]
+    );
+    assert!(r.left.angles.is_known(), "the other arm is unaffected");
+    // Without the check the same frame is scored, with a large error in the bend.
+    let mut unchecked = LiveRula::new(
+        scene.intrinsics,
+        LiveSettings {
+            occlusion: None,
+            ..settings
+        },
+    )
+    .unwrap();
+    let (_, biased) = process(&mut unchecked, &reaching, 7, 1.0);
+    let bend = biased.right.angles.known().map(|a| a.elbow_bend_deg);
+    assert!(
+        bend.is_none_or(|b| (b - 80.0).abs() > 10.0),
+        "unchecked bend {bend:?}"
+    );
+}
+
+fn report_has_no_occlusion(r: &FrameResult) -> bool {
+    depth_pose::report::occluded_joints(r).is_empty()
+}
