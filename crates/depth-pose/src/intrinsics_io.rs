@@ -756,3 +756,26 @@ fn pyrealsense_old_print(text: &str) -> Result<Intrinsics, DepthPoseError> {
         &coeffs,
     )
 }
+
+/// Intrinsics from the fields of a `sensor_msgs/CameraInfo` message (a ROS node's
+/// subscription), read by the same rules as a `camera_info` file.
+///
+/// # Errors
+/// As [`parse_intrinsics`] for a `camera_info`.
+pub fn from_camera_info(
+    width: u32,
+    height: u32,
+    distortion_model: &str,
+    d: &[f64],
+    k: &[f64; 9],
+    options: &IntrinsicsOptions,
+) -> Result<Intrinsics, DepthPoseError> {
+    let value = serde_json::json!({
+        "width": width,
+        "height": height,
+        "distortion_model": distortion_model,
+        "d": d,
+        "k": k,
+    });
+    from_value(&value, options).map(|(k, _)| k)
+}

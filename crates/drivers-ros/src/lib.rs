@@ -41,6 +41,7 @@ pub mod follower;
 pub mod gate;
 pub mod leader_sim;
 pub mod params;
+pub mod rula_depth;
 pub mod rula_node;
 
 pub use error::Error;

@@ -9,6 +9,7 @@ pub mod follower;
 pub mod leader_sim;
 pub mod probe;
 pub mod rula;
+pub mod rula_depth;
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -37,6 +38,8 @@ pub mod msg {
         geometry_msgs / PoseArray,
         geometry_msgs / WrenchStamped,
         sensor_msgs / JointState,
+        sensor_msgs / Image,
+        sensor_msgs / CameraInfo,
         diagnostic_msgs / DiagnosticArray
     );
 }

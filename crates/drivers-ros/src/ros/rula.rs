@@ -22,6 +22,16 @@ const SCORE: &str = "operator/rula_score";
 #[must_use]
 pub fn run() -> i32 {
     super::init_node("rula");
+    // `~pipeline:=depth_pose` scores the camera's depth and keypoints with depth-pose (the full
+    // RULA and the shoulder pose); the default, `arm_keypoints`, the arm-only RULA below.
+    match crate::params::choice(&RosParams, "~pipeline", &["arm_keypoints", "depth_pose"]) {
+        Ok("depth_pose") => return super::rula_depth::run(),
+        Ok(_) => {}
+        Err(e) => {
+            rosrust::ros_fatal!("rula refuses to start: {e}");
+            return 2;
+        }
+    }
     let core = match RulaParams::from_source(&RosParams).and_then(|p| RulaCore::new(&p)) {
         Ok(c) => c,
         Err(e) => {
