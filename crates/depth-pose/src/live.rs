@@ -856,24 +856,43 @@ impl LiveRula {
             ([(b - root) * d, (b + root) * d], root / radius)
         };
         let ((cl, wl), (cr, wr)) = (candidates(left, h), candidates(right, h));
-        let mut best = (f64::INFINITY, cl[0], cr[0]);
-        for l in cl {
-            for r in cr {
-                let asym = ((l - centre) + (r - centre)).norm();
-                if asym < best.0 {
-                    best = (asym, l, r);
+        // Two pairs put the ears on opposite sides of the centre: the true one and its mirror
+        // image in the plane across the line of sight (the head turned the other way). The
+        // nose, in front of the face, tells them apart: the head's forward (up x ear line)
+        // points toward it.
+        let up = self.settings.body.up_in_camera;
+        let nose = pixel(Joint::Nose)
+            .ok()
+            .map(|p| candidates(p, head.nose_from_centre_m));
+        let mut pairs = [
+            (0.0, cl[0], cr[0]),
+            (0.0, cl[0], cr[1]),
+            (0.0, cl[1], cr[0]),
+            (0.0, cl[1], cr[1]),
+        ];
+        for pair in &mut pairs {
+            pair.0 = ((pair.1 - centre) + (pair.2 - centre)).norm();
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let best = match nose {
+            Some((points, _)) if head.nose_from_centre_m > 0.0 => {
+                let toward_nose = points[0] - centre;
+                let facing = |p: &(f64, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)| {
+                    up.cross(&(p.2 - p.1)).dot(&toward_nose)
+                };
+                if facing(&pairs[1]) > facing(&pairs[0]) {
+                    pairs[1]
+                } else {
+                    pairs[0]
                 }
             }
-        }
+            _ => pairs[0],
+        };
         let ear_line = best.2 - best.1;
         // In a frontal view both ear rays graze the sphere and the ear line's depth is poorly
         // conditioned, while the nose faces the camera: the nose (on the sphere of
         // `nose_from_centre_m`, near point) then gives the head's right axis as
         // forward x up. The two estimates are blended by their conditioning.
-        let up = self.settings.body.up_in_camera;
-        let nose = pixel(Joint::Nose)
-            .ok()
-            .map(|p| candidates(p, head.nose_from_centre_m));
         let fused = match nose {
             Some((points, w_nose)) if head.nose_from_centre_m > 0.0 => {
                 let forward = points[0] - centre;

@@ -1493,3 +1493,86 @@ fn an_elbow_hidden_behind_its_forearm_is_reported_occluded_after_calibration() {
 fn report_has_no_occlusion(r: &FrameResult) -> bool {
     depth_pose::report::occluded_joints(r).is_empty()
 }
+
+#[test]
+fn neck_twist_holds_from_0_to_60_degrees_of_camera_azimuth() {
+    // The case: with a fixed 5 cm ear offset the twist read about minus the azimuth.
+    let mut worst: f64 = 0.0;
+    for azimuth in [0.0, 15.0, 30.0, 45.0, 60.0] {
+        for twist in [0.0, 25.0, -25.0] {
+            let scene = Scene::d435_placed(1.6, azimuth, 10.0);
+            let op = Operator {
+                stance: Stance::Standing,
+                neck_twist_deg: twist,
+                ..Operator::default()
+            };
+            let frame = scene.render(&op, &RenderSettings::noiseless(), 5).unwrap();
+            let settings = LiveSettings {
+                filter: None,
+                ..scene.settings()
+            };
+            let r = process_once(&scene, settings, &frame);
+            let neck = r.neck.known().expect("the head is in view");
+            worst = worst.max((neck.twist_deg - twist).abs());
+            assert!(
+                (neck.twist_deg - twist).abs() < 5.0,
+                "azimuth {azimuth}, twist {twist}: measured {:.1}",
+                neck.twist_deg
+            );
+            // The old model, for the record: biased by about the azimuth.
+            if twist == 0.0 && azimuth >= 30.0 {
+                let old = process_once(
+                    &scene,
+                    LiveSettings {
+                        head: None,
+                        ..settings
+                    },
+                    &frame,
+                );
+                let t = old.neck.known().map_or(0.0, |n| n.twist_deg);
+                assert!(
+                    t.abs() > 10.0,
+                    "azimuth {azimuth}: fixed offset gave {t:.1}"
+                );
+            }
+        }
+    }
+    assert!(worst < 5.0);
+}
+
+#[test]
+fn abduction_is_continuous_through_and_above_90_degrees_of_flexion() {
+    // The exact skeleton (no depth): the generator's abduction out of the sagittal plane is
+    // recovered at every flexion, where the thesis's atan2(x, -z) flips sign above 90 degrees.
+    let scene = Scene::d435_front(1.5);
+    let settings = scene.settings();
+    for flexion in [60.0, 85.0, 90.0, 95.0, 120.0, 150.0] {
+        for abduction in [5.0, 25.0] {
+            let op = Operator {
+                stance: Stance::Standing,
+                right: ArmPose {
+                    flexion_deg: flexion,
+                    abduction_deg: abduction,
+                    elbow_bend_deg: 30.0,
+                    humeral_rotation_deg: 0.0,
+                },
+                ..Operator::default()
+            };
+            let frame = scene.render(&op, &RenderSettings::noiseless(), 1).unwrap();
+            let skeleton = depth_pose::Skeleton3d::from_points(frame.truth_in_camera);
+            let r = depth_pose::evaluate(&skeleton, 0.0, NEUTRAL, &settings);
+            let a = r.right.angles.known().unwrap();
+            assert!(
+                (a.abduction_deg - abduction).abs() < 1e-6,
+                "flexion {flexion}: abduction {}",
+                a.abduction_deg
+            );
+            // ISB's elevation is the angle from hanging: acos(cos a cos f).
+            let (f, ab) = (flexion.to_radians(), abduction.to_radians());
+            let elevation = (ab.cos() * f.cos()).acos().to_degrees();
+            assert!((a.elevation_deg - elevation).abs() < 1e-6);
+            let full = r.right.full_rula.known().unwrap();
+            assert_eq!(full.upper_arm.adjustment, i8::from(abduction >= 20.0));
+        }
+    }
+}
