@@ -25,6 +25,15 @@ pub enum KeypointMiss {
         /// Agreeing pixels required.
         required: u32,
     },
+    /// Self-occlusion: the keypoint's depth lies in front of every place the calibrated limb
+    /// length allows for it (its depth is another body part's, usually the forearm or the hand
+    /// in front of it).
+    Occluded {
+        /// How far in front of the nearest allowed place, metres.
+        in_front_m: f64,
+        /// The segment whose length was used (`right upper arm`).
+        segment: &'static str,
+    },
 }
 
 /// Why a value is unknown in this frame.
@@ -62,6 +71,17 @@ pub enum Unknown {
         /// What is wrong.
         what: &'static str,
     },
+    /// The depth image's size is not the intrinsics' (the frame cannot be scored at all).
+    DepthSizeMismatch {
+        /// Width of the depth image, pixels.
+        depth_width: u32,
+        /// Height of the depth image, pixels.
+        depth_height: u32,
+        /// Width the intrinsics describe, pixels.
+        width: u32,
+        /// Height the intrinsics describe, pixels.
+        height: u32,
+    },
     /// rula-core rejected the values (an angle outside the human range).
     Rejected(RulaError),
 }
@@ -75,6 +95,13 @@ impl std::fmt::Display for Unknown {
                     write!(f, "{joint} confidence {score:.3} below {threshold}")
                 }
                 KeypointMiss::OutsideImage => write!(f, "{joint} outside the depth image"),
+                KeypointMiss::Occluded {
+                    in_front_m,
+                    segment,
+                } => write!(
+                    f,
+                    "{joint} occluded: its depth is {in_front_m:.3} m in front of where the calibrated {segment} length allows"
+                ),
                 KeypointMiss::NoDepth { inliers, required } => {
                     write!(
                         f,
@@ -96,6 +123,15 @@ impl std::fmt::Display for Unknown {
             }
             Self::HandleRotationNotSupplied => f.write_str("handle rotation not supplied"),
             Self::InvalidFrame { what } => write!(f, "invalid frame: {what}"),
+            Self::DepthSizeMismatch {
+                depth_width,
+                depth_height,
+                width,
+                height,
+            } => write!(
+                f,
+                "invalid frame: depth image is {depth_width}x{depth_height} but the intrinsics describe {width}x{height}"
+            ),
             Self::Rejected(e) => write!(f, "rejected by rula-core: {e}"),
         }
     }

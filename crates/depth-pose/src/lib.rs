@@ -40,6 +40,7 @@ pub mod depth;
 mod error;
 mod estimate;
 pub mod filter;
+pub mod intrinsics_io;
 mod live;
 pub mod mmpose;
 pub mod report;
@@ -53,8 +54,9 @@ pub use error::DepthPoseError;
 pub use estimate::{Estimate, KeypointMiss, Unknown};
 pub use filter::OneEuroSettings;
 pub use live::{
-    ArmAngles, ArmResult, Frame, FrameResult, HandleRotation, JointDepthOffsets, LiveRula,
-    LiveSettings, PostureSettings, WorksheetInputs, device_from_shoulder, evaluate,
+    ArmAngles, ArmResult, Frame, FrameResult, HandleRotation, HeadModel, JointDepthOffsets,
+    LiveRula, LiveSettings, OcclusionSettings, PostureSettings, WorksheetInputs,
+    device_from_shoulder, evaluate,
 };
 pub use nalgebra;
 pub use rula_core;

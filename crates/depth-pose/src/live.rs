@@ -109,6 +109,123 @@ impl JointDepthOffsets {
     }
 }
 
+/// The head model that places the ears (and so the neck angles) without a fixed ear depth.
+///
+/// The head is a sphere: the ray through the ears' pixel midpoint meets its visible surface
+/// (robust patch depth there), and its centre lies `head_radius_m` farther along that ray (exact
+/// for a sphere from any direction). Each ear is where its own pixel ray meets the sphere of
+/// radius `ear_half_width_m` about that centre; of the near and far meeting points, the pair
+/// that puts the ears on opposite sides of the centre is taken (the far ear of an oblique view
+/// is on the far side: its patch depth, which belongs to the face or the near side of the head,
+/// is not used). An ear ray that misses that sphere (noise) takes its closest point to the
+/// centre.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HeadModel {
+    /// Head radius, metres. Default 0.09 (an adult head's half breadth and depth, about).
+    pub head_radius_m: f64,
+    /// Head centre to each ear keypoint, metres. Default 0.075.
+    pub ear_half_width_m: f64,
+    /// Head centre to the nose keypoint, metres; 0 leaves the nose out. Default 0.092.
+    pub nose_from_centre_m: f64,
+}
+
+impl Default for HeadModel {
+    fn default() -> Self {
+        Self {
+            head_radius_m: 0.09,
+            ear_half_width_m: 0.075,
+            nose_from_centre_m: 0.092,
+        }
+    }
+}
+
+impl HeadModel {
+    fn validate(&self) -> Result<(), DepthPoseError> {
+        check_setting(
+            "head.head_radius_m",
+            self.head_radius_m,
+            0.03,
+            0.2,
+            "[0.03, 0.2] m",
+        )?;
+        check_setting(
+            "head.ear_half_width_m",
+            self.ear_half_width_m,
+            0.03,
+            0.15,
+            "[0.03, 0.15] m",
+        )?;
+        if self.nose_from_centre_m != 0.0 {
+            check_setting(
+                "head.nose_from_centre_m",
+                self.nose_from_centre_m,
+                0.03,
+                0.2,
+                "0 (unused) or [0.03, 0.2] m",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Self-occlusion detection from calibrated limb lengths.
+///
+/// The first `calibration_frames` plausible lengths of each upper arm and forearm (shoulder to
+/// elbow, elbow to wrist; plausible: inside [`BodySettings`]' ranges) give its length (their
+/// median). Afterwards an elbow (wrist) whose lifted joint centre lies more than `tolerance_m`
+/// nearer the camera than the nearest point of its pixel ray at that length from the shoulder
+/// (elbow) is [`KeypointMiss::Occluded`]: its depth belongs to something in front of it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OcclusionSettings {
+    /// Frames whose lengths calibrate each segment, in [1, 64]. Default 15.
+    pub calibration_frames: u32,
+    /// Depth in front of the allowed place that counts as occlusion, metres. Default 0.04.
+    pub tolerance_m: f64,
+}
+
+impl Default for OcclusionSettings {
+    fn default() -> Self {
+        Self {
+            calibration_frames: 15,
+            tolerance_m: 0.04,
+        }
+    }
+}
+
+/// The most calibration samples kept per segment.
+const MAX_CALIBRATION: usize = 64;
+
+/// Lengths of one segment gathered for calibration (fixed memory).
+#[derive(Debug, Clone, Copy)]
+struct SegmentCalibration {
+    samples: [f64; MAX_CALIBRATION],
+    count: usize,
+    length_m: Option<f64>,
+}
+
+impl SegmentCalibration {
+    const EMPTY: Self = Self {
+        samples: [0.0; MAX_CALIBRATION],
+        count: 0,
+        length_m: None,
+    };
+
+    fn add(&mut self, length_m: f64, wanted: usize) {
+        if self.length_m.is_some() || self.count >= wanted.min(MAX_CALIBRATION) {
+            return;
+        }
+        self.samples[self.count] = length_m;
+        self.count += 1;
+        if self.count == wanted.min(MAX_CALIBRATION) {
+            let s = &mut self.samples[..self.count];
+            s.sort_by(f64::total_cmp);
+            self.length_m = Some(s[s.len() / 2]);
+        }
+    }
+}
+
 /// Thresholds for the neck and trunk adjustments, degrees. RULA gives no numbers for
 /// "twisted" and "side-bent"; these are ours, and each is a parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -208,6 +325,11 @@ pub struct LiveSettings {
     pub depth: PatchDepthSettings,
     /// Surface-to-joint-centre offsets.
     pub offsets: JointDepthOffsets,
+    /// The head model placing the ears. Default on; `None` moves each ear's own patch depth
+    /// by `offsets.ear_m` instead (biased in oblique views: the far ear's depth is the face's).
+    pub head: Option<HeadModel>,
+    /// Self-occlusion detection from calibrated limb lengths. Default on; `None` turns it off.
+    pub occlusion: Option<OcclusionSettings>,
     /// One Euro filter of the 3D keypoints; `None` scores each frame on its own. Default on.
     pub filter: Option<OneEuroSettings>,
     /// Stick model.
@@ -230,6 +352,8 @@ impl Default for LiveSettings {
             deprojection: DeprojectionVariant::Iterative,
             depth: PatchDepthSettings::default(),
             offsets: JointDepthOffsets::default(),
+            head: Some(HeadModel::default()),
+            occlusion: Some(OcclusionSettings::default()),
             filter: Some(OneEuroSettings::default()),
             body: BodySettings::default(),
             posture: PostureSettings::default(),
@@ -259,6 +383,25 @@ impl LiveSettings {
         )?;
         self.depth.validate()?;
         self.offsets.validate()?;
+        if let Some(h) = &self.head {
+            h.validate()?;
+        }
+        if let Some(o) = &self.occlusion {
+            check_setting(
+                "occlusion.calibration_frames",
+                f64::from(o.calibration_frames),
+                1.0,
+                64.0,
+                "[1, 64]",
+            )?;
+            check_setting(
+                "occlusion.tolerance_m",
+                o.tolerance_m,
+                0.005,
+                0.5,
+                "[0.005, 0.5] m",
+            )?;
+        }
         if let Some(f) = &self.filter {
             f.validate()?;
         }
@@ -308,8 +451,17 @@ pub struct Frame<'a> {
 pub struct ArmAngles {
     /// Shoulder pitch `atan2(y, -z)` of the elbow, degrees.
     pub pitch_deg: f64,
-    /// Shoulder abduction `atan2(x, -z)` of the elbow, degrees.
+    /// Shoulder abduction: the upper arm's angle out of the sagittal plane,
+    /// `asin(x / |e|)` of the elbow `e` in the shoulder frame, degrees, positive away from the
+    /// body. Continuous through and above 90° of flexion (the thesis's `atan2(x, -z)` flips to
+    /// ±180° there); equal to it for an arm in the frontal plane.
     pub abduction_deg: f64,
+    /// ISB's shoulder convention (Wu et al. 2005, Y-X-Y): the angle of the plane of elevation,
+    /// `atan2(x, y)`, 0° forward (flexion), 90° sideways (abduction); undefined, and reported
+    /// as 0, for a hanging arm.
+    pub elevation_plane_deg: f64,
+    /// ISB's elevation: the upper arm's angle from hanging, `acos(-z / |e|)`, degrees.
+    pub elevation_deg: f64,
     /// Elbow bend (0 = straight), degrees.
     pub elbow_bend_deg: f64,
     /// The wrist's lateral coordinate in the shoulder frame, metres.
@@ -405,6 +557,8 @@ pub struct LiveRula {
     intrinsics: Intrinsics,
     settings: LiveSettings,
     filters: [PointFilter; 17],
+    /// Right upper arm, right forearm, left upper arm, left forearm.
+    segments: [SegmentCalibration; 4],
 }
 
 impl LiveRula {
@@ -419,6 +573,7 @@ impl LiveRula {
             intrinsics,
             settings,
             filters: [filter; 17],
+            segments: [SegmentCalibration::EMPTY; 4],
         })
     }
 
@@ -438,6 +593,89 @@ impl LiveRula {
     pub fn reset(&mut self) {
         for f in &mut self.filters {
             f.reset();
+        }
+    }
+
+    /// Forgets the calibrated limb lengths too (a change of operator).
+    pub fn reset_calibration(&mut self) {
+        self.reset();
+        self.segments = [SegmentCalibration::EMPTY; 4];
+    }
+
+    /// The calibrated lengths, metres: right upper arm, right forearm, left upper arm, left
+    /// forearm (`None` while still calibrating).
+    #[must_use]
+    pub fn calibrated_lengths_m(&self) -> [Option<f64>; 4] {
+        self.segments.map(|s| s.length_m)
+    }
+
+    /// Marks elbows and wrists whose depth is in front of where the calibrated lengths allow,
+    /// and gathers calibration lengths from the others.
+    fn check_occlusion(
+        &mut self,
+        points: &mut [Result<Point3<f64>, KeypointMiss>; 17],
+        occlusion: &OcclusionSettings,
+    ) {
+        let chains = [
+            (
+                0,
+                Joint::RightShoulder,
+                Joint::RightElbow,
+                "right upper arm",
+                self.settings.body.upper_arm_m,
+            ),
+            (
+                1,
+                Joint::RightElbow,
+                Joint::RightWrist,
+                "right forearm",
+                self.settings.body.forearm_m,
+            ),
+            (
+                2,
+                Joint::LeftShoulder,
+                Joint::LeftElbow,
+                "left upper arm",
+                self.settings.body.upper_arm_m,
+            ),
+            (
+                3,
+                Joint::LeftElbow,
+                Joint::LeftWrist,
+                "left forearm",
+                self.settings.body.forearm_m,
+            ),
+        ];
+        for (i, from, to, segment, [min_m, max_m]) in chains {
+            let (Ok(a), Ok(b)) = (points[from.index()], points[to.index()]) else {
+                continue;
+            };
+            match self.segments[i].length_m {
+                None => {
+                    let l = (b - a).norm();
+                    if (min_m..=max_m).contains(&l) {
+                        self.segments[i].add(l, occlusion.calibration_frames as usize);
+                    }
+                }
+                Some(length) => {
+                    let range = b.coords.norm();
+                    let Some(d) = b.coords.try_normalize(1e-9) else {
+                        continue;
+                    };
+                    let proj = d.dot(&a.coords);
+                    let disc = proj * proj - a.coords.norm_squared() + length * length;
+                    if disc < 0.0 {
+                        continue;
+                    }
+                    let nearest = proj - disc.sqrt();
+                    if range < nearest - occlusion.tolerance_m {
+                        points[to.index()] = Err(KeypointMiss::Occluded {
+                            in_front_m: nearest - range,
+                            segment,
+                        });
+                    }
+                }
+            }
         }
     }
 
@@ -496,8 +734,11 @@ impl LiveRula {
         {
             return FrameResult::all_unknown(
                 frame.time_s,
-                &Unknown::InvalidFrame {
-                    what: "depth image size differs from the intrinsics",
+                &Unknown::DepthSizeMismatch {
+                    depth_width: frame.depth.width(),
+                    depth_height: frame.depth.height(),
+                    width: self.intrinsics.width,
+                    height: self.intrinsics.height,
                 },
             );
         }
@@ -511,14 +752,168 @@ impl LiveRula {
         };
         let mut points = [Err(KeypointMiss::NotDetected); 17];
         for joint in Joint::ALL {
-            let lifted = self.lift_joint(keypoints, &frame.depth, joint);
-            points[joint.index()] = match (lifted, self.settings.filter.is_some()) {
-                (Ok(p), true) => Ok(self.filters[joint.index()].filter(frame.time_s, p)),
-                (other, _) => other,
-            };
+            points[joint.index()] = self.lift_joint(keypoints, &frame.depth, joint);
+        }
+        if let Some(occlusion) = self.settings.occlusion {
+            self.check_occlusion(&mut points, &occlusion);
+        }
+        if self.settings.filter.is_some() {
+            for joint in Joint::ALL {
+                let i = joint.index();
+                if matches!(joint, Joint::LeftEar | Joint::RightEar) && self.settings.head.is_some()
+                {
+                    continue;
+                }
+                if let Ok(p) = points[i] {
+                    points[i] = Ok(self.filters[i].filter(frame.time_s, p));
+                }
+            }
+        }
+        if let Some(head) = self.settings.head {
+            let ears = self.head_model_ears(keypoints, &frame.depth, &head);
+            for (joint, ear) in [(Joint::LeftEar, ears.0), (Joint::RightEar, ears.1)] {
+                let i = joint.index();
+                points[i] = match (ear, self.settings.filter.is_some()) {
+                    (Ok(p), true) => Ok(self.filters[i].filter(frame.time_s, p)),
+                    (other, _) => other,
+                };
+            }
         }
         let skeleton = Skeleton3d::new(points);
         evaluate(&skeleton, frame.time_s, frame.handle, &self.settings)
+    }
+
+    /// The ears from [`HeadModel`]: (left, right).
+    fn head_model_ears(
+        &self,
+        keypoints: &Keypoints2d,
+        depth: &DepthView<'_>,
+        head: &HeadModel,
+    ) -> (
+        Result<Point3<f64>, KeypointMiss>,
+        Result<Point3<f64>, KeypointMiss>,
+    ) {
+        let s = &self.settings;
+        let pixel = |joint| -> Result<Point2<f64>, KeypointMiss> {
+            let k = keypoints.get(joint).ok_or(KeypointMiss::NotDetected)?;
+            if k.score.is_nan() || k.score < s.confidence_threshold {
+                return Err(KeypointMiss::LowConfidence {
+                    score: k.score,
+                    threshold: s.confidence_threshold,
+                });
+            }
+            if !(k.pixel.x.is_finite()
+                && k.pixel.y.is_finite()
+                && self.intrinsics.contains(k.pixel))
+            {
+                return Err(KeypointMiss::OutsideImage);
+            }
+            Ok(k.pixel)
+        };
+        let (left, right) = match (pixel(Joint::LeftEar), pixel(Joint::RightEar)) {
+            (Ok(l), Ok(r)) => (l, r),
+            (l, r) => {
+                // One ear alone cannot place the head: both are unknown.
+                let miss = l.err().or(r.err()).unwrap_or(KeypointMiss::NotDetected);
+                return (Err(miss), Err(miss));
+            }
+        };
+        let mid = Point2::new((left.x + right.x) / 2.0, (left.y + right.y) / 2.0);
+        let z = match patch_depth_m(depth, mid, &s.depth) {
+            Ok(z) => z,
+            Err(m) => {
+                let miss = match m {
+                    DepthMiss::OutsideImage => KeypointMiss::OutsideImage,
+                    DepthMiss::TooFewValid { inliers, required } => {
+                        KeypointMiss::NoDepth { inliers, required }
+                    }
+                };
+                return (Err(miss), Err(miss));
+            }
+        };
+        let surface = self.intrinsics.deproject(mid, z, s.deprojection).coords;
+        let Some(toward) = surface.try_normalize(1e-9) else {
+            return (
+                Err(KeypointMiss::OutsideImage),
+                Err(KeypointMiss::OutsideImage),
+            );
+        };
+        let centre = surface + head.head_radius_m * toward;
+        let h = head.ear_half_width_m;
+        // Near and far points of a ray on the sphere of radius `radius` about the centre, and
+        // how well the depth along the ray is conditioned there (the cosine between the ray
+        // and the sphere's normal: 0 where the ray grazes the sphere).
+        let candidates = |p: Point2<f64>, radius: f64| {
+            let d = self
+                .intrinsics
+                .deproject(p, 1.0, s.deprojection)
+                .coords
+                .try_normalize(1e-12)
+                .unwrap_or_else(nalgebra::Vector3::z);
+            let b = d.dot(&centre);
+            let disc = b * b - centre.norm_squared() + radius * radius;
+            let root = disc.max(0.0).sqrt();
+            ([(b - root) * d, (b + root) * d], root / radius)
+        };
+        let ((cl, wl), (cr, wr)) = (candidates(left, h), candidates(right, h));
+        // Two pairs put the ears on opposite sides of the centre: the true one and its mirror
+        // image in the plane across the line of sight (the head turned the other way). The
+        // nose, in front of the face, tells them apart: the head's forward (up x ear line)
+        // points toward it.
+        let up = self.settings.body.up_in_camera;
+        let nose = pixel(Joint::Nose)
+            .ok()
+            .map(|p| candidates(p, head.nose_from_centre_m));
+        let mut pairs = [
+            (0.0, cl[0], cr[0]),
+            (0.0, cl[0], cr[1]),
+            (0.0, cl[1], cr[0]),
+            (0.0, cl[1], cr[1]),
+        ];
+        for pair in &mut pairs {
+            pair.0 = ((pair.1 - centre) + (pair.2 - centre)).norm();
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let best = match nose {
+            Some((points, _)) if head.nose_from_centre_m > 0.0 => {
+                let toward_nose = points[0] - centre;
+                let facing = |p: &(f64, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)| {
+                    up.cross(&(p.2 - p.1)).dot(&toward_nose)
+                };
+                if facing(&pairs[1]) > facing(&pairs[0]) {
+                    pairs[1]
+                } else {
+                    pairs[0]
+                }
+            }
+            _ => pairs[0],
+        };
+        let ear_line = best.2 - best.1;
+        // In a frontal view both ear rays graze the sphere and the ear line's depth is poorly
+        // conditioned, while the nose faces the camera: the nose (on the sphere of
+        // `nose_from_centre_m`, near point) then gives the head's right axis as
+        // forward x up. The two estimates are blended by their conditioning.
+        let fused = match nose {
+            Some((points, w_nose)) if head.nose_from_centre_m > 0.0 => {
+                let forward = points[0] - centre;
+                let forward = forward - forward.dot(&up) * up;
+                match forward.cross(&up).try_normalize(1e-9) {
+                    Some(right) => {
+                        let w_ears = wl.min(wr);
+                        let from_ears = ear_line.try_normalize(1e-9).unwrap_or(right);
+                        let blend =
+                            (w_ears * from_ears + w_nose * right) / (w_ears + w_nose).max(1e-9);
+                        blend.try_normalize(1e-9).unwrap_or(from_ears) * (2.0 * h)
+                    }
+                    None => ear_line,
+                }
+            }
+            _ => ear_line,
+        };
+        (
+            Ok(Point3::from(centre - fused / 2.0)),
+            Ok(Point3::from(centre + fused / 2.0)),
+        )
     }
 }
 
@@ -566,8 +961,21 @@ fn body_group(
     settings: &LiveSettings,
 ) -> Result<(RulaNeck, RulaTrunk), Unknown> {
     let p = &settings.posture;
-    let trunk = trunk.map_err(Clone::clone)?;
     let neck = neck.map_err(Clone::clone)?;
+    let supported = settings.worksheet.trunk_well_supported_sitting;
+    let trunk = match trunk {
+        Ok(t) => *t,
+        // A seated operator whose trunk the observer says is well supported scores trunk 1
+        // whatever its flexion; hips out of frame (under the desk) then do not make the full
+        // RULA unknown. Twist and side bend cannot be measured without the hips and are taken
+        // as absent: that is the worksheet's statement, not a measurement.
+        Err(Unknown::Keypoint { .. }) if supported => TrunkAngles {
+            flexion_deg: 0.0,
+            side_bend_deg: 0.0,
+            twist_deg: 0.0,
+        },
+        Err(u) => return Err(u.clone()),
+    };
     let neck_flexion =
         if neck.flexion_deg < 0.0 && neck.flexion_deg >= -p.neck_neutral_tolerance_deg {
             0.0
@@ -584,7 +992,7 @@ fn body_group(
             flexion_deg: trunk.flexion_deg,
             twisted: trunk.twist_deg.abs() > p.trunk_twist_deg,
             side_bent: trunk.side_bend_deg.abs() > p.trunk_side_bend_deg,
-            well_supported_sitting: settings.worksheet.trunk_well_supported_sitting,
+            well_supported_sitting: supported,
         },
     ))
 }
@@ -605,9 +1013,18 @@ fn arm_result(
         .and_then(|t| body::arm_geometry(skeleton, t, side, &settings.body));
     let angles = geometry.as_ref().map_err(Clone::clone).map(|g| {
         let a = arm::shoulder_angles(&g.elbow_in_shoulder_m);
+        let e = g.elbow_in_shoulder_m.coords;
+        let r = e.norm().max(f64::MIN_POSITIVE);
+        let hanging = e.x.hypot(e.y) < 1e-9;
         ArmAngles {
             pitch_deg: a.pitch_deg,
-            abduction_deg: a.abduction_deg,
+            abduction_deg: (e.x / r).clamp(-1.0, 1.0).asin().to_degrees(),
+            elevation_plane_deg: if hanging {
+                0.0
+            } else {
+                e.x.atan2(e.y).to_degrees()
+            },
+            elevation_deg: (-e.z / r).clamp(-1.0, 1.0).acos().to_degrees(),
             elbow_bend_deg: arm::elbow_bend_deg(&g.elbow_in_shoulder_m, &g.wrist_in_shoulder_m),
             wrist_x_m: g.wrist_in_shoulder_m.x,
         }

@@ -1,7 +1,7 @@
 //! Validation without a camera: synthetic frames rendered from known skeletons.
 //!
-//! The true arm angles come from the generator's parameters (analytically: the pitch is the
-//! flexion, the bend is the bend, the abduction is `atan2(sin a, cos a cos f)`), not from the
+//! The true arm angles come from the generator's parameters (the pitch is the flexion, the
+//! bend is the bend, the abduction out of the sagittal plane is the abduction), not from the
 //! code under test.
 
 #![allow(
@@ -23,16 +23,10 @@ const NEUTRAL: Option<HandleRotation> = Some(HandleRotation {
     roll_deg: 0.0,
 });
 
+/// The generator raises the arm forward by `f`, then outward by `a` out of the sagittal plane:
+/// the pitch `atan2(y, -z)` is `f` and the abduction (the angle out of the sagittal plane) `a`.
 fn truth(pose: &ArmPose) -> (f64, f64, f64) {
-    let (f, a) = (
-        pose.flexion_deg.to_radians(),
-        pose.abduction_deg.to_radians(),
-    );
-    (
-        pose.flexion_deg,
-        a.sin().atan2(a.cos() * f.cos()).to_degrees(),
-        pose.elbow_bend_deg,
-    )
+    (pose.flexion_deg, pose.abduction_deg, pose.elbow_bend_deg)
 }
 
 fn random_pose(rng: &mut Rng) -> ArmPose {
@@ -306,7 +300,14 @@ fn arm_rula_matches_the_truth_away_from_band_edges() {
     let mut compared = 0;
     for i in 0..40 {
         let pose = random_pose(&mut rng);
-        let (pitch, abduction, bend) = truth(&pose);
+        let (pitch, _, bend) = truth(&pose);
+        // The arm-only RULA keeps the thesis's abduction `atan2(x, -z)`, which for the
+        // generator's arm is `atan2(sin a, cos a cos f)`.
+        let (f, a) = (
+            pose.flexion_deg.to_radians(),
+            pose.abduction_deg.to_radians(),
+        );
+        let abduction = a.sin().atan2(a.cos() * f.cos()).to_degrees();
         let edges = [
             (pitch, [-20.0, 20.0, 45.0, 90.0].as_slice()),
             (abduction, &[20.0]),
@@ -635,7 +636,11 @@ fn holes_and_low_confidence_make_only_the_affected_scores_unknown() {
     });
     assert!(matches!(
         r.left.angles.reason(),
-        Some(Unknown::InvalidFrame { .. })
+        Some(Unknown::DepthSizeMismatch {
+            depth_width: 4,
+            depth_height: 4,
+            ..
+        })
     ));
     // A NaN handle is rejected by rula-core and reported, not scored.
     let bad_handle = Some(HandleRotation {
@@ -786,6 +791,788 @@ mod robustness {
                     }
                 }
             }
+        }
+    }
+}
+
+#[test]
+fn a_seated_operator_with_the_hips_out_of_frame_gets_a_full_rula_when_the_trunk_is_supported() {
+    let scene = Scene::d435_oblique(1.2, 20.0);
+    let operator = Operator {
+        stance: Stance::Seated,
+        ..Operator::default()
+    };
+    let mut frame = scene
+        .render(&operator, &RenderSettings::noiseless(), 3)
+        .unwrap();
+    // Under the desk: the detector finds no hips.
+    frame.keypoints.set(Joint::LeftHip, None);
+    frame.keypoints.set(Joint::RightHip, None);
+    let mut settings = LiveSettings {
+        filter: None,
+        ..scene.settings()
+    };
+    settings.body.up_axis = UpAxis::Gravity;
+    let unsupported = process_once(&scene, settings, &frame);
+    assert!(matches!(
+        unsupported.right.full_rula.reason(),
+        Some(Unknown::Keypoint {
+            joint: Joint::LeftHip | Joint::RightHip,
+            ..
+        })
+    ));
+    settings.worksheet.trunk_well_supported_sitting = true;
+    let supported = process_once(&scene, settings, &frame);
+    assert!(
+        supported.trunk.reason().is_some(),
+        "the trunk angles stay unknown"
+    );
+    let full = supported
+        .right
+        .full_rula
+        .known()
+        .expect("the worksheet says the trunk is supported");
+    assert_eq!((full.trunk.base, full.trunk.total), (1, 1));
+}
+
+#[test]
+fn a_depth_image_of_another_size_names_both_sizes() {
+    let scene = Scene::d435_oblique(1.2, 20.0);
+    let frame = scene
+        .render(&Operator::default(), &RenderSettings::noiseless(), 3)
+        .unwrap();
+    let small = vec![1000_u16; 320 * 240];
+    let mut live = LiveRula::new(scene.intrinsics, scene.settings()).unwrap();
+    let result = live.process(&Frame {
+        time_s: 0.0,
+        keypoints: Some(&frame.keypoints),
+        depth: depth_pose::DepthView::try_new(320, 240, &small, 0.001).unwrap(),
+        handle: NEUTRAL,
+    });
+    let reason = result
+        .right
+        .full_rula
+        .reason()
+        .expect("unknown")
+        .to_string();
+    assert_eq!(
+        reason,
+        "invalid frame: depth image is 320x240 but the intrinsics describe 640x480"
+    );
+}
+
+/// The intrinsics formats, each read from a fixture written as its tool writes it; the
+/// expected values are transcribed from the fixture's text.
+mod intrinsics_formats {
+    use super::*;
+    use depth_pose::intrinsics_io::{IntrinsicsFormat, IntrinsicsOptions, read_intrinsics};
+    use depth_pose::nalgebra::Point3;
+    use std::path::PathBuf;
+
+    fn fixture(name: &str) -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/intrinsics")
+            .join(name)
+    }
+
+    #[track_caller]
+    fn check(
+        name: &str,
+        options: &IntrinsicsOptions,
+        format: IntrinsicsFormat,
+        size: (u32, u32),
+        [fx, fy, ppx, ppy]: [f64; 4],
+        model: DistortionModel,
+        coeffs: &[f64],
+    ) -> Intrinsics {
+        let (k, got_format) =
+            read_intrinsics(&fixture(name), options).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(got_format, format, "{name}");
+        assert_eq!((k.width, k.height), size, "{name}");
+        for (got, want, what) in [
+            (k.fx, fx, "fx"),
+            (k.fy, fy, "fy"),
+            (k.ppx, ppx, "ppx"),
+            (k.ppy, ppy, "ppy"),
+        ] {
+            assert!((got - want).abs() < 1e-9, "{name} {what}: {got} vs {want}");
+        }
+        assert_eq!(k.model, model, "{name}");
+        let all: Vec<f64> = k.coeffs.iter().chain(&k.rational_coeffs).copied().collect();
+        for (i, want) in coeffs.iter().enumerate() {
+            assert!((all[i] - want).abs() < 1e-12, "{name} coeffs[{i}]");
+        }
+        assert!(all[coeffs.len()..].iter().all(|c| *c == 0.0), "{name}");
+        k
+    }
+
+    const D435_COLOR: [f64; 4] = [
+        615.359_497_070_312_5,
+        615.597_229_003_906_2,
+        321.247_467_041_015_6,
+        238.940_124_511_718_75,
+    ];
+
+    #[test]
+    fn ros_camera_info_in_yaml_and_json_from_ros_1_and_ros_2() {
+        let default = IntrinsicsOptions::default();
+        for name in [
+            "ros1_rostopic_echo_camera_info.yaml",
+            "ros1_rosbridge_camera_info.json",
+        ] {
+            check(
+                name,
+                &default,
+                IntrinsicsFormat::RosCameraInfo,
+                (640, 480),
+                D435_COLOR,
+                DistortionModel::BrownConrady,
+                &[],
+            );
+        }
+        // A D455 colour stream from realsense-ros: its coefficients are inverse
+        // Brown-Conrady, labelled plumb_bob; the option says so.
+        let d455 = [
+            -0.055_522_385_984_659_2,
+            0.068_148_814_141_750_3,
+            -0.000_710_911_850_910_634,
+            0.000_287_693_098_653_108,
+            -0.022_311_732_172_966,
+        ];
+        let k455 = [
+            641.005_065_917_968_8,
+            640.281_616_210_937_5,
+            644.570_312_5,
+            360.949_859_619_140_6,
+        ];
+        check(
+            "ros2_topic_echo_camera_info.yaml",
+            &default,
+            IntrinsicsFormat::RosCameraInfo,
+            (1280, 720),
+            k455,
+            DistortionModel::BrownConrady,
+            &d455,
+        );
+        let realsense_ros = IntrinsicsOptions {
+            plumb_bob_as: DistortionModel::InverseBrownConrady,
+            ..IntrinsicsOptions::default()
+        };
+        check(
+            "ros2_topic_echo_camera_info.yaml",
+            &realsense_ros,
+            IntrinsicsFormat::RosCameraInfo,
+            (1280, 720),
+            k455,
+            DistortionModel::InverseBrownConrady,
+            &d455,
+        );
+        check(
+            "ros2_rosbridge_camera_info_rational.json",
+            &default,
+            IntrinsicsFormat::RosCameraInfo,
+            (1280, 720),
+            [
+                608.934_692_382_812_5,
+                608.832_397_460_937_5,
+                637.955_688_476_562_5,
+                366.563_568_115_234_4,
+            ],
+            DistortionModel::RationalPolynomial,
+            &[
+                0.493_816_345_930_099_5,
+                -2.710_266_113_281_25,
+                0.000_715_022_664_517_164_2,
+                -0.000_254_226_402_612_403_1,
+                1.572_233_915_328_979_5,
+                0.373_034_000_396_728_5,
+                -2.537_773_132_324_218_8,
+                1.502_768_397_331_237_8,
+            ],
+        );
+        check(
+            "ros_calibration_ost.yaml",
+            &default,
+            IntrinsicsFormat::RosCalibrationFile,
+            (640, 480),
+            [612.718_417, 613.095_215, 316.453_207, 243.104_56],
+            DistortionModel::BrownConrady,
+            &[0.126_521, -0.253_114, 0.001_472, -0.002_153, 0.0],
+        );
+    }
+
+    #[test]
+    fn realsense_tools_open3d_and_python_dumps() {
+        let default = IntrinsicsOptions::default();
+        let color_640 = IntrinsicsOptions {
+            size: Some((640, 480)),
+            ..IntrinsicsOptions::default()
+        };
+        check(
+            "rs_enumerate_devices_c.txt",
+            &color_640,
+            IntrinsicsFormat::RsEnumerateDevices,
+            (640, 480),
+            [
+                615.359_497_070_312,
+                615.597_229_003_906,
+                321.247_467_041_016,
+                238.940_124_511_719,
+            ],
+            DistortionModel::InverseBrownConrady,
+            &[],
+        );
+        let depth_1280 = IntrinsicsOptions {
+            stream: "Depth".to_owned(),
+            size: Some((1280, 720)),
+            ..IntrinsicsOptions::default()
+        };
+        check(
+            "rs_enumerate_devices_c.txt",
+            &depth_1280,
+            IntrinsicsFormat::RsEnumerateDevices,
+            (1280, 720),
+            [
+                639.078_796_386_719,
+                639.078_796_386_719,
+                639.204_162_597_656,
+                356.401_855_468_75,
+            ],
+            DistortionModel::BrownConrady,
+            &[],
+        );
+        // Two colour sizes listed and none chosen: an error naming both.
+        let e = read_intrinsics(&fixture("rs_enumerate_devices_c.txt"), &default)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("640x480, 1280x720"), "{e}");
+        check(
+            "open3d_camera_intrinsic.json",
+            &default,
+            IntrinsicsFormat::Open3d,
+            (640, 480),
+            D435_COLOR,
+            DistortionModel::None,
+            &[],
+        );
+        check(
+            "pyrealsense2_dump.json",
+            &default,
+            IntrinsicsFormat::RealSenseJson,
+            (640, 480),
+            D435_COLOR,
+            DistortionModel::InverseBrownConrady,
+            &[],
+        );
+        let depth = IntrinsicsOptions {
+            stream: "depth".to_owned(),
+            ..IntrinsicsOptions::default()
+        };
+        check(
+            "pyrealsense2_dump.json",
+            &depth,
+            IntrinsicsFormat::RealSenseJson,
+            (640, 480),
+            [
+                383.447_296_142_578_1,
+                383.447_296_142_578_1,
+                319.522_521_972_656_2,
+                237.841_110_229_492_2,
+            ],
+            DistortionModel::BrownConrady,
+            &[],
+        );
+        check(
+            "pyrealsense2_print.txt",
+            &default,
+            IntrinsicsFormat::PyRealSensePrint,
+            (1280, 720),
+            [641.005, 640.282, 644.57, 360.95],
+            DistortionModel::InverseBrownConrady,
+            &[
+                -0.055_522_4,
+                0.068_148_8,
+                -0.000_710_912,
+                0.000_287_693,
+                -0.022_311_7,
+            ],
+        );
+        check(
+            "pyrealsense2_print_old.txt",
+            &default,
+            IntrinsicsFormat::PyRealSensePrint,
+            (640, 480),
+            [597.267, 597.267, 319.115, 234.382],
+            DistortionModel::BrownConrady,
+            &[],
+        );
+        // The RealSense JSON of the crate's own example is still read.
+        check(
+            "../intrinsics_d435_color.json",
+            &default,
+            IntrinsicsFormat::RealSenseJson,
+            (640, 480),
+            {
+                let k = Intrinsics::from_json_str(
+                    &std::fs::read_to_string(fixture("../intrinsics_d435_color.json")).unwrap(),
+                )
+                .unwrap();
+                [k.fx, k.fy, k.ppx, k.ppy]
+            },
+            DistortionModel::InverseBrownConrady,
+            &[],
+        );
+    }
+
+    #[test]
+    fn a_row_major_matrix_in_an_open3d_file_is_refused() {
+        let text = r#"{"width": 640, "height": 480, "intrinsic_matrix": [615.0, 0.0, 320.0, 0.0, 615.0, 240.0, 0.0, 0.0, 1.0]}"#;
+        let e = depth_pose::intrinsics_io::parse_intrinsics(text, &IntrinsicsOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("column-major"), "{e}");
+    }
+
+    /// OpenCV's rational projection (`projectPoints` with CALIB_RATIONAL_MODEL), written out
+    /// here: the deprojection must invert it.
+    fn opencv_rational_project(k: &Intrinsics, d: &[f64; 8], p: &Point3<f64>) -> Point2<f64> {
+        let (x, y) = (p.x / p.z, p.y / p.z);
+        let r2 = x * x + y * y;
+        let [k1, k2, p1, p2, k3, k4, k5, k6] = *d;
+        let radial = (1.0 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2)
+            / (1.0 + k4 * r2 + k5 * r2 * r2 + k6 * r2 * r2 * r2);
+        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        Point2::new(k.fx * xd + k.ppx, k.fy * yd + k.ppy)
+    }
+
+    #[test]
+    fn rational_polynomial_deprojection_inverts_opencvs_projection() {
+        let (k, _) = read_intrinsics(
+            &fixture("ros2_rosbridge_camera_info_rational.json"),
+            &IntrinsicsOptions::default(),
+        )
+        .unwrap();
+        let d = [
+            k.coeffs[0],
+            k.coeffs[1],
+            k.coeffs[2],
+            k.coeffs[3],
+            k.coeffs[4],
+            k.rational_coeffs[0],
+            k.rational_coeffs[1],
+            k.rational_coeffs[2],
+        ];
+        let mut worst: f64 = 0.0;
+        for i in -4..=4 {
+            for j in -3..=3 {
+                let p = Point3::new(0.12 * f64::from(i), 0.1 * f64::from(j), 1.0);
+                let pixel = opencv_rational_project(&k, &d, &p);
+                let q = k.deproject(pixel, 1.0, depth_pose::DeprojectionVariant::Iterative);
+                worst = worst.max((q - p).norm());
+                // And our own projection agrees with OpenCV's formula.
+                let back = k.project(&p).unwrap();
+                assert!((back - pixel).norm() < 1e-9, "{back} vs {pixel}");
+            }
+        }
+        assert!(worst < 1e-4, "worst deprojection error {worst} m at 1 m");
+    }
+}
+
+/// The full RULA at real camera placements: azimuth 0-60 deg, elevation -10..30 deg,
+/// distance 1-3 m, against the truth scored by rula-core from the generator's own parameters.
+mod placements {
+    use super::*;
+    use depth_pose::rula_core::rula::{
+        RulaLegs, RulaLowerArm, RulaNeck, RulaPosture, RulaTrunk, RulaUpperArm, RulaWrist,
+        WristTwist, score_rula,
+    };
+
+    /// Agreement counts, per sub-score and for the final score.
+    #[derive(Debug, Default, Clone, Copy)]
+    pub(super) struct Agreement {
+        pub frames: u32,
+        pub scored: u32,
+        pub upper_arm: u32,
+        pub lower_arm: u32,
+        pub neck: u32,
+        pub trunk: u32,
+        pub score: u32,
+    }
+
+    fn truth_posture(op: &Operator, settings: &LiveSettings) -> RulaPosture {
+        let j = op.joints();
+        let wrist_x = (j[Joint::RightWrist.index()] - j[Joint::RightShoulder.index()]).x;
+        let a = &settings.arm;
+        RulaPosture {
+            upper_arm: RulaUpperArm {
+                flexion_deg: op.right.flexion_deg,
+                shoulder_raised: false,
+                abducted: op.right.abduction_deg >= a.abduction_deg,
+                supported_or_leaning: false,
+            },
+            lower_arm: RulaLowerArm {
+                flexion_deg: op.right.elbow_bend_deg,
+                across_midline_or_out_to_side: wrist_x < a.wrist_x_min_m
+                    || wrist_x > a.wrist_x_max_m,
+            },
+            wrist: RulaWrist {
+                flexion_deg: 0.0,
+                deviated: false,
+                twist: WristTwist::MidRange,
+            },
+            neck: RulaNeck {
+                flexion_deg: op.neck_flexion_deg,
+                twisted: op.neck_twist_deg.abs() > settings.posture.neck_twist_deg,
+                side_bent: false,
+            },
+            trunk: RulaTrunk {
+                flexion_deg: op.trunk_flexion_deg,
+                twisted: false,
+                side_bent: false,
+                well_supported_sitting: false,
+            },
+            legs: RulaLegs::Supported,
+            arm_load: Default::default(),
+            body_load: Default::default(),
+        }
+    }
+
+    /// Whether a true angle lies within `margin` of one of RULA's band edges (or the
+    /// settings' thresholds), where any measurement error can change the score.
+    fn near_an_edge(op: &Operator, settings: &LiveSettings, margin: f64) -> bool {
+        let a = &settings.arm;
+        let j = op.joints();
+        let wrist_x = (j[Joint::RightWrist.index()] - j[Joint::RightShoulder.index()]).x;
+        let near = |v: f64, edges: &[f64]| edges.iter().any(|e| (v - e).abs() < margin);
+        near(op.right.flexion_deg, &[-20.0, 20.0, 45.0, 90.0])
+            || near(op.right.abduction_deg, &[a.abduction_deg])
+            || near(op.right.elbow_bend_deg, &[60.0, 100.0])
+            || near(op.neck_flexion_deg, &[0.0, 10.0, 20.0])
+            || near(op.neck_twist_deg.abs(), &[settings.posture.neck_twist_deg])
+            || near(
+                op.trunk_flexion_deg,
+                &[settings.rula.trunk_upright_tolerance_deg, 20.0, 60.0],
+            )
+            || [a.wrist_x_min_m, a.wrist_x_max_m]
+                .iter()
+                .any(|e| (wrist_x - e).abs() < 0.02)
+    }
+
+    /// Renders `frames` random postures (away from the band edges by `margin`) at random
+    /// placements and compares the full RULA of
+    /// the right arm with the truth, over the frames where every keypoint it needs is seen.
+    pub(super) fn sweep(frames: u32, seed: u64, render: &RenderSettings, margin: f64) -> Agreement {
+        let mut rng = Rng::new(seed);
+        let mut agree = Agreement::default();
+        let mut rendered = 0;
+        for i in 0..frames * 50 {
+            if rendered == frames {
+                break;
+            }
+            let scene = Scene::d435_placed(
+                rng.range(1.0, 3.0),
+                rng.range(0.0, 60.0),
+                rng.range(-10.0, 30.0),
+            );
+            let op = Operator {
+                stance: Stance::Standing,
+                trunk_flexion_deg: rng.range(0.0, 30.0),
+                neck_flexion_deg: rng.range(0.0, 25.0),
+                neck_twist_deg: rng.range(-30.0, 30.0),
+                right: ArmPose {
+                    flexion_deg: rng.range(-15.0, 110.0),
+                    abduction_deg: rng.range(0.0, 40.0),
+                    elbow_bend_deg: rng.range(30.0, 120.0),
+                    humeral_rotation_deg: rng.range(-20.0, 20.0),
+                },
+                ..Operator::default()
+            };
+            let settings = LiveSettings {
+                filter: None,
+                ..scene.settings()
+            };
+            if near_an_edge(&op, &settings, margin) {
+                continue;
+            }
+            rendered += 1;
+            let frame = scene
+                .render(&op, render, seed * 7919 + u64::from(i))
+                .unwrap();
+            let seen = |j: Joint| frame.unoccluded[j.index()];
+            let inside = |j: Joint| {
+                frame
+                    .keypoints
+                    .get(j)
+                    .is_some_and(|k| scene.intrinsics.contains(k.pixel))
+            };
+            let needed = [
+                Joint::LeftShoulder,
+                Joint::RightShoulder,
+                Joint::RightElbow,
+                Joint::RightWrist,
+                Joint::LeftHip,
+                Joint::RightHip,
+            ];
+            if !(needed.iter().all(|j| seen(*j))
+                && inside(Joint::LeftEar)
+                && inside(Joint::RightEar))
+            {
+                continue;
+            }
+            agree.frames += 1;
+            let want = score_rula(&truth_posture(&op, &settings), &settings.rula).unwrap();
+            let result = process_once(&scene, settings, &frame);
+            let Some(got) = result.right.full_rula.known() else {
+                continue;
+            };
+            agree.scored += 1;
+            agree.upper_arm += u32::from(got.upper_arm.total == want.upper_arm.total);
+            agree.lower_arm += u32::from(got.lower_arm.total == want.lower_arm.total);
+            agree.neck += u32::from(got.neck.total == want.neck.total);
+            agree.trunk += u32::from(got.trunk.total == want.trunk.total);
+            agree.score += u32::from(got.score == want.score);
+        }
+        agree
+    }
+}
+
+fn percent(n: u32, of: u32) -> f64 {
+    100.0 * f64::from(n) / f64::from(of.max(1))
+}
+
+#[track_caller]
+#[allow(
+    clippy::print_stdout,
+    reason = "the sweep's figures, shown with --nocapture, are what docs/depth-pose.md reports"
+)]
+fn report_and_check(what: &str, a: placements::Agreement, at_least_percent: f64) {
+    println!(
+        "{what}: {} frames with the keypoints seen, {} scored; agreement: score {:.1} %, upper arm {:.1} %, lower arm {:.1} %, neck {:.1} %, trunk {:.1} %",
+        a.frames,
+        a.scored,
+        percent(a.score, a.frames),
+        percent(a.upper_arm, a.frames),
+        percent(a.lower_arm, a.frames),
+        percent(a.neck, a.frames),
+        percent(a.trunk, a.frames),
+    );
+    assert!(
+        a.frames >= 5,
+        "{what}: too few frames with the keypoints seen"
+    );
+    assert!(
+        percent(a.score, a.frames) >= at_least_percent,
+        "{what}: full RULA agrees in {} of {} frames",
+        a.score,
+        a.frames
+    );
+}
+
+#[test]
+fn full_rula_agrees_at_real_camera_placements() {
+    // A small sweep, always run; `full_rula_agreement_sweep` is the large one (its figures are
+    // in docs/depth-pose.md). The issue's 95 % is not reached with noise: see the doc.
+    report_and_check(
+        "noise-free",
+        placements::sweep(30, 1, &RenderSettings::noiseless(), 3.0),
+        90.0,
+    );
+    report_and_check(
+        "noisy",
+        placements::sweep(30, 2, &RenderSettings::default(), 3.0),
+        70.0,
+    );
+}
+
+#[test]
+#[ignore = "a large sweep: cargo test --release -p depth-pose --test validation -- --ignored --nocapture"]
+fn full_rula_agreement_sweep() {
+    for (what, render, seed) in [
+        ("noise-free", RenderSettings::noiseless(), 11),
+        ("noisy", RenderSettings::default(), 12),
+    ] {
+        for margin in [0.0, 3.0] {
+            let a = placements::sweep(600, seed, &render, margin);
+            report_and_check(&format!("{what}, band-edge margin {margin} deg"), a, 0.0);
+        }
+    }
+}
+
+#[test]
+fn an_elbow_hidden_behind_its_forearm_is_reported_occluded_after_calibration() {
+    let scene = Scene::d435_front(1.3);
+    let settings = LiveSettings {
+        filter: None,
+        ..scene.settings()
+    };
+    let mut live = LiveRula::new(scene.intrinsics, settings).unwrap();
+    let process = |live: &mut LiveRula, op: &Operator, seed: u64, t: f64| {
+        let frame = scene.render(op, &RenderSettings::default(), seed).unwrap();
+        let r = live.process(&Frame {
+            time_s: t,
+            keypoints: Some(&frame.keypoints),
+            depth: frame.depth.view(),
+            handle: NEUTRAL,
+        });
+        (frame, r)
+    };
+    // Calibration: arms hanging, slightly bent, every joint in view.
+    let relaxed = Operator {
+        stance: Stance::Standing,
+        right: ArmPose {
+            flexion_deg: 10.0,
+            abduction_deg: 15.0,
+            elbow_bend_deg: 20.0,
+            humeral_rotation_deg: 0.0,
+        },
+        ..Operator::default()
+    };
+    for i in 0..30 {
+        let (frame, r) = process(&mut live, &relaxed, 100 + i, i as f64 / 30.0);
+        assert!(frame.visible[Joint::RightElbow.index()]);
+        assert!(report_has_no_occlusion(&r), "frame {i}");
+    }
+    let lengths = live.calibrated_lengths_m();
+    let upper = lengths[0].expect("calibrated after 15 of 30 frames");
+    assert!((upper - 0.30).abs() < 0.03, "right upper arm {upper}");
+    // The forearm points at the camera: the renderer says the elbow's surface is hidden.
+    let reaching = Operator {
+        right: ArmPose {
+            flexion_deg: 20.0,
+            abduction_deg: 10.0,
+            elbow_bend_deg: 80.0,
+            humeral_rotation_deg: 0.0,
+        },
+        ..relaxed
+    };
+    let (frame, r) = process(&mut live, &reaching, 7, 1.0);
+    assert!(!frame.unoccluded[Joint::RightElbow.index()]);
+    let reason = r
+        .right
+        .angles
+        .reason()
+        .expect("the elbow is unknown")
+        .clone();
+    assert!(
+        matches!(
+            reason,
+            Unknown::Keypoint {
+                joint: Joint::RightElbow,
+                miss: KeypointMiss::Occluded { in_front_m, .. },
+            } if in_front_m > 0.04
+        ),
+        "{reason}"
+    );
+    assert!(
+        reason.to_string().contains("right_elbow occluded"),
+        "{reason}"
+    );
+    assert_eq!(
+        depth_pose::report::occluded_joints(&r),
+        vec![Joint::RightElbow]
+    );
+    assert!(r.left.angles.is_known(), "the other arm is unaffected");
+    // Without the check the same frame is scored, with a large error in the bend.
+    let mut unchecked = LiveRula::new(
+        scene.intrinsics,
+        LiveSettings {
+            occlusion: None,
+            ..settings
+        },
+    )
+    .unwrap();
+    let (_, biased) = process(&mut unchecked, &reaching, 7, 1.0);
+    let bend = biased.right.angles.known().map(|a| a.elbow_bend_deg);
+    assert!(
+        bend.is_none_or(|b| (b - 80.0).abs() > 10.0),
+        "unchecked bend {bend:?}"
+    );
+}
+
+fn report_has_no_occlusion(r: &FrameResult) -> bool {
+    depth_pose::report::occluded_joints(r).is_empty()
+}
+
+#[test]
+fn neck_twist_holds_from_0_to_60_degrees_of_camera_azimuth() {
+    // The issue's case: with a fixed 5 cm ear offset the twist read about minus the azimuth.
+    let mut worst: f64 = 0.0;
+    for azimuth in [0.0, 15.0, 30.0, 45.0, 60.0] {
+        for twist in [0.0, 25.0, -25.0] {
+            let scene = Scene::d435_placed(1.6, azimuth, 10.0);
+            let op = Operator {
+                stance: Stance::Standing,
+                neck_twist_deg: twist,
+                ..Operator::default()
+            };
+            let frame = scene.render(&op, &RenderSettings::noiseless(), 5).unwrap();
+            let settings = LiveSettings {
+                filter: None,
+                ..scene.settings()
+            };
+            let r = process_once(&scene, settings, &frame);
+            let neck = r.neck.known().expect("the head is in view");
+            worst = worst.max((neck.twist_deg - twist).abs());
+            assert!(
+                (neck.twist_deg - twist).abs() < 5.0,
+                "azimuth {azimuth}, twist {twist}: measured {:.1}",
+                neck.twist_deg
+            );
+            // The old model, for the record: biased by about the azimuth.
+            if twist == 0.0 && azimuth >= 30.0 {
+                let old = process_once(
+                    &scene,
+                    LiveSettings {
+                        head: None,
+                        ..settings
+                    },
+                    &frame,
+                );
+                let t = old.neck.known().map_or(0.0, |n| n.twist_deg);
+                assert!(
+                    t.abs() > 10.0,
+                    "azimuth {azimuth}: fixed offset gave {t:.1}"
+                );
+            }
+        }
+    }
+    assert!(worst < 5.0);
+}
+
+#[test]
+fn abduction_is_continuous_through_and_above_90_degrees_of_flexion() {
+    // The exact skeleton (no depth): the generator's abduction out of the sagittal plane is
+    // recovered at every flexion, where the thesis's atan2(x, -z) flips sign above 90 degrees.
+    let scene = Scene::d435_front(1.5);
+    let settings = scene.settings();
+    for flexion in [60.0, 85.0, 90.0, 95.0, 120.0, 150.0] {
+        for abduction in [5.0, 25.0] {
+            let op = Operator {
+                stance: Stance::Standing,
+                right: ArmPose {
+                    flexion_deg: flexion,
+                    abduction_deg: abduction,
+                    elbow_bend_deg: 30.0,
+                    humeral_rotation_deg: 0.0,
+                },
+                ..Operator::default()
+            };
+            let frame = scene.render(&op, &RenderSettings::noiseless(), 1).unwrap();
+            let skeleton = depth_pose::Skeleton3d::from_points(frame.truth_in_camera);
+            let r = depth_pose::evaluate(&skeleton, 0.0, NEUTRAL, &settings);
+            let a = r.right.angles.known().unwrap();
+            assert!(
+                (a.abduction_deg - abduction).abs() < 1e-6,
+                "flexion {flexion}: abduction {}",
+                a.abduction_deg
+            );
+            // ISB's elevation is the angle from hanging: acos(cos a cos f).
+            let (f, ab) = (flexion.to_radians(), abduction.to_radians());
+            let elevation = (ab.cos() * f.cos()).acos().to_degrees();
+            assert!((a.elevation_deg - elevation).abs() < 1e-6);
+            let full = r.right.full_rula.known().unwrap();
+            assert_eq!(full.upper_arm.adjustment, i8::from(abduction >= 20.0));
         }
     }
 }

@@ -42,6 +42,7 @@ pub mod gate;
 pub mod handover_node;
 pub mod leader_sim;
 pub mod params;
+pub mod rula_depth;
 pub mod rula_node;
 
 pub use error::Error;
