@@ -14,7 +14,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use output_set::OutputSet;
-use teleop_sim::output::{write_comparison, write_lean_figure};
+use teleop_sim::output::{LogOptions, write_comparison_with, write_lean_figure};
 use teleop_sim::scenario::Scenario;
 use teleop_sim::sim::{COMPARED, ControllerKind, OperatorEw, Run, parse_controller, run};
 
@@ -43,6 +43,9 @@ enum Command {
         /// Also run the beyond-reach and the leaning-forward (Appendix E) scenarios.
         #[arg(long)]
         all: bool,
+        /// Keep every N-th cycle in the CSV logs (1 to 10000; the MCAP keeps every cycle).
+        #[arg(long, default_value_t = 1)]
+        csv_every: usize,
     },
     /// Run one scenario (a TOML file or a shipped name) with the chosen controllers.
     Run {
@@ -61,6 +64,9 @@ enum Command {
         /// Use a coarse EW (1 cm grid) instead of ew-builder's default.
         #[arg(long)]
         coarse: bool,
+        /// Keep every N-th cycle in the CSV logs (1 to 10000; the MCAP keeps every cycle).
+        #[arg(long, default_value_t = 1)]
+        csv_every: usize,
     },
 }
 
@@ -140,8 +146,9 @@ fn write(
     scenario: &Scenario,
     operator: &OperatorEw,
     runs: &[Run],
+    options: LogOptions,
 ) -> Result<String> {
-    let (table, _) = write_comparison(outputs, out, scenario, operator, runs)
+    let (table, _) = write_comparison_with(outputs, out, scenario, operator, runs, options)
         .with_context(|| format!("cannot write the outputs into {}", out.display()))?;
     Ok(table)
 }
@@ -172,27 +179,50 @@ fn main() -> std::process::ExitCode {
     }
 }
 
+/// Checks `--csv-every` before any work is done.
+fn log_options(csv_every: usize) -> Result<LogOptions> {
+    let max = teleop_sim::record::MAX_CSV_EVERY;
+    anyhow::ensure!(
+        (1..=max).contains(&csv_every),
+        "--csv-every {csv_every} is out of range: allowed 1 to {max}"
+    );
+    Ok(LogOptions { csv_every })
+}
+
 fn run_command() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Demo { out, coarse, all } => {
+        Command::Demo {
+            out,
+            coarse,
+            all,
+            csv_every,
+        } => {
+            let options = log_options(csv_every)?;
             // Every file of the demo is one set: in place together when all are written.
             let mut outputs = OutputSet::new();
             let mut tables = Vec::new();
             let operator = build_ew(coarse)?;
             let scenario = Scenario::builtin("thesis_task")?;
             let runs = run_all(&scenario, &operator, &COMPARED)?;
-            tables.push(write(&mut outputs, &out, &scenario, &operator, &runs)?);
+            tables.push(write(
+                &mut outputs,
+                &out,
+                &scenario,
+                &operator,
+                &runs,
+                options,
+            )?);
             if all {
                 let scenario = Scenario::builtin("beyond_reach")?;
                 let runs = run_all(&scenario, &operator, &COMPARED)?;
                 let dir = out.join("beyond_reach");
-                let table = write(&mut outputs, &dir, &scenario, &operator, &runs)?;
+                let table = write(&mut outputs, &dir, &scenario, &operator, &runs, options)?;
                 tables.push(format!("beyond_reach:\n{table}"));
                 let scenario = Scenario::builtin("leaning_forward")?;
                 let runs = run_all(&scenario, &operator, &[ControllerKind::Proposed])?;
                 let dir = out.join("leaning_forward");
-                let table = write(&mut outputs, &dir, &scenario, &operator, &runs)?;
+                let table = write(&mut outputs, &dir, &scenario, &operator, &runs, options)?;
                 if let Some(r) = runs.first() {
                     write_lean_figure(
                         &mut outputs,
@@ -213,7 +243,9 @@ fn run_command() -> Result<()> {
             out,
             controllers,
             coarse,
+            csv_every,
         } => {
+            let options = log_options(csv_every)?;
             let scenario = load_scenario(&scenario)?;
             let kinds = controllers
                 .iter()
@@ -223,7 +255,7 @@ fn run_command() -> Result<()> {
             let operator = build_ew(coarse)?;
             let runs = run_all(&scenario, &operator, &kinds)?;
             let mut outputs = OutputSet::new();
-            let table = write(&mut outputs, &out, &scenario, &operator, &runs)?;
+            let table = write(&mut outputs, &out, &scenario, &operator, &runs, options)?;
             if scenario
                 .steps
                 .iter()

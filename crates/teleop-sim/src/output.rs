@@ -10,9 +10,9 @@ use crate::plots::{
     LeanFigure, RulaFigure, TargetMark, TaskDataFigure, WorkspaceFigure, slice_mesh,
 };
 use crate::policy::TaskStep;
-use crate::record::{write_csv, write_mcap};
+use crate::record::{McapScene, SceneTarget, write_csv_every, write_mcap};
 use crate::scenario::Scenario;
-use crate::sim::{OperatorEw, Run};
+use crate::sim::{IIWA_JOINT_NAMES, OperatorEw, Run};
 use crate::summary::markdown_table;
 use output_set::OutputSet;
 
@@ -47,21 +47,66 @@ pub fn target_marks(scenario: &Scenario) -> Vec<TargetMark> {
     marks
 }
 
+/// How the logs are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LogOptions {
+    /// Keep every `csv_every`-th cycle in the CSV (1..=[`crate::record::MAX_CSV_EVERY`]).
+    /// Default 1 (every cycle); the MCAP always keeps every cycle.
+    pub csv_every: usize,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        Self { csv_every: 1 }
+    }
+}
+
+/// The targets of a scenario as the MCAP scene draws them.
+#[must_use]
+pub fn scene_targets(scenario: &Scenario) -> Vec<SceneTarget> {
+    target_marks(scenario)
+        .into_iter()
+        .map(|m| SceneTarget {
+            label: m.label.to_owned(),
+            position_m: m.position_m,
+            yaw_rad: m.yaw_rad,
+        })
+        .collect()
+}
+
 /// Writes `<name>.csv` and `<name>.mcap` for one run; returns the paths.
 ///
 /// # Errors
-/// [`SimError::Write`] naming the file that failed.
+/// [`SimError::Write`] naming the file that failed; [`SimError::InvalidSetting`] for a
+/// decimation out of range.
 pub fn write_logs(
     outputs: &mut OutputSet,
     dir: &Path,
     name: &str,
     scenario: &Scenario,
+    operator: &OperatorEw,
     run: &Run,
+    options: LogOptions,
 ) -> Result<Vec<PathBuf>, SimError> {
     let csv = dir.join(format!("{name}.csv"));
-    write_csv(outputs, &csv, &run.records)?;
+    write_csv_every(outputs, &csv, &run.records, options.csv_every)?;
     let mcap = dir.join(format!("{name}.mcap"));
-    write_mcap(outputs, &mcap, &run.records, &run.metadata(scenario))?;
+    let targets = scene_targets(scenario);
+    let scene = McapScene {
+        start_unix_ns: run.start_unix_ns,
+        base_from_follower_origin: run.base_from_follower_origin,
+        joint_names: &IIWA_JOINT_NAMES,
+        ew_vertices: operator.workspace.vertices(),
+        ew_triangles: operator.workspace.triangles(),
+        targets: &targets,
+    };
+    write_mcap(
+        outputs,
+        &mcap,
+        &run.records,
+        &run.metadata(scenario),
+        &scene,
+    )?;
     Ok(vec![csv, mcap])
 }
 
@@ -185,6 +230,28 @@ pub fn write_comparison(
     operator: &OperatorEw,
     runs: &[Run],
 ) -> Result<(String, Vec<PathBuf>), SimError> {
+    write_comparison_with(
+        outputs,
+        dir,
+        scenario,
+        operator,
+        runs,
+        LogOptions::default(),
+    )
+}
+
+/// [`write_comparison`] with chosen [`LogOptions`].
+///
+/// # Errors
+/// As [`write_comparison`]; [`SimError::InvalidSetting`] for a decimation out of range.
+pub fn write_comparison_with(
+    outputs: &mut OutputSet,
+    dir: &Path,
+    scenario: &Scenario,
+    operator: &OperatorEw,
+    runs: &[Run],
+    options: LogOptions,
+) -> Result<(String, Vec<PathBuf>), SimError> {
     std::fs::create_dir_all(dir).map_err(|e| SimError::Write {
         path: dir.to_owned(),
         message: e.to_string(),
@@ -192,7 +259,9 @@ pub fn write_comparison(
     let mut paths = Vec::new();
     for run in runs {
         let name = format!("{}_{}", scenario.name, run.controller.name());
-        paths.extend(write_logs(outputs, dir, &name, scenario, run)?);
+        paths.extend(write_logs(
+            outputs, dir, &name, scenario, operator, run, options,
+        )?);
         paths.extend(write_run_figures(
             outputs, dir, &name, scenario, operator, run,
         )?);

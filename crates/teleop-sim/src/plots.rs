@@ -84,9 +84,17 @@ fn time_panel<DB: DrawingBackend>(
     records: &[CycleRecord],
     points: &[&CycleRecord],
     series: &[Series<'_>],
+    // The angular series on their own right-hand axis (one unit per axis).
+    secondary: (&str, &[Series<'_>]),
     shade_pose: bool,
     t_end: f64,
 ) -> Result<(), FigureError> {
+    let (secondary_label, secondary) = secondary;
+    let (lo2, hi2) = range_of(
+        points
+            .iter()
+            .flat_map(|r| secondary.iter().map(move |s| (s.2)(r))),
+    );
     let (lo, hi) = range_of(
         points
             .iter()
@@ -97,8 +105,10 @@ fn time_panel<DB: DrawingBackend>(
         .margin(6)
         .x_label_area_size(28)
         .y_label_area_size(56)
+        .right_y_label_area_size(if secondary.is_empty() { 0 } else { 56 })
         .build_cartesian_2d(0.0..t_end, lo..hi)
-        .map_err(draw_error)?;
+        .map_err(draw_error)?
+        .set_secondary_coord(0.0..t_end, lo2..hi2);
     if shade_pose {
         let pose = intervals(records, |r| {
             r.translation_mode == Mode::Pose && r.rotation_mode == Mode::Pose
@@ -139,6 +149,29 @@ fn time_panel<DB: DrawingBackend>(
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
             });
     }
+    if !secondary.is_empty() {
+        chart
+            .configure_secondary_axes()
+            .y_desc(secondary_label)
+            .label_style((FONT, 12))
+            .draw()
+            .map_err(draw_error)?;
+    }
+    for (name, color, f) in secondary {
+        let color = *color;
+        chart
+            .draw_secondary_series(DashedLineSeries::new(
+                points.iter().map(|r| (r.time_s, f(r))),
+                6,
+                4,
+                color.stroke_width(2),
+            ))
+            .map_err(draw_error)?
+            .label(format!("{name}, right axis"))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))
@@ -171,57 +204,66 @@ impl Figure for TaskDataFigure<'_> {
         time_panel(
             &panels[0],
             "1) leader pose (shaded: pose control; green bar: interaction)",
-            "mm / deg",
+            "position (mm)",
             self.records,
             &points,
             &[
                 ("x (mm)", C_X, Box::new(move |r| r.leader_x_m * mm)),
                 ("y (mm)", C_Y, Box::new(move |r| r.leader_y_m * mm)),
-                (
+            ],
+            (
+                "yaw (deg)",
+                &[(
                     "yaw (deg)",
                     C_YAW,
                     Box::new(|r| r.leader_yaw_rad.to_degrees()),
-                ),
-            ],
+                )],
+            ),
             true,
             t_end,
         )?;
         time_panel(
             &panels[1],
             "2) error from leader to EW",
-            "mm / deg",
+            "error (mm)",
             self.records,
             &points,
             &[
                 ("x (mm)", C_X, Box::new(move |r| r.ew_error_x_m * mm)),
                 ("y (mm)", C_Y, Box::new(move |r| r.ew_error_y_m * mm)),
-                (
+            ],
+            (
+                "yaw error (deg)",
+                &[(
                     "yaw (deg)",
                     C_YAW,
                     Box::new(|r| r.rot_error_yaw_rad.to_degrees()),
-                ),
-            ],
+                )],
+            ),
             true,
             t_end,
         )?;
         time_panel(
             &panels[2],
             "3) haptic force and torque on the leader handle",
-            "N / N·cm",
+            "force (N)",
             self.records,
             &points,
             &[
                 ("fx (N)", C_X, Box::new(|r| r.force_x_n)),
                 ("fy (N)", C_Y, Box::new(|r| r.force_y_n)),
-                ("tz (N·cm)", C_YAW, Box::new(|r| r.torque_z_n_m * 100.0)),
             ],
+            (
+                "torque (N·m)",
+                &[("tz (N·m)", C_YAW, Box::new(|r| r.torque_z_n_m))],
+            ),
             true,
             t_end,
         )?;
         time_panel(
             &panels[3],
             "4) follower reference velocity",
-            "mm/s / deg/s",
+            "velocity (mm/s)",
             self.records,
             &points,
             &[
@@ -235,12 +277,15 @@ impl Figure for TaskDataFigure<'_> {
                     C_Y,
                     Box::new(move |r| r.reference_vy_m_per_s * mm),
                 ),
-                (
+            ],
+            (
+                "yaw rate (deg/s)",
+                &[(
                     "wz (deg/s)",
                     C_YAW,
                     Box::new(|r| r.reference_wz_rad_per_s.to_degrees()),
-                ),
-            ],
+                )],
+            ),
             true,
             t_end,
         )?;
@@ -298,6 +343,15 @@ impl Figure for RulaFigure<'_> {
                 .configure_mesh()
                 .x_desc("time (s)")
                 .y_desc("arm RULA")
+                // Integer ticks only: RULA is an integer score.
+                .y_labels(8)
+                .y_label_formatter(&|v: &f64| {
+                    if (v - v.round()).abs() < 1e-9 {
+                        format!("{v:.0}")
+                    } else {
+                        String::new()
+                    }
+                })
                 .label_style((FONT, 12))
                 .draw()
                 .map_err(draw_error)?;
@@ -498,25 +552,19 @@ impl Figure for WorkspaceFigure<'_> {
             .iter()
             .filter_map(|t| self.records.iter().find(|r| r.time_s >= *t))
             .collect();
+        // Zoomed on the follower's path and the targets (the reindexed EW outlines, which lie
+        // far from it, are clipped at the panel's edge); equal scales on both axes.
         let mut xs: Vec<f64> = points.iter().map(|p| p.reference_x_m * mm).collect();
         let mut ys: Vec<f64> = points.iter().map(|p| p.reference_y_m * mm).collect();
+        xs.extend(points.iter().map(|p| p.follower_x_m * mm));
+        ys.extend(points.iter().map(|p| p.follower_y_m * mm));
         for t in &self.targets {
             xs.push(t.position_m.x * mm);
             ys.push(t.position_m.y * mm);
         }
-        for s in &snaps {
-            let map = Self::leader_to_follower(s);
-            for seg in &self.ew_outline_device {
-                for p in seg {
-                    let (x, y) = map(*p);
-                    xs.push(x * mm);
-                    ys.push(y * mm);
-                }
-            }
-        }
         let (x0, x1) = range_of(xs.into_iter());
         let (y0, y1) = range_of(ys.into_iter());
-        let half = ((x1 - x0).max(y1 - y0)) / 2.0 * 1.05;
+        let half = ((x1 - x0).max(y1 - y0) / 2.0 * 1.3).max(15.0);
         let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
         let mut chart = ChartBuilder::on(&right)
             .caption(
@@ -544,7 +592,7 @@ impl Figure for WorkspaceFigure<'_> {
                 (255.0 - (255.0 - f64::from(C_EW.1)) * shade) as u8,
                 (255.0 - (255.0 - f64::from(C_EW.2)) * shade) as u8,
             );
-            chart
+            let drawn = chart
                 .draw_series(self.ew_outline_device.iter().map(|seg| {
                     let (a, b) = (map(seg[0]), map(seg[1]));
                     PathElement::new(
@@ -553,6 +601,13 @@ impl Figure for WorkspaceFigure<'_> {
                     )
                 }))
                 .map_err(draw_error)?;
+            if k + 1 == n {
+                drawn
+                    .label("reindexed EW at the labelled times (lighter: earlier)")
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                    });
+            }
             let (lx, ly) = map((s.leader_x_m, s.leader_y_m));
             chart
                 .draw_series(std::iter::once(Text::new(
@@ -572,7 +627,30 @@ impl Figure for WorkspaceFigure<'_> {
             .map_err(draw_error)?
             .label("follower reference path")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], C_Y.stroke_width(2)));
+        chart
+            .draw_series(DashedLineSeries::new(
+                points
+                    .iter()
+                    .map(|p| (p.follower_x_m * mm, p.follower_y_m * mm)),
+                5,
+                4,
+                BLACK.stroke_width(1),
+            ))
+            .map_err(draw_error)?
+            .label("follower tool path (tracked)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(1)));
         let arrow = half * 0.12;
+        // Legend entries for the target frames' axes (drawn below, per target).
+        chart
+            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+            .map_err(draw_error)?
+            .label("target frame x axis")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(2)));
+        chart
+            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+            .map_err(draw_error)?
+            .label("target frame y axis")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], GREEN.stroke_width(2)));
         for t in &self.targets {
             let (x, y) = (t.position_m.x * mm, t.position_m.y * mm);
             let (c, s) = (t.yaw_rad.cos(), t.yaw_rad.sin());

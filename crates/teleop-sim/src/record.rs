@@ -71,6 +71,14 @@ pub struct CycleRecord {
     pub leader_roll_rad: f64,
     /// Handle yaw (about z).
     pub leader_yaw_rad: f64,
+    /// Handle orientation in the device frame (`device_from_handle`), quaternion component w.
+    pub leader_quat_w: f64,
+    /// Handle orientation in the device frame (`device_from_handle`), quaternion component x.
+    pub leader_quat_x: f64,
+    /// Handle orientation in the device frame (`device_from_handle`), quaternion component y.
+    pub leader_quat_y: f64,
+    /// Handle orientation in the device frame (`device_from_handle`), quaternion component z.
+    pub leader_quat_z: f64,
     /// Distance from the handle to the EW (0 inside).
     pub ew_distance_m: f64,
     /// Error vector from the handle to the closest EW point, x (0 inside).
@@ -105,6 +113,14 @@ pub struct CycleRecord {
     pub reference_z_m: f64,
     /// Follower reference yaw (about global z).
     pub reference_yaw_rad: f64,
+    /// Follower reference orientation in the global frame (identity at the start), quaternion component w.
+    pub reference_quat_w: f64,
+    /// Follower reference orientation in the global frame (identity at the start), quaternion component x.
+    pub reference_quat_x: f64,
+    /// Follower reference orientation in the global frame (identity at the start), quaternion component y.
+    pub reference_quat_y: f64,
+    /// Follower reference orientation in the global frame (identity at the start), quaternion component z.
+    pub reference_quat_z: f64,
     /// Follower reference velocity x.
     pub reference_vx_m_per_s: f64,
     /// Follower reference velocity y.
@@ -121,6 +137,14 @@ pub struct CycleRecord {
     pub follower_z_m: f64,
     /// Follower yaw.
     pub follower_yaw_rad: f64,
+    /// Follower tool orientation in the global frame, same convention as the reference, quaternion component w.
+    pub follower_quat_w: f64,
+    /// Follower tool orientation in the global frame, same convention as the reference, quaternion component x.
+    pub follower_quat_x: f64,
+    /// Follower tool orientation in the global frame, same convention as the reference, quaternion component y.
+    pub follower_quat_y: f64,
+    /// Follower tool orientation in the global frame, same convention as the reference, quaternion component z.
+    pub follower_quat_z: f64,
     /// The translation channel's mode.
     pub translation_mode: Mode,
     /// The rotation channel's mode.
@@ -276,12 +300,34 @@ pub fn write_csv(
     path: &Path,
     records: &[CycleRecord],
 ) -> Result<(), SimError> {
+    write_csv_every(outputs, path, records, 1)
+}
+
+/// Like [`write_csv`], keeping only every `every`-th cycle (the first, then every `every`-th
+/// after it; 1 keeps all). The MCAP keeps every cycle.
+///
+/// # Errors
+/// [`SimError::InvalidSetting`] for `every` outside `1..=`[`MAX_CSV_EVERY`]; [`SimError::Write`]
+/// naming `path` when encoding fails.
+pub fn write_csv_every(
+    outputs: &mut output_set::OutputSet,
+    path: &Path,
+    records: &[CycleRecord],
+    every: usize,
+) -> Result<(), SimError> {
+    if !(1..=MAX_CSV_EVERY).contains(&every) {
+        return Err(crate::error::invalid(
+            "csv_every",
+            every,
+            &format!("[1, {MAX_CSV_EVERY}]"),
+        ));
+    }
     let write_error = |message: String| SimError::Write {
         path: path.to_owned(),
         message,
     };
     let mut writer = csv::Writer::from_writer(Vec::with_capacity(records.len() * 600));
-    for r in records {
+    for r in records.iter().step_by(every) {
         writer
             .serialize(r)
             .map_err(|e| write_error(e.to_string()))?;
@@ -292,6 +338,9 @@ pub fn write_csv(
     outputs.write(path, &bytes)?;
     Ok(())
 }
+
+/// The largest CSV decimation factor (one row per 10 s at 1 kHz).
+pub const MAX_CSV_EVERY: usize = 10_000;
 
 /// Reads a CSV written by [`write_csv`] back as rows of named values (for checks and tools).
 ///
@@ -382,9 +431,8 @@ fn vec3(x: f64, y: f64, z: f64) -> serde_json::Value {
     serde_json::json!({ "x": x, "y": y, "z": z })
 }
 
-fn messages(r: &CycleRecord) -> [serde_json::Value; CHANNEL_COUNT] {
-    let ns = (r.time_s * 1e9).round().max(0.0) as u64;
-    let stamp = serde_json::json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 });
+fn messages(r: &CycleRecord, ns: u64) -> [serde_json::Value; CHANNEL_COUNT] {
+    let stamp = stamp(ns);
     [
         serde_json::json!({
             "timestamp": stamp,
@@ -457,9 +505,12 @@ fn messages(r: &CycleRecord) -> [serde_json::Value; CHANNEL_COUNT] {
     ]
 }
 
-/// Writes `records` as an MCAP file with one JSON-schema channel per quantity (see
-/// [`mcap_topics`]), every cycle on every channel, to `outputs`. `metadata` goes into an MCAP
-/// metadata record named `teleop_sim`.
+/// Writes `records` as an MCAP file to `outputs`: one JSON-schema channel per quantity (see
+/// [`mcap_topics`]), every cycle on every channel, and the channels in Foxglove's well-known
+/// schemas ([`FOXGLOVE_TOPICS`], frames [`FOXGLOVE_FRAMES`]) that its 3D panel shows: the
+/// frames, the poses, the EW and the targets (`/scene`, once), the robot's joints by name. Log
+/// times are `scene.start_unix_ns` plus each cycle's simulation time. `metadata` goes into an
+/// MCAP metadata record named `teleop_sim` (with `log_time_origin_unix_ns` added).
 ///
 /// # Errors
 /// [`SimError::Write`] naming `path` when encoding or writing fails.
@@ -468,13 +519,14 @@ pub fn write_mcap(
     path: &Path,
     records: &[CycleRecord],
     metadata: &BTreeMap<String, String>,
+    scene: &McapScene<'_>,
 ) -> Result<(), SimError> {
     let write_error = |message: String| SimError::Write {
         path: path.to_owned(),
         message,
     };
     let mcap_error = |e: mcap::McapError| write_error(e.to_string());
-    let mut buffer = Cursor::new(Vec::with_capacity(records.len() * 256));
+    let mut buffer = Cursor::new(Vec::with_capacity(records.len() * 1024));
     {
         let mut writer = mcap::Writer::with_options(
             &mut buffer,
@@ -490,27 +542,129 @@ pub fn write_mcap(
                 .add_channel(schema_id, topic, "json", &BTreeMap::new())
                 .map_err(mcap_error)?;
         }
-        for (seq, r) in records.iter().enumerate() {
-            let ns = (r.time_s * 1e9).round().max(0.0) as u64;
-            for (id, message) in ids.iter().zip(messages(r)) {
-                let data = serde_json::to_vec(&message).map_err(|e| write_error(e.to_string()))?;
-                writer
-                    .write_to_known_channel(
-                        &mcap::records::MessageHeader {
-                            channel_id: *id,
-                            sequence: u32::try_from(seq).unwrap_or(u32::MAX),
-                            log_time: ns,
-                            publish_time: ns,
-                        },
-                        &data,
-                    )
-                    .map_err(mcap_error)?;
+        let mut add = |name: &str, schema: &str, topic: &str| -> Result<u16, SimError> {
+            let schema_id = writer
+                .add_schema(name, "jsonschema", schema.as_bytes())
+                .map_err(mcap_error)?;
+            writer
+                .add_channel(schema_id, topic, "json", &BTreeMap::new())
+                .map_err(mcap_error)
+        };
+        let pose_schema = pose_in_frame_schema();
+        let tf = add("foxglove.FrameTransform", &frame_transform_schema(), "/tf")?;
+        let handle_pose = add("foxglove.PoseInFrame", &pose_schema, "/leader/handle_pose")?;
+        let reference_pose = add(
+            "foxglove.PoseInFrame",
+            &pose_schema,
+            "/follower/reference_pose",
+        )?;
+        let follower_pose = add("foxglove.PoseInFrame", &pose_schema, "/follower/pose")?;
+        let scene_channel = add("foxglove.SceneUpdate", &scene_update_schema(), "/scene")?;
+        let joints = if scene.base_from_follower_origin.is_some() {
+            Some(add(
+                "sensor_msgs/msg/JointState",
+                JOINT_STATE_SCHEMA,
+                "/joint_states",
+            )?)
+        } else {
+            None
+        };
+        let mut sequence = BTreeMap::<u16, u32>::new();
+        let mut put = |writer: &mut mcap::Writer<_>,
+                       channel_id: u16,
+                       ns: u64,
+                       message: &serde_json::Value|
+         -> Result<(), SimError> {
+            let data = serde_json::to_vec(message).map_err(|e| write_error(e.to_string()))?;
+            let seq = sequence.entry(channel_id).or_default();
+            writer
+                .write_to_known_channel(
+                    &mcap::records::MessageHeader {
+                        channel_id,
+                        sequence: *seq,
+                        log_time: ns,
+                        publish_time: ns,
+                    },
+                    &data,
+                )
+                .map_err(mcap_error)?;
+            *seq = seq.saturating_add(1);
+            Ok(())
+        };
+        for (index, r) in records.iter().enumerate() {
+            #[allow(
+                clippy::cast_possible_truncation,
+                clippy::cast_sign_loss,
+                reason = "simulation times are non-negative and far below 584 years"
+            )]
+            let ns = scene
+                .start_unix_ns
+                .saturating_add((r.time_s * 1e9).round().max(0.0) as u64);
+            for (id, message) in ids.iter().zip(messages(r, ns)) {
+                put(&mut writer, *id, ns, &message)?;
+            }
+            if index == 0 {
+                put(&mut writer, scene_channel, ns, &scene_json(ns, scene))?;
+            }
+            let mut frames = vec![
+                transform_json(ns, "world", "device", &r.world_from_device()),
+                transform_json(ns, "device", "shoulder", &r.device_from_shoulder()),
+                transform_json(ns, "device", "handle", &r.device_from_handle()),
+                transform_json(ns, "world", "reference", &r.world_from_reference()),
+                transform_json(ns, "world", "follower", &r.world_from_follower()),
+            ];
+            if let Some(base_from_origin) = &scene.base_from_follower_origin {
+                frames.push(transform_json(
+                    ns,
+                    "world",
+                    "iiwa_link_0",
+                    &base_from_origin.inverse(),
+                ));
+            }
+            for frame in &frames {
+                put(&mut writer, tf, ns, frame)?;
+            }
+            put(
+                &mut writer,
+                handle_pose,
+                ns,
+                &pose_json(ns, "device", &r.device_from_handle()),
+            )?;
+            put(
+                &mut writer,
+                reference_pose,
+                ns,
+                &pose_json(ns, "world", &r.world_from_reference()),
+            )?;
+            put(
+                &mut writer,
+                follower_pose,
+                ns,
+                &pose_json(ns, "world", &r.world_from_follower()),
+            )?;
+            if let Some(joints) = joints {
+                let message = serde_json::json!({
+                    "header": {
+                        "stamp": { "sec": ns / 1_000_000_000, "nanosec": ns % 1_000_000_000 },
+                        "frame_id": "",
+                    },
+                    "name": scene.joint_names,
+                    "position": r.follower_joint_positions_rad(),
+                    "velocity": r.follower_joint_velocities_rad_per_s(),
+                    "effort": [],
+                });
+                put(&mut writer, joints, ns, &message)?;
             }
         }
+        let mut metadata = metadata.clone();
+        metadata.insert(
+            "log_time_origin_unix_ns".to_owned(),
+            scene.start_unix_ns.to_string(),
+        );
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: "teleop_sim".to_owned(),
-                metadata: metadata.clone(),
+                metadata,
             })
             .map_err(mcap_error)?;
         writer.finish().map_err(mcap_error)?;
@@ -518,3 +672,276 @@ pub fn write_mcap(
     outputs.write(path, buffer.get_ref())?;
     Ok(())
 }
+
+// --- Foxglove's well-known schemas ------------------------------------------------------------
+
+/// Foxglove's `Time`/`Duration`, `Vector3`, `Quaternion`, `Pose` and `Color` as JSON-schema
+/// definitions, shared by the schemas below (field names and types as Foxglove publishes them).
+const FOXGLOVE_DEFS: &str = r##""$defs":{"time":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"vector3":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"quaternion":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}},"pose":{"type":"object","properties":{"position":{"$ref":"#/$defs/vector3"},"orientation":{"$ref":"#/$defs/quaternion"}}},"color":{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}}}"##;
+
+fn foxglove_schema(title: &str, properties: &str) -> String {
+    format!(
+        r#"{{"title":"foxglove.{title}","type":"object","properties":{{{properties}}},{FOXGLOVE_DEFS}}}"#
+    )
+}
+
+/// `foxglove.FrameTransform`.
+fn frame_transform_schema() -> String {
+    foxglove_schema(
+        "FrameTransform",
+        r##""timestamp":{"$ref":"#/$defs/time"},"parent_frame_id":{"type":"string"},"child_frame_id":{"type":"string"},"translation":{"$ref":"#/$defs/vector3"},"rotation":{"$ref":"#/$defs/quaternion"}"##,
+    )
+}
+
+/// `foxglove.PoseInFrame`.
+fn pose_in_frame_schema() -> String {
+    foxglove_schema(
+        "PoseInFrame",
+        r##""timestamp":{"$ref":"#/$defs/time"},"frame_id":{"type":"string"},"pose":{"$ref":"#/$defs/pose"}"##,
+    )
+}
+
+/// `foxglove.SceneUpdate` with the primitives this crate writes (cubes, arrows, texts,
+/// triangle lists); the other primitive lists are written empty.
+fn scene_update_schema() -> String {
+    let primitive = |extra: &str| {
+        format!(
+            r##"{{"type":"array","items":{{"type":"object","properties":{{"pose":{{"$ref":"#/$defs/pose"}},"color":{{"$ref":"#/$defs/color"}}{extra}}}}}}}"##
+        )
+    };
+    let entity = format!(
+        r##"{{"type":"object","properties":{{"timestamp":{{"$ref":"#/$defs/time"}},"frame_id":{{"type":"string"}},"id":{{"type":"string"}},"lifetime":{{"$ref":"#/$defs/time"}},"frame_locked":{{"type":"boolean"}},"metadata":{{"type":"array","items":{{"type":"object","properties":{{"key":{{"type":"string"}},"value":{{"type":"string"}}}}}}}},"arrows":{arrows},"cubes":{cubes},"spheres":{{"type":"array"}},"cylinders":{{"type":"array"}},"lines":{{"type":"array"}},"triangles":{triangles},"texts":{texts},"models":{{"type":"array"}}}}}}"##,
+        arrows = primitive(
+            r#","shaft_length":{"type":"number"},"shaft_diameter":{"type":"number"},"head_length":{"type":"number"},"head_diameter":{"type":"number"}"#
+        ),
+        cubes = primitive(r##","size":{"$ref":"#/$defs/vector3"}"##),
+        triangles = primitive(
+            r##","points":{"type":"array","items":{"$ref":"#/$defs/vector3"}},"colors":{"type":"array","items":{"$ref":"#/$defs/color"}},"indices":{"type":"array","items":{"type":"integer","minimum":0}}"##
+        ),
+        texts = primitive(
+            r#","billboard":{"type":"boolean"},"font_size":{"type":"number"},"scale_invariant":{"type":"boolean"},"text":{"type":"string"}"#
+        ),
+    );
+    foxglove_schema(
+        "SceneUpdate",
+        &format!(
+            r##""deletions":{{"type":"array","items":{{"type":"object","properties":{{"timestamp":{{"$ref":"#/$defs/time"}},"type":{{"type":"integer","enum":[0,1]}},"id":{{"type":"string"}}}}}}}},"entities":{{"type":"array","items":{entity}}}"##
+        ),
+    )
+}
+
+/// ROS 2's `sensor_msgs/msg/JointState` in JSON (Foxglove's URDF layer animates a robot from
+/// it by joint name).
+const JOINT_STATE_SCHEMA: &str = r##"{"title":"sensor_msgs/msg/JointState","type":"object","properties":{"header":{"type":"object","properties":{"stamp":{"type":"object","properties":{"sec":{"type":"integer"},"nanosec":{"type":"integer"}}},"frame_id":{"type":"string"}}},"name":{"type":"array","items":{"type":"string"}},"position":{"type":"array","items":{"type":"number"}},"velocity":{"type":"array","items":{"type":"number"}},"effort":{"type":"array","items":{"type":"number"}}}}"##;
+
+/// The frame names of the Foxglove channels: `world` is the follower's global frame (the task
+/// frame), `device` the leader device's frame placed where it currently maps into the world
+/// (the reindexed workspace), `shoulder` the operator's shoulder (the EW's frame) in the device
+/// frame, `handle` the handle in the device frame, `reference` and `follower` the reference and
+/// the tracked tool in the world, `iiwa_link_0` the robot's base in the world (iiwa only).
+pub const FOXGLOVE_FRAMES: [&str; 7] = [
+    "world",
+    "device",
+    "shoulder",
+    "handle",
+    "reference",
+    "follower",
+    "iiwa_link_0",
+];
+
+/// A target drawn in the scene: its label, position and yaw in the follower's global frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneTarget {
+    /// Label (A, B, ...).
+    pub label: String,
+    /// Position in the follower's global frame.
+    pub position_m: nalgebra::Point3<f64>,
+    /// Yaw of the target's frame about the global z axis.
+    pub yaw_rad: f64,
+}
+
+/// What the MCAP's Foxglove channels need beyond the records.
+#[derive(Debug, Clone, Copy)]
+pub struct McapScene<'a> {
+    /// Wall-clock time of the run's start, nanoseconds since the UNIX epoch: every log time is
+    /// this plus the cycle's simulation time.
+    pub start_unix_ns: u64,
+    /// Where the follower's global frame sits in the robot's base (`None`: no robot, no joints).
+    pub base_from_follower_origin: Option<nalgebra::Isometry3<f64>>,
+    /// The follower's joint names, in the order of the records' joint columns.
+    pub joint_names: &'a [&'a str],
+    /// The EW mesh in the shoulder frame.
+    pub ew_vertices: &'a [nalgebra::Point3<f64>],
+    /// The EW mesh's triangles.
+    pub ew_triangles: &'a [[u32; 3]],
+    /// The task's targets.
+    pub targets: &'a [SceneTarget],
+}
+
+fn stamp(ns: u64) -> serde_json::Value {
+    serde_json::json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 })
+}
+
+fn quat(q: &nalgebra::UnitQuaternion<f64>) -> serde_json::Value {
+    serde_json::json!({ "x": q.i, "y": q.j, "z": q.k, "w": q.w })
+}
+
+fn transform_json(
+    ns: u64,
+    parent: &str,
+    child: &str,
+    pose: &nalgebra::Isometry3<f64>,
+) -> serde_json::Value {
+    let t = pose.translation.vector;
+    serde_json::json!({
+        "timestamp": stamp(ns),
+        "parent_frame_id": parent,
+        "child_frame_id": child,
+        "translation": vec3(t.x, t.y, t.z),
+        "rotation": quat(&pose.rotation),
+    })
+}
+
+fn pose_json(ns: u64, frame: &str, pose: &nalgebra::Isometry3<f64>) -> serde_json::Value {
+    let t = pose.translation.vector;
+    serde_json::json!({
+        "timestamp": stamp(ns),
+        "frame_id": frame,
+        "pose": { "position": vec3(t.x, t.y, t.z), "orientation": quat(&pose.rotation) },
+    })
+}
+
+fn isometry(p: [f64; 3], q: [f64; 4]) -> nalgebra::Isometry3<f64> {
+    let rotation = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        q[0], q[1], q[2], q[3],
+    ));
+    nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(p[0], p[1], p[2]), rotation)
+}
+
+impl CycleRecord {
+    /// `device_from_handle`.
+    #[must_use]
+    pub fn device_from_handle(&self) -> nalgebra::Isometry3<f64> {
+        isometry(
+            [self.leader_x_m, self.leader_y_m, self.leader_z_m],
+            [
+                self.leader_quat_w,
+                self.leader_quat_x,
+                self.leader_quat_y,
+                self.leader_quat_z,
+            ],
+        )
+    }
+
+    /// The reference pose in the follower's global frame.
+    #[must_use]
+    pub fn world_from_reference(&self) -> nalgebra::Isometry3<f64> {
+        isometry(
+            [self.reference_x_m, self.reference_y_m, self.reference_z_m],
+            [
+                self.reference_quat_w,
+                self.reference_quat_x,
+                self.reference_quat_y,
+                self.reference_quat_z,
+            ],
+        )
+    }
+
+    /// The tracked follower tool in the follower's global frame.
+    #[must_use]
+    pub fn world_from_follower(&self) -> nalgebra::Isometry3<f64> {
+        isometry(
+            [self.follower_x_m, self.follower_y_m, self.follower_z_m],
+            [
+                self.follower_quat_w,
+                self.follower_quat_x,
+                self.follower_quat_y,
+                self.follower_quat_z,
+            ],
+        )
+    }
+
+    /// The shoulder (the EW's frame) in the device frame: its position, turned by the lean.
+    #[must_use]
+    pub fn device_from_shoulder(&self) -> nalgebra::Isometry3<f64> {
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(self.shoulder_x_m, self.shoulder_y_m, self.shoulder_z_m),
+            nalgebra::UnitQuaternion::from_axis_angle(
+                &nalgebra::Vector3::x_axis(),
+                -self.lean_forward_rad,
+            ),
+        )
+    }
+
+    /// Where the device frame maps into the follower's world this cycle: the handle maps onto the
+    /// reference (`world_from_reference · handle_from_device`), the reindexed workspace.
+    #[must_use]
+    pub fn world_from_device(&self) -> nalgebra::Isometry3<f64> {
+        self.world_from_reference() * self.device_from_handle().inverse()
+    }
+}
+
+fn color(r: f64, g: f64, b: f64, a: f64) -> serde_json::Value {
+    serde_json::json!({ "r": r, "g": g, "b": b, "a": a })
+}
+
+fn identity_pose() -> serde_json::Value {
+    serde_json::json!({ "position": vec3(0.0, 0.0, 0.0), "orientation": { "x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0 } })
+}
+
+fn entity(ns: u64, frame: &str, id: &str) -> serde_json::Value {
+    serde_json::json!({
+        "timestamp": stamp(ns), "frame_id": frame, "id": id,
+        "lifetime": { "sec": 0, "nsec": 0 }, "frame_locked": true, "metadata": [],
+        "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [],
+        "triangles": [], "texts": [], "models": [],
+    })
+}
+
+/// The scene: the EW mesh (frame `shoulder`, so it moves with the reindexed device frame) and
+/// one entity per target (frame `world`: a cube, an arrow along the target's x axis, a label).
+fn scene_json(ns: u64, scene: &McapScene<'_>) -> serde_json::Value {
+    let mut ew = entity(ns, "shoulder", "ew");
+    let points: Vec<serde_json::Value> = scene
+        .ew_triangles
+        .iter()
+        .flat_map(|t| t.iter())
+        .filter_map(|&i| scene.ew_vertices.get(i as usize))
+        .map(|p| vec3(p.x, p.y, p.z))
+        .collect();
+    ew["triangles"] = serde_json::json!([{
+        "pose": identity_pose(), "points": points, "color": color(0.2, 0.7, 0.3, 0.35),
+        "colors": [], "indices": [],
+    }]);
+    ew["metadata"] =
+        serde_json::json!([{ "key": "triangles", "value": scene.ew_triangles.len().to_string() }]);
+    let mut entities = vec![ew];
+    for target in scene.targets {
+        let mut e = entity(ns, "world", &format!("target_{}", target.label));
+        let rotation =
+            nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), target.yaw_rad);
+        let p = target.position_m;
+        let pose =
+            serde_json::json!({ "position": vec3(p.x, p.y, p.z), "orientation": quat(&rotation) });
+        e["cubes"] = serde_json::json!([{ "pose": pose, "size": vec3(0.01, 0.01, 0.01), "color": color(0.85, 0.2, 0.2, 0.9) }]);
+        e["arrows"] = serde_json::json!([{ "pose": pose, "shaft_length": 0.03, "shaft_diameter": 0.002, "head_length": 0.01, "head_diameter": 0.005, "color": color(0.85, 0.2, 0.2, 1.0) }]);
+        e["texts"] = serde_json::json!([{ "pose": pose, "billboard": true, "font_size": 14.0, "scale_invariant": true, "color": color(1.0, 1.0, 1.0, 1.0), "text": target.label }]);
+        e["metadata"] =
+            serde_json::json!([{ "key": "yaw_rad", "value": target.yaw_rad.to_string() }]);
+        entities.push(e);
+    }
+    serde_json::json!({ "deletions": [], "entities": entities })
+}
+
+/// The Foxglove channels' topics, in the order they are written: `/tf` (`foxglove.FrameTransform`,
+/// one message per child frame and cycle), `/leader/handle_pose`, `/follower/reference_pose`,
+/// `/follower/pose` (`foxglove.PoseInFrame`), `/scene` (`foxglove.SceneUpdate`, once at the
+/// start), `/joint_states` (`sensor_msgs/msg/JointState`, iiwa only).
+pub const FOXGLOVE_TOPICS: [&str; 6] = [
+    "/tf",
+    "/leader/handle_pose",
+    "/follower/reference_pose",
+    "/follower/pose",
+    "/scene",
+    "/joint_states",
+];

@@ -212,7 +212,21 @@ pub struct Run {
     /// Where the follower's global frame sits in the robot's base frame (`None` for the
     /// kinematic lag model, which has no base).
     pub base_from_follower_origin: Option<Isometry3<f64>>,
+    /// Wall-clock time at which the run started, nanoseconds since the UNIX epoch (the MCAP's
+    /// log times count from it; 0 if the system clock reads before the epoch).
+    pub start_unix_ns: u64,
 }
+
+/// The iiwa 14's joint names, in the order of the records' joint columns (the URDF's).
+pub const IIWA_JOINT_NAMES: [&str; 7] = [
+    "iiwa_joint_1",
+    "iiwa_joint_2",
+    "iiwa_joint_3",
+    "iiwa_joint_4",
+    "iiwa_joint_5",
+    "iiwa_joint_6",
+    "iiwa_joint_7",
+];
 
 impl Run {
     /// Metadata for the MCAP file.
@@ -362,6 +376,9 @@ pub fn run(
     kind: ControllerKind,
 ) -> Result<Run, SimError> {
     scenario.validate()?;
+    let start_unix_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
     let ew = &operator.workspace;
     let rula: ArmRulaSettings = operator.profile.rula;
     let arm_settings = ArmSettings {
@@ -534,6 +551,7 @@ pub fn run(
         summary,
         dt_s,
         base_from_follower_origin,
+        start_unix_ns,
     })
 }
 
@@ -602,6 +620,9 @@ fn record(
     let f = follower.translation.vector;
     let s = device_from_shoulder.translation.vector;
     let r = handle.rotation_rad;
+    let lq = handle.orientation().into_inner();
+    let rq = reference.rotation.into_inner();
+    let fq = follower.rotation.into_inner();
     CycleRecord {
         time_s: t,
         step: intent.step,
@@ -613,6 +634,10 @@ fn record(
         leader_pitch_rad: r.x,
         leader_roll_rad: r.y,
         leader_yaw_rad: r.z,
+        leader_quat_w: lq.w,
+        leader_quat_x: lq.i,
+        leader_quat_y: lq.j,
+        leader_quat_z: lq.k,
         ew_distance_m: ew_distance,
         ew_error_x_m: ew_error.x,
         ew_error_y_m: ew_error.y,
@@ -630,6 +655,10 @@ fn record(
         reference_y_m: p.y,
         reference_z_m: p.z,
         reference_yaw_rad: reference_yaw,
+        reference_quat_w: rq.w,
+        reference_quat_x: rq.i,
+        reference_quat_y: rq.j,
+        reference_quat_z: rq.k,
         reference_vx_m_per_s: v.x,
         reference_vy_m_per_s: v.y,
         reference_vz_m_per_s: v.z,
@@ -638,6 +667,10 @@ fn record(
         follower_y_m: f.y,
         follower_z_m: f.z,
         follower_yaw_rad: yaw_of(&follower.rotation),
+        follower_quat_w: fq.w,
+        follower_quat_x: fq.i,
+        follower_quat_y: fq.j,
+        follower_quat_z: fq.k,
         translation_mode: command.translation_mode,
         rotation_mode: command.rotation_mode,
         clutch_pressed: clutch == ClutchPedal::Pressed,

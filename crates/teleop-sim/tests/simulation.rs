@@ -202,7 +202,24 @@ fn logs_are_written_and_read_back() {
     let mut outputs = output_set::OutputSet::new();
     teleop_sim::record::write_csv(&mut outputs, &dir.path().join("a.csv"), short).unwrap();
     let path = dir.path().join("a.mcap");
-    teleop_sim::record::write_mcap(&mut outputs, &path, short, &r.metadata(&s)).unwrap();
+    let targets = teleop_sim::output::scene_targets(&s);
+    let ew = operator();
+    let scene = teleop_sim::record::McapScene {
+        start_unix_ns: r.start_unix_ns,
+        base_from_follower_origin: r.base_from_follower_origin,
+        joint_names: &teleop_sim::sim::IIWA_JOINT_NAMES,
+        ew_vertices: ew.workspace.vertices(),
+        ew_triangles: ew.workspace.triangles(),
+        targets: &targets,
+    };
+    teleop_sim::record::write_mcap(&mut outputs, &path, short, &r.metadata(&s), &scene).unwrap();
+    teleop_sim::record::write_csv_every(&mut outputs, &dir.path().join("d.csv"), short, 7).unwrap();
+    assert!(
+        teleop_sim::record::write_csv_every(&mut outputs, &dir.path().join("e.csv"), short, 0)
+            .unwrap_err()
+            .to_string()
+            .contains("csv_every")
+    );
     outputs.commit().unwrap();
     let cols = teleop_sim::record::read_csv_columns(&dir.path().join("a.csv")).unwrap();
     assert_eq!(cols["time_s"].len(), 2000);
@@ -222,11 +239,38 @@ fn logs_are_written_and_read_back() {
     ] {
         assert_eq!(cols[c].len(), 2000, "{c}");
     }
+    // Decimated: rows 0, 7, 14, ... of the full log.
+    let decimated = teleop_sim::record::read_csv_columns(&dir.path().join("d.csv")).unwrap();
+    assert_eq!(decimated["time_s"].len(), 2000usize.div_ceil(7));
+    assert_eq!(decimated["time_s"][3], cols["time_s"][21]);
+    // Quaternions: unit, and the yaw column is their yaw (an independent formula).
+    for prefix in ["leader", "reference", "follower"] {
+        for k in (0..2000).step_by(97) {
+            let q: Vec<f64> = ["w", "x", "y", "z"]
+                .iter()
+                .map(|c| cols[&format!("{prefix}_quat_{c}")][k].parse().unwrap())
+                .collect();
+            assert!((q.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-9);
+            let yaw =
+                (2.0 * (q[0] * q[3] + q[1] * q[2])).atan2(1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]));
+            let logged: f64 = cols[&format!("{prefix}_yaw_rad")][k].parse().unwrap();
+            assert!(
+                (yaw - logged).abs() < 1e-9,
+                "{prefix} {k}: {yaw} vs {logged}"
+            );
+        }
+    }
     let bytes = std::fs::read(&path).unwrap();
     let mut per_topic = std::collections::BTreeMap::<String, usize>::new();
+    let mut first_log_time = None;
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
         let value: serde_json::Value = serde_json::from_slice(&message.data).unwrap();
+        first_log_time.get_or_insert(message.log_time);
+        *per_topic.entry(message.channel.topic.clone()).or_default() += 1;
+        if !teleop_sim::record::mcap_topics().contains(&message.channel.topic.as_str()) {
+            continue;
+        }
         assert!(value.get("timestamp").is_some());
         assert_eq!(message.channel.message_encoding, "json");
         assert_eq!(
@@ -238,10 +282,23 @@ fn logs_are_written_and_read_back() {
             assert_eq!(q.len(), 7);
             assert!(q.iter().all(|q| q.as_f64().is_some_and(f64::is_finite)));
         }
-        *per_topic.entry(message.channel.topic.clone()).or_default() += 1;
     }
-    assert_eq!(per_topic.len(), teleop_sim::record::mcap_topics().len());
-    assert!(per_topic.values().all(|n| *n == 2000), "{per_topic:?}");
+    // Log times count from the run's real start (the wall clock when it began).
+    assert_eq!(first_log_time, Some(r.start_unix_ns));
+    assert!(r.start_unix_ns > 1_600_000_000_000_000_000);
+    let own = teleop_sim::record::mcap_topics();
+    for topic in own.iter().chain(&teleop_sim::record::FOXGLOVE_TOPICS) {
+        let expected = match *topic {
+            "/scene" => 1,
+            "/tf" => 6 * 2000,
+            _ => 2000,
+        };
+        assert_eq!(
+            per_topic.get(*topic),
+            Some(&expected),
+            "{topic}: {per_topic:?}"
+        );
+    }
 }
 
 // --- The iiwa 14 follower -------------------------------------------------------------------
