@@ -58,6 +58,49 @@ fn intervals(records: &[CycleRecord], pred: impl Fn(&CycleRecord) -> bool) -> Ve
     out
 }
 
+/// Colour of a target frame's x axis (apart from the paths' colours).
+const C_TARGET_X: RGBColor = RGBColor(230, 120, 0);
+
+type Segment = ((f64, f64), (f64, f64));
+
+/// The part of segment `ab` inside the box `(min, max)` (Liang–Barsky), if any.
+fn clip_segment(ab: Segment, view: Segment) -> Option<Segment> {
+    let ((x0, y0), (x1, y1)) = ab;
+    let ((xmin, ymin), (xmax, ymax)) = view;
+    let (dx, dy) = (x1 - x0, y1 - y0);
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for (p, q) in [
+        (-dx, x0 - xmin),
+        (dx, xmax - x0),
+        (-dy, y0 - ymin),
+        (dy, ymax - y0),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    // The ends inside stay exactly as given.
+    let at = |t: f64| {
+        if t <= 0.0 {
+            (x0, y0)
+        } else if t >= 1.0 {
+            (x1, y1)
+        } else {
+            (x0 + t * dx, y0 + t * dy)
+        }
+    };
+    (t0 <= t1).then(|| (at(t0), at(t1)))
+}
+
 fn range_of(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.filter(|v| v.is_finite()) {
@@ -592,13 +635,13 @@ impl Figure for WorkspaceFigure<'_> {
                 (255.0 - (255.0 - f64::from(C_EW.1)) * shade) as u8,
                 (255.0 - (255.0 - f64::from(C_EW.2)) * shade) as u8,
             );
+            let view = ((cx - half, cy - half), (cx + half, cy + half));
             let drawn = chart
-                .draw_series(self.ew_outline_device.iter().map(|seg| {
+                .draw_series(self.ew_outline_device.iter().filter_map(|seg| {
                     let (a, b) = (map(seg[0]), map(seg[1]));
-                    PathElement::new(
-                        vec![(a.0 * mm, a.1 * mm), (b.0 * mm, b.1 * mm)],
-                        color.stroke_width(2),
-                    )
+                    // Clipped here: plotters would clamp points outside onto the panel's edge.
+                    clip_segment(((a.0 * mm, a.1 * mm), (b.0 * mm, b.1 * mm)), view)
+                        .map(|(a, b)| PathElement::new(vec![a, b], color.stroke_width(2)))
                 }))
                 .map_err(draw_error)?;
             if k + 1 == n {
@@ -645,7 +688,9 @@ impl Figure for WorkspaceFigure<'_> {
             .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
             .map_err(draw_error)?
             .label("target frame x axis")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(2)));
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], C_TARGET_X.stroke_width(2))
+            });
         chart
             .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
             .map_err(draw_error)?
@@ -658,7 +703,7 @@ impl Figure for WorkspaceFigure<'_> {
                 .draw_series([
                     PathElement::new(
                         vec![(x, y), (x + arrow * c, y + arrow * s)],
-                        RED.stroke_width(2),
+                        C_TARGET_X.stroke_width(2),
                     ),
                     PathElement::new(
                         vec![(x, y), (x - arrow * s, y + arrow * c)],
@@ -917,5 +962,22 @@ impl Figure for StudyFigure {
             .draw()
             .map_err(draw_error)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn segments_are_clipped_to_the_box_not_clamped() {
+        let view = ((0.0, 0.0), (1.0, 1.0));
+        // Crossing the box: cut at x = 0 and x = 1 on the line y = 0.5.
+        let ((a, b), (c, d)) = super::clip_segment(((-1.0, 0.5), (2.0, 0.5)), view).unwrap();
+        assert!(a.abs() < 1e-12 && (b - 0.5).abs() < 1e-12);
+        assert!((c - 1.0).abs() < 1e-12 && (d - 0.5).abs() < 1e-12);
+        // Wholly outside (a clamp would draw it along the edge x = 1).
+        assert!(super::clip_segment(((2.0, 0.2), (3.0, 0.8)), view).is_none());
+        // Inside: unchanged.
+        let inside = ((0.2, 0.3), (0.4, 0.9));
+        assert_eq!(super::clip_segment(inside, view), Some(inside));
     }
 }

@@ -553,8 +553,15 @@ impl OperatorPolicy {
                 let follower_yaw = yaw_of(&view.follower_seen.rotation);
                 let error_global =
                     Vector3::new(0.0, 0.0, wrap_angle(target_yaw_rad - follower_yaw));
-                let error_leader = mapping.inverse() * error_global;
-                let q = then.rotation_rad + error_leader;
+                // The operator sees a yaw error and turns the handle about its own yaw axis,
+                // the wrist's other axes back to neutral. (Mapping the error through the
+                // perceived leader-to-follower rotation `R_f R_h⁻¹` instead, as translation
+                // does, reads the handle's own tilt into the goal whenever the reference does
+                // not carry it: under the thesis's Euler law in rotational velocity mode the
+                // reference keeps its pitch and roll while the handle's drift, so the goal's
+                // pitch and roll grew with the remaining yaw error and fed back through the
+                // hand; docs/teleop-sim.md, "The Fig. 4 preset".)
+                let q = Vector3::new(0.0, 0.0, then.rotation_rad.z + error_global.z);
                 let hold = self.hold_position;
                 self.reach_toward(hold, dt_s);
                 self.rotate(q, view, dt_s);

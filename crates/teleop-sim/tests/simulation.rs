@@ -526,3 +526,40 @@ fn the_kinematic_lag_follower_remains_selectable() {
         r.summary.max_tracking_error_m
     );
 }
+
+// --- The Fig. 4 preset (thesis-exact Euler rotation law) ---------------------------------------
+
+/// Under the thesis's Euler-addition law the reference keeps its pitch and roll during a
+/// rotational push while the handle may drift; an operator who reads the yaw error through
+/// `R_f R_h⁻¹` turns that drift into a pitch and roll goal that grows with the remaining yaw
+/// error (the earlier model did: 3 of 4 steps, handle pitch and roll at the 19.6° stop, 113
+/// joint-limit events). The task never asks for pitch or roll, so the handle must stay within
+/// the wrist's neutral band (±5°, rula-core's `wrist_yaw_neutral_deg` and well inside the ±15°
+/// rotational box) on those axes, the reference's tilt from vertical must stay as small, and
+/// the task must complete as with the SO(3) law.
+#[test]
+fn the_fig4_preset_completes_the_thesis_task_without_unrequested_tilt() {
+    let s = Scenario::builtin("thesis_task").unwrap();
+    let r = run(&s, operator(), ControllerKind::ProposedThesis).unwrap();
+    assert!(r.summary.completed, "{:?}", r.summary);
+    let mut worst_handle_deg = 0.0f64;
+    let mut worst_tilt_deg = 0.0f64;
+    for c in &r.records {
+        worst_handle_deg = worst_handle_deg
+            .max(c.leader_pitch_rad.to_degrees().abs())
+            .max(c.leader_roll_rad.to_degrees().abs());
+        // The tool's z axis against the global z axis, from the logged quaternion.
+        let (x, y) = (c.reference_quat_x, c.reference_quat_y);
+        let z_of_z = 1.0 - 2.0 * (x * x + y * y);
+        worst_tilt_deg = worst_tilt_deg.max(z_of_z.clamp(-1.0, 1.0).acos().to_degrees());
+    }
+    assert!(
+        worst_handle_deg < 5.0,
+        "handle pitch/roll reached {worst_handle_deg:.2} deg"
+    );
+    assert!(
+        worst_tilt_deg < 5.0,
+        "reference tilted {worst_tilt_deg:.2} deg"
+    );
+    assert_eq!(r.summary.joint_limit_events, 0, "{:?}", r.summary);
+}
