@@ -22,8 +22,10 @@
 //!   moves the follower along `d`. The push ends once `c + e`, the pose goal after re-entering
 //!   the EW at `c`, lies in the comfort zone; the hand then returns to its rest point inside the
 //!   EW and approaches in pose mode.
-//! * [`Strategy::Clutch`] (clutch baseline): move toward `q`; at the device's edge hold the clutch,
-//!   bring the hand back across the workspace, release, continue.
+//! * [`Strategy::Clutch`] (clutch baseline, a trained operator): when `q` lies outside the
+//!   comfort zone, hold the clutch and bring the hand to where the remaining error ends at the
+//!   rest point, release, reach (more strokes for a larger error); rotations ratchet the
+//!   handle's yaw the same way within the device's range.
 //!
 //! Rotation steps work the same way on the handle angles, with the rotational EW (the box) and a
 //! comfort range well inside the RULA wrist's neutral band.
@@ -44,7 +46,7 @@ pub enum Strategy {
     Direct,
     /// Reindex by pushing out of the EW, interact from inside it (the proposed controller).
     Reindex,
-    /// Clutch at the device's edge and recentre (clutch baseline).
+    /// Re-centre with the clutch before interacting, ratchet rotations (clutch baseline).
     Clutch,
 }
 
@@ -350,6 +352,7 @@ pub struct OperatorPolicy {
     intent_rotation: Vector3<f64>,
     clutch: bool,
     recentre_goal: Point3<f64>,
+    recentre_rotation: Vector3<f64>,
     lean_rad: f64,
     lean_from_rad: f64,
     hold_position: Point3<f64>,
@@ -416,6 +419,7 @@ impl OperatorPolicy {
             intent_rotation: start.rotation_rad,
             clutch: false,
             recentre_goal: start.position_m,
+            recentre_rotation: start.rotation_rad,
             lean_rad: 0.0,
             lean_from_rad: 0.0,
             hold_position: start.position_m,
@@ -522,7 +526,14 @@ impl OperatorPolicy {
         let elapsed = t - self.step_start_s;
         // The leader-to-follower rotation as the operator judges it.
         let then = view.handle_then;
-        let mapping = view.follower_seen.rotation * then.orientation().inverse();
+        // The clutch baseline's translation is never rotated (its pose–pose core adds the
+        // handle's displacement as it is), whatever a rotation stroke left between the handle
+        // and the follower; the operator knows this.
+        let mapping = if self.strategy == Strategy::Clutch {
+            UnitQuaternion::identity()
+        } else {
+            view.follower_seen.rotation * then.orientation().inverse()
+        };
         match step {
             TaskStep::Translate {
                 target_m,
@@ -660,30 +671,108 @@ impl OperatorPolicy {
                 self.reach_toward(clamp_to_sphere(q, radius), dt_s);
             }
             Strategy::Reindex => self.reindex(q, view, dt_s),
-            Strategy::Clutch => {
-                let h = view.handle.position_m;
-                if self.clutch {
-                    self.phase = OperatorPhase::Recentre;
-                    let goal = self.recentre_goal;
-                    self.reach_toward(goal, dt_s);
-                    if (h - goal).norm() < 0.005 && view.handle.velocity_m_per_s.norm() < 0.02 {
-                        self.clutch = false;
-                        self.phase = OperatorPhase::Reach;
-                    }
-                } else {
-                    self.phase = OperatorPhase::Reach;
-                    self.reach_toward(clamp_to_sphere(q, radius), dt_s);
-                    let at_edge = h.coords.norm() >= radius - 0.005;
-                    if at_edge && q.coords.norm() > radius {
-                        let direction = (q - h).try_normalize(1e-9).unwrap_or_else(Vector3::zeros);
-                        self.recentre_goal =
-                            clamp_to_sphere(Point3::from(-direction * radius * 0.8), radius);
-                        self.clutch = true;
-                        self.phase = OperatorPhase::Recentre;
-                    }
-                }
-            }
+            Strategy::Clutch => self.clutch_translate(q, view, dt_s),
         }
+    }
+
+    /// The clutch baseline as a trained operator uses it: never interact from an uncomfortable
+    /// posture. When the pose-mode goal `q` lies outside the comfort zone (the EW shrunk by
+    /// the comfort margin, inside the device), press the clutch and bring the hand to where
+    /// the remaining error `e` ends at the rest point (`home − e`, as far as the device allows),
+    /// release, and reach; if `e` is larger than one stroke, reach to the device's edge toward
+    /// `q`, settle, and clutch again (`returning` marks that stroke).
+    fn clutch_translate(&mut self, q: Point3<f64>, view: &Perception<'_>, dt_s: f64) {
+        let radius = view.device_radius_m - self.settings.device_margin_m;
+        let margin = self.settings.comfort_margin_m;
+        let h = view.handle.position_m;
+        let speed = view.handle.velocity_m_per_s.norm();
+        if self.clutch {
+            self.phase = OperatorPhase::Recentre;
+            let goal = self.recentre_goal;
+            self.reach_toward(goal, dt_s);
+            if (h - goal).norm() < 0.005 && speed < 0.02 {
+                self.clutch = false;
+                self.returning = true;
+                self.phase = OperatorPhase::Reach;
+            }
+            return;
+        }
+        let placed = &view.device_from_shoulder;
+        let comfortable = view.ew.query_placed(placed, &q).signed_distance_m < -margin
+            && q.coords.norm() < radius;
+        let stroke_goal = clamp_to_sphere(q, radius);
+        self.phase = OperatorPhase::Reach;
+        if comfortable {
+            self.returning = false;
+            self.reach_toward(stroke_goal, dt_s);
+            return;
+        }
+        if self.returning {
+            // One stroke toward the goal before clutching again: to the device's edge, or only
+            // until the rest of the error fits one re-centring (`home − e` inside the device),
+            // so that the last stroke ends at the rest point.
+            self.reach_toward(stroke_goal, dt_s);
+            let rest_fits = (self.home_position - (q - h)).coords.norm() < radius;
+            let settled =
+                (h - stroke_goal).norm() < 0.005 && speed < self.settings.settle_speed_m_per_s;
+            if rest_fits || settled {
+                self.returning = false;
+            }
+            return;
+        }
+        let error = q - view.handle_then.position_m;
+        let goal = clamp_to_sphere(self.home_position - error, radius);
+        self.recentre_goal = goal;
+        self.clutch = true;
+        self.phase = OperatorPhase::Recentre;
+        self.reach_toward(goal, dt_s);
+    }
+
+    /// The clutch baseline's rotation: the handle's yaw ratchets within the device's range.
+    /// When the goal angle lies outside the comfort band, press the clutch, turn the handle to
+    /// where the remaining yaw error ends at neutral (within 95 % of the range), release and
+    /// turn; a larger error takes further strokes.
+    fn clutch_rotate(&mut self, q: Vector3<f64>, view: &Perception<'_>, dt_s: f64) {
+        let s = self.settings.clone();
+        let lo = view.rotation_lower_rad * 0.95;
+        let hi = view.rotation_upper_rad * 0.95;
+        let clamp = |v: Vector3<f64>| Vector3::from_fn(|i, _| v[i].clamp(lo[i], hi[i]));
+        let r = view.handle.rotation_rad;
+        let rate = view.handle.rotation_rate_rad_per_s.norm();
+        self.phase = OperatorPhase::Reach;
+        if self.clutch {
+            self.phase = OperatorPhase::Recentre;
+            let goal = self.recentre_rotation;
+            self.turn_toward(goal, [true; 3], dt_s);
+            if (r - goal).amax() < 1f64.to_radians() && rate < 0.05 {
+                self.clutch = false;
+                self.returning = true;
+                self.phase = OperatorPhase::Reach;
+            }
+            return;
+        }
+        let comfortable = q.iter().all(|a| a.abs() <= s.comfort_rotation_rad);
+        if comfortable {
+            self.returning = false;
+            self.turn_toward(q, [true; 3], dt_s);
+            return;
+        }
+        if self.returning {
+            let stroke = clamp(q);
+            self.turn_toward(stroke, [true; 3], dt_s);
+            let rest = r - q;
+            let rest_fits = (clamp(rest) - rest).amax() < 1e-9;
+            if rest_fits || ((r - stroke).amax() < 1f64.to_radians() && rate < 0.05) {
+                self.returning = false;
+            }
+            return;
+        }
+        let error = q - view.handle_then.rotation_rad;
+        self.recentre_rotation = clamp(-error);
+        self.clutch = true;
+        self.phase = OperatorPhase::Recentre;
+        let goal = self.recentre_rotation;
+        self.turn_toward(goal, [true; 3], dt_s);
     }
 
     /// The proposed controller's translation: interact from inside the EW, reindex by pushing.
@@ -769,10 +858,11 @@ impl OperatorPolicy {
         let clamp =
             |v: Vector3<f64>| Vector3::from_fn(|i, _| v[i].clamp(lo[i] * 0.95, hi[i] * 0.95));
         match self.strategy {
-            Strategy::Direct | Strategy::Clutch => {
+            Strategy::Direct => {
                 self.phase = OperatorPhase::Reach;
                 self.turn_toward(clamp(q), [true; 3], dt_s);
             }
+            Strategy::Clutch => self.clutch_rotate(q, view, dt_s),
             Strategy::Reindex => {
                 let comfortable = q.iter().all(|a| a.abs() <= s.comfort_rotation_rad);
                 let must_push = q.iter().any(|a| a.abs() > s.comfort_rotation_rad * 2.5);

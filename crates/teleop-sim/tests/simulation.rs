@@ -89,11 +89,37 @@ fn conventional_controller_scores_at_least_3_in_every_interaction_period() {
     assert!(proposed.summary.interaction.mean < r.summary.interaction.mean);
 }
 
+/// The clutch baseline's operator is trained: it re-centres (clutch pressed, hand moved, clutch
+/// released) so that every interaction is done from a comfortable posture, and ratchets the
+/// handle's yaw within the device's range. In the thesis task that takes clutch presses (the
+/// earlier operator clutched only at the device's edge and never did here: its log equalled the
+/// conventional one); in both scenarios every interaction cycle scores arm-only RULA 1, with
+/// the clutch released.
 #[test]
-fn the_clutch_baseline_needs_no_clutch_within_reach() {
-    let r = thesis_run(ControllerKind::Clutch);
-    assert!(r.summary.completed);
-    assert_eq!(r.summary.clutch_presses, 0);
+fn the_clutch_baseline_recentres_before_every_interaction() {
+    let device = teleop_sim::device::DeviceSettings::default();
+    for (name, r) in [
+        ("thesis_task", thesis_run(ControllerKind::Clutch)),
+        ("beyond_reach", beyond_reach_run(ControllerKind::Clutch)),
+    ] {
+        assert!(r.summary.completed, "{name}: {:?}", r.outcomes);
+        assert!(r.summary.clutch_presses >= 2, "{name}: {:?}", r.summary);
+        let interaction: Vec<_> = r.records.iter().filter(|c| c.interaction).collect();
+        assert!(interaction.len() > 1000, "{name}");
+        for c in &interaction {
+            assert_eq!(c.rula, 1, "{name} at {} s", c.time_s);
+            assert!(!c.clutch_pressed, "{name} at {} s", c.time_s);
+        }
+        // The rotation (step 2) is done in clutch strokes within the handle's yaw range.
+        assert!(
+            r.records.iter().any(|c| c.step == 2 && c.clutch_pressed),
+            "{name}: no clutch stroke in the rotation"
+        );
+        for c in &r.records {
+            assert!(c.leader_yaw_rad >= device.rotation_lower_rad.z - 1e-9);
+            assert!(c.leader_yaw_rad <= device.rotation_upper_rad.z + 1e-9);
+        }
+    }
 }
 
 fn beyond_reach_run(kind: ControllerKind) -> &'static Run {
