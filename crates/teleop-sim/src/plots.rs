@@ -981,3 +981,79 @@ mod tests {
         assert_eq!(super::clip_segment(inside, view), Some(inside));
     }
 }
+
+/// Both rotation laws on the same scripted yaw push ([`crate::study::rotation_law_push`]):
+/// per law, the handle's pitch and yaw, the reference's yaw and tilt, and the tilt of the
+/// leader-to-follower map `R_ref R_h⁻¹` (degrees).
+#[derive(Debug, Clone)]
+pub struct RotationLawFigure<'a> {
+    /// Title line.
+    pub title: &'a str,
+    /// (law name, samples), one panel each.
+    pub laws: Vec<(&'a str, &'a [crate::study::LawSample])>,
+}
+
+impl Figure for RotationLawFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), FigureError> {
+        root.fill(&WHITE).map_err(draw_error)?;
+        let (top, body) = root.split_vertically(30);
+        top.titled(self.title, (FONT, 20)).map_err(draw_error)?;
+        let panels = body.split_evenly((self.laws.len().max(1), 1));
+        type Pick = fn(&crate::study::LawSample) -> f64;
+        let series: [(&str, RGBColor, Pick); 5] = [
+            ("handle yaw", C_YAW, |s| s.handle_rad.z.to_degrees()),
+            ("handle pitch", C_X, |s| s.handle_rad.x.to_degrees()),
+            ("reference yaw", C_Y, |s| s.reference_yaw_rad.to_degrees()),
+            ("reference tilt from vertical", BLACK, |s| {
+                s.reference_tilt_rad.to_degrees()
+            }),
+            ("tilt of R_ref R_h^-1", C_TARGET_X, |s| {
+                s.map_tilt_rad.to_degrees()
+            }),
+        ];
+        for ((name, samples), area) in self.laws.iter().zip(panels.iter()) {
+            let t_end = samples.last().map_or(1.0, |s| s.time_s.max(1e-3));
+            let (lo, hi) = range_of(
+                samples
+                    .iter()
+                    .flat_map(|s| series.iter().map(move |(_, _, f)| f(s))),
+            );
+            let mut chart = ChartBuilder::on(area)
+                .caption(*name, (FONT, 16))
+                .margin(6)
+                .x_label_area_size(28)
+                .y_label_area_size(50)
+                .build_cartesian_2d(0.0..t_end, lo..hi)
+                .map_err(draw_error)?;
+            chart
+                .configure_mesh()
+                .x_desc("time (s)")
+                .y_desc("angle (deg)")
+                .label_style((FONT, 12))
+                .draw()
+                .map_err(draw_error)?;
+            let step = (samples.len() / 2000).max(1);
+            for (label, color, f) in series {
+                chart
+                    .draw_series(LineSeries::new(
+                        samples.iter().step_by(step).map(|s| (s.time_s, f(s))),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(draw_error)?
+                    .label(label)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font((FONT, 12))
+                .position(SeriesLabelPosition::LowerLeft)
+                .draw()
+                .map_err(draw_error)?;
+        }
+        Ok(())
+    }
+}

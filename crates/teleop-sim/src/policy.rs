@@ -568,10 +568,10 @@ impl OperatorPolicy {
                 // the wrist's other axes back to neutral. (Mapping the error through the
                 // perceived leader-to-follower rotation `R_f R_h⁻¹` instead, as translation
                 // does, reads the handle's own tilt into the goal whenever the reference does
-                // not carry it: under the thesis's Euler law in rotational velocity mode the
-                // reference keeps its pitch and roll while the handle's drift, so the goal's
-                // pitch and roll grew with the remaining yaw error and fed back through the
-                // hand; docs/teleop-sim.md, "The Fig. 4 preset".)
+                // not carry it: in rotational velocity mode the reference keeps its pitch and
+                // roll while the handle's drift, so the goal's pitch and roll grew with the
+                // remaining yaw error and fed back through the hand, with the Fig. 4 preset up
+                // to the stops; docs/teleop-sim.md, "The Fig. 4 preset".)
                 let q = Vector3::new(0.0, 0.0, then.rotation_rad.z + error_global.z);
                 let hold = self.hold_position;
                 self.reach_toward(hold, dt_s);

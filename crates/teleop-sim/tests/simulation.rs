@@ -555,8 +555,8 @@ fn the_kinematic_lag_follower_remains_selectable() {
 
 // --- The Fig. 4 preset (thesis-exact Euler rotation law) ---------------------------------------
 
-/// Under the thesis's Euler-addition law the reference keeps its pitch and roll during a
-/// rotational push while the handle may drift; an operator who reads the yaw error through
+/// In rotational velocity mode the reference keeps its pitch and roll while the handle may
+/// drift; an operator who reads the yaw error through
 /// `R_f R_h⁻¹` turns that drift into a pitch and roll goal that grows with the remaining yaw
 /// error (the earlier model did: 3 of 4 steps, handle pitch and roll at the 19.6° stop, 113
 /// joint-limit events). The task never asks for pitch or roll, so the handle must stay within
@@ -588,4 +588,50 @@ fn the_fig4_preset_completes_the_thesis_task_without_unrequested_tilt() {
         "reference tilted {worst_tilt_deg:.2} deg"
     );
     assert_eq!(r.summary.joint_limit_events, 0, "{:?}", r.summary);
+}
+
+/// On the same scripted yaw push (the handle beyond the box in yaw, with a small unintended
+/// pitch) the thesis's Euler law and the SO(3) law give the same reference: the law is not
+/// what tilted the Fig. 4 preset's follower. The SO(3) law is the independent formulation.
+#[test]
+fn both_rotation_laws_give_one_reference_on_a_yaw_push() {
+    use teleop_sim::study::rotation_law_push;
+    let placed = teleop_sim::operator::Seating::default().device_from_shoulder(0.0);
+    let push = |settings: &modal_controller::MultimodalSettings| {
+        rotation_law_push(
+            settings,
+            operator(),
+            &placed,
+            Point3::origin(),
+            20f64.to_radians(),
+            3f64.to_radians(),
+            3.0,
+        )
+        .unwrap()
+    };
+    let so3 = push(&modal_controller::MultimodalSettings::default());
+    let euler = push(&modal_controller::MultimodalSettings::thesis());
+    assert_eq!(so3.len(), euler.len());
+    let last = so3.last().unwrap();
+    // The push turned the reference well past the handle's −20°.
+    assert!(last.reference_yaw_rad.to_degrees() < -30.0, "{last:?}");
+    // At the end of the push, within 1 mrad (0.06°): the presets' mode switches enter velocity
+    // mode a few cycles apart (the thesis's without hysteresis, the default's reference rate
+    // limits), which shifts the reference by about 1 mrad for a moment.
+    let end = euler.last().unwrap();
+    assert!(
+        (last.reference_yaw_rad - end.reference_yaw_rad).abs() < 1e-3,
+        "{last:?} {end:?}"
+    );
+    assert!(
+        (last.reference_tilt_rad - end.reference_tilt_rad).abs() < 1e-3,
+        "{last:?} {end:?}"
+    );
+    assert!(
+        (last.map_tilt_rad - end.map_tilt_rad).abs() < 1e-3,
+        "{last:?} {end:?}"
+    );
+    // Neither follows the handle's tilt in velocity mode: the map R_ref R_h⁻¹ tilts by the
+    // pitch gained after the handle crossed the box (less than the 3° of the handle).
+    assert!(last.map_tilt_rad > 0.1f64.to_radians() && last.map_tilt_rad < 3f64.to_radians());
 }
