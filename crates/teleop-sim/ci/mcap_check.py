@@ -43,9 +43,10 @@ def qrot(q, v):
 
 
 def same_rotation(q, ref, what):
-    # q and -q are one rotation.
-    dot = abs(sum(a * b for a, b in zip(q, ref)))
-    if abs(dot - 1.0) > 1e-9:
+    # q and -q are one rotation: compare component by component after aligning the sign (a
+    # dot product would hide a small difference, being 1 to second order).
+    sign = 1.0 if sum(a * b for a, b in zip(q, ref)) >= 0.0 else -1.0
+    if any(abs(a - sign * b) > TOL for a, b in zip(q, ref)):
         fail(f"{what}: rotation {q} vs {ref}")
 
 
