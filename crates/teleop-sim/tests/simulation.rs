@@ -89,11 +89,37 @@ fn conventional_controller_scores_at_least_3_in_every_interaction_period() {
     assert!(proposed.summary.interaction.mean < r.summary.interaction.mean);
 }
 
+/// The clutch baseline's operator is trained: it re-centres (clutch pressed, hand moved, clutch
+/// released) so that every interaction is done from a comfortable posture, and ratchets the
+/// handle's yaw within the device's range. In the thesis task that takes clutch presses (the
+/// earlier operator clutched only at the device's edge and never did here: its log equalled the
+/// conventional one); in both scenarios every interaction cycle scores arm-only RULA 1, with
+/// the clutch released.
 #[test]
-fn the_clutch_baseline_needs_no_clutch_within_reach() {
-    let r = thesis_run(ControllerKind::Clutch);
-    assert!(r.summary.completed);
-    assert_eq!(r.summary.clutch_presses, 0);
+fn the_clutch_baseline_recentres_before_every_interaction() {
+    let device = teleop_sim::device::DeviceSettings::default();
+    for (name, r) in [
+        ("thesis_task", thesis_run(ControllerKind::Clutch)),
+        ("beyond_reach", beyond_reach_run(ControllerKind::Clutch)),
+    ] {
+        assert!(r.summary.completed, "{name}: {:?}", r.outcomes);
+        assert!(r.summary.clutch_presses >= 2, "{name}: {:?}", r.summary);
+        let interaction: Vec<_> = r.records.iter().filter(|c| c.interaction).collect();
+        assert!(interaction.len() > 1000, "{name}");
+        for c in &interaction {
+            assert_eq!(c.rula, 1, "{name} at {} s", c.time_s);
+            assert!(!c.clutch_pressed, "{name} at {} s", c.time_s);
+        }
+        // The rotation (step 2) is done in clutch strokes within the handle's yaw range.
+        assert!(
+            r.records.iter().any(|c| c.step == 2 && c.clutch_pressed),
+            "{name}: no clutch stroke in the rotation"
+        );
+        for c in &r.records {
+            assert!(c.leader_yaw_rad >= device.rotation_lower_rad.z - 1e-9);
+            assert!(c.leader_yaw_rad <= device.rotation_upper_rad.z + 1e-9);
+        }
+    }
 }
 
 fn beyond_reach_run(kind: ControllerKind) -> &'static Run {
@@ -202,7 +228,24 @@ fn logs_are_written_and_read_back() {
     let mut outputs = output_set::OutputSet::new();
     teleop_sim::record::write_csv(&mut outputs, &dir.path().join("a.csv"), short).unwrap();
     let path = dir.path().join("a.mcap");
-    teleop_sim::record::write_mcap(&mut outputs, &path, short, &r.metadata(&s)).unwrap();
+    let targets = teleop_sim::output::scene_targets(&s);
+    let ew = operator();
+    let scene = teleop_sim::record::McapScene {
+        start_unix_ns: r.start_unix_ns,
+        base_from_follower_origin: r.base_from_follower_origin,
+        joint_names: &teleop_sim::sim::IIWA_JOINT_NAMES,
+        ew_vertices: ew.workspace.vertices(),
+        ew_triangles: ew.workspace.triangles(),
+        targets: &targets,
+    };
+    teleop_sim::record::write_mcap(&mut outputs, &path, short, &r.metadata(&s), &scene).unwrap();
+    teleop_sim::record::write_csv_every(&mut outputs, &dir.path().join("d.csv"), short, 7).unwrap();
+    assert!(
+        teleop_sim::record::write_csv_every(&mut outputs, &dir.path().join("e.csv"), short, 0)
+            .unwrap_err()
+            .to_string()
+            .contains("csv_every")
+    );
     outputs.commit().unwrap();
     let cols = teleop_sim::record::read_csv_columns(&dir.path().join("a.csv")).unwrap();
     assert_eq!(cols["time_s"].len(), 2000);
@@ -222,11 +265,38 @@ fn logs_are_written_and_read_back() {
     ] {
         assert_eq!(cols[c].len(), 2000, "{c}");
     }
+    // Decimated: rows 0, 7, 14, ... of the full log.
+    let decimated = teleop_sim::record::read_csv_columns(&dir.path().join("d.csv")).unwrap();
+    assert_eq!(decimated["time_s"].len(), 2000usize.div_ceil(7));
+    assert_eq!(decimated["time_s"][3], cols["time_s"][21]);
+    // Quaternions: unit, and the yaw column is their yaw (an independent formula).
+    for prefix in ["leader", "reference", "follower"] {
+        for k in (0..2000).step_by(97) {
+            let q: Vec<f64> = ["w", "x", "y", "z"]
+                .iter()
+                .map(|c| cols[&format!("{prefix}_quat_{c}")][k].parse().unwrap())
+                .collect();
+            assert!((q.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-9);
+            let yaw =
+                (2.0 * (q[0] * q[3] + q[1] * q[2])).atan2(1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]));
+            let logged: f64 = cols[&format!("{prefix}_yaw_rad")][k].parse().unwrap();
+            assert!(
+                (yaw - logged).abs() < 1e-9,
+                "{prefix} {k}: {yaw} vs {logged}"
+            );
+        }
+    }
     let bytes = std::fs::read(&path).unwrap();
     let mut per_topic = std::collections::BTreeMap::<String, usize>::new();
+    let mut first_log_time = None;
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
         let value: serde_json::Value = serde_json::from_slice(&message.data).unwrap();
+        first_log_time.get_or_insert(message.log_time);
+        *per_topic.entry(message.channel.topic.clone()).or_default() += 1;
+        if !teleop_sim::record::mcap_topics().contains(&message.channel.topic.as_str()) {
+            continue;
+        }
         assert!(value.get("timestamp").is_some());
         assert_eq!(message.channel.message_encoding, "json");
         assert_eq!(
@@ -238,10 +308,23 @@ fn logs_are_written_and_read_back() {
             assert_eq!(q.len(), 7);
             assert!(q.iter().all(|q| q.as_f64().is_some_and(f64::is_finite)));
         }
-        *per_topic.entry(message.channel.topic.clone()).or_default() += 1;
     }
-    assert_eq!(per_topic.len(), teleop_sim::record::mcap_topics().len());
-    assert!(per_topic.values().all(|n| *n == 2000), "{per_topic:?}");
+    // Log times count from the run's real start (the wall clock when it began).
+    assert_eq!(first_log_time, Some(r.start_unix_ns));
+    assert!(r.start_unix_ns > 1_600_000_000_000_000_000);
+    let own = teleop_sim::record::mcap_topics();
+    for topic in own.iter().chain(&teleop_sim::record::FOXGLOVE_TOPICS) {
+        let expected = match *topic {
+            "/scene" => 1,
+            "/tf" => 6 * 2000,
+            _ => 2000,
+        };
+        assert_eq!(
+            per_topic.get(*topic),
+            Some(&expected),
+            "{topic}: {per_topic:?}"
+        );
+    }
 }
 
 // --- The iiwa 14 follower -------------------------------------------------------------------
@@ -468,4 +551,87 @@ fn the_kinematic_lag_follower_remains_selectable() {
         "{}",
         r.summary.max_tracking_error_m
     );
+}
+
+// --- The Fig. 4 preset (thesis-exact Euler rotation law) ---------------------------------------
+
+/// In rotational velocity mode the reference keeps its pitch and roll while the handle may
+/// drift; an operator who reads the yaw error through
+/// `R_f R_h⁻¹` turns that drift into a pitch and roll goal that grows with the remaining yaw
+/// error (the earlier model did: 3 of 4 steps, handle pitch and roll at the 19.6° stop, 113
+/// joint-limit events). The task never asks for pitch or roll, so the handle must stay within
+/// the wrist's neutral band (±5°, rula-core's `wrist_yaw_neutral_deg` and well inside the ±15°
+/// rotational box) on those axes, the reference's tilt from vertical must stay as small, and
+/// the task must complete as with the SO(3) law.
+#[test]
+fn the_fig4_preset_completes_the_thesis_task_without_unrequested_tilt() {
+    let s = Scenario::builtin("thesis_task").unwrap();
+    let r = run(&s, operator(), ControllerKind::ProposedThesis).unwrap();
+    assert!(r.summary.completed, "{:?}", r.summary);
+    let mut worst_handle_deg = 0.0f64;
+    let mut worst_tilt_deg = 0.0f64;
+    for c in &r.records {
+        worst_handle_deg = worst_handle_deg
+            .max(c.leader_pitch_rad.to_degrees().abs())
+            .max(c.leader_roll_rad.to_degrees().abs());
+        // The tool's z axis against the global z axis, from the logged quaternion.
+        let (x, y) = (c.reference_quat_x, c.reference_quat_y);
+        let z_of_z = 1.0 - 2.0 * (x * x + y * y);
+        worst_tilt_deg = worst_tilt_deg.max(z_of_z.clamp(-1.0, 1.0).acos().to_degrees());
+    }
+    assert!(
+        worst_handle_deg < 5.0,
+        "handle pitch/roll reached {worst_handle_deg:.2} deg"
+    );
+    assert!(
+        worst_tilt_deg < 5.0,
+        "reference tilted {worst_tilt_deg:.2} deg"
+    );
+    assert_eq!(r.summary.joint_limit_events, 0, "{:?}", r.summary);
+}
+
+/// On the same scripted yaw push (the handle beyond the box in yaw, with a small unintended
+/// pitch) the thesis's Euler law and the SO(3) law give the same reference: the law is not
+/// what tilted the Fig. 4 preset's follower. The SO(3) law is the independent formulation.
+#[test]
+fn both_rotation_laws_give_one_reference_on_a_yaw_push() {
+    use teleop_sim::study::rotation_law_push;
+    let placed = teleop_sim::operator::Seating::default().device_from_shoulder(0.0);
+    let push = |settings: &modal_controller::MultimodalSettings| {
+        rotation_law_push(
+            settings,
+            operator(),
+            &placed,
+            Point3::origin(),
+            20f64.to_radians(),
+            3f64.to_radians(),
+            3.0,
+        )
+        .unwrap()
+    };
+    let so3 = push(&modal_controller::MultimodalSettings::default());
+    let euler = push(&modal_controller::MultimodalSettings::thesis());
+    assert_eq!(so3.len(), euler.len());
+    let last = so3.last().unwrap();
+    // The push turned the reference well past the handle's −20°.
+    assert!(last.reference_yaw_rad.to_degrees() < -30.0, "{last:?}");
+    // At the end of the push, within 1 mrad (0.06°): the presets' mode switches enter velocity
+    // mode a few cycles apart (the thesis's without hysteresis, the default's reference rate
+    // limits), which shifts the reference by about 1 mrad for a moment.
+    let end = euler.last().unwrap();
+    assert!(
+        (last.reference_yaw_rad - end.reference_yaw_rad).abs() < 1e-3,
+        "{last:?} {end:?}"
+    );
+    assert!(
+        (last.reference_tilt_rad - end.reference_tilt_rad).abs() < 1e-3,
+        "{last:?} {end:?}"
+    );
+    assert!(
+        (last.map_tilt_rad - end.map_tilt_rad).abs() < 1e-3,
+        "{last:?} {end:?}"
+    );
+    // Neither follows the handle's tilt in velocity mode: the map R_ref R_h⁻¹ tilts by the
+    // pitch gained after the handle crossed the box (less than the 3° of the handle).
+    assert!(last.map_tilt_rad > 0.1f64.to_radians() && last.map_tilt_rad < 3f64.to_radians());
 }
