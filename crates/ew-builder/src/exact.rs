@@ -31,6 +31,11 @@ use crate::profile::{AngleRange, OperatorProfile};
 const PARTIAL_ROTATION_SAMPLES: usize = 720;
 /// Most planes the event search uses (pitch edges ×4, abduction, cuts ×3, filter ×2).
 const MAX_PLANES: usize = 12;
+/// A bend computed from `|w|` within this many degrees of a band edge (RULA's lower-arm band,
+/// the sweep's bend range) counts as on the edge, on both sides alike. The law of cosines and
+/// `acos` move a bend of exactly 100° by a few 1e-14°, so a wrist that the sweep reached at
+/// exactly 100° came back as 100° + 3e-14° and was rejected, and one at 60° − 3e-14° likewise.
+pub const BEND_EDGE_TOLERANCE_DEG: f64 = 1e-9;
 
 /// A plane `normal · e = offset` in the arm frame.
 #[derive(Debug, Clone, Copy)]
@@ -126,7 +131,17 @@ impl ExactSet {
 
     /// The lower-arm score of `w` when the bend and rotation ranges allow it.
     fn lower_arm(&self, wrist_m: &Point3<f64>) -> Option<(u8, f64)> {
-        let bend_deg = self.bend_for(wrist_m)?;
+        let computed_deg = self.bend_for(wrist_m)?;
+        let edges = [
+            self.rula.elbow_min_deg,
+            self.rula.elbow_max_deg,
+            self.bend.min_deg,
+            self.bend.max_deg,
+        ];
+        let bend_deg = edges
+            .into_iter()
+            .find(|edge| (computed_deg - edge).abs() <= BEND_EDGE_TOLERANCE_DEG)
+            .unwrap_or(computed_deg);
         if bend_deg < self.bend.min_deg || bend_deg > self.bend.max_deg {
             return None;
         }
@@ -363,6 +378,45 @@ mod tests {
         assert!(!exact.contains(&Point3::origin()));
         assert!(!exact.contains(&Point3::new(-0.2, 0.29, -0.30)));
         assert!(!exact.contains(&Point3::new(f64::NAN, 0.29, -0.30)));
+    }
+
+    /// Wrists reached by the sweep's own forward kinematics at exactly the band edges (bends
+    /// of 60° and 100°, straight down and forward, where RULA 1 holds) must be in the set,
+    /// whatever the rounding of the law of cosines; a bend a thousandth of a degree beyond the
+    /// band must not. The reference is the forward kinematics, not the set's inversion.
+    #[test]
+    fn band_edges_hold_on_both_sides() {
+        let profile = OperatorProfile::default();
+        let exact = ExactSet::new(&profile);
+        let (l1, l2) = (profile.upper_arm_m, profile.forearm_m);
+        let elbow = Point3::new(0.0, 0.0, -l1);
+        let wrist_at = |bend_deg: f64, turn_deg: f64| {
+            // The forearm leaves the hanging upper arm by `bend_deg`, turned `turn_deg` about it
+            // from straight forward (small turns keep the wrist near the sagittal plane).
+            let (sb, cb) = bend_deg.to_radians().sin_cos();
+            let (st, ct) = turn_deg.to_radians().sin_cos();
+            elbow + l2 * Vector3::new(sb * st, sb * ct, -cb)
+        };
+        let mut above_edge = 0;
+        for bend in [60.0, 100.0] {
+            for k in 0..2_000 {
+                let turn = -5.0 + 10.0 * f64::from(k) / 2_000.0;
+                let w = wrist_at(bend, turn);
+                if w.x < profile.rula.wrist_x_min_m || w.x > profile.rula.wrist_x_max_m {
+                    continue;
+                }
+                let computed = exact.bend_for(&w).unwrap();
+                above_edge += usize::from(computed > 100.0 || (bend < 80.0 && computed < 60.0));
+                assert!(
+                    exact.contains(&w),
+                    "bend {bend} turn {turn}: computed {computed}"
+                );
+            }
+        }
+        // The rounding does push some of them beyond the edge (else this test proves nothing).
+        assert!(above_edge > 0, "no wrist came back beyond its edge");
+        assert!(!exact.contains(&wrist_at(100.001, 0.0)));
+        assert!(!exact.contains(&wrist_at(59.999, 0.0)));
     }
 
     #[test]

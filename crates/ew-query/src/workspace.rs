@@ -11,8 +11,11 @@ use crate::{EwError, EwFile, mesh};
 /// non-finite ones: no arm reaches there, and the bound keeps squared distances finite.
 pub const MAX_QUERY_COORDINATE_M: f64 = 1.0e9;
 
-/// Below this distance (metres) a query point counts as on the surface for the returned normal,
-/// which is then the surface's pseudo-normal rather than the direction to the point.
+/// Below this distance (metres) a query point counts as on the surface: it is inside (the EW is a
+/// closed set), and the returned normal is the surface's pseudo-normal rather than the direction
+/// to the point. The closest point recomputed from a triangle differs from a point on that
+/// triangle by rounding (about 1e-16 m at EW scale) in an arbitrary direction, so the sign of
+/// `(p − c) · n` alone called some vertices and edge midpoints outside.
 const NORMAL_FROM_DIRECTION_MIN_M: f64 = 1.0e-12;
 
 /// What [`ErgonomicWorkspace::from_mesh_with`] precomputes. Every choice gives the same answers,
@@ -497,7 +500,7 @@ impl ErgonomicWorkspace {
         let distance_m = nearest.closest.distance_sq.sqrt();
         let n = triangle.normal(nearest.closest.feature);
         let pseudo_normal = Vector3::new(n[0], n[1], n[2]);
-        let inside = diff.dot(&pseudo_normal) <= 0.0;
+        let inside = diff.dot(&pseudo_normal) <= 0.0 || distance_m <= NORMAL_FROM_DIRECTION_MIN_M;
         let outward = if distance_m > NORMAL_FROM_DIRECTION_MIN_M {
             let direction = diff / distance_m;
             if inside { -direction } else { direction }

@@ -264,3 +264,52 @@ fn acceleration_heap_bytes_counts_the_triangle_records_and_the_grid() {
         plain.acceleration_heap_bytes()
     );
 }
+
+/// The surface counts as inside (the EW is a closed set): a query at a vertex or at the midpoint
+/// of an edge, off the axes so that the closest point's arithmetic rounds, must say inside.
+/// The sign of `(p − c) · n` alone got some of them wrong: `c`, recomputed from the triangle,
+/// differs from `p` by a rounding error whose sign is arbitrary.
+#[test]
+fn vertices_and_edge_midpoints_are_inside() {
+    use ew_query::nalgebra::Rotation3;
+    let mut meshes = Vec::new();
+    for (subdivisions, angles) in [(12, (0.3, -0.7, 1.1)), (9, (1.3, 0.4, -2.2))] {
+        let (v, t) = shapes::blob(&BlobSettings {
+            subdivisions,
+            bumpiness: 0.4,
+            ..BlobSettings::default()
+        });
+        let rotation = Rotation3::from_euler_angles(angles.0, angles.1, angles.2);
+        let moved: Vec<Point3<f64>> = v
+            .iter()
+            .map(|p| rotation * p + Vector3::new(0.013, 0.21, -0.17))
+            .collect();
+        meshes.push((moved, t));
+    }
+    let mut checked = 0;
+    for (vertices, triangles) in meshes {
+        for acceleration in [Acceleration::Bvh, Acceleration::BvhAndSurfaceGrid] {
+            let ew = ErgonomicWorkspace::from_mesh_with(
+                vertices.clone(),
+                triangles.clone(),
+                acceleration,
+            )
+            .unwrap();
+            let mut points = vertices.clone();
+            for t in &triangles {
+                for i in 0..3 {
+                    let (a, b) = (vertices[t[i] as usize], vertices[t[(i + 1) % 3] as usize]);
+                    points.push(Point3::from((a.coords + b.coords) * 0.5));
+                }
+            }
+            for p in &points {
+                let q = ew.query(p);
+                assert!(q.distance_m < 1e-12, "{p:?}: {q:?}");
+                assert!(q.inside, "{acceleration:?}: {p:?} on the surface: {q:?}");
+                assert!(ew.inside(p));
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 15_000, "{checked}");
+}
