@@ -276,19 +276,8 @@ impl CandidateGrid {
         if bvh.triangles.len() < 256 || mean_edge_m.is_nan() || mean_edge_m <= 0.0 {
             return None;
         }
-        // Level 0, over the band; its cell grows when the band would need too many cells.
-        let mut cell_m = mean_edge_m * CELL_PER_EDGE;
-        let mut lattice;
-        loop {
-            lattice = Lattice::around(min, max, (BAND_CELLS + 1.0) * cell_m, cell_m);
-            if lattice.cell_count() <= MAX_CELLS {
-                break;
-            }
-            cell_m *= 1.25;
-        }
-        // Level 0 keeps the cells whose centre lies within the band, so it answers every point
-        // within `band_m − h` (h the half diagonal) and the next level takes over from there.
-        let band_m = BAND_CELLS * cell_m - lattice.half_diagonal_m();
+        let (lattice, band_m) = finest_lattice(mean_edge_m, min, max);
+        let cell_m = lattice.cell_m;
         let marked = near_triangles(bvh, &lattice, BAND_CELLS * cell_m + cell_m);
         // A level over a band: supersets from the BVH, lists of up to MAX_CANDIDATES.
         let band_level = |lattice, window, marked: &[bool], budget| {
@@ -512,6 +501,24 @@ impl CandidateGrid {
     }
 }
 
+/// Level 0's lattice over the band, and the band's outer radius. Its cell (half the mean edge)
+/// grows when the band would need more than [`MAX_CELLS`] cells. Level 0 keeps the cells whose
+/// centre lies within the band, so it answers every point within `band_m − h` (h the half
+/// diagonal) and the next level takes over from there.
+fn finest_lattice(mean_edge_m: f64, min: [f64; 3], max: [f64; 3]) -> (Lattice, f64) {
+    let mut cell_m = mean_edge_m * CELL_PER_EDGE;
+    let mut lattice;
+    loop {
+        lattice = Lattice::around(min, max, (BAND_CELLS + 1.0) * cell_m, cell_m);
+        if lattice.cell_count() <= MAX_CELLS {
+            break;
+        }
+        cell_m *= 1.25;
+    }
+    let band_m = BAND_CELLS * cell_m - lattice.half_diagonal_m();
+    (lattice, band_m)
+}
+
 /// The cells of `lattice` within `reach_m` of some triangle's bounding box.
 fn near_triangles(bvh: &Bvh, lattice: &Lattice, reach_m: f64) -> Vec<bool> {
     let mut marked = vec![false; lattice.cell_count()];
@@ -707,80 +714,20 @@ impl Level {
             self.origin[1] + (y as f64 + 0.5) * self.cell_m,
             self.origin[2] + (z as f64 + 0.5) * self.cell_m,
         ];
-        let offset = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
-        let r = (offset[0] * offset[0] + offset[1] * offset[1] + offset[2] * offset[2]).sqrt();
-        let margin = 1e-9 * (1.0 + self.cell_m);
-        // The stored direction is within DIRECTION_ERROR of the exact one, which moves the
-        // half-space bound by at most that much times |p − c|.
-        let half_space_margin = margin + DIRECTION_ERROR * r;
-        let half_space_bound = |candidate: &Candidate| {
-            let g = candidate.direction;
-            f64::from(candidate.distance_m)
-                + (offset[0] * f64::from(g[0])
-                    + offset[1] * f64::from(g[1])
-                    + offset[2] * f64::from(g[2]))
-                    * (1.0 / DIRECTION_SCALE)
-        };
-        // Evaluating first the candidate with the lowest bound (usually the nearest triangle)
-        // makes the first best distance tight, so that the others are skipped. A bound uses only
-        // the list itself, so a cold query reads the records of the triangles it evaluates and
-        // no others. The bounds of the first BOUNDS_KEPT candidates are kept for the second pass
-        // (longer lists compute the rest again): 10 % less time on warm uniform points than
-        // computing them all twice (docs/BENCHMARKS.md).
-        let bound = |candidate: &Candidate| half_space_bound(candidate) - half_space_margin;
-        let mut first = 0;
-        let mut first_bound = f64::INFINITY;
-        let mut bounds = [0.0f64; BOUNDS_KEPT];
-        for (i, candidate) in list.iter().enumerate() {
-            let bound = bound(candidate);
-            if let Some(kept) = bounds.get_mut(i) {
-                *kept = bound;
-            }
-            if bound < first_bound {
-                first_bound = bound;
-                first = i;
-            }
-        }
-        // The hint (the previous query's nearest triangle, whose record is in the cache) seeds
-        // the best distance when given; any triangle's distance bounds the nearest's, and the
-        // list holds every triangle nearest (or tied) at `p`, so the minimum is the same.
-        let seed = if (hint as usize) < bvh.triangles.len() {
-            hint
-        } else {
-            list[first].leaf
-        };
-        let mut best = Best::of(bvh, seed, p, margin);
-        if first_bound <= best.distance {
-            best.consider(bvh, list[first].leaf, p);
-        }
-        for (i, candidate) in list.iter().enumerate() {
-            let distance_from_centre = f64::from(candidate.distance_m);
-            if distance_from_centre - r - margin > best.distance {
-                break;
-            }
-            let bound = bounds.get(i).copied().unwrap_or_else(|| bound(candidate));
-            if i == first || bound > best.distance {
-                continue;
-            }
-            best.consider(bvh, candidate.leaf, p);
-        }
-        let Best {
-            index: best_index,
-            closest: best,
-            ..
-        } = best;
-        Some(Lookup::Found(Nearest {
-            leaf_index: best_index,
-            closest: best,
-        }))
+        Some(Lookup::Found(search_list(
+            bvh,
+            list,
+            centre,
+            self.cell_m,
+            p,
+            hint,
+        )))
     }
 
     /// The brick of a cell (x fastest) and the cell's place in it (x fastest).
     #[inline(always)]
     fn slot(&self, [x, y, z]: [usize; 3]) -> (usize, usize) {
-        let brick = ((z / BRICK) * self.brick_dims[1] + y / BRICK) * self.brick_dims[0] + x / BRICK;
-        let local = ((z % BRICK) * BRICK + y % BRICK) * BRICK + x % BRICK;
-        (brick, local)
+        slot(self.brick_dims, [x, y, z])
     }
 
     /// The non-empty candidate lists, redirects left out.
@@ -827,6 +774,282 @@ impl Level {
         self.bricks = bricks;
         self.starts = starts;
         self.candidates = candidates;
+    }
+}
+
+/// The nearest triangle to `p` from the candidate list of its cell (centre `centre`, edge
+/// `cell_m`), which holds every triangle that is nearest (or tied) somewhere in the cell.
+///
+/// Each candidate's lower bound is its half-space bound (see [`Candidate`]) less the rounding
+/// margins. The candidate with the lowest bound is evaluated first; the others are then visited
+/// by increasing distance from the cell centre `c`, skipped when their bound exceeds the best
+/// distance, and the loop stops at the first whose triangle-inequality bound
+/// `dist(c, t) − |p − c|` does. Every skipped triangle is provably farther, so the result is the
+/// same lexicographic minimum as over the whole list.
+#[inline(always)]
+fn search_list(
+    bvh: &Bvh,
+    list: &[Candidate],
+    centre: [f64; 3],
+    cell_m: f64,
+    p: [f64; 3],
+    hint: u32,
+) -> Nearest {
+    let offset = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
+    let r = (offset[0] * offset[0] + offset[1] * offset[1] + offset[2] * offset[2]).sqrt();
+    let margin = 1e-9 * (1.0 + cell_m);
+    // The stored direction is within DIRECTION_ERROR of the exact one, which moves the
+    // half-space bound by at most that much times |p − c|.
+    let half_space_margin = margin + DIRECTION_ERROR * r;
+    let half_space_bound = |candidate: &Candidate| {
+        let g = candidate.direction;
+        f64::from(candidate.distance_m)
+            + (offset[0] * f64::from(g[0])
+                + offset[1] * f64::from(g[1])
+                + offset[2] * f64::from(g[2]))
+                * (1.0 / DIRECTION_SCALE)
+    };
+    // Evaluating first the candidate with the lowest bound (usually the nearest triangle)
+    // makes the first best distance tight, so that the others are skipped. A bound uses only
+    // the list itself, so a cold query reads the records of the triangles it evaluates and
+    // no others. The bounds of the first BOUNDS_KEPT candidates are kept for the second pass
+    // (longer lists compute the rest again): 10 % less time on warm uniform points than
+    // computing them all twice (docs/BENCHMARKS.md).
+    let bound = |candidate: &Candidate| half_space_bound(candidate) - half_space_margin;
+    let mut first = 0;
+    let mut first_bound = f64::INFINITY;
+    let mut bounds = [0.0f64; BOUNDS_KEPT];
+    for (i, candidate) in list.iter().enumerate() {
+        let bound = bound(candidate);
+        if let Some(kept) = bounds.get_mut(i) {
+            *kept = bound;
+        }
+        if bound < first_bound {
+            first_bound = bound;
+            first = i;
+        }
+    }
+    // The hint (the previous query's nearest triangle, whose record is in the cache) seeds
+    // the best distance when given; any triangle's distance bounds the nearest's, and the
+    // list holds every triangle nearest (or tied) at `p`, so the minimum is the same.
+    let seed = if (hint as usize) < bvh.triangles.len() {
+        hint
+    } else {
+        list[first].leaf
+    };
+    let mut best = Best::of(bvh, seed, p, margin);
+    if first_bound <= best.distance {
+        best.consider(bvh, list[first].leaf, p);
+    }
+    for (i, candidate) in list.iter().enumerate() {
+        let distance_from_centre = f64::from(candidate.distance_m);
+        if distance_from_centre - r - margin > best.distance {
+            break;
+        }
+        let bound = bounds.get(i).copied().unwrap_or_else(|| bound(candidate));
+        if i == first || bound > best.distance {
+            continue;
+        }
+        best.consider(bvh, candidate.leaf, p);
+    }
+    let Best {
+        index: best_index,
+        closest: best,
+        ..
+    } = best;
+    Nearest {
+        leaf_index: best_index,
+        closest: best,
+    }
+}
+
+/// The brick of a cell (x fastest) and the cell's place in it (x fastest).
+#[inline(always)]
+fn slot(brick_dims: [usize; 3], [x, y, z]: [usize; 3]) -> (usize, usize) {
+    let brick = ((z / BRICK) * brick_dims[1] + y / BRICK) * brick_dims[0] + x / BRICK;
+    let local = ((z % BRICK) * BRICK + y % BRICK) * BRICK + x % BRICK;
+    (brick, local)
+}
+
+/// Level 0 of the grid with its bricks built on demand ([`crate::Acceleration::LazySurfaceGrid`]):
+/// the same lattice, band and lists as [`CandidateGrid`]'s level 0, bit for bit, but a brick's
+/// 64 lists are built only when [`LazyGrid::prepare_around`] is asked for a box that touches it,
+/// and a query in a brick not built yet (or beyond the band, or in a cell whose list would be
+/// longer than [`MAX_CANDIDATES`]) is answered by the BVH. A query reads a brick with one atomic
+/// load ([`std::sync::OnceLock::get`]): no lock, no allocation, and a brick, once built, never
+/// changes. Building (which allocates) is for the caller's idle time or a helper thread.
+#[derive(Clone, Debug)]
+pub(crate) struct LazyGrid {
+    lattice: Lattice,
+    band_m: f64,
+    inverse_cell_m: f64,
+    brick_dims: [usize; 3],
+    bricks: Vec<std::sync::OnceLock<Box<LazyBrick>>>,
+}
+
+/// One built brick of a [`LazyGrid`]: the list of cell `i` (x fastest) is
+/// `candidates[starts[i] .. starts[i + 1]]`.
+#[derive(Clone, Debug)]
+struct LazyBrick {
+    starts: [u32; BRICK_CELLS + 1],
+    candidates: Box<[Candidate]>,
+}
+
+/// Bricks built and candidates held by a [`LazyGrid`].
+pub(crate) struct LazyCounts {
+    pub(crate) bricks: usize,
+    pub(crate) cells_with_lists: usize,
+    pub(crate) candidates: usize,
+}
+
+impl LazyGrid {
+    /// The empty grid for a mesh (no brick built), or `None` when the mesh is too small to
+    /// profit, as for [`CandidateGrid::build`].
+    pub(crate) fn new(bvh: &Bvh, mean_edge_m: f64, min: [f64; 3], max: [f64; 3]) -> Option<Self> {
+        if bvh.triangles.len() < 256 || mean_edge_m.is_nan() || mean_edge_m <= 0.0 {
+            return None;
+        }
+        let (lattice, band_m) = finest_lattice(mean_edge_m, min, max);
+        let brick_dims = lattice.brick_dims();
+        let count = brick_dims[0] * brick_dims[1] * brick_dims[2];
+        Some(LazyGrid {
+            lattice,
+            band_m,
+            inverse_cell_m: 1.0 / lattice.cell_m,
+            brick_dims,
+            bricks: (0..count).map(|_| std::sync::OnceLock::new()).collect(),
+        })
+    }
+
+    /// Builds up to `max_bricks` bricks not built yet that meet the box `centre ± half_width_m`,
+    /// the one holding `centre` first; returns how many it built. Safe to call from any thread
+    /// while others query.
+    pub(crate) fn prepare_around(
+        &self,
+        bvh: &Bvh,
+        centre: [f64; 3],
+        half_width_m: f64,
+        max_bricks: usize,
+    ) -> usize {
+        let low = self.lattice.cell_of(centre.map(|c| c - half_width_m));
+        let high = self.lattice.cell_of(centre.map(|c| c + half_width_m));
+        let home = self.lattice.cell_of(centre).map(|c| c / BRICK);
+        let index = |b: [usize; 3]| (b[2] * self.brick_dims[1] + b[1]) * self.brick_dims[0] + b[0];
+        let mut scratch = Scratch::default();
+        let mut built = 0;
+        let mut build = |brick: usize| {
+            if built >= max_bricks || self.bricks[brick].get().is_some() {
+                return;
+            }
+            let lists = self.build_brick(bvh, brick, &mut scratch);
+            // Another thread may have built it meanwhile: the same lists either way.
+            if self.bricks[brick].set(Box::new(lists)).is_ok() {
+                built += 1;
+            }
+        };
+        build(index(home));
+        for bz in low[2] / BRICK..=high[2] / BRICK {
+            for by in low[1] / BRICK..=high[1] / BRICK {
+                for bx in low[0] / BRICK..=high[0] / BRICK {
+                    build(index([bx, by, bz]));
+                }
+            }
+        }
+        built
+    }
+
+    /// The lists of one brick, exactly as [`Level::build`] makes level 0's: a cell beyond the
+    /// band or whose list would exceed [`MAX_CANDIDATES`] gets an empty one (the BVH answers).
+    fn build_brick(&self, bvh: &Bvh, brick: usize, scratch: &mut Scratch) -> LazyBrick {
+        let mut starts = [0u32; BRICK_CELLS + 1];
+        let mut candidates = Vec::new();
+        let mut hint = u32::MAX;
+        for local in 0..BRICK_CELLS {
+            let (cell, _) = self.lattice.brick_cell(brick, local);
+            let (nearest, _) = cell_candidates(
+                bvh,
+                self.lattice.centre(cell),
+                self.lattice.cell_m,
+                (f64::NEG_INFINITY, self.band_m),
+                (hint, None),
+                MAX_CANDIDATES,
+                scratch,
+            );
+            hint = nearest;
+            candidates.extend_from_slice(&scratch.list);
+            starts[local + 1] = candidates.len() as u32;
+        }
+        LazyBrick {
+            starts,
+            candidates: candidates.into_boxed_slice(),
+        }
+    }
+
+    /// The nearest triangle to `p` when `p` lies in a built cell with a list, `None` elsewhere.
+    #[inline(always)]
+    pub(crate) fn nearest(&self, bvh: &Bvh, p: [f64; 3], hint: u32) -> Option<Nearest> {
+        let origin = self.lattice.origin;
+        let fx = (p[0] - origin[0]) * self.inverse_cell_m;
+        let fy = (p[1] - origin[1]) * self.inverse_cell_m;
+        let fz = (p[2] - origin[2]) * self.inverse_cell_m;
+        if fx < 0.0 || fy < 0.0 || fz < 0.0 {
+            return None;
+        }
+        let (x, y, z) = (fx as usize, fy as usize, fz as usize);
+        let dims = self.lattice.dims;
+        if x >= dims[0] || y >= dims[1] || z >= dims[2] {
+            return None;
+        }
+        let (brick, local) = slot(self.brick_dims, [x, y, z]);
+        let lists = self.bricks[brick].get()?;
+        let list =
+            &lists.candidates[lists.starts[local] as usize..lists.starts[local + 1] as usize];
+        if list.is_empty() {
+            return None;
+        }
+        let cell_m = self.lattice.cell_m;
+        let centre = [
+            origin[0] + (x as f64 + 0.5) * cell_m,
+            origin[1] + (y as f64 + 0.5) * cell_m,
+            origin[2] + (z as f64 + 0.5) * cell_m,
+        ];
+        Some(search_list(bvh, list, centre, cell_m, p, hint))
+    }
+
+    /// Bricks built so far, their cells with lists and their candidates.
+    pub(crate) fn counts(&self) -> LazyCounts {
+        let mut counts = LazyCounts {
+            bricks: 0,
+            cells_with_lists: 0,
+            candidates: 0,
+        };
+        for lists in self.bricks.iter().filter_map(std::sync::OnceLock::get) {
+            counts.bricks += 1;
+            counts.candidates += lists.candidates.len();
+            counts.cells_with_lists += lists.starts.windows(2).filter(|w| w[1] > w[0]).count();
+        }
+        counts
+    }
+
+    /// The level as [`crate::ErgonomicWorkspace::grid_levels`] reports it.
+    pub(crate) fn level(&self) -> GridLevel {
+        let counts = self.counts();
+        GridLevel {
+            cell_m: self.lattice.cell_m,
+            band_outer_m: self.band_m,
+            cells_with_lists: counts.cells_with_lists,
+            candidates: counts.candidates,
+            list_bytes: counts.candidates * size_of::<Candidate>(),
+            refinement: 0,
+        }
+    }
+
+    /// Bytes held on the heap.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        let counts = self.counts();
+        self.bricks.capacity() * size_of::<std::sync::OnceLock<Box<LazyBrick>>>()
+            + counts.bricks * size_of::<LazyBrick>()
+            + counts.candidates * size_of::<Candidate>()
     }
 }
 
@@ -1297,6 +1520,58 @@ mod tests {
         assert!(tiny.levels.iter().all(|l| l.cell_m > full.levels[0].cell_m));
         assert!(total(&tiny) <= small);
         assert!(CandidateGrid::build_within(&bvh, mean_edge_m, min, max, 0).is_none());
+    }
+
+    /// The lazy grid's lists are the full grid's level-0 lists, cell by cell, bit for bit (a
+    /// cell the full grid redirects to a refinement has none: the BVH answers there), and a
+    /// brick is built once.
+    #[test]
+    fn lazy_bricks_hold_the_full_grids_level_0_lists() {
+        let (bvh, mean_edge_m, min, max) = blob_bvh();
+        let full = CandidateGrid::build(&bvh, mean_edge_m, min, max).expect("a grid");
+        let lazy = LazyGrid::new(&bvh, mean_edge_m, min, max).expect("a lazy grid");
+        let level = &full.levels[0];
+        assert_eq!(level.refinement, 0);
+        assert_eq!(
+            (level.cell_m, level.dims),
+            (lazy.lattice.cell_m, lazy.lattice.dims)
+        );
+        assert_eq!(level.outer_m, lazy.band_m);
+        let centre: [f64; 3] = std::array::from_fn(|axis| 0.5 * (min[axis] + max[axis]));
+        let half_width = (0..3).map(|axis| max[axis] - min[axis]).fold(0.0, f64::max);
+        assert_eq!(lazy.prepare_around(&bvh, centre, half_width, 3), 3);
+        let built = lazy.prepare_around(&bvh, centre, half_width, usize::MAX);
+        assert_eq!(built + 3, lazy.bricks.len());
+        assert_eq!(lazy.prepare_around(&bvh, centre, half_width, usize::MAX), 0);
+        let key = |c: &Candidate| (c.distance_m.to_bits(), c.leaf, c.direction);
+        let (mut compared, mut redirected) = (0, 0);
+        for brick in 0..lazy.bricks.len() {
+            let lists = lazy.bricks[brick].get().expect("built");
+            for local in 0..BRICK_CELLS {
+                let mine = &lists.candidates
+                    [lists.starts[local] as usize..lists.starts[local + 1] as usize];
+                let k = level.bricks[brick];
+                let theirs: &[Candidate] = if k == NO_BRICK {
+                    &[]
+                } else {
+                    let cell = k as usize * BRICK_CELLS + local;
+                    &level.candidates[level.starts[cell] as usize..level.starts[cell + 1] as usize]
+                };
+                if theirs.first().is_some_and(|c| c.leaf >= REDIRECT) {
+                    assert!(mine.is_empty(), "brick {brick} cell {local}");
+                    redirected += 1;
+                    continue;
+                }
+                let (a, b): (Vec<_>, Vec<_>) = (
+                    mine.iter().map(key).collect(),
+                    theirs.iter().map(key).collect(),
+                );
+                assert_eq!(a, b, "brick {brick} cell {local}");
+                compared += usize::from(!mine.is_empty());
+            }
+        }
+        assert!(compared > 10_000, "{compared}");
+        let _ = redirected;
     }
 
     /// A latitude–longitude sphere of radius 0.2 m: `longitudes` triangles meet at each pole.

@@ -62,7 +62,10 @@ pub use file::{
 pub use grid::GridLevel;
 pub use mesh::{MAX_COORDINATE_M, MAX_TRIANGLES};
 pub use rotational::{RotationalQuery, RotationalWorkspace};
-pub use workspace::{Acceleration, ErgonomicWorkspace, MAX_QUERY_COORDINATE_M, Query, QueryCache};
+pub use workspace::{
+    Acceleration, ErgonomicWorkspace, MAX_PREPARE_HALF_WIDTH_M, MAX_QUERY_COORDINATE_M, Query,
+    QueryCache,
+};
 
 /// The README's example, compiled and run as a doc test.
 #[cfg(doctest)]

@@ -4,12 +4,16 @@
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
 use crate::bvh::Bvh;
-use crate::grid::{CandidateGrid, GridLevel};
+use crate::grid::{CandidateGrid, GridLevel, LazyGrid};
 use crate::{EwError, EwFile, mesh};
 
 /// Query points farther than this from the origin (in metres, on any axis) are rejected like
 /// non-finite ones: no arm reaches there, and the bound keeps squared distances finite.
 pub const MAX_QUERY_COORDINATE_M: f64 = 1.0e9;
+
+/// The largest half width of the box that [`ErgonomicWorkspace::prepare_around`] builds at once
+/// (metres): a bound on the time one call may take.
+pub const MAX_PREPARE_HALF_WIDTH_M: f64 = 0.25;
 
 /// Below this distance (metres) a query point counts as on the surface: it is inside (the EW is a
 /// closed set), and the returned normal is the surface's pseudo-normal rather than the direction
@@ -46,6 +50,15 @@ pub enum Acceleration {
     /// ([`ErgonomicWorkspace::acceleration_heap_bytes`]). Meshes under 256 triangles get no
     /// grid.
     BvhAndSurfaceGrid,
+    /// The BVH plus the surface grid's level 0 (the band of about seven cells around the surface)
+    /// with its lists built on demand, brick by brick (4 × 4 × 4 cells), by
+    /// [`ErgonomicWorkspace::prepare_around`]: ready as fast as [`Acceleration::Bvh`], and as
+    /// fast as [`Acceleration::BvhAndSurfaceGrid`] near the surface where it has been prepared.
+    /// Lists are the full grid's level-0 lists, bit for bit; a point whose brick is not built
+    /// yet, beyond the band, or in a cell whose list would exceed 128 triangles is answered by
+    /// the BVH. Memory grows with the region prepared (about 5 KB per brick of 16 mm on the
+    /// default EW), not with the mesh's whole band. Meshes under 256 triangles get no grid.
+    LazySurfaceGrid,
 }
 
 /// The answer to one query; every field in the frame the point was given in.
@@ -138,6 +151,8 @@ pub struct ErgonomicWorkspace {
     pub(crate) bvh: Bvh,
     /// Exact candidate lists near the surface (`None` for small meshes).
     grid: Option<CandidateGrid>,
+    /// Level 0's lists built on demand ([`Acceleration::LazySurfaceGrid`]).
+    lazy: Option<LazyGrid>,
     aabb_min: Point3<f64>,
     aabb_max: Point3<f64>,
     volume_m3: f64,
@@ -255,20 +270,23 @@ impl ErgonomicWorkspace {
             })
             .sum();
         let mean_edge_m = edge_sum / (3 * triangles.len()) as f64;
-        let grid = match acceleration {
-            Acceleration::Bvh => None,
-            Acceleration::BvhAndSurfaceGrid => CandidateGrid::build(
-                &bvh,
-                mean_edge_m,
-                [aabb_min.x, aabb_min.y, aabb_min.z],
-                [aabb_max.x, aabb_max.y, aabb_max.z],
-            ),
+        let (min, max) = (
+            [aabb_min.x, aabb_min.y, aabb_min.z],
+            [aabb_max.x, aabb_max.y, aabb_max.z],
+        );
+        let (grid, lazy) = match acceleration {
+            Acceleration::Bvh => (None, None),
+            Acceleration::BvhAndSurfaceGrid => {
+                (CandidateGrid::build(&bvh, mean_edge_m, min, max), None)
+            }
+            Acceleration::LazySurfaceGrid => (None, LazyGrid::new(&bvh, mean_edge_m, min, max)),
         };
         Ok(ErgonomicWorkspace {
             vertices,
             triangles,
             bvh,
             grid,
+            lazy,
             aabb_min,
             aabb_max,
             volume_m3,
@@ -298,14 +316,50 @@ impl ErgonomicWorkspace {
         )
     }
 
-    /// What was precomputed: [`Acceleration::BvhAndSurfaceGrid`] only when a grid was built.
+    /// What was precomputed: [`Acceleration::BvhAndSurfaceGrid`] or
+    /// [`Acceleration::LazySurfaceGrid`] only when a grid was built (or can be).
     #[must_use]
     pub fn acceleration(&self) -> Acceleration {
         if self.grid.is_some() {
             Acceleration::BvhAndSurfaceGrid
+        } else if self.lazy.is_some() {
+            Acceleration::LazySurfaceGrid
         } else {
             Acceleration::Bvh
         }
+    }
+
+    /// With [`Acceleration::LazySurfaceGrid`], builds the candidate lists of up to `max_bricks`
+    /// bricks not built yet that meet the cube of half edge `half_width_m` around
+    /// `p_in_shoulder`, the brick holding the point first; returns how many it built (0 with
+    /// another acceleration, for a rejected point, or when all were built). Answers never
+    /// change, only the time queries take there.
+    ///
+    /// It allocates and takes a fraction of a millisecond to a few per brick (4 × 4 × 4 cells
+    /// of half the mean edge; `docs/BENCHMARKS.md`), so it belongs in the haptic loop's idle
+    /// time with a small `max_bricks`, or on a helper thread: the workspace is `Sync`, and
+    /// queries running beside it read each brick with one atomic load, before or after it is
+    /// built. At start-up, prepare around the handle's first position (a few centimetres), then
+    /// around its predicted next positions. `half_width_m` is clamped to
+    /// 0..=[`MAX_PREPARE_HALF_WIDTH_M`].
+    pub fn prepare_around(
+        &self,
+        p_in_shoulder: &Point3<f64>,
+        half_width_m: f64,
+        max_bricks: usize,
+    ) -> usize {
+        let Some(lazy) = &self.lazy else {
+            return 0;
+        };
+        if !point_is_acceptable(p_in_shoulder) || half_width_m.is_nan() {
+            return 0;
+        }
+        lazy.prepare_around(
+            &self.bvh,
+            [p_in_shoulder.x, p_in_shoulder.y, p_in_shoulder.z],
+            half_width_m.clamp(0.0, MAX_PREPARE_HALF_WIDTH_M),
+            max_bricks,
+        )
     }
 
     /// Everything about one point in the shoulder frame: inside, closest point, distances and
@@ -446,13 +500,18 @@ impl ErgonomicWorkspace {
     /// mesh itself is not counted.
     #[must_use]
     pub fn acceleration_heap_bytes(&self) -> usize {
-        self.bvh.heap_bytes() + self.grid.as_ref().map_or(0, CandidateGrid::heap_bytes)
+        self.bvh.heap_bytes()
+            + self.grid.as_ref().map_or(0, CandidateGrid::heap_bytes)
+            + self.lazy.as_ref().map_or(0, LazyGrid::heap_bytes)
     }
 
     /// The levels of the grid, finest first (empty without one): a diagnostic for sizing
     /// a real-time process and for the benchmarks.
     #[must_use]
     pub fn grid_levels(&self) -> Vec<GridLevel> {
+        if let Some(lazy) = &self.lazy {
+            return vec![lazy.level()];
+        }
         self.grid
             .as_ref()
             .map_or_else(Vec::new, |grid| grid.levels().collect())
@@ -469,12 +528,13 @@ impl ErgonomicWorkspace {
         if !point_is_acceptable(p_in_shoulder) {
             return None;
         }
-        self.grid.as_ref().and_then(|grid| {
-            grid.answering_level(
-                &self.bvh,
-                [p_in_shoulder.x, p_in_shoulder.y, p_in_shoulder.z],
-            )
-        })
+        let p = [p_in_shoulder.x, p_in_shoulder.y, p_in_shoulder.z];
+        if let Some(lazy) = &self.lazy {
+            return lazy.nearest(&self.bvh, p, u32::MAX).map(|_| 0);
+        }
+        self.grid
+            .as_ref()
+            .and_then(|grid| grid.answering_level(&self.bvh, p))
     }
 
     /// Returns the query and the leaf index of the nearest triangle (`u32::MAX` if rejected).
@@ -484,10 +544,13 @@ impl ErgonomicWorkspace {
             return (Query::invalid(), u32::MAX);
         }
         let pa = [p.x, p.y, p.z];
-        let from_grid = self
-            .grid
-            .as_ref()
-            .and_then(|grid| grid.nearest(&self.bvh, pa, hint));
+        let from_grid = if let Some(grid) = &self.grid {
+            grid.nearest(&self.bvh, pa, hint)
+        } else if let Some(lazy) = &self.lazy {
+            lazy.nearest(&self.bvh, pa, hint)
+        } else {
+            None
+        };
         let nearest = match from_grid {
             Some(nearest) => nearest,
             None => self.bvh.nearest(pa, hint),

@@ -177,14 +177,29 @@ fn check_mesh(
         Acceleration::BvhAndSurfaceGrid,
     )
     .unwrap();
+    // Level 0 built on demand, prepared over half of the box only, so that its lists and the
+    // BVH (in the bricks not built) both answer.
+    let lazy = ErgonomicWorkspace::from_mesh_with(
+        vertices.to_vec(),
+        triangles.to_vec(),
+        Acceleration::LazySurfaceGrid,
+    )
+    .unwrap();
     if triangles.len() >= 256 {
         assert_eq!(
             gridded.acceleration(),
             Acceleration::BvhAndSurfaceGrid,
             "{name}: grid built"
         );
+        assert_eq!(lazy.acceleration(), Acceleration::LazySurfaceGrid);
     }
     let (min, max) = ew.aabb();
+    let half_width = (max - min).max() * 0.5;
+    let corner = Point3::new(min.x, max.y, 0.5 * (min.z + max.z));
+    let built = lazy.prepare_around(&corner, half_width, usize::MAX);
+    assert_eq!(built > 0, triangles.len() >= 256, "{name}: {built} bricks");
+    let mut lazy_cache = QueryCache::new();
+    let mut lazy_answered = 0;
     let mut rng = Rng::new(seed);
     let mut points = Vec::with_capacity(count);
     for (kind, share) in KINDS {
@@ -262,6 +277,11 @@ fn check_mesh(
         tally.by_refined_level += usize::from(level.is_some_and(|level| refinements[level] > 0));
         if from_grid != q {
             fail(format!("grid answer differs: {q:?} vs {from_grid:?}"));
+        }
+        let from_lazy = lazy.query_cached(p, &mut lazy_cache);
+        lazy_answered += usize::from(lazy.answering_grid_level(p).is_some());
+        if from_lazy != q || lazy.query(p) != q {
+            fail(format!("lazy grid answer differs: {q:?} vs {from_lazy:?}"));
         }
         // The grid seeded with the previous point's nearest triangle.
         let warm_grid = gridded.query_cached(p, &mut grid_cache);
@@ -358,6 +378,14 @@ fn check_mesh(
                 "{name}: the grid answered {by_grid} of {all} {kind:?} points"
             );
         }
+    }
+    if triangles.len() >= 256 {
+        // Both the lazy lists and the BVH beside them were compared.
+        assert!(
+            lazy_answered * 10 > tally.checked && lazy_answered * 10 < tally.checked * 9,
+            "{name}: the lazy grid answered {lazy_answered} of {}",
+            tally.checked
+        );
     }
     (tally.checked, tally.by_refined_level)
 }
