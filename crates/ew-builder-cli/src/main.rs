@@ -49,6 +49,11 @@ struct BuildArgs {
     /// Operator profile (.toml or .json); the thesis's operator when omitted.
     #[arg(long)]
     profile: Option<PathBuf>,
+    /// A named profile instead of a file: `thesis` (the default: the upper arm turns through
+    /// the full circle) or `anatomical` (its axial rotation limited to the normative 70°
+    /// internal, 90° external; docs/ew-builder.md).
+    #[arg(long, value_parser = ["thesis", "anatomical"], conflicts_with = "profile")]
+    preset: Option<String>,
     /// Output folder (created if missing).
     #[arg(long, default_value = "ew-out")]
     out: PathBuf,
@@ -98,6 +103,7 @@ fn run_command() -> Result<()> {
 fn build(args: &BuildArgs) -> Result<()> {
     let BuildArgs {
         profile: profile_path,
+        preset,
         out,
         no_preview,
         allow_low_fidelity,
@@ -105,17 +111,20 @@ fn build(args: &BuildArgs) -> Result<()> {
     } = args;
     let (no_preview, allow_low_fidelity, simplify_mm) =
         (*no_preview, *allow_low_fidelity, *simplify_mm);
-    let profile = match &profile_path {
-        Some(path) => OperatorProfile::read(path)?,
-        None => OperatorProfile::default(),
+    let profile = match (&profile_path, preset.as_deref()) {
+        (Some(path), _) => OperatorProfile::read(path)?,
+        (None, Some(name)) => OperatorProfile::preset(name)
+            .with_context(|| format!("--preset {name}: thesis or anatomical"))?,
+        (None, None) => OperatorProfile::default(),
     };
     let mut settings = BuildSettings {
         created_by: format!(
             "ew-builder build{}",
-            profile_path
-                .as_ref()
-                .map(|p| format!(" --profile {}", p.display()))
-                .unwrap_or_default()
+            match (&profile_path, preset) {
+                (Some(p), _) => format!(" --profile {}", p.display()),
+                (None, Some(name)) => format!(" --preset {name}"),
+                (None, None) => String::new(),
+            }
         ),
         simplify: (simplify_mm != 0.0).then(|| SimplifySettings {
             max_error_m: simplify_mm * 1e-3,

@@ -25,7 +25,7 @@ use rula_core::arm::{ArmRulaSettings, shoulder_angles};
 use rula_core::tables::rula_table_a;
 
 use crate::kinematics::{ElbowFrame, thesis_elbow_filter};
-use crate::profile::{AngleRange, OperatorProfile};
+use crate::profile::{AngleRange, HumeralRotationLimits, OperatorProfile};
 
 /// Elbows scored on the circle when the rotation range is partial.
 const PARTIAL_ROTATION_SAMPLES: usize = 720;
@@ -55,6 +55,7 @@ pub struct ExactSet {
     rula: ArmRulaSettings,
     bend: AngleRange,
     rotation: AngleRange,
+    humeral: Option<HumeralRotationLimits>,
     y_min_m: f64,
     planes: Vec<Plane>,
     /// `table[upper][lower]` is RULA Table A at the neutral wrist.
@@ -111,6 +112,7 @@ impl ExactSet {
             rula,
             bend: profile.sweep.elbow_bend_deg,
             rotation: profile.sweep.upper_arm_rotation_deg,
+            humeral: profile.sweep.humeral_rotation,
             y_min_m: profile.sweep.elbow_filter_y_min_m,
             planes,
             table,
@@ -177,11 +179,21 @@ impl ExactSet {
         if self.table[usize::from(upper).min(6)][usize::from(lower).min(3)] != 1 {
             return false;
         }
-        if self.rotation.is_full_circle() {
+        if self.rotation.is_full_circle() && self.humeral.is_none() {
             return true;
         }
-        ElbowFrame::new(*elbow_m)
-            .is_some_and(|frame| self.rotation.contains_deg(frame.rotation_deg(wrist_m)))
+        ElbowFrame::new(*elbow_m).is_some_and(|frame| {
+            let phi = frame.rotation_deg(wrist_m);
+            self.rotation.contains_deg(phi)
+                && self
+                    .humeral
+                    .is_none_or(|limits| limits.allows_deg(frame.internal_rotation_deg(phi)))
+        })
+    }
+
+    /// Whether the search must also sample the circle: the rotation limits are not planes.
+    fn rotation_limited(&self) -> bool {
+        !self.rotation.is_full_circle() || self.humeral.is_some()
     }
 
     /// An elbow position that reaches `w` with arm-only RULA 1 within the sweep's ranges,
@@ -250,7 +262,7 @@ impl ExactSet {
                 }
             }
         }
-        if !self.rotation.is_full_circle() {
+        if self.rotation_limited() {
             for k in 0..PARTIAL_ROTATION_SAMPLES {
                 let e = at(std::f64::consts::TAU * k as f64 / PARTIAL_ROTATION_SAMPLES as f64);
                 if self.elbow_ok(&e, wrist_m, lower) {
@@ -417,6 +429,34 @@ mod tests {
         assert!(above_edge > 0, "no wrist came back beyond its edge");
         assert!(!exact.contains(&wrist_at(100.001, 0.0)));
         assert!(!exact.contains(&wrist_at(59.999, 0.0)));
+    }
+
+    /// The anatomical preset's set is a subset of the thesis's, strictly smaller, and every
+    /// witness is a posture within the normative rotation (checked with the kinematics' own
+    /// rotation of the witness's forearm, not the set's search).
+    #[test]
+    fn anatomical_rotation_limits_are_honoured() {
+        let anatomical = ExactSet::new(&OperatorProfile::anatomical());
+        let full = ExactSet::new(&OperatorProfile::default());
+        let (mut fewer, mut kept) = (0, 0);
+        for w in points(6_000, 5) {
+            let a = anatomical.contains(&w);
+            assert!(
+                !a || full.contains(&w),
+                "anatomical must be a subset at {w}"
+            );
+            if let Some(e) = anatomical.witness(&w) {
+                let frame = ElbowFrame::new(e).unwrap();
+                let internal = frame.internal_rotation_deg(frame.rotation_deg(&w));
+                assert!(
+                    (-90.0 - 1e-6..=70.0 + 1e-6).contains(&internal),
+                    "{internal}"
+                );
+                kept += 1;
+            }
+            fewer += usize::from(full.contains(&w) && !a);
+        }
+        assert!(fewer > 0 && kept > 0, "{fewer} {kept}");
     }
 
     #[test]

@@ -65,6 +65,37 @@ impl ElbowFrame {
             + forearm_m * (cos_bend * self.u + sin_bend * (cos_rot * self.v + sin_rot * self.n))
     }
 
+    /// The φ (degrees) at which the upper arm's anatomical axial rotation is zero: the forearm's
+    /// bending direction of the neutral posture (upper arm hanging, forearm forward, `+y`),
+    /// carried to this elbow by the shortest rotation taking the hanging upper arm (`−z`) to
+    /// `u`. The axial rotation of a configuration with rotation φ is then `φ_ref − φ`
+    /// (internal positive: from forward towards the midline, `−x`, at the hanging arm), the
+    /// angle wrapped to (−180, 180] ([`ElbowFrame::internal_rotation_deg`]). For an elbow
+    /// straight above the shoulder, where no shortest rotation is unique, `+y` is used as is.
+    #[must_use]
+    pub fn neutral_rotation_deg(&self) -> f64 {
+        let down = -Vector3::z();
+        let forward = Vector3::y();
+        let r = match down.cross(&self.u).try_normalize(1e-12) {
+            Some(k) => {
+                let cos_a = down.dot(&self.u).clamp(-1.0, 1.0);
+                let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
+                forward * cos_a + k.cross(&forward) * sin_a + k * k.dot(&forward) * (1.0 - cos_a)
+            }
+            None => forward,
+        };
+        r.dot(&self.n).atan2(r.dot(&self.v)).to_degrees()
+    }
+
+    /// The anatomical axial rotation (degrees, internal positive) of the configuration with
+    /// upper-arm rotation `rotation_deg`: `neutral_rotation_deg − rotation_deg`, wrapped to
+    /// (−180, 180].
+    #[must_use]
+    pub fn internal_rotation_deg(&self, rotation_deg: f64) -> f64 {
+        let d = (self.neutral_rotation_deg() - rotation_deg).rem_euclid(360.0);
+        if d > 180.0 { d - 360.0 } else { d }
+    }
+
     /// The upper-arm rotation φ (degrees, in (−180, 180]) that puts the forearm through
     /// `wrist_m`: `atan2(f·n, f·v)` with `f` the forearm direction. 0 for a straight arm.
     #[must_use]
@@ -131,6 +162,45 @@ mod tests {
         let v = n.cross(&u) / n.cross(&u).norm();
         let w0 = e + forearm * (theta.cos() * u + theta.sin() * v);
         Point3::from(thesis_rotation(&u, phi) * w0.coords)
+    }
+
+    /// The axial rotation against postures whose rotation is known by construction: the upper
+    /// arm hanging with the forearm forward is neutral, forearm turned to the midline (−x) is 90°
+    /// internal, to the side (+x) 90° external; the same forearm directions carried along with
+    /// an upper arm tilted 15° forward or sideways (a rotation about the horizontal axis
+    /// perpendicular to the tilt, which is the shortest one) keep their rotation.
+    #[test]
+    fn axial_rotation_of_known_postures() {
+        use nalgebra::{Rotation3, Unit};
+        let cases = [
+            (Vector3::y(), 0.0),
+            (-Vector3::x(), 90.0),
+            (Vector3::x(), -90.0),
+            (Vector3::new(-1.0, 1.0, 0.0).normalize(), 45.0),
+        ];
+        let tilts = [
+            Rotation3::identity(),
+            Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::x()), 15f64.to_radians()),
+            Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::y()), -15f64.to_radians()),
+            Rotation3::from_axis_angle(
+                &Unit::new_normalize(Vector3::new(1.0, 1.0, 0.0)),
+                10f64.to_radians(),
+            ),
+        ];
+        for tilt in tilts {
+            // Slightly off the axis: the thesis's frame is degenerate straight below.
+            let elbow = Point3::from(tilt * Vector3::new(1e-7, 0.0, -0.3));
+            let frame = ElbowFrame::new(elbow).unwrap();
+            for (forearm, expected_deg) in cases {
+                let wrist = elbow + 0.29 * (tilt * forearm);
+                let phi = frame.rotation_deg(&wrist);
+                let got = frame.internal_rotation_deg(phi);
+                assert!(
+                    (got - expected_deg).abs() < 1e-4,
+                    "tilt {tilt:?} forearm {forearm:?}: {got} vs {expected_deg}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -54,7 +54,9 @@ pub use ew_query;
 pub use exact::ExactSet;
 pub use fidelity::{FidelityReport, FidelitySettings};
 pub use nalgebra;
-pub use profile::{AngleRange, Arm, OperatorProfile, ShoulderPose, SweepSettings};
+pub use profile::{
+    AngleRange, Arm, HumeralRotationLimits, OperatorProfile, ShoulderPose, SweepSettings,
+};
 pub use reconstruct::{
     Mesh, MeshStats, ReconstructSettings, ReconstructStats, check_mesh, reconstruct,
 };

@@ -90,6 +90,45 @@ impl AngleRange {
     }
 }
 
+/// Anatomical limits on the upper arm's axial (internal/external) rotation, applied on top of
+/// the sweep's [`SweepSettings::upper_arm_rotation_deg`] sampling.
+///
+/// The thesis's rotation φ is measured from a reference that flips with the elbow's azimuth, so
+/// a range of φ is no anatomical range. These limits are on the humerus's axial rotation from
+/// the arm's neutral posture (upper arm hanging, forearm pointing forward), carried to each
+/// elbow by the shortest rotation of the upper arm from hanging (swing, then twist): the
+/// clinical "rotation with the arm at the side", well defined for every elbow but straight up
+/// (the RULA-1 set keeps the upper arm within about 20° of hanging). Internal rotation turns
+/// the forearm towards the body's midline, external away from it. The thesis's full circle has
+/// no limit ([`OperatorProfile::default`]); [`HumeralRotationLimits::NORMATIVE`] are the
+/// normative values of the American Academy of Orthopaedic Surgeons, *Joint Motion: Method of
+/// Measuring and Recording* (AAOS, Chicago, 1965), as tabulated in Norkin and White,
+/// *Measurement of Joint Motion: A Guide to Goniometry* (5th ed., F. A. Davis, 2016):
+/// internal rotation 0–70°, external rotation 0–90°.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HumeralRotationLimits {
+    /// Largest internal rotation, degrees (0..=180).
+    pub internal_max_deg: f64,
+    /// Largest external rotation, degrees (0..=180).
+    pub external_max_deg: f64,
+}
+
+impl HumeralRotationLimits {
+    /// AAOS (1965) normative ranges: internal 70°, external 90°.
+    pub const NORMATIVE: Self = Self {
+        internal_max_deg: 70.0,
+        external_max_deg: 90.0,
+    };
+
+    /// Whether an axial rotation (degrees, internal positive, external negative) is allowed.
+    #[must_use]
+    pub fn allows_deg(&self, internal_deg: f64) -> bool {
+        internal_deg <= self.internal_max_deg + 1e-9
+            && internal_deg >= -self.external_max_deg - 1e-9
+    }
+}
+
 /// The sweep's sampling of the 4-DoF arm (the thesis gives no ranges or resolution; these
 /// are the documented choices of `docs/ew-builder.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -109,6 +148,13 @@ pub struct SweepSettings {
     /// possible" rotations, and its φ = 0 reference flips with the elbow's azimuth, so a
     /// narrower range would not mean the same anatomical range at every elbow.
     pub upper_arm_rotation_deg: AngleRange,
+    /// Anatomical limits on the upper arm's axial rotation ([`HumeralRotationLimits`]), or
+    /// `None` for none (the thesis: every φ of `upper_arm_rotation_deg`). Default `None`; the
+    /// [`OperatorProfile::anatomical`] preset sets [`HumeralRotationLimits::NORMATIVE`]. Left
+    /// out of the serialized profile when `None`, so that a default profile's EW file is
+    /// unchanged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub humeral_rotation: Option<HumeralRotationLimits>,
 }
 
 impl Default for SweepSettings {
@@ -126,6 +172,7 @@ impl Default for SweepSettings {
                 max_deg: 180.0,
                 step_deg: 5.0,
             },
+            humeral_rotation: None,
         }
     }
 }
@@ -201,6 +248,20 @@ impl SweepSettings {
             0.01,
             360.0,
         )?;
+        if let Some(limits) = &self.humeral_rotation {
+            finite_in(
+                "sweep.humeral_rotation.internal_max_deg",
+                limits.internal_max_deg,
+                0.0,
+                180.0,
+            )?;
+            finite_in(
+                "sweep.humeral_rotation.external_max_deg",
+                limits.external_max_deg,
+                0.0,
+                180.0,
+            )?;
+        }
         let total = self.configurations_before_filter();
         if total > 4_000_000_000 {
             return Err(EwBuilderError::invalid(
@@ -308,6 +369,33 @@ fn finite_in(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), EwBuilderE
 }
 
 impl OperatorProfile {
+    /// The thesis's operator with its full circle of upper-arm rotation (the same as
+    /// [`OperatorProfile::default`]), under its preset name.
+    #[must_use]
+    pub fn thesis() -> Self {
+        Self::default()
+    }
+
+    /// The thesis's operator with the upper arm's axial rotation limited to the normative
+    /// anatomical range ([`HumeralRotationLimits::NORMATIVE`]: internal 70°, external 90°).
+    #[must_use]
+    pub fn anatomical() -> Self {
+        let mut profile = Self::default();
+        profile.name = "thesis author, anatomical upper-arm rotation".to_owned();
+        profile.sweep.humeral_rotation = Some(HumeralRotationLimits::NORMATIVE);
+        profile
+    }
+
+    /// A named preset: `thesis` or `anatomical`, `None` for another name.
+    #[must_use]
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "thesis" => Some(Self::thesis()),
+            "anatomical" => Some(Self::anatomical()),
+            _ => None,
+        }
+    }
+
     /// Checks every field; the error names the first offending field, its value and range.
     ///
     /// # Errors

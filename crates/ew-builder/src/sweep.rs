@@ -52,6 +52,9 @@ pub struct SweepPlan {
     elbows: Vec<(ElbowFrame, u8)>,
     bends: Vec<(f64, f64, f64)>,
     rotations: Vec<(f64, f64)>,
+    /// Per elbow (as `elbows`), which rotations the anatomical limits allow (bit `k` of word
+    /// `k / 64`); empty when the profile sets none (every rotation allowed).
+    allowed: Vec<Vec<u64>>,
     forearm_m: f64,
     rula: ArmRulaSettings,
     table: [[u8; 4]; 7],
@@ -64,14 +67,15 @@ impl SweepPlan {
     #[must_use]
     pub fn new(profile: &OperatorProfile, sweep: &SweepSettings) -> Self {
         let rula = profile.rula;
-        let elbows = fibonacci_sphere(sweep.elbow_points, profile.upper_arm_m)
-            .into_iter()
-            .filter(|e| thesis_elbow_filter(e, sweep.elbow_filter_y_min_m))
-            .filter_map(|e| {
-                let upper = rula.upper_arm(shoulder_angles(&e)).total;
-                ElbowFrame::new(e).map(|frame| (frame, upper))
-            })
-            .collect();
+        let elbows: Vec<(ElbowFrame, u8)> =
+            fibonacci_sphere(sweep.elbow_points, profile.upper_arm_m)
+                .into_iter()
+                .filter(|e| thesis_elbow_filter(e, sweep.elbow_filter_y_min_m))
+                .filter_map(|e| {
+                    let upper = rula.upper_arm(shoulder_angles(&e)).total;
+                    ElbowFrame::new(e).map(|frame| (frame, upper))
+                })
+                .collect();
         let bends = sweep
             .elbow_bend_deg
             .samples_deg()
@@ -81,19 +85,34 @@ impl SweepPlan {
                 (deg, c, s)
             })
             .collect();
-        let rotations = sweep
-            .upper_arm_rotation_deg
-            .samples_deg()
-            .into_iter()
+        let rotation_deg = sweep.upper_arm_rotation_deg.samples_deg();
+        let rotations = rotation_deg
+            .iter()
             .map(|deg| {
                 let (s, c) = deg.to_radians().sin_cos();
                 (c, s)
             })
             .collect();
+        let allowed = match &sweep.humeral_rotation {
+            None => Vec::new(),
+            Some(limits) => elbows
+                .iter()
+                .map(|(frame, _)| {
+                    let mut bits = vec![0u64; rotation_deg.len().div_ceil(64)];
+                    for (k, &deg) in rotation_deg.iter().enumerate() {
+                        if limits.allows_deg(frame.internal_rotation_deg(deg)) {
+                            bits[k / 64] |= 1 << (k % 64);
+                        }
+                    }
+                    bits
+                })
+                .collect(),
+        };
         Self {
             elbows,
             bends,
             rotations,
+            allowed,
             forearm_m: profile.forearm_m,
             rula,
             table: neutral_wrist_table(),
@@ -101,22 +120,42 @@ impl SweepPlan {
         }
     }
 
+    /// The elbows' indices in chunks of [`ELBOWS_PER_TASK`], in order, for rayon.
+    fn elbow_chunks(&self) -> impl IndexedParallelIterator<Item = std::ops::Range<usize>> + '_ {
+        let n = self.elbows.len();
+        (0..n.div_ceil(ELBOWS_PER_TASK))
+            .into_par_iter()
+            .map(move |c| c * ELBOWS_PER_TASK..((c + 1) * ELBOWS_PER_TASK).min(n))
+    }
+
     /// Number of configurations this plan scores.
     #[must_use]
     pub fn configurations(&self) -> u64 {
-        (self.elbows.len() * self.bends.len() * self.rotations.len()) as u64
+        if self.allowed.is_empty() {
+            return (self.elbows.len() * self.bends.len() * self.rotations.len()) as u64;
+        }
+        let pairs: u64 = self
+            .allowed
+            .iter()
+            .map(|bits| bits.iter().map(|w| u64::from(w.count_ones())).sum::<u64>())
+            .sum();
+        pairs * self.bends.len() as u64
     }
 
     /// Scores every configuration of one elbow, handing each wrist and score to `visit`.
     #[inline]
-    fn sweep_elbow(&self, elbow: &(ElbowFrame, u8), mut visit: impl FnMut(Point3<f64>, u8)) {
-        let (frame, upper) = elbow;
+    fn sweep_elbow(&self, index: usize, mut visit: impl FnMut(Point3<f64>, u8)) {
+        let (frame, upper) = &self.elbows[index];
         let row = &self.table[usize::from(*upper).min(6)];
+        let allowed = self.allowed.get(index);
         for &(bend_deg, cos_bend, sin_bend) in &self.bends {
             let along = frame.elbow_m + self.forearm_m * cos_bend * frame.u;
             let across_v = self.forearm_m * sin_bend * frame.v;
             let across_n = self.forearm_m * sin_bend * frame.n;
-            for &(cos_rot, sin_rot) in &self.rotations {
+            for (k, &(cos_rot, sin_rot)) in self.rotations.iter().enumerate() {
+                if allowed.is_some_and(|bits| bits[k / 64] & (1 << (k % 64)) == 0) {
+                    continue;
+                }
                 let wrist = along + cos_rot * across_v + sin_rot * across_n;
                 let lower = self.rula.lower_arm(bend_deg, wrist.x).total;
                 visit(wrist, row[usize::from(lower).min(3)]);
@@ -146,7 +185,18 @@ impl SweepPlan {
         let table = plan.table;
         let can_score_1 =
             |upper: u8| (1..=3).any(|lower| table[usize::from(upper).min(6)][lower] == 1);
-        plan.elbows.retain(|(_, upper)| can_score_1(*upper));
+        if plan.allowed.is_empty() {
+            plan.elbows.retain(|(_, upper)| can_score_1(*upper));
+        } else {
+            let (elbows, allowed) = plan
+                .elbows
+                .iter()
+                .zip(&plan.allowed)
+                .filter(|((_, upper), _)| can_score_1(*upper))
+                .map(|(e, a)| (*e, a.clone()))
+                .unzip();
+            (plan.elbows, plan.allowed) = (elbows, allowed);
+        }
         let mid_x = 0.5 * (plan.rula.wrist_x_min_m + plan.rula.wrist_x_max_m);
         let rula = plan.rula;
         plan.bends.retain(|(deg, _, _)| {
@@ -164,8 +214,7 @@ impl SweepPlan {
         visit: impl Fn(&mut T, Point3<f64>) + Sync + Send,
         merge: impl Fn(T, T) -> T + Sync + Send,
     ) -> T {
-        self.elbows
-            .par_chunks(ELBOWS_PER_TASK)
+        self.elbow_chunks()
             .map(|chunk| {
                 let mut acc = init();
                 for elbow in chunk {
@@ -193,8 +242,7 @@ impl SweepPlan {
     #[must_use]
     pub fn count(&self) -> SweepStats {
         let per_score = self
-            .elbows
-            .par_chunks(ELBOWS_PER_TASK)
+            .elbow_chunks()
             .map(|chunk| {
                 let mut counts = [0u64; 10];
                 for elbow in chunk {
@@ -211,8 +259,7 @@ impl SweepPlan {
     #[must_use]
     pub fn rula1_cloud(&self) -> (Vec<Point3<f64>>, SweepStats) {
         let parts: Vec<(Vec<Point3<f64>>, [u64; 10])> = self
-            .elbows
-            .par_chunks(ELBOWS_PER_TASK)
+            .elbow_chunks()
             .map(|chunk| {
                 let mut counts = [0u64; 10];
                 let mut points = Vec::new();
@@ -240,8 +287,7 @@ impl SweepPlan {
     #[must_use]
     pub fn labelled_cloud(&self) -> (LabelledCloud, SweepStats) {
         let parts: Vec<(Vec<Point3<f64>>, Vec<u8>)> = self
-            .elbows
-            .par_chunks(ELBOWS_PER_TASK)
+            .elbow_chunks()
             .map(|chunk| {
                 let per_elbow = self.bends.len() * self.rotations.len();
                 let mut points = Vec::with_capacity(chunk.len() * per_elbow);
@@ -440,6 +486,52 @@ mod tests {
         let one = run(1);
         assert_eq!(one, run(2));
         assert_eq!(one, run(5));
+    }
+
+    /// With the anatomical limits, the sweep keeps exactly the configurations of the full sweep
+    /// whose axial rotation is within them (recomputed here from each wrist).
+    #[test]
+    fn anatomical_sweep_keeps_the_full_sweeps_configurations_within_the_limits() {
+        let mut thesis = small_profile();
+        thesis.sweep.humeral_rotation = None;
+        let mut anatomical = thesis.clone();
+        anatomical.sweep.humeral_rotation = Some(crate::HumeralRotationLimits::NORMATIVE);
+        let full = SweepPlan::new(&thesis, &thesis.sweep);
+        let limited = SweepPlan::new(&anatomical, &anatomical.sweep);
+        let (full_cloud, _) = full.labelled_cloud();
+        let (limited_cloud, stats) = limited.labelled_cloud();
+        let per_elbow = full.bends.len() * full.rotations.len();
+        let mut expected = Vec::new();
+        for (i, (&w, &score)) in full_cloud
+            .points_m
+            .iter()
+            .zip(&full_cloud.scores)
+            .enumerate()
+        {
+            let frame = full.elbows[i / per_elbow].0;
+            let internal = frame.internal_rotation_deg(frame.rotation_deg(&w));
+            let bend = full.bends[(i % per_elbow) / full.rotations.len()].0;
+            // A straight arm's wrist does not depend on the rotation; its angle is arbitrary.
+            if bend == 0.0 || (-90.0 - 1e-6..=70.0 + 1e-6).contains(&internal) {
+                expected.push((w, score));
+            }
+        }
+        assert_eq!(stats.configurations as usize, limited_cloud.points_m.len());
+        assert!(expected.len() < full_cloud.points_m.len());
+        let got: Vec<_> = limited_cloud
+            .points_m
+            .iter()
+            .copied()
+            .zip(limited_cloud.scores.iter().copied())
+            .collect();
+        // Straight arms are kept for the rotations the limits allow only: compare the bent ones.
+        let bent = |v: &[(Point3<f64>, u8)]| -> Vec<(Point3<f64>, u8)> {
+            v.iter()
+                .copied()
+                .filter(|(w, _)| (w.coords.norm() - 0.59).abs() > 1e-9)
+                .collect()
+        };
+        assert_eq!(bent(&got), bent(&expected));
     }
 
     #[test]
