@@ -149,7 +149,7 @@ fn main() {
     };
     // Interleaved rounds; each lazy round starts from a freshly opened workspace, so its first
     // pass includes the path's first visits to every brick.
-    let mut rows: [Vec<Stats>; 5] = Default::default();
+    let mut rows: [Vec<Stats>; 7] = Default::default();
     let mut bricks = Vec::new();
     let mut heap_mb = Vec::new();
     for _ in 0..ROUNDS {
@@ -191,7 +191,22 @@ fn main() {
             },
             |_| {},
         )));
+        let mut cache = QueryCache::new();
+        rows[5].push(stats(timed(
+            &points,
+            |p| {
+                black_box(ew.inside_cached(p, &mut cache));
+            },
+            |_| {},
+        )));
         let pose = Pose::IDENTITY;
+        rows[6].push(stats(timed(
+            &points,
+            |p| {
+                black_box(parry.contains_point(&pose, PVector::new(p.x, p.y, p.z)));
+            },
+            |_| {},
+        )));
         rows[4].push(stats(timed(
             &points,
             |p| {
@@ -211,6 +226,8 @@ fn main() {
         "lazy grid, second pass (the path's bricks built)",
         "BVH only, query_cached",
         "parry3d-f64 TriMesh::project_point",
+        "inside alone: lazy grid inside_cached, second pass",
+        "inside alone: parry3d-f64 TriMesh::contains_point",
     ];
     for (name, rounds) in names.iter().zip(&rows) {
         println!(

@@ -893,7 +893,17 @@ pub(crate) struct LazyGrid {
 struct LazyBrick {
     starts: [u32; BRICK_CELLS + 1],
     candidates: Box<[Candidate]>,
+    /// Per cell: [`SIDE_INSIDE`] or [`SIDE_OUTSIDE`] when the whole (inflated) cell lies on one
+    /// side of the surface, else [`SIDE_UNKNOWN`].
+    sides: [u8; BRICK_CELLS],
 }
+
+/// [`LazyBrick::sides`]: the cell meets the surface, or may.
+const SIDE_UNKNOWN: u8 = 0;
+/// [`LazyBrick::sides`]: every point of the cell is inside.
+const SIDE_INSIDE: u8 = 1;
+/// [`LazyBrick::sides`]: every point of the cell is outside.
+const SIDE_OUTSIDE: u8 = 2;
 
 /// Bricks built and candidates held by a [`LazyGrid`].
 pub(crate) struct LazyCounts {
@@ -963,12 +973,16 @@ impl LazyGrid {
     fn build_brick(&self, bvh: &Bvh, brick: usize, scratch: &mut Scratch) -> LazyBrick {
         let mut starts = [0u32; BRICK_CELLS + 1];
         let mut candidates = Vec::new();
+        let mut sides = [SIDE_UNKNOWN; BRICK_CELLS];
         let mut hint = u32::MAX;
+        // Every point of a cell (inflated as for its list) is within this of its centre.
+        let reach = self.lattice.half_diagonal_m() * (1.0 + 1e-9) + 1e-12;
         for local in 0..BRICK_CELLS {
             let (cell, _) = self.lattice.brick_cell(brick, local);
-            let (nearest, _) = cell_candidates(
+            let centre = self.lattice.centre(cell);
+            let (nearest, centre_distance) = cell_candidates(
                 bvh,
-                self.lattice.centre(cell),
+                centre,
                 self.lattice.cell_m,
                 (f64::NEG_INFINITY, self.band_m),
                 (hint, None),
@@ -976,12 +990,23 @@ impl LazyGrid {
                 scratch,
             );
             hint = nearest;
+            // No point of the cell is nearer to the surface than `centre_distance − reach`: when
+            // that is positive the cell does not meet the surface, and being connected, it lies
+            // on the side of its centre.
+            if centre_distance > reach && nearest != u32::MAX {
+                sides[local] = if side_is_inside(bvh, nearest, centre) {
+                    SIDE_INSIDE
+                } else {
+                    SIDE_OUTSIDE
+                };
+            }
             candidates.extend_from_slice(&scratch.list);
             starts[local + 1] = candidates.len() as u32;
         }
         LazyBrick {
             starts,
             candidates: candidates.into_boxed_slice(),
+            sides,
         }
     }
 
@@ -1014,6 +1039,30 @@ impl LazyGrid {
             origin[2] + (z as f64 + 0.5) * cell_m,
         ];
         Some(search_list(bvh, list, centre, cell_m, p, hint))
+    }
+
+    /// Whether `p` is inside, when `p` lies in a built cell that lies wholly on one side of the
+    /// surface; `None` elsewhere (ask the full query).
+    #[inline(always)]
+    pub(crate) fn side(&self, p: [f64; 3]) -> Option<bool> {
+        let origin = self.lattice.origin;
+        let fx = (p[0] - origin[0]) * self.inverse_cell_m;
+        let fy = (p[1] - origin[1]) * self.inverse_cell_m;
+        let fz = (p[2] - origin[2]) * self.inverse_cell_m;
+        if fx < 0.0 || fy < 0.0 || fz < 0.0 {
+            return None;
+        }
+        let (x, y, z) = (fx as usize, fy as usize, fz as usize);
+        let dims = self.lattice.dims;
+        if x >= dims[0] || y >= dims[1] || z >= dims[2] {
+            return None;
+        }
+        let (brick, local) = slot(self.brick_dims, [x, y, z]);
+        match self.bricks[brick].get()?.sides[local] {
+            SIDE_INSIDE => Some(true),
+            SIDE_OUTSIDE => Some(false),
+            _ => None,
+        }
     }
 
     /// Bricks built so far, their cells with lists and their candidates.
@@ -1051,6 +1100,16 @@ impl LazyGrid {
             + counts.bricks * size_of::<LazyBrick>()
             + counts.candidates * size_of::<Candidate>()
     }
+}
+
+/// The inside test of a query at `p` whose nearest triangle is `leaf`: the sign of `(p − c) · n`
+/// with `c` the closest point and `n` the pseudo-normal of its feature.
+fn side_is_inside(bvh: &Bvh, leaf: u32, p: [f64; 3]) -> bool {
+    let triangle = &bvh.triangles[leaf as usize];
+    let closest = triangle.closest(p);
+    let c = triangle.point(closest.v, closest.w);
+    let n = triangle.normal(closest.feature);
+    (p[0] - c[0]) * n[0] + (p[1] - c[1]) * n[1] + (p[2] - c[2]) * n[2] <= 0.0
 }
 
 /// The nearest triangle so far of a list query.
@@ -1572,6 +1631,39 @@ mod tests {
         }
         assert!(compared > 10_000, "{compared}");
         let _ = redirected;
+    }
+
+    /// A prepared cell that lies wholly on one side answers the inside test alone; its answer is
+    /// the BVH query's at every point of it, and most cells away from the surface have one.
+    #[test]
+    fn lazy_sides_agree_with_the_bvh_query() {
+        let (bvh, mean_edge_m, min, max) = blob_bvh();
+        let lazy = LazyGrid::new(&bvh, mean_edge_m, min, max).expect("a lazy grid");
+        let centre: [f64; 3] = std::array::from_fn(|axis| 0.5 * (min[axis] + max[axis]));
+        lazy.prepare_around(&bvh, centre, 1.0, usize::MAX);
+        let mut state = 3u64;
+        let mut unit = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut decided, mut inside) = (0, 0);
+        for _ in 0..50_000 {
+            let p: [f64; 3] = std::array::from_fn(|axis| {
+                min[axis] - 0.02 + (max[axis] - min[axis] + 0.04) * unit()
+            });
+            let nearest = bvh.nearest(p, u32::MAX);
+            let expected = side_is_inside(&bvh, nearest.leaf_index, p);
+            if let Some(side) = lazy.side(p) {
+                assert_eq!(side, expected, "at {p:?}");
+                // Decided cells are away from the surface.
+                assert!(nearest.closest.distance_sq.sqrt() > 0.0);
+                decided += 1;
+                inside += usize::from(side);
+            }
+        }
+        assert!(decided > 5_000 && inside > 500, "{decided} {inside}");
     }
 
     /// A latitude–longitude sphere of radius 0.2 m: `longitudes` triangles meet at each pole.

@@ -447,10 +447,44 @@ impl ErgonomicWorkspace {
         Ok(())
     }
 
-    /// Whether the point is inside the EW or on its surface.
+    /// Whether the point is inside the EW or on its surface: the same as `query(p).inside`,
+    /// through [`ErgonomicWorkspace::inside_cached`]'s shortcuts.
     #[must_use]
     pub fn inside(&self, p: &Point3<f64>) -> bool {
-        self.query(p).inside
+        self.inside_cached(p, &mut QueryCache::new())
+    }
+
+    /// The inside test alone, for a loop that needs only the mode: the same answer as
+    /// `query_cached(p, cache).inside`, bit for bit, for every point. A point outside the mesh's
+    /// bounding box is outside without a search; with [`Acceleration::LazySurfaceGrid`], a point
+    /// in a prepared cell that lies wholly on one side of the surface (about 3.4 mm or more from
+    /// it on the default EW) is answered by one byte of that cell; elsewhere the full query
+    /// answers (and updates the warm start). A rejected point is not inside.
+    #[must_use]
+    pub fn inside_cached(&self, p_in_shoulder: &Point3<f64>, cache: &mut QueryCache) -> bool {
+        if !point_is_acceptable(p_in_shoulder) {
+            return false;
+        }
+        // Beyond the box by more than the on-surface distance: no point of the closed set is
+        // that near.
+        let p = p_in_shoulder;
+        let margin = 2.0 * NORMAL_FROM_DIRECTION_MIN_M;
+        let (low, high) = (
+            self.aabb_min.coords.add_scalar(-margin),
+            self.aabb_max.coords.add_scalar(margin),
+        );
+        if p.x < low.x || p.y < low.y || p.z < low.z || p.x > high.x || p.y > high.y || p.z > high.z
+        {
+            return false;
+        }
+        if let Some(side) = self
+            .lazy
+            .as_ref()
+            .and_then(|lazy| lazy.side([p.x, p.y, p.z]))
+        {
+            return side;
+        }
+        self.query_cached(p_in_shoulder, cache).inside
     }
 
     /// The nearest point of the EW surface.

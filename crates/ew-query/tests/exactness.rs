@@ -199,6 +199,7 @@ fn check_mesh(
     let built = lazy.prepare_around(&corner, half_width, usize::MAX);
     assert_eq!(built > 0, triangles.len() >= 256, "{name}: {built} bricks");
     let mut lazy_cache = QueryCache::new();
+    let mut lazy_inside_cache = QueryCache::new();
     let mut lazy_answered = 0;
     let mut rng = Rng::new(seed);
     let mut points = Vec::with_capacity(count);
@@ -277,6 +278,18 @@ fn check_mesh(
         tally.by_refined_level += usize::from(level.is_some_and(|level| refinements[level] > 0));
         if from_grid != q {
             fail(format!("grid answer differs: {q:?} vs {from_grid:?}"));
+        }
+        let inside_only = [
+            ew.inside(p),
+            gridded.inside(p),
+            lazy.inside(p),
+            lazy.inside_cached(p, &mut lazy_inside_cache),
+        ];
+        if inside_only.iter().any(|&inside| inside != q.inside) {
+            fail(format!(
+                "inside alone {inside_only:?} vs the query's {}",
+                q.inside
+            ));
         }
         let from_lazy = lazy.query_cached(p, &mut lazy_cache);
         lazy_answered += usize::from(lazy.answering_grid_level(p).is_some());
