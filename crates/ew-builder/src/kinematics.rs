@@ -176,7 +176,7 @@ mod tests {
             (Vector3::y(), 0.0),
             (-Vector3::x(), 90.0),
             (Vector3::x(), -90.0),
-            (Vector3::new(-1.0, 1.0, 0.0).normalize(), 45.0),
+            (Vector3::new(-1.0, 1.0, 0.0) * 0.5f64.sqrt(), 45.0),
         ];
         let tilts = [
             Rotation3::identity(),

@@ -380,10 +380,14 @@ impl OperatorProfile {
     /// anatomical range ([`HumeralRotationLimits::NORMATIVE`]: internal 70°, external 90°).
     #[must_use]
     pub fn anatomical() -> Self {
-        let mut profile = Self::default();
-        profile.name = "thesis author, anatomical upper-arm rotation".to_owned();
-        profile.sweep.humeral_rotation = Some(HumeralRotationLimits::NORMATIVE);
-        profile
+        Self {
+            name: "thesis author, anatomical upper-arm rotation".to_owned(),
+            sweep: SweepSettings {
+                humeral_rotation: Some(HumeralRotationLimits::NORMATIVE),
+                ..SweepSettings::default()
+            },
+            ..Self::default()
+        }
     }
 
     /// A named preset: `thesis` or `anatomical`, `None` for another name.
