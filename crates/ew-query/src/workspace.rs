@@ -335,11 +335,11 @@ impl ErgonomicWorkspace {
     /// another acceleration, for a rejected point, or when all were built). Answers never
     /// change, only the time queries take there.
     ///
-    /// It allocates and takes a fraction of a millisecond to a few per brick (4 × 4 × 4 cells
-    /// of half the mean edge; `docs/BENCHMARKS.md`), so it belongs in the haptic loop's idle
-    /// time with a small `max_bricks`, or on a helper thread: the workspace is `Sync`, and
-    /// queries running beside it read each brick with one atomic load, before or after it is
-    /// built. At start-up, prepare around the handle's first position (a few centimetres), then
+    /// It allocates and takes about 2 ms per brick on the default EW (4 × 4 × 4 cells of half
+    /// the mean edge; more on a loaded machine, `docs/BENCHMARKS.md`), so it belongs on a helper
+    /// thread, or in the haptic loop's idle time with a small `max_bricks` where a brick's time
+    /// fits there: the workspace is `Sync`, and queries running beside it read each brick with
+    /// one atomic load, before or after it is built. At start-up, prepare around the handle's first position (a few centimetres), then
     /// around its predicted next positions. `half_width_m` is clamped to
     /// 0..=[`MAX_PREPARE_HALF_WIDTH_M`].
     pub fn prepare_around(
