@@ -6,9 +6,9 @@
 //! ([`args`]: `--ros-args -p`, `--params-file`, `-r`, `__ns`), parameters files
 //! ([`params`]), topic names and remaps ([`names`]), per-topic QoS ([`qos`]), what each node
 //! connects to ([`config`]), the device-to-base alignment ([`frames`]), the standard message
-//! types ([`msg`]) and the commander's core ([`commander`], over drivers-ros's ROS-free
-//! cores). The `ros2` feature adds the ros2-client adapters and the node binaries; the
-//! default build needs neither ROS 2 nor ros2-client.
+//! types ([`msg`]), the commander's core ([`commander`]) and the RULA node's messages
+//! ([`rula`]), over drivers-ros's ROS-free cores. The `ros2` feature adds the ros2-client
+//! adapters and the node binaries; the default build needs neither ROS 2 nor ros2-client.
 //!
 //! # Examples
 //!
@@ -35,6 +35,7 @@ pub mod msg;
 pub mod names;
 pub mod params;
 pub mod qos;
+pub mod rula;
 
 pub use error::Error;
 

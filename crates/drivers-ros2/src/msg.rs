@@ -85,6 +85,13 @@ pub struct PoseStamped {
     pub pose: Pose,
 }
 
+/// `geometry_msgs/PoseArray` (the RULA node's keypoints: shoulder, elbow, wrist).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PoseArray {
+    pub header: Header,
+    pub poses: Vec<Pose>,
+}
+
 /// `geometry_msgs/Wrench`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Wrench {
@@ -172,6 +179,12 @@ pub struct StringMsg {
     pub data: String,
 }
 
+/// `std_msgs/UInt8` (the RULA node's score).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct UInt8 {
+    pub data: u8,
+}
+
 /// `diagnostic_msgs/KeyValue`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct KeyValue {
@@ -201,6 +214,8 @@ pub struct DiagnosticArray {
 pub mod type_names {
     pub const POSE_STAMPED: (&str, &str) = ("geometry_msgs", "PoseStamped");
     pub const POINT: (&str, &str) = ("geometry_msgs", "Point");
+    pub const POSE_ARRAY: (&str, &str) = ("geometry_msgs", "PoseArray");
+    pub const UINT8: (&str, &str) = ("std_msgs", "UInt8");
     pub const WRENCH_STAMPED: (&str, &str) = ("geometry_msgs", "WrenchStamped");
     pub const TWIST_STAMPED: (&str, &str) = ("geometry_msgs", "TwistStamped");
     pub const JOINT_STATE: (&str, &str) = ("sensor_msgs", "JointState");

@@ -7,9 +7,11 @@ use drivers_ros::commander::CommanderParams;
 use drivers_ros::follower::FollowerParams;
 use drivers_ros::leader_sim::LeaderSimParams;
 use drivers_ros::params::ParamValue;
+use drivers_ros::rula_node::RulaParams;
 use drivers_ros2::args::RosArgs;
 use drivers_ros2::config::{CommanderIo, FollowerIo};
 use drivers_ros2::params::ParamSet;
+use drivers_ros2::rula::RulaQos;
 
 fn load(file: Option<&str>, node: &str) -> ParamSet {
     let mut argv = vec!["--ros-args".to_owned()];
@@ -66,6 +68,33 @@ fn leader_sim_yaml_holds_the_defaults() {
     assert_eq!(
         LeaderSimParams::from_source(&file).unwrap(),
         LeaderSimParams::from_source(&none).unwrap()
+    );
+}
+
+#[test]
+fn rula_yaml_holds_the_defaults() {
+    let file = load(Some("rula.yaml"), "rula");
+    let none = load(None, "rula");
+    // 4 parameters and 5 topics' QoS (3 keys each), plus the ew_file every load sets.
+    assert_eq!(
+        file.names().count(),
+        4 + 5 * 3 + 1,
+        "{:?}",
+        file.names().collect::<Vec<_>>()
+    );
+    assert_eq!(
+        RulaParams::from_source(&file).unwrap(),
+        RulaParams::from_source(&none).unwrap()
+    );
+    assert_eq!(
+        RulaQos::from_source(&file).unwrap(),
+        RulaQos::from_source(&none).unwrap()
+    );
+    let mut changed = file;
+    changed.set("qos.keypoints.depth", ParamValue::Int(11));
+    assert_ne!(
+        RulaQos::from_source(&changed).unwrap(),
+        RulaQos::from_source(&none).unwrap()
     );
 }
 

@@ -12,6 +12,7 @@
 pub mod commander;
 pub mod follower;
 pub mod leader_sim;
+pub mod rula;
 
 use std::net::{IpAddr, Ipv4Addr};
 use std::sync::Arc;
@@ -37,6 +38,8 @@ macro_rules! message {
 }
 message!(
     msg::PoseStamped,
+    msg::PoseArray,
+    msg::UInt8,
     msg::Point,
     msg::WrenchStamped,
     msg::TwistStamped,

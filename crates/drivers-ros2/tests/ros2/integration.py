@@ -618,6 +618,228 @@ def test_twist_for_moveit_servo_matches_the_library(ctx):
         assert node.stop() == 0
 
 
+# The RULA worksheet (McAtamney & Corlett 1993), Table A: rows upper arm 1..6 × lower arm 1..3,
+# columns wrist 1..4 × twist 1, 2 (transcribed from the published table, as in
+# /work/shared/spec/ergonomic-scoring.md), for an independent arm-only score.
+RULA_TABLE_A = [
+    [1, 2, 2, 2, 2, 3, 3, 3], [2, 2, 2, 2, 3, 3, 3, 3], [2, 3, 3, 3, 3, 3, 4, 4],
+    [2, 3, 3, 3, 3, 4, 4, 4], [3, 3, 3, 3, 3, 4, 4, 4], [3, 4, 4, 4, 4, 4, 5, 5],
+    [3, 3, 4, 4, 4, 4, 5, 5], [3, 4, 4, 4, 4, 4, 5, 5], [4, 4, 4, 4, 4, 5, 5, 5],
+    [4, 4, 4, 4, 4, 5, 5, 5], [4, 4, 4, 4, 4, 5, 5, 5], [4, 4, 4, 5, 5, 5, 6, 6],
+    [5, 5, 5, 5, 5, 6, 6, 7], [5, 6, 6, 6, 6, 7, 7, 7], [6, 6, 6, 7, 7, 7, 7, 8],
+    [7, 7, 7, 7, 7, 8, 8, 9], [8, 8, 8, 8, 8, 9, 9, 9], [9, 9, 9, 9, 9, 9, 9, 9],
+]
+
+
+def arm_rula(elbow, wrist, yaw_deg, roll_deg):
+    """The thesis's arm-only RULA (its Appendix A, the spec's thresholds) of an elbow and a
+    wrist position in the shoulder frame (x lateral, y forward, z up) and the handle's yaw and
+    roll: (components, margin), margin being the smallest distance of an angle (deg) or of the
+    wrist's x (mm) to a band edge, so postures on an edge can be left out."""
+    pitch = math.degrees(math.atan2(elbow[1], -elbow[2]))
+    abduction = math.degrees(math.atan2(elbow[0], -elbow[2]))
+    fore = [wrist[i] - elbow[i] for i in range(3)]
+    dot = sum(a * b for a, b in zip(elbow, fore))
+    bend = math.degrees(math.acos(max(-1.0, min(1.0, dot / (math.hypot(*elbow) * math.hypot(*fore))))))
+    if pitch < -20:
+        p = 2
+    else:
+        p = 1 + sum(pitch > t for t in (20, 45, 90))
+    a = 0 if abduction < 20 else 1
+    b = 1 if 60 <= bend <= 100 else 2
+    m = 0 if -0.15 <= wrist[0] <= 0.10 else 1
+    w = 1 + sum(abs(yaw_deg) > t for t in (5, 15))
+    t = 1 if abs(roll_deg) <= 15 else 2
+    score = RULA_TABLE_A[(p + a - 1) * 3 + (b + m - 1)][(w - 1) * 2 + (t - 1)]
+    margin = min([abs(pitch - e) for e in (-20, 20, 45, 90)] + [abs(abduction - 20)]
+                 + [abs(bend - e) for e in (60, 100)]
+                 + [1e3 * abs(wrist[0] - e) for e in (-0.15, 0.10)]
+                 + [abs(abs(yaw_deg) - e) for e in (5, 15)] + [abs(abs(roll_deg) - 15)])
+    comps = {"score": score, "upper_arm": p + a, "upper_arm_pitch": p, "upper_arm_abduction": a,
+             "lower_arm": b + m, "lower_arm_bend": b, "lower_arm_midline": m, "wrist": w,
+             "wrist_twist": t, "shoulder_pitch_deg": pitch, "shoulder_abduction_deg": abduction,
+             "elbow_bend_deg": bend}
+    return comps, margin
+
+
+def handle_pose(stamp, yaw_deg, roll_deg):
+    """A leader pose rotated by yaw about z after roll about y (R = Rz(yaw) Ry(roll)): the
+    handle's yaw and roll as the controller reads them."""
+    m = T.PoseStamped()
+    m.header.stamp = T.Time(sec=stamp // 1_000_000_000, nanosec=stamp % 1_000_000_000)
+    m.header.frame_id = "leader_base"
+    cz, sz = math.cos(math.radians(yaw_deg) / 2), math.sin(math.radians(yaw_deg) / 2)
+    cy, sy = math.cos(math.radians(roll_deg) / 2), math.sin(math.radians(roll_deg) / 2)
+    m.pose.orientation = T.Quaternion(x=-sz * sy, y=cz * sy, z=sz * cy, w=cz * cy)
+    return m
+
+
+SHOULDER = [0.2, 0.1, 1.4]
+
+
+def keypoints_msg(stamp, elbow, wrist, frame="operator_body"):
+    m = T.PoseArray()
+    m.header.stamp = T.Time(sec=stamp // 1_000_000_000, nanosec=stamp % 1_000_000_000)
+    m.header.frame_id = frame
+    for p in ([0.0, 0.0, 0.0], elbow, wrist):
+        m.poses.append(T.Pose(position=T.Point(x=SHOULDER[0] + p[0], y=SHOULDER[1] + p[1],
+                                               z=SHOULDER[2] + p[2])))
+    return m
+
+
+def rula_postures():
+    """Upper arm 0.30 m at five pitches and two abductions, five forearms (level forward, in
+    line, hanging, across the midline, out to the side): elbow and wrist in the shoulder frame,
+    those at least 1° (1 mm) away from every band edge."""
+    out = []
+    for pitch in (0.0, 30.0, 60.0, 110.0, -35.0):
+        for abd in (0.0, 35.0):
+            if pitch > 90:
+                d = [math.sin(math.radians(abd)) * 0.3, math.sin(math.radians(pitch)),
+                     -math.cos(math.radians(pitch))]
+            else:
+                d = [math.tan(math.radians(abd)), math.tan(math.radians(pitch)), -1.0]
+            n = math.hypot(*d)
+            elbow = [0.3 * c / n for c in d]
+            for fore in ([0.0, 0.28, 0.0], [0.28 * c / n for c in d], [0.05, 0.05, -0.27],
+                         [-0.3, 0.15, 0.02], [0.25, 0.12, 0.05]):
+                wrist = [elbow[i] + fore[i] for i in range(3)]
+                out.append((elbow, wrist))
+    return out
+
+
+def rula_args(ctx, *extra):
+    return ["--params-file", os.path.join(ctx.config, "rula.yaml"),
+            "-p", "qos.keypoints.reliability:=reliable", "-p", "qos.keypoints.depth:=1000",
+            "-p", "handle_timeout_s:=5.0", *extra]
+
+
+def rula_warm_up(peer, kp, leader, rula):
+    """Sends a handle pose and keypoints until the node answers; then drains its outputs."""
+    end = time.monotonic() + 20.0
+    while time.monotonic() < end:
+        leader.write(handle_pose(time.time_ns(), 0.0, 0.0))
+        kp.write(keypoints_msg(time.time_ns(), [0.0, 0.0, -0.3], [0.0, 0.28, -0.3]))
+        time.sleep(0.05)
+        if rula.take(N=1000):
+            time.sleep(0.3)
+            rula.take(N=100000)
+            return
+    raise AssertionError("the RULA node never answered on operator/rula")
+
+
+def test_rula_node_scores_as_the_worksheet(ctx):
+    """Keypoints of postures across every band, each under six handle rotations: the node's
+    score on operator/rula_score and every component on operator/rula equal the arm-only RULA
+    computed here from the worksheet's bands and Table A."""
+    domain = ctx.next_domain()
+    node = Node(ctx, "ros2_rula", "rula", rula_args(ctx), domain)
+    try:
+        peer = Peer(domain)
+        kp = peer.writer("rt/operator/arm_keypoints", T.PoseArray, qos=RELIABLE)
+        leader = peer.writer("rt/leader/pose", T.PoseStamped)
+        rula = peer.reader("rt/operator/rula", T.DiagnosticArray)
+        scores = peer.reader("rt/operator/rula_score", T.UInt8)
+        rula_warm_up(peer, kp, leader, rula)
+        scores.take(N=100000)
+        expected, skipped = {}, 0
+        order = []
+        for yaw, roll in ((0.0, 0.0), (10.0, 0.0), (25.0, 0.0), (0.0, 25.0), (-10.0, 25.0),
+                          (-25.0, -25.0)):
+            for _ in range(5):
+                leader.write(handle_pose(time.time_ns(), yaw, roll))
+                time.sleep(0.02)
+            time.sleep(0.3)
+            for elbow, wrist in rula_postures():
+                comps, margin = arm_rula(elbow, wrist, yaw, roll)
+                if margin < 1.0:
+                    skipped += 1
+                    continue
+                st = time.time_ns()
+                kp.write(keypoints_msg(st, elbow, wrist))
+                expected[st] = comps
+                order.append(comps["score"])
+                time.sleep(0.002)
+            time.sleep(0.2)
+        got, got_scores = {}, []
+        end = time.monotonic() + 5.0
+        while time.monotonic() < end and (len(got) < len(expected) or len(got_scores) < len(order)):
+            for d in rula.take(N=1000):
+                got[stamp_ns(d.header)] = d
+            got_scores.extend(s.data for s in scores.take(N=1000))
+            time.sleep(0.02)
+        seen = sorted({c["score"] for c in expected.values()})
+        print(f"    {len(expected)} postures ({skipped} on a band edge left out), scores {seen}; "
+              f"{len(got)} operator/rula and {len(got_scores)} operator/rula_score received")
+        assert len(seen) >= 5, f"the postures span too few scores ({seen}): the test would prove little"
+        assert set(got) == set(expected), "not one operator/rula per keypoints message"
+        assert got_scores == order, "operator/rula_score differs from the worksheet's scores"
+        for st, comps in expected.items():
+            d = got[st]
+            assert d.status[0].name == "rula_arm" and d.header.frame_id == "operator_body"
+            v = diag_values(d)
+            for k, want in comps.items():
+                if isinstance(want, int):
+                    assert v[k] == str(want), (k, v, comps)
+                else:
+                    assert abs(float(v[k]) - want) < 1e-3, (k, v, comps)
+    finally:
+        assert node.stop() == 0
+
+
+def test_rula_node_rejects_and_counts_nan_keypoints(ctx):
+    """NaN keypoints and keypoints in a foreign frame get no output and are counted apart on
+    /diagnostics; the good ones between them are still scored."""
+    domain = ctx.next_domain()
+    node = Node(ctx, "ros2_rula", "rula-reject", rula_args(ctx), domain)
+    try:
+        peer = Peer(domain)
+        kp = peer.writer("rt/operator/arm_keypoints", T.PoseArray, qos=RELIABLE)
+        leader = peer.writer("rt/leader/pose", T.PoseStamped)
+        rula = peer.reader("rt/operator/rula", T.DiagnosticArray)
+        diags = peer.reader("rt/diagnostics", T.DiagnosticArray)
+        rula_warm_up(peer, kp, leader, rula)
+        n_nan, n_frame, good, bad = 0, 0, set(), set()
+        for k in range(200):
+            st = time.time_ns()
+            elbow, wrist = [0.0, 0.0, -0.3], [0.0, 0.28, -0.3]
+            if k % 10 == 3:
+                n_nan += 1
+                elbow = [0.0, float("nan"), -0.3]
+                bad.add(st)
+                kp.write(keypoints_msg(st, elbow, wrist))
+            elif k % 25 == 7:
+                n_frame += 1
+                bad.add(st)
+                kp.write(keypoints_msg(st, elbow, wrist, frame="camera"))
+            else:
+                good.add(st)
+                kp.write(keypoints_msg(st, elbow, wrist))
+            if k % 20 == 0:
+                leader.write(handle_pose(time.time_ns(), 0.0, 0.0))
+            time.sleep(0.002)
+        got = set()
+        v = {}
+        end = time.monotonic() + 5.0
+        while time.monotonic() < end:
+            got.update(stamp_ns(d.header) for d in rula.take(N=1000))
+            for d in diags.take(N=100):
+                v = diag_values(d)
+            if (good <= got and v.get("rejected_non_finite") == str(n_nan)
+                    and v.get("rejected_wrong_frame") == str(n_frame)):
+                break
+            time.sleep(0.05)
+        print(f"    sent {n_nan} NaN and {n_frame} wrong-frame keypoints; diagnostics count "
+              f"{v.get('rejected_non_finite')} and {v.get('rejected_wrong_frame')}")
+        assert not got & bad, "a rejected keypoints message was scored"
+        assert good <= got, f"{len(good - got)} good keypoints were not scored"
+        assert v.get("rejected_non_finite") == str(n_nan), v
+        assert v.get("rejected_wrong_frame") == str(n_frame), v
+        assert n_nan > 5 and n_frame > 5
+    finally:
+        assert node.stop() == 0
+
+
 TESTS = [
     test_values_rate_latency_match_the_library,
     test_stalled_publisher_holds_within_one_stale_period,
@@ -626,6 +848,8 @@ TESTS = [
     test_follower_tracks_on_a_forward_command_controller,
     test_point_leader_and_empty_frames_by_configuration,
     test_twist_for_moveit_servo_matches_the_library,
+    test_rula_node_scores_as_the_worksheet,
+    test_rula_node_rejects_and_counts_nan_keypoints,
 ]
 
 

@@ -1,0 +1,127 @@
+//! The RULA node: `operator/arm_keypoints` (`geometry_msgs/PoseArray`: shoulder, elbow, wrist)
+//! and `leader/pose` (`PoseStamped`) in, through drivers-ros's `RulaCore` ([`crate::rula`]);
+//! `operator/rula` (`diagnostic_msgs/DiagnosticArray` with every component) and
+//! `operator/rula_score` (`std_msgs/UInt8`) out, one per keypoints message, as the ROS 1 node;
+//! the rejection counters on `/diagnostics` every 0.5 s.
+
+use std::time::{Duration, Instant};
+
+use drivers_ros::gate::{LogDecision, LogThrottle, Stamp};
+use drivers_ros::rula_node::RulaParams;
+use ros2_client::{Publisher, Subscription};
+
+use super::{Setup, drain, log, now};
+use crate::msg::{self, type_names as ty};
+use crate::rula::{RulaQos, RulaRun};
+
+const KEYPOINTS: &str = "operator/arm_keypoints";
+const LEADER_POSE: &str = "leader/pose";
+const RULA: &str = "operator/rula";
+const SCORE: &str = "operator/rula_score";
+const MAX_TAKE: usize = 1000;
+
+/// Runs the RULA node; returns the exit code (0 after a clean shutdown, 2 when it refuses
+/// to start).
+#[must_use]
+pub fn run() -> i32 {
+    let mut setup = match Setup::start("rula") {
+        Ok(s) => s,
+        Err(e) => {
+            log("FATAL", "rula", &format!("refuses to start: {e}"));
+            return 2;
+        }
+    };
+    match run_with(&mut setup) {
+        Ok(()) => 0,
+        Err(e) => {
+            log("FATAL", &setup.name, &format!("refuses to start: {e}"));
+            2
+        }
+    }
+}
+
+fn run_with(s: &mut Setup) -> Result<(), String> {
+    let params = RulaParams::from_source(&s.params).map_err(|e| e.to_string())?;
+    let qos = RulaQos::from_source(&s.params).map_err(|e| e.to_string())?;
+    let full_name = format!("{}/{}", s.ns.trim_end_matches('/'), s.name);
+    let mut run = RulaRun::new(&params, &full_name).map_err(|e| e.to_string())?;
+    let keypoints: Subscription<msg::PoseArray> =
+        s.subscription(KEYPOINTS, ty::POSE_ARRAY, qos.keypoints)?;
+    let leader: Subscription<msg::PoseStamped> =
+        s.subscription(LEADER_POSE, ty::POSE_STAMPED, qos.leader)?;
+    let rula_pub: Publisher<msg::DiagnosticArray> =
+        s.publisher(RULA, ty::DIAGNOSTIC_ARRAY, qos.rula)?;
+    let score_pub: Publisher<msg::UInt8> = s.publisher(SCORE, ty::UINT8, qos.rula_score)?;
+    let diagnostics: Publisher<msg::DiagnosticArray> =
+        s.publisher("/diagnostics", ty::DIAGNOSTIC_ARRAY, qos.diagnostics)?;
+    log(
+        "INFO",
+        &s.name,
+        &format!(
+            "scoring keypoints in {:?} ({:?} arm) with the handle rotation from {:?} poses, \
+             at most {} s old",
+            params.keypoints_frame, params.side, params.leader_frame, params.handle_timeout_s
+        ),
+    );
+    let epoch = Instant::now();
+    let ns_since = |t: Instant| u64::try_from(t.duration_since(epoch).as_nanos()).unwrap_or(0);
+    let mut throttle = LogThrottle::default();
+    let mut unknown_said = false;
+    let mut next_diagnostics = Instant::now();
+    while s.is_running() {
+        let received = Stamp::from_nanos(now().as_nanos());
+        let mut rejected = Vec::new();
+        drain(&leader, MAX_TAKE, |m| {
+            if let Err(r) = run.leader(&m, received, ns_since(Instant::now())) {
+                rejected.push(format!("{LEADER_POSE} rejected: {r}"));
+            }
+        });
+        drain(&keypoints, MAX_TAKE, |m| {
+            match run.keypoints(&m, ns_since(Instant::now())) {
+                Ok(out) => {
+                    match out.score {
+                        Some(score) => {
+                            unknown_said = false;
+                            let _ = score_pub.publish(score);
+                        }
+                        None if !unknown_said => {
+                            unknown_said = true;
+                            log(
+                                "WARN",
+                                &s.name,
+                                &format!(
+                                    "wrist scores unknown ({}): no score published",
+                                    out.rula.status[0].message
+                                ),
+                            );
+                        }
+                        None => {}
+                    }
+                    let _ = rula_pub.publish(out.rula);
+                }
+                Err(r) => rejected.push(format!("{KEYPOINTS} rejected: {r}")),
+            }
+        });
+        for line in rejected {
+            match throttle.decide(ns_since(Instant::now())) {
+                LogDecision::Write => log("WARN", &s.name, &line),
+                LogDecision::WriteAfterSuppressed { suppressed } => {
+                    log(
+                        "WARN",
+                        &s.name,
+                        &format!("{suppressed} rejection lines suppressed"),
+                    );
+                    log("WARN", &s.name, &line);
+                }
+                LogDecision::Suppress => {}
+            }
+        }
+        if Instant::now() >= next_diagnostics {
+            next_diagnostics += Duration::from_millis(500);
+            let _ = diagnostics.publish(run.diagnostics(now()));
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    log("INFO", &s.name, "shutting down");
+    Ok(())
+}
