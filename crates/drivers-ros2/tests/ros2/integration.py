@@ -677,13 +677,14 @@ def handle_pose(stamp, yaw_deg, roll_deg):
 SHOULDER = [0.2, 0.1, 1.4]
 
 
-def keypoints_msg(stamp, elbow, wrist, frame="operator_body"):
+def keypoints_msg(stamp, elbow, wrist, frame="operator_body", mirror=1.0):
+    """Shoulder, elbow, wrist in the body frame; `mirror` -1 gives the left arm (x negated)."""
     m = T.PoseArray()
     m.header.stamp = T.Time(sec=stamp // 1_000_000_000, nanosec=stamp % 1_000_000_000)
     m.header.frame_id = frame
     for p in ([0.0, 0.0, 0.0], elbow, wrist):
-        m.poses.append(T.Pose(position=T.Point(x=SHOULDER[0] + p[0], y=SHOULDER[1] + p[1],
-                                               z=SHOULDER[2] + p[2])))
+        m.poses.append(T.Pose(position=T.Point(x=mirror * (SHOULDER[0] + p[0]),
+                                               y=SHOULDER[1] + p[1], z=SHOULDER[2] + p[2])))
     return m
 
 
@@ -714,12 +715,13 @@ def rula_args(ctx, *extra):
             "-p", "handle_timeout_s:=5.0", *extra]
 
 
-def rula_warm_up(peer, kp, leader, rula):
+def rula_warm_up(peer, kp, leader, rula, mirror=1.0):
     """Sends a handle pose and keypoints until the node answers; then drains its outputs."""
     end = time.monotonic() + 20.0
     while time.monotonic() < end:
         leader.write(handle_pose(time.time_ns(), 0.0, 0.0))
-        kp.write(keypoints_msg(time.time_ns(), [0.0, 0.0, -0.3], [0.0, 0.28, -0.3]))
+        kp.write(keypoints_msg(time.time_ns(), [0.0, 0.0, -0.3], [0.0, 0.28, -0.3],
+                               mirror=mirror))
         time.sleep(0.05)
         if rula.take(N=1000):
             time.sleep(0.3)
@@ -728,24 +730,41 @@ def rula_warm_up(peer, kp, leader, rula):
     raise AssertionError("the RULA node never answered on operator/rula")
 
 
+RULA_ROTATIONS = ((0.0, 0.0), (10.0, 0.0), (25.0, 0.0), (0.0, 25.0), (-10.0, 25.0),
+                  (-25.0, -25.0))
+
+
 def test_rula_node_scores_as_the_worksheet(ctx):
     """Keypoints of postures across every band, each under six handle rotations: the node's
     score on operator/rula_score and every component on operator/rula equal the arm-only RULA
     computed here from the worksheet's bands and Table A."""
+    check_rula_scores(ctx, "rula", rula_args(ctx), "", "rt/operator/arm_keypoints", 1.0,
+                      RULA_ROTATIONS, min_scores=5)
+
+
+def test_rula_node_left_arm_in_a_namespace_with_a_remap(ctx):
+    """`arm: left` mirrors x (the same postures, mirrored, score the same), under `__ns:=/lab`
+    with the keypoints remapped to another topic: configuration only."""
+    args = rula_args(ctx, "-p", "arm:=left", "-r", "__ns:=/lab",
+                     "-r", "operator/arm_keypoints:=/tracker/left_arm")
+    check_rula_scores(ctx, "rula-left", args, "/lab", "rt/tracker/left_arm", -1.0,
+                      RULA_ROTATIONS[2:4], min_scores=4)
+
+
+def check_rula_scores(ctx, label, args, ns, keypoints_topic, mirror, rotations, min_scores):
     domain = ctx.next_domain()
-    node = Node(ctx, "ros2_rula", "rula", rula_args(ctx), domain)
+    node = Node(ctx, "ros2_rula", label, args, domain)
     try:
         peer = Peer(domain)
-        kp = peer.writer("rt/operator/arm_keypoints", T.PoseArray, qos=RELIABLE)
-        leader = peer.writer("rt/leader/pose", T.PoseStamped)
-        rula = peer.reader("rt/operator/rula", T.DiagnosticArray)
-        scores = peer.reader("rt/operator/rula_score", T.UInt8)
-        rula_warm_up(peer, kp, leader, rula)
+        kp = peer.writer(keypoints_topic, T.PoseArray, qos=RELIABLE)
+        leader = peer.writer(f"rt{ns}/leader/pose", T.PoseStamped)
+        rula = peer.reader(f"rt{ns}/operator/rula", T.DiagnosticArray)
+        scores = peer.reader(f"rt{ns}/operator/rula_score", T.UInt8)
+        rula_warm_up(peer, kp, leader, rula, mirror)
         scores.take(N=100000)
         expected, skipped = {}, 0
         order = []
-        for yaw, roll in ((0.0, 0.0), (10.0, 0.0), (25.0, 0.0), (0.0, 25.0), (-10.0, 25.0),
-                          (-25.0, -25.0)):
+        for yaw, roll in rotations:
             for _ in range(5):
                 leader.write(handle_pose(time.time_ns(), yaw, roll))
                 time.sleep(0.02)
@@ -756,7 +775,7 @@ def test_rula_node_scores_as_the_worksheet(ctx):
                     skipped += 1
                     continue
                 st = time.time_ns()
-                kp.write(keypoints_msg(st, elbow, wrist))
+                kp.write(keypoints_msg(st, elbow, wrist, mirror=mirror))
                 expected[st] = comps
                 order.append(comps["score"])
                 time.sleep(0.002)
@@ -771,7 +790,7 @@ def test_rula_node_scores_as_the_worksheet(ctx):
         seen = sorted({c["score"] for c in expected.values()})
         print(f"    {len(expected)} postures ({skipped} on a band edge left out), scores {seen}; "
               f"{len(got)} operator/rula and {len(got_scores)} operator/rula_score received")
-        assert len(seen) >= 5, f"the postures span too few scores ({seen}): the test would prove little"
+        assert len(seen) >= min_scores, f"the postures span too few scores ({seen})"
         assert set(got) == set(expected), "not one operator/rula per keypoints message"
         assert got_scores == order, "operator/rula_score differs from the worksheet's scores"
         for st, comps in expected.items():
@@ -849,6 +868,7 @@ TESTS = [
     test_point_leader_and_empty_frames_by_configuration,
     test_twist_for_moveit_servo_matches_the_library,
     test_rula_node_scores_as_the_worksheet,
+    test_rula_node_left_arm_in_a_namespace_with_a_remap,
     test_rula_node_rejects_and_counts_nan_keypoints,
 ]
 
