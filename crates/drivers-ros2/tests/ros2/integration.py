@@ -619,8 +619,8 @@ def test_twist_for_moveit_servo_matches_the_library(ctx):
 
 
 # The RULA worksheet (McAtamney & Corlett 1993), Table A: rows upper arm 1..6 × lower arm 1..3,
-# columns wrist 1..4 × twist 1, 2 (transcribed from the published table, as in
-# /work/shared/spec/ergonomic-scoring.md), for an independent arm-only score.
+# columns wrist 1..4 × twist 1, 2 (transcribed from the published table), for an arm-only score
+# independent of rula-core.
 RULA_TABLE_A = [
     [1, 2, 2, 2, 2, 3, 3, 3], [2, 2, 2, 2, 3, 3, 3, 3], [2, 3, 3, 3, 3, 3, 4, 4],
     [2, 3, 3, 3, 3, 4, 4, 4], [3, 3, 3, 3, 3, 4, 4, 4], [3, 4, 4, 4, 4, 4, 5, 5],
