@@ -1,14 +1,15 @@
 //! ROS 2 nodes around the ergonomics-aware teleoperation controller, on teleop-runtime: the
-//! commander, the RULA node, the follower node and a leader simulator, for a lab whose
-//! drivers run ROS 2 (Jazzy or later).
+//! commander, the RULA node, the follower node, the handover node and a leader simulator,
+//! for a lab whose drivers run ROS 2 (Jazzy or later).
 //!
 //! Everything that decides something is plain Rust, tested without ROS 2: the command line
 //! ([`args`]: `--ros-args -p`, `--params-file`, `-r`, `__ns`), parameters files
 //! ([`params`]), topic names and remaps ([`names`]), per-topic QoS ([`qos`]), what each node
 //! connects to ([`config`]), the device-to-base alignment ([`frames`]), the standard message
-//! types ([`msg`]), the commander's core ([`commander`]) and the RULA node's messages
-//! ([`rula`]), over drivers-ros's ROS-free cores. The `ros2` feature adds the ros2-client
-//! adapters and the node binaries; the default build needs neither ROS 2 nor ros2-client.
+//! types ([`msg`]), the commander's core ([`commander`]), the RULA node's messages
+//! ([`rula`]) and the handover node's ([`handover`]), over drivers-ros's ROS-free cores. The
+//! `ros2` feature adds the ros2-client adapters and the node binaries; the default build needs
+//! neither ROS 2 nor ros2-client.
 //!
 //! # Examples
 //!
@@ -31,6 +32,7 @@ pub mod args;
 pub mod commander;
 pub mod config;
 pub mod frames;
+pub mod handover;
 pub mod msg;
 pub mod names;
 pub mod params;

@@ -5,11 +5,13 @@ use std::path::PathBuf;
 
 use drivers_ros::commander::CommanderParams;
 use drivers_ros::follower::FollowerParams;
+use drivers_ros::handover_node::HandoverParams;
 use drivers_ros::leader_sim::LeaderSimParams;
 use drivers_ros::params::ParamValue;
 use drivers_ros::rula_node::RulaParams;
 use drivers_ros2::args::RosArgs;
 use drivers_ros2::config::{CommanderIo, FollowerIo};
+use drivers_ros2::handover::HandoverQos;
 use drivers_ros2::params::ParamSet;
 use drivers_ros2::rula::RulaQos;
 
@@ -95,6 +97,39 @@ fn rula_yaml_holds_the_defaults() {
     assert_ne!(
         RulaQos::from_source(&changed).unwrap(),
         RulaQos::from_source(&none).unwrap()
+    );
+}
+
+#[test]
+fn handover_yaml_holds_the_defaults() {
+    let with_task = |file| {
+        let mut set = load(file, "handover");
+        // The one parameter without a default.
+        set.set("task", ParamValue::String("task.toml".into()));
+        set
+    };
+    let file = with_task(Some("handover.yaml"));
+    let none = with_task(None);
+    // 12 parameters and 2 topics' QoS (3 keys each), plus the task and the ew_file set here.
+    assert_eq!(
+        file.names().count(),
+        12 + 2 * 3 + 2,
+        "{:?}",
+        file.names().collect::<Vec<_>>()
+    );
+    assert_eq!(
+        HandoverParams::from_source(&file).unwrap(),
+        HandoverParams::from_source(&none).unwrap()
+    );
+    assert_eq!(
+        HandoverQos::from_source(&file).unwrap(),
+        HandoverQos::from_source(&none).unwrap()
+    );
+    let mut changed = file;
+    changed.set("max_speed_m_per_s", ParamValue::Double(0.07));
+    assert_ne!(
+        HandoverParams::from_source(&changed).unwrap(),
+        HandoverParams::from_source(&none).unwrap()
     );
 }
 

@@ -11,6 +11,7 @@
 
 pub mod commander;
 pub mod follower;
+pub mod handover;
 pub mod leader_sim;
 pub mod rula;
 
