@@ -4,7 +4,8 @@
 #
 # Called by .ci/run after `cargo xtask ci`:
 #     bash crates/drivers-ros2/ci/ros2-integration.sh
-# It makes a virtual environment with cyclonedds, finds the node binaries of the test build,
+# It makes a virtual environment with cyclonedds, finds the node binaries of the test build
+# (and the `mvnx` and `handover` CLIs the handover test runs),
 # runs tests/ros2/integration.py (each test in its own DDS domain) and exits non-zero on failure.
 #
 # Environment:
@@ -32,7 +33,8 @@ elif [[ "$PROFILE" == test ]]; then
   cargo test --workspace --all-features --locked --no-run
 else
   echo "ros2-integration: building the nodes (profile $PROFILE)"
-  cargo build -p drivers-ros2 --features ros2 --bins --locked --profile "$PROFILE"
+  cargo build -p drivers-ros2 --features ros2 --bins -p mvnx-cli -p handover-cli --locked \
+    --profile "$PROFILE"
 fi
 TARGET_DIR="$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')"
 case "$PROFILE" in dev | test) BIN_DIR="$TARGET_DIR/debug" ;; bench) BIN_DIR="$TARGET_DIR/release" ;; *) BIN_DIR="$TARGET_DIR/$PROFILE" ;; esac
@@ -53,6 +55,7 @@ set +e
 "$VENV/bin/python" crates/drivers-ros2/tests/ros2/integration.py \
   --bin-dir "$BIN_DIR" --work "$WORK" \
   --ew crates/drivers-ros/tests/fixtures/ew_box.json --config crates/drivers-ros2/config \
+  --mocap crates/mvnx/tests/data/test_mocap.mvnx \
   --only "${DRIVERS_ROS2_ONLY:-}" "${DOMAIN_ARGS[@]}"
 STATUS=$?
 set -e

@@ -99,6 +99,8 @@ fn run_with(s: &mut Setup) -> Result<(), String> {
             std::thread::sleep(wait);
         }
         let Ok(mut locked) = core.lock() else { break };
+        // The stamp is the follower's time of the update (its IK after it takes a while).
+        let stamp = now();
         let update = locked.update(start.elapsed().as_secs_f64());
         let stats = locked.stream_stats();
         let counts = StreamCounts {
@@ -120,7 +122,6 @@ fn run_with(s: &mut Setup) -> Result<(), String> {
                 continue;
             }
         };
-        let stamp = now();
         if let Some(targets) = targets_msg(&update, &params.frame_id, stamp) {
             let _ = targets_pub.publish(targets);
         }

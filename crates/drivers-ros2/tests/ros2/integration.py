@@ -14,6 +14,7 @@ import json
 import math
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -83,6 +84,7 @@ class Ctx:
         self.work = a.work
         self.ew = a.ew
         self.config = a.config
+        self.mocap = a.mocap
         self.domain = a.domain_base
         self.report = {}
 
@@ -859,6 +861,98 @@ def test_rula_node_rejects_and_counts_nan_keypoints(ctx):
         assert node.stop() == 0
 
 
+# The example task's workspace box (metres, base frame) and the follower's rate limit given to
+# the node (below the 0.05 m/s default, so that the recording's hand outruns it).
+HANDOVER_BOX = [(0.0, 0.85), (-0.8, 0.8), (-0.6, 1.0)]
+HANDOVER_MAX_SPEED_M_PER_S = 0.02
+
+
+def free_udp_port():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_handover_node_follows_a_real_recording(ctx):
+    """The real MVN recording crates/mvnx/tests/data/test_mocap.mvnx (an upper-body suit),
+    streamed by `mvnx replay` over UDP: the node publishes handover/targets with the example
+    task's 4 targets in frame `base`, every one inside the task's workspace box, none moving
+    faster than max_speed_m_per_s between messages (by their stamps), though the hand moves
+    faster; handover/status counts the datagrams."""
+    domain = ctx.next_domain()
+    task = subprocess.run([os.path.join(ctx.bin_dir, "handover"), "example-task"],
+                          check=True, capture_output=True, text=True).stdout
+    # The recording's toes are not tracked: h is the task's measured hand height. Its worker
+    # keeps the hand 0.13 to 0.15 m in front of the pelvis: with the thesis's d range
+    # [0.5, 0.8] m d is clamped, and with the pelvis 1.2 m from the base x is clamped to
+    # x_max_m, so no target would ever move. A wider d range and a nearer worker (the same
+    # workspace box) let the targets follow the hand.
+    for old, new in [("# hand_height_m = 1.05", "hand_height_m = 1.05"),
+                     ("d_range_m = [0.5, 0.8]", "d_range_m = [0.05, 0.8]"),
+                     ("pelvis_distance_from_base_m = 1.2", "pelvis_distance_from_base_m = 0.95")]:
+        assert old in task, old
+        task = task.replace(old, new)
+    task_path = os.path.join(ctx.work, "handover-task.toml")
+    with open(task_path, "w") as f:
+        f.write(task)
+    port = free_udp_port()
+    node = Node(ctx, "ros2_handover", "handover",
+                ["--params-file", os.path.join(ctx.config, "handover.yaml"),
+                 "-p", f"task:={task_path}", "-p", "bind:=127.0.0.1", "-p", f"port:={port}",
+                 "-p", "configuration:=upper_body",
+                 # The optimal frame of the last 0.2 s and no deadband: the targets follow the
+                 # hand as it moves, so the rate limit is what bounds them.
+                 "-p", "optimal_window_s:=0.2", "-p", "hysteresis_m:=0.0",
+                 "-p", f"max_speed_m_per_s:={HANDOVER_MAX_SPEED_M_PER_S}"], domain)
+    try:
+        peer = Peer(domain)
+        targets = peer.reader("rt/handover/targets", T.PoseArray)
+        status = peer.reader("rt/handover/status", T.DiagnosticArray)
+        # The socket is bound before the topics exist: a status means the node listens.
+        wait_for(status, lambda d: True, 20.0, "handover/status")
+        replay = subprocess.run(
+            [os.path.join(ctx.bin_dir, "mvnx"), "replay", ctx.mocap, "--to",
+             f"127.0.0.1:{port}", "--speed", "2"], capture_output=True, text=True, timeout=60)
+        assert replay.returncode == 0, replay.stderr
+        got, last, limited = [], {}, 0
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end:
+            got.extend(targets.take(N=1000))
+            for d in status.take(N=1000):
+                last = diag_values(d)
+                limited += last.get("rate_limited") == "true"
+            time.sleep(0.02)
+        got.sort(key=lambda m: stamp_ns(m.header))
+        fastest = 0.0
+        for a, b in zip(got, got[1:]):
+            dt = (stamp_ns(b.header) - stamp_ns(a.header)) * 1e-9
+            assert dt > 0.0, "two handover/targets with the same stamp"
+            for pa, pb in zip(a.poses, b.poses):
+                step = math.dist([pa.position.x, pa.position.y, pa.position.z],
+                                 [pb.position.x, pb.position.y, pb.position.z])
+                fastest = max(fastest, step / dt)
+                # 1 % and 0.02 mm: the stamp (wall clock) and the follower's clock are read
+                # microseconds apart.
+                assert step <= HANDOVER_MAX_SPEED_M_PER_S * dt * 1.01 + 2e-5, (step, dt)
+        print(f"    {len(got)} handover/targets, fastest target {fastest:.4f} m/s; "
+              f"{limited} updates rate limited; status {last.get('state')}, "
+              f"{last.get('datagrams')} datagrams, {last.get('dropped')} dropped")
+        ctx.report["handover_fastest_target_m_per_s"] = fastest
+        assert len(got) >= 5, f"only {len(got)} handover/targets"
+        # The check above bounds something: the targets moved, and the limit was reached.
+        assert fastest > 0.5 * HANDOVER_MAX_SPEED_M_PER_S and limited > 0, (fastest, limited)
+        for m in got:
+            assert m.header.frame_id == "base", m.header.frame_id
+            assert len(m.poses) == 4, len(m.poses)
+            for p in m.poses:
+                xyz = (p.position.x, p.position.y, p.position.z)
+                for v, (lo, hi) in zip(xyz, HANDOVER_BOX):
+                    assert lo - 1e-9 <= v <= hi + 1e-9, f"target {xyz} outside the workspace box"
+        assert int(last.get("datagrams", "0")) > 100, last
+    finally:
+        assert node.stop() == 0
+
+
 TESTS = [
     test_values_rate_latency_match_the_library,
     test_stalled_publisher_holds_within_one_stale_period,
@@ -870,6 +964,7 @@ TESTS = [
     test_rula_node_scores_as_the_worksheet,
     test_rula_node_left_arm_in_a_namespace_with_a_remap,
     test_rula_node_rejects_and_counts_nan_keypoints,
+    test_handover_node_follows_a_real_recording,
 ]
 
 
@@ -879,6 +974,7 @@ def main():
     ap.add_argument("--work", required=True)
     ap.add_argument("--ew", required=True)
     ap.add_argument("--config", required=True)
+    ap.add_argument("--mocap", required=True)
     ap.add_argument("--domain-base", type=int, default=100 + os.getpid() % 100)
     ap.add_argument("--only", default="")
     a = ap.parse_args()
