@@ -95,8 +95,12 @@ pub fn run() -> i32 {
                     if let Some(wait) = next.checked_duration_since(Instant::now()) {
                         std::thread::sleep(wait);
                     }
+                    // The stamp is read beside the follower's clock, before its update (the
+                    // IK's run time would otherwise jitter the stamps against the rate limit).
+                    let stamp = rosrust::now();
+                    let t_s = start.elapsed().as_secs_f64();
                     let Ok(mut core) = core.lock() else { return };
-                    let update = match core.update(start.elapsed().as_secs_f64()) {
+                    let update = match core.update(t_s) {
                         Ok(u) => u,
                         Err(e) => {
                             rosrust::ros_err!("handover: {e}");
@@ -109,7 +113,7 @@ pub fn run() -> i32 {
                     let poses = target_poses(&update);
                     if !poses.is_empty() {
                         let mut array = PoseArray::default();
-                        array.header.stamp = rosrust::now();
+                        array.header.stamp = stamp;
                         array.header.frame_id.clone_from(&frame_id);
                         array.poses = poses
                             .into_iter()

@@ -928,6 +928,74 @@ def test_explicit_arming_waits_for_the_arm_topic():
         cmd.stop()
 
 
+def test_handover_node_follows_a_replayed_worker_inside_the_box_and_the_speed_limit():
+    # A real recording (test_mocap.mvnx, GPL-3.0, crates/mvnx/tests/data) streamed as MVN's
+    # network protocol by `mvnx replay` to the node's UDP port on loopback: the node publishes
+    # the Sawyer's targets; each lies in the task's workspace box and no target moves faster
+    # than the follower's limit between two messages (checked here on the published poses).
+    import socket
+    text = subprocess.run([os.path.join(ARGS.bin_dir, "handover"), "example-task"], check=True,
+                          capture_output=True, text=True).stdout
+    # The recording is an upper-body suit (toes not tracked): h is the task's measured hand
+    # height. Its worker keeps the hand 0.13-0.15 m in front of the pelvis, so with the thesis's
+    # d range and a pelvis 1.2 m from the base every target is clamped and never moves; a wider
+    # d range and a nearer worker (the same workspace box) let the targets follow the hand.
+    for old, new in [("# hand_height_m = 1.05", "hand_height_m = 1.05"),
+                     ("d_range_m = [0.5, 0.8]", "d_range_m = [0.05, 0.8]"),
+                     ("pelvis_distance_from_base_m = 1.2", "pelvis_distance_from_base_m = 0.95")]:
+        check(old in text, f"the example task has no {old!r}")
+        text = text.replace(old, new)
+    task = os.path.join(ARGS.work, "handover-task.toml")
+    with open(task, "w") as f:
+        f.write(text)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    speed = 0.02
+    # The optimal frame of the last 0.2 s and no deadband: the targets follow the hand as it
+    # moves, so the rate limit is what bounds them.
+    node_proc = node("handover_node", "handover",
+                     {"task": task, "bind": "127.0.0.1", "port": port, "max_speed_m_per_s": speed,
+                      "configuration": "upper_body", "optimal_window_s": 0.2, "hysteresis_m": 0.0,
+                      "stale_after_s": 5.0})
+    targets = Collector("/handover/targets", PoseArray)
+    try:
+        wait_for(lambda: "handover: following the worker on" in node_proc.output(), 20,
+                 "the handover node started")
+        recording = os.path.join(os.path.dirname(ARGS.fixtures), "..", "..", "mvnx", "tests", "data",
+                                 "test_mocap.mvnx")
+        subprocess.run([os.path.join(ARGS.bin_dir, "mvnx"), "replay", recording, "--to", f"127.0.0.1:{port}",
+                        "--speed", "2"], check=True, capture_output=True, timeout=120)
+        wait_for(lambda: len(targets.msgs()) >= 5, 20, "targets published")
+        with targets.lock:
+            items = list(targets.items)
+        box = {"x": (0.0, 0.85), "y": (-0.8, 0.8), "z": (-0.6, 1.0)}
+        for _, m in items:
+            check(m.header.frame_id == "base", f"frame {m.header.frame_id!r}")
+            check(len(m.poses) == 4, f"{len(m.poses)} targets, the task has 4")
+            for p in m.poses:
+                for axis, (lo, hi) in box.items():
+                    v = getattr(p.position, axis)
+                    check(lo - 1e-9 <= v <= hi + 1e-9, f"target {axis} = {v} outside [{lo}, {hi}]")
+        worst = 0.0
+        for (_, a), (_, b) in zip(items, items[1:]):
+            dt = (b.header.stamp - a.header.stamp).to_sec()
+            if dt <= 0:
+                continue
+            for pa, pb in zip(a.poses, b.poses):
+                d = math.dist((pa.position.x, pa.position.y, pa.position.z), (pb.position.x, pb.position.y, pb.position.z))
+                worst = max(worst, d / dt)
+        print(f"     {len(items)} target messages; fastest target motion {worst * 1000:.1f} mm/s (limit {speed * 1000:.0f})",
+              flush=True)
+        # Stamps are taken after the follower's update: allow 1 % and 0.02 mm of their jitter.
+        check(worst <= speed * 1.01 + 2e-5, f"a target moved at {worst} m/s, above the {speed} m/s limit")
+        # The bound can fail: the targets did move, at more than half the limit.
+        check(worst > speed / 2, f"the targets hardly moved ({worst} m/s): the check proves nothing")
+    finally:
+        targets.sub.unregister()
+        node_proc.stop()
+
+
 def keypoints(points, stamp=None, frame="operator_body"):
     m = PoseArray()
     m.header.stamp = stamp if stamp is not None else rospy.Time.now()
@@ -1051,6 +1119,7 @@ def main():
             test_a_ten_hertz_leader_is_followed_and_a_slower_one_is_reported,
             test_rosparam_set_is_applied_or_refused_with_a_log_line,
             test_explicit_arming_waits_for_the_arm_topic,
+            test_handover_node_follows_a_replayed_worker_inside_the_box_and_the_speed_limit,
             test_rula_node_scores_the_arm_with_its_components,
         ]
         for test in tests:
