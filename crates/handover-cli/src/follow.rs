@@ -155,6 +155,8 @@ pub(crate) fn run_follow(args: &FollowArgs) -> Result<()> {
     let mut next_update = start + period;
     let mut fresh = false;
     let mut updates = 0u64;
+    // Updates that had a new sample of the worker: none means nothing was followed.
+    let mut followed_samples = 0u64;
     let mut buf = vec![0u8; 65_536];
     loop {
         if stop.load(Ordering::SeqCst)
@@ -194,6 +196,7 @@ pub(crate) fn run_follow(args: &FollowArgs) -> Result<()> {
         // Only a new sample gives a new point: without one the follower ages the last one
         // and holds once it is stale.
         let point = if std::mem::take(&mut fresh) {
+            followed_samples += 1;
             live.optimal().ok().map(|o| worker_point_of(&o, &task))
         } else {
             None
@@ -209,6 +212,13 @@ pub(crate) fn run_follow(args: &FollowArgs) -> Result<()> {
     if let Some(f) = file {
         f.finish()?;
         outputs.commit()?;
+    }
+    // The exit status says whether anything was done: updates without a sample only held.
+    if followed_samples == 0 {
+        bail!(
+            "nothing followed: no scored frame of character {} arrived on {listen}",
+            args.character
+        );
     }
     Ok(())
 }

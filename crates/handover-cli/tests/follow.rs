@@ -144,3 +144,24 @@ fn streamed_worker_moves_the_targets_within_the_box_and_the_speed_limit() {
     assert_eq!(end["state"], "holding");
     assert!(end["reason"].as_str().unwrap().contains("stale"));
 }
+
+#[test]
+fn a_follow_run_that_received_no_worker_fails() {
+    let task =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../handover/tasks/thesis_trial_type_3.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_handover"))
+        .args(["follow", "--task", task.to_str().unwrap()])
+        .args([
+            "--bind",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--idle-timeout-s",
+            "0.3",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("nothing followed"), "{err}");
+}

@@ -305,6 +305,15 @@ pub(crate) fn live(args: &LiveArgs) -> Result<()> {
         report.outputs[0].display(),
         report.outputs[1].display()
     ))?;
+    // The exit status says whether anything was done: the outputs record the empty run, but a
+    // run that scored no frame failed (a wrong port, character or firewall).
+    if scored == 0 {
+        bail!(
+            "nothing scored: no frame of character {} arrived on {}",
+            args.character,
+            report.listen
+        );
+    }
     Ok(())
 }
 

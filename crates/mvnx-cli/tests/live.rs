@@ -246,3 +246,21 @@ fn mvnx_live_writes_what_mvnx_score_writes_and_ends_cleanly_on_ctrl_c() {
         }
     }
 }
+
+#[test]
+fn a_live_run_that_scored_nothing_fails_and_still_writes_its_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mvnx"))
+        .args(["live", "--bind", "127.0.0.1", "--port", "0"])
+        .args(["--idle-timeout-s", "0.3", "--output-dir"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("nothing scored"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("live.summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["frames_scored"], 0, "{summary}");
+}
