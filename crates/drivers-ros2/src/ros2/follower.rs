@@ -27,20 +27,7 @@ enum CommandPub {
 /// refuses to start).
 #[must_use]
 pub fn run() -> i32 {
-    let mut setup = match Setup::start("follower") {
-        Ok(s) => s,
-        Err(e) => {
-            log("FATAL", "follower", &format!("refuses to start: {e}"));
-            return 2;
-        }
-    };
-    match run_with(&mut setup) {
-        Ok(()) => 0,
-        Err(e) => {
-            log("FATAL", &setup.name, &format!("refuses to start: {e}"));
-            2
-        }
-    }
+    super::run_node("follower", run_with)
 }
 
 #[allow(clippy::too_many_lines, reason = "one loop, read top to bottom")]

@@ -24,20 +24,7 @@ const STATUS: &str = "handover/status";
 /// to start).
 #[must_use]
 pub fn run() -> i32 {
-    let mut setup = match Setup::start("handover") {
-        Ok(s) => s,
-        Err(e) => {
-            log("FATAL", "handover", &format!("refuses to start: {e}"));
-            return 2;
-        }
-    };
-    match run_with(&mut setup) {
-        Ok(()) => 0,
-        Err(e) => {
-            log("FATAL", &setup.name, &format!("refuses to start: {e}"));
-            2
-        }
-    }
+    super::run_node("handover", run_with)
 }
 
 fn run_with(s: &mut Setup) -> Result<(), String> {

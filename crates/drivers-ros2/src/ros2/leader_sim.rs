@@ -22,20 +22,7 @@ enum Out {
 /// a log with `at_end: exit`, 2 when it refuses to start).
 #[must_use]
 pub fn run() -> i32 {
-    let mut setup = match Setup::start("leader_sim") {
-        Ok(s) => s,
-        Err(e) => {
-            log("FATAL", "leader_sim", &format!("refuses to start: {e}"));
-            return 2;
-        }
-    };
-    match run_with(&mut setup) {
-        Ok(()) => 0,
-        Err(e) => {
-            log("FATAL", &setup.name, &format!("refuses to start: {e}"));
-            2
-        }
-    }
+    super::run_node("leader_sim", run_with)
 }
 
 fn run_with(s: &mut Setup) -> Result<(), String> {

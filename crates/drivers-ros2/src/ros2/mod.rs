@@ -90,6 +90,28 @@ impl std::fmt::Debug for Setup {
 /// Why a node could not start.
 pub(crate) type StartError = String;
 
+/// Starts the node `default_name` ([`Setup::start`]) and runs `body` on it: the process's exit
+/// code, 0 after a clean shutdown, 2 when it refuses to start (one FATAL line saying why).
+pub(crate) fn run_node(
+    default_name: &str,
+    body: impl FnOnce(&mut Setup) -> Result<(), StartError>,
+) -> i32 {
+    let mut setup = match Setup::start(default_name) {
+        Ok(s) => s,
+        Err(e) => {
+            log("FATAL", default_name, &format!("refuses to start: {e}"));
+            return 2;
+        }
+    };
+    match body(&mut setup) {
+        Ok(()) => 0,
+        Err(e) => {
+            log("FATAL", &setup.name, &format!("refuses to start: {e}"));
+            2
+        }
+    }
+}
+
 impl Setup {
     /// Parses the process's arguments, reads the parameters, joins the DDS domain.
     pub(crate) fn start(default_name: &str) -> Result<Self, StartError> {
