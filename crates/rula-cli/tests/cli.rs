@@ -420,3 +420,47 @@ fn sigterm_mid_run_leaves_the_previous_output_and_no_temporary_file() {
     assert!(!temporary(), "a temporary file was left");
     assert_eq!(std::fs::read_to_string(&output).unwrap(), "OLD\n");
 }
+
+#[test]
+fn results_stream_out_while_the_input_is_still_open() {
+    // #23 item 5: rula held every result until the end of its input (154 MB resident for a
+    // 100 MB file). Here stdin stays open: the results of the lines already written must come
+    // out before it closes, whatever the size of rula's output buffer (2,000 lines give well
+    // over 64 KiB of results).
+    use std::io::{BufRead as _, Write as _};
+    let mut child = rula()
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let (lines_tx, lines_rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stdout).lines() {
+            if lines_tx.send(line.unwrap()).is_err() {
+                break;
+            }
+        }
+    });
+    stdin.write_all(arm_lines(2000).as_bytes()).unwrap();
+    stdin.flush().unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let mut received = 0;
+    while received < 1000 {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        match lines_rx.recv_timeout(left) {
+            Ok(line) => {
+                let value: serde_json::Value = serde_json::from_str(&line).unwrap();
+                assert!(value.get("score").is_some(), "{line}");
+                received += 1;
+            }
+            Err(_) => panic!("only {received} results came out while stdin was open"),
+        }
+    }
+    drop(stdin);
+    let status = child.wait().unwrap();
+    reader.join().unwrap();
+    assert!(status.success());
+    assert_eq!(received + lines_rx.iter().count(), 2000);
+}
