@@ -7,17 +7,22 @@
 //! dependencies and the ROS integration tests (`.ci/run`) reuse the test build.
 //! `cargo xtask tidy` checks the architecture invariants of `docs/ARCHITECTURE.md`;
 //! the same checks run as a `#[test]` in `cargo test`.
+//! `cargo xtask bench [--record] [-p CRATE]... [--note TEXT] [-- CRITERION ARGS]` runs
+//! `cargo bench` and, with `--record`, appends criterion's summaries with the commit and the
+//! machine to `docs/bench-history/criterion.csv` (`docs/bench-history/README.md`).
 
 use std::process::{Command, ExitCode};
 
+mod bench;
 mod tidy;
 
 fn main() -> ExitCode {
-    let task = std::env::args().nth(1);
-    let result = match task.as_deref() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
         Some("ci") => ci(),
+        Some("bench") => bench::run(&args[1..]),
         Some("tidy") => tidy::check_workspace().map_err(|errors| errors.join("\n")),
-        _ => Err("usage: cargo xtask <ci|tidy>".to_owned()),
+        _ => Err("usage: cargo xtask <ci|tidy|bench>".to_owned()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -68,7 +73,7 @@ fn ci() -> Result<(), String> {
     Ok(())
 }
 
-fn run(program: &str, args: &[&str], envs: &[(&str, &str)]) -> Result<(), String> {
+pub(crate) fn run(program: &str, args: &[&str], envs: &[(&str, &str)]) -> Result<(), String> {
     let status = Command::new(program)
         .args(args)
         .envs(envs.iter().copied())
