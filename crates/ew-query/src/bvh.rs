@@ -35,9 +35,8 @@ pub(crate) enum Feature {
 /// face normal). Everything a query reads about its nearest triangle lies in this one record:
 /// the vertex and edge vectors in the first cache line (and the first bytes of the second), then
 /// the face normal, then the vertex and edge pseudo-normals. A cold query therefore misses on
-/// one record and not also on a separate normal table (on the default EW, an experiment that
-/// skipped that table's lookup took the trajectory's p99 from 1.36 to 1.01 µs; see
-/// docs/BENCHMARKS.md).
+/// one record and not also on a separate normal table (an experiment that skipped that table's
+/// lookup lowered the trajectory's p99 by about a quarter: docs/BENCHMARKS.md#ew-query).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(128))]
 pub(crate) struct Triangle {

@@ -42,12 +42,10 @@ pub enum Acceleration {
     /// fall back to the BVH (on the default EW, no uniform point of the box + 10 cm does). A list
     /// holds only the triangles that can be nearest somewhere in its cell; a query skips most of
     /// them by per-candidate lower bounds, then by the distance to an f32 copy of the triangle,
-    /// and reads the full record of the one or two that may win. On the default EW (29k
-    /// triangles, `docs/BENCHMARKS.md`), about 3.8× faster than the BVH on a haptic-like path
-    /// at the median and 2.1× at p99, and on uniform points 3.4× at the median and 6.5× at p99.
-    /// Builds in 22–23 s on two cores (on scoped threads, one per core, all ended when the
-    /// build returns) and holds about 121 MB for the default EW
-    /// ([`ErgonomicWorkspace::acceleration_heap_bytes`]). Meshes under 256 triangles get no
+    /// and reads the full record of the one or two that may win. Faster than the BVH at the
+    /// median and at p99, slow to build (on scoped threads, one per core, all ended when the
+    /// build returns) and large ([`ErgonomicWorkspace::acceleration_heap_bytes`]): figures in
+    /// docs/BENCHMARKS.md#ew-query. Meshes under 256 triangles get no
     /// grid.
     BvhAndSurfaceGrid,
     /// The BVH plus the surface grid's level 0 (the band of about seven cells around the surface)
@@ -335,8 +333,8 @@ impl ErgonomicWorkspace {
     /// another acceleration, for a rejected point, or when all were built). Answers never
     /// change, only the time queries take there.
     ///
-    /// It allocates and takes about 2 ms per brick on the default EW (4 × 4 × 4 cells of half
-    /// the mean edge; more on a loaded machine, `docs/BENCHMARKS.md`), so it belongs on a helper
+    /// It allocates and takes milliseconds per brick on the default EW (4 × 4 × 4 cells of half
+    /// the mean edge; docs/BENCHMARKS.md#ew-query), so it belongs on a helper
     /// thread, or in the haptic loop's idle time with a small `max_bricks` where a brick's time
     /// fits there: the workspace is `Sync`, and queries running beside it read each brick with
     /// one atomic load, before or after it is built. At start-up, prepare around the handle's first position (a few centimetres), then
