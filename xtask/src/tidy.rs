@@ -212,6 +212,7 @@ pub(crate) fn check_workspace() -> Result<(), Vec<String>> {
         }
     }
     errors.extend(files_without_module_docs()?);
+    errors.extend(readmes_not_crate_docs()?);
     errors.extend(references_outside_the_repository()?);
     errors.extend(data_without_licence()?);
     errors.extend(error_convention_violations()?);
@@ -271,10 +272,43 @@ fn files_without_module_docs() -> Result<Vec<String>, Vec<String>> {
         .collect())
 }
 
+/// The crate doc that makes a README's code blocks doctests (docs/ARCHITECTURE.md, "Docs").
+const README_AS_CRATE_DOC: &str = "#![doc = include_str!(\"../README.md\")]";
+
+/// A file opens with its module doc: a `//!` line, or (a crate root) its README as the doc.
 fn has_module_doc(text: &str) -> bool {
     text.lines()
         .find(|l| !l.trim().is_empty())
-        .is_some_and(|l| l.trim_start().starts_with("//!"))
+        .is_some_and(|l| {
+            let l = l.trim();
+            l.starts_with("//!") || l == README_AS_CRATE_DOC
+        })
+}
+
+/// Library crates whose `lib.rs` does not open with its README as the crate doc, so that the
+/// README's code blocks would not be compiled and run as doctests.
+fn readmes_not_crate_docs() -> Result<Vec<String>, Vec<String>> {
+    Ok(crate_sources()?
+        .into_iter()
+        .filter(|(path, _)| {
+            path.parent()
+                .and_then(std::path::Path::parent)
+                .is_some_and(|krate| krate.join("src").join("lib.rs") == *path)
+        })
+        .filter(|(_, text)| !readme_is_crate_doc(text))
+        .map(|(path, _)| {
+            format!(
+                "{}: the crate doc must be the README (`{README_AS_CRATE_DOC}` on its first line), so its code blocks are doctests",
+                path.display()
+            )
+        })
+        .collect())
+}
+
+fn readme_is_crate_doc(text: &str) -> bool {
+    text.lines()
+        .find(|l| !l.trim().is_empty())
+        .is_some_and(|l| l.trim() == README_AS_CRATE_DOC)
 }
 
 /// Spellings of a path outside the repository: the team's shared folder beside the checkout,
@@ -518,6 +552,14 @@ mod tests {
         assert!(super::has_module_doc("\n//! What this is.\nuse x;"));
         assert!(!super::has_module_doc("use x;\n//! late"));
         assert!(!super::has_module_doc("/// an item doc\nfn f() {}"));
+        assert!(super::has_module_doc(
+            "#![doc = include_str!(\"../README.md\")]\n//!\n//! ## API"
+        ));
+        assert!(!super::has_module_doc("#![doc = \"inline\"]\nuse x;"));
+        assert!(super::readme_is_crate_doc(
+            "\n#![doc = include_str!(\"../README.md\")]\nuse x;"
+        ));
+        assert!(!super::readme_is_crate_doc("//! A crate.\nuse x;"));
     }
 
     #[test]

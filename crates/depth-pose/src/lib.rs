@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! Live RULA from RGB-D keypoints: deprojection, robust depth, 3D stick model, posture angles.
 //!
 //! Input: the 17 COCO keypoints of the operator from any 2D detector (MMPose's JSON is read

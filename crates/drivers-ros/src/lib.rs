@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! ROS1 nodes around the ergonomics-aware teleoperation controller: the commander (leader
 //! pose in, follower reference, leader wrench, modes and diagnostics out), the RULA node, the
 //! follower node (iiwa joint commands) and a leader simulator.

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! ROS 2 nodes around the ergonomics-aware teleoperation controller, on teleop-runtime: the
 //! commander, the RULA node, the follower node, the handover node and a leader simulator,
 //! for a lab whose drivers run ROS 2 (Jazzy or later).

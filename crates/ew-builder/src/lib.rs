@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! Per-operator Ergonomic Workspace (EW): a parallel sweep of the teleoperation thesis's
 //! 4-DoF arm, an exact RULA-1 membership reference, a closed manifold mesh, measured
 //! fidelity, and files (EW file through ew-query, PLY, OBJ, STL, labelled cloud, preview).

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! The Ergonomic Workspace (EW) file format and exact queries on it at haptic rates.
 //!
 //! An EW is a closed, manifold, outward-oriented triangle mesh in the operator's shoulder frame

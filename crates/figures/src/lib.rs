@@ -1,36 +1,4 @@
-//! Shared figure rendering for the project's tools.
-//!
-//! One mechanism for every figure the project draws (REBA traces, EW previews,
-//! the teleoperation figures): implement [`Figure`] once, generic over the
-//! plotters backend, and [`add_svg_and_png`] renders it to both formats.
-//! Text uses an embedded DejaVu Sans font, so figures look the same on any
-//! machine and need no system fonts.
-//!
-//! The two files join the caller's [`output_set::OutputSet`], the one writer of every
-//! tool's outputs: they appear with the rest of the run's files, or not at all.
-//!
-//! ```
-//! use figures::{Figure, FigureError, plotters::prelude::*};
-//!
-//! struct Line;
-//! impl Figure for Line {
-//!     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, plotters::coord::Shift>) -> Result<(), FigureError> {
-//!         root.fill(&WHITE).map_err(figures::draw_error)?;
-//!         let mut chart = ChartBuilder::on(root)
-//!             .caption("y = x", ("sans-serif", 20))
-//!             .build_cartesian_2d(0.0..1.0, 0.0..1.0)
-//!             .map_err(figures::draw_error)?;
-//!         chart.draw_series(LineSeries::new([(0.0, 0.0), (1.0, 1.0)], &BLUE)).map_err(figures::draw_error)?;
-//!         Ok(())
-//!     }
-//! }
-//! let dir = tempfile::tempdir().unwrap();
-//! let mut outputs = output_set::OutputSet::new();
-//! let (svg, png) = figures::add_svg_and_png(&mut outputs, &Line, &dir.path().join("line"), (320, 240)).unwrap();
-//! outputs.commit().unwrap();
-//! assert!(std::fs::read_to_string(svg).unwrap().contains("<svg"));
-//! assert_eq!(&std::fs::read(png).unwrap()[1..4], b"PNG");
-//! ```
+#![doc = include_str!("../README.md")]
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! REBA-driven cobot positioning: optimal frame to robot targets, IK and a handover plan.
 //!
 //! The pipeline of the IMU/cobot thesis (spec `cobot-handover.md`):

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! Haptic guidance laws for the Ergonomic Workspace (EW): the translational spring, the
 //! rotational box torque, damping, saturation to the device's limits, a force-rate (slew) limit
 //! and an optional time-domain passivity observer/controller.

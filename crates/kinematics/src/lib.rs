@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! URDF serial chains: forward kinematics, geometric Jacobian and QP differential IK (clarabel).
 //!
 //! - [`Chain`]: a serial chain loaded from URDF (revolute, continuous, prismatic and fixed

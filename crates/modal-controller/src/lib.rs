@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! The ergonomics-based multimodal teleoperation controller (Fig. 4 of the teleoperation
 //! thesis) and the baselines it is compared with, behind one [`Controller`] trait.
 //!
@@ -100,8 +104,8 @@ pub trait Controller {
     /// Optional, in the idle part of a cycle, after the command has been sent: runs the EW
     /// query where the handle is expected at the next step (its last position plus its last
     /// increment), so that the memory the next step's query reads (the grid cell's list and
-    /// the triangle records) is already in the cache. On a haptic-like path over the default
-    /// EW this takes the step's p99 from about 1.9 µs to about 1.1 µs (`docs/BENCHMARKS.md`). It
+    /// the triangle records) is already in the cache; it lowers the step's p99 on a haptic-like
+    /// path (docs/BENCHMARKS.md#haptics-and-modal-controller). It
     /// changes nothing that a step computes (it has its own query cache); it costs one EW query
     /// of the cycle's idle time. The default does nothing.
     fn prepare_next(&mut self, workspaces: &Workspaces<'_>) {

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! Xsens MVN's real-time network stream (UDP datagrams `MXTP##`), read and written, and live
 //! REBA over it.
 //!

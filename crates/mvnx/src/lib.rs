@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! Streaming reader and writer for Xsens MVN MVNX recordings, and REBA scoring of their frames.
 //!
 //! - [`Reader`] reads the header (subject, segments, sensors, joints,

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! Writes the output files of one run as a set: all of them or none.
 //!
 //! Every tool of the workspace writes its outputs through an [`OutputSet`]:

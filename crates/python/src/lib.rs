@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! `ergo_teleop._native`: the Rust half of the `ergo_teleop` Python package.
 //!
 //! A thin layer over rula-core, mvnx, ew-builder and ew-query, with no logic of its own:

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! RULA, REBA and the two source theses' adaptations of them.
 //!
 //! - [`rula`]: full RULA (McAtamney & Corlett 1993), grand score 1..=7 and action level.

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! The haptic teleoperation loop without middleware: the controller (modal-controller)
 //! between a leader device and a follower robot, behind ports that any adapter implements.
 //!

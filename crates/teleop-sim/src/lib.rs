@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## API
+//!
 //! Simulation of the teleoperation thesis's validation task: a sigma.7-like leader device, a
 //! virtual seated operator, the proposed multimodal controller and its baselines
 //! (`modal-controller`), the follower robot (a KUKA LBR iiwa 14 driven through
