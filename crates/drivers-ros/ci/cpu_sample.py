@@ -5,8 +5,8 @@ share of the machine the host stole, the share idle, and the busiest programs' s
     python3 crates/drivers-ros/ci/cpu_sample.py --out cpu.log &   # then run the tests
 
 Shares are of the whole machine (all CPUs together), from /proc/stat and /proc/<pid>/stat.
-docs/BENCHMARKS.md ("Steal time, a canary, and no more dropped poses") quotes such a log of
-the ROS integration tests.
+docs/BENCHMARKS.md ("drivers-ros") quotes such a log of the ROS integration tests; the full
+entry ("Steal time, a canary, and no more dropped poses") is in that file's git history.
 """
 
 import argparse
