@@ -1,7 +1,8 @@
 //! `handover`: plan REBA-driven cobot handover targets from an MVNX recording.
 //!
 //! `handover plan --task TASK.toml --mvnx PRACTICE.mvnx --hand right` scores the recording with
-//! REBA, takes the worker's optimal point `(h, d)`, turns it into the task's robot targets,
+//! REBA (`--from`/`--to` and `--drop-idle` as in `mvnx optimal`: the same pass of the mvnx
+//! library, so the same frame), takes the worker's optimal point `(h, d)`, turns it into the task's robot targets,
 //! solves IK for each on the Sawyer and plans the moves. The report (optimal frame, targets,
 //! joint solutions, reachability, plan) is printed as JSON; `--output` also writes the plan.
 //! A target beyond a safety bound or out of reach is an error (exit status 1): no plan is
@@ -16,6 +17,8 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
+use handover::mvnx::idle::IdleSettings;
+use handover::mvnx::pass::{PassSettings, TimeWindow};
 use handover::mvnx::{
     AnteroposteriorAxis, Handedness, OptimalFrame, OptimalRule, OptimalSettings, ScoringSettings,
 };
@@ -78,6 +81,23 @@ struct PlanArgs {
     /// REBA method for the recording.
     #[arg(long, value_enum, default_value_t = Scoring::ImuThesis)]
     scoring: Scoring,
+    /// Ignore the recording's frames before this time, seconds since its start (as `mvnx
+    /// optimal --from`).
+    #[arg(long, value_name = "SECONDS", requires = "mvnx")]
+    from: Option<f64>,
+    /// Ignore the recording's frames after this time, seconds (as `mvnx optimal --to`).
+    #[arg(long, value_name = "SECONDS", requires = "mvnx")]
+    to: Option<f64>,
+    /// Drop idle standing periods (trunk upright, pelvis and hands still) before the search
+    /// (as `mvnx optimal --drop-idle`).
+    #[arg(long, requires = "mvnx")]
+    drop_idle: bool,
+    /// Shortest stillness that counts as idle, seconds.
+    #[arg(long, default_value_t = IdleSettings::default().min_duration_s)]
+    idle_min_s: f64,
+    /// How far pelvis and hands may drift while idle, metres.
+    #[arg(long, default_value_t = IdleSettings::default().radius_m)]
+    idle_radius_m: f64,
     /// Give h directly (m) instead of a recording.
     #[arg(long = "h", requires = "d_m")]
     h_m: Option<f64>,
@@ -202,10 +222,27 @@ fn run_plan(args: &PlanArgs) -> Result<()> {
                 Scoring::ImuThesis => ScoringSettings::imu_thesis(task.reba),
                 Scoring::Standard => ScoringSettings::standard(task.reba),
             };
+            let window = TimeWindow::new(args.from, args.to).map_err(|_| {
+                anyhow::anyhow!(
+                    "--from {} --to {} is not a time window: expected from <= to",
+                    args.from.unwrap_or(f64::NEG_INFINITY),
+                    args.to.unwrap_or(f64::INFINITY)
+                )
+            })?;
+            let pass = PassSettings {
+                window,
+                idle: args.drop_idle.then(|| IdleSettings {
+                    min_duration_s: args.idle_min_s,
+                    radius_m: args.idle_radius_m,
+                    ..IdleSettings::default()
+                }),
+                ..PassSettings::new(scoring, settings)
+            };
+            pass.validate()?;
             let spinner = indicatif::ProgressBar::new_spinner()
                 .with_message(format!("scoring {}", path.display()));
             spinner.enable_steady_tick(Duration::from_millis(120));
-            let result = handover::optimal_worker_point(path, &scoring, &settings, &task);
+            let result = handover::optimal_worker_point(path, &pass, &task);
             spinner.finish_and_clear();
             let (frame, point) = result?;
             if !frame.h_measured {

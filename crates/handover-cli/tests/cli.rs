@@ -502,3 +502,89 @@ fn a_recording_without_frames_plans_nothing_and_exits_1() {
     assert!(run.stdout.is_empty());
     assert!(!output.exists());
 }
+
+/// The `mvnx` binary beside this one (`cargo test --workspace` builds both).
+fn mvnx() -> Command {
+    let path = std::path::Path::new(env!("CARGO_BIN_EXE_handover")).with_file_name("mvnx");
+    assert!(
+        path.exists(),
+        "{} is missing: build it with `cargo build -p mvnx-cli` (cargo test --workspace does)",
+        path.display()
+    );
+    Command::new(path)
+}
+
+#[test]
+fn handover_and_mvnx_optimal_find_the_same_frame_with_a_window_and_the_idle_filter() {
+    let dir = tempfile::tempdir().unwrap();
+    // The upper-body export: h from the task so that the plan is reachable.
+    let task = std::fs::read_to_string(task_file("thesis_trial_type_3.toml")).unwrap();
+    let with_h = task.replace(
+        "pelvis_distance_from_base_m = 1.2",
+        "pelvis_distance_from_base_m = 1.2\nhand_height_m = 1.05",
+    );
+    let task_path = dir.path().join("task.toml");
+    std::fs::write(&task_path, with_h).unwrap();
+    let recording = real("test_mocap.mvnx");
+    let json = |run: std::process::Output| {
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&run.stdout).unwrap()
+    };
+    let plan = |flags: &[&str]| {
+        json(
+            handover()
+                .args(["plan", "--scoring", "standard", "--task"])
+                .arg(&task_path)
+                .arg("--mvnx")
+                .arg(&recording)
+                .args(flags)
+                .output()
+                .unwrap(),
+        )
+    };
+    let global = plan(&[])["optimal_frame"].clone();
+    // A window that leaves the whole recording's optimum (t = 0.6 s) out, and the idle filter.
+    let global_time = global["time_s"].as_f64().unwrap();
+    assert!(!(0.65..=1.9).contains(&global_time), "{global_time}");
+    let flags = [
+        "--from",
+        "0.65",
+        "--to",
+        "1.9",
+        "--drop-idle",
+        "--idle-min-s",
+        "0.3",
+    ];
+    let report = plan(&flags);
+    let from_mvnx = json(
+        mvnx()
+            .args(["optimal", "--profile", "standard"])
+            .arg(&recording)
+            .args(flags)
+            .output()
+            .unwrap(),
+    );
+    let from_handover = &report["optimal_frame"];
+    for field in [
+        "frame_index",
+        "ordinal",
+        "time_s",
+        "reba",
+        "h_m",
+        "d_unclamped_m",
+        "d_m",
+    ] {
+        assert_eq!(from_handover[field], from_mvnx[field], "{field}");
+    }
+    // The window left the whole recording's optimum out.
+    assert_ne!(from_handover["frame_index"], global["frame_index"]);
+    // The worker's d is the frame's, before the task's safety range.
+    assert_eq!(
+        report["targets"]["worker"]["d_m"],
+        from_mvnx["d_unclamped_m"]
+    );
+}

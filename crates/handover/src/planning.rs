@@ -3,7 +3,8 @@
 use std::path::Path;
 
 use kinematics::{Chain, KinematicsError, PositionIk, PositionIkSettings};
-use mvnx::{OptimalFrame, OptimalSettings, ScoringSettings};
+use mvnx::pass::{NoRows, PassSettings};
+use mvnx::{OptimalFrame, OptimalSettings};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde::Serialize;
 
@@ -19,32 +20,37 @@ pub struct WorkerPoint {
     pub d_m: f64,
 }
 
-/// The optimal point of a practice recording: scores every frame with REBA (`scoring`), finds
-/// the optimal frame (`settings`: hand, rule, axis; its `d` bounds are replaced by the task's)
-/// with the mvnx crate, and returns it with its `(h, d)`. `d` is returned unclamped: the task's
-/// safety policy applies it in [`targets`]. When the frame's `h` is no measurement (its legs
-/// were not tracked: `frame.h_measured` is false) and the task gives the worker's
-/// `worker_to_robot.hand_height_m`, that is `h`; otherwise `h` is the frame's.
+/// The optimal point of a practice recording: the mvnx crate's recording pass (`pass`: REBA
+/// scoring, the time window, the idle filter, the optimal-frame rule, hand and axis; its `d`
+/// bounds are replaced by the task's) finds the optimal frame, the same one `mvnx optimal`
+/// prints for the same settings, and this returns it with its `(h, d)`. `d` is returned
+/// unclamped: the task's safety policy applies it in [`targets`]. When the frame's `h` is no
+/// measurement (its legs were not tracked: `frame.h_measured` is false) and the task gives the
+/// worker's `worker_to_robot.hand_height_m`, that is `h`; otherwise `h` is the frame's.
 ///
 /// # Errors
-/// [`HandoverError::Mvnx`] when the recording cannot be read or has no scorable frame.
+/// [`HandoverError::Mvnx`] when the recording cannot be read or keeps no scorable frame (the
+/// cause says why: none in the window, all skipped, all idle).
 pub fn optimal_worker_point(
     recording: &Path,
-    scoring: &ScoringSettings,
-    settings: &OptimalSettings,
+    pass: &PassSettings,
     task: &TaskDescription,
 ) -> Result<(OptimalFrame, WorkerPoint), HandoverError> {
-    let settings = OptimalSettings {
-        d_min_m: task.safety.d_range_m[0],
-        d_max_m: task.safety.d_range_m[1],
-        ..*settings
+    let settings = PassSettings {
+        optimal: OptimalSettings {
+            d_min_m: task.safety.d_range_m[0],
+            d_max_m: task.safety.d_range_m[1],
+            ..pass.optimal
+        },
+        ..pass.clone()
     };
-    let frame = mvnx::optimal_frame(recording, scoring, &settings).map_err(|cause| {
-        HandoverError::Mvnx {
-            path: recording.to_owned(),
-            cause,
-        }
-    })?;
+    let in_recording = |cause| HandoverError::Mvnx {
+        path: recording.to_owned(),
+        cause,
+    };
+    let frame = mvnx::pass::run_file(recording, &settings, &mut NoRows)
+        .and_then(|report| report.optimal_frame())
+        .map_err(in_recording)?;
     let point = crate::follow::worker_point_of(&frame, task);
     Ok((frame, point))
 }

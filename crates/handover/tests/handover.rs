@@ -2,6 +2,7 @@
 //! Appendix L), the safety bounds, IK on the Sawyer, plans, and an MVNX recording end to end.
 
 use approx::assert_relative_eq;
+use handover::mvnx::pass::PassSettings;
 use handover::mvnx::synthetic::{self, SyntheticPose};
 use handover::mvnx::{
     Configuration, Handedness, OptimalSettings, ScoringSettings, Writer, WriterSettings,
@@ -406,8 +407,10 @@ fn an_mvnx_recording_gives_h_and_d_then_a_plan() {
     let task = thesis();
     let (frame, point) = handover::optimal_worker_point(
         &path,
-        &ScoringSettings::imu_thesis(task.reba),
-        &OptimalSettings::new(Handedness::Right),
+        &PassSettings::new(
+            ScoringSettings::imu_thesis(task.reba),
+            OptimalSettings::new(Handedness::Right),
+        ),
         &task,
     )
     .unwrap();
@@ -431,8 +434,10 @@ fn an_mvnx_recording_gives_h_and_d_then_a_plan() {
     let missing = dir.path().join("missing.mvnx");
     let error = handover::optimal_worker_point(
         &missing,
-        &ScoringSettings::imu_thesis(thesis().reba),
-        &OptimalSettings::new(Handedness::Right),
+        &PassSettings::new(
+            ScoringSettings::imu_thesis(thesis().reba),
+            OptimalSettings::new(Handedness::Right),
+        ),
         &thesis(),
     )
     .unwrap_err();
@@ -453,8 +458,10 @@ fn h_comes_from_the_task_only_where_the_recording_cannot_measure_it() {
         task.worker_to_robot.hand_height_m = hand_height_m;
         handover::optimal_worker_point(
             &real(name),
-            &ScoringSettings::imu_thesis(task.reba),
-            &OptimalSettings::new(Handedness::Right),
+            &PassSettings::new(
+                ScoringSettings::imu_thesis(task.reba),
+                OptimalSettings::new(Handedness::Right),
+            ),
             &task,
         )
         .unwrap()
@@ -480,4 +487,52 @@ fn h_comes_from_the_task_only_where_the_recording_cannot_measure_it() {
         let error = task.validate().unwrap_err().to_string();
         assert!(error.contains("worker_to_robot.hand_height_m"), "{error}");
     }
+}
+
+#[test]
+fn handover_takes_the_optimal_frame_of_mvnxs_pass_with_its_window_and_idle_filter() {
+    use handover::mvnx::idle::IdleSettings;
+    use handover::mvnx::pass::{self, TimeWindow};
+    let task = thesis();
+    let whole = PassSettings::new(
+        ScoringSettings::standard(task.reba),
+        OptimalSettings::new(Handedness::Right),
+    );
+    let (global, _) =
+        handover::optimal_worker_point(&real("test_mocap.mvnx"), &whole, &task).unwrap();
+    // A window that leaves the whole-recording optimum (t = 0.6 s) out, and the idle filter.
+    let window = TimeWindow::new(Some(0.65), Some(1.9)).unwrap();
+    assert!(!window.contains(global.time_s), "{}", global.time_s);
+    let settings = PassSettings {
+        window,
+        idle: Some(IdleSettings {
+            min_duration_s: 0.3,
+            ..IdleSettings::default()
+        }),
+        ..whole.clone()
+    };
+    let (frame, point) =
+        handover::optimal_worker_point(&real("test_mocap.mvnx"), &settings, &task).unwrap();
+    // mvnx's own pass with the same settings (the task's d range is the thesis's [0.5, 0.8]).
+    let report = pass::run_file(&real("test_mocap.mvnx"), &settings, &mut pass::NoRows).unwrap();
+    assert!(report.idle_frames_dropped > 0);
+    let mvnx_frame = report.optimal.unwrap();
+    assert_eq!(task.safety.d_range_m, [0.5, 0.8]);
+    assert_eq!(frame, mvnx_frame);
+    assert_eq!(point.d_m, mvnx_frame.d_unclamped_m);
+    assert!(settings.window.contains(frame.time_s));
+    assert_ne!(frame.frame_index, global.frame_index);
+    // A window without frames is an error naming the recording and why.
+    let empty = PassSettings {
+        window: TimeWindow::new(Some(100.0), None).unwrap(),
+        ..whole
+    };
+    let error = handover::optimal_worker_point(&real("test_mocap.mvnx"), &empty, &task)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("test_mocap.mvnx"), "{error}");
+    assert!(
+        error.contains("no normal frame lies in the time window"),
+        "{error}"
+    );
 }

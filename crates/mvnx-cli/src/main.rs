@@ -16,15 +16,17 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use mvnx::figure::RebaTrace;
 use mvnx::frames_csv::{CSV_HEADER, write_csv_row};
-use mvnx::idle::{IdleFilter, IdleSettings};
+use mvnx::idle::IdleSettings;
+use mvnx::pass::{
+    NothingKept, PassObserver, PassReport, PassSettings, RecordingPass, StreamErrors, TimeWindow,
+};
 use mvnx::rula_core::reba::profile::TaskInputs;
 use mvnx::rula_core::reba::{Activity, Coupling, LegSupport, RebaLoad};
-use mvnx::summary::{RISK_BANDS, Summary, SummaryBuilder};
+use mvnx::summary::RISK_BANDS;
 use mvnx::synthetic;
 use mvnx::{
-    AnteroposteriorAxis, Configuration, Frame, FrameScore, FrameScorer, Handedness, MvnxError,
-    OptimalFrame, OptimalRule, OptimalSearch, OptimalSettings, Reader, ReaderSettings,
-    ScoringSettings, Writer, WriterSettings,
+    AnteroposteriorAxis, Configuration, Frame, FrameScore, Handedness, InputProgress, MvnxError,
+    OptimalRule, OptimalSettings, Reader, ScoringSettings, Writer, WriterSettings,
 };
 use output_set::OutputSet;
 use rayon::prelude::*;
@@ -206,23 +208,22 @@ struct WindowArgs {
     #[arg(long)]
     drop_idle: bool,
     /// Shortest stillness that counts as idle, seconds.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = IdleSettings::default().min_duration_s)]
     idle_min_s: f64,
     /// How far pelvis and hands may drift while idle, metres.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = IdleSettings::default().radius_m)]
     idle_radius_m: f64,
 }
 
 impl WindowArgs {
-    fn check(&self) -> Result<()> {
-        let (from, to) = (
-            self.from.unwrap_or(f64::NEG_INFINITY),
-            self.to.unwrap_or(f64::INFINITY),
-        );
-        if from.is_nan() || to.is_nan() || from > to {
-            bail!("--from {from} --to {to} is not a time window: expected from <= to");
-        }
-        Ok(())
+    fn window(&self) -> Result<TimeWindow> {
+        TimeWindow::new(self.from, self.to).map_err(|_| {
+            anyhow::anyhow!(
+                "--from {} --to {} is not a time window: expected from <= to",
+                self.from.unwrap_or(f64::NEG_INFINITY),
+                self.to.unwrap_or(f64::INFINITY)
+            )
+        })
     }
 
     /// The window as the user gave it: `--from 5 s --to 9 s`, `--from 100 s`, `(none)`.
@@ -235,19 +236,29 @@ impl WindowArgs {
         }
     }
 
-    fn contains(&self, time_s: f64) -> bool {
-        self.from.is_none_or(|f| time_s >= f) && self.to.is_none_or(|t| time_s <= t)
-    }
-
-    fn idle(&self) -> Result<Option<IdleFilter>> {
-        if !self.drop_idle {
-            return Ok(None);
-        }
-        Ok(Some(IdleFilter::new(IdleSettings {
+    fn idle(&self) -> Option<IdleSettings> {
+        self.drop_idle.then(|| IdleSettings {
             min_duration_s: self.idle_min_s,
             radius_m: self.idle_radius_m,
             ..IdleSettings::default()
-        })?))
+        })
+    }
+
+    /// The library's pass settings for these flags.
+    fn pass(
+        &self,
+        scoring: ScoringSettings,
+        optimal: OptimalSettings,
+        stream_errors: StreamErrors,
+    ) -> Result<PassSettings> {
+        let settings = PassSettings {
+            window: self.window()?,
+            idle: self.idle(),
+            stream_errors,
+            ..PassSettings::new(scoring, optimal)
+        };
+        settings.validate()?;
+        Ok(settings)
     }
 }
 
@@ -407,29 +418,11 @@ struct FileReport {
     configuration: String,
     frame_rate_hz: f64,
     profile: String,
-    /// Normal frames read (`type="normal"`, no negative index).
-    frames_read: u64,
-    /// Special frames (calibration poses, or a negative index), never scored.
-    special_frames: u64,
-    /// Frames of a `type` nobody knows (no negative index), not scored.
-    unknown_type_frames: u64,
-    /// The first of those: its index, type and place.
-    first_unknown_type: Option<String>,
-    frames_scored: u64,
-    frames_in_window: u64,
-    idle_frames_dropped: u64,
-    frames_with_errors: u64,
-    first_errors: Vec<String>,
-    truncated: Option<String>,
-    legs_assumed: bool,
-    /// Statistics of the frames kept; null when none was kept (no mean of nothing).
-    summary: Option<Summary>,
-    optimal: Option<OptimalFrame>,
+    /// The library's counts, summary and optimal frame.
+    #[serde(flatten)]
+    pass: PassReport,
     /// What a reader of the numbers should know (legs assumed, h not measured).
     notes: Vec<String>,
-    /// Normal frames' first and last time, seconds (for a window that missed them all).
-    #[serde(skip)]
-    span_s: Option<(f64, f64)>,
     outputs: Vec<PathBuf>,
 }
 
@@ -439,40 +432,36 @@ const H_NOT_MEASURED: &str = "h is not measured: the legs of this recording are 
 and give it (the handover task's worker_to_robot.hand_height_m, or handover plan --h H --d D)";
 
 impl FileReport {
-    /// Why nothing could be summarised, or `None` when something was.
+    /// Why nothing could be summarised, in the flags' words, or `None` when something was.
     fn nothing_scored(&self, window: &WindowArgs) -> Option<String> {
-        if self.summary.is_some() {
-            return None;
-        }
-        let unknown = if self.unknown_type_frames > 0 {
-            format!(
-                " ({} frames of an unknown type were not scored)",
-                self.unknown_type_frames
-            )
-        } else {
-            String::new()
-        };
-        Some(if self.frames_read == 0 {
-            format!("the recording has no normal frame to score{unknown}")
-        } else if self.frames_in_window == 0 {
-            let (first, last) = self.span_s.unwrap_or_default();
-            format!(
-                "no normal frame lies in the window {} (the {} normal frames span {first:.3}..={last:.3} s)",
+        Some(match self.pass.nothing_kept()? {
+            NothingKept::NoNormalFrame {
+                unknown_type_frames,
+            } => {
+                let unknown = if unknown_type_frames > 0 {
+                    format!(" ({unknown_type_frames} frames of an unknown type were not scored)")
+                } else {
+                    String::new()
+                };
+                format!("the recording has no normal frame to score{unknown}")
+            }
+            NothingKept::NoneInWindow {
+                frames_read,
+                span_s: (first, last),
+            } => format!(
+                "no normal frame lies in the window {} (the {frames_read} normal frames span {first:.3}..={last:.3} s)",
                 window.describe(),
-                self.frames_read
-            )
-        } else if self.frames_scored == 0 {
-            format!(
-                "none of the {} frames in the window could be scored ({} skipped, the first: {})",
-                self.frames_in_window,
-                self.frames_with_errors,
-                self.first_errors.first().map_or("", String::as_str)
-            )
-        } else {
-            format!(
-                "all {} scored frames were dropped as idle standing (--drop-idle)",
-                self.frames_scored
-            )
+            ),
+            NothingKept::NoneScored {
+                frames_in_window,
+                skipped,
+                first,
+            } => format!(
+                "none of the {frames_in_window} frames in the window could be scored ({skipped} skipped, the first: {first})",
+            ),
+            NothingKept::AllIdle { frames_scored } => format!(
+                "all {frames_scored} scored frames were dropped as idle standing (--drop-idle)"
+            ),
         })
     }
 }
@@ -514,15 +503,6 @@ impl FrameSink {
     }
 }
 
-/// Options shared by `score` and `optimal` for one pass over a file.
-struct Pass<'a> {
-    scoring: &'a ScoringSettings,
-    window: &'a WindowArgs,
-    optimal: OptimalSettings,
-    allow_truncated: bool,
-    all_channels: bool,
-}
-
 /// Everything a pass over one file yields besides the per-frame rows.
 struct PassResult {
     report: FileReport,
@@ -539,170 +519,95 @@ fn in_recording(path: &Path, cause: MvnxError) -> anyhow::Error {
     }
 }
 
-/// Reads, scores, filters and summarises one file, handing each kept frame to `row`.
-fn run_pass(
-    path: &Path,
-    pass: &Pass<'_>,
-    bar: Option<&ProgressBar>,
-    mut row: impl FnMut(&FrameScore) -> Result<()>,
-    keep_trace: bool,
-) -> Result<PassResult> {
-    let scorer_channels = if pass.all_channels {
-        mvnx::ChannelSet::ALL
-    } else {
-        FrameScorer::channels_for(pass.scoring)
-    };
-    let mut reader = Reader::open_with(
-        path,
-        ReaderSettings {
-            channels: scorer_channels,
-            ..ReaderSettings::default()
-        },
-    )
-    .map_err(|cause| in_recording(path, cause))?;
-    let header = reader.header().clone();
-    let scorer = FrameScorer::new(&header, pass.scoring.clone())
-        .map_err(|cause| in_recording(path, cause))?;
-    let progress = reader.progress();
-    let mut idle = pass.window.idle()?;
-    let mut summary = SummaryBuilder::new();
-    let mut search = OptimalSearch::new(pass.optimal)?;
-    let mut trace = Vec::new();
-    let mut frame = Frame::default();
-    let mut report = FileReport {
-        file: path.to_owned(),
-        configuration: header.subject.configuration.as_str().to_owned(),
-        frame_rate_hz: header.subject.frame_rate_hz,
-        profile: pass.scoring.profile.name.clone(),
-        frames_read: 0,
-        special_frames: 0,
-        unknown_type_frames: 0,
-        first_unknown_type: None,
-        frames_scored: 0,
-        frames_in_window: 0,
-        idle_frames_dropped: 0,
-        frames_with_errors: 0,
-        first_errors: Vec::new(),
-        truncated: None,
-        legs_assumed: !header.subject.configuration.legs_measured(),
-        summary: None,
-        optimal: None,
-        notes: Vec::new(),
-        span_s: None,
-        outputs: Vec::new(),
-    };
-    let mut row_error: Option<anyhow::Error> = None;
-    let mut keep = |s: FrameScore,
-                    summary: &mut SummaryBuilder,
-                    search: &mut OptimalSearch,
-                    trace: &mut Vec<(f32, u8)>| {
-        summary.push(&s);
-        search.push(&s);
-        if keep_trace {
+/// What the library's pass hands on: rows to the per-frame file, points to the figure's trace,
+/// the bytes read to the progress bar.
+struct Observer<'a, F> {
+    row: F,
+    /// The row writer's own error (it names the output file): the pass stops on it.
+    row_error: Option<anyhow::Error>,
+    trace: Option<Vec<(f32, u8)>>,
+    bar: Option<(&'a ProgressBar, InputProgress)>,
+}
+
+impl<F: FnMut(&FrameScore) -> Result<()>> PassObserver for Observer<'_, F> {
+    fn kept(&mut self, s: &FrameScore) -> std::io::Result<()> {
+        if let Some(trace) = self.trace.as_mut() {
             #[allow(clippy::cast_possible_truncation, reason = "plot coordinates")]
             trace.push((s.time_s as f32, s.reba.score));
         }
-        if row_error.is_none()
-            && let Err(e) = row(&s)
-        {
-            row_error = Some(e);
-        }
-    };
-    let skip = |report: &mut FileReport, e: &MvnxError| {
-        report.frames_with_errors += 1;
-        if report.first_errors.len() < 10 {
-            report.first_errors.push(e.to_string());
-        }
-    };
-    loop {
-        // A frame-local error spoils the frame's arrays, not its attributes: the frame still
-        // counts where it belongs (normal, in the window) before it is skipped.
-        let read_error = match reader.read_frame(&mut frame) {
-            Ok(true) => None,
-            Ok(false) => break,
-            Err(e) if e.is_frame_local() => Some(e),
-            Err(e) => {
-                if pass.allow_truncated {
-                    report.truncated = Some(e.to_string());
-                    break;
-                }
-                return Err(in_recording(path, e));
-            }
-        };
+        (self.row)(s).map_err(|e| {
+            let io = std::io::Error::other(format!("{e:#}"));
+            self.row_error = Some(e);
+            io
+        })
+    }
+
+    fn read(&mut self, frame: &Frame) {
         if frame.ordinal.is_multiple_of(512)
-            && let Some(bar) = bar
+            && let Some((bar, progress)) = &self.bar
         {
             bar.set_position(progress.bytes_read());
         }
-        if !frame.is_normal() {
-            if let Some(e) = &read_error {
-                skip(&mut report, e);
-            } else if frame.is_special() {
-                report.special_frames += 1;
-            } else {
-                report.unknown_type_frames += 1;
-                report.first_unknown_type.get_or_insert_with(|| {
-                    format!(
-                        "frame {} at {}: type {:?}",
-                        frame.id(),
-                        frame.location,
-                        frame.kind.as_str()
-                    )
-                });
-            }
-            continue;
-        }
-        report.frames_read += 1;
-        let t = frame.time_s();
-        report.span_s = Some(report.span_s.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
-        if !pass.window.contains(t) {
-            continue;
-        }
-        report.frames_in_window += 1;
-        if let Some(e) = &read_error {
-            skip(&mut report, e);
-            continue;
-        }
-        let s = match scorer.score(&frame) {
-            Ok(s) => s,
-            Err(e) => {
-                skip(&mut report, &e);
-                continue;
-            }
-        };
-        report.frames_scored += 1;
-        match idle.as_mut() {
-            Some(filter) => {
-                filter.push(s, &mut |s| keep(s, &mut summary, &mut search, &mut trace));
-            }
-            None => keep(s, &mut summary, &mut search, &mut trace),
-        }
     }
-    if let Some(filter) = idle.as_mut() {
-        filter.finish(&mut |s| keep(s, &mut summary, &mut search, &mut trace));
-        report.idle_frames_dropped = filter.idle_frames();
+}
+
+/// Runs the library's recording pass over one file, handing each kept frame to `row`; reads
+/// `channels` (`--all-channels`) or those scoring needs.
+fn run_pass(
+    path: &Path,
+    settings: &PassSettings,
+    channels: Option<mvnx::ChannelSet>,
+    bar: Option<&ProgressBar>,
+    row: impl FnMut(&FrameScore) -> Result<()>,
+    keep_trace: bool,
+) -> Result<PassResult> {
+    let mut reader_settings = settings.reader_settings();
+    if let Some(channels) = channels {
+        reader_settings.channels = channels;
     }
-    if let Some(e) = row_error {
-        return Err(e).with_context(|| format!("writing the frames of {}", path.display()));
-    }
-    report.summary = summary.summary();
-    report.optimal = if search.frames() > 0 {
-        Some(search.finish()?)
-    } else {
-        None
+    let mut reader =
+        Reader::open_with(path, reader_settings).map_err(|cause| in_recording(path, cause))?;
+    let header = reader.header().clone();
+    let mut observer = Observer {
+        row,
+        row_error: None,
+        trace: keep_trace.then(Vec::new),
+        bar: bar.map(|bar| (bar, reader.progress())),
     };
-    if report.legs_assumed {
-        report
-            .notes
-            .push("legs not tracked (UpperBody): legs scored as assumed, not measured".to_owned());
+    let pass = match RecordingPass::run(&mut reader, settings, &mut observer) {
+        Ok(pass) => pass,
+        Err(MvnxError::Rows { .. }) if observer.row_error.is_some() => {
+            let e = observer
+                .row_error
+                .take()
+                .unwrap_or_else(|| anyhow::anyhow!("rows"));
+            return Err(e).with_context(|| format!("writing the frames of {}", path.display()));
+        }
+        Err(e) => return Err(in_recording(path, e)),
+    };
+    let mut notes = Vec::new();
+    if pass.legs_assumed {
+        notes.push("legs not tracked (UpperBody): legs scored as assumed, not measured".to_owned());
     }
-    if report.optimal.as_ref().is_some_and(|o| !o.h_measured) {
-        report.notes.push(H_NOT_MEASURED.to_owned());
+    if pass.optimal.as_ref().is_some_and(|o| !o.h_measured) {
+        notes.push(H_NOT_MEASURED.to_owned());
     }
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
-    Ok(PassResult { report, trace })
+    let report = FileReport {
+        file: path.to_owned(),
+        configuration: header.subject.configuration.as_str().to_owned(),
+        frame_rate_hz: header.subject.frame_rate_hz,
+        profile: settings.scoring.profile.name.clone(),
+        pass,
+        notes,
+        outputs: Vec::new(),
+    };
+    Ok(PassResult {
+        report,
+        trace: observer.trace.unwrap_or_default(),
+    })
 }
 
 fn progress_bar(bars: &MultiProgress, path: &Path) -> Option<ProgressBar> {
@@ -724,7 +629,7 @@ fn progress_bar(bars: &MultiProgress, path: &Path) -> Option<ProgressBar> {
 
 fn score_file(
     args: &ScoreArgs,
-    scoring: &ScoringSettings,
+    settings: &PassSettings,
     path: &Path,
     bars: &MultiProgress,
 ) -> Result<FileReport> {
@@ -744,17 +649,11 @@ fn score_file(
     } else {
         Some(FrameSink::create(&mut outputs, &frames_path, args.format)?)
     };
-    let pass = Pass {
-        scoring,
-        window: &args.window,
-        optimal: args.optimal.settings(),
-        allow_truncated: args.allow_truncated,
-        all_channels: args.all_channels,
-    };
     let bar = progress_bar(bars, path);
     let PassResult { mut report, trace } = run_pass(
         path,
-        &pass,
+        settings,
+        args.all_channels.then_some(mvnx::ChannelSet::ALL),
         bar.as_ref(),
         |s| match sink.as_mut() {
             Some(sink) => sink.write(s),
@@ -767,7 +666,7 @@ fn score_file(
     }
     if args.figure {
         let figure = RebaTrace {
-            title: format!("REBA, {name} ({})", scoring.profile.name),
+            title: format!("REBA, {name} ({})", settings.scoring.profile.name),
             points: trace,
         };
         let (svg, png) = figures::add_svg_and_png(
@@ -808,9 +707,14 @@ fn jobs(requested: Option<usize>, files: usize) -> Result<usize> {
 }
 
 fn score(args: &ScoreArgs) -> Result<()> {
-    let scoring = args.task.scoring()?;
-    args.window.check()?;
-    args.optimal.settings().validate()?;
+    let stream_errors = if args.allow_truncated {
+        StreamErrors::KeepFramesRead
+    } else {
+        StreamErrors::Fail
+    };
+    let settings =
+        args.window
+            .pass(args.task.scoring()?, args.optimal.settings(), stream_errors)?;
     std::fs::create_dir_all(&args.output_dir)
         .with_context(|| format!("cannot create {}", args.output_dir.display()))?;
     let mut stems = std::collections::HashMap::new();
@@ -833,7 +737,7 @@ fn score(args: &ScoreArgs) -> Result<()> {
     let reports: Vec<(PathBuf, Result<FileReport>)> = pool.install(|| {
         args.files
             .par_iter()
-            .map(|file| (file.clone(), score_file(args, &scoring, file, &bars)))
+            .map(|file| (file.clone(), score_file(args, &settings, file, &bars)))
             .collect()
     });
     print_table(&reports)?;
@@ -864,14 +768,14 @@ fn print_table(reports: &[(PathBuf, Result<FileReport>)]) -> Result<()> {
         match report {
             Ok(r) => {
                 // A report without a summary is an error (`score_file`): it never gets here.
-                let Some(summary) = &r.summary else {
+                let Some(summary) = &r.pass.summary else {
                     continue;
                 };
                 let s = &summary.reba;
                 let bands: Vec<String> = (0..RISK_BANDS.len())
                     .map(|i| format!("{:>6.1}", 100.0 * s.band_share[i]))
                     .collect();
-                let optimal = r.optimal.as_ref().map_or_else(
+                let optimal = r.pass.optimal.as_ref().map_or_else(
                     || "-".to_owned(),
                     |o| {
                         format!(
@@ -902,15 +806,15 @@ fn print_table(reports: &[(PathBuf, Result<FileReport>)]) -> Result<()> {
                     outln!("{:<28} {note}", "");
                 }
                 warn_unknown_types(file, r);
-                if r.frames_with_errors > 0 {
+                if r.pass.frames_with_errors > 0 {
                     eprintln!(
                         "warning: {}: {} frames skipped, first: {}",
                         file.display(),
-                        r.frames_with_errors,
-                        r.first_errors.first().map_or("", String::as_str)
+                        r.pass.frames_with_errors,
+                        r.pass.first_errors.first().map_or("", String::as_str)
                     );
                 }
-                if let Some(t) = &r.truncated {
+                if let Some(t) = &r.pass.truncated {
                     eprintln!("warning: {}: read stopped early: {t}", file.display());
                 }
             }
@@ -923,36 +827,40 @@ fn print_table(reports: &[(PathBuf, Result<FileReport>)]) -> Result<()> {
 
 /// A warning for frames of an unknown `type`: they are not scored, and the user should know.
 fn warn_unknown_types(file: &Path, report: &FileReport) {
-    if let Some(first) = &report.first_unknown_type {
+    if let Some(first) = &report.pass.first_unknown_type {
         eprintln!(
             "warning: {}: {} frames of an unknown type were not scored (not normal, not a \
              calibration pose, no negative index), the first: {first}",
             file.display(),
-            report.unknown_type_frames
+            report.pass.unknown_type_frames
         );
     }
 }
 
 fn optimal(args: &OptimalArgs) -> Result<()> {
-    let scoring = args.task.scoring()?;
-    args.window.check()?;
-    let pass = Pass {
-        scoring: &scoring,
-        window: &args.window,
-        optimal: args.optimal.settings(),
-        allow_truncated: false,
-        all_channels: false,
-    };
+    let settings = args.window.pass(
+        args.task.scoring()?,
+        args.optimal.settings(),
+        StreamErrors::Fail,
+    )?;
     let bar = progress_bar(&MultiProgress::new(), &args.file);
-    let result = run_pass(&args.file, &pass, bar.as_ref(), |_| Ok(()), false)?;
+    let result = run_pass(
+        &args.file,
+        &settings,
+        None,
+        bar.as_ref(),
+        |_| Ok(()),
+        false,
+    )?;
     warn_unknown_types(&args.file, &result.report);
-    let Some(optimal) = result.report.optimal else {
+    let pass = &result.report.pass;
+    let Some(optimal) = pass.optimal else {
         // When frames were skipped, they are why: say how many and the first one's reason.
-        let skipped = match result.report.first_errors.first() {
+        let skipped = match pass.first_errors.first() {
             // The same words as the library's `MvnxError::NoFrames` from `optimal_frame`.
             Some(first) => format!(
                 ": {} frames were skipped, the first: {first}",
-                result.report.frames_with_errors
+                pass.frames_with_errors
             ),
             None => String::new(),
         };

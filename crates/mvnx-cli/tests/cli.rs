@@ -828,3 +828,63 @@ fn a_closed_stdout_ends_quietly_with_141_and_a_full_one_is_a_one_line_error() {
         }
     }
 }
+
+/// The real upper-body export the mvnx crate keeps as test data.
+fn test_mocap() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../mvnx/tests/data/test_mocap.mvnx")
+}
+
+#[test]
+fn optimal_and_score_print_the_librarys_pass_with_the_window_and_the_idle_filter() {
+    use mvnx::idle::IdleSettings;
+    use mvnx::pass::{self, PassSettings, TimeWindow};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let file = test_mocap();
+    let file = file.to_str().unwrap();
+    let parse = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
+    let global = parse(&ok(&mvnx(&["optimal", file], d)));
+    // A window that leaves the whole recording's optimum (t = 0.6 s) out.
+    let (from, to) = (0.65, 1.9);
+    let global_time = global["time_s"].as_f64().unwrap();
+    assert!(!(from..=to).contains(&global_time), "{global_time}");
+    let flags = [
+        "--from",
+        "0.65",
+        "--to",
+        "1.9",
+        "--drop-idle",
+        "--idle-min-s",
+        "0.3",
+    ];
+    let optimal = parse(&ok(&mvnx(&[&["optimal", file][..], &flags].concat(), d)));
+    let settings = PassSettings {
+        window: TimeWindow::new(Some(from), Some(to)).unwrap(),
+        idle: Some(IdleSettings {
+            min_duration_s: 0.3,
+            ..IdleSettings::default()
+        }),
+        ..PassSettings::new(
+            mvnx::ScoringSettings::standard(mvnx::rula_core::reba::profile::TaskInputs::default()),
+            mvnx::OptimalSettings::new(mvnx::Handedness::Right),
+        )
+    };
+    let report = pass::run_file(Path::new(file), &settings, &mut pass::NoRows).unwrap();
+    assert!(report.idle_frames_dropped > 0);
+    assert_eq!(
+        optimal,
+        serde_json::to_value(report.optimal.unwrap()).unwrap()
+    );
+    assert_ne!(optimal["frame_index"], global["frame_index"]);
+    let time = optimal["time_s"].as_f64().unwrap();
+    assert!((from..=to).contains(&time), "{time}");
+    // `score` with the same flags: the same optimal frame and the pass's counts.
+    ok(&mvnx(
+        &[&["score", file, "-o", "s"][..], &flags].concat(),
+        d,
+    ));
+    let summary = json(&d.join("s/test_mocap.summary.json"));
+    assert_eq!(summary["optimal"], optimal);
+    assert_eq!(summary["idle_frames_dropped"], report.idle_frames_dropped);
+    assert_eq!(summary["frames_in_window"], report.frames_in_window);
+}

@@ -264,6 +264,15 @@ pub enum MvnxError {
         /// What rula-core said.
         cause: rula_core::RulaError,
     },
+    /// A recording pass could not hand a kept frame's row on (its [`crate::pass::PassObserver`]
+    /// failed: a full disk, a closed pipe).
+    #[error("cannot hand on the row of frame {frame}: {cause}")]
+    Rows {
+        /// The frame's index.
+        frame: i64,
+        /// What the observer said.
+        cause: std::io::Error,
+    },
     /// No frame was left to search (empty recording or everything filtered out).
     #[error("no normal frame to search for the optimal frame{context}")]
     NoFrames {

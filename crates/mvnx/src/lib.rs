@@ -14,6 +14,9 @@
 //!   [`ScoringSettings::standard`]).
 //! - [`optimal_frame`] finds the ergonomically optimal frame and its `h` and
 //!   `d` for the cobot (spec `cobot-handover.md`, step 4).
+//! - [`pass`] runs the whole pass over a recording (time window, idle filter, REBA per
+//!   frame, summary, optimal frame) as `mvnx score`, `mvnx optimal` and `handover` do;
+//!   [`frames_csv`] is its per-frame CSV.
 //!
 //! ```
 //! use mvnx::rula_core::reba::profile::TaskInputs;
@@ -48,6 +51,7 @@ mod header;
 pub mod idle;
 mod numbers;
 pub mod optimal;
+pub mod pass;
 mod reader;
 pub mod scoring;
 pub mod summary;

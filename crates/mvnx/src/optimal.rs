@@ -25,9 +25,10 @@ use std::path::Path;
 use nalgebra::{Point3, Vector3};
 use rula_core::reba::RebaScore;
 
+use crate::MvnxError;
+use crate::pass::{NoRows, PassSettings, RecordingPass};
 use crate::reader::{Reader, ReaderSettings};
 use crate::scoring::{FrameScore, FrameScorer, LegsSource, ScoringSettings};
-use crate::{Frame, MvnxError};
 
 /// The worker's dominant hand (a user input in the thesis).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -424,61 +425,26 @@ fn longest_run(frames: &[FrameScore]) -> (usize, usize) {
     best
 }
 
-/// Scores every normal frame of an opened reader and searches the optimal frame.
+/// Scores every normal frame of an opened reader and searches the optimal frame: a
+/// [`crate::pass`] over the whole recording without the idle filter.
 ///
-/// Only normal frames are scored ([`Frame::is_normal`]: special frames, also those MVN 4.x
+/// Only normal frames are scored ([`crate::Frame::is_normal`]: special frames, also those MVN 4.x
 /// numbers below zero, and frames of an unknown `type` are passed over). Frames with errors
 /// of their own (a wrong count, an angle rula-core rejects, a pelvis orientation that is no
-/// rotation) are skipped; a stream error (malformed or truncated XML) ends
+/// rotation, a missing channel) are skipped; a stream error (malformed or truncated XML) ends
 /// the search with that error.
 ///
 /// # Errors
 /// Header lookups ([`FrameScorer::new`]), stream errors, settings, or
-/// [`MvnxError::NoFrames`].
+/// [`MvnxError::NoFrames`] (saying why: e.g. how many frames were skipped and the first
+/// one's reason).
 pub fn optimal_frame_from_reader<R: std::io::BufRead>(
     reader: &mut Reader<R>,
     scoring: &ScoringSettings,
     settings: &OptimalSettings,
 ) -> Result<OptimalFrame, MvnxError> {
-    let scorer = FrameScorer::new(reader.header(), scoring.clone())?;
-    let mut search = OptimalSearch::new(*settings)?;
-    let mut frame = Frame::default();
-    // Frames skipped, and the first one's reason: when nothing is left to search, they are why.
-    let mut skipped = 0u64;
-    let mut first_skipped = None;
-    let mut skip = |e: MvnxError| {
-        skipped += 1;
-        first_skipped.get_or_insert(e);
-    };
-    loop {
-        match reader.read_frame(&mut frame) {
-            Ok(true) => {}
-            Ok(false) => break,
-            Err(e) if e.is_frame_local() => {
-                skip(e);
-                continue;
-            }
-            Err(e) => return Err(e),
-        }
-        if !frame.is_normal() {
-            continue;
-        }
-        match scorer.score(&frame) {
-            Ok(score) => search.push(&score),
-            Err(
-                e @ (MvnxError::Scoring { .. }
-                | MvnxError::Degenerate { .. }
-                | MvnxError::NotARotation { .. }),
-            ) => skip(e),
-            Err(e) => return Err(e),
-        }
-    }
-    match (search.finish(), first_skipped) {
-        (Err(MvnxError::NoFrames { context }), Some(first)) => Err(MvnxError::NoFrames {
-            context: format!("{context}: {skipped} frames were skipped, the first: {first}"),
-        }),
-        (result, _) => result,
-    }
+    let settings = PassSettings::new(scoring.clone(), *settings);
+    RecordingPass::run(reader, &settings, &mut NoRows)?.optimal_frame()
 }
 
 /// The optimal frame of a recording file (`.mvnx` or `.mvnx.gz`).

@@ -442,3 +442,90 @@ fn the_generators_mvnx_4_special_frames_are_as_mvn_2019_exports_them() {
         real.normal_frame_children.iter().collect::<Vec<_>>()
     );
 }
+
+/// The recording pass on test_mocap.mvnx with a time window and the idle filter, checked
+/// against its own rows: the first-minimum rule over what it kept, found by brute force.
+#[test]
+fn the_recording_pass_searches_only_the_frames_it_keeps() {
+    use mvnx::idle::IdleSettings;
+    use mvnx::pass::{self, PassSettings, TimeWindow};
+    use mvnx::{FrameScore, OptimalRule};
+
+    let optimal = OptimalSettings::new(Handedness::Right).with_rule(OptimalRule::FirstMinimum);
+    let whole = PassSettings::new(standard(), optimal);
+    let global = pass::run_file(&data("test_mocap.mvnx"), &whole, &mut pass::NoRows)
+        .unwrap()
+        .optimal
+        .unwrap();
+    // The old entry point is the pass over the whole recording without the idle filter.
+    let old = mvnx::optimal_frame(&data("test_mocap.mvnx"), &standard(), &optimal).unwrap();
+    assert_eq!(old, global);
+    // A window that leaves the global optimum out, and the idle filter with a short stillness.
+    let window = TimeWindow::new(Some(0.65), Some(1.9)).unwrap();
+    assert!(!window.contains(global.time_s), "{}", global.time_s);
+    let settings = PassSettings {
+        window,
+        idle: Some(IdleSettings {
+            min_duration_s: 0.3,
+            ..IdleSettings::default()
+        }),
+        ..whole.clone()
+    };
+    let mut rows: Vec<FrameScore> = Vec::new();
+    let report = pass::run_file(
+        &data("test_mocap.mvnx"),
+        &settings,
+        &mut |s: &FrameScore| {
+            rows.push(*s);
+            Ok(())
+        },
+    )
+    .unwrap();
+    assert!(report.idle_frames_dropped > 0, "{report:?}");
+    assert_eq!(
+        rows.len() as u64,
+        report.frames_scored - report.idle_frames_dropped
+    );
+    assert!(rows.iter().all(|s| window.contains(s.time_s)));
+    // The normal frames of the file's text inside the window (a plain scan of `time`, in
+    // milliseconds, independent of the reader).
+    let text = text("test_mocap.mvnx");
+    let in_window = frames_of(&text)
+        .iter()
+        .filter(|(tag, _)| attribute(tag, "type") == Some("normal"))
+        .filter(|(tag, _)| {
+            let ms: f64 = attribute(tag, "time").unwrap().parse().unwrap();
+            window.contains(ms / 1000.0)
+        })
+        .count() as u64;
+    assert_eq!(report.frames_in_window, in_window);
+    // First minimum by brute force over the kept rows.
+    let best = rows
+        .iter()
+        .fold(None::<&FrameScore>, |best, s| match best {
+            Some(b) if b.reba.score <= s.reba.score => Some(b),
+            _ => Some(s),
+        })
+        .unwrap();
+    let found = report.optimal_frame().unwrap();
+    assert_eq!(found.ordinal, best.ordinal);
+    assert_eq!(found.frames_searched, rows.len());
+    assert!(window.contains(found.time_s));
+    assert_ne!(found.ordinal, global.ordinal);
+    // A window with no frame says so.
+    let empty = PassSettings {
+        window: TimeWindow::new(Some(100.0), None).unwrap(),
+        ..whole
+    };
+    let error = pass::run_file(&data("test_mocap.mvnx"), &empty, &mut pass::NoRows)
+        .unwrap()
+        .optimal_frame()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("no normal frame lies in the time window"),
+        "{error}"
+    );
+    assert!(TimeWindow::new(Some(2.0), Some(1.0)).is_err());
+    assert!(TimeWindow::new(Some(f64::NAN), None).is_err());
+}

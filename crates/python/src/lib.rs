@@ -21,11 +21,10 @@ use ew_builder::{BuildSettings, BuildStage, OperatorProfile};
 use ew_query::nalgebra::Point3;
 use ew_query::{ErgonomicWorkspace, EwFile, Query};
 use mvnx::optimal::{AnteroposteriorAxis, Handedness, OptimalRule, OptimalSettings};
+use mvnx::pass::{NoRows, PassSettings, RecordingPass};
 use mvnx::rula_core::reba::profile::TaskInputs;
-use mvnx::summary::SummaryBuilder;
 use mvnx::{
-    Channel, ChannelSet, Frame, FrameScorer, MvnxError, OptimalSearch, Reader, ReaderSettings,
-    ScoringSettings,
+    Channel, ChannelSet, Frame, FrameScore, MvnxError, Reader, ReaderSettings, ScoringSettings,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -284,28 +283,13 @@ impl Recording {
     }
 }
 
-/// What a scoring pass keeps besides the rows.
+/// A scoring pass: the reader and mvnx's recording pass over it.
 struct Pass {
     reader: BoxedReader,
-    scorer: FrameScorer,
-    summary: SummaryBuilder,
-    search: OptimalSearch,
-    frame: Frame,
-    special_frames: u64,
-    frames_read: u64,
-    frames_scored: u64,
-    frames_with_errors: u64,
-    first_errors: Vec<String>,
+    pass: RecordingPass,
 }
 
 impl Pass {
-    fn skip(&mut self, e: &MvnxError) {
-        self.frames_with_errors += 1;
-        if self.first_errors.len() < 10 {
-            self.first_errors.push(e.to_string());
-        }
-    }
-
     /// Scores up to `max_frames` normal frames, writing their CSV rows when `rows` is set;
     /// returns the number scored (0 at the end).
     fn advance(
@@ -313,46 +297,14 @@ impl Pass {
         max_frames: usize,
         rows: &mut Option<Vec<u8>>,
     ) -> Result<usize, MvnxError> {
-        let mut scored = 0;
-        while scored < max_frames {
-            let read_error = match self.reader.read_frame(&mut self.frame) {
-                Ok(true) => None,
-                Ok(false) => break,
-                Err(e) if e.is_frame_local() => Some(e),
-                Err(e) => return Err(e),
-            };
-            if !self.frame.is_normal() {
-                if let Some(e) = &read_error {
-                    self.skip(e);
-                } else if self.frame.is_special() {
-                    self.special_frames += 1;
-                }
-                continue;
-            }
-            self.frames_read += 1;
-            if let Some(e) = &read_error {
-                self.skip(e);
-                continue;
-            }
-            let s = match self.scorer.score(&self.frame) {
-                Ok(s) => s,
-                Err(e) => {
-                    self.skip(&e);
-                    continue;
-                }
-            };
-            self.frames_scored += 1;
-            scored += 1;
-            self.summary.push(&s);
-            self.search.push(&s);
-            if let Some(out) = rows.as_mut() {
-                mvnx::frames_csv::write_csv_row(out, &s).map_err(|e| MvnxError::Open {
-                    path: PathBuf::from("(memory)"),
-                    cause: e,
-                })?;
-            }
-        }
-        Ok(scored)
+        self.pass.advance(
+            &mut self.reader,
+            max_frames,
+            &mut |s: &FrameScore| match rows.as_mut() {
+                Some(out) => mvnx::frames_csv::write_csv_row(out, s),
+                None => Ok(()),
+            },
+        )
     }
 }
 
@@ -379,34 +331,15 @@ impl ScorePass {
     ) -> PyResult<Self> {
         let scoring = scoring_settings(profile, task_json)?;
         let optimal = optimal_settings(handedness, rule, median_window)?;
+        let settings = PassSettings::new(scoring, optimal);
         let reader = py
-            .detach(|| {
-                Reader::open_with(
-                    &path,
-                    ReaderSettings {
-                        channels: FrameScorer::channels_for(&scoring),
-                        ..ReaderSettings::default()
-                    },
-                )
-            })
+            .detach(|| Reader::open_with(&path, settings.reader_settings()))
             .map_err(|e| in_recording(&path, &e))?;
-        let scorer =
-            FrameScorer::new(reader.header(), scoring).map_err(|e| in_recording(&path, &e))?;
-        let search = OptimalSearch::new(optimal).map_err(err)?;
+        let pass =
+            RecordingPass::new(reader.header(), &settings).map_err(|e| in_recording(&path, &e))?;
         Ok(Self {
             path,
-            pass: Mutex::new(Some(Pass {
-                reader,
-                scorer,
-                summary: SummaryBuilder::new(),
-                search,
-                frame: Frame::default(),
-                special_frames: 0,
-                frames_read: 0,
-                frames_scored: 0,
-                frames_with_errors: 0,
-                first_errors: Vec::new(),
-            })),
+            pass: Mutex::new(Some(Pass { reader, pass })),
         })
     }
 
@@ -441,24 +374,19 @@ impl ScorePass {
         let pass = lock(&self.pass)?
             .take()
             .ok_or_else(|| err("this scoring pass is finished"))?;
-        let optimal = if pass.search.frames() > 0 {
-            Some(
-                pass.search
-                    .finish()
-                    .map_err(|e| in_recording(&self.path, &e))?,
-            )
-        } else {
-            None
-        };
+        let report = pass
+            .pass
+            .finish(&mut NoRows)
+            .map_err(|e| in_recording(&self.path, &e))?;
         let report = serde_json::json!({
             "file": self.path,
-            "frames_read": pass.frames_read,
-            "special_frames": pass.special_frames,
-            "frames_scored": pass.frames_scored,
-            "frames_with_errors": pass.frames_with_errors,
-            "first_errors": pass.first_errors,
-            "summary": pass.summary.summary(),
-            "optimal": optimal,
+            "frames_read": report.frames_read,
+            "special_frames": report.special_frames,
+            "frames_scored": report.frames_scored,
+            "frames_with_errors": report.frames_with_errors,
+            "first_errors": report.first_errors,
+            "summary": report.summary,
+            "optimal": report.optimal,
         });
         serde_json::to_string(&report).map_err(err)
     }
