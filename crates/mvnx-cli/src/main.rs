@@ -844,14 +844,7 @@ fn optimal(args: &OptimalArgs) -> Result<()> {
         StreamErrors::Fail,
     )?;
     let bar = progress_bar(&MultiProgress::new(), &args.file);
-    let result = run_pass(
-        &args.file,
-        &settings,
-        None,
-        bar.as_ref(),
-        |_| Ok(()),
-        false,
-    )?;
+    let result = run_pass(&args.file, &settings, None, bar.as_ref(), |_| Ok(()), false)?;
     warn_unknown_types(&args.file, &result.report);
     let pass = &result.report.pass;
     let Some(optimal) = pass.optimal else {
