@@ -861,3 +861,46 @@ fn write_fuzz_seeds() {
         std::fs::write(dir.join(name), bytes).unwrap();
     }
 }
+
+#[test]
+fn a_pass_stops_at_its_observers_error_and_keeps_what_a_truncated_file_gave() {
+    use mvnx::pass::{NoRows, PassSettings, RecordingPass, StreamErrors};
+    let h = header(Configuration::FullBody);
+    let bytes = recording(&h, &trace(&[1, 0, 2, 1, 0, 1]), WriterSettings::default());
+    let settings = PassSettings::new(
+        ScoringSettings::standard(TaskInputs::default()),
+        OptimalSettings::new(Handedness::Right).with_rule(OptimalRule::FirstMinimum),
+    );
+    // An observer that fails at its third row: the pass ends there, naming that frame.
+    let mut rows = 0;
+    let mut reader = Reader::new(bytes.as_slice()).unwrap();
+    let error = RecordingPass::run(&mut reader, &settings, &mut |_: &mvnx::FrameScore| {
+        rows += 1;
+        if rows == 3 {
+            return Err(std::io::Error::other("disk full"));
+        }
+        Ok(())
+    })
+    .unwrap_err();
+    assert!(matches!(error, MvnxError::Rows { frame: 2, .. }), "{error}");
+    assert!(error.to_string().contains("disk full"), "{error}");
+    assert_eq!(rows, 3);
+    // The file cut inside its fifth normal frame: with KeepFramesRead the four before it count.
+    let text = String::from_utf8(bytes).unwrap();
+    let cut = text.match_indices("<frame ").nth(3 + 4).unwrap().0 + 40;
+    let truncated = text[..cut].as_bytes();
+    let mut reader = Reader::new(truncated).unwrap();
+    let fail = RecordingPass::run(&mut reader, &settings, &mut NoRows).unwrap_err();
+    assert!(matches!(fail, MvnxError::Truncated { .. }), "{fail}");
+    let keep = PassSettings {
+        stream_errors: StreamErrors::KeepFramesRead,
+        ..settings
+    };
+    let mut reader = Reader::new(truncated).unwrap();
+    let report = RecordingPass::run(&mut reader, &keep, &mut NoRows).unwrap();
+    assert!(report.truncated.is_some());
+    assert_eq!(report.frames_scored, 4);
+    // Levels 1, 0, 2, 1: the first minimum is frame 1 (REBA 1).
+    let best = report.optimal_frame().unwrap();
+    assert_eq!((best.frame_index, best.reba), (1, 1));
+}
