@@ -888,7 +888,7 @@ fn a_pass_stops_at_its_observers_error_and_keeps_what_a_truncated_file_gave() {
     // The file cut inside its fifth normal frame: with KeepFramesRead the four before it count.
     let text = String::from_utf8(bytes).unwrap();
     let cut = text.match_indices("<frame ").nth(3 + 4).unwrap().0 + 40;
-    let truncated = text[..cut].as_bytes();
+    let truncated = &text.as_bytes()[..cut];
     let mut reader = Reader::new(truncated).unwrap();
     let fail = RecordingPass::run(&mut reader, &settings, &mut NoRows).unwrap_err();
     assert!(matches!(fail, MvnxError::Truncated { .. }), "{fail}");
