@@ -156,6 +156,8 @@ pub struct ErgonomicWorkspace {
     aabb_min: Point3<f64>,
     aabb_max: Point3<f64>,
     volume_m3: f64,
+    /// [`crate::checksum`] of the mesh, computed once at construction.
+    checksum: u64,
 }
 
 fn to_array(v: &Vector3<f64>) -> [f64; 3] {
@@ -261,6 +263,7 @@ impl ErgonomicWorkspace {
             aabb_max = aabb_max.sup(p);
         }
         let volume_m3 = mesh::enclosed_volume_m3(&vertices, &triangles);
+        let checksum = crate::file::checksum(&vertices, &triangles);
         let edge_sum: f64 = triangles
             .iter()
             .map(|t| {
@@ -290,6 +293,7 @@ impl ErgonomicWorkspace {
             aabb_min,
             aabb_max,
             volume_m3,
+            checksum,
         })
     }
 
@@ -527,6 +531,15 @@ impl ErgonomicWorkspace {
     #[must_use]
     pub fn volume_m3(&self) -> f64 {
         self.volume_m3
+    }
+
+    /// The mesh's FNV-1a checksum ([`crate::checksum`], the number an EW file's `checksum`
+    /// field writes in hex), computed once at construction: two workspaces with the same
+    /// checksum hold the same mesh and give the same answers, wherever they live in memory, so
+    /// a cache of answers can be keyed by it.
+    #[must_use]
+    pub fn checksum(&self) -> u64 {
+        self.checksum
     }
 
     /// Heap bytes of the query structures (the BVH with its triangle records, pseudo-normals

@@ -313,3 +313,43 @@ fn vertices_and_edge_midpoints_are_inside() {
     }
     assert!(checked > 15_000, "{checked}");
 }
+
+/// FNV-1a 64 written out here from its definition (offset basis 0xcbf29ce484222325, prime
+/// 0x100000001b3) over the format's byte order: every coordinate as little-endian f64, then
+/// every index as little-endian u32.
+fn fnv1a_of(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> u64 {
+    let mut bytes = Vec::new();
+    for p in vertices {
+        for c in [p.x, p.y, p.z] {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for t in triangles {
+        for i in t {
+            bytes.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |hash, &b| {
+        (hash ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+#[test]
+fn the_checksum_is_the_meshs_fnv1a_and_follows_its_content_only() {
+    let (v, t) =
+        shapes::axis_aligned_box(Point3::new(-0.1, 0.2, -0.3), Point3::new(0.1, 0.4, -0.1));
+    let ew = ErgonomicWorkspace::from_mesh(v.clone(), t.clone()).unwrap();
+    assert_eq!(ew.checksum(), fnv1a_of(&v, &t));
+    let clone = ew.clone();
+    assert_eq!(clone.checksum(), ew.checksum());
+    // The same counts, one coordinate 1 mm further out: another checksum.
+    let mut moved = v.clone();
+    let far = moved
+        .iter()
+        .position(|p| p.x > 0.0 && p.y > 0.3 && p.z > -0.2)
+        .unwrap();
+    moved[far].x += 1e-3;
+    let other = ErgonomicWorkspace::from_mesh(moved.clone(), t.clone()).unwrap();
+    assert_eq!(other.checksum(), fnv1a_of(&moved, &t));
+    assert_ne!(other.checksum(), ew.checksum());
+}

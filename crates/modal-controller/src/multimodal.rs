@@ -9,8 +9,8 @@ use crate::error::ControllerError;
 use crate::safety::{Admission, Limiter, VelocityFilter, Watchdog, wrapped_difference};
 use crate::settings::{Boundary, EwQueryPolicy, ModeSwitch, MultimodalSettings, RotationLaw};
 use crate::so3;
-use crate::types::{Command, Diagnostics, Fault, LeaderSample, Mode, Workspaces};
 use crate::warm::NextQuery;
+use crate::{Command, Diagnostics, Fault, LeaderSample, Mode, Workspaces};
 
 /// Safety margin on the inside bound against rounding in the transform and the distance, m.
 const INSIDE_BOUND_MARGIN_M: f64 = 1e-9;
@@ -35,21 +35,24 @@ enum RotationState {
 }
 
 /// A ball in the shoulder frame that lies inside the EW (from the last exact query), and the
-/// EW it belongs to (address, vertex and triangle counts).
+/// EW it belongs to (its [`EwKey`]).
 #[derive(Debug, Clone, Copy)]
 struct InsideBound {
     centre: Point3<f64>,
     radius_m: f64,
-    ew_key: (usize, usize, usize),
+    ew_key: EwKey,
 }
 
-/// Identifies an EW for [`InsideBound`].
-fn ew_key(ew: &ErgonomicWorkspace) -> (usize, usize, usize) {
-    (
-        std::ptr::from_ref(ew) as usize,
-        ew.vertices().len(),
-        ew.triangles().len(),
-    )
+/// Identifies an EW's content for [`InsideBound`]: the mesh's checksum
+/// ([`ErgonomicWorkspace::checksum`], computed once when the EW was built) and its vertex and
+/// triangle counts. Never its memory address: another EW can take the place of a dropped one
+/// (the bound must not carry over to it), and the same EW can be moved or cloned (the bound
+/// stays true).
+type EwKey = (u64, usize, usize);
+
+/// The [`EwKey`] of an EW.
+fn ew_key(ew: &ErgonomicWorkspace) -> EwKey {
+    (ew.checksum(), ew.vertices().len(), ew.triangles().len())
 }
 
 /// The previous handle sample the increments are taken from.

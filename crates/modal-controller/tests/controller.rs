@@ -1105,3 +1105,64 @@ fn prepare_next_changes_nothing_a_step_computes() {
         "the path left the EW ({velocity_steps} velocity steps)"
     );
 }
+
+fn skipping_controller() -> MultimodalController {
+    let settings = MultimodalSettings {
+        ew_query: EwQueryPolicy::SkipWhileProvablyInside,
+        ..law_only(RotationLaw::So3, ModeSwitch::Bumpless)
+    };
+    MultimodalController::new(settings, &Isometry3::identity()).expect("valid settings")
+}
+
+fn at_x(k: usize, x: f64) -> LeaderSample {
+    sample(k, Vector3::new(x, 0.0, 0.0), Vector3::zeros())
+}
+
+/// The inside bound (the ball the last exact query proved inside) belongs to the EW's content:
+/// an EW put in the place of another, with the same vertex and triangle counts, is queried
+/// again. Keyed by address, the controller kept the first cube's 5 cm ball and called a point
+/// 1 cm outside the new 1 cm cube inside (pose mode, no force).
+#[test]
+fn another_ew_at_the_same_address_is_queried_again() {
+    let mut c = skipping_controller();
+    let mut slot = cube(HALF);
+    let address = std::ptr::from_ref(&slot);
+    let first = c.step(&at_x(0, 0.0), &workspaces(&slot), DT);
+    assert!(first.diagnostics.ew_query.is_some_and(|q| q.inside));
+    let skipped = c.step(&at_x(1, 0.01), &workspaces(&slot), DT);
+    assert!(
+        skipped.diagnostics.ew_query.is_none(),
+        "1 cm from the centre of the 5 cm cube is provably inside"
+    );
+    slot = cube(0.01);
+    assert_eq!(
+        std::ptr::from_ref(&slot),
+        address,
+        "the same place in memory"
+    );
+    let outside = c.step(&at_x(2, 0.02), &workspaces(&slot), DT);
+    let q = outside.diagnostics.ew_query.expect("a new EW is queried");
+    assert!(!q.inside);
+    assert!((q.distance_m - 0.01).abs() < 1e-12, "{}", q.distance_m);
+    assert_eq!(outside.translation_mode, Mode::Velocity);
+    // The spring to the closest point (0.01, 0, 0): K · 1 cm back along −x.
+    assert!((outside.leader_wrench.force_n.x + K * 0.01).abs() < 1e-9);
+}
+
+/// The same content elsewhere in memory (a clone, a moved EW) keeps the bound: the query is
+/// skipped as it is for the original. Keyed by address, every clone cost a query.
+#[test]
+fn the_same_ew_at_another_address_keeps_the_inside_bound() {
+    let mut c = skipping_controller();
+    let original = cube(HALF);
+    let first = c.step(&at_x(0, 0.0), &workspaces(&original), DT);
+    assert!(first.diagnostics.ew_query.is_some_and(|q| q.inside));
+    let moved = Box::new(original.clone());
+    assert!(!std::ptr::eq(&*moved, &original), "another place in memory");
+    let skipped = c.step(&at_x(1, 0.01), &workspaces(&moved), DT);
+    assert!(skipped.diagnostics.ew_query.is_none(), "the bound holds");
+    assert_eq!(skipped.translation_mode, Mode::Pose);
+    // Past the bound (5 cm − 1e-9) the query runs again, on either copy.
+    let queried = c.step(&at_x(2, 0.06), &workspaces(&moved), DT);
+    assert!(queried.diagnostics.ew_query.is_some_and(|q| !q.inside));
+}
