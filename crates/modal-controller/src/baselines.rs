@@ -10,8 +10,8 @@ use crate::error::ControllerError;
 use crate::multimodal::check_reference;
 use crate::safety::{Admission, Limiter, Watchdog};
 use crate::settings::{BaselineSettings, MultimodalSettings};
-use crate::types::{ClutchPedal, Command, Diagnostics, Fault, LeaderSample, Mode, Workspaces};
 use crate::warm::NextQuery;
+use crate::{ClutchPedal, Command, Diagnostics, Fault, LeaderSample, Mode, Workspaces};
 
 /// Whether the pose–pose core reads the clutch pedal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

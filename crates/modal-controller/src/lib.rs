@@ -62,26 +62,32 @@ pub use haptics;
 pub use nalgebra;
 
 mod baselines;
+mod command;
 mod error;
+mod fault;
 mod kind;
+mod mode;
 mod multimodal;
 mod safety;
+mod sample;
 mod settings;
 mod so3;
-mod types;
 mod warm;
+mod workspaces;
 
 pub use baselines::{ClutchController, ConventionalController};
+pub use command::{Command, Diagnostics, LimitFlags};
 pub use error::ControllerError;
+pub use fault::Fault;
 pub use kind::ControllerKind;
+pub use mode::Mode;
 pub use multimodal::MultimodalController;
+pub use sample::{ClutchPedal, LeaderSample};
 pub use settings::{
     BaselineSettings, Boundary, EwQueryPolicy, ModeSwitch, MotionLimits, MultimodalSettings,
     RotationLaw, WatchdogSettings,
 };
-pub use types::{
-    ClutchPedal, Command, Diagnostics, Fault, LeaderSample, LimitFlags, Mode, Workspaces,
-};
+pub use workspaces::Workspaces;
 
 use nalgebra::Isometry3;
 

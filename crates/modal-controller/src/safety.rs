@@ -5,7 +5,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::settings::{MotionLimits, WatchdogSettings};
 use crate::so3;
-use crate::types::{Fault, LeaderSample, LimitFlags};
+use crate::{Fault, LeaderSample, LimitFlags};
 
 /// What the watchdog made of this cycle's input.
 #[derive(Debug, Clone, Copy)]
