@@ -24,7 +24,7 @@ use nalgebra::{Point3, Vector3};
 use rula_core::arm::{ArmRulaSettings, shoulder_angles};
 use rula_core::tables::rula_table_a;
 
-use crate::kinematics::{ElbowFrame, thesis_elbow_filter};
+use crate::arm_model::{ElbowFrame, thesis_elbow_filter};
 use crate::profile::{AngleRange, HumeralRotationLimits, OperatorProfile};
 
 /// Elbows scored on the circle when the rotation range is partial.

@@ -7,7 +7,8 @@
 //! 1. [`OperatorProfile`]: arm lengths, which arm, the shoulder's pose in the device frame,
 //!    the palm offset, the sweep's sampling and resolution, the arm-only RULA thresholds.
 //! 2. [`sweep`]: elbow points on the sphere (the thesis's filter) × elbow bend × upper-arm
-//!    rotation, scored with rula-core's arm-only RULA; the RULA-1 cloud.
+//!    rotation of the human arm model ([`arm_model`]), scored with rula-core's arm-only RULA;
+//!    the RULA-1 cloud.
 //! 3. [`exact::ExactSet`]: decides whether a point is in the exact RULA-1 set.
 //! 4. [`reconstruct()`]: occupancy from the cloud, exact classification of the grid,
 //!    marching tetrahedra with exact (bisected) vertices, a topological proof ([`reconstruct::check_mesh`]).
@@ -38,11 +39,11 @@ use ew_query::{ErgonomicWorkspace, EwFile, EwMetadata};
 use nalgebra::Point3;
 use serde::Serialize;
 
+pub mod arm_model;
 mod error;
 pub mod exact;
 pub mod export;
 pub mod fidelity;
-pub mod kinematics;
 pub mod preview;
 pub mod profile;
 pub mod reconstruct;

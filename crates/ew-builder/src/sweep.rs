@@ -17,7 +17,7 @@ use rula_core::arm::{ArmRulaSettings, shoulder_angles};
 use rula_core::tables::rula_table_a;
 use serde::Serialize;
 
-use crate::kinematics::{ElbowFrame, fibonacci_sphere, thesis_elbow_filter};
+use crate::arm_model::{ElbowFrame, fibonacci_sphere, thesis_elbow_filter};
 use crate::profile::{AngleRange, OperatorProfile, SweepSettings};
 
 /// Elbows per rayon task: large enough to amortise scheduling, small enough to balance.

@@ -292,7 +292,7 @@ impl ArmModel {
         let centre = axis * a;
         let filter = self.settings.elbow_filter_y_min_m;
         let allowed = |elbow: &Point3<f64>| {
-            filter.is_none_or(|y_min| ew_builder::kinematics::thesis_elbow_filter(elbow, y_min))
+            filter.is_none_or(|y_min| ew_builder::arm_model::thesis_elbow_filter(elbow, y_min))
         };
         let any_allowed = self
             .candidates

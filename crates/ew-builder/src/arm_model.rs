@@ -1,5 +1,7 @@
-//! The thesis's 4-DoF arm (its Appendix A.3): elbow points on a sphere, elbow bend and
-//! upper-arm rotation, in the arm's own shoulder frame (x lateral, y forward, z up).
+//! The human arm model, the thesis's 4-DoF arm (its Appendix A.3): elbow points on a sphere,
+//! elbow bend and upper-arm rotation, in the arm's own shoulder frame (x lateral, y forward,
+//! z up). The operator's arm, which the EW sweep turns through its postures; the robot's
+//! kinematics are the `kinematics` crate's.
 //!
 //! For an elbow `e`, the thesis defines `u = e/|e|`, `n = normalize(e × ẑ)`,
 //! `v = normalize(n × u)`, the wrist before rotation `w0 = e + L (cos θ u + sin θ v)`
