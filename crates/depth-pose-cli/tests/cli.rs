@@ -175,28 +175,6 @@ fn run_with(args: &[&str], stdout: Stdio, stderr: Stdio) -> std::process::Output
         .expect("the binary runs")
 }
 
-/// The write end of a pipe whose read end is already closed: every write gets EPIPE, as in
-/// `depth-pose ... | head` once `head` has exited. (`true` holds the read end and exits.)
-fn closed_pipe() -> Stdio {
-    let mut reader = Command::new("true")
-        .stdin(Stdio::piped())
-        .spawn()
-        .expect("true runs");
-    let writer = reader.stdin.take().expect("a pipe");
-    assert!(reader.wait().expect("true ends").success());
-    Stdio::from(writer)
-}
-
-/// `/dev/full`: every write fails with ENOSPC, as on a full disk.
-fn full_disk() -> Stdio {
-    Stdio::from(
-        std::fs::OpenOptions::new()
-            .write(true)
-            .open("/dev/full")
-            .expect("/dev/full"),
-    )
-}
-
 fn score_args(s: &str, output: &str) -> Vec<String> {
     [
         "score",
@@ -445,7 +423,7 @@ fn stdout_broken_pipe_exits_141_quietly_and_a_full_disk_is_a_one_line_error() {
         ),
     ] {
         // Broken pipe: exit status 141 (128 + SIGPIPE), nothing on stderr but the warnings.
-        let out = run_with(&args, closed_pipe(), Stdio::piped());
+        let out = run_with(&args, output_set::testing::closed_pipe(), Stdio::piped());
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(141), "{args:?}: {stderr}");
         assert!(
@@ -453,7 +431,7 @@ fn stdout_broken_pipe_exits_141_quietly_and_a_full_disk_is_a_one_line_error() {
             "{args:?}: {stderr}"
         );
         // Full disk: one line, exit status 1.
-        let out = run_with(&args, full_disk(), Stdio::piped());
+        let out = run_with(&args, output_set::testing::full_device(), Stdio::piped());
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
         assert_eq!(
@@ -471,9 +449,17 @@ fn stdout_broken_pipe_exits_141_quietly_and_a_full_disk_is_a_one_line_error() {
     // missing intrinsics file, 0 for a good run).
     let mut missing = to_file.clone();
     missing[6] = "/nonexistent.json".to_owned();
-    let out = run_with(&strs(&missing), Stdio::null(), full_disk());
+    let out = run_with(
+        &strs(&missing),
+        Stdio::null(),
+        output_set::testing::full_device(),
+    );
     assert_eq!(out.status.code(), Some(1));
-    let out = run_with(&strs(&to_file), Stdio::null(), full_disk());
+    let out = run_with(
+        &strs(&to_file),
+        Stdio::null(),
+        output_set::testing::full_device(),
+    );
     assert_eq!(out.status.code(), Some(0));
 }
 

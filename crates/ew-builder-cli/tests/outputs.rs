@@ -59,11 +59,9 @@ fn a_failed_build_leaves_the_previous_outputs_and_no_temporary_file() {
 #[test]
 fn a_closed_stdout_ends_quietly_with_status_141() {
     for args in [&["profile"][..], &["check", "missing.json"][..]] {
-        let (reader, writer) = std::io::pipe().unwrap();
-        drop(reader);
         let run = ew_builder()
             .args(args)
-            .stdout(Stdio::from(writer))
+            .stdout(output_set::testing::closed_pipe())
             .stderr(Stdio::piped())
             .output()
             .unwrap();
@@ -93,7 +91,7 @@ fn a_full_stdout_is_a_one_line_error() {
     }] {
         let run = ew_builder()
             .args(&args)
-            .stdout(std::fs::File::create("/dev/full").unwrap())
+            .stdout(output_set::testing::full_device())
             .stderr(Stdio::piped())
             .output()
             .unwrap();

@@ -343,38 +343,11 @@ fn a_read_only_plan_file_is_refused_and_kept() {
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 }
 
-/// The write end of a pipe whose read end is already closed: every write into it fails with a
-/// broken pipe, however soon the child writes. A FIFO opened at both ends (the reader on a
-/// thread, as each open waits for the other), then the reader closed. (`std::io::pipe` needs
-/// Rust 1.87, above the workspace's MSRV.)
-fn closed_pipe(dir: &std::path::Path) -> std::fs::File {
-    let fifo = dir.join("closed.fifo");
-    let made = Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .expect("mkfifo runs");
-    assert!(made.success());
-    let reader = {
-        let fifo = fifo.clone();
-        std::thread::Builder::new()
-            .name("fifo-reader".to_owned())
-            .spawn(move || std::fs::File::open(fifo).expect("the read end opens"))
-            .expect("a thread starts")
-    };
-    let writer = std::fs::OpenOptions::new()
-        .write(true)
-        .open(&fifo)
-        .expect("the write end opens");
-    drop(reader.join().expect("the reader thread ends"));
-    writer
-}
-
 /// Runs `handover ARGS` with its stdout a pipe whose read end is already closed.
 fn with_closed_stdout(args: &[&str]) -> std::process::Output {
-    let dir = tempfile::tempdir().expect("a temporary folder");
     handover()
         .args(args)
-        .stdout(closed_pipe(dir.path()))
+        .stdout(output_set::testing::closed_pipe())
         .stderr(std::process::Stdio::piped())
         .output()
         .expect("handover runs")
@@ -384,7 +357,7 @@ fn with_closed_stdout(args: &[&str]) -> std::process::Output {
 fn with_full_stdout(args: &[&str]) -> std::process::Output {
     handover()
         .args(args)
-        .stdout(std::fs::File::create("/dev/full").expect("/dev/full opens"))
+        .stdout(output_set::testing::full_device())
         .stderr(std::process::Stdio::piped())
         .output()
         .expect("handover runs")

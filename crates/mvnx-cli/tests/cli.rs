@@ -804,10 +804,7 @@ fn a_closed_stdout_ends_quietly_with_141_and_a_full_one_is_a_one_line_error() {
             "{args:?}: {stderr}"
         );
         if Path::new("/dev/full").exists() {
-            let full = std::fs::OpenOptions::new()
-                .write(true)
-                .open("/dev/full")
-                .unwrap();
+            let full = output_set::testing::full_device();
             let output = Command::new(env!("CARGO_BIN_EXE_mvnx"))
                 .args(args)
                 .current_dir(d)

@@ -164,12 +164,10 @@ fn a_closed_stdout_ends_quietly_and_a_full_one_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let recording = dir.path().join("walk.mvnx");
     generate(&recording, 10);
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
     let closed = mvnx()
         .arg("info")
         .arg(&recording)
-        .stdout(Stdio::from(writer))
+        .stdout(output_set::testing::closed_pipe())
         .stderr(Stdio::piped())
         .output()
         .unwrap();
@@ -178,7 +176,7 @@ fn a_closed_stdout_ends_quietly_and_a_full_one_is_an_error() {
     let full = mvnx()
         .arg("info")
         .arg(&recording)
-        .stdout(std::fs::File::create("/dev/full").unwrap())
+        .stdout(output_set::testing::full_device())
         .stderr(Stdio::piped())
         .output()
         .unwrap();

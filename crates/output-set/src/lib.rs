@@ -48,6 +48,9 @@
 //! # }
 //! ```
 
+#[cfg(feature = "testing")]
+pub mod testing;
+
 use std::ffi::OsString;
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Write};

@@ -105,32 +105,6 @@ fn rula_on(dir: &std::path::Path, input: &str, args: &[&std::ffi::OsStr]) -> std
     rula().arg(&path).args(args).output().expect("rula runs")
 }
 
-/// The write end of a pipe whose read end is already closed: every write into it fails with a
-/// broken pipe, however soon the child writes. A FIFO opened at both ends (the reader on a
-/// thread, as each open waits for the other), then the reader closed. (`std::io::pipe` needs
-/// Rust 1.87, above the workspace's MSRV.)
-fn closed_pipe(dir: &std::path::Path) -> std::fs::File {
-    let fifo = dir.join("closed.fifo");
-    let made = Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .expect("mkfifo runs");
-    assert!(made.success());
-    let reader = {
-        let fifo = fifo.clone();
-        std::thread::Builder::new()
-            .name("fifo-reader".to_owned())
-            .spawn(move || std::fs::File::open(fifo).expect("the read end opens"))
-            .expect("a thread starts")
-    };
-    let writer = std::fs::OpenOptions::new()
-        .write(true)
-        .open(&fifo)
-        .expect("the write end opens");
-    drop(reader.join().expect("the reader thread ends"));
-    writer
-}
-
 #[test]
 fn output_to_a_fifo_is_written_into_and_the_fifo_stays() {
     use std::os::unix::fs::FileTypeExt as _;
@@ -310,12 +284,10 @@ fn empty_input_scores_nothing_says_so_and_exits_1() {
 #[test]
 fn a_closed_stdout_ends_quietly_with_status_141() {
     use std::io::Write as _;
-    let dir = tempfile::tempdir().unwrap();
     // The read end is closed before rula writes anything: every write is a broken pipe.
-    let writer = closed_pipe(dir.path());
     let mut child = rula()
         .stdin(std::process::Stdio::piped())
-        .stdout(writer)
+        .stdout(output_set::testing::closed_pipe())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -365,7 +337,7 @@ fn a_closed_pipe_mid_stream_ends_quietly_with_status_141() {
 
 #[test]
 fn a_full_stdout_is_a_one_line_error_with_status_2() {
-    let full = std::fs::File::create("/dev/full").unwrap();
+    let full = output_set::testing::full_device();
     let out = rula()
         .arg(EXAMPLES)
         .stdout(full)

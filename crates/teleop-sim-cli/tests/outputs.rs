@@ -64,9 +64,7 @@ fn a_failed_output_leaves_the_previous_set_and_no_temporary_file() {
 fn a_closed_stdout_ends_quietly_after_the_files_and_a_full_one_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
-    let closed = run_short(dir.path(), &out, Stdio::from(writer));
+    let closed = run_short(dir.path(), &out, output_set::testing::closed_pipe());
     let stderr = String::from_utf8_lossy(&closed.stderr);
     assert_eq!(closed.status.code(), Some(141), "{stderr}");
     assert!(!stderr.contains("error"), "{stderr}");
@@ -77,7 +75,7 @@ fn a_closed_stdout_ends_quietly_after_the_files_and_a_full_one_is_an_error() {
     let full = run_short(
         dir.path(),
         &dir.path().join("again"),
-        Stdio::from(std::fs::File::create("/dev/full").unwrap()),
+        output_set::testing::full_device(),
     );
     let stderr = String::from_utf8_lossy(&full.stderr);
     assert_eq!(full.status.code(), Some(1), "{stderr}");
