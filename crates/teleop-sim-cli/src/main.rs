@@ -15,8 +15,11 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use output_set::OutputSet;
 use teleop_sim::output::{LogOptions, write_comparison_with, write_lean_figure};
+use teleop_sim::reproduction::{
+    EwChoice, Progress, Reproduction, ReproductionSettings, Scope, reproduce,
+};
 use teleop_sim::scenario::Scenario;
-use teleop_sim::sim::{COMPARED, ControllerKind, OperatorEw, Run, parse_controller, run};
+use teleop_sim::sim::{ControllerKind, OperatorEw, Run, parse_controller, run};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -139,6 +142,48 @@ fn run_all(
     Ok(runs)
 }
 
+/// The thesis reproduction (`demo`), with a spinner per stage and a line per finished run.
+fn reproduce_with_progress(settings: &ReproductionSettings) -> Result<Reproduction> {
+    let mut bar: Option<ProgressBar> = None;
+    let mut started = Instant::now();
+    let result = reproduce(settings, &mut |stage| match stage {
+        Progress::BuildingEw(ew) => {
+            bar = Some(spinner(match ew {
+                EwChoice::Coarse { .. } => "building the coarse EW",
+                EwChoice::Default => "building the default EW (ew-builder)",
+            }));
+        }
+        Progress::RunStarted {
+            scenario,
+            controller,
+        } => {
+            if let Some(b) = bar.take() {
+                b.finish_and_clear();
+            }
+            bar = Some(spinner(&format!(
+                "{scenario}: {} controller",
+                controller.name()
+            )));
+            started = Instant::now();
+        }
+        Progress::RunFinished { scenario, run } => {
+            if let Some(b) = bar.take() {
+                b.finish_and_clear();
+            }
+            eprintln!(
+                "{scenario}: {} controller, {:.1} s simulated in {:.1} s",
+                run.controller.name(),
+                run.records.last().map_or(0.0, |x| x.time_s),
+                started.elapsed().as_secs_f64()
+            );
+        }
+    });
+    if let Some(b) = bar.take() {
+        b.finish_and_clear();
+    }
+    result.context("the thesis reproduction failed")
+}
+
 /// Adds one scenario's comparison to the run's outputs; returns its summary table.
 fn write(
     outputs: &mut OutputSet,
@@ -199,44 +244,26 @@ fn run_command() -> Result<()> {
             csv_every,
         } => {
             let options = log_options(csv_every)?;
+            let settings = ReproductionSettings {
+                ew: if coarse {
+                    EwChoice::Coarse { resolution_m: 0.01 }
+                } else {
+                    EwChoice::Default
+                },
+                scope: if all {
+                    Scope::WithAppendices
+                } else {
+                    Scope::ThesisTask
+                },
+            };
+            let reproduction = reproduce_with_progress(&settings)?;
             // Every file of the demo is one set: in place together when all are written.
             let mut outputs = OutputSet::new();
-            let mut tables = Vec::new();
-            let operator = build_ew(coarse)?;
-            let scenario = Scenario::builtin("thesis_task")?;
-            let runs = run_all(&scenario, &operator, &COMPARED)?;
-            tables.push(write(
-                &mut outputs,
-                &out,
-                &scenario,
-                &operator,
-                &runs,
-                options,
-            )?);
-            if all {
-                let scenario = Scenario::builtin("beyond_reach")?;
-                let runs = run_all(&scenario, &operator, &COMPARED)?;
-                let dir = out.join("beyond_reach");
-                let table = write(&mut outputs, &dir, &scenario, &operator, &runs, options)?;
-                tables.push(format!("beyond_reach:\n{table}"));
-                let scenario = Scenario::builtin("leaning_forward")?;
-                let runs = run_all(&scenario, &operator, &[ControllerKind::Proposed])?;
-                let dir = out.join("leaning_forward");
-                let table = write(&mut outputs, &dir, &scenario, &operator, &runs, options)?;
-                if let Some(r) = runs.first() {
-                    write_lean_figure(
-                        &mut outputs,
-                        &dir,
-                        "leaning_forward",
-                        &scenario,
-                        &operator,
-                        r,
-                    )?;
-                }
-                tables.push(format!("leaning_forward:\n{table}"));
-            }
+            let written = reproduction
+                .write_into(&mut outputs, &out, options)
+                .with_context(|| format!("cannot write the outputs into {}", out.display()))?;
             commit(outputs, &out)?;
-            output_set::println(tables.join("\n"))?;
+            output_set::println(written.tables)?;
         }
         Command::Run {
             scenario,

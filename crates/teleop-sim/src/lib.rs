@@ -12,7 +12,8 @@
 //! zone). The arm's posture follows the handle by analytic inverse kinematics of the 4-DoF arm
 //! with the RULA-minimising swivel angle, scored by `rula-core` ([`operator::ArmModel`]).
 //!
-//! Entry points: [`scenario::Scenario`] (TOML files, three shipped), [`sim::OperatorEw`] (the
+//! Entry points: [`reproduction::reproduce`] (the thesis reproduction, what `teleop-sim demo`
+//! runs), [`scenario::Scenario`] (TOML files, three shipped), [`sim::OperatorEw`] (the
 //! operator's EW from `ew-builder`), [`sim::run`], [`output::write_comparison`].
 //!
 //! ```
@@ -58,6 +59,7 @@ pub mod output;
 pub mod plots;
 pub mod policy;
 pub mod record;
+pub mod reproduction;
 pub mod scenario;
 pub mod sim;
 pub mod smoothing;
