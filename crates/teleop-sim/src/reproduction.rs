@@ -235,3 +235,27 @@ impl Reproduction {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_coarse_resolution_out_of_range_is_refused_before_any_work() {
+        for resolution_m in [0.001, 0.2, f64::NAN] {
+            let settings = ReproductionSettings {
+                ew: EwChoice::Coarse { resolution_m },
+                scope: Scope::ThesisTask,
+            };
+            let mut stages = 0;
+            let error = reproduce(&settings, &mut |_| stages += 1).unwrap_err();
+            let message = error.to_string();
+            assert!(
+                message.contains("ReproductionSettings.ew.resolution_m"),
+                "{message}"
+            );
+            assert!(message.contains("0.005"), "{message}");
+            assert_eq!(stages, 0, "nothing started");
+        }
+    }
+}

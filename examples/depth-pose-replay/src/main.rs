@@ -125,7 +125,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("frame          time_s  right arm: pitch abduction elbow (deg)  arm RULA  full RULA");
     for (row, result) in &frames {
         let arm = &result.right;
-        let angles = arm.angles.known().map_or_else(
+        let mut angles = arm.angles.known().map_or_else(
             || {
                 format!(
                     "unknown: {}",
@@ -147,6 +147,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 )
             },
         );
+        if !row.right_arm_visible {
+            angles.push_str(" [the arm's own surface is hidden]");
+        }
         println!(
             "{}  {:.3}  {angles}  {}  {}",
             row.frame,

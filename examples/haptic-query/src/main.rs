@@ -227,7 +227,7 @@ mod tests {
 
     /// Inside by ray parity (Möller–Trumbore crossings along a fixed skew direction).
     fn inside_by_parity(p: &Point3<f64>, vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> bool {
-        let dir = Vector3::new(0.5773, 0.5774, 0.5775).normalize();
+        let dir = Vector3::new(0.5773, 0.5774, 0.5775); // need not be a unit vector
         let mut crossings = 0;
         for t in triangles {
             let [a, b, c] = t.map(|i| vertices[i as usize]);
