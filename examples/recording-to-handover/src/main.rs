@@ -19,6 +19,7 @@ use handover::{
     HandoverError, HandoverPlanner, Plan, TargetSet, TargetSolution, TaskDescription, WorkerPoint,
     optimal_worker_point, targets,
 };
+use mvnx::pass::PassSettings;
 use mvnx::{Handedness, OptimalFrame, OptimalSettings, ScoringSettings};
 
 /// What the pipeline produced.
@@ -43,7 +44,9 @@ fn data(name: &str) -> PathBuf {
 fn plan_from(recording: &Path, task: TaskDescription) -> Result<Handover, HandoverError> {
     let scoring = ScoringSettings::imu_thesis(task.reba);
     let optimal = OptimalSettings::thesis(Handedness::Right);
-    let (frame, worker) = optimal_worker_point(recording, &scoring, &optimal, &task)?;
+    // mvnx's recording pass (here the whole recording, no idle filter), as `mvnx optimal` runs it.
+    let pass = PassSettings::new(scoring, optimal);
+    let (frame, worker) = optimal_worker_point(recording, &pass, &task)?;
     let targets = targets(&task, worker)?;
     let mut planner = HandoverPlanner::sawyer(task)?;
     let solutions = planner.solve(&targets)?;
