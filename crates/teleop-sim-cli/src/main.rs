@@ -15,8 +15,12 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use output_set::OutputSet;
 use teleop_sim::output::{LogOptions, write_comparison_with, write_lean_figure};
+use teleop_sim::perceptual::Senses;
+use teleop_sim::policy::OperatorModel;
 use teleop_sim::scenario::Scenario;
-use teleop_sim::sim::{COMPARED, ControllerKind, OperatorEw, Run, parse_controller, run};
+use teleop_sim::sim::{
+    COMPARED, ControllerKind, OperatorEw, Run, operator_model, parse_run, run_label, run_with,
+};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -54,7 +58,8 @@ enum Command {
         /// Output folder (created if missing).
         #[arg(long, default_value = "teleop-sim-out")]
         out: PathBuf,
-        /// Controllers to run, comma-separated: proposed, proposed-thesis, conventional, clutch.
+        /// Controllers to run, comma-separated: proposed, proposed-thesis, conventional, clutch;
+        /// `-scripted` or `-perceptual` after a name picks the operator (`proposed-scripted`).
         #[arg(
             long,
             value_delimiter = ',',
@@ -109,28 +114,35 @@ fn load_scenario(name_or_path: &str) -> Result<Scenario> {
     }
 }
 
-fn run_all(
-    scenario: &Scenario,
-    operator: &OperatorEw,
-    kinds: &[ControllerKind],
-) -> Result<Vec<Run>> {
+/// One run of a comparison: a controller and, optionally, the operator model it is driven by
+/// (`None`: the controller's default for the scenario).
+type RunSpec = (ControllerKind, Option<OperatorModel>);
+
+/// The demo's runs: the three compared controllers, then the proposed controller driven by the
+/// other operator model than the scenario's (the scripted alternative to the perceptual one).
+fn demo_runs(scenario: &Scenario) -> Vec<RunSpec> {
+    let mut runs: Vec<RunSpec> = COMPARED.iter().map(|&k| (k, None)).collect();
+    let other = match operator_model(scenario, ControllerKind::Proposed) {
+        OperatorModel::Perceptual => OperatorModel::Scripted,
+        OperatorModel::Scripted => OperatorModel::Perceptual,
+    };
+    runs.push((ControllerKind::Proposed, Some(other)));
+    runs
+}
+
+fn run_all(scenario: &Scenario, operator: &OperatorEw, specs: &[RunSpec]) -> Result<Vec<Run>> {
     let mut runs = Vec::new();
-    for &kind in kinds {
-        let bar = spinner(&format!("{}: {} controller", scenario.name, kind.name()));
+    for &(kind, model) in specs {
+        let model = model.unwrap_or_else(|| operator_model(scenario, kind));
+        let label = run_label(kind, model, Senses::default());
+        let bar = spinner(&format!("{}: {label}", scenario.name));
         let start = Instant::now();
-        let result = run(scenario, operator, kind);
+        let result = run_with(scenario, operator, kind, model, Senses::default());
         bar.finish_and_clear();
-        let r = result.with_context(|| {
-            format!(
-                "run {} with the {} controller failed",
-                scenario.name,
-                kind.name()
-            )
-        })?;
+        let r = result.with_context(|| format!("run {} with {label} failed", scenario.name))?;
         eprintln!(
-            "{}: {} controller, {:.1} s simulated in {:.1} s",
+            "{}: {label}, {:.1} s simulated in {:.1} s",
             scenario.name,
-            kind.name(),
             r.records.last().map_or(0.0, |x| x.time_s),
             start.elapsed().as_secs_f64()
         );
@@ -204,7 +216,7 @@ fn run_command() -> Result<()> {
             let mut tables = Vec::new();
             let operator = build_ew(coarse)?;
             let scenario = Scenario::builtin("thesis_task")?;
-            let runs = run_all(&scenario, &operator, &COMPARED)?;
+            let runs = run_all(&scenario, &operator, &demo_runs(&scenario))?;
             tables.push(write(
                 &mut outputs,
                 &out,
@@ -215,12 +227,12 @@ fn run_command() -> Result<()> {
             )?);
             if all {
                 let scenario = Scenario::builtin("beyond_reach")?;
-                let runs = run_all(&scenario, &operator, &COMPARED)?;
+                let runs = run_all(&scenario, &operator, &demo_runs(&scenario))?;
                 let dir = out.join("beyond_reach");
                 let table = write(&mut outputs, &dir, &scenario, &operator, &runs, options)?;
                 tables.push(format!("beyond_reach:\n{table}"));
                 let scenario = Scenario::builtin("leaning_forward")?;
-                let runs = run_all(&scenario, &operator, &[ControllerKind::Proposed])?;
+                let runs = run_all(&scenario, &operator, &[(ControllerKind::Proposed, None)])?;
                 let dir = out.join("leaning_forward");
                 let table = write(&mut outputs, &dir, &scenario, &operator, &runs, options)?;
                 if let Some(r) = runs.first() {
@@ -249,7 +261,7 @@ fn run_command() -> Result<()> {
             let scenario = load_scenario(&scenario)?;
             let kinds = controllers
                 .iter()
-                .map(|c| parse_controller(c.trim()))
+                .map(|c| parse_run(c.trim()))
                 .collect::<Result<Vec<_>, _>>()
                 .context("bad --controllers")?;
             let operator = build_ew(coarse)?;
@@ -265,7 +277,7 @@ fn run_command() -> Result<()> {
                     write_lean_figure(
                         &mut outputs,
                         &out,
-                        &format!("{}_{}", scenario.name, r.controller.name()),
+                        &format!("{}_{}", scenario.name, r.label),
                         &scenario,
                         &operator,
                         r,

@@ -55,6 +55,7 @@ pub mod error;
 pub mod follower;
 pub mod operator;
 pub mod output;
+pub mod perceptual;
 pub mod plots;
 pub mod policy;
 pub mod record;

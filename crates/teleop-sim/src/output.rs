@@ -123,7 +123,7 @@ pub fn write_run_figures(
     run: &Run,
 ) -> Result<Vec<PathBuf>, SimError> {
     let mut out = Vec::new();
-    let title = format!("{} — {} controller", scenario.name, run.controller.name());
+    let title = format!("{} — {} controller", scenario.name, run.label);
     let (svg, png) = figures::add_svg_and_png(
         outputs,
         &TaskDataFigure {
@@ -175,7 +175,7 @@ pub fn write_rula_figure(
     let figure = RulaFigure {
         runs: runs
             .iter()
-            .map(|r| (r.controller.name(), r.records.as_slice()))
+            .map(|r| (r.label.as_str(), r.records.as_slice()))
             .collect(),
         dt_s,
         sigma_s: RULA_SMOOTHING_SIGMA_S,
@@ -258,7 +258,7 @@ pub fn write_comparison_with(
     })?;
     let mut paths = Vec::new();
     for run in runs {
-        let name = format!("{}_{}", scenario.name, run.controller.name());
+        let name = format!("{}_{}", scenario.name, run.label);
         paths.extend(write_logs(
             outputs, dir, &name, scenario, operator, run, options,
         )?);

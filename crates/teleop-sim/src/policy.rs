@@ -50,6 +50,30 @@ pub enum Strategy {
     Clutch,
 }
 
+/// Which virtual operator drives the proposed controller (scenario `[operator] model`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OperatorModel {
+    /// The perceptual operator ([`crate::perceptual`]): target, force on the hand and its own
+    /// posture's comfort, never the EW. The default.
+    #[default]
+    Perceptual,
+    /// The scripted policy ([`OperatorPolicy`] with [`Strategy::Reindex`]): reads the EW to
+    /// plan its pushes and its comfort zone.
+    Scripted,
+}
+
+impl OperatorModel {
+    /// The model's name as written in scenario files and run names.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Perceptual => "perceptual",
+            Self::Scripted => "scripted",
+        }
+    }
+}
+
 /// One step of a task.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TaskStep {
@@ -201,6 +225,13 @@ pub struct PolicySettings {
     pub device_margin_m: f64,
     /// Handle speed below which the operator considers the hand settled. Default 0.01 m/s.
     pub settle_speed_m_per_s: f64,
+    /// Force against the wanted motion at which the perceptual operator feels the handle push
+    /// back ([`crate::perceptual`]). Default 0.5 N (about the smallest force a person notices
+    /// on a handle held in a relaxed grip).
+    pub pushback_force_n: f64,
+    /// Torque against the wanted turn at which the perceptual operator feels the handle push
+    /// back. Default 0.01 N·m.
+    pub pushback_torque_n_m: f64,
 }
 
 impl Default for PolicySettings {
@@ -220,6 +251,8 @@ impl Default for PolicySettings {
             comfort_rotation_rad: 4f64.to_radians(),
             device_margin_m: 0.005,
             settle_speed_m_per_s: 0.01,
+            pushback_force_n: 0.5,
+            pushback_torque_n_m: 0.01,
         }
     }
 }
@@ -270,6 +303,12 @@ impl PolicySettings {
         check_positive(
             "operator.settle_speed_m_per_s",
             self.settle_speed_m_per_s,
+            1.0,
+        )?;
+        check_positive("operator.pushback_force_n", self.pushback_force_n, 20.0)?;
+        check_positive(
+            "operator.pushback_torque_n_m",
+            self.pushback_torque_n_m,
             1.0,
         )
     }

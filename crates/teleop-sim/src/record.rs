@@ -21,6 +21,8 @@ pub enum OperatorPhase {
     Push,
     /// Moving the handle back with the clutch held.
     Recentre,
+    /// Returning to a comfortable posture after a push (the perceptual operator).
+    Relax,
     /// Interacting with the target: the step's dwell period.
     Interact,
     /// Holding the hand at a fixed device point (Appendix E scenario).
@@ -39,6 +41,7 @@ impl OperatorPhase {
             Self::Reach => "reach",
             Self::Push => "push",
             Self::Recentre => "recentre",
+            Self::Relax => "relax",
             Self::Interact => "interact",
             Self::HoldHand => "hold_hand",
             Self::Lean => "lean",

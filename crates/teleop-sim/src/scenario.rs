@@ -14,7 +14,7 @@ use crate::device::DeviceSettings;
 use crate::error::SimError;
 use crate::follower::{FollowerModel, FollowerSettings};
 use crate::operator::{ArmSettings, HandSettings, Seating};
-use crate::policy::{PolicySettings, TaskStep};
+use crate::policy::{OperatorModel, PolicySettings, TaskStep};
 
 /// The thesis's validation task (section II-C), as shipped in `scenarios/thesis_task.toml`.
 pub const THESIS_TASK_TOML: &str = include_str!("../scenarios/thesis_task.toml");
@@ -83,6 +83,7 @@ struct HandSection {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct OperatorSection {
+    model: Option<OperatorModel>,
     reaction_delay_s: Option<f64>,
     reach_gain_per_s: Option<f64>,
     max_hand_speed_m_per_s: Option<f64>,
@@ -96,6 +97,8 @@ struct OperatorSection {
     comfort_rotation_deg: Option<f64>,
     device_margin_m: Option<f64>,
     settle_speed_m_per_s: Option<f64>,
+    pushback_force_n: Option<f64>,
+    pushback_torque_n_m: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -237,6 +240,9 @@ pub struct Scenario {
     pub hand: HandSettings,
     /// How the operator moves.
     pub policy: PolicySettings,
+    /// Which operator drives the proposed controller (`[operator] model`, default
+    /// [`OperatorModel::Perceptual`]; the baselines always use their scripted strategies).
+    pub operator_model: OperatorModel,
     /// The leader device.
     pub device: DeviceSettings,
     /// The follower.
@@ -441,6 +447,9 @@ impl Scenario {
         );
         set(&mut policy.device_margin_m, o.device_margin_m);
         set(&mut policy.settle_speed_m_per_s, o.settle_speed_m_per_s);
+        set(&mut policy.pushback_force_n, o.pushback_force_n);
+        set(&mut policy.pushback_torque_n_m, o.pushback_torque_n_m);
+        let operator_model = o.model.unwrap_or_default();
         let mut device = DeviceSettings::default();
         set(&mut device.workspace_radius_m, f.device.workspace_radius_m);
         set(&mut device.max_force_n, f.device.max_force_n);
@@ -539,6 +548,7 @@ impl Scenario {
             arm,
             hand,
             policy,
+            operator_model,
             device,
             follower,
             controller: f.controller,

@@ -23,7 +23,10 @@ use crate::device::{HandleState, LeaderDevice};
 use crate::error::SimError;
 use crate::follower::{Follower, TrackStatus};
 use crate::operator::{ArmModel, ArmSettings};
-use crate::policy::{DelayLine, OperatorPolicy, Perception, StepOutcome, Strategy, yaw_of};
+use crate::perceptual::{PerceptualOperator, Sensation, Senses};
+use crate::policy::{
+    DelayLine, Intent, OperatorModel, OperatorPolicy, Perception, StepOutcome, Strategy, yaw_of,
+};
 use crate::record::CycleRecord;
 use crate::scenario::{ControllerPreset, Scenario};
 use crate::summary::{RunSummary, summarize};
@@ -61,6 +64,31 @@ pub fn parse_controller(name: &str) -> Result<ControllerKind, SimError> {
             "proposed, proposed-thesis, conventional or clutch",
         )
     })
+}
+
+/// Parses a run's name: a controller's name, optionally followed by `-scripted` or
+/// `-perceptual` for the operator model (`proposed-scripted`); without it the controller's
+/// default operator ([`operator_model`]).
+///
+/// # Errors
+/// [`SimError::InvalidSetting`] for an unknown name.
+pub fn parse_run(name: &str) -> Result<(ControllerKind, Option<OperatorModel>), SimError> {
+    for model in [OperatorModel::Scripted, OperatorModel::Perceptual] {
+        if let Some(kind) = name.strip_suffix(&format!("-{}", model.as_str())) {
+            if let Ok(kind) = ControllerKind::from_name(kind) {
+                return Ok((kind, Some(model)));
+            }
+        }
+    }
+    ControllerKind::from_name(name)
+        .map(|kind| (kind, None))
+        .map_err(|_| {
+            crate::error::invalid(
+                "controller",
+                name,
+                "proposed, proposed-thesis, conventional or clutch, optionally followed by -scripted or -perceptual",
+            )
+        })
 }
 
 /// The multimodal controller's settings for a scenario: the preset with the scenario's overrides.
@@ -201,6 +229,12 @@ impl OperatorEw {
 pub struct Run {
     /// The controller used.
     pub controller: ControllerKind,
+    /// The run's name in files and tables: the controller's name, with the operator model
+    /// appended when it is not that controller's default (`proposed-scripted`) and the senses
+    /// taken away, if any (`proposed-no-touch`).
+    pub label: String,
+    /// The operator model that drove the run (the baselines' is always `Scripted`).
+    pub operator_model: OperatorModel,
     /// One record per control cycle.
     pub records: Vec<CycleRecord>,
     /// The outcome of each task step.
@@ -235,6 +269,11 @@ impl Run {
         let mut m = BTreeMap::new();
         m.insert("scenario".to_owned(), scenario.name.clone());
         m.insert("controller".to_owned(), self.controller.name().to_owned());
+        m.insert("run".to_owned(), self.label.clone());
+        m.insert(
+            "operator_model".to_owned(),
+            self.operator_model.as_str().to_owned(),
+        );
         m.insert("rate_hz".to_owned(), scenario.rate_hz.to_string());
         m.insert("completed".to_owned(), self.summary.completed.to_string());
         let follower = &scenario.follower;
@@ -365,7 +404,9 @@ fn sim_loop<'a>(
 }
 
 /// Runs `scenario` with controller `kind` for the operator `operator` (their EW and the arm it
-/// was built for; the arm is scored with the profile's RULA thresholds).
+/// was built for; the arm is scored with the profile's RULA thresholds). The proposed
+/// controllers are driven by the scenario's operator model (default the perceptual operator),
+/// the baselines by their scripted strategies.
 ///
 /// # Errors
 /// [`SimError::InvalidSetting`] / [`SimError::Controller`] for settings the parts reject,
@@ -374,6 +415,86 @@ pub fn run(
     scenario: &Scenario,
     operator: &OperatorEw,
     kind: ControllerKind,
+) -> Result<Run, SimError> {
+    run_with(
+        scenario,
+        operator,
+        kind,
+        operator_model(scenario, kind),
+        Senses::default(),
+    )
+}
+
+/// The operator model a run of `kind` uses for `scenario`: the scenario's for the proposed
+/// controllers, [`OperatorModel::Scripted`] for the baselines.
+#[must_use]
+pub fn operator_model(scenario: &Scenario, kind: ControllerKind) -> OperatorModel {
+    match kind {
+        ControllerKind::Proposed | ControllerKind::ProposedThesis => scenario.operator_model,
+        ControllerKind::Conventional | ControllerKind::Clutch => OperatorModel::Scripted,
+    }
+}
+
+/// The name of a run in files and tables (see [`Run::label`]).
+#[must_use]
+pub fn run_label(kind: ControllerKind, model: OperatorModel, senses: Senses) -> String {
+    let default = match kind {
+        ControllerKind::Proposed | ControllerKind::ProposedThesis => OperatorModel::Perceptual,
+        ControllerKind::Conventional | ControllerKind::Clutch => OperatorModel::Scripted,
+    };
+    let mut label = kind.name().to_owned();
+    if model != default {
+        label.push('-');
+        label.push_str(model.as_str());
+    }
+    if model == OperatorModel::Perceptual {
+        if !senses.touch {
+            label.push_str("-no-touch");
+        }
+        if !senses.proprioception {
+            label.push_str("-no-proprioception");
+        }
+    }
+    label
+}
+
+/// The operator of a run: the scripted policy (which reads the EW) or the perceptual operator
+/// (which never receives it).
+enum Operator {
+    Scripted(OperatorPolicy),
+    Perceptual(PerceptualOperator),
+}
+
+impl Operator {
+    fn done(&self) -> bool {
+        match self {
+            Self::Scripted(p) => p.done(),
+            Self::Perceptual(p) => p.done(),
+        }
+    }
+
+    fn outcomes(&self) -> &[StepOutcome] {
+        match self {
+            Self::Scripted(p) => p.outcomes(),
+            Self::Perceptual(p) => p.outcomes(),
+        }
+    }
+}
+
+/// [`run`] with a chosen operator model and, for the perceptual operator, chosen senses (an
+/// operator without touch never feels the guidance; without proprioception it never relaxes
+/// toward comfort). The perceptual model drives the baselines too when asked: it then does what
+/// a person does with them (it never feels a push with the conventional controller and never
+/// presses the clutch).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_with(
+    scenario: &Scenario,
+    operator: &OperatorEw,
+    kind: ControllerKind,
+    model: OperatorModel,
+    senses: Senses,
 ) -> Result<Run, SimError> {
     scenario.validate()?;
     let start_unix_ns = std::time::SystemTime::now()
@@ -408,12 +529,20 @@ pub fn run(
     let mut policy_settings = scenario.policy.clone();
     policy_settings.guidance_stiffness_n_per_m =
         multimodal_settings(scenario)?.guidance.stiffness_n_per_m;
-    let mut policy = OperatorPolicy::new(
-        policy_settings,
-        strategy(kind),
-        scenario.steps.clone(),
-        &rest,
-    )?;
+    let mut policy = match model {
+        OperatorModel::Scripted => Operator::Scripted(OperatorPolicy::new(
+            policy_settings,
+            strategy(kind),
+            scenario.steps.clone(),
+            &rest,
+        )?),
+        OperatorModel::Perceptual => Operator::Perceptual(PerceptualOperator::with_senses(
+            policy_settings,
+            scenario.steps.clone(),
+            &rest,
+            senses,
+        )?),
+    };
     let delay_cycles = (scenario.policy.reaction_delay_s / dt_s).round() as usize;
     let mut seen: DelayLine<(Isometry3<f64>, HandleState)> =
         DelayLine::new(delay_cycles, (Isometry3::identity(), rest));
@@ -470,20 +599,40 @@ pub fn run(
 
         // Perception and decision.
         let follower_seen = seen.push((*follower.pose(), handle));
-        let view = Perception {
-            time_s: t,
-            handle: &handle,
-            felt_force_n: force,
-            felt_torque_n_m: torque,
-            follower_seen: follower_seen.0,
-            handle_then: follower_seen.1,
-            ew,
-            device_from_shoulder,
-            device_radius_m: device.settings().workspace_radius_m,
-            rotation_lower_rad: device.settings().rotation_lower_rad,
-            rotation_upper_rad: device.settings().rotation_upper_rad,
+        let intent: Intent = match &mut policy {
+            Operator::Scripted(p) => p.step(
+                &Perception {
+                    time_s: t,
+                    handle: &handle,
+                    felt_force_n: force,
+                    felt_torque_n_m: torque,
+                    follower_seen: follower_seen.0,
+                    handle_then: follower_seen.1,
+                    ew,
+                    device_from_shoulder,
+                    device_radius_m: device.settings().workspace_radius_m,
+                    rotation_lower_rad: device.settings().rotation_lower_rad,
+                    rotation_upper_rad: device.settings().rotation_upper_rad,
+                },
+                dt_s,
+            ),
+            // The perceptual operator senses no EW: only what a person sees and feels.
+            Operator::Perceptual(p) => p.step(
+                &Sensation {
+                    time_s: t,
+                    handle: &handle,
+                    felt_force_n: force,
+                    felt_torque_n_m: torque,
+                    follower_seen: follower_seen.0,
+                    handle_then: follower_seen.1,
+                    felt_rula: pose.rula.score,
+                    device_radius_m: device.settings().workspace_radius_m,
+                    rotation_lower_rad: device.settings().rotation_lower_rad,
+                    rotation_upper_rad: device.settings().rotation_upper_rad,
+                },
+                dt_s,
+            ),
         };
-        let intent = policy.step(&view, dt_s);
 
         let mut cycle = record(
             t,
@@ -536,8 +685,9 @@ pub fn run(
     let outcomes = policy.outcomes().to_vec();
     let reached = outcomes.iter().filter(|o| o.reached).count();
     let task_duration_s = finished_at.unwrap_or_else(|| records.last().map_or(0.0, |r| r.time_s));
+    let label = run_label(kind, model, senses);
     let summary = summarize(
-        kind.name(),
+        &label,
         &records,
         dt_s,
         reached,
@@ -546,6 +696,8 @@ pub fn run(
     );
     Ok(Run {
         controller: kind,
+        label,
+        operator_model: model,
         records,
         outcomes,
         summary,

@@ -635,3 +635,144 @@ fn both_rotation_laws_give_one_reference_on_a_yaw_push() {
     // pitch gained after the handle crossed the box (less than the 3° of the handle).
     assert!(last.map_tilt_rad > 0.1f64.to_radians() && last.map_tilt_rad < 3f64.to_radians());
 }
+
+/// The thesis task under the proposed controller with the perceptual operator given `senses`.
+fn perceptual_run(senses: teleop_sim::perceptual::Senses) -> Run {
+    let s = Scenario::builtin("thesis_task").expect("shipped scenario parses");
+    teleop_sim::sim::run_with(
+        &s,
+        operator(),
+        ControllerKind::Proposed,
+        teleop_sim::policy::OperatorModel::Perceptual,
+        senses,
+    )
+    .expect("thesis task runs")
+}
+
+#[test]
+fn the_perceptual_operator_is_built_without_the_ew() {
+    // Structural: the module that holds the operator names no EW type, crate or query (code
+    // lines only; its docs say what it does not use). The compile_fail doctest in the module
+    // checks that a sensation has no `ew` field.
+    let source = include_str!("../src/perceptual.rs");
+    for (n, line) in source.lines().enumerate() {
+        let code = line.split("//").next().unwrap_or("");
+        for word in [
+            "ew_query",
+            "ErgonomicWorkspace",
+            "OperatorEw",
+            "query_placed",
+            "ew_builder",
+            "RotationalWorkspace",
+        ] {
+            assert!(!code.contains(word), "perceptual.rs:{}: {line}", n + 1);
+        }
+    }
+    // And the thesis task's default proposed run is the perceptual one.
+    assert_eq!(
+        thesis_run(ControllerKind::Proposed).operator_model,
+        teleop_sim::policy::OperatorModel::Perceptual
+    );
+}
+
+#[test]
+fn the_perceptual_operator_needs_touch_and_proprioception_to_interact_at_rula_1() {
+    use teleop_sim::perceptual::Senses;
+    let full = thesis_run(ControllerKind::Proposed);
+    assert!(full.summary.completed, "{:?}", full.summary);
+    assert_eq!(full.summary.interaction.max, 1, "{:?}", full.summary);
+    assert!(full.summary.reindexing_s > 1.0, "{:?}", full.summary);
+    // Without feeling the guidance it never keeps pushing, so it never overshoots for the way
+    // back; without proprioception it never returns to comfort: either interacts above 1.
+    for senses in [
+        Senses {
+            touch: false,
+            proprioception: true,
+        },
+        Senses {
+            touch: true,
+            proprioception: false,
+        },
+    ] {
+        let r = perceptual_run(senses);
+        assert!(
+            r.summary.interaction.max > 1,
+            "{}: {:?}",
+            r.label,
+            r.summary
+        );
+        assert!(
+            !r.records.iter().any(|c| c.phase == OperatorPhase::Relax),
+            "{}",
+            r.label
+        );
+    }
+}
+
+#[test]
+fn perceptual_pushes_follow_the_felt_force_and_modes_switch_at_the_ew_boundary() {
+    let r = thesis_run(ControllerKind::Proposed);
+    let settings = teleop_sim::policy::PolicySettings::default();
+    let (mut translation_pushes, mut rotation_pushes) = (0, 0);
+    for w in r.records.windows(2) {
+        let (before, now) = (&w[0], &w[1]);
+        // A push starts only in a cycle where the hand feels the guidance against it.
+        if now.phase == OperatorPhase::Push && before.phase != OperatorPhase::Push {
+            let force =
+                (now.force_x_n.powi(2) + now.force_y_n.powi(2) + now.force_z_n.powi(2)).sqrt();
+            let felt_force = force >= settings.pushback_force_n;
+            let felt_torque = now.torque_z_n_m.abs() >= settings.pushback_torque_n_m;
+            assert!(
+                felt_force || felt_torque,
+                "push without a felt push-back at {now:?}"
+            );
+            if felt_force {
+                translation_pushes += 1;
+            } else {
+                rotation_pushes += 1;
+            }
+        }
+        // Translation switches to velocity mode where the handle crosses the EW's boundary
+        // (the controller's reaction, whatever the operator is doing).
+        if now.translation_mode == Mode::Velocity && before.translation_mode == Mode::Pose {
+            assert!(now.ew_distance_m < 0.002, "switch inside the EW at {now:?}");
+        }
+        // Rotation switches at the rotational EW's ±15° box.
+        if now.rotation_mode == Mode::Velocity && before.rotation_mode == Mode::Pose {
+            assert!(
+                (now.leader_yaw_rad.abs() - 15f64.to_radians()).abs() < 1f64.to_radians(),
+                "rotation switch at yaw {} deg",
+                now.leader_yaw_rad.to_degrees()
+            );
+        }
+    }
+    assert!(translation_pushes >= 1 && rotation_pushes >= 1);
+    // Each push is followed by a return to comfort before the interaction.
+    assert!(r.records.iter().any(|c| c.phase == OperatorPhase::Relax));
+}
+
+#[test]
+fn the_scripted_operator_remains_selectable_by_name() {
+    let text = teleop_sim::scenario::THESIS_TASK_TOML.replace(
+        "[simulation]",
+        "[operator]\nmodel = \"scripted\"\n\n[simulation]",
+    );
+    let s = Scenario::from_toml_str(&text, "scripted.toml".as_ref()).expect("parses");
+    assert_eq!(
+        s.operator_model,
+        teleop_sim::policy::OperatorModel::Scripted
+    );
+    let bad = teleop_sim::scenario::THESIS_TASK_TOML.replace(
+        "[simulation]",
+        "[operator]\nmodel = \"telepathic\"\n\n[simulation]",
+    );
+    let e = Scenario::from_toml_str(&bad, "bad.toml".as_ref()).expect_err("an unknown model");
+    assert!(e.to_string().contains("telepathic"), "{e}");
+    let r = run(&s, operator(), ControllerKind::Proposed).expect("runs");
+    assert_eq!(r.label, "proposed-scripted");
+    assert!(
+        r.summary.completed && r.summary.interaction.max == 1,
+        "{:?}",
+        r.summary
+    );
+}

@@ -1,0 +1,555 @@
+//! The perceptual operator: a virtual person who knows only what a person at the device knows.
+//!
+//! Its inputs, [`Sensation`], are what a seated person sees and feels:
+//!
+//! * the follower's pose, seen through a reaction delay (and the targets, from the task);
+//! * the handle's pose and speed and the force and torque the device renders on the hand (the
+//!   controller's haptic guidance, saturated by the device);
+//! * its own posture's comfort (proprioception): the arm-only RULA score of its own arm this
+//!   cycle, as the arm model scores it;
+//! * the device's mechanical stops (felt, so known).
+//!
+//! It never sees the ergonomic workspace: no [`Sensation`] field holds one and the type holds
+//! none (this module does not use the `ew-query` crate). Reindexing, the modes and the return to
+//! comfort come out of three habits a person has:
+//!
+//! 1. **Reach**: move the hand toward where it brings the follower onto the target (pose
+//!    control), at a person's speed.
+//! 2. **Keep pushing**: when a force pushes back against the reach (more than
+//!    [`PolicySettings::pushback_force_n`] against the wanted motion), hold a push of
+//!    [`PolicySettings::push_force_n`] along the wanted direction from where the resistance
+//!    began (force regulation, gain [`PolicySettings::push_gain_m_per_n_s`]). The controller's
+//!    velocity mode is its reaction to where the handle then is.
+//! 3. **Relax to comfort**: a person learns to overshoot a little so that the way back to a
+//!    comfortable posture ends on the target. The push ends once returning from where the
+//!    resistance began to the comfortable hand position it knows (the rest position where it
+//!    felt RULA 1, remembered at the start) would bring the follower onto the target; the hand
+//!    then relaxes there (the phase `relax`) until it is back and its own RULA is 1, and the
+//!    fine approach is made in pose mode.
+//!
+//! Rotation steps follow the same habits with the felt torque
+//! ([`PolicySettings::pushback_torque_n_m`], [`PolicySettings::push_torque_n_m`]) and the wrist's
+//! comfortable angle (the neutral handle).
+//!
+//! The structural guarantee is checked at compile time:
+//!
+//! ```compile_fail
+//! // A sensation has no field through which an EW could reach the operator.
+//! fn give<'a>(
+//!     ew: &'a ew_query::ErgonomicWorkspace,
+//!     s: teleop_sim::perceptual::Sensation<'a>,
+//! ) -> teleop_sim::perceptual::Sensation<'a> {
+//!     teleop_sim::perceptual::Sensation { ew, ..s }
+//! }
+//! ```
+
+use nalgebra::{Isometry3, Point3, Vector3};
+
+use crate::device::HandleState;
+use crate::error::SimError;
+use crate::policy::{Intent, PolicySettings, StepOutcome, TaskStep, wrap_angle_pub, yaw_of};
+use crate::record::OperatorPhase;
+
+/// What the perceptual operator senses in a cycle.
+#[derive(Debug, Clone, Copy)]
+pub struct Sensation<'a> {
+    /// Simulation time.
+    pub time_s: f64,
+    /// The handle, felt without delay.
+    pub handle: &'a HandleState,
+    /// The force felt in the hand (device frame): the guidance the controller renders.
+    pub felt_force_n: Vector3<f64>,
+    /// The torque felt in the hand (per handle axis).
+    pub felt_torque_n_m: Vector3<f64>,
+    /// The follower's pose as seen, a reaction delay ago.
+    pub follower_seen: Isometry3<f64>,
+    /// The handle at the same past instant (the hand then, the follower then).
+    pub handle_then: HandleState,
+    /// The arm-only RULA score of the operator's own arm this cycle (proprioception).
+    pub felt_rula: u8,
+    /// Radius of the device's workspace (a mechanical stop, felt).
+    pub device_radius_m: f64,
+    /// The device's rotation stops.
+    pub rotation_lower_rad: Vector3<f64>,
+    /// The device's rotation stops.
+    pub rotation_upper_rad: Vector3<f64>,
+}
+
+/// Which senses the operator uses (all of them unless a test takes one away).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Senses {
+    /// Whether the operator feels the force and torque on the hand.
+    pub touch: bool,
+    /// Whether the operator feels its own posture's comfort.
+    pub proprioception: bool,
+}
+
+impl Default for Senses {
+    fn default() -> Self {
+        Self {
+            touch: true,
+            proprioception: true,
+        }
+    }
+}
+
+/// The perceptual operator's state (it holds no EW).
+#[derive(Debug, Clone)]
+pub struct PerceptualOperator {
+    settings: PolicySettings,
+    senses: Senses,
+    steps: Vec<TaskStep>,
+    index: usize,
+    step_start_s: f64,
+    dwell_start_s: Option<f64>,
+    phase: OperatorPhase,
+    intent_position: Point3<f64>,
+    intent_rotation: Vector3<f64>,
+    lean_rad: f64,
+    lean_from_rad: f64,
+    hold_position: Point3<f64>,
+    /// The comfortable hand position it knows: where it rested feeling RULA 1.
+    comfort_position: Option<Point3<f64>>,
+    /// Where the resistance began (translation).
+    push_start: Point3<f64>,
+    push_direction: Vector3<f64>,
+    /// The handle yaw at which the torque began (rotation).
+    push_start_yaw_rad: f64,
+    push_sign: f64,
+    outcomes: Vec<StepOutcome>,
+}
+
+fn clamp_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
+    let n = v.norm();
+    if n > max && n > 0.0 { v * (max / n) } else { v }
+}
+
+fn clamp_to_sphere(p: Point3<f64>, radius: f64) -> Point3<f64> {
+    let n = p.coords.norm();
+    if n > radius && n > 0.0 {
+        Point3::from(p.coords * (radius / n))
+    } else {
+        p
+    }
+}
+
+impl PerceptualOperator {
+    /// An operator that will perform `steps`, the hand starting at `start`, with every sense.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidSetting`] when the settings or a step do not validate.
+    pub fn new(
+        settings: PolicySettings,
+        steps: Vec<TaskStep>,
+        start: &HandleState,
+    ) -> Result<Self, SimError> {
+        Self::with_senses(settings, steps, start, Senses::default())
+    }
+
+    /// An operator with only the chosen senses (an ablation: without touch it never feels the
+    /// guidance push back; without proprioception it never relaxes toward comfort).
+    ///
+    /// # Errors
+    /// As [`PerceptualOperator::new`].
+    pub fn with_senses(
+        settings: PolicySettings,
+        steps: Vec<TaskStep>,
+        start: &HandleState,
+        senses: Senses,
+    ) -> Result<Self, SimError> {
+        settings.validate()?;
+        for (i, s) in steps.iter().enumerate() {
+            s.validate(i)?;
+        }
+        Ok(Self {
+            settings,
+            senses,
+            steps,
+            index: 0,
+            step_start_s: 0.0,
+            dwell_start_s: None,
+            phase: OperatorPhase::Reach,
+            intent_position: start.position_m,
+            intent_rotation: start.rotation_rad,
+            lean_rad: 0.0,
+            lean_from_rad: 0.0,
+            hold_position: start.position_m,
+            comfort_position: None,
+            push_start: start.position_m,
+            push_direction: Vector3::zeros(),
+            push_start_yaw_rad: 0.0,
+            push_sign: 0.0,
+            outcomes: Vec::new(),
+        })
+    }
+
+    /// Whether every step is over.
+    #[must_use]
+    pub fn done(&self) -> bool {
+        self.index >= self.steps.len()
+    }
+
+    /// The outcome of each finished step.
+    #[must_use]
+    pub fn outcomes(&self) -> &[StepOutcome] {
+        &self.outcomes
+    }
+
+    /// The comfortable hand position the operator has learnt, once it has felt one.
+    #[must_use]
+    pub fn comfort_position(&self) -> Option<Point3<f64>> {
+        self.comfort_position
+    }
+
+    /// Advances the operator by one cycle and returns what the hand does.
+    pub fn step(&mut self, sensation: &Sensation<'_>, dt_s: f64) -> Intent {
+        let mut s = *sensation;
+        if !self.senses.touch {
+            s.felt_force_n = Vector3::zeros();
+            s.felt_torque_n_m = Vector3::zeros();
+        }
+        self.learn_comfort(&s);
+        let interaction = self.advance(&s, dt_s);
+        let radius = s.device_radius_m - self.settings.device_margin_m;
+        self.intent_position = clamp_to_sphere(self.intent_position, radius);
+        for axis in 0..3 {
+            self.intent_rotation[axis] = self.intent_rotation[axis]
+                .clamp(s.rotation_lower_rad[axis], s.rotation_upper_rad[axis]);
+        }
+        Intent {
+            position_m: self.intent_position,
+            rotation_rad: self.intent_rotation,
+            clutch: false,
+            lean_forward_rad: self.lean_rad,
+            phase: if self.done() {
+                OperatorPhase::Done
+            } else {
+                self.phase
+            },
+            step: self.index,
+            interaction,
+        }
+    }
+
+    /// Remembers the first hand position where it rests feeling RULA 1 with nothing pushing.
+    fn learn_comfort(&mut self, s: &Sensation<'_>) {
+        if self.comfort_position.is_some() || !self.senses.proprioception {
+            return;
+        }
+        let at_rest = s.handle.velocity_m_per_s.norm() < self.settings.settle_speed_m_per_s
+            && s.felt_force_n.norm() < self.settings.pushback_force_n / 2.0;
+        if s.felt_rula == 1 && at_rest {
+            self.comfort_position = Some(s.handle.position_m);
+        }
+    }
+
+    fn finish_step(&mut self, time_s: f64, reached: bool, handle: &HandleState) {
+        self.outcomes.push(StepOutcome {
+            step: self.index,
+            reached,
+            start_s: self.step_start_s,
+            reached_s: self.dwell_start_s,
+            end_s: time_s,
+        });
+        self.index += 1;
+        self.step_start_s = time_s;
+        self.dwell_start_s = None;
+        self.phase = OperatorPhase::Reach;
+        self.hold_position = handle.position_m;
+        self.lean_from_rad = self.lean_rad;
+    }
+
+    fn reach_toward(&mut self, goal: Point3<f64>, dt_s: f64) {
+        let s = &self.settings;
+        let v = clamp_norm(
+            (goal - self.intent_position) * s.reach_gain_per_s,
+            s.max_hand_speed_m_per_s,
+        );
+        self.intent_position += v * dt_s;
+    }
+
+    fn turn_toward(&mut self, goal: Vector3<f64>, dt_s: f64) {
+        let s = &self.settings;
+        for axis in 0..3 {
+            let rate = ((goal[axis] - self.intent_rotation[axis]) * s.turn_gain_per_s)
+                .clamp(-s.max_turn_rate_rad_per_s, s.max_turn_rate_rad_per_s);
+            self.intent_rotation[axis] += rate * dt_s;
+        }
+    }
+
+    fn dwell_or_timeout(
+        &mut self,
+        t: f64,
+        reached: bool,
+        step: (f64, f64),
+        h: &HandleState,
+    ) -> bool {
+        let (dwell_s, timeout_s) = step;
+        if let Some(start) = self.dwell_start_s {
+            self.phase = OperatorPhase::Interact;
+            if t - start >= dwell_s {
+                self.finish_step(t, true, h);
+                return false;
+            }
+            return true;
+        }
+        if reached {
+            self.dwell_start_s = Some(t);
+            self.phase = OperatorPhase::Interact;
+            if dwell_s <= 0.0 {
+                self.finish_step(t, true, h);
+                return false;
+            }
+            return true;
+        }
+        if t - self.step_start_s >= timeout_s {
+            self.finish_step(t, false, h);
+        }
+        false
+    }
+
+    /// The step logic; returns whether the cycle is an interaction period.
+    fn advance(&mut self, s: &Sensation<'_>, dt_s: f64) -> bool {
+        let t = s.time_s;
+        let h = *s.handle;
+        let Some(step) = self.steps.get(self.index).cloned() else {
+            self.phase = OperatorPhase::Done;
+            let hold = self.hold_position;
+            self.reach_toward(hold, dt_s);
+            return false;
+        };
+        let elapsed = t - self.step_start_s;
+        let then = s.handle_then;
+        // The leader-to-follower rotation as the operator judges it from what it sees and feels.
+        let mapping = s.follower_seen.rotation * then.orientation().inverse();
+        match step {
+            TaskStep::Translate {
+                target_m,
+                tolerance_m,
+                dwell_s,
+                timeout_s,
+            } => {
+                let follower = Point3::from(s.follower_seen.translation.vector);
+                let error_global = target_m - follower;
+                let error_leader = mapping.inverse() * error_global;
+                let hold_rotation = self.intent_rotation;
+                self.turn_toward(hold_rotation, dt_s);
+                if self.phase == OperatorPhase::Interact {
+                    let q = then.position_m + error_leader;
+                    let radius = s.device_radius_m - self.settings.device_margin_m;
+                    self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+                } else {
+                    self.translate(error_leader, s, dt_s);
+                }
+                let reached = error_global.norm() <= tolerance_m
+                    && h.velocity_m_per_s.norm() <= self.settings.settle_speed_m_per_s
+                    && self.phase == OperatorPhase::Reach;
+                self.dwell_or_timeout(t, reached, (dwell_s, timeout_s), &h)
+            }
+            TaskStep::Rotate {
+                target_yaw_rad,
+                tolerance_rad,
+                dwell_s,
+                timeout_s,
+            } => {
+                let follower_yaw = yaw_of(&s.follower_seen.rotation);
+                let error_yaw = wrap_angle_pub(target_yaw_rad - follower_yaw);
+                let hold = self.hold_position;
+                self.reach_toward(hold, dt_s);
+                if self.phase == OperatorPhase::Interact {
+                    let q = Vector3::new(0.0, 0.0, then.rotation_rad.z + error_yaw);
+                    self.turn_toward(q, dt_s);
+                } else {
+                    self.rotate(error_yaw, s, dt_s);
+                }
+                let reached = error_yaw.abs() <= tolerance_rad
+                    && h.rotation_rate_rad_per_s.norm() <= 0.05
+                    && self.phase == OperatorPhase::Reach;
+                self.dwell_or_timeout(t, reached, (dwell_s, timeout_s), &h)
+            }
+            TaskStep::HoldHand {
+                hand_in_device_m,
+                duration_s,
+            } => {
+                self.phase = OperatorPhase::HoldHand;
+                self.reach_toward(hand_in_device_m, dt_s);
+                self.turn_toward(Vector3::zeros(), dt_s);
+                if elapsed >= duration_s {
+                    self.dwell_start_s = Some(self.step_start_s);
+                    self.finish_step(t, true, &h);
+                    return false;
+                }
+                true
+            }
+            TaskStep::Lean {
+                lean_forward_rad,
+                duration_s,
+            } => {
+                self.phase = OperatorPhase::Lean;
+                let u = (elapsed / duration_s).clamp(0.0, 1.0);
+                let blend = 0.5 - 0.5 * (std::f64::consts::PI * u).cos();
+                self.lean_rad =
+                    self.lean_from_rad + (lean_forward_rad - self.lean_from_rad) * blend;
+                let hold = self.hold_position;
+                self.reach_toward(hold, dt_s);
+                if elapsed >= duration_s {
+                    self.lean_rad = lean_forward_rad;
+                    self.finish_step(t, true, &h);
+                }
+                false
+            }
+            TaskStep::Pause { duration_s } => {
+                self.phase = OperatorPhase::Reach;
+                let hold = self.hold_position;
+                self.reach_toward(hold, dt_s);
+                if elapsed >= duration_s {
+                    self.finish_step(t, true, &h);
+                }
+                false
+            }
+        }
+    }
+
+    /// Translation: reach, keep pushing when pushed back, relax to comfort after the push.
+    ///
+    /// `error` is the remaining follower error in the device frame as the operator judges it
+    /// (from the snapshot `handle_then`); the pose-control goal is `handle_then + error`.
+    fn translate(&mut self, error: Vector3<f64>, s: &Sensation<'_>, dt_s: f64) {
+        let st = self.settings.clone();
+        let radius = s.device_radius_m - st.device_margin_m;
+        let h = s.handle.position_m;
+        let q = s.handle_then.position_m + error;
+        match self.phase {
+            OperatorPhase::Relax => {
+                let comfort = self.comfort_position.unwrap_or(self.hold_position);
+                self.reach_toward(comfort, dt_s);
+                let back = (h - comfort).norm() < 0.005
+                    && s.handle.velocity_m_per_s.norm() < st.settle_speed_m_per_s * 3.0;
+                if back && s.felt_rula == 1 {
+                    self.phase = OperatorPhase::Reach;
+                }
+            }
+            OperatorPhase::Push => {
+                if error.norm() > 0.03 {
+                    if let Some(d) = error.try_normalize(1e-9) {
+                        self.push_direction = d;
+                    }
+                }
+                let d = self.push_direction;
+                // Where a person would end up after the push: back at the comfortable position
+                // it knows, having re-entered where the resistance began. Once that would put
+                // the follower on the target, the push is over.
+                let ends_on_target = match self.comfort_position {
+                    Some(comfort) if self.senses.proprioception => {
+                        (self.push_start + error - comfort).dot(&d) <= 0.0
+                    }
+                    // Without a comfortable posture to return to, push until the follower is on
+                    // the target.
+                    _ => error.dot(&d) <= 0.0,
+                };
+                // Past the target by more than the way back to comfort and 3 cm: stop.
+                let way_back = self
+                    .comfort_position
+                    .map_or(0.0, |c| (self.push_start - c).dot(&d).max(0.0));
+                let overshot = error.dot(&d) < -(way_back + 0.03);
+                let felt_along = -s.felt_force_n.dot(&d);
+                if ends_on_target || overshot {
+                    self.phase = if self.senses.proprioception {
+                        OperatorPhase::Relax
+                    } else {
+                        OperatorPhase::Reach
+                    };
+                    return;
+                }
+                if felt_along < st.pushback_force_n / 4.0 && (h - self.push_start).dot(&d) < 0.0 {
+                    // Nothing pushes back any more and the hand is back behind where it began:
+                    // the resistance is gone, reach again.
+                    self.phase = OperatorPhase::Reach;
+                    return;
+                }
+                // Force regulation along the wanted direction: deepen the push while the felt
+                // force is below the push force, ease off above it.
+                let depth = (self.intent_position - self.push_start).dot(&d)
+                    + st.push_gain_m_per_n_s * (st.push_force_n - felt_along) * dt_s;
+                let depth = depth.clamp(0.0, 2.0 * radius);
+                let aim = clamp_to_sphere(self.push_start + d * depth, radius);
+                let limited =
+                    clamp_norm(aim - self.intent_position, st.max_hand_speed_m_per_s * dt_s);
+                self.intent_position += limited;
+            }
+            _ => {
+                self.phase = OperatorPhase::Reach;
+                self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+                let wanted = q - h;
+                let force = s.felt_force_n;
+                let pushed_back = force.norm() > st.pushback_force_n
+                    && wanted.norm() > st.comfort_margin_m
+                    && force.dot(&wanted) < -0.5 * force.norm() * wanted.norm();
+                if pushed_back {
+                    self.phase = OperatorPhase::Push;
+                    self.push_start = h;
+                    self.push_direction = wanted.normalize();
+                }
+            }
+        }
+    }
+
+    /// Rotation about the handle's yaw: turn, keep pushing against the torque, relax the wrist.
+    fn rotate(&mut self, error_yaw: f64, s: &Sensation<'_>, dt_s: f64) {
+        let st = self.settings.clone();
+        let r = s.handle.rotation_rad;
+        let lo = s.rotation_lower_rad.z * 0.95;
+        let hi = s.rotation_upper_rad.z * 0.95;
+        let q_yaw = s.handle_then.rotation_rad.z + error_yaw;
+        match self.phase {
+            OperatorPhase::Relax => {
+                self.turn_toward(Vector3::zeros(), dt_s);
+                let back =
+                    r.z.abs() < 1f64.to_radians() && s.handle.rotation_rate_rad_per_s.norm() < 0.05;
+                if back && s.felt_rula == 1 {
+                    self.phase = OperatorPhase::Reach;
+                }
+            }
+            OperatorPhase::Push => {
+                let sign = self.push_sign;
+                let ends_on_target = if self.senses.proprioception {
+                    // Turning back from where the torque began to the neutral wrist would
+                    // finish the turn.
+                    (self.push_start_yaw_rad + error_yaw) * sign <= 0.0
+                } else {
+                    error_yaw * sign <= 0.0
+                };
+                let felt_along = -s.felt_torque_n_m.z * sign;
+                // Past the target by more than the way back to neutral and 0.1 rad: stop.
+                let overshot = error_yaw * sign < -(self.push_start_yaw_rad.abs() + 0.1);
+                if ends_on_target || overshot {
+                    self.phase = if self.senses.proprioception {
+                        OperatorPhase::Relax
+                    } else {
+                        OperatorPhase::Reach
+                    };
+                    return;
+                }
+                let rate = (st.push_gain_rad_per_n_m_s * (st.push_torque_n_m - felt_along))
+                    .clamp(-st.max_turn_rate_rad_per_s, st.max_turn_rate_rad_per_s);
+                self.intent_rotation.z += sign * rate * dt_s;
+                self.intent_rotation.x -= self.intent_rotation.x * st.turn_gain_per_s * dt_s;
+                self.intent_rotation.y -= self.intent_rotation.y * st.turn_gain_per_s * dt_s;
+            }
+            _ => {
+                self.phase = OperatorPhase::Reach;
+                self.turn_toward(Vector3::new(0.0, 0.0, q_yaw.clamp(lo, hi)), dt_s);
+                let wanted = q_yaw - r.z;
+                let torque = s.felt_torque_n_m.z;
+                let pushed_back = torque.abs() > st.pushback_torque_n_m
+                    && wanted.abs() > st.comfort_rotation_rad
+                    && torque * wanted < 0.0;
+                if pushed_back {
+                    self.phase = OperatorPhase::Push;
+                    self.push_start_yaw_rad = r.z;
+                    self.push_sign = wanted.signum();
+                }
+            }
+        }
+    }
+}
