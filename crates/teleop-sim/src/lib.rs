@@ -7,9 +7,10 @@
 //! The operator is physics, not a script: the hand is a spring–damper pulling the handle toward
 //! where the operator intends it ([`operator::HandSettings`]), the device renders the
 //! controller's guidance force against it ([`device`]), and the controller switches modes from
-//! where the handle ends up. The [`policy`] only moves the hand's intention, using what a person
-//! perceives (the follower through a reaction delay, the force in the hand, their own comfort
-//! zone). The arm's posture follows the handle by analytic inverse kinematics of the 4-DoF arm
+//! where the handle ends up. The operator only moves the hand's intention: by default the
+//! [`perceptual`] operator, which senses the follower through a reaction delay, the force and
+//! torque in the hand and its own arm's RULA, and never the EW; the scripted [`policy`] (which
+//! plans with EW queries) is the named alternative (`[operator] model = "scripted"`). The arm's posture follows the handle by analytic inverse kinematics of the 4-DoF arm
 //! with the RULA-minimising swivel angle, scored by `rula-core` ([`operator::ArmModel`]).
 //!
 //! Entry points: [`scenario::Scenario`] (TOML files, three shipped), [`sim::OperatorEw`] (the

@@ -113,11 +113,22 @@ pub struct PerceptualOperator {
     /// Where the resistance began (translation).
     push_start: Point3<f64>,
     push_direction: Vector3<f64>,
+    /// How far the push is aimed off the wanted direction (steering by the seen motion).
+    aim_offset: Vector3<f64>,
+    /// The follower's seen position a cycle ago and its seen velocity (low-pass filtered).
+    last_seen_m: Option<Point3<f64>>,
+    seen_velocity_m_per_s: Vector3<f64>,
+    /// How long a push has gone nowhere.
+    stalled_s: f64,
     /// The handle yaw at which the torque began (rotation).
     push_start_yaw_rad: f64,
     push_sign: f64,
     outcomes: Vec<StepOutcome>,
 }
+
+/// How fast the operator turns its push toward the wanted direction when the follower is seen
+/// going elsewhere.
+const STEERING_GAIN_PER_S: f64 = 2.0;
 
 fn clamp_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
     let n = v.norm();
@@ -177,6 +188,10 @@ impl PerceptualOperator {
             comfort_position: None,
             push_start: start.position_m,
             push_direction: Vector3::zeros(),
+            aim_offset: Vector3::zeros(),
+            last_seen_m: None,
+            seen_velocity_m_per_s: Vector3::zeros(),
+            stalled_s: 0.0,
             push_start_yaw_rad: 0.0,
             push_sign: 0.0,
             outcomes: Vec::new(),
@@ -209,6 +224,7 @@ impl PerceptualOperator {
             s.felt_torque_n_m = Vector3::zeros();
         }
         self.learn_comfort(&s);
+        self.watch_follower(&s, dt_s);
         let interaction = self.advance(&s, dt_s);
         let radius = s.device_radius_m - self.settings.device_margin_m;
         self.intent_position = clamp_to_sphere(self.intent_position, radius);
@@ -241,6 +257,17 @@ impl PerceptualOperator {
         if s.felt_rula == 1 && at_rest {
             self.comfort_position = Some(s.handle.position_m);
         }
+    }
+
+    /// The follower's seen velocity, filtered over about 0.1 s (what the eye judges).
+    fn watch_follower(&mut self, s: &Sensation<'_>, dt_s: f64) {
+        let seen = Point3::from(s.follower_seen.translation.vector);
+        if let Some(last) = self.last_seen_m {
+            let raw = (seen - last) / dt_s;
+            let alpha = (dt_s / 0.1).min(1.0);
+            self.seen_velocity_m_per_s += (raw - self.seen_velocity_m_per_s) * alpha;
+        }
+        self.last_seen_m = Some(seen);
     }
 
     fn finish_step(&mut self, time_s: f64, reached: bool, handle: &HandleState) {
@@ -339,7 +366,8 @@ impl PerceptualOperator {
                     let radius = s.device_radius_m - self.settings.device_margin_m;
                     self.reach_toward(clamp_to_sphere(q, radius), dt_s);
                 } else {
-                    self.translate(error_leader, s, dt_s);
+                    let seen_velocity = mapping.inverse() * self.seen_velocity_m_per_s;
+                    self.translate(error_leader, seen_velocity, s, dt_s);
                 }
                 let reached = error_global.norm() <= tolerance_m
                     && h.velocity_m_per_s.norm() <= self.settings.settle_speed_m_per_s
@@ -414,7 +442,13 @@ impl PerceptualOperator {
     ///
     /// `error` is the remaining follower error in the device frame as the operator judges it
     /// (from the snapshot `handle_then`); the pose-control goal is `handle_then + error`.
-    fn translate(&mut self, error: Vector3<f64>, s: &Sensation<'_>, dt_s: f64) {
+    fn translate(
+        &mut self,
+        error: Vector3<f64>,
+        seen_velocity_device: Vector3<f64>,
+        s: &Sensation<'_>,
+        dt_s: f64,
+    ) {
         let st = self.settings.clone();
         let radius = s.device_radius_m - st.device_margin_m;
         let h = s.handle.position_m;
@@ -461,18 +495,42 @@ impl PerceptualOperator {
                     };
                     return;
                 }
+                // Pushing, nothing resisting and the follower seen standing still for a second:
+                // the push goes nowhere (the hand is at the device's stop on the guidance's
+                // edge). Give it up and start afresh from comfort.
+                let stalled = s.felt_force_n.norm() < st.pushback_force_n / 4.0
+                    && seen_velocity_device.norm() < 0.005;
+                self.stalled_s = if stalled { self.stalled_s + dt_s } else { 0.0 };
+                if self.stalled_s > 1.0 {
+                    self.stalled_s = 0.0;
+                    self.phase = if self.senses.proprioception {
+                        OperatorPhase::Relax
+                    } else {
+                        OperatorPhase::Reach
+                    };
+                    return;
+                }
                 if felt_along < st.pushback_force_n / 4.0 && (h - self.push_start).dot(&d) < 0.0 {
                     // Nothing pushes back any more and the hand is back behind where it began:
                     // the resistance is gone, reach again.
                     self.phase = OperatorPhase::Reach;
                     return;
                 }
-                // Force regulation along the wanted direction: deepen the push while the felt
+                // Steering by eye: the follower does not go exactly where the hand pushes (the
+                // guidance decides its direction), so the operator aims off by what it sees,
+                // turning the push toward the wanted direction and away from the seen one.
+                if let Some(seen) = seen_velocity_device.try_normalize(0.005) {
+                    self.aim_offset += (d - seen) * (STEERING_GAIN_PER_S * dt_s);
+                    self.aim_offset = clamp_norm(self.aim_offset, 1.0);
+                }
+                let a = (d + self.aim_offset).try_normalize(1e-9).unwrap_or(d);
+                let felt_aimed = -s.felt_force_n.dot(&a);
+                // Force regulation along the aimed direction: deepen the push while the felt
                 // force is below the push force, ease off above it.
-                let depth = (self.intent_position - self.push_start).dot(&d)
-                    + st.push_gain_m_per_n_s * (st.push_force_n - felt_along) * dt_s;
+                let depth = (self.intent_position - self.push_start).dot(&a)
+                    + st.push_gain_m_per_n_s * (st.push_force_n - felt_aimed) * dt_s;
                 let depth = depth.clamp(0.0, 2.0 * radius);
-                let aim = clamp_to_sphere(self.push_start + d * depth, radius);
+                let aim = clamp_to_sphere(self.push_start + a * depth, radius);
                 let limited =
                     clamp_norm(aim - self.intent_position, st.max_hand_speed_m_per_s * dt_s);
                 self.intent_position += limited;
@@ -485,10 +543,11 @@ impl PerceptualOperator {
                 let pushed_back = force.norm() > st.pushback_force_n
                     && wanted.norm() > st.comfort_margin_m
                     && force.dot(&wanted) < -0.5 * force.norm() * wanted.norm();
-                if pushed_back {
+                if let (true, Some(d)) = (pushed_back, wanted.try_normalize(1e-9)) {
                     self.phase = OperatorPhase::Push;
                     self.push_start = h;
-                    self.push_direction = wanted.normalize();
+                    self.push_direction = d;
+                    self.aim_offset = Vector3::zeros();
                 }
             }
         }
