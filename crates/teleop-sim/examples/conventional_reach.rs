@@ -20,8 +20,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if !(0.01..=1.0).contains(&radius_m) {
         return Err(format!("RADIUS_M {radius_m} out of range: allowed 0.01 to 1 m").into());
     }
+    // Optional second argument: a natural elbow at this swivel (degrees, positive outward)
+    // instead of the RULA-minimising one.
+    let natural_deg: Option<f64> = std::env::args()
+        .nth(2)
+        .map(|a| a.parse())
+        .transpose()
+        .map_err(|e| format!("NATURAL_SWIVEL_DEG: {e}"))?;
+    if let Some(v) = natural_deg.filter(|v| !(-180.0..=180.0).contains(v)) {
+        return Err(format!("NATURAL_SWIVEL_DEG {v} out of range: allowed -180 to 180").into());
+    }
     let arm = ArmModel::new(
-        ArmSettings::default(),
+        ArmSettings {
+            preferred_swivel_rad: natural_deg.unwrap_or(0.0).to_radians(),
+            minimise_rula: natural_deg.is_none(),
+            ..ArmSettings::default()
+        },
         rula_core::arm::ArmRulaSettings::default(),
     )?;
     let device_from_shoulder = Seating::default().device_from_shoulder(0.0);

@@ -109,6 +109,10 @@ pub struct ArmSettings {
     /// The swivel the operator prefers among equally scored postures. Default 0 rad (the elbow
     /// as low as the circle allows); positive turns the elbow outward.
     pub preferred_swivel_rad: f64,
+    /// Whether the swivel is the RULA-minimising one (default true). False: a person's natural
+    /// elbow, always the (filter-allowed) sample nearest `preferred_swivel_rad`, whatever it
+    /// scores.
+    pub minimise_rula: bool,
 }
 
 impl Default for ArmSettings {
@@ -121,6 +125,7 @@ impl Default for ArmSettings {
             left_arm: false,
             swivel_samples: 72,
             preferred_swivel_rad: 0.0,
+            minimise_rula: true,
         }
     }
 }
@@ -320,7 +325,7 @@ impl ArmModel {
                         rula,
                     },
                 ));
-                if rula.score == 1 {
+                if rula.score == 1 || !self.settings.minimise_rula {
                     break;
                 }
             }

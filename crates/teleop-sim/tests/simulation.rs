@@ -776,3 +776,40 @@ fn the_scripted_operator_remains_selectable_by_name() {
         r.summary
     );
 }
+
+#[test]
+fn a_natural_elbow_keeps_its_swivel_and_never_scores_below_the_rula_minimising_one() {
+    let rula = teleop_sim::rula_core::arm::ArmRulaSettings::default();
+    let minimising = ArmModel::new(ArmSettings::default(), rula).unwrap();
+    let preferred = 35f64.to_radians();
+    let natural = ArmModel::new(
+        ArmSettings {
+            preferred_swivel_rad: preferred,
+            minimise_rula: false,
+            elbow_filter_y_min_m: None,
+            ..ArmSettings::default()
+        },
+        rula,
+    )
+    .unwrap();
+    let sample = std::f64::consts::TAU / 72.0;
+    let mut higher = 0;
+    for i in -3..=3 {
+        for j in -3..=3 {
+            for k in -3..=3 {
+                let wrist = Point3::new(0.0, 0.34, -0.34)
+                    + nalgebra::Vector3::new(f64::from(i), f64::from(j), f64::from(k)) * 0.02;
+                for yaw in [0.0, 90.0] {
+                    let n = natural.solve(&wrist, yaw, 0.0).unwrap();
+                    let m = minimising.solve(&wrist, yaw, 0.0).unwrap();
+                    // The elbow stays at the sample nearest the preferred swivel.
+                    assert!((n.swivel_rad - preferred).abs() <= sample / 2.0 + 1e-12);
+                    assert!(n.rula.score >= m.rula.score, "{wrist:?} yaw {yaw}");
+                    higher += usize::from(n.rula.score > m.rula.score);
+                }
+            }
+        }
+    }
+    // The natural elbow costs RULA somewhere in this block, or the two would be one model.
+    assert!(higher > 0);
+}
