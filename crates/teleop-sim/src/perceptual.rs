@@ -33,7 +33,7 @@
 //!
 //! The structural guarantee is checked at compile time:
 //!
-//! ```compile_fail
+//! ```compile_fail,E0560
 //! // A sensation has no field through which an EW could reach the operator.
 //! fn give<'a>(
 //!     ew: &'a ew_query::ErgonomicWorkspace,
