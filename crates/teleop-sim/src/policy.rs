@@ -1,4 +1,6 @@
-//! The virtual operator's policy: what the hand intends each cycle to perform the task.
+//! The scripted virtual operator's policy: what the hand intends each cycle to perform the task.
+//! It reads the EW (its comfort zone, its push points); [`crate::perceptual`] is the operator that
+//! does not, and the default for the proposed controller ([`OperatorModel`]).
 //!
 //! The policy sees what a person at the device sees and feels: the follower's pose (through a
 //! reaction delay), the handle's pose and the guidance wrench in the hand, and it knows its own
