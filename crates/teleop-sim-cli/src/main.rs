@@ -15,11 +15,12 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use output_set::OutputSet;
 use teleop_sim::output::{LogOptions, write_comparison_with, write_lean_figure};
+use teleop_sim::perceptual::Senses;
 use teleop_sim::reproduction::{
-    EwChoice, Progress, Reproduction, ReproductionSettings, Scope, reproduce,
+    EwChoice, Progress, Reproduction, ReproductionSettings, RunSpec, Scope, reproduce,
 };
 use teleop_sim::scenario::Scenario;
-use teleop_sim::sim::{ControllerKind, OperatorEw, Run, parse_controller, run};
+use teleop_sim::sim::{OperatorEw, Run, operator_model, parse_run, run_label, run_with};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -57,7 +58,8 @@ enum Command {
         /// Output folder (created if missing).
         #[arg(long, default_value = "teleop-sim-out")]
         out: PathBuf,
-        /// Controllers to run, comma-separated: proposed, proposed-thesis, conventional, clutch.
+        /// Controllers to run, comma-separated: proposed, proposed-thesis, conventional, clutch;
+        /// `-scripted` or `-perceptual` after a name picks the operator (`proposed-scripted`).
         #[arg(
             long,
             value_delimiter = ',',
@@ -112,28 +114,19 @@ fn load_scenario(name_or_path: &str) -> Result<Scenario> {
     }
 }
 
-fn run_all(
-    scenario: &Scenario,
-    operator: &OperatorEw,
-    kinds: &[ControllerKind],
-) -> Result<Vec<Run>> {
+fn run_all(scenario: &Scenario, operator: &OperatorEw, specs: &[RunSpec]) -> Result<Vec<Run>> {
     let mut runs = Vec::new();
-    for &kind in kinds {
-        let bar = spinner(&format!("{}: {} controller", scenario.name, kind.name()));
+    for &(kind, model) in specs {
+        let model = model.unwrap_or_else(|| operator_model(scenario, kind));
+        let label = run_label(kind, model, Senses::default());
+        let bar = spinner(&format!("{}: {label}", scenario.name));
         let start = Instant::now();
-        let result = run(scenario, operator, kind);
+        let result = run_with(scenario, operator, kind, model, Senses::default());
         bar.finish_and_clear();
-        let r = result.with_context(|| {
-            format!(
-                "run {} with the {} controller failed",
-                scenario.name,
-                kind.name()
-            )
-        })?;
+        let r = result.with_context(|| format!("run {} with {label} failed", scenario.name))?;
         eprintln!(
-            "{}: {} controller, {:.1} s simulated in {:.1} s",
+            "{}: {label}, {:.1} s simulated in {:.1} s",
             scenario.name,
-            kind.name(),
             r.records.last().map_or(0.0, |x| x.time_s),
             start.elapsed().as_secs_f64()
         );
@@ -153,26 +146,23 @@ fn reproduce_with_progress(settings: &ReproductionSettings) -> Result<Reproducti
                 EwChoice::Default => "building the default EW (ew-builder)",
             }));
         }
-        Progress::RunStarted {
+        Progress::RunStarted { scenario, label } => {
+            if let Some(b) = bar.take() {
+                b.finish_and_clear();
+            }
+            bar = Some(spinner(&format!("{scenario}: {label}")));
+            started = Instant::now();
+        }
+        Progress::RunFinished {
             scenario,
-            controller,
+            label,
+            run,
         } => {
             if let Some(b) = bar.take() {
                 b.finish_and_clear();
             }
-            bar = Some(spinner(&format!(
-                "{scenario}: {} controller",
-                controller.name()
-            )));
-            started = Instant::now();
-        }
-        Progress::RunFinished { scenario, run } => {
-            if let Some(b) = bar.take() {
-                b.finish_and_clear();
-            }
             eprintln!(
-                "{scenario}: {} controller, {:.1} s simulated in {:.1} s",
-                run.controller.name(),
+                "{scenario}: {label}, {:.1} s simulated in {:.1} s",
                 run.records.last().map_or(0.0, |x| x.time_s),
                 started.elapsed().as_secs_f64()
             );
@@ -276,7 +266,7 @@ fn run_command() -> Result<()> {
             let scenario = load_scenario(&scenario)?;
             let kinds = controllers
                 .iter()
-                .map(|c| parse_controller(c.trim()))
+                .map(|c| parse_run(c.trim()))
                 .collect::<Result<Vec<_>, _>>()
                 .context("bad --controllers")?;
             let operator = build_ew(coarse)?;
@@ -292,7 +282,7 @@ fn run_command() -> Result<()> {
                     write_lean_figure(
                         &mut outputs,
                         &out,
-                        &format!("{}_{}", scenario.name, r.controller.name()),
+                        &format!("{}_{}", scenario.name, r.label),
                         &scenario,
                         &operator,
                         r,

@@ -1,9 +1,10 @@
 //! The thesis reproduction, as one call: what `teleop-sim demo` runs.
 //!
 //! [`reproduce`] builds the operator's EW, runs the thesis's validation task (the shipped
-//! `thesis_task` scenario) with every controller of [`COMPARED`] and, with
-//! [`Scope::WithAppendices`], the `beyond_reach` scenario with the same three and
-//! `leaning_forward` (Appendix E) with the proposed controller. [`Reproduction::write_into`]
+//! `thesis_task` scenario) with every controller of [`COMPARED`] and the proposed controller
+//! once more with the other operator model ([`demo_runs`]: the perceptual and the scripted
+//! operator side by side) and, with [`Scope::WithAppendices`], the `beyond_reach` scenario
+//! with the same four and `leaning_forward` (Appendix E) with the proposed controller. [`Reproduction::write_into`]
 //! adds the logs, the thesis's figures (Figs. 7, 9, 10; Fig. E.1 for the lean) and the summary
 //! tables to an [`OutputSet`]; the caller commits it.
 //!
@@ -24,8 +25,27 @@ use output_set::OutputSet;
 
 use crate::error::SimError;
 use crate::output::{LogOptions, write_comparison_with, write_lean_figure};
+use crate::perceptual::Senses;
+use crate::policy::OperatorModel;
 use crate::scenario::Scenario;
-use crate::sim::{COMPARED, ControllerKind, OperatorEw, Run, run};
+use crate::sim::{COMPARED, ControllerKind, OperatorEw, Run, operator_model, run_label, run_with};
+
+/// One run of a comparison: the controller and the operator model (`None`: the scenario's
+/// model for that controller, [`operator_model`]).
+pub type RunSpec = (ControllerKind, Option<OperatorModel>);
+
+/// The runs `teleop-sim demo` compares in `scenario`: every controller of [`COMPARED`] with
+/// the scenario's operator, then the proposed controller with the other operator model.
+#[must_use]
+pub fn demo_runs(scenario: &Scenario) -> Vec<RunSpec> {
+    let mut runs: Vec<RunSpec> = COMPARED.iter().map(|&k| (k, None)).collect();
+    let other = match operator_model(scenario, ControllerKind::Proposed) {
+        OperatorModel::Perceptual => OperatorModel::Scripted,
+        OperatorModel::Scripted => OperatorModel::Perceptual,
+    };
+    runs.push((ControllerKind::Proposed, Some(other)));
+    runs
+}
 
 /// Which EW the reproduction builds for the thesis's operator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,13 +91,16 @@ pub enum Progress<'a> {
     RunStarted {
         /// The scenario's name.
         scenario: &'a str,
-        /// The controller.
-        controller: ControllerKind,
+        /// The run's name (the controller, and the operator model when it is not the
+        /// controller's default: `proposed-scripted`).
+        label: &'a str,
     },
     /// A run ended.
     RunFinished {
         /// The scenario's name.
         scenario: &'a str,
+        /// The run's name, as in [`Progress::RunStarted`].
+        label: &'a str,
         /// The finished run.
         run: &'a Run,
     },
@@ -116,18 +139,21 @@ pub struct Written {
 fn runs_of(
     scenario: &Scenario,
     operator: &OperatorEw,
-    kinds: &[ControllerKind],
+    specs: &[RunSpec],
     progress: &mut dyn FnMut(Progress<'_>),
 ) -> Result<Vec<Run>, SimError> {
-    let mut runs = Vec::with_capacity(kinds.len());
-    for &controller in kinds {
+    let mut runs = Vec::with_capacity(specs.len());
+    for &(controller, model) in specs {
+        let model = model.unwrap_or_else(|| operator_model(scenario, controller));
+        let label = run_label(controller, model, Senses::default());
         progress(Progress::RunStarted {
             scenario: &scenario.name,
-            controller,
+            label: &label,
         });
-        let r = run(scenario, operator, controller)?;
+        let r = run_with(scenario, operator, controller, model, Senses::default())?;
         progress(Progress::RunFinished {
             scenario: &scenario.name,
+            label: &label,
             run: &r,
         });
         runs.push(r);
@@ -160,19 +186,21 @@ pub fn reproduce(
     };
     let mut comparisons = Vec::new();
     let scenario = Scenario::builtin("thesis_task")?;
-    let runs = runs_of(&scenario, &operator, &COMPARED, progress)?;
+    let runs = runs_of(&scenario, &operator, &demo_runs(&scenario), progress)?;
     comparisons.push(Comparison {
         scenario,
         runs,
         subfolder: None,
     });
     if settings.scope == Scope::WithAppendices {
-        for (name, kinds) in [
-            ("beyond_reach", &COMPARED[..]),
-            ("leaning_forward", &[ControllerKind::Proposed][..]),
-        ] {
+        for name in ["beyond_reach", "leaning_forward"] {
             let scenario = Scenario::builtin(name)?;
-            let runs = runs_of(&scenario, &operator, kinds, progress)?;
+            let specs = if name == "leaning_forward" {
+                vec![(ControllerKind::Proposed, None)]
+            } else {
+                demo_runs(&scenario)
+            };
+            let runs = runs_of(&scenario, &operator, &specs, progress)?;
             comparisons.push(Comparison {
                 scenario,
                 runs,
