@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 
 use crate::estimate::Estimate;
 use crate::live::{ArmResult, FrameResult};
+use rula_core::rula::RulaScore;
 
 const ARM_COLUMNS: [&str; 18] = [
     "pitch_deg",
@@ -43,7 +44,46 @@ pub fn csv_header() -> Vec<String> {
         }
     }
     h.push("occluded_keypoints".to_owned());
+    for side in ["right", "left"] {
+        h.extend(FULL_RULA_PARTS.iter().map(|c| format!("{side}_full_{c}")));
+    }
     h
+}
+
+/// The full RULA's parts written after the `occluded_keypoints` column, per arm
+/// (`right_full_upper_arm`, ...): rula-core's [`RulaScore`] fields of that name; empty while
+/// the arm's full RULA is unknown (its `*_full_rula_reason` says why).
+pub const FULL_RULA_PARTS: [&str; 9] = [
+    "upper_arm",
+    "lower_arm",
+    "wrist",
+    "wrist_twist",
+    "table_a",
+    "neck",
+    "trunk",
+    "legs",
+    "table_b",
+];
+
+fn full_rula_part_cells(score: Option<&RulaScore>, out: &mut Vec<String>) {
+    match score {
+        Some(r) => out.extend(
+            [
+                r.upper_arm.total,
+                r.lower_arm.total,
+                r.wrist.total,
+                r.wrist_twist,
+                r.table_a,
+                r.neck.total,
+                r.trunk.total,
+                r.legs,
+                r.table_b,
+            ]
+            .iter()
+            .map(ToString::to_string),
+        ),
+        None => out.extend(std::iter::repeat_n(String::new(), FULL_RULA_PARTS.len())),
+    }
 }
 
 /// The keypoints found self-occluded in this frame ([`crate::KeypointMiss::Occluded`]).
@@ -131,7 +171,7 @@ fn arm_cells(arm: &ArmResult, out: &mut Vec<String>) {
 /// The cells of one frame, in [`csv_header`]'s order.
 #[must_use]
 pub fn csv_record(frame: &str, result: &FrameResult) -> Vec<String> {
-    let mut out = Vec::with_capacity(2 + 2 * ARM_COLUMNS.len() + 9);
+    let mut out = Vec::with_capacity(2 + 2 * ARM_COLUMNS.len() + 9 + 2 * FULL_RULA_PARTS.len());
     out.push(frame.to_owned());
     out.push(num(result.time_s, 6));
     arm_cells(&result.right, &mut out);
@@ -161,6 +201,8 @@ pub fn csv_record(frame: &str, result: &FrameResult) -> Vec<String> {
             .collect::<Vec<_>>()
             .join(";"),
     );
+    full_rula_part_cells(result.right.full_rula.known(), &mut out);
+    full_rula_part_cells(result.left.full_rula.known(), &mut out);
     out
 }
 

@@ -40,7 +40,8 @@ pub struct DepthRulaParams {
     /// (a D400 colour stream from realsense-ros, which labels its inverse coefficients
     /// `plumb_bob`).
     pub plumb_bob_as: DistortionModel,
-    /// depth-pose's settings (defaults).
+    /// `~settings_file`: depth-pose's settings as JSON (unset: the defaults), as
+    /// `depth-pose score --settings` reads them.
     pub settings: LiveSettings,
 }
 
@@ -50,10 +51,15 @@ impl DepthRulaParams {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first bad parameter.
     pub fn from_source(p: &dyn ParamSource) -> Result<Self, Error> {
-        let settings = LiveSettings::default();
+        let path = params::string(p, "~settings_file", "")?;
+        let settings = if path.trim().is_empty() {
+            LiveSettings::default()
+        } else {
+            read_settings_file(std::path::Path::new(&path))?
+        };
         settings
             .validate()
-            .map_err(|e| Error::invalid("depth-pose settings", "invalid", e.to_string()))?;
+            .map_err(|e| Error::invalid("~settings_file", &path, e.to_string()))?;
         Ok(Self {
             side: match params::choice(p, "~arm", &["right", "left"])? {
                 "left" => Side::Left,
@@ -72,6 +78,25 @@ impl DepthRulaParams {
             settings,
         })
     }
+}
+
+/// Reads `~settings_file`: depth-pose's `LiveSettings` as JSON, the file `depth-pose score
+/// --settings` reads (missing fields keep their defaults; `depth-pose synth` writes one).
+///
+/// # Errors
+/// [`Error::InvalidParameter`] naming `~settings_file`, the path and why (unreadable, not
+/// the settings' JSON with serde's line and column).
+pub fn read_settings_file(path: &std::path::Path) -> Result<LiveSettings, Error> {
+    let shown = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::invalid("~settings_file", &shown, format!("a readable file ({e})")))?;
+    serde_json::from_str::<LiveSettings>(&text).map_err(|e| {
+        Error::invalid(
+            "~settings_file",
+            &shown,
+            format!("depth-pose's settings as JSON ({e})"),
+        )
+    })
 }
 
 /// A `sensor_msgs/CameraInfo` as plain data.
@@ -400,6 +425,45 @@ pub fn components(outcome: &DepthRulaOutcome) -> Vec<(String, String)> {
     kv
 }
 
+/// The outcome's status in words, for a diagnostic status: its level (0 OK for a full RULA of
+/// 1–2, 1 WARN for 3–4 or an unknown score, 2 ERROR for 5 and above: RULA's action levels) and
+/// its message (`full RULA 3`, `full RULA unknown: <reason>`).
+#[must_use]
+pub fn summary(outcome: &DepthRulaOutcome) -> (u8, String) {
+    match &outcome.full_rula {
+        Estimate::Known(r) => (
+            match r.score {
+                0..=2 => 0,
+                3..=4 => 1,
+                _ => 2,
+            },
+            format!("full RULA {}", r.score),
+        ),
+        Estimate::Unknown(why) => (1, format!("full RULA unknown: {why}")),
+    }
+}
+
+/// The leader handle's rotation as the wrist terms read it, from a pose's orientation
+/// (`x, y, z, w`): yaw about `z` and roll about `y`, the Euler angles of
+/// `R = Rz(yaw) Ry(roll) Rx(·)`, as the arm-only RULA node reads the handle. `None` for a
+/// quaternion that is not of unit length (within 1e-3) or not finite.
+#[must_use]
+pub fn handle_rotation(orientation_xyzw: [f64; 4]) -> Option<HandleRotation> {
+    let q = orientation_xyzw;
+    let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if !(norm.is_finite() && (norm - 1.0).abs() < 1e-3) {
+        return None;
+    }
+    let rotation = depth_pose::nalgebra::UnitQuaternion::from_quaternion(
+        depth_pose::nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]),
+    );
+    let (_, roll, yaw) = rotation.euler_angles();
+    Some(HandleRotation {
+        yaw_deg: yaw.to_degrees(),
+        roll_deg: roll.to_degrees(),
+    })
+}
+
 /// Whether an unknown value is unknown for a reason the operator can act on (a keypoint not
 /// seen) rather than a broken frame: for the log's wording.
 #[must_use]
@@ -549,6 +613,61 @@ mod tests {
         let (s, json) = stamped_keypoints("[]", arrival).expect("ok");
         assert_eq!((s.sec, json.as_str()), (9, "[]"));
         assert!(stamped_keypoints(r#"{"stamp": -1, "instances": []}"#, arrival).is_err());
+    }
+
+    #[test]
+    fn the_settings_file_is_read_as_depth_pose_score_reads_it_and_a_bad_one_is_named() {
+        use crate::params::{MapParams, ParamValue};
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("settings.json");
+        std::fs::write(
+            &path,
+            r#"{"confidence_threshold": 0.6, "body": {"up_axis": "gravity"}}"#,
+        )
+        .expect("write");
+        let p = MapParams::new().with(
+            "~settings_file",
+            ParamValue::String(path.display().to_string()),
+        );
+        let read = DepthRulaParams::from_source(&p).expect("read");
+        assert!((read.settings.confidence_threshold - 0.6).abs() < 1e-12);
+        assert_eq!(read.settings.body.up_axis, depth_pose::UpAxis::Gravity);
+        // The other fields keep their defaults.
+        assert_eq!(read.settings.filter, LiveSettings::default().filter);
+        // Unset: the defaults.
+        let default = DepthRulaParams::from_source(&MapParams::new()).expect("defaults");
+        assert_eq!(default.settings, LiveSettings::default());
+        // A missing file and a file that is not the settings name the parameter and the path.
+        for (name, text) in [
+            ("missing.json", None),
+            ("bad.json", Some(r#"{"filter": 3}"#)),
+        ] {
+            let bad = dir.path().join(name);
+            if let Some(text) = text {
+                std::fs::write(&bad, text).expect("write");
+            }
+            let p = MapParams::new().with(
+                "~settings_file",
+                ParamValue::String(bad.display().to_string()),
+            );
+            let e = DepthRulaParams::from_source(&p)
+                .expect_err("refused")
+                .to_string();
+            assert!(e.contains("~settings_file") && e.contains(name), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_handle_rotation_is_yaw_about_z_then_roll_about_y() {
+        // Rz(20 deg) Ry(-12 deg) as a quaternion product written out: qz(yaw) * qy(roll).
+        let (yaw, roll) = (20.0_f64.to_radians(), (-12.0_f64).to_radians());
+        let (cy, sy) = ((yaw / 2.0).cos(), (yaw / 2.0).sin());
+        let (cr, sr) = ((roll / 2.0).cos(), (roll / 2.0).sin());
+        let r = handle_rotation([-sy * sr, cy * sr, sy * cr, cy * cr]).expect("unit");
+        assert!((r.yaw_deg - 20.0).abs() < 1e-9, "{r:?}");
+        assert!((r.roll_deg + 12.0).abs() < 1e-9, "{r:?}");
+        assert!(handle_rotation([0.0, 0.0, 0.0, 2.0]).is_none());
+        assert!(handle_rotation([f64::NAN, 0.0, 0.0, 1.0]).is_none());
     }
 
     #[test]

@@ -7,7 +7,8 @@
 //! ([`params`]), topic names and remaps ([`names`]), per-topic QoS ([`qos`]), what each node
 //! connects to ([`config`]), the device-to-base alignment ([`frames`]), the standard message
 //! types ([`msg`]), the commander's core ([`commander`]), the RULA node's messages
-//! ([`rula`]) and the handover node's ([`handover`]), over drivers-ros's ROS-free cores. The
+//! ([`rula`], and with depth-pose's pipeline [`rula_depth`]) and the handover node's
+//! ([`handover`]), over drivers-ros's ROS-free cores. The
 //! `ros2` feature adds the ros2-client adapters and the node binaries; the default build needs
 //! neither ROS 2 nor ros2-client.
 //!
@@ -38,6 +39,7 @@ pub mod names;
 pub mod params;
 pub mod qos;
 pub mod rula;
+pub mod rula_depth;
 
 pub use error::Error;
 

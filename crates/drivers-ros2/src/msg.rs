@@ -78,6 +78,27 @@ pub struct Pose {
     pub orientation: Quaternion,
 }
 
+impl Pose {
+    /// A pose from an isometry (translation in metres, unit quaternion).
+    #[must_use]
+    pub fn from_isometry(p: &nalgebra::Isometry3<f64>) -> Self {
+        let (t, q) = drivers_ros::commander::pose_fields(p);
+        Self {
+            position: Point {
+                x: t[0],
+                y: t[1],
+                z: t[2],
+            },
+            orientation: Quaternion {
+                x: q[0],
+                y: q[1],
+                z: q[2],
+                w: q[3],
+            },
+        }
+    }
+}
+
 /// `geometry_msgs/PoseStamped`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PoseStamped {
@@ -209,6 +230,44 @@ pub struct DiagnosticArray {
     pub status: Vec<DiagnosticStatus>,
 }
 
+/// `sensor_msgs/RegionOfInterest`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RegionOfInterest {
+    pub x_offset: u32,
+    pub y_offset: u32,
+    pub height: u32,
+    pub width: u32,
+    pub do_rectify: bool,
+}
+
+/// `sensor_msgs/CameraInfo` (the depth RULA pipeline's intrinsics).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CameraInfo {
+    pub header: Header,
+    pub height: u32,
+    pub width: u32,
+    pub distortion_model: String,
+    pub d: Vec<f64>,
+    pub k: [f64; 9],
+    pub r: [f64; 9],
+    pub p: [f64; 12],
+    pub binning_x: u32,
+    pub binning_y: u32,
+    pub roi: RegionOfInterest,
+}
+
+/// `sensor_msgs/Image` (the depth RULA pipeline's aligned depth).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Image {
+    pub header: Header,
+    pub height: u32,
+    pub width: u32,
+    pub encoding: String,
+    pub is_bigendian: u8,
+    pub step: u32,
+    pub data: Vec<u8>,
+}
+
 /// The ROS 2 type names (package, name) the DDS type names derive from
 /// (`geometry_msgs::msg::dds_::PoseStamped_`).
 pub mod type_names {
@@ -223,4 +282,6 @@ pub mod type_names {
     pub const STRING: (&str, &str) = ("std_msgs", "String");
     pub const TF_MESSAGE: (&str, &str) = ("tf2_msgs", "TFMessage");
     pub const DIAGNOSTIC_ARRAY: (&str, &str) = ("diagnostic_msgs", "DiagnosticArray");
+    pub const CAMERA_INFO: (&str, &str) = ("sensor_msgs", "CameraInfo");
+    pub const IMAGE: (&str, &str) = ("sensor_msgs", "Image");
 }

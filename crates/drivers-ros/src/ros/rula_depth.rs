@@ -20,7 +20,8 @@ use super::{
 };
 use crate::gate::{LogThrottle, Stamp};
 use crate::rula_depth::{
-    CameraInfoInput, DepthImageInput, DepthRulaCore, DepthRulaParams, components, stamped_keypoints,
+    CameraInfoInput, DepthImageInput, DepthRulaCore, DepthRulaParams, components, handle_rotation,
+    stamped_keypoints, summary,
 };
 
 const CAMERA_INFO: &str = "camera/color/camera_info";
@@ -119,24 +120,10 @@ pub fn run() -> i32 {
         rosrust::subscribe(LEADER_POSE, 10, move |m: PoseStamped| {
             let now = clock.ns();
             let pose = pose_input(&m);
-            let q = pose.orientation_xyzw;
-            let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-            if !(norm.is_finite() && (norm - 1.0).abs() < 1e-3) {
-                return;
-            }
-            let rotation = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                q[3], q[0], q[1], q[2],
-            ));
-            // As the arm-only RULA node reads the handle: roll about y, yaw about z.
-            let (_, roll, yaw) = rotation.euler_angles();
-            if let Ok(mut core) = core.lock() {
-                core.handle(
-                    depth_pose::HandleRotation {
-                        yaw_deg: yaw.to_degrees(),
-                        roll_deg: roll.to_degrees(),
-                    },
-                    now,
-                );
+            if let Some(rotation) = handle_rotation(pose.orientation_xyzw)
+                && let Ok(mut core) = core.lock()
+            {
+                core.handle(rotation, now);
             }
         })
     };
@@ -165,26 +152,11 @@ pub fn run() -> i32 {
                 }
             };
             let frame_id = frame.lock().map(|f| f.clone()).unwrap_or_default();
-            let (level, message) = match outcome.full_rula.known() {
-                Some(r) => (
-                    match r.score {
-                        0..=2 => Level::Ok,
-                        3..=4 => Level::Warn,
-                        _ => Level::Error,
-                    },
-                    format!("full RULA {}", r.score),
-                ),
-                None => (
-                    Level::Warn,
-                    format!(
-                        "full RULA unknown: {}",
-                        outcome
-                            .full_rula
-                            .reason()
-                            .map(ToString::to_string)
-                            .unwrap_or_default()
-                    ),
-                ),
+            let (level, message) = summary(&outcome);
+            let level = match level {
+                0 => Level::Ok,
+                1 => Level::Warn,
+                _ => Level::Error,
             };
             let mut array = diagnostic_array("rula_full", level, message, components(&outcome));
             array.header.stamp = super::to_time(stamp);

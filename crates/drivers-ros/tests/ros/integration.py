@@ -1050,6 +1050,173 @@ def test_rula_node_scores_the_arm_with_its_components():
         rula.stop()
 
 
+# --------------------------------------------------------------------------- depth-pose pipeline
+
+
+def depth_sequence(work, frames=48):
+    """A sequence written by `depth-pose synth` (a ray-cast seated operator at 1.6 m, 20 deg to
+    the side, raw Z16 depth), with a few keypoints spoiled as a detector spoils them: a right
+    wrist of low score, a right elbow whose score is null, a right elbow MMPose's Python
+    writer spells `NaN`. Returns the folder; its `timestamps.csv` gives frame i the time
+    100 + i/32 s (dyadic, so the node's stamp, seconds and nanoseconds, is the same number)."""
+    import json
+    seq = os.path.join(work, "depth-seq")
+    shutil.rmtree(seq, ignore_errors=True)
+    subprocess.run([os.path.join(ARGS.bin_dir, "depth-pose"), "synth", "--out", seq, "--frames", str(frames),
+                    "--distance-m", "1.6", "--azimuth-deg", "20", "--z16", "--seed", "7"],
+                   check=True, capture_output=True, timeout=600)
+    spoil = {20: ("score", 10, 0.1), 21: ("score", 10, 0.1), 30: ("null", 8, None), 36: ("nan", 8, None)}
+    for i, (how, joint, value) in spoil.items():
+        path = os.path.join(seq, "keypoints", f"frame_{i:06d}.json")
+        with open(path) as f:
+            instances = json.load(f)
+        if how == "score":
+            instances[0]["keypoint_scores"][joint] = value
+        elif how == "null":
+            instances[0]["keypoint_scores"][joint] = None
+        else:
+            instances[0]["keypoints"][joint] = [float("nan"), float("nan")]
+        with open(path, "w") as f:
+            json.dump(instances, f)  # allow_nan: `NaN` tokens, as MMPose writes them
+    with open(os.path.join(seq, "timestamps.csv"), "w") as f:
+        f.write("frame,time_s\n")
+        for i in range(frames):
+            f.write(f"frame_{i:06d},{100 + i / 32!r}\n")
+    return seq
+
+
+def read_csv_rows(path):
+    import csv
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def handle_pose(yaw_deg, roll_deg):
+    """The leader handle at this yaw (about z) and roll (about y): Rz(yaw) Ry(roll), which the
+    node reads back as its Euler angles."""
+    m = PoseStamped()
+    m.header.stamp = rospy.Time.now()
+    m.header.frame_id = "leader_base"
+    cy, sy = math.cos(math.radians(yaw_deg) / 2), math.sin(math.radians(yaw_deg) / 2)
+    cr, sr = math.cos(math.radians(roll_deg) / 2), math.sin(math.radians(roll_deg) / 2)
+    # qz(yaw) * qy(roll), (w, x, y, z)
+    w, x, y, z = cy * cr, -sy * sr, cy * sr, sy * cr
+    m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = x, y, z, w
+    return m
+
+
+FULL_RULA_PARTS = ["upper_arm", "lower_arm", "wrist", "wrist_twist", "table_a", "neck", "trunk", "legs", "table_b"]
+
+
+def compare_with_depth_pose_score(rows, diags, poses, scores):
+    """Every frame's published full RULA (score, parts, or the unknown reason), occluded
+    keypoints and shoulder pose against `depth-pose score`'s CSV row of that frame. Returns
+    (known frames, distinct scores, unknown reasons)."""
+    known, distinct, reasons = 0, set(), []
+    for row in rows:
+        t = float(row["time_s"])
+        d = diags.get(round(t * 32))
+        check(d is not None, f"no operator/rula for frame {row['frame']} (t = {t})")
+        if row["right_full_rula"]:
+            known += 1
+            distinct.add(row["right_full_rula"])
+            check(d.get("score") == row["right_full_rula"], f"{row['frame']}: score {d} vs {row['right_full_rula']}")
+            for part in FULL_RULA_PARTS:
+                check(d.get(part) == row[f"right_full_{part}"],
+                      f"{row['frame']}: {part} {d.get(part)} vs depth-pose score's {row[f'right_full_{part}']}")
+        else:
+            check("score" not in d, f"{row['frame']}: the node scored {d} where depth-pose score did not")
+            check(d.get("unknown") == row["right_full_rula_reason"],
+                  f"{row['frame']}: unknown {d.get('unknown')!r} vs {row['right_full_rula_reason']!r}")
+            reasons.append(row["right_full_rula_reason"])
+        check(d.get("occluded", "") == row["occluded_keypoints"], f"{row['frame']}: occluded {d.get('occluded')!r}")
+        pose = poses.get(round(t * 32))
+        if row["right_shoulder_x_m"]:
+            check(pose is not None, f"{row['frame']}: no shoulder pose")
+            p, q = pose.pose.position, pose.pose.orientation
+            for got, col, tol in [(p.x, "x_m", 6e-5), (p.y, "y_m", 6e-5), (p.z, "z_m", 6e-5),
+                                  (q.w, "qw", 6e-7), (q.x, "qx", 6e-7), (q.y, "qy", 6e-7), (q.z, "qz", 6e-7)]:
+                check(abs(got - float(row[f"right_shoulder_{col}"])) <= tol,
+                      f"{row['frame']}: shoulder {col} {got} vs {row[f'right_shoulder_{col}']}")
+        else:
+            check(pose is None, f"{row['frame']}: a shoulder pose where depth-pose score has none")
+    check(len(scores) == known, f"{len(scores)} operator/rula_score messages for {known} known frames")
+    return known, distinct, reasons
+
+
+def test_rula_node_depth_pipeline_scores_as_depth_pose_score():
+    # The same frames two ways: `depth-pose score` reading the files, and the node reading them
+    # as ROS messages (CameraInfo, a 16UC1 Image, MMPose JSON in a std_msgs/String, the handle's
+    # PoseStamped) from a real rosmaster. Both with the sequence's settings file.
+    from sensor_msgs.msg import CameraInfo, Image
+    import json
+    seq = depth_sequence(ARGS.work)
+    csv_path = os.path.join(ARGS.work, "depth-seq-rula.csv")
+    subprocess.run([os.path.join(ARGS.bin_dir, "depth-pose"), "score", "--keypoints", os.path.join(seq, "keypoints"),
+                    "--depth", os.path.join(seq, "depth"), "--intrinsics", os.path.join(seq, "intrinsics.json"),
+                    "--settings", os.path.join(seq, "settings.json"), "--handle", os.path.join(seq, "handle.csv"),
+                    "--timestamps", os.path.join(seq, "timestamps.csv"), "-o", csv_path],
+                   check=True, capture_output=True, timeout=600)
+    rows = read_csv_rows(csv_path)
+    with open(os.path.join(seq, "intrinsics.json")) as f:
+        k = json.load(f)
+    handles = {r["frame"]: (float(r["yaw_deg"]), float(r["roll_deg"])) for r in read_csv_rows(os.path.join(seq, "handle.csv"))}
+    # realsense-ros labels the D435 colour stream's inverse Brown-Conrady coefficients plumb_bob.
+    rula = node("rula_node", "rula_depth", {"pipeline": "depth_pose", "settings_file": os.path.join(seq, "settings.json"),
+                                            "plumb_bob_as": "inverse_brown_conrady", "depth_max_skew_s": 0.001})
+    info_pub = rospy.Publisher("/camera/color/camera_info", CameraInfo, queue_size=10)
+    depth_pub = rospy.Publisher("/camera/aligned_depth_to_color/image_raw", Image, queue_size=10)
+    handle_pub = rospy.Publisher("/leader/pose", PoseStamped, queue_size=10)
+    kp_pub = rospy.Publisher("/operator/keypoints", String, queue_size=10)
+    details = Collector("/operator/rula", DiagnosticArray)
+    shoulder = Collector("/operator/shoulder_pose", PoseStamped)
+    scores = Collector("/operator/rula_score", UInt8)
+    try:
+        for pub in (info_pub, depth_pub, handle_pub, kp_pub):
+            wait_connected(pub)
+        info = CameraInfo()
+        info.header.frame_id = "camera_color_optical_frame"
+        info.width, info.height, info.distortion_model = k["width"], k["height"], "plumb_bob"
+        info.D = list(k["coeffs"])
+        info.K = [k["fx"], 0.0, k["ppx"], 0.0, k["fy"], k["ppy"], 0.0, 0.0, 1.0]
+        for i, row in enumerate(rows):
+            stamp = rospy.Time(100 + i // 32, (i % 32) * 31_250_000)
+            info.header.stamp = stamp
+            info_pub.publish(info)
+            img = Image()
+            img.header.stamp, img.header.frame_id = stamp, info.header.frame_id
+            img.width, img.height, img.encoding, img.is_bigendian, img.step = k["width"], k["height"], "16UC1", 0, 2 * k["width"]
+            with open(os.path.join(seq, "depth", f"{row['frame']}.raw"), "rb") as f:
+                img.data = f.read()
+            depth_pub.publish(img)
+            handle_pub.publish(handle_pose(*handles[row["frame"]]))
+            time.sleep(0.15)  # the depth image and the handle before the keypoints
+            with open(os.path.join(seq, "keypoints", f"{row['frame']}.json")) as f:
+                instances = f.read()
+            kp_pub.publish(String(data=f'{{"stamp": {100 + i / 32!r}, "instances": {instances}}}'))
+            wait_for(lambda: any(round(a.header.stamp.to_sec() * 32) == 3200 + i for a in details.msgs()), 10,
+                     f"operator/rula of frame {i}")
+        time.sleep(0.3)
+        diags = {round(a.header.stamp.to_sec() * 32) - 3200: diag_values(a) for a in details.msgs()}
+        poses = {round(m.header.stamp.to_sec() * 32) - 3200: m for m in shoulder.msgs()}
+        rows_by_index = [dict(r, time_s=str(i / 32)) for i, r in enumerate(rows)]
+        known, distinct, reasons = compare_with_depth_pose_score(rows_by_index, diags, poses, scores.msgs())
+        check(not any("rejected" in line for line in rula.output().splitlines()), rula.output()[-1500:])
+        print(f"     {len(rows)} frames: {known} scored alike ({sorted(distinct)}), {len(reasons)} unknown alike: "
+              f"{sorted(set(reasons))}", flush=True)
+        # Not vacuous: scores that differ, and the spoiled keypoints' reasons.
+        check(known >= len(rows) // 2 and len(distinct) >= 2, f"{known} known, scores {distinct}")
+        check(any("right_wrist" in r and "confidence" in r for r in reasons), str(reasons))
+        check(sum("right_elbow" in r for r in reasons) >= 2, str(reasons))
+        check(all(p.header.frame_id == "camera_color_optical_frame" for p in shoulder.msgs()), "shoulder frame")
+    finally:
+        for c in (details, shoulder, scores):
+            c.close()
+        for pub in (info_pub, depth_pub, handle_pub, kp_pub):
+            pub.unregister()
+        rula.stop()
+
+
 def test_master_restart_keeps_the_graph_running_and_nodes_reregister(master):
     cmd = commander()
     sim = node("leader_sim_node", "leader_sim", {"amplitude_xyz": [0.01, 0, 0], "yaw_amplitude_deg": 0.0})
@@ -1121,6 +1288,7 @@ def main():
             test_explicit_arming_waits_for_the_arm_topic,
             test_handover_node_follows_a_replayed_worker_inside_the_box_and_the_speed_limit,
             test_rula_node_scores_the_arm_with_its_components,
+            test_rula_node_depth_pipeline_scores_as_depth_pose_score,
         ]
         for test in tests:
             if ARGS.only and ARGS.only not in test.__name__:

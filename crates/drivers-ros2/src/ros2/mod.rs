@@ -310,18 +310,5 @@ pub(crate) fn sleep_until(deadline: std::time::Instant, spin: Duration) {
 
 /// The pose as a `geometry_msgs/Pose`.
 pub(crate) fn pose_msg(p: &nalgebra::Isometry3<f64>) -> msg::Pose {
-    let (t, q) = drivers_ros::commander::pose_fields(p);
-    msg::Pose {
-        position: msg::Point {
-            x: t[0],
-            y: t[1],
-            z: t[2],
-        },
-        orientation: msg::Quaternion {
-            x: q[0],
-            y: q[1],
-            z: q[2],
-            w: q[3],
-        },
-    }
+    msg::Pose::from_isometry(p)
 }

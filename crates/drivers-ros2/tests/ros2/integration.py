@@ -861,6 +861,151 @@ def test_rula_node_rejects_and_counts_nan_keypoints(ctx):
         assert node.stop() == 0
 
 
+FULL_RULA_PARTS = ["upper_arm", "lower_arm", "wrist", "wrist_twist", "table_a", "neck", "trunk", "legs", "table_b"]
+
+
+def depth_sequence(ctx, frames=40):
+    """`depth-pose synth`'s ray-cast seated operator (1.6 m, 20 deg to the side, raw Z16) with
+    keypoints spoiled as a detector spoils them (a right wrist of low score, a right elbow
+    whose score is null, one `NaN` as MMPose's Python writer spells it), and `timestamps.csv` giving frame i
+    the time 100 + i/32 s (dyadic: a stamp in seconds and nanoseconds is the same number)."""
+    import shutil
+    seq = os.path.join(ctx.work, "depth-seq")
+    shutil.rmtree(seq, ignore_errors=True)
+    subprocess.run([os.path.join(ctx.bin_dir, "depth-pose"), "synth", "--out", seq, "--frames", str(frames),
+                    "--distance-m", "1.6", "--azimuth-deg", "20", "--z16", "--seed", "11"],
+                   check=True, capture_output=True, timeout=600)
+    for i, (how, joint) in {18: ("score", 10), 19: ("score", 10), 26: ("null", 8), 33: ("nan", 8)}.items():
+        path = os.path.join(seq, "keypoints", f"frame_{i:06d}.json")
+        with open(path) as f:
+            inst = json.load(f)
+        if how == "score":
+            inst[0]["keypoint_scores"][joint] = 0.1
+        else:
+            if how == "null":
+                inst[0]["keypoint_scores"][joint] = None
+            else:
+                inst[0]["keypoints"][joint] = [float("nan"), float("nan")]
+        with open(path, "w") as f:
+            json.dump(inst, f)
+    with open(os.path.join(seq, "timestamps.csv"), "w") as f:
+        f.write("frame,time_s\n")
+        for i in range(frames):
+            f.write(f"frame_{i:06d},{100 + i / 32!r}\n")
+    return seq
+
+
+def test_rula_node_depth_pipeline_scores_as_depth_pose_score(ctx):
+    """`pipeline: depth_pose`: CameraInfo, a 16UC1 Image, MMPose JSON (std_msgs/String) and the
+    handle's PoseStamped from a sequence's files; every frame's full RULA, its parts or its
+    unknown reason, the occluded keypoints and operator/shoulder_pose equal what
+    `depth-pose score` writes for the same files (the CLI reading them: an independent path)."""
+    import csv
+    seq = depth_sequence(ctx)
+    out_csv = os.path.join(ctx.work, "depth-seq-rula.csv")
+    subprocess.run([os.path.join(ctx.bin_dir, "depth-pose"), "score", "--keypoints", os.path.join(seq, "keypoints"),
+                    "--depth", os.path.join(seq, "depth"), "--intrinsics", os.path.join(seq, "intrinsics.json"),
+                    "--settings", os.path.join(seq, "settings.json"), "--handle", os.path.join(seq, "handle.csv"),
+                    "--timestamps", os.path.join(seq, "timestamps.csv"), "-o", out_csv],
+                   check=True, capture_output=True, timeout=600)
+    with open(out_csv, newline="") as f:
+        rows = list(csv.DictReader(f))
+    with open(os.path.join(seq, "handle.csv"), newline="") as f:
+        handles = {r["frame"]: (float(r["yaw_deg"]), float(r["roll_deg"])) for r in csv.DictReader(f)}
+    with open(os.path.join(seq, "intrinsics.json")) as f:
+        k = json.load(f)
+    domain = ctx.next_domain()
+    args = ["-p", "pipeline:=depth_pose", "-p", f"settings_file:={os.path.join(seq, 'settings.json')}",
+            "-p", "plumb_bob_as:=inverse_brown_conrady", "-p", "depth_max_skew_s:=0.001"]
+    for topic in ("camera_info", "depth", "keypoints", "leader"):
+        args += ["-p", f"qos.{topic}.reliability:=reliable"]
+    node = Node(ctx, "ros2_rula", "rula-depth", args, domain)
+    try:
+        peer = Peer(domain)
+        info_w = peer.writer("rt/camera/color/camera_info", T.CameraInfo, qos=RELIABLE)
+        depth_w = peer.writer("rt/camera/aligned_depth_to_color/image_raw", T.Image, qos=RELIABLE)
+        kp_w = peer.writer("rt/operator/keypoints", T.String, qos=RELIABLE)
+        leader_w = peer.writer("rt/leader/pose", T.PoseStamped, qos=RELIABLE)
+        rula = peer.reader("rt/operator/rula", T.DiagnosticArray)
+        shoulder = peer.reader("rt/operator/shoulder_pose", T.PoseStamped)
+        scores = peer.reader("rt/operator/rula_score", T.UInt8)
+        frame_id = "camera_color_optical_frame"
+        info = T.CameraInfo(width=k["width"], height=k["height"], distortion_model="plumb_bob",
+                            d=list(k["coeffs"]), k=[k["fx"], 0.0, k["ppx"], 0.0, k["fy"], k["ppy"], 0.0, 0.0, 1.0])
+        info.header.frame_id = frame_id
+        # Discovery: every writer matched by the node's reader before the first frame (a
+        # sample written before that is lost, and a keypoints message scored without its
+        # depth image would leave the filters of the two paths apart).
+        end = time.monotonic() + 20
+        writers = (info_w, depth_w, kp_w, leader_w)
+        while time.monotonic() < end and not all(w.get_matched_subscriptions() for w in writers):
+            time.sleep(0.05)
+        assert all(w.get_matched_subscriptions() for w in writers), "the node's readers never matched"
+        time.sleep(0.5)
+        got, poses, got_scores = {}, {}, []
+        for i, row in enumerate(rows):
+            stamp = T.Time(sec=100 + i // 32, nanosec=(i % 32) * 31_250_000)
+            info.header.stamp = stamp
+            info_w.write(info)
+            with open(os.path.join(seq, "depth", f"{row['frame']}.raw"), "rb") as f:
+                data = f.read()
+            img = T.Image(height=k["height"], width=k["width"], encoding="16UC1", is_bigendian=0,
+                          step=2 * k["width"], data=data)
+            img.header = T.Header(stamp=stamp, frame_id=frame_id)
+            depth_w.write(img)
+            leader_w.write(handle_pose(time.time_ns(), *handles[row["frame"]]))
+            time.sleep(0.15)  # the depth image and the handle before the keypoints
+            with open(os.path.join(seq, "keypoints", f"{row['frame']}.json")) as f:
+                instances = f.read()
+            kp_w.write(T.String(data=f'{{"stamp": {100 + i / 32!r}, "instances": {instances}}}'))
+            want = 3200 + i
+            end = time.monotonic() + 10
+            while want not in got and time.monotonic() < end:
+                for d in rula.take(N=100):
+                    got[round(stamp_ns(d.header) * 32 / 1e9)] = d
+                time.sleep(0.01)
+            assert want in got, f"no operator/rula for frame {i}"
+        time.sleep(0.3)
+        for p in shoulder.take(N=10000):
+            poses[round(stamp_ns(p.header) * 32 / 1e9)] = p
+        got_scores = [s.data for s in scores.take(N=10000)]
+        known, reasons, distinct = 0, [], set()
+        for i, row in enumerate(rows):
+            d = got[3200 + i]
+            assert d.status[0].name == "rula_full" and d.header.frame_id == frame_id, d
+            v = diag_values(d)
+            if row["right_full_rula"]:
+                known += 1
+                distinct.add(row["right_full_rula"])
+                assert v.get("score") == row["right_full_rula"], (row["frame"], v, row["right_full_rula"])
+                for part in FULL_RULA_PARTS:
+                    assert v.get(part) == row[f"right_full_{part}"], (row["frame"], part, v)
+            else:
+                assert "score" not in v, (row["frame"], v)
+                assert v.get("unknown") == row["right_full_rula_reason"], (row["frame"], v, row["right_full_rula_reason"])
+                reasons.append(row["right_full_rula_reason"])
+            assert v.get("occluded", "") == row["occluded_keypoints"], (row["frame"], v)
+            p = poses.get(3200 + i)
+            if row["right_shoulder_x_m"]:
+                assert p is not None and p.header.frame_id == frame_id, row["frame"]
+                for got_v, col, tol in [(p.pose.position.x, "x_m", 6e-5), (p.pose.position.y, "y_m", 6e-5),
+                                        (p.pose.position.z, "z_m", 6e-5), (p.pose.orientation.w, "qw", 6e-7),
+                                        (p.pose.orientation.x, "qx", 6e-7), (p.pose.orientation.y, "qy", 6e-7),
+                                        (p.pose.orientation.z, "qz", 6e-7)]:
+                    assert abs(got_v - float(row[f"right_shoulder_{col}"])) <= tol, (row["frame"], col, got_v)
+            else:
+                assert p is None, row["frame"]
+        expected_scores = [int(r["right_full_rula"]) for r in rows if r["right_full_rula"]]
+        print(f"    {len(rows)} frames: {known} scored alike ({sorted(distinct)}), {len(reasons)} unknown "
+              f"alike: {sorted(set(reasons))}")
+        assert got_scores == expected_scores, (got_scores, expected_scores)
+        assert known >= len(rows) // 2 and len(distinct) >= 2, (known, distinct)
+        assert any("right_wrist" in r and "confidence" in r for r in reasons), reasons
+        assert sum("right_elbow" in r for r in reasons) >= 2, reasons
+    finally:
+        assert node.stop() == 0
+
+
 # The example task's workspace box (metres, base frame) and the follower's rate limit given to
 # the node (below the 0.05 m/s default, so that the recording's hand outruns it).
 HANDOVER_BOX = [(0.0, 0.85), (-0.8, 0.8), (-0.6, 1.0)]
@@ -964,6 +1109,7 @@ TESTS = [
     test_rula_node_scores_as_the_worksheet,
     test_rula_node_left_arm_in_a_namespace_with_a_remap,
     test_rula_node_rejects_and_counts_nan_keypoints,
+    test_rula_node_depth_pipeline_scores_as_depth_pose_score,
     test_handover_node_follows_a_real_recording,
 ]
 
