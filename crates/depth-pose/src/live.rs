@@ -176,13 +176,23 @@ impl HeadModel {
 /// median). Afterwards an elbow (wrist) whose lifted joint centre lies more than `tolerance_m`
 /// nearer the camera than the nearest point of its pixel ray at that length from the shoulder
 /// (elbow) is [`KeypointMiss::Occluded`]: its depth belongs to something in front of it.
+///
+/// The head is checked in the same way with `body_tolerance_m`: the neck (the shoulders'
+/// midpoint to the head model's centre, the ears' midpoint) calibrates from the same frames,
+/// and both ears are occluded when that centre lies in front of where the neck allows (the
+/// head model took its depth from something in front of the head: a raised hand). Shoulders
+/// and hips are not checked (docs/depth-pose.md, "Self-occlusion", says why).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OcclusionSettings {
     /// Frames whose lengths calibrate each segment, in [1, 64]. Default 15.
     pub calibration_frames: u32,
-    /// Depth in front of the allowed place that counts as occlusion, metres. Default 0.04.
+    /// Depth in front of the allowed place that counts as occlusion for elbows and wrists,
+    /// metres. Default 0.04.
     pub tolerance_m: f64,
+    /// The same for the head, metres, in [0.005, 0.5]. Default 0.08: the head model's centre
+    /// comes from one patch depth on a broad surface.
+    pub body_tolerance_m: f64,
 }
 
 impl Default for OcclusionSettings {
@@ -190,8 +200,43 @@ impl Default for OcclusionSettings {
         Self {
             calibration_frames: 15,
             tolerance_m: 0.04,
+            body_tolerance_m: 0.08,
         }
     }
+}
+
+/// The head's segment, as [`KeypointMiss::Occluded`] names it.
+const NECK: &str = "neck";
+
+/// Shoulders' midpoint to the head model's centre accepted for calibration, metres.
+const NECK_M: [f64; 2] = [0.08, 0.35];
+
+/// A lifted joint centre, or why there is none.
+type Lifted = Result<Point3<f64>, KeypointMiss>;
+
+/// How far `b` lies in front of the nearest point of its own viewing ray (from the camera's
+/// origin) that is `length_m` from `a`. A ray that misses that sphere by at most `slack_m`
+/// (noise, with the segment across the line of sight) is met with the sphere of radius
+/// `length_m + slack_m` instead, whose near side lies in front of any place a segment
+/// stretched by noise allows (so noise alone is never taken for occlusion); `None` when the
+/// ray misses that one too (the segment check then says more) or `b` is at the origin.
+fn in_front_of_allowed(
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+    length_m: f64,
+    slack_m: f64,
+) -> Option<f64> {
+    let d = b.coords.try_normalize(1e-9)?;
+    let proj = d.dot(&a.coords);
+    let miss_sq = (a.coords.norm_squared() - proj * proj).max(0.0);
+    let mut disc = length_m * length_m - miss_sq;
+    if disc < 0.0 {
+        disc = (length_m + slack_m).powi(2) - miss_sq;
+        if disc < 0.0 {
+            return None;
+        }
+    }
+    Some(proj - disc.sqrt() - b.coords.norm())
 }
 
 /// The most calibration samples kept per segment.
@@ -401,6 +446,13 @@ impl LiveSettings {
                 0.5,
                 "[0.005, 0.5] m",
             )?;
+            check_setting(
+                "occlusion.body_tolerance_m",
+                o.body_tolerance_m,
+                0.005,
+                0.5,
+                "[0.005, 0.5] m",
+            )?;
         }
         if let Some(f) = &self.filter {
             f.validate()?;
@@ -557,8 +609,9 @@ pub struct LiveRula {
     intrinsics: Intrinsics,
     settings: LiveSettings,
     filters: [PointFilter; 17],
-    /// Right upper arm, right forearm, left upper arm, left forearm.
-    segments: [SegmentCalibration; 4],
+    /// Right upper arm, right forearm, left upper arm, left forearm, neck (the shoulders'
+    /// midpoint to the head model's centre).
+    segments: [SegmentCalibration; 5],
 }
 
 impl LiveRula {
@@ -573,7 +626,7 @@ impl LiveRula {
             intrinsics,
             settings,
             filters: [filter; 17],
-            segments: [SegmentCalibration::EMPTY; 4],
+            segments: [SegmentCalibration::EMPTY; 5],
         })
     }
 
@@ -599,14 +652,21 @@ impl LiveRula {
     /// Forgets the calibrated limb lengths too (a change of operator).
     pub fn reset_calibration(&mut self) {
         self.reset();
-        self.segments = [SegmentCalibration::EMPTY; 4];
+        self.segments = [SegmentCalibration::EMPTY; 5];
     }
 
     /// The calibrated lengths, metres: right upper arm, right forearm, left upper arm, left
     /// forearm (`None` while still calibrating).
     #[must_use]
     pub fn calibrated_lengths_m(&self) -> [Option<f64>; 4] {
-        self.segments.map(|s| s.length_m)
+        [0, 1, 2, 3].map(|i| self.segments[i].length_m)
+    }
+
+    /// The calibrated neck, metres: the shoulders' midpoint to the head model's centre (the
+    /// ears' midpoint); `None` while still calibrating.
+    #[must_use]
+    pub fn calibrated_neck_m(&self) -> Option<f64> {
+        self.segments[4].length_m
     }
 
     /// Marks elbows and wrists whose depth is in front of where the calibrated lengths allow,
@@ -658,22 +718,50 @@ impl LiveRula {
                     }
                 }
                 Some(length) => {
-                    let range = b.coords.norm();
-                    let Some(d) = b.coords.try_normalize(1e-9) else {
-                        continue;
-                    };
-                    let proj = d.dot(&a.coords);
-                    let disc = proj * proj - a.coords.norm_squared() + length * length;
-                    if disc < 0.0 {
-                        continue;
-                    }
-                    let nearest = proj - disc.sqrt();
-                    if range < nearest - occlusion.tolerance_m {
+                    if let Some(in_front_m) =
+                        in_front_of_allowed(&a, &b, length, occlusion.tolerance_m)
+                        && in_front_m > occlusion.tolerance_m
+                    {
                         points[to.index()] = Err(KeypointMiss::Occluded {
-                            in_front_m: nearest - range,
+                            in_front_m,
                             segment,
                         });
                     }
+                }
+            }
+        }
+    }
+
+    /// Marks both ears occluded when the head model's centre (the ears' midpoint) lies in
+    /// front of where the calibrated neck (shoulders' midpoint to that centre) allows: the
+    /// head model took its depth from something in front of the head (a raised hand).
+    fn check_head_occlusion(
+        &mut self,
+        shoulders_mid: Option<Point3<f64>>,
+        ears: &mut (Lifted, Lifted),
+        occlusion: &OcclusionSettings,
+    ) {
+        let (Some(s), Ok(l), Ok(r)) = (shoulders_mid, &ears.0, &ears.1) else {
+            return;
+        };
+        let centre = Point3::from((l.coords + r.coords) / 2.0);
+        match self.segments[4].length_m {
+            None => {
+                let length = (centre - s).norm();
+                if (NECK_M[0]..=NECK_M[1]).contains(&length) {
+                    self.segments[4].add(length, occlusion.calibration_frames as usize);
+                }
+            }
+            Some(length) => {
+                if let Some(in_front_m) =
+                    in_front_of_allowed(&s, &centre, length, occlusion.body_tolerance_m)
+                    && in_front_m > occlusion.body_tolerance_m
+                {
+                    let miss = KeypointMiss::Occluded {
+                        in_front_m,
+                        segment: NECK,
+                    };
+                    *ears = (Err(miss), Err(miss));
                 }
             }
         }
@@ -757,6 +845,14 @@ impl LiveRula {
         if let Some(occlusion) = self.settings.occlusion {
             self.check_occlusion(&mut points, &occlusion);
         }
+        // The head is checked against the shoulders as measured, before the filter.
+        let raw_shoulders = match (
+            points[Joint::LeftShoulder.index()],
+            points[Joint::RightShoulder.index()],
+        ) {
+            (Ok(l), Ok(r)) => Some(Point3::from((l.coords + r.coords) / 2.0)),
+            _ => None,
+        };
         if self.settings.filter.is_some() {
             for joint in Joint::ALL {
                 let i = joint.index();
@@ -770,7 +866,10 @@ impl LiveRula {
             }
         }
         if let Some(head) = self.settings.head {
-            let ears = self.head_model_ears(keypoints, &frame.depth, &head);
+            let mut ears = self.head_model_ears(keypoints, &frame.depth, &head);
+            if let Some(occlusion) = self.settings.occlusion {
+                self.check_head_occlusion(raw_shoulders, &mut ears, &occlusion);
+            }
             for (joint, ear) in [(Joint::LeftEar, ears.0), (Joint::RightEar, ears.1)] {
                 let i = joint.index();
                 points[i] = match (ear, self.settings.filter.is_some()) {

@@ -1576,3 +1576,184 @@ fn abduction_is_continuous_through_and_above_90_degrees_of_flexion() {
         }
     }
 }
+
+/// Whether the depth at a joint's true pixel belongs to something clearly (12 cm: the check's
+/// 8 cm and a margin) in front of the joint's own surface: the renderer's truth, not
+/// depth-pose's.
+fn hidden_in_front(scene: &Scene, frame: &SyntheticFrame, joint: Joint, offset_m: f64) -> bool {
+    let truth = frame.truth_in_camera[joint.index()];
+    let Some(pixel) = scene.intrinsics.project(&truth) else {
+        return false;
+    };
+    let (x, y) = (pixel.x.round(), pixel.y.round());
+    if !scene.intrinsics.contains(Point2::new(x, y)) {
+        return false;
+    }
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "inside the image"
+    )]
+    let raw = frame.depth.view().raw(x as u32, y as u32).unwrap_or(0);
+    raw > 0 && f64::from(raw) * 1e-3 < truth.z - offset_m - 0.12
+}
+
+#[test]
+#[allow(
+    clippy::print_stdout,
+    reason = "the counts, shown with --nocapture, are what docs/depth-pose.md reports"
+)]
+fn a_head_hidden_by_a_raised_hand_is_reported_occluded_after_calibration() {
+    let scene = Scene::d435_placed(1.4, 10.0, 10.0);
+    let settings = LiveSettings {
+        filter: None,
+        ..scene.settings()
+    };
+    let mut live = LiveRula::new(scene.intrinsics, settings).unwrap();
+    let relaxed = Operator {
+        stance: Stance::Standing,
+        right: ArmPose {
+            flexion_deg: 10.0,
+            abduction_deg: 15.0,
+            elbow_bend_deg: 20.0,
+            humeral_rotation_deg: 0.0,
+        },
+        left: ArmPose {
+            flexion_deg: 10.0,
+            abduction_deg: 15.0,
+            elbow_bend_deg: 20.0,
+            humeral_rotation_deg: 0.0,
+        },
+        ..Operator::default()
+    };
+    for i in 0..15 {
+        let frame = scene
+            .render(&relaxed, &RenderSettings::default(), 100 + i)
+            .unwrap();
+        live.process(&Frame {
+            time_s: f64::from(u32::try_from(i).unwrap()) / 30.0,
+            keypoints: Some(&frame.keypoints),
+            depth: frame.depth.view(),
+            handle: NEUTRAL,
+        });
+    }
+    // The renderer's own neck: 0.17 m from the shoulders' midpoint to the head's centre.
+    let neck = live.calibrated_neck_m().expect("calibrated");
+    assert!((neck - 0.17).abs() < 0.03, "{neck}");
+    let offsets = settings.offsets;
+    let targets = [
+        (Joint::LeftHip, offsets.hip_m),
+        (Joint::RightHip, offsets.hip_m),
+    ];
+    let (mut hidden, mut reported, mut clear, mut false_alarms) = (0_u32, 0_u32, 0_u32, 0_u32);
+    let (mut head_hidden, mut head_reported, mut wrong_without) = (0_u32, 0_u32, 0_u32);
+    let mut t = 1.0;
+    for (render, seed) in [
+        (RenderSettings::noiseless(), 7),
+        (RenderSettings::default(), 8),
+    ] {
+        // The hand raised before the face, and hanging before the hip (a short bend forward).
+        let raised = [60.0, 90.0, 120.0].map(|f| (f, [70.0, 100.0, 130.0], [-30.0, 20.0, 60.0]));
+        let hanging = [-10.0, 0.0, 10.0].map(|f| (f, [25.0, 40.0, 55.0], [0.0, 30.0, -30.0]));
+        for (flexion_deg, bends, rotations) in raised.into_iter().chain(hanging) {
+            for elbow_bend_deg in bends {
+                for humeral_rotation_deg in rotations {
+                    let op = Operator {
+                        right: ArmPose {
+                            flexion_deg,
+                            abduction_deg: 0.0,
+                            elbow_bend_deg,
+                            humeral_rotation_deg,
+                        },
+                        ..relaxed
+                    };
+                    let frame = scene.render(&op, &render, seed).unwrap();
+                    t += 1.0 / 30.0;
+                    let input = Frame {
+                        time_s: t,
+                        keypoints: Some(&frame.keypoints),
+                        depth: frame.depth.view(),
+                        handle: NEUTRAL,
+                    };
+                    let r = live.process(&input);
+                    let occluded = depth_pose::report::occluded_joints(&r);
+                    let unchecked = process_once(
+                        &scene,
+                        LiveSettings {
+                            occlusion: None,
+                            ..settings
+                        },
+                        &frame,
+                    );
+                    let mut any_hidden = false;
+                    for (joint, offset) in targets {
+                        if hidden_in_front(&scene, &frame, joint, offset) {
+                            any_hidden = true;
+                            hidden += 1;
+                            reported += u32::from(occluded.contains(&joint));
+                        } else if frame.unoccluded[joint.index()] {
+                            clear += 1;
+                            false_alarms += u32::from(occluded.contains(&joint));
+                        }
+                    }
+                    // The head model's depth: the ears' midpoint pixel.
+                    let ears_mid = Point2::from(
+                        (frame.keypoints.get(Joint::LeftEar).unwrap().pixel.coords
+                            + frame.keypoints.get(Joint::RightEar).unwrap().pixel.coords)
+                            / 2.0,
+                    );
+                    let head = depth_pose::nalgebra::Point3::from(
+                        (frame.truth_in_camera[Joint::LeftEar.index()].coords
+                            + frame.truth_in_camera[Joint::RightEar.index()].coords)
+                            / 2.0,
+                    );
+                    #[allow(
+                        clippy::cast_possible_truncation,
+                        clippy::cast_sign_loss,
+                        reason = "inside the image"
+                    )]
+                    let raw = frame
+                        .depth
+                        .view()
+                        .raw(ears_mid.x.round() as u32, ears_mid.y.round() as u32)
+                        .unwrap_or(0);
+                    if raw > 0 && f64::from(raw) * 1e-3 < head.z - 0.09 - 0.12 {
+                        any_hidden = true;
+                        head_hidden += 1;
+                        head_reported += u32::from(
+                            occluded.contains(&Joint::LeftEar)
+                                && occluded.contains(&Joint::RightEar)
+                                && r.neck.known().is_none(),
+                        );
+                        // Without the check the neck is known and wrong (the truth is 0).
+                        wrong_without += u32::from(unchecked.neck.known().is_some_and(|a| {
+                            a.flexion_deg.abs() > 10.0 || a.side_bend_deg.abs() > 10.0
+                        }));
+                    }
+                    if !any_hidden && frame.unoccluded[Joint::LeftEar.index()] {
+                        clear += 1;
+                        false_alarms += u32::from(occluded.contains(&Joint::LeftEar));
+                    }
+                }
+            }
+        }
+    }
+    println!(
+        "head hidden {head_hidden}, reported {head_reported}; neck off by > 10 deg without the \
+         check in {wrong_without} of them; hips hidden {hidden}, reported {reported} (not \
+         checked); {clear} joints not hidden, {false_alarms} reported"
+    );
+    assert!(
+        head_hidden >= 2 && head_reported == head_hidden,
+        "head {head_reported} of {head_hidden}"
+    );
+    assert!(
+        wrong_without == head_hidden,
+        "without the check only {wrong_without} of {head_hidden} frames go wrong"
+    );
+    assert!(clear >= 60, "{clear}");
+    assert!(
+        f64::from(false_alarms) <= 0.05 * f64::from(clear),
+        "{false_alarms} of {clear} joints that are not hidden reported occluded"
+    );
+}
