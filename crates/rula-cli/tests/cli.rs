@@ -408,13 +408,16 @@ fn results_stream_out_while_the_input_is_still_open() {
     let mut stdin = child.stdin.take().unwrap();
     let stdout = child.stdout.take().unwrap();
     let (lines_tx, lines_rx) = std::sync::mpsc::channel();
-    let reader = std::thread::spawn(move || {
-        for line in std::io::BufReader::new(stdout).lines() {
-            if lines_tx.send(line.unwrap()).is_err() {
-                break;
+    let reader = std::thread::Builder::new()
+        .name("rula-stdout".to_owned())
+        .spawn(move || {
+            for line in std::io::BufReader::new(stdout).lines() {
+                if lines_tx.send(line.unwrap()).is_err() {
+                    break;
+                }
             }
-        }
-    });
+        })
+        .unwrap();
     stdin.write_all(arm_lines(2000).as_bytes()).unwrap();
     stdin.flush().unwrap();
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
