@@ -47,7 +47,9 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::device::HandleState;
 use crate::error::SimError;
-use crate::policy::{Intent, PolicySettings, StepOutcome, TaskStep, wrap_angle_pub, yaw_of};
+use crate::policy::{
+    Intent, PolicySettings, StepOutcome, TaskStep, TaskSteps, wrap_angle_pub, yaw_of,
+};
 use crate::record::OperatorPhase;
 
 /// What the perceptual operator senses in a cycle.
@@ -96,18 +98,8 @@ impl Default for Senses {
 /// The perceptual operator's state (it holds no EW).
 #[derive(Debug, Clone)]
 pub struct PerceptualOperator {
-    settings: PolicySettings,
+    task: TaskSteps,
     senses: Senses,
-    steps: Vec<TaskStep>,
-    index: usize,
-    step_start_s: f64,
-    dwell_start_s: Option<f64>,
-    phase: OperatorPhase,
-    intent_position: Point3<f64>,
-    intent_rotation: Vector3<f64>,
-    lean_rad: f64,
-    lean_from_rad: f64,
-    hold_position: Point3<f64>,
     /// The comfortable hand position it knows: where it rested feeling RULA 1.
     comfort_position: Option<Point3<f64>>,
     /// Where the resistance began (translation).
@@ -123,7 +115,6 @@ pub struct PerceptualOperator {
     /// The handle yaw at which the torque began (rotation).
     push_start_yaw_rad: f64,
     push_sign: f64,
-    outcomes: Vec<StepOutcome>,
 }
 
 /// How fast the operator turns its push toward the wanted direction when the follower is seen
@@ -168,23 +159,9 @@ impl PerceptualOperator {
         start: &HandleState,
         senses: Senses,
     ) -> Result<Self, SimError> {
-        settings.validate()?;
-        for (i, s) in steps.iter().enumerate() {
-            s.validate(i)?;
-        }
         Ok(Self {
-            settings,
+            task: TaskSteps::new(settings, steps, start)?,
             senses,
-            steps,
-            index: 0,
-            step_start_s: 0.0,
-            dwell_start_s: None,
-            phase: OperatorPhase::Reach,
-            intent_position: start.position_m,
-            intent_rotation: start.rotation_rad,
-            lean_rad: 0.0,
-            lean_from_rad: 0.0,
-            hold_position: start.position_m,
             comfort_position: None,
             push_start: start.position_m,
             push_direction: Vector3::zeros(),
@@ -194,20 +171,19 @@ impl PerceptualOperator {
             stalled_s: 0.0,
             push_start_yaw_rad: 0.0,
             push_sign: 0.0,
-            outcomes: Vec::new(),
         })
     }
 
     /// Whether every step is over.
     #[must_use]
     pub fn done(&self) -> bool {
-        self.index >= self.steps.len()
+        self.task.index >= self.task.steps.len()
     }
 
     /// The outcome of each finished step.
     #[must_use]
     pub fn outcomes(&self) -> &[StepOutcome] {
-        &self.outcomes
+        &self.task.outcomes
     }
 
     /// The comfortable hand position the operator has learnt, once it has felt one.
@@ -226,25 +202,12 @@ impl PerceptualOperator {
         self.learn_comfort(&s);
         self.watch_follower(&s, dt_s);
         let interaction = self.advance(&s, dt_s);
-        let radius = s.device_radius_m - self.settings.device_margin_m;
-        self.intent_position = clamp_to_sphere(self.intent_position, radius);
-        for axis in 0..3 {
-            self.intent_rotation[axis] = self.intent_rotation[axis]
-                .clamp(s.rotation_lower_rad[axis], s.rotation_upper_rad[axis]);
-        }
-        Intent {
-            position_m: self.intent_position,
-            rotation_rad: self.intent_rotation,
-            clutch: false,
-            lean_forward_rad: self.lean_rad,
-            phase: if self.done() {
-                OperatorPhase::Done
-            } else {
-                self.phase
-            },
-            step: self.index,
+        self.task.intent(
+            s.device_radius_m,
+            s.rotation_lower_rad,
+            s.rotation_upper_rad,
             interaction,
-        }
+        )
     }
 
     /// Remembers the first hand position where it rests feeling RULA 1 with nothing pushing.
@@ -252,8 +215,8 @@ impl PerceptualOperator {
         if self.comfort_position.is_some() || !self.senses.proprioception {
             return;
         }
-        let at_rest = s.handle.velocity_m_per_s.norm() < self.settings.settle_speed_m_per_s
-            && s.felt_force_n.norm() < self.settings.pushback_force_n / 2.0;
+        let at_rest = s.handle.velocity_m_per_s.norm() < self.task.settings.settle_speed_m_per_s
+            && s.felt_force_n.norm() < self.task.settings.pushback_force_n / 2.0;
         if s.felt_rula == 1 && at_rest {
             self.comfort_position = Some(s.handle.position_m);
         }
@@ -270,82 +233,13 @@ impl PerceptualOperator {
         self.last_seen_m = Some(seen);
     }
 
-    fn finish_step(&mut self, time_s: f64, reached: bool, handle: &HandleState) {
-        self.outcomes.push(StepOutcome {
-            step: self.index,
-            reached,
-            start_s: self.step_start_s,
-            reached_s: self.dwell_start_s,
-            end_s: time_s,
-        });
-        self.index += 1;
-        self.step_start_s = time_s;
-        self.dwell_start_s = None;
-        self.phase = OperatorPhase::Reach;
-        self.hold_position = handle.position_m;
-        self.lean_from_rad = self.lean_rad;
-    }
-
-    fn reach_toward(&mut self, goal: Point3<f64>, dt_s: f64) {
-        let s = &self.settings;
-        let v = clamp_norm(
-            (goal - self.intent_position) * s.reach_gain_per_s,
-            s.max_hand_speed_m_per_s,
-        );
-        self.intent_position += v * dt_s;
-    }
-
-    fn turn_toward(&mut self, goal: Vector3<f64>, dt_s: f64) {
-        let s = &self.settings;
-        for axis in 0..3 {
-            let rate = ((goal[axis] - self.intent_rotation[axis]) * s.turn_gain_per_s)
-                .clamp(-s.max_turn_rate_rad_per_s, s.max_turn_rate_rad_per_s);
-            self.intent_rotation[axis] += rate * dt_s;
-        }
-    }
-
-    fn dwell_or_timeout(
-        &mut self,
-        t: f64,
-        reached: bool,
-        step: (f64, f64),
-        h: &HandleState,
-    ) -> bool {
-        let (dwell_s, timeout_s) = step;
-        if let Some(start) = self.dwell_start_s {
-            self.phase = OperatorPhase::Interact;
-            if t - start >= dwell_s {
-                self.finish_step(t, true, h);
-                return false;
-            }
-            return true;
-        }
-        if reached {
-            self.dwell_start_s = Some(t);
-            self.phase = OperatorPhase::Interact;
-            if dwell_s <= 0.0 {
-                self.finish_step(t, true, h);
-                return false;
-            }
-            return true;
-        }
-        if t - self.step_start_s >= timeout_s {
-            self.finish_step(t, false, h);
-        }
-        false
-    }
-
     /// The step logic; returns whether the cycle is an interaction period.
     fn advance(&mut self, s: &Sensation<'_>, dt_s: f64) -> bool {
         let t = s.time_s;
         let h = *s.handle;
-        let Some(step) = self.steps.get(self.index).cloned() else {
-            self.phase = OperatorPhase::Done;
-            let hold = self.hold_position;
-            self.reach_toward(hold, dt_s);
+        let Some(step) = self.task.current(dt_s) else {
             return false;
         };
-        let elapsed = t - self.step_start_s;
         let then = s.handle_then;
         // The leader-to-follower rotation as the operator judges it from what it sees and feels.
         let mapping = s.follower_seen.rotation * then.orientation().inverse();
@@ -359,20 +253,21 @@ impl PerceptualOperator {
                 let follower = Point3::from(s.follower_seen.translation.vector);
                 let error_global = target_m - follower;
                 let error_leader = mapping.inverse() * error_global;
-                let hold_rotation = self.intent_rotation;
-                self.turn_toward(hold_rotation, dt_s);
-                if self.phase == OperatorPhase::Interact {
+                let hold_rotation = self.task.intent_rotation;
+                self.task.turn_toward(hold_rotation, [true; 3], dt_s);
+                if self.task.phase == OperatorPhase::Interact {
                     let q = then.position_m + error_leader;
-                    let radius = s.device_radius_m - self.settings.device_margin_m;
-                    self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+                    let radius = s.device_radius_m - self.task.settings.device_margin_m;
+                    self.task.reach_toward(clamp_to_sphere(q, radius), dt_s);
                 } else {
                     let seen_velocity = mapping.inverse() * self.seen_velocity_m_per_s;
                     self.translate(error_leader, seen_velocity, s, dt_s);
                 }
                 let reached = error_global.norm() <= tolerance_m
-                    && h.velocity_m_per_s.norm() <= self.settings.settle_speed_m_per_s
-                    && self.phase == OperatorPhase::Reach;
-                self.dwell_or_timeout(t, reached, (dwell_s, timeout_s), &h)
+                    && h.velocity_m_per_s.norm() <= self.task.settings.settle_speed_m_per_s
+                    && self.task.phase == OperatorPhase::Reach;
+                self.task
+                    .dwell_or_timeout(t, reached, dwell_s, timeout_s, &h)
             }
             TaskStep::Rotate {
                 target_yaw_rad,
@@ -382,57 +277,35 @@ impl PerceptualOperator {
             } => {
                 let follower_yaw = yaw_of(&s.follower_seen.rotation);
                 let error_yaw = wrap_angle_pub(target_yaw_rad - follower_yaw);
-                let hold = self.hold_position;
-                self.reach_toward(hold, dt_s);
-                if self.phase == OperatorPhase::Interact {
+                let hold = self.task.hold_position;
+                self.task.reach_toward(hold, dt_s);
+                if self.task.phase == OperatorPhase::Interact {
                     let q = Vector3::new(0.0, 0.0, then.rotation_rad.z + error_yaw);
-                    self.turn_toward(q, dt_s);
+                    self.task.turn_toward(q, [true; 3], dt_s);
                 } else {
                     self.rotate(error_yaw, s, dt_s);
                 }
                 let reached = error_yaw.abs() <= tolerance_rad
                     && h.rotation_rate_rad_per_s.norm() <= 0.05
-                    && self.phase == OperatorPhase::Reach;
-                self.dwell_or_timeout(t, reached, (dwell_s, timeout_s), &h)
+                    && self.task.phase == OperatorPhase::Reach;
+                self.task
+                    .dwell_or_timeout(t, reached, dwell_s, timeout_s, &h)
             }
             TaskStep::HoldHand {
                 hand_in_device_m,
                 duration_s,
-            } => {
-                self.phase = OperatorPhase::HoldHand;
-                self.reach_toward(hand_in_device_m, dt_s);
-                self.turn_toward(Vector3::zeros(), dt_s);
-                if elapsed >= duration_s {
-                    self.dwell_start_s = Some(self.step_start_s);
-                    self.finish_step(t, true, &h);
-                    return false;
-                }
-                true
-            }
+            } => self
+                .task
+                .hold_hand(hand_in_device_m, duration_s, t, &h, dt_s),
             TaskStep::Lean {
                 lean_forward_rad,
                 duration_s,
             } => {
-                self.phase = OperatorPhase::Lean;
-                let u = (elapsed / duration_s).clamp(0.0, 1.0);
-                let blend = 0.5 - 0.5 * (std::f64::consts::PI * u).cos();
-                self.lean_rad =
-                    self.lean_from_rad + (lean_forward_rad - self.lean_from_rad) * blend;
-                let hold = self.hold_position;
-                self.reach_toward(hold, dt_s);
-                if elapsed >= duration_s {
-                    self.lean_rad = lean_forward_rad;
-                    self.finish_step(t, true, &h);
-                }
+                self.task.lean(lean_forward_rad, duration_s, t, &h, dt_s);
                 false
             }
             TaskStep::Pause { duration_s } => {
-                self.phase = OperatorPhase::Reach;
-                let hold = self.hold_position;
-                self.reach_toward(hold, dt_s);
-                if elapsed >= duration_s {
-                    self.finish_step(t, true, &h);
-                }
+                self.task.pause(duration_s, t, &h, dt_s);
                 false
             }
         }
@@ -449,18 +322,18 @@ impl PerceptualOperator {
         s: &Sensation<'_>,
         dt_s: f64,
     ) {
-        let st = self.settings.clone();
+        let st = self.task.settings.clone();
         let radius = s.device_radius_m - st.device_margin_m;
         let h = s.handle.position_m;
         let q = s.handle_then.position_m + error;
-        match self.phase {
+        match self.task.phase {
             OperatorPhase::Relax => {
-                let comfort = self.comfort_position.unwrap_or(self.hold_position);
-                self.reach_toward(comfort, dt_s);
+                let comfort = self.comfort_position.unwrap_or(self.task.hold_position);
+                self.task.reach_toward(comfort, dt_s);
                 let back = (h - comfort).norm() < 0.005
                     && s.handle.velocity_m_per_s.norm() < st.settle_speed_m_per_s * 3.0;
                 if back && s.felt_rula == 1 {
-                    self.phase = OperatorPhase::Reach;
+                    self.task.phase = OperatorPhase::Reach;
                 }
             }
             OperatorPhase::Push => {
@@ -488,7 +361,7 @@ impl PerceptualOperator {
                 let overshot = error.dot(&d) < -(way_back + 0.03);
                 let felt_along = -s.felt_force_n.dot(&d);
                 if ends_on_target || overshot {
-                    self.phase = if self.senses.proprioception {
+                    self.task.phase = if self.senses.proprioception {
                         OperatorPhase::Relax
                     } else {
                         OperatorPhase::Reach
@@ -503,7 +376,7 @@ impl PerceptualOperator {
                 self.stalled_s = if stalled { self.stalled_s + dt_s } else { 0.0 };
                 if self.stalled_s > 1.0 {
                     self.stalled_s = 0.0;
-                    self.phase = if self.senses.proprioception {
+                    self.task.phase = if self.senses.proprioception {
                         OperatorPhase::Relax
                     } else {
                         OperatorPhase::Reach
@@ -513,7 +386,7 @@ impl PerceptualOperator {
                 if felt_along < st.pushback_force_n / 4.0 && (h - self.push_start).dot(&d) < 0.0 {
                     // Nothing pushes back any more and the hand is back behind where it began:
                     // the resistance is gone, reach again.
-                    self.phase = OperatorPhase::Reach;
+                    self.task.phase = OperatorPhase::Reach;
                     return;
                 }
                 // Steering by eye: the follower does not go exactly where the hand pushes (the
@@ -527,24 +400,26 @@ impl PerceptualOperator {
                 let felt_aimed = -s.felt_force_n.dot(&a);
                 // Force regulation along the aimed direction: deepen the push while the felt
                 // force is below the push force, ease off above it.
-                let depth = (self.intent_position - self.push_start).dot(&a)
+                let depth = (self.task.intent_position - self.push_start).dot(&a)
                     + st.push_gain_m_per_n_s * (st.push_force_n - felt_aimed) * dt_s;
                 let depth = depth.clamp(0.0, 2.0 * radius);
                 let aim = clamp_to_sphere(self.push_start + a * depth, radius);
-                let limited =
-                    clamp_norm(aim - self.intent_position, st.max_hand_speed_m_per_s * dt_s);
-                self.intent_position += limited;
+                let limited = clamp_norm(
+                    aim - self.task.intent_position,
+                    st.max_hand_speed_m_per_s * dt_s,
+                );
+                self.task.intent_position += limited;
             }
             _ => {
-                self.phase = OperatorPhase::Reach;
-                self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+                self.task.phase = OperatorPhase::Reach;
+                self.task.reach_toward(clamp_to_sphere(q, radius), dt_s);
                 let wanted = q - h;
                 let force = s.felt_force_n;
                 let pushed_back = force.norm() > st.pushback_force_n
                     && wanted.norm() > st.comfort_margin_m
                     && force.dot(&wanted) < -0.5 * force.norm() * wanted.norm();
                 if let (true, Some(d)) = (pushed_back, wanted.try_normalize(1e-9)) {
-                    self.phase = OperatorPhase::Push;
+                    self.task.phase = OperatorPhase::Push;
                     self.push_start = h;
                     self.push_direction = d;
                     self.aim_offset = Vector3::zeros();
@@ -555,18 +430,18 @@ impl PerceptualOperator {
 
     /// Rotation about the handle's yaw: turn, keep pushing against the torque, relax the wrist.
     fn rotate(&mut self, error_yaw: f64, s: &Sensation<'_>, dt_s: f64) {
-        let st = self.settings.clone();
+        let st = self.task.settings.clone();
         let r = s.handle.rotation_rad;
         let lo = s.rotation_lower_rad.z * 0.95;
         let hi = s.rotation_upper_rad.z * 0.95;
         let q_yaw = s.handle_then.rotation_rad.z + error_yaw;
-        match self.phase {
+        match self.task.phase {
             OperatorPhase::Relax => {
-                self.turn_toward(Vector3::zeros(), dt_s);
+                self.task.turn_toward(Vector3::zeros(), [true; 3], dt_s);
                 let back =
                     r.z.abs() < 1f64.to_radians() && s.handle.rotation_rate_rad_per_s.norm() < 0.05;
                 if back && s.felt_rula == 1 {
-                    self.phase = OperatorPhase::Reach;
+                    self.task.phase = OperatorPhase::Reach;
                 }
             }
             OperatorPhase::Push => {
@@ -582,7 +457,7 @@ impl PerceptualOperator {
                 // Past the target by more than the way back to neutral and 0.1 rad: stop.
                 let overshot = error_yaw * sign < -(self.push_start_yaw_rad.abs() + 0.1);
                 if ends_on_target || overshot {
-                    self.phase = if self.senses.proprioception {
+                    self.task.phase = if self.senses.proprioception {
                         OperatorPhase::Relax
                     } else {
                         OperatorPhase::Reach
@@ -591,20 +466,23 @@ impl PerceptualOperator {
                 }
                 let rate = (st.push_gain_rad_per_n_m_s * (st.push_torque_n_m - felt_along))
                     .clamp(-st.max_turn_rate_rad_per_s, st.max_turn_rate_rad_per_s);
-                self.intent_rotation.z += sign * rate * dt_s;
-                self.intent_rotation.x -= self.intent_rotation.x * st.turn_gain_per_s * dt_s;
-                self.intent_rotation.y -= self.intent_rotation.y * st.turn_gain_per_s * dt_s;
+                self.task.intent_rotation.z += sign * rate * dt_s;
+                self.task.intent_rotation.x -=
+                    self.task.intent_rotation.x * st.turn_gain_per_s * dt_s;
+                self.task.intent_rotation.y -=
+                    self.task.intent_rotation.y * st.turn_gain_per_s * dt_s;
             }
             _ => {
-                self.phase = OperatorPhase::Reach;
-                self.turn_toward(Vector3::new(0.0, 0.0, q_yaw.clamp(lo, hi)), dt_s);
+                self.task.phase = OperatorPhase::Reach;
+                self.task
+                    .turn_toward(Vector3::new(0.0, 0.0, q_yaw.clamp(lo, hi)), [true; 3], dt_s);
                 let wanted = q_yaw - r.z;
                 let torque = s.felt_torque_n_m.z;
                 let pushed_back = torque.abs() > st.pushback_torque_n_m
                     && wanted.abs() > st.comfort_rotation_rad
                     && torque * wanted < 0.0;
                 if pushed_back {
-                    self.phase = OperatorPhase::Push;
+                    self.task.phase = OperatorPhase::Push;
                     self.push_start_yaw_rad = r.z;
                     self.push_sign = wanted.signum();
                 }

@@ -382,25 +382,14 @@ pub struct StepOutcome {
 /// The operator policy's state.
 #[derive(Debug, Clone)]
 pub struct OperatorPolicy {
-    settings: PolicySettings,
+    task: TaskSteps,
     strategy: Strategy,
-    steps: Vec<TaskStep>,
-    index: usize,
-    step_start_s: f64,
-    dwell_start_s: Option<f64>,
-    phase: OperatorPhase,
-    intent_position: Point3<f64>,
-    intent_rotation: Vector3<f64>,
     clutch: bool,
     recentre_goal: Point3<f64>,
     recentre_rotation: Vector3<f64>,
-    lean_rad: f64,
-    lean_from_rad: f64,
-    hold_position: Point3<f64>,
     home_position: Point3<f64>,
     push_direction: Vector3<f64>,
     returning: bool,
-    outcomes: Vec<StepOutcome>,
 }
 
 fn clamp_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
@@ -433,14 +422,30 @@ pub fn yaw_of(rotation: &UnitQuaternion<f64>) -> f64 {
     rotation.euler_angles().2
 }
 
-impl OperatorPolicy {
-    /// A policy that will perform `steps` with `strategy`, the hand starting at `start`.
-    ///
-    /// # Errors
-    /// [`SimError::InvalidSetting`] when the settings or a step do not validate.
-    pub fn new(
+/// What the scripted and the perceptual operator share: the task's steps and which one is under
+/// way, its dwell, the hand's intended pose and lean within the person's motor limits
+/// ([`PolicySettings`]), and the steps that only hold, lean or pause the hand. Each operator
+/// model decides how to translate and rotate; the rest of a step is this one mechanism.
+#[derive(Debug, Clone)]
+pub(crate) struct TaskSteps {
+    pub(crate) settings: PolicySettings,
+    pub(crate) steps: Vec<TaskStep>,
+    pub(crate) index: usize,
+    pub(crate) step_start_s: f64,
+    pub(crate) dwell_start_s: Option<f64>,
+    pub(crate) phase: OperatorPhase,
+    pub(crate) intent_position: Point3<f64>,
+    pub(crate) intent_rotation: Vector3<f64>,
+    pub(crate) lean_rad: f64,
+    pub(crate) lean_from_rad: f64,
+    pub(crate) hold_position: Point3<f64>,
+    pub(crate) outcomes: Vec<StepOutcome>,
+}
+
+impl TaskSteps {
+    /// Validates the settings and the steps; the hand starts at `start`.
+    pub(crate) fn new(
         settings: PolicySettings,
-        strategy: Strategy,
         steps: Vec<TaskStep>,
         start: &HandleState,
     ) -> Result<Self, SimError> {
@@ -450,7 +455,6 @@ impl OperatorPolicy {
         }
         Ok(Self {
             settings,
-            strategy,
             steps,
             index: 0,
             step_start_s: 0.0,
@@ -458,38 +462,29 @@ impl OperatorPolicy {
             phase: OperatorPhase::Reach,
             intent_position: start.position_m,
             intent_rotation: start.rotation_rad,
-            clutch: false,
-            recentre_goal: start.position_m,
-            recentre_rotation: start.rotation_rad,
             lean_rad: 0.0,
             lean_from_rad: 0.0,
             hold_position: start.position_m,
-            home_position: start.position_m,
-            push_direction: Vector3::zeros(),
-            returning: false,
             outcomes: Vec::new(),
         })
     }
 
-    /// The settings.
-    #[must_use]
-    pub fn settings(&self) -> &PolicySettings {
-        &self.settings
-    }
-
-    /// Whether every step is over.
-    #[must_use]
-    pub fn done(&self) -> bool {
+    pub(crate) fn done(&self) -> bool {
         self.index >= self.steps.len()
     }
 
-    /// The outcome of each finished step.
-    #[must_use]
-    pub fn outcomes(&self) -> &[StepOutcome] {
-        &self.outcomes
+    /// The step under way; once every step is over, `None`, and the hand holds where it is.
+    pub(crate) fn current(&mut self, dt_s: f64) -> Option<TaskStep> {
+        let step = self.steps.get(self.index).cloned();
+        if step.is_none() {
+            self.phase = OperatorPhase::Done;
+            let hold = self.hold_position;
+            self.reach_toward(hold, dt_s);
+        }
+        step
     }
 
-    fn finish_step(&mut self, time_s: f64, reached: bool, handle: &HandleState) {
+    pub(crate) fn finish_step(&mut self, time_s: f64, reached: bool, handle: &HandleState) {
         self.outcomes.push(StepOutcome {
             step: self.index,
             reached,
@@ -501,13 +496,11 @@ impl OperatorPolicy {
         self.step_start_s = time_s;
         self.dwell_start_s = None;
         self.phase = OperatorPhase::Reach;
-        self.clutch = false;
-        self.returning = false;
         self.hold_position = handle.position_m;
         self.lean_from_rad = self.lean_rad;
     }
 
-    fn reach_toward(&mut self, goal: Point3<f64>, dt_s: f64) {
+    pub(crate) fn reach_toward(&mut self, goal: Point3<f64>, dt_s: f64) {
         let s = &self.settings;
         let v = clamp_norm(
             (goal - self.intent_position) * s.reach_gain_per_s,
@@ -516,7 +509,7 @@ impl OperatorPolicy {
         self.intent_position += v * dt_s;
     }
 
-    fn turn_toward(&mut self, goal: Vector3<f64>, axes: [bool; 3], dt_s: f64) {
+    pub(crate) fn turn_toward(&mut self, goal: Vector3<f64>, axes: [bool; 3], dt_s: f64) {
         let s = &self.settings;
         for axis in 0..3 {
             if axes[axis] {
@@ -527,150 +520,12 @@ impl OperatorPolicy {
         }
     }
 
-    /// Advances the policy by one cycle and returns the intent.
-    pub fn step(&mut self, view: &Perception<'_>, dt_s: f64) -> Intent {
-        let t = view.time_s;
-        let h = view.handle;
-        let interaction = self.advance(view, dt_s);
-        let radius = view.device_radius_m - self.settings.device_margin_m;
-        self.intent_position = clamp_to_sphere(self.intent_position, radius);
-        for axis in 0..3 {
-            self.intent_rotation[axis] = self.intent_rotation[axis]
-                .clamp(view.rotation_lower_rad[axis], view.rotation_upper_rad[axis]);
-        }
-        let _ = (t, h);
-        Intent {
-            position_m: self.intent_position,
-            rotation_rad: self.intent_rotation,
-            clutch: self.clutch,
-            lean_forward_rad: self.lean_rad,
-            phase: if self.done() {
-                OperatorPhase::Done
-            } else {
-                self.phase
-            },
-            step: self.index,
-            interaction,
-        }
-    }
-
-    /// The step logic; returns whether the cycle is an interaction period.
-    fn advance(&mut self, view: &Perception<'_>, dt_s: f64) -> bool {
-        let t = view.time_s;
-        let h = *view.handle;
-        let Some(step) = self.steps.get(self.index).cloned() else {
-            self.phase = OperatorPhase::Done;
-            let hold = self.hold_position;
-            self.reach_toward(hold, dt_s);
-            return false;
-        };
-        let elapsed = t - self.step_start_s;
-        // The leader-to-follower rotation as the operator judges it.
-        let then = view.handle_then;
-        // The clutch baseline's translation is never rotated (its pose–pose core adds the
-        // handle's displacement as it is), whatever a rotation stroke left between the handle
-        // and the follower; the operator knows this.
-        let mapping = if self.strategy == Strategy::Clutch {
-            UnitQuaternion::identity()
-        } else {
-            view.follower_seen.rotation * then.orientation().inverse()
-        };
-        match step {
-            TaskStep::Translate {
-                target_m,
-                tolerance_m,
-                dwell_s,
-                timeout_s,
-            } => {
-                let follower = Point3::from(view.follower_seen.translation.vector);
-                let error_global = target_m - follower;
-                let error_leader = mapping.inverse() * error_global;
-                let q = then.position_m + error_leader;
-                let hold_rotation = self.intent_rotation;
-                self.turn_toward(hold_rotation, [true; 3], dt_s);
-                self.translate(q, view, dt_s);
-                let reached = error_global.norm() <= tolerance_m
-                    && h.velocity_m_per_s.norm() <= self.settings.settle_speed_m_per_s
-                    && !self.clutch
-                    && !self.returning
-                    && (self.strategy != Strategy::Reindex || self.phase != OperatorPhase::Push);
-                self.dwell_or_timeout(t, elapsed, reached, dwell_s, timeout_s, &h)
-            }
-            TaskStep::Rotate {
-                target_yaw_rad,
-                tolerance_rad,
-                dwell_s,
-                timeout_s,
-            } => {
-                let follower_yaw = yaw_of(&view.follower_seen.rotation);
-                let error_global =
-                    Vector3::new(0.0, 0.0, wrap_angle(target_yaw_rad - follower_yaw));
-                // The operator sees a yaw error and turns the handle about its own yaw axis,
-                // the wrist's other axes back to neutral. (Mapping the error through the
-                // perceived leader-to-follower rotation `R_f R_h⁻¹` instead, as translation
-                // does, reads the handle's own tilt into the goal whenever the reference does
-                // not carry it: in rotational velocity mode the reference keeps its pitch and
-                // roll while the handle's drift, so the goal's pitch and roll grew with the
-                // remaining yaw error and fed back through the hand, with the Fig. 4 preset up
-                // to the stops; docs/teleop-sim.md, "The Fig. 4 preset".)
-                let q = Vector3::new(0.0, 0.0, then.rotation_rad.z + error_global.z);
-                let hold = self.hold_position;
-                self.reach_toward(hold, dt_s);
-                self.rotate(q, view, dt_s);
-                let reached = error_global.z.abs() <= tolerance_rad
-                    && h.rotation_rate_rad_per_s.norm() <= 0.05
-                    && !self.clutch
-                    && (self.strategy != Strategy::Reindex || self.phase != OperatorPhase::Push);
-                self.dwell_or_timeout(t, elapsed, reached, dwell_s, timeout_s, &h)
-            }
-            TaskStep::HoldHand {
-                hand_in_device_m,
-                duration_s,
-            } => {
-                self.phase = OperatorPhase::HoldHand;
-                self.reach_toward(hand_in_device_m, dt_s);
-                let rest = Vector3::zeros();
-                self.turn_toward(rest, [true; 3], dt_s);
-                if elapsed >= duration_s {
-                    self.dwell_start_s = Some(self.step_start_s);
-                    self.finish_step(t, true, &h);
-                    return false;
-                }
-                true
-            }
-            TaskStep::Lean {
-                lean_forward_rad,
-                duration_s,
-            } => {
-                self.phase = OperatorPhase::Lean;
-                let u = (elapsed / duration_s).clamp(0.0, 1.0);
-                let blend = 0.5 - 0.5 * (std::f64::consts::PI * u).cos();
-                self.lean_rad =
-                    self.lean_from_rad + (lean_forward_rad - self.lean_from_rad) * blend;
-                let hold = self.hold_position;
-                self.reach_toward(hold, dt_s);
-                if elapsed >= duration_s {
-                    self.lean_rad = lean_forward_rad;
-                    self.finish_step(t, true, &h);
-                }
-                false
-            }
-            TaskStep::Pause { duration_s } => {
-                self.phase = OperatorPhase::Reach;
-                let hold = self.hold_position;
-                self.reach_toward(hold, dt_s);
-                if elapsed >= duration_s {
-                    self.finish_step(t, true, &h);
-                }
-                false
-            }
-        }
-    }
-
-    fn dwell_or_timeout(
+    /// A translation or rotation step once its goal is `reached` (or not): the dwell, then the
+    /// next step; the step ends unreached after `timeout_s`. Returns whether the cycle is an
+    /// interaction period.
+    pub(crate) fn dwell_or_timeout(
         &mut self,
         t: f64,
-        elapsed: f64,
         reached: bool,
         dwell_s: f64,
         timeout_s: f64,
@@ -693,23 +548,258 @@ impl OperatorPolicy {
             }
             return true;
         }
-        if elapsed >= timeout_s {
+        if t - self.step_start_s >= timeout_s {
             self.finish_step(t, false, h);
         }
         false
     }
 
+    /// A `HoldHand` step: the hand at `hand_in_device_m`, the handle turned back to rest, an
+    /// interaction period for `duration_s`. Returns whether the cycle is an interaction period.
+    pub(crate) fn hold_hand(
+        &mut self,
+        hand_in_device_m: Point3<f64>,
+        duration_s: f64,
+        t: f64,
+        h: &HandleState,
+        dt_s: f64,
+    ) -> bool {
+        self.phase = OperatorPhase::HoldHand;
+        self.reach_toward(hand_in_device_m, dt_s);
+        self.turn_toward(Vector3::zeros(), [true; 3], dt_s);
+        if t - self.step_start_s >= duration_s {
+            self.dwell_start_s = Some(self.step_start_s);
+            self.finish_step(t, true, h);
+            return false;
+        }
+        true
+    }
+
+    /// A `Lean` step: the trunk to `lean_forward_rad` on a cosine blend over `duration_s`, the
+    /// hand held.
+    pub(crate) fn lean(
+        &mut self,
+        lean_forward_rad: f64,
+        duration_s: f64,
+        t: f64,
+        h: &HandleState,
+        dt_s: f64,
+    ) {
+        let elapsed = t - self.step_start_s;
+        self.phase = OperatorPhase::Lean;
+        let u = (elapsed / duration_s).clamp(0.0, 1.0);
+        let blend = 0.5 - 0.5 * (std::f64::consts::PI * u).cos();
+        self.lean_rad = self.lean_from_rad + (lean_forward_rad - self.lean_from_rad) * blend;
+        let hold = self.hold_position;
+        self.reach_toward(hold, dt_s);
+        if elapsed >= duration_s {
+            self.lean_rad = lean_forward_rad;
+            self.finish_step(t, true, h);
+        }
+    }
+
+    /// A `Pause` step: the hand held for `duration_s`.
+    pub(crate) fn pause(&mut self, duration_s: f64, t: f64, h: &HandleState, dt_s: f64) {
+        self.phase = OperatorPhase::Reach;
+        let hold = self.hold_position;
+        self.reach_toward(hold, dt_s);
+        if t - self.step_start_s >= duration_s {
+            self.finish_step(t, true, h);
+        }
+    }
+
+    /// Keeps the intended pose within the device (the sphere less the settings' margin, the
+    /// rotation stops) and says it as the cycle's [`Intent`], the clutch released.
+    pub(crate) fn intent(
+        &mut self,
+        device_radius_m: f64,
+        rotation_lower_rad: Vector3<f64>,
+        rotation_upper_rad: Vector3<f64>,
+        interaction: bool,
+    ) -> Intent {
+        let radius = device_radius_m - self.settings.device_margin_m;
+        self.intent_position = clamp_to_sphere(self.intent_position, radius);
+        for axis in 0..3 {
+            self.intent_rotation[axis] = self.intent_rotation[axis]
+                .clamp(rotation_lower_rad[axis], rotation_upper_rad[axis]);
+        }
+        Intent {
+            position_m: self.intent_position,
+            rotation_rad: self.intent_rotation,
+            clutch: false,
+            lean_forward_rad: self.lean_rad,
+            phase: if self.done() {
+                OperatorPhase::Done
+            } else {
+                self.phase
+            },
+            step: self.index,
+            interaction,
+        }
+    }
+}
+
+impl OperatorPolicy {
+    /// A policy that will perform `steps` with `strategy`, the hand starting at `start`.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidSetting`] when the settings or a step do not validate.
+    pub fn new(
+        settings: PolicySettings,
+        strategy: Strategy,
+        steps: Vec<TaskStep>,
+        start: &HandleState,
+    ) -> Result<Self, SimError> {
+        Ok(Self {
+            task: TaskSteps::new(settings, steps, start)?,
+            strategy,
+            clutch: false,
+            recentre_goal: start.position_m,
+            recentre_rotation: start.rotation_rad,
+            home_position: start.position_m,
+            push_direction: Vector3::zeros(),
+            returning: false,
+        })
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &PolicySettings {
+        &self.task.settings
+    }
+
+    /// Whether every step is over.
+    #[must_use]
+    pub fn done(&self) -> bool {
+        self.task.index >= self.task.steps.len()
+    }
+
+    /// The outcome of each finished step.
+    #[must_use]
+    pub fn outcomes(&self) -> &[StepOutcome] {
+        &self.task.outcomes
+    }
+
+    /// Advances the policy by one cycle and returns the intent.
+    pub fn step(&mut self, view: &Perception<'_>, dt_s: f64) -> Intent {
+        let step_before = self.task.index;
+        let interaction = self.advance(view, dt_s);
+        if self.task.index != step_before {
+            // A new step starts with the clutch released and no return stroke.
+            self.clutch = false;
+            self.returning = false;
+        }
+        Intent {
+            clutch: self.clutch,
+            ..self.task.intent(
+                view.device_radius_m,
+                view.rotation_lower_rad,
+                view.rotation_upper_rad,
+                interaction,
+            )
+        }
+    }
+
+    /// The step logic; returns whether the cycle is an interaction period.
+    fn advance(&mut self, view: &Perception<'_>, dt_s: f64) -> bool {
+        let t = view.time_s;
+        let h = *view.handle;
+        let Some(step) = self.task.current(dt_s) else {
+            return false;
+        };
+        // The leader-to-follower rotation as the operator judges it.
+        let then = view.handle_then;
+        // The clutch baseline's translation is never rotated (its pose–pose core adds the
+        // handle's displacement as it is), whatever a rotation stroke left between the handle
+        // and the follower; the operator knows this.
+        let mapping = if self.strategy == Strategy::Clutch {
+            UnitQuaternion::identity()
+        } else {
+            view.follower_seen.rotation * then.orientation().inverse()
+        };
+        match step {
+            TaskStep::Translate {
+                target_m,
+                tolerance_m,
+                dwell_s,
+                timeout_s,
+            } => {
+                let follower = Point3::from(view.follower_seen.translation.vector);
+                let error_global = target_m - follower;
+                let error_leader = mapping.inverse() * error_global;
+                let q = then.position_m + error_leader;
+                let hold_rotation = self.task.intent_rotation;
+                self.task.turn_toward(hold_rotation, [true; 3], dt_s);
+                self.translate(q, view, dt_s);
+                let reached = error_global.norm() <= tolerance_m
+                    && h.velocity_m_per_s.norm() <= self.task.settings.settle_speed_m_per_s
+                    && !self.clutch
+                    && !self.returning
+                    && (self.strategy != Strategy::Reindex
+                        || self.task.phase != OperatorPhase::Push);
+                self.task
+                    .dwell_or_timeout(t, reached, dwell_s, timeout_s, &h)
+            }
+            TaskStep::Rotate {
+                target_yaw_rad,
+                tolerance_rad,
+                dwell_s,
+                timeout_s,
+            } => {
+                let follower_yaw = yaw_of(&view.follower_seen.rotation);
+                let error_global =
+                    Vector3::new(0.0, 0.0, wrap_angle(target_yaw_rad - follower_yaw));
+                // The operator sees a yaw error and turns the handle about its own yaw axis,
+                // the wrist's other axes back to neutral. (Mapping the error through the
+                // perceived leader-to-follower rotation `R_f R_h⁻¹` instead, as translation
+                // does, reads the handle's own tilt into the goal whenever the reference does
+                // not carry it: in rotational velocity mode the reference keeps its pitch and
+                // roll while the handle's drift, so the goal's pitch and roll grew with the
+                // remaining yaw error and fed back through the hand, with the Fig. 4 preset up
+                // to the stops; docs/teleop-sim.md, "The Fig. 4 preset".)
+                let q = Vector3::new(0.0, 0.0, then.rotation_rad.z + error_global.z);
+                let hold = self.task.hold_position;
+                self.task.reach_toward(hold, dt_s);
+                self.rotate(q, view, dt_s);
+                let reached = error_global.z.abs() <= tolerance_rad
+                    && h.rotation_rate_rad_per_s.norm() <= 0.05
+                    && !self.clutch
+                    && (self.strategy != Strategy::Reindex
+                        || self.task.phase != OperatorPhase::Push);
+                self.task
+                    .dwell_or_timeout(t, reached, dwell_s, timeout_s, &h)
+            }
+            TaskStep::HoldHand {
+                hand_in_device_m,
+                duration_s,
+            } => self
+                .task
+                .hold_hand(hand_in_device_m, duration_s, t, &h, dt_s),
+            TaskStep::Lean {
+                lean_forward_rad,
+                duration_s,
+            } => {
+                self.task.lean(lean_forward_rad, duration_s, t, &h, dt_s);
+                false
+            }
+            TaskStep::Pause { duration_s } => {
+                self.task.pause(duration_s, t, &h, dt_s);
+                false
+            }
+        }
+    }
+
     fn translate(&mut self, q: Point3<f64>, view: &Perception<'_>, dt_s: f64) {
-        let radius = view.device_radius_m - self.settings.device_margin_m;
-        if self.phase == OperatorPhase::Interact {
+        let radius = view.device_radius_m - self.task.settings.device_margin_m;
+        if self.task.phase == OperatorPhase::Interact {
             // Interacting: keep the follower on the target with small pose-mode corrections.
-            self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+            self.task.reach_toward(clamp_to_sphere(q, radius), dt_s);
             return;
         }
         match self.strategy {
             Strategy::Direct => {
-                self.phase = OperatorPhase::Reach;
-                self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+                self.task.phase = OperatorPhase::Reach;
+                self.task.reach_toward(clamp_to_sphere(q, radius), dt_s);
             }
             Strategy::Reindex => self.reindex(q, view, dt_s),
             Strategy::Clutch => self.clutch_translate(q, view, dt_s),
@@ -723,18 +813,18 @@ impl OperatorPolicy {
     /// release, and reach; if `e` is larger than one stroke, reach to the device's edge toward
     /// `q`, settle, and clutch again (`returning` marks that stroke).
     fn clutch_translate(&mut self, q: Point3<f64>, view: &Perception<'_>, dt_s: f64) {
-        let radius = view.device_radius_m - self.settings.device_margin_m;
-        let margin = self.settings.comfort_margin_m;
+        let radius = view.device_radius_m - self.task.settings.device_margin_m;
+        let margin = self.task.settings.comfort_margin_m;
         let h = view.handle.position_m;
         let speed = view.handle.velocity_m_per_s.norm();
         if self.clutch {
-            self.phase = OperatorPhase::Recentre;
+            self.task.phase = OperatorPhase::Recentre;
             let goal = self.recentre_goal;
-            self.reach_toward(goal, dt_s);
+            self.task.reach_toward(goal, dt_s);
             if (h - goal).norm() < 0.005 && speed < 0.02 {
                 self.clutch = false;
                 self.returning = true;
-                self.phase = OperatorPhase::Reach;
+                self.task.phase = OperatorPhase::Reach;
             }
             return;
         }
@@ -742,20 +832,20 @@ impl OperatorPolicy {
         let comfortable = view.ew.query_placed(placed, &q).signed_distance_m < -margin
             && q.coords.norm() < radius;
         let stroke_goal = clamp_to_sphere(q, radius);
-        self.phase = OperatorPhase::Reach;
+        self.task.phase = OperatorPhase::Reach;
         if comfortable {
             self.returning = false;
-            self.reach_toward(stroke_goal, dt_s);
+            self.task.reach_toward(stroke_goal, dt_s);
             return;
         }
         if self.returning {
             // One stroke toward the goal before clutching again: to the device's edge, or only
             // until the rest of the error fits one re-centring (`home − e` inside the device),
             // so that the last stroke ends at the rest point.
-            self.reach_toward(stroke_goal, dt_s);
+            self.task.reach_toward(stroke_goal, dt_s);
             let rest_fits = (self.home_position - (q - h)).coords.norm() < radius;
             let settled =
-                (h - stroke_goal).norm() < 0.005 && speed < self.settings.settle_speed_m_per_s;
+                (h - stroke_goal).norm() < 0.005 && speed < self.task.settings.settle_speed_m_per_s;
             if rest_fits || settled {
                 self.returning = false;
             }
@@ -765,8 +855,8 @@ impl OperatorPolicy {
         let goal = clamp_to_sphere(self.home_position - error, radius);
         self.recentre_goal = goal;
         self.clutch = true;
-        self.phase = OperatorPhase::Recentre;
-        self.reach_toward(goal, dt_s);
+        self.task.phase = OperatorPhase::Recentre;
+        self.task.reach_toward(goal, dt_s);
     }
 
     /// The clutch baseline's rotation: the handle's yaw ratchets within the device's range.
@@ -774,33 +864,33 @@ impl OperatorPolicy {
     /// where the remaining yaw error ends at neutral (within 95 % of the range), release and
     /// turn; a larger error takes further strokes.
     fn clutch_rotate(&mut self, q: Vector3<f64>, view: &Perception<'_>, dt_s: f64) {
-        let s = self.settings.clone();
+        let s = self.task.settings.clone();
         let lo = view.rotation_lower_rad * 0.95;
         let hi = view.rotation_upper_rad * 0.95;
         let clamp = |v: Vector3<f64>| Vector3::from_fn(|i, _| v[i].clamp(lo[i], hi[i]));
         let r = view.handle.rotation_rad;
         let rate = view.handle.rotation_rate_rad_per_s.norm();
-        self.phase = OperatorPhase::Reach;
+        self.task.phase = OperatorPhase::Reach;
         if self.clutch {
-            self.phase = OperatorPhase::Recentre;
+            self.task.phase = OperatorPhase::Recentre;
             let goal = self.recentre_rotation;
-            self.turn_toward(goal, [true; 3], dt_s);
+            self.task.turn_toward(goal, [true; 3], dt_s);
             if (r - goal).amax() < 1f64.to_radians() && rate < 0.05 {
                 self.clutch = false;
                 self.returning = true;
-                self.phase = OperatorPhase::Reach;
+                self.task.phase = OperatorPhase::Reach;
             }
             return;
         }
         let comfortable = q.iter().all(|a| a.abs() <= s.comfort_rotation_rad);
         if comfortable {
             self.returning = false;
-            self.turn_toward(q, [true; 3], dt_s);
+            self.task.turn_toward(q, [true; 3], dt_s);
             return;
         }
         if self.returning {
             let stroke = clamp(q);
-            self.turn_toward(stroke, [true; 3], dt_s);
+            self.task.turn_toward(stroke, [true; 3], dt_s);
             let rest = r - q;
             let rest_fits = (clamp(rest) - rest).amax() < 1e-9;
             if rest_fits || ((r - stroke).amax() < 1f64.to_radians() && rate < 0.05) {
@@ -811,9 +901,9 @@ impl OperatorPolicy {
         let error = q - view.handle_then.rotation_rad;
         self.recentre_rotation = clamp(-error);
         self.clutch = true;
-        self.phase = OperatorPhase::Recentre;
+        self.task.phase = OperatorPhase::Recentre;
         let goal = self.recentre_rotation;
-        self.turn_toward(goal, [true; 3], dt_s);
+        self.task.turn_toward(goal, [true; 3], dt_s);
     }
 
     /// The proposed controller's translation: interact from inside the EW, reindex by pushing.
@@ -826,7 +916,7 @@ impl OperatorPolicy {
     /// follower has moved far enough that the rest can be done in pose mode); the hand then
     /// returns to its rest point inside the EW and reaches in pose mode.
     fn reindex(&mut self, q: Point3<f64>, view: &Perception<'_>, dt_s: f64) {
-        let s = &self.settings;
+        let s = &self.task.settings;
         let radius = view.device_radius_m - s.device_margin_m;
         let margin = s.comfort_margin_m;
         let placed = &view.device_from_shoulder;
@@ -834,9 +924,9 @@ impl OperatorPolicy {
         let error = q - view.handle_then.position_m;
         if self.returning {
             // Back into the EW interior, to the rest point, before judging the error afresh.
-            self.phase = OperatorPhase::Reach;
+            self.task.phase = OperatorPhase::Reach;
             let home = self.home_position;
-            self.reach_toward(home, dt_s);
+            self.task.reach_toward(home, dt_s);
             let here = view.ew.query_placed(placed, &h);
             if here.signed_distance_m < -margin / 2.0 || (h - home).norm() < 0.005 {
                 self.returning = false;
@@ -845,15 +935,15 @@ impl OperatorPolicy {
         }
         let goal = view.ew.query_placed(placed, &q);
         let must_push = goal.signed_distance_m > -margin / 3.0 || q.coords.norm() > radius;
-        if self.phase != OperatorPhase::Push {
+        if self.task.phase != OperatorPhase::Push {
             if must_push {
-                self.phase = OperatorPhase::Push;
+                self.task.phase = OperatorPhase::Push;
                 self.push_direction = error
                     .try_normalize(1e-9)
                     .unwrap_or_else(|| goal.outward_normal.into_inner());
             } else {
-                self.phase = OperatorPhase::Reach;
-                self.reach_toward(clamp_to_sphere(q, radius), dt_s);
+                self.task.phase = OperatorPhase::Reach;
+                self.task.reach_toward(clamp_to_sphere(q, radius), dt_s);
                 return;
             }
         }
@@ -867,10 +957,10 @@ impl OperatorPolicy {
             !here.inside && after_query.signed_distance_m < -margin && after.coords.norm() < radius;
         let overshot = error.dot(&self.push_direction) < -2.0 * margin;
         if done || overshot {
-            self.phase = OperatorPhase::Reach;
+            self.task.phase = OperatorPhase::Reach;
             self.returning = true;
             let home = self.home_position;
-            self.reach_toward(home, dt_s);
+            self.task.reach_toward(home, dt_s);
             return;
         }
         if error.norm() > 2.0 * margin {
@@ -885,13 +975,13 @@ impl OperatorPolicy {
             // The wanted direction leaves the device first: push straight out of the EW.
             target = clamp_to_sphere(entry + here.outward_normal.into_inner() * depth, radius);
         }
-        self.reach_toward(target, dt_s);
+        self.task.reach_toward(target, dt_s);
     }
 
     fn rotate(&mut self, q: Vector3<f64>, view: &Perception<'_>, dt_s: f64) {
-        let s = self.settings.clone();
-        if self.phase == OperatorPhase::Interact {
-            self.turn_toward(q, [true; 3], dt_s);
+        let s = self.task.settings.clone();
+        if self.task.phase == OperatorPhase::Interact {
+            self.task.turn_toward(q, [true; 3], dt_s);
             return;
         }
         let lo = view.rotation_lower_rad;
@@ -900,32 +990,33 @@ impl OperatorPolicy {
             |v: Vector3<f64>| Vector3::from_fn(|i, _| v[i].clamp(lo[i] * 0.95, hi[i] * 0.95));
         match self.strategy {
             Strategy::Direct => {
-                self.phase = OperatorPhase::Reach;
-                self.turn_toward(clamp(q), [true; 3], dt_s);
+                self.task.phase = OperatorPhase::Reach;
+                self.task.turn_toward(clamp(q), [true; 3], dt_s);
             }
             Strategy::Clutch => self.clutch_rotate(q, view, dt_s),
             Strategy::Reindex => {
                 let comfortable = q.iter().all(|a| a.abs() <= s.comfort_rotation_rad);
                 let must_push = q.iter().any(|a| a.abs() > s.comfort_rotation_rad * 2.5);
-                if self.phase == OperatorPhase::Push && comfortable {
-                    self.phase = OperatorPhase::Reach;
-                } else if self.phase != OperatorPhase::Push && must_push {
-                    self.phase = OperatorPhase::Push;
+                if self.task.phase == OperatorPhase::Push && comfortable {
+                    self.task.phase = OperatorPhase::Reach;
+                } else if self.task.phase != OperatorPhase::Push && must_push {
+                    self.task.phase = OperatorPhase::Push;
                 }
-                if self.phase == OperatorPhase::Push {
+                if self.task.phase == OperatorPhase::Push {
                     for axis in 0..3 {
                         if q[axis].abs() > s.comfort_rotation_rad {
                             let desired = -q[axis].signum() * s.push_torque_n_m;
                             let rate = ((view.felt_torque_n_m[axis] - desired)
                                 * s.push_gain_rad_per_n_m_s)
                                 .clamp(-s.max_turn_rate_rad_per_s, s.max_turn_rate_rad_per_s);
-                            self.intent_rotation[axis] += rate * dt_s;
+                            self.task.intent_rotation[axis] += rate * dt_s;
                         } else {
-                            self.turn_toward(q, [axis == 0, axis == 1, axis == 2], dt_s);
+                            self.task
+                                .turn_toward(q, [axis == 0, axis == 1, axis == 2], dt_s);
                         }
                     }
                 } else {
-                    self.turn_toward(q, [true; 3], dt_s);
+                    self.task.turn_toward(q, [true; 3], dt_s);
                 }
             }
         }
