@@ -125,14 +125,27 @@ fn run_all(scenario: &Scenario, operator: &OperatorEw, specs: &[RunSpec]) -> Res
         bar.finish_and_clear();
         let r = result.with_context(|| format!("run {} with {label} failed", scenario.name))?;
         eprintln!(
-            "{}: {label}, {:.1} s simulated in {:.1} s",
+            "{}: {label}, {:.1} s simulated in {:.1} s{}",
             scenario.name,
             r.records.last().map_or(0.0, |x| x.time_s),
-            start.elapsed().as_secs_f64()
+            start.elapsed().as_secs_f64(),
+            box_note(&r)
         );
         runs.push(r);
     }
     Ok(runs)
+}
+
+/// A note when the supervisor held the reference at the scenario's work cell.
+fn box_note(run: &Run) -> String {
+    if run.safety_box_holds == 0 {
+        return String::new();
+    }
+    let (lo, hi) = (run.safety_box.min_in_base_m, run.safety_box.max_in_base_m);
+    format!(
+        " (the reference was held at the safety box's wall in {} cycles; box [{:.3}, {:.3}, {:.3}] to [{:.3}, {:.3}, {:.3}] m)",
+        run.safety_box_holds, lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+    )
 }
 
 /// The thesis reproduction (`demo`), with a spinner per stage and a line per finished run.

@@ -389,6 +389,9 @@ pub struct OperatorPolicy {
     recentre_rotation: Vector3<f64>,
     home_position: Point3<f64>,
     push_direction: Vector3<f64>,
+    /// The push's direction is frozen for the rest of the push (the error came within
+    /// `2 × comfort_margin_m` of zero once).
+    push_frozen: bool,
     returning: bool,
 }
 
@@ -649,6 +652,7 @@ impl OperatorPolicy {
             recentre_rotation: start.rotation_rad,
             home_position: start.position_m,
             push_direction: Vector3::zeros(),
+            push_frozen: false,
             returning: false,
         })
     }
@@ -933,6 +937,7 @@ impl OperatorPolicy {
         if self.task.phase != OperatorPhase::Push {
             if must_push {
                 self.task.phase = OperatorPhase::Push;
+                self.push_frozen = false;
                 self.push_direction = error
                     .try_normalize(1e-9)
                     .unwrap_or_else(|| goal.outward_normal.into_inner());
@@ -958,7 +963,17 @@ impl OperatorPolicy {
             self.task.reach_toward(home, dt_s);
             return;
         }
-        if error.norm() > 2.0 * margin {
+        // The push's direction follows the error until the follower comes close to the target,
+        // then stays frozen until the push ends: once the follower has passed the target the
+        // error points back, and a direction re-read from it (as soon as the error, with its
+        // part across `d`, exceeded 2 × margin again, before its part along `d` told the
+        // overshoot) turned the push around, the wanted point fell inside the EW and the hand
+        // pushed along the outward normal, forward, without end (docs/teleop-sim.md, "The work
+        // cell").
+        if error.norm() <= 2.0 * margin {
+            self.push_frozen = true;
+        }
+        if !self.push_frozen {
             if let Some(d) = error.try_normalize(1e-9) {
                 self.push_direction = d;
             }

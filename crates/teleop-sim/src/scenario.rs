@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use modal_controller::ControllerKind;
 use nalgebra::{Point3, Vector3};
 use serde::Deserialize;
+use teleop_runtime::SafetyBox;
 
 use crate::device::{DeviceSettings, VENDOR_HEIGHT_M, VENDOR_RADIUS_M, Workspace};
 use crate::error::SimError;
@@ -45,7 +46,17 @@ struct File {
     follower: FollowerSection,
     #[serde(default)]
     controller: ControllerSettings,
+    #[serde(default)]
+    safety_box: SafetyBoxSection,
     steps: Vec<StepSection>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SafetyBoxSection {
+    margin_m: Option<f64>,
+    min_m: Option<[f64; 3]>,
+    max_m: Option<[f64; 3]>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -159,6 +170,51 @@ impl FollowerSection {
     }
 }
 
+/// The default margin of the derived work cell ([`WorkCell::AroundTask`]), m: the box of the
+/// follower's start and every translation target, grown by 0.15 m on every side. The largest
+/// excursion of the reference beyond that box in the shipped scenarios' runs that complete is
+/// measured in `docs/teleop-sim.md` ("The work cell"); 0.15 m holds it with room to spare.
+pub const DEFAULT_WORK_CELL_MARGIN_M: f64 = 0.15;
+
+/// The largest work-cell margin a scenario may give, m.
+pub const MAX_WORK_CELL_MARGIN_M: f64 = 2.0;
+
+/// The largest coordinate of a work cell's corner, m (a real cell is a few metres at most).
+pub const MAX_WORK_CELL_COORDINATE_M: f64 = 10.0;
+
+/// The follower's work cell (`[safety_box]`): the axis-aligned box in the follower's global
+/// frame `G` (the task frame, origin at the follower's start) that teleop-runtime's
+/// `SafetyBox` keeps the reference in. A reference that would leave it is not sent: the loop
+/// holds the last reference inside, renders no wrench that cycle and re-anchors the
+/// controller there (`teleop_runtime::LoopFault::SafetyBox`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WorkCell {
+    /// The box of the follower's start and every translation step's target, grown by
+    /// `margin_m` on every side (`[safety_box] margin_m`, default
+    /// [`DEFAULT_WORK_CELL_MARGIN_M`], allowed [0.01, [`MAX_WORK_CELL_MARGIN_M`]]).
+    AroundTask {
+        /// The growth on every side, m.
+        margin_m: f64,
+    },
+    /// Corners given in the scenario (`[safety_box] min_m`, `max_m`): finite, within
+    /// ±[`MAX_WORK_CELL_COORDINATE_M`], `min < max` on every axis, holding the follower's start
+    /// and every translation target.
+    Corners {
+        /// The lower corner in `G`, m.
+        min_m: Point3<f64>,
+        /// The upper corner in `G`, m.
+        max_m: Point3<f64>,
+    },
+}
+
+impl Default for WorkCell {
+    fn default() -> Self {
+        Self::AroundTask {
+            margin_m: DEFAULT_WORK_CELL_MARGIN_M,
+        }
+    }
+}
+
 /// Which controller settings a scenario starts from.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -263,6 +319,9 @@ pub struct Scenario {
     pub follower: FollowerSettings,
     /// Controller overrides.
     pub controller: ControllerSettings,
+    /// The follower's work cell, the safety box of every run (`[safety_box]`; default the
+    /// task's box grown by [`DEFAULT_WORK_CELL_MARGIN_M`]).
+    pub work_cell: WorkCell,
     /// The task.
     pub steps: Vec<TaskStep>,
 }
@@ -333,6 +392,24 @@ impl Scenario {
                 field: format!("follower.{field}"),
                 value: "set".to_owned(),
                 allowed: format!("not with follower.model = \"{}\"", model.as_str()),
+            });
+        }
+        let b = &file.safety_box;
+        let corners_error = match (b.margin_m, b.min_m, b.max_m) {
+            (Some(_), Some(_), _) | (Some(_), _, Some(_)) => Some((
+                "safety_box.margin_m",
+                "not with safety_box.min_m and max_m (a margin grows the task's box; corners give the box)",
+            )),
+            (None, Some(_), None) => Some(("safety_box.min_m", "only with safety_box.max_m")),
+            (None, None, Some(_)) => Some(("safety_box.max_m", "only with safety_box.min_m")),
+            _ => None,
+        };
+        if let Some((field, allowed)) = corners_error {
+            return Err(SimError::ScenarioField {
+                path: origin.to_owned(),
+                field: field.to_owned(),
+                value: "set".to_owned(),
+                allowed: allowed.to_owned(),
             });
         }
         let scenario = Self::from_file(file);
@@ -415,6 +492,82 @@ impl Scenario {
         }
         for (i, s) in self.steps.iter().enumerate() {
             s.validate(i)?;
+        }
+        self.validate_work_cell()
+    }
+
+    /// The safety box every run of this scenario gives teleop-runtime's loop, in the follower's
+    /// global frame `G`: [`Scenario::work_cell`] resolved (for [`WorkCell::AroundTask`] the box
+    /// of the origin, where the follower starts, and every translation target, grown by the
+    /// margin on every side).
+    #[must_use]
+    pub fn safety_box(&self) -> SafetyBox {
+        match self.work_cell {
+            WorkCell::AroundTask { margin_m } => {
+                let mut lo = Point3::origin();
+                let mut hi = Point3::origin();
+                for step in &self.steps {
+                    if let TaskStep::Translate { target_m, .. } = step {
+                        lo = lo.inf(target_m);
+                        hi = hi.sup(target_m);
+                    }
+                }
+                let grow = Vector3::repeat(margin_m);
+                SafetyBox::new(lo - grow, hi + grow)
+            }
+            WorkCell::Corners { min_m, max_m } => SafetyBox::new(min_m, max_m),
+        }
+    }
+
+    /// Checks the work cell: the margin's range, or corners that are finite, ordered and hold
+    /// the follower's start and every translation target.
+    fn validate_work_cell(&self) -> Result<(), SimError> {
+        let (min_m, max_m) = match self.work_cell {
+            WorkCell::AroundTask { margin_m } => {
+                return crate::error::check_range(
+                    "safety_box.margin_m",
+                    margin_m,
+                    0.01,
+                    MAX_WORK_CELL_MARGIN_M,
+                );
+            }
+            WorkCell::Corners { min_m, max_m } => (min_m, max_m),
+        };
+        let c = MAX_WORK_CELL_COORDINATE_M;
+        for axis in 0..3 {
+            crate::error::check_range(&format!("safety_box.min_m[{axis}]"), min_m[axis], -c, c)?;
+            crate::error::check_range(&format!("safety_box.max_m[{axis}]"), max_m[axis], -c, c)?;
+            if max_m[axis] <= min_m[axis] {
+                return Err(crate::error::invalid(
+                    &format!("safety_box.max_m[{axis}]"),
+                    max_m[axis],
+                    &format!("above safety_box.min_m[{axis}] = {}", min_m[axis]),
+                ));
+            }
+        }
+        let cell = self.safety_box();
+        let inside = format!(
+            "inside the safety box, min_m {} to max_m {}",
+            point_text(&min_m),
+            point_text(&max_m)
+        );
+        if !cell.contains(&Point3::origin()) {
+            return Err(crate::error::invalid(
+                "safety_box",
+                "a box without the follower's start [0, 0, 0]",
+                &format!("the follower's start {inside}"),
+            ));
+        }
+        for (i, step) in self.steps.iter().enumerate() {
+            if let TaskStep::Translate { target_m, .. } = step {
+                if !cell.contains(target_m) {
+                    return Err(crate::error::invalid(
+                        &format!("steps[{i}].target_m"),
+                        point_text(target_m),
+                        &inside,
+                    ));
+                }
+            }
         }
         Ok(())
     }
@@ -590,9 +743,23 @@ impl Scenario {
             device,
             follower,
             controller: f.controller,
+            work_cell: match (f.safety_box.min_m, f.safety_box.max_m) {
+                (Some(min_m), Some(max_m)) => WorkCell::Corners {
+                    min_m: Point3::from(min_m),
+                    max_m: Point3::from(max_m),
+                },
+                _ => WorkCell::AroundTask {
+                    margin_m: f.safety_box.margin_m.unwrap_or(DEFAULT_WORK_CELL_MARGIN_M),
+                },
+            },
             steps,
         }
     }
+}
+
+/// A point as `[x, y, z]`.
+fn point_text(p: &Point3<f64>) -> String {
+    format!("[{}, {}, {}]", p.x, p.y, p.z)
 }
 
 /// One-based line and column of byte offset `at` in `text`.
@@ -780,6 +947,84 @@ mod tests {
         );
         let text = format!("name = \"x\"\n[follower]\nmodel = \"ur5\"\n{steps}");
         let e = Scenario::from_toml_str(&text, Path::new("d.toml")).unwrap_err();
+        assert!(matches!(e, SimError::ParseScenario { line: 3, .. }), "{e}");
+    }
+
+    #[test]
+    fn the_default_work_cell_is_the_tasks_box_grown_by_the_margin() {
+        // beyond_reach's targets are (0, 0.25, 0) and (0.25, 0.25, 0) m, the start the origin:
+        // the box [0, 0.25] x [0, 0.25] x [0, 0] grown by the documented 0.15 m.
+        let s = Scenario::builtin("beyond_reach").unwrap();
+        assert_eq!(s.work_cell, WorkCell::AroundTask { margin_m: 0.15 });
+        let b = s.safety_box();
+        let close = |a: Point3<f64>, b: [f64; 3]| (a - Point3::from(b)).amax() < 1e-12;
+        assert!(close(b.min_in_base_m, [-0.15, -0.15, -0.15]), "{b:?}");
+        assert!(close(b.max_in_base_m, [0.4, 0.4, 0.15]), "{b:?}");
+        // A scenario without a translation step: the start grown by the margin.
+        let text = "name = \"x\"\n[safety_box]\nmargin_m = 0.2\n[[steps]]\nkind = \"pause\"\nduration_s = 1.0\n";
+        let b = Scenario::from_toml_str(text, Path::new("a.toml"))
+            .unwrap()
+            .safety_box();
+        assert!(close(b.min_in_base_m, [-0.2; 3]) && close(b.max_in_base_m, [0.2; 3]));
+    }
+
+    #[test]
+    fn work_cell_corners_are_checked_with_the_field_and_the_allowed_range() {
+        let steps = "[[steps]]\nkind = \"translate\"\ntarget_m = [0.1, 0.2, 0.0]\n";
+        let parse = |cell: &str| {
+            Scenario::from_toml_str(
+                &format!("name = \"x\"\n[safety_box]\n{cell}\n{steps}"),
+                Path::new("cell.toml"),
+            )
+        };
+        let s = parse("min_m = [-0.3, -0.1, -0.2]\nmax_m = [0.3, 0.4, 0.2]").unwrap();
+        assert_eq!(
+            s.safety_box(),
+            SafetyBox::new(Point3::new(-0.3, -0.1, -0.2), Point3::new(0.3, 0.4, 0.2))
+        );
+        let error = |cell: &str| parse(cell).unwrap_err().to_string();
+        for (cell, wanted) in [
+            (
+                "margin_m = 0.0",
+                "field safety_box.margin_m = 0 (allowed [0.01, 2])",
+            ),
+            (
+                "margin_m = 3.5",
+                "field safety_box.margin_m = 3.5 (allowed [0.01, 2])",
+            ),
+            (
+                "min_m = [-0.3, 0.5, -0.2]\nmax_m = [0.3, 0.4, 0.2]",
+                "field safety_box.max_m[1] = 0.4 (allowed above safety_box.min_m[1] = 0.5)",
+            ),
+            (
+                "min_m = [-0.3, -0.1, -0.2]\nmax_m = [0.3, 0.4, 20.0]",
+                "field safety_box.max_m[2] = 20 (allowed [-10, 10])",
+            ),
+            (
+                "min_m = [-0.3, -0.1, -0.2]\nmax_m = [0.3, 0.15, 0.2]",
+                "field steps[0].target_m = [0.1, 0.2, 0] (allowed inside the safety box, min_m [-0.3, -0.1, -0.2] to max_m [0.3, 0.15, 0.2])",
+            ),
+            (
+                "min_m = [0.05, -0.1, -0.2]\nmax_m = [0.3, 0.4, 0.2]",
+                "field safety_box = a box without the follower's start",
+            ),
+            (
+                "min_m = [-0.3, -0.1, -0.2]",
+                "field safety_box.min_m = set (allowed only with safety_box.max_m)",
+            ),
+            (
+                "margin_m = 0.1\nmax_m = [0.3, 0.4, 0.2]\nmin_m = [-0.3, -0.1, -0.2]",
+                "field safety_box.margin_m = set (allowed not with safety_box.min_m and max_m",
+            ),
+        ] {
+            let m = error(cell);
+            assert!(
+                m.starts_with("invalid scenario cell.toml, ") && m.contains(wanted),
+                "{cell}: {m}"
+            );
+        }
+        // An unknown key is a parse error on its line.
+        let e = parse("marign_m = 0.1").unwrap_err();
         assert!(matches!(e, SimError::ParseScenario { line: 3, .. }), "{e}");
     }
 

@@ -12,11 +12,12 @@ use ew_builder::{BuildSettings, OperatorProfile};
 use ew_query::{ErgonomicWorkspace, RotationalWorkspace};
 use modal_controller::haptics::Wrench;
 use modal_controller::{BaselineSettings, ClutchPedal, Command, LeaderSample, MultimodalSettings};
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use rula_core::arm::ArmRulaSettings;
 use teleop_runtime::fakes::FakeClock;
 use teleop_runtime::{
-    Arming, FixedPlacement, IdleWork, LoopSettings, Ports, SafetyBox, StaleSettings, TeleopLoop,
+    Arming, FixedPlacement, IdleWork, LoopFault, LoopSettings, Ports, SafetyBox, StaleSettings,
+    TeleopLoop,
 };
 
 use crate::device::{HandleState, LeaderDevice};
@@ -246,6 +247,12 @@ pub struct Run {
     /// Where the follower's global frame sits in the robot's base frame (`None` for the
     /// kinematic lag model, which has no base).
     pub base_from_follower_origin: Option<Isometry3<f64>>,
+    /// The safety box the loop kept the reference in (the scenario's work cell in `G`,
+    /// [`Scenario::safety_box`]).
+    pub safety_box: SafetyBox,
+    /// Cycles in which the loop's supervisor held the reference at the safety box's wall
+    /// (the controller's reference would have left it; `LoopFault::SafetyBox`).
+    pub safety_box_holds: usize,
     /// Wall-clock time at which the run started, nanoseconds since the UNIX epoch (the MCAP's
     /// log times count from it; 0 if the system clock reads before the epoch).
     pub start_unix_ns: u64,
@@ -301,6 +308,18 @@ impl Run {
                 ),
             );
         }
+        let (lo, hi) = (self.safety_box.min_in_base_m, self.safety_box.max_in_base_m);
+        m.insert(
+            "safety_box_in_follower_origin_m".to_owned(),
+            format!(
+                "min [{:.6}, {:.6}, {:.6}], max [{:.6}, {:.6}, {:.6}]",
+                lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+            ),
+        );
+        m.insert(
+            "safety_box_holds".to_owned(),
+            self.safety_box_holds.to_string(),
+        );
         m.insert(
             "generator".to_owned(),
             format!("teleop-sim {}", env!("CARGO_PKG_VERSION")),
@@ -356,8 +375,10 @@ type SimLoop<'a> =
 /// teleop-runtime's loop over the simulation, stepped by the caller: the controller from the
 /// factory, started at the follower's pose, armed at the first cycle (the simulated operator is
 /// ready: the documented arming step), no idle-time warm-up (a simulation has no idle time).
-/// The simulated follower's frame `G` has no work cell, so the safety box is unbounded
-/// (±1 km) and there is no orientation limit; the stale limit is the controller's watchdog.
+/// The safety box is the scenario's work cell in the follower's frame `G`
+/// ([`Scenario::safety_box`]: by default the box of the start and the targets grown by
+/// 0.15 m), so a reference that would leave it is held at its wall as on a real robot; there
+/// is no orientation limit; the stale limit is the controller's watchdog.
 fn sim_loop<'a>(
     scenario: &Scenario,
     kind: ControllerKind,
@@ -372,7 +393,7 @@ fn sim_loop<'a>(
     settings.controller = controller;
     settings.rotational = rotational;
     settings.device_from_shoulder = scenario.seating.device_from_shoulder(0.0);
-    settings.safety_box = SafetyBox::new(Point3::new(-1e3, -1e3, -1e3), Point3::new(1e3, 1e3, 1e3));
+    settings.safety_box = scenario.safety_box();
     settings.orientation_limit = None;
     settings.stale = StaleSettings {
         min_stale_after_s: controller
@@ -553,6 +574,7 @@ pub fn run_with(
     let mut finished_at: Option<f64> = None;
     let mut previous_reference = start;
     let mut extra_cycles = 0usize;
+    let mut safety_box_holds = 0usize;
     for k in 0..max_cycles {
         let t = k as f64 * dt_s;
         let device_from_shoulder = scenario.seating.device_from_shoulder(lean_rad);
@@ -576,7 +598,10 @@ pub fn run_with(
                 ),
             });
         };
-        // What the loop sent (the supervisor's box and limit never act here, see `sim_loop`).
+        if matches!(report.fault, Some(LoopFault::SafetyBox(_))) {
+            safety_box_holds += 1;
+        }
+        // What the loop sent: on a safety-box hold the last reference inside and no wrench.
         command.follower_reference = report.reference_sent.unwrap_or(command.follower_reference);
         command.leader_wrench = report.wrench_sent;
         command.translation_mode = report.translation_mode;
@@ -703,6 +728,8 @@ pub fn run_with(
         summary,
         dt_s,
         base_from_follower_origin,
+        safety_box: scenario.safety_box(),
+        safety_box_holds,
         start_unix_ns,
     })
 }

@@ -223,6 +223,65 @@ fn beyond_reach_proposed_reindexes_conventional_cannot_clutch_clutches() {
 }
 
 #[test]
+fn the_work_cell_never_acts_in_the_shipped_tasks() {
+    // The default work cell (the start and the targets grown by 0.15 m) holds every reference
+    // of the thesis task's and beyond_reach's runs, so the supervisor never held one and the
+    // runs are those of a loop without the box.
+    for (scenario, runs) in [
+        ("thesis_task", COMPARED.map(thesis_run)),
+        ("beyond_reach", COMPARED.map(beyond_reach_run)),
+    ] {
+        let s = Scenario::builtin(scenario).unwrap();
+        let (mut lo, mut hi) = (Point3::origin(), Point3::origin());
+        for step in &s.steps {
+            if let teleop_sim::policy::TaskStep::Translate { target_m, .. } = step {
+                lo = lo.inf(target_m);
+                hi = hi.sup(target_m);
+            }
+        }
+        for r in runs {
+            assert_eq!(r.safety_box_holds, 0, "{scenario} {}", r.label);
+            for c in &r.records {
+                let p = Point3::new(c.reference_x_m, c.reference_y_m, c.reference_z_m);
+                let beyond = (lo - p).sup(&(p - hi)).max();
+                assert!(
+                    beyond < 0.15,
+                    "{scenario} {} at {} s: {beyond} m beyond the task's box",
+                    r.label,
+                    c.time_s
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_scripted_operator_completes_beyond_reach_on_the_cylinder() {
+    // Its push used to turn around once the follower passed the first target (the error's
+    // vertical part re-read the direction before the overshoot along it was seen), and the
+    // fallback push along the EW's outward normal drove the follower away without end.
+    let text = teleop_sim::scenario::BEYOND_REACH_TOML.replace(
+        "[simulation]",
+        "[operator]\nmodel = \"scripted\"\n\n[simulation]",
+    );
+    let s = Scenario::from_toml_str(&text, "scripted.toml".as_ref()).expect("parses");
+    let r = run(&s, operator(), ControllerKind::Proposed).expect("runs");
+    assert_eq!(r.label, "proposed-scripted");
+    assert!(r.summary.completed, "{:?}", r.outcomes);
+    assert_eq!(r.summary.interaction.max, 1, "{:?}", r.summary);
+    assert_eq!(r.safety_box_holds, 0);
+    // Every push moves the follower toward its target: never more than 0.1 m past the box of
+    // the start and the targets, (0, 0, 0) to (0.25, 0.25, 0) m.
+    for c in &r.records {
+        let p = Point3::new(c.reference_x_m, c.reference_y_m, c.reference_z_m);
+        let beyond = (Point3::origin() - p)
+            .sup(&(p - Point3::new(0.25, 0.25, 0.0)))
+            .max();
+        assert!(beyond < 0.1, "{beyond} m at {} s", c.time_s);
+    }
+}
+
+#[test]
 fn leaning_forward_moves_the_ew_with_the_shoulder() {
     let s = Scenario::builtin("leaning_forward").unwrap();
     let r = run(&s, operator(), ControllerKind::Proposed).unwrap();
@@ -879,4 +938,80 @@ fn a_natural_elbow_keeps_its_swivel_and_never_scores_below_the_rula_minimising_o
     }
     // The natural elbow costs RULA somewhere in this block, or the two would be one model.
     assert!(higher > 0);
+}
+
+/// A scenario in which the hand is held 8 cm ahead of the device's centre (outside the EW's
+/// front, 3 cm ahead of it with the default seating) for `hold_s`: the proposed controller's
+/// velocity mode pushes the follower straight ahead as long as the hand stays there, whatever
+/// the operator model. `cell` is the scenario's `[safety_box]` section.
+fn held_push(cell: &str, hold_s: f64) -> Run {
+    let text = format!(
+        "name = \"held_push\"\n[simulation]\nmax_duration_s = 30.0\n[operator]\nmodel = \"scripted\"\n\
+         {cell}\n[[steps]]\nkind = \"pause\"\nduration_s = 0.5\n\
+         [[steps]]\nkind = \"hold_hand\"\nhand_in_device_m = [0.0, 0.08, 0.0]\nduration_s = {hold_s}\n\
+         [[steps]]\nkind = \"hold_hand\"\nhand_in_device_m = [0.0, 0.0, 0.0]\nduration_s = 1.0\n"
+    );
+    let s = Scenario::from_toml_str(&text, "held_push.toml".as_ref()).expect("parses");
+    run(&s, operator(), ControllerKind::Proposed).expect("runs")
+}
+
+#[test]
+fn a_push_that_runs_away_stops_at_the_work_cells_wall() {
+    // Without a work cell to speak of (2 m on every side) the held push carries the reference
+    // well beyond 0.15 m of the start: this is the runaway the box must stop.
+    let unbounded = held_push("[safety_box]\nmargin_m = 2.0", 8.0);
+    let farthest = |r: &Run| {
+        r.records
+            .iter()
+            .map(|c| c.reference_y_m)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    assert!(farthest(&unbounded) > 0.3, "{}", farthest(&unbounded));
+    assert_eq!(unbounded.safety_box_holds, 0);
+
+    // The default cell: no translation step, so the start grown by the documented 0.15 m.
+    let held = held_push("", 8.0);
+    let (lo, hi) = (-0.15, 0.15);
+    for c in &held.records {
+        for (axis, v) in [
+            ("x", c.reference_x_m),
+            ("y", c.reference_y_m),
+            ("z", c.reference_z_m),
+        ] {
+            assert!(
+                (lo..=hi).contains(&v),
+                "reference {axis} = {v} m at {} s, outside [{lo}, {hi}]",
+                c.time_s
+            );
+        }
+    }
+    assert!(held.safety_box_holds > 0);
+    // The reference reaches the wall and stays at it while the push lasts (within one cycle's
+    // step at the 0.25 m/s reference limit), and the follower with it (within its tracking).
+    let pushing: Vec<_> = held
+        .records
+        .iter()
+        .filter(|c| c.time_s > 5.0 && c.time_s < 8.5)
+        .collect();
+    assert!(!pushing.is_empty());
+    for c in &pushing {
+        assert!(
+            c.reference_y_m > hi - 0.25e-3 - 1e-9,
+            "{} at {} s",
+            c.reference_y_m,
+            c.time_s
+        );
+        assert!(
+            c.follower_y_m > hi - 0.005 && c.follower_y_m <= hi + 0.005,
+            "{}",
+            c.follower_y_m
+        );
+    }
+    // The held cycles send no wrench and report the held mode (the supervisor's, not the
+    // operator's).
+    assert!(
+        held.records
+            .iter()
+            .any(|c| c.translation_mode == Mode::Held && c.force_y_n == 0.0)
+    );
 }
