@@ -9,7 +9,7 @@
 //! core over a recorded input so that a test can compare the node with the library.
 
 use drivers_ros::commander::{CommanderCore, CommanderParams, LeaderInput, Step, SyncMode};
-use drivers_ros::gate::{PoseInput, Rejection, RejectionKind, Stamp, StampSource};
+use drivers_ros::gate::{PoseInput, Rejection, Stamp, StampSource};
 use drivers_ros::params::ParamSource;
 use kinematics::Chain;
 use modal_controller::LeaderSample;
@@ -18,31 +18,17 @@ use nalgebra::Isometry3;
 use crate::Error;
 use crate::config::{CommanderIo, LeaderInputKind, positions_by_name};
 use crate::msg;
+use crate::node::GateRejections;
 
 /// Rejection counters, reported on `/diagnostics`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Rejections {
-    /// NaN or infinite fields.
-    pub non_finite: u64,
-    /// A `frame_id` other than `leader_frame`.
-    pub wrong_frame: u64,
-    /// Other malformed messages (bad quaternion, stamp).
-    pub malformed: u64,
-    /// Not newer than the last accepted one.
-    pub out_of_order: u64,
+    /// Leader messages (and shoulder poses) rejected, by kind: a `frame_id` other than
+    /// `leader_frame` is `wrong_frame`, a bad quaternion or stamp (or a non-finite shoulder
+    /// pose) `malformed`.
+    pub gate: GateRejections,
     /// `/joint_states` messages that do not name the follower's joints or carry NaN.
     pub joint_states: u64,
-}
-
-impl Rejections {
-    fn count(&mut self, r: &Rejection) {
-        match (r, r.kind()) {
-            (Rejection::WrongFrame { .. }, _) => self.wrong_frame += 1,
-            (_, RejectionKind::NonFinite) => self.non_finite += 1,
-            (_, RejectionKind::OutOfOrder) => self.out_of_order += 1,
-            (_, RejectionKind::Malformed) => self.malformed += 1,
-        }
-    }
 }
 
 /// One step's output, in the robot's base frame.
@@ -172,7 +158,7 @@ impl CommanderRun {
         if finite {
             self.core.set_device_from_shoulder(device_from_shoulder);
         } else {
-            self.rejections.malformed += 1;
+            self.rejections.gate.malformed += 1;
         }
     }
 
@@ -188,7 +174,7 @@ impl CommanderRun {
     ) -> Result<(Stamp, LeaderSample), Rejection> {
         self.input
             .accept(msg, received)
-            .inspect_err(|r| self.rejections.count(r))
+            .inspect_err(|r| self.rejections.gate.count(r))
     }
 
     /// One step with a fresh sample (and its stamp) or without. In `sync: leader` a fresh
@@ -357,10 +343,12 @@ mod tests {
         assert_eq!(
             run.rejections(),
             Rejections {
-                non_finite: 1,
-                wrong_frame: 2,
-                malformed: 0,
-                out_of_order: 0,
+                gate: GateRejections {
+                    non_finite: 1,
+                    wrong_frame: 2,
+                    malformed: 0,
+                    out_of_order: 0,
+                },
                 joint_states: 1
             }
         );

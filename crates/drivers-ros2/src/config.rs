@@ -151,20 +151,7 @@ impl CommanderIo {
         } else {
             m.header.frame_id.as_str()
         };
-        PoseInput {
-            stamp: Stamp {
-                sec: u32::try_from(m.header.stamp.sec).unwrap_or(0),
-                nsec: m.header.stamp.nanosec,
-            },
-            frame_id,
-            position_m: [m.pose.position.x, m.pose.position.y, m.pose.position.z],
-            orientation_xyzw: [
-                m.pose.orientation.x,
-                m.pose.orientation.y,
-                m.pose.orientation.z,
-                m.pose.orientation.w,
-            ],
-        }
+        crate::node::pose_input(m, frame_id)
     }
 }
 

@@ -10,7 +10,8 @@
 //! ([`args`]: `--ros-args -p`, `--params-file`, `-r`, `__ns`), parameters files
 //! ([`params`]), topic names and remaps ([`names`]), per-topic QoS ([`qos`]), what each node
 //! connects to ([`config`]), the device-to-base alignment ([`frames`]), the standard message
-//! types ([`msg`]), the commander's core ([`commander`]), the RULA node's messages
+//! types ([`msg`]), what the nodes' message handling shares ([`node`]: the gate's rejection
+//! counters, stamps, `/diagnostics`), the commander's core ([`commander`]), the RULA node's messages
 //! ([`rula`], and with depth-pose's pipeline [`rula_depth`]) and the handover node's
 //! ([`handover`]), over drivers-ros's ROS-free cores. The
 //! `ros2` feature adds the ros2-client adapters and the node binaries; the default build needs
@@ -40,6 +41,7 @@ pub mod frames;
 pub mod handover;
 pub mod msg;
 pub mod names;
+pub mod node;
 pub mod params;
 pub mod qos;
 pub mod rula;

@@ -8,13 +8,19 @@
 //! unknown" without a recent handle pose) and `operator/rula_score` (`std_msgs/UInt8`, only
 //! when scored). Rejected messages are counted and reported on `/diagnostics`.
 
-use drivers_ros::gate::{PoseInput, Rejection, RejectionKind, Stamp};
+use drivers_ros::gate::{Rejection, Stamp};
 use drivers_ros::params::ParamSource;
 use drivers_ros::rula_node::{KeypointsInput, RulaCore, RulaOutcome, RulaParams, components};
 
 use crate::Error;
 use crate::msg;
+use crate::node::{
+    GateRejections, counter_values, diagnostics_header, gate_stamp, pose_input, status_array,
+};
 use crate::qos::TopicQos;
+
+/// The name of the node's status in its `DiagnosticArray`s.
+const STATUS_NAME: &str = "rula_arm";
 
 /// The RULA node's QoS (`qos.<key>.*`, [`TopicQos::from_params`]): `keypoints` and `leader`
 /// sensor data (best effort), `rula`, `rula_score` and `diagnostics` reliable.
@@ -49,34 +55,18 @@ impl RulaQos {
     }
 }
 
-/// Rejection counters, reported on `/diagnostics`.
+/// Counters, reported on `/diagnostics`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct RulaCounts {
     /// Keypoints scored.
     pub scored: u64,
     /// Keypoints accepted without a recent handle pose (score unknown).
     pub unknown: u64,
-    /// Keypoints with NaN or infinite positions.
-    pub non_finite: u64,
-    /// Keypoints in a frame other than `keypoints_frame`.
-    pub wrong_frame: u64,
-    /// Keypoints otherwise malformed (not three poses, bad stamp, an implausible posture).
-    pub malformed: u64,
-    /// Keypoints not newer than the last accepted.
-    pub out_of_order: u64,
+    /// Keypoints rejected by the gate, by kind (a frame other than `keypoints_frame`, not
+    /// three poses, a bad stamp or an implausible posture count as malformed).
+    pub rejected: GateRejections,
     /// Leader poses rejected (any reason).
     pub leader_rejected: u64,
-}
-
-impl RulaCounts {
-    fn count(&mut self, r: &Rejection) {
-        match (r, r.kind()) {
-            (Rejection::WrongFrame { .. }, _) => self.wrong_frame += 1,
-            (_, RejectionKind::NonFinite) => self.non_finite += 1,
-            (_, RejectionKind::OutOfOrder) => self.out_of_order += 1,
-            (_, RejectionKind::Malformed) => self.malformed += 1,
-        }
-    }
 }
 
 /// What one accepted keypoints message gives.
@@ -127,17 +117,7 @@ impl RulaRun {
         received: Stamp,
         arrived_ns: u64,
     ) -> Result<(), Rejection> {
-        let input = PoseInput {
-            stamp: stamp(m.header.stamp),
-            frame_id: &m.header.frame_id,
-            position_m: [m.pose.position.x, m.pose.position.y, m.pose.position.z],
-            orientation_xyzw: [
-                m.pose.orientation.x,
-                m.pose.orientation.y,
-                m.pose.orientation.z,
-                m.pose.orientation.w,
-            ],
-        };
+        let input = pose_input(m, &m.header.frame_id);
         self.core
             .handle(&input, received, arrived_ns)
             .inspect_err(|_| self.counts.leader_rejected += 1)
@@ -159,14 +139,14 @@ impl RulaRun {
             .map(|p| [p.position.x, p.position.y, p.position.z])
             .collect();
         let input = KeypointsInput {
-            stamp: stamp(m.header.stamp),
+            stamp: gate_stamp(m.header.stamp),
             frame_id: &m.header.frame_id,
             points_m: &points,
         };
         let outcome = self
             .core
             .keypoints(&input, now_ns)
-            .inspect_err(|r| self.counts.count(r))?;
+            .inspect_err(|r| self.counts.rejected.count(r))?;
         let header = m.header.clone();
         Ok(match outcome {
             RulaOutcome::Scored(r) => {
@@ -178,7 +158,9 @@ impl RulaRun {
                     _ => 2,
                 };
                 RulaMessages {
-                    rula: self.array(
+                    rula: status_array(
+                        STATUS_NAME,
+                        &self.hardware_id,
                         header,
                         level,
                         format!("arm-only RULA {}", r.score),
@@ -194,7 +176,14 @@ impl RulaRun {
                     |a| format!("newest leader pose is {a:.3} s old"),
                 );
                 RulaMessages {
-                    rula: self.array(header, 1, format!("score unknown: {why}"), Vec::new()),
+                    rula: status_array(
+                        STATUS_NAME,
+                        &self.hardware_id,
+                        header,
+                        1,
+                        format!("score unknown: {why}"),
+                        Vec::new(),
+                    ),
                     score: None,
                 }
             }
@@ -205,57 +194,24 @@ impl RulaRun {
     #[must_use]
     pub fn diagnostics(&self, stamp: msg::Time) -> msg::DiagnosticArray {
         let c = self.counts;
-        let rejected = c.non_finite + c.wrong_frame + c.malformed + c.out_of_order;
+        let rejected = c.rejected.total();
         let values = [
             ("scored", c.scored),
             ("score_unknown", c.unknown),
-            ("rejected_non_finite", c.non_finite),
-            ("rejected_wrong_frame", c.wrong_frame),
-            ("rejected_malformed", c.malformed),
-            ("rejected_out_of_order", c.out_of_order),
+            ("rejected_non_finite", c.rejected.non_finite),
+            ("rejected_wrong_frame", c.rejected.wrong_frame),
+            ("rejected_malformed", c.rejected.malformed),
+            ("rejected_out_of_order", c.rejected.out_of_order),
             ("rejected_leader_poses", c.leader_rejected),
         ];
-        self.array(
-            msg::Header {
-                stamp,
-                frame_id: String::new(),
-            },
+        status_array(
+            STATUS_NAME,
+            &self.hardware_id,
+            diagnostics_header(stamp),
             u8::from(rejected > 0),
             format!("{} scored, {rejected} keypoints rejected", c.scored),
-            values
-                .iter()
-                .map(|(k, v)| ((*k).to_owned(), v.to_string()))
-                .collect(),
+            counter_values(&values),
         )
-    }
-
-    fn array(
-        &self,
-        header: msg::Header,
-        level: u8,
-        message: String,
-        values: Vec<(String, String)>,
-    ) -> msg::DiagnosticArray {
-        msg::DiagnosticArray {
-            header,
-            status: vec![msg::DiagnosticStatus {
-                level,
-                name: "rula_arm".to_owned(),
-                message,
-                hardware_id: self.hardware_id.clone(),
-                values: values
-                    .into_iter()
-                    .map(|(key, value)| msg::KeyValue { key, value })
-                    .collect(),
-            }],
-        }
-    }
-}
-
-fn stamp(t: msg::Time) -> Stamp {
-    Stamp {
-        sec: u32::try_from(t.sec).unwrap_or(0),
-        nsec: t.nanosec,
     }
 }
 
@@ -411,10 +367,12 @@ mod tests {
             RulaCounts {
                 scored: 1,
                 unknown: 0,
-                non_finite: 1,
-                wrong_frame: 1,
-                malformed: 1,
-                out_of_order: 1,
+                rejected: GateRejections {
+                    non_finite: 1,
+                    wrong_frame: 1,
+                    malformed: 1,
+                    out_of_order: 1,
+                },
                 leader_rejected: 1,
             }
         );

@@ -21,33 +21,33 @@ use drivers_ros::rula_depth::{
 
 use crate::Error;
 use crate::msg;
+use crate::node::{counter_values, diagnostics_header, gate_stamp, status_array};
 use crate::qos::TopicQos;
+use crate::rula::RulaQos;
 
-/// The depth pipeline's QoS (`qos.<key>.*`): `camera_info`, `depth`, `keypoints` and `leader`
-/// sensor data (best effort, as realsense-ros publishes its streams), `rula`, `rula_score`,
-/// `shoulder_pose` and `diagnostics` reliable.
+/// The name of the node's status in its `DiagnosticArray`s.
+const STATUS_NAME: &str = "rula_full";
+
+/// The depth pipeline's QoS (`qos.<key>.*`): the arm-only node's topics with their keys and
+/// defaults ([`RulaQos`]: `keypoints` and `leader` sensor data, `rula`, `rula_score` and
+/// `diagnostics` reliable), and `camera_info` and `depth` sensor data (best effort, as
+/// realsense-ros publishes its streams), `shoulder_pose` reliable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct DepthRulaQos {
     /// `camera/color/camera_info`.
     pub camera_info: TopicQos,
     /// `camera/aligned_depth_to_color/image_raw`.
     pub depth: TopicQos,
-    /// `operator/keypoints`.
-    pub keypoints: TopicQos,
-    /// `leader/pose`.
-    pub leader: TopicQos,
-    /// `operator/rula`.
-    pub rula: TopicQos,
-    /// `operator/rula_score`.
-    pub rula_score: TopicQos,
+    /// `operator/keypoints` (key `keypoints`), `leader/pose`, `operator/rula`,
+    /// `operator/rula_score` and `/diagnostics`: the arm-only node's table.
+    pub node: RulaQos,
     /// `operator/shoulder_pose`.
     pub shoulder_pose: TopicQos,
-    /// `/diagnostics`.
-    pub diagnostics: TopicQos,
 }
 
 impl DepthRulaQos {
-    /// Reads and validates the QoS parameters.
+    /// Reads and validates the QoS parameters (`camera_info`, `depth`, then the arm-only
+    /// node's, then `shoulder_pose`).
     ///
     /// # Errors
     ///
@@ -56,12 +56,8 @@ impl DepthRulaQos {
         Ok(Self {
             camera_info: TopicQos::from_params(p, "camera_info", TopicQos::SENSOR)?,
             depth: TopicQos::from_params(p, "depth", TopicQos::SENSOR)?,
-            keypoints: TopicQos::from_params(p, "keypoints", TopicQos::SENSOR)?,
-            leader: TopicQos::from_params(p, "leader", TopicQos::SENSOR)?,
-            rula: TopicQos::from_params(p, "rula", TopicQos::COMMAND)?,
-            rula_score: TopicQos::from_params(p, "rula_score", TopicQos::COMMAND)?,
+            node: RulaQos::from_source(p)?,
             shoulder_pose: TopicQos::from_params(p, "shoulder_pose", TopicQos::COMMAND)?,
-            diagnostics: TopicQos::from_params(p, "diagnostics", TopicQos::COMMAND)?,
         })
     }
 }
@@ -102,13 +98,6 @@ pub struct DepthRulaRun {
     hardware_id: String,
     camera_frame: String,
     counts: DepthRulaCounts,
-}
-
-fn stamp(t: msg::Time) -> Stamp {
-    Stamp {
-        sec: u32::try_from(t.sec).unwrap_or(0),
-        nsec: t.nanosec,
-    }
 }
 
 impl DepthRulaRun {
@@ -156,7 +145,7 @@ impl DepthRulaRun {
     /// The [`Rejection`] (counted); the previous image is kept.
     pub fn depth(&mut self, m: &msg::Image) -> Result<(), Rejection> {
         let input = DepthImageInput {
-            stamp: stamp(m.header.stamp),
+            stamp: gate_stamp(m.header.stamp),
             width: m.width,
             height: m.height,
             encoding: &m.encoding,
@@ -233,7 +222,14 @@ impl DepthRulaRun {
                 pose: msg::Pose::from_isometry(p),
             });
         Ok(DepthRulaMessages {
-            rula: self.array(header, level, message, components(&outcome)),
+            rula: status_array(
+                STATUS_NAME,
+                &self.hardware_id,
+                header,
+                level,
+                message,
+                components(&outcome),
+            ),
             score,
             shoulder_pose,
         })
@@ -253,43 +249,17 @@ impl DepthRulaRun {
             ("rejected_depth", c.depth_rejected),
             ("rejected_leader_poses", c.leader_rejected),
         ];
-        self.array(
-            msg::Header {
-                stamp,
-                frame_id: String::new(),
-            },
+        status_array(
+            STATUS_NAME,
+            &self.hardware_id,
+            diagnostics_header(stamp),
             u8::from(rejected > 0),
             format!(
                 "{} scored, {} unknown, {rejected} messages rejected",
                 c.scored, c.unknown
             ),
-            values
-                .iter()
-                .map(|(k, v)| ((*k).to_owned(), v.to_string()))
-                .collect(),
+            counter_values(&values),
         )
-    }
-
-    fn array(
-        &self,
-        header: msg::Header,
-        level: u8,
-        message: String,
-        values: Vec<(String, String)>,
-    ) -> msg::DiagnosticArray {
-        msg::DiagnosticArray {
-            header,
-            status: vec![msg::DiagnosticStatus {
-                level,
-                name: "rula_full".to_owned(),
-                message,
-                hardware_id: self.hardware_id.clone(),
-                values: values
-                    .into_iter()
-                    .map(|(key, value)| msg::KeyValue { key, value })
-                    .collect(),
-            }],
-        }
     }
 }
 

@@ -189,12 +189,12 @@ fn rula_depth_yaml_holds_the_documented_depth_pipeline_parameters() {
     for (name, got, want) in [
         ("camera_info", q.camera_info, sensor),
         ("depth", q.depth, sensor),
-        ("keypoints", q.keypoints, sensor),
-        ("leader", q.leader, sensor),
-        ("rula", q.rula, reliable),
-        ("rula_score", q.rula_score, reliable),
+        ("keypoints", q.node.keypoints, sensor),
+        ("leader", q.node.leader, sensor),
+        ("rula", q.node.rula, reliable),
+        ("rula_score", q.node.rula_score, reliable),
         ("shoulder_pose", q.shoulder_pose, reliable),
-        ("diagnostics", q.diagnostics, reliable),
+        ("diagnostics", q.node.diagnostics, reliable),
     ] {
         assert_eq!(got, want, "qos.{name}");
     }

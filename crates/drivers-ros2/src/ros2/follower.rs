@@ -108,20 +108,7 @@ fn run_with(s: &mut Setup) -> Result<(), String> {
         }
         let received = Stamp::from_nanos(now().as_nanos());
         drain(&references, MAX_TAKE, |m| {
-            let input = drivers_ros::gate::PoseInput {
-                stamp: Stamp {
-                    sec: u32::try_from(m.header.stamp.sec).unwrap_or(0),
-                    nsec: m.header.stamp.nanosec,
-                },
-                frame_id: &m.header.frame_id,
-                position_m: [m.pose.position.x, m.pose.position.y, m.pose.position.z],
-                orientation_xyzw: [
-                    m.pose.orientation.x,
-                    m.pose.orientation.y,
-                    m.pose.orientation.z,
-                    m.pose.orientation.w,
-                ],
-            };
+            let input = crate::node::pose_input(&m, &m.header.frame_id);
             if let Err(r) = core.reference(&input, received, ns_since(Instant::now())) {
                 rejected += 1;
                 if rejected <= 5 || rejected.is_power_of_two() {

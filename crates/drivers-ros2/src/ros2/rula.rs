@@ -105,28 +105,51 @@ fn run_with(s: &mut Setup) -> Result<(), String> {
                 Err(r) => rejected.push(format!("{KEYPOINTS} rejected: {r}")),
             }
         });
-        for line in rejected {
-            match throttle.decide(ns_since(Instant::now())) {
-                LogDecision::Write => log("WARN", &s.name, &line),
-                LogDecision::WriteAfterSuppressed { suppressed } => {
-                    log(
-                        "WARN",
-                        &s.name,
-                        &format!("{suppressed} rejection lines suppressed"),
-                    );
-                    log("WARN", &s.name, &line);
-                }
-                LogDecision::Suppress => {}
-            }
-        }
-        if Instant::now() >= next_diagnostics {
-            next_diagnostics += Duration::from_millis(500);
-            let _ = diagnostics.publish(run.diagnostics(now()));
-        }
-        std::thread::sleep(Duration::from_millis(1));
+        end_cycle(
+            &mut throttle,
+            &s.name,
+            rejected,
+            || ns_since(Instant::now()),
+            &mut next_diagnostics,
+            || {
+                let _ = diagnostics.publish(run.diagnostics(now()));
+            },
+        );
     }
     log("INFO", &s.name, "shutting down");
     Ok(())
+}
+
+/// The end of a loop's cycle: its rejection lines written through the throttle (with how many
+/// it suppressed before the next one it writes), `/diagnostics` published when due (every
+/// 0.5 s), a 1 ms sleep.
+fn end_cycle(
+    throttle: &mut LogThrottle,
+    name: &str,
+    rejected: Vec<String>,
+    now_ns: impl Fn() -> u64,
+    next_diagnostics: &mut Instant,
+    publish_diagnostics: impl FnOnce(),
+) {
+    for line in rejected {
+        match throttle.decide(now_ns()) {
+            LogDecision::Write => log("WARN", name, &line),
+            LogDecision::WriteAfterSuppressed { suppressed } => {
+                log(
+                    "WARN",
+                    name,
+                    &format!("{suppressed} rejection lines suppressed"),
+                );
+                log("WARN", name, &line);
+            }
+            LogDecision::Suppress => {}
+        }
+    }
+    if Instant::now() >= *next_diagnostics {
+        *next_diagnostics += Duration::from_millis(500);
+        publish_diagnostics();
+    }
+    std::thread::sleep(Duration::from_millis(1));
 }
 
 /// The depth-pose pipeline ([`crate::rula_depth`]): each loop takes the camera info, the depth
@@ -147,16 +170,16 @@ fn run_depth(s: &mut Setup) -> Result<(), String> {
         s.subscription(CAMERA_INFO, ty::CAMERA_INFO, qos.camera_info)?;
     let depth: Subscription<msg::Image> = s.subscription(DEPTH, ty::IMAGE, qos.depth)?;
     let keypoints: Subscription<msg::StringMsg> =
-        s.subscription(MMPOSE_KEYPOINTS, ty::STRING, qos.keypoints)?;
+        s.subscription(MMPOSE_KEYPOINTS, ty::STRING, qos.node.keypoints)?;
     let leader: Subscription<msg::PoseStamped> =
-        s.subscription(LEADER_POSE, ty::POSE_STAMPED, qos.leader)?;
+        s.subscription(LEADER_POSE, ty::POSE_STAMPED, qos.node.leader)?;
     let rula_pub: Publisher<msg::DiagnosticArray> =
-        s.publisher(RULA, ty::DIAGNOSTIC_ARRAY, qos.rula)?;
-    let score_pub: Publisher<msg::UInt8> = s.publisher(SCORE, ty::UINT8, qos.rula_score)?;
+        s.publisher(RULA, ty::DIAGNOSTIC_ARRAY, qos.node.rula)?;
+    let score_pub: Publisher<msg::UInt8> = s.publisher(SCORE, ty::UINT8, qos.node.rula_score)?;
     let shoulder_pub: Publisher<msg::PoseStamped> =
         s.publisher(SHOULDER, ty::POSE_STAMPED, qos.shoulder_pose)?;
     let diagnostics: Publisher<msg::DiagnosticArray> =
-        s.publisher("/diagnostics", ty::DIAGNOSTIC_ARRAY, qos.diagnostics)?;
+        s.publisher("/diagnostics", ty::DIAGNOSTIC_ARRAY, qos.node.diagnostics)?;
     log(
         "INFO",
         &s.name,
@@ -201,25 +224,16 @@ fn run_depth(s: &mut Setup) -> Result<(), String> {
                 Err(r) => rejected.push(format!("{MMPOSE_KEYPOINTS} rejected: {r}")),
             }
         });
-        for line in rejected {
-            match throttle.decide(ns_since(Instant::now())) {
-                LogDecision::Write => log("WARN", &s.name, &line),
-                LogDecision::WriteAfterSuppressed { suppressed } => {
-                    log(
-                        "WARN",
-                        &s.name,
-                        &format!("{suppressed} rejection lines suppressed"),
-                    );
-                    log("WARN", &s.name, &line);
-                }
-                LogDecision::Suppress => {}
-            }
-        }
-        if Instant::now() >= next_diagnostics {
-            next_diagnostics += Duration::from_millis(500);
-            let _ = diagnostics.publish(run.diagnostics(now()));
-        }
-        std::thread::sleep(Duration::from_millis(1));
+        end_cycle(
+            &mut throttle,
+            &s.name,
+            rejected,
+            || ns_since(Instant::now()),
+            &mut next_diagnostics,
+            || {
+                let _ = diagnostics.publish(run.diagnostics(now()));
+            },
+        );
     }
     log("INFO", &s.name, "shutting down");
     Ok(())
