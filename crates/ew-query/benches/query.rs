@@ -32,7 +32,7 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, Throughput};
 use ew_query::nalgebra::Point3;
 use ew_query::shapes::{self, BlobSettings};
-use ew_query::{Acceleration, ErgonomicWorkspace, EwFile, QueryCache};
+use ew_query::{Acceleration, ErgonomicWorkspace, EwFile, MotionPrefetch, QueryCache};
 use parry3d_f64::math::{Pose, Vector as PVector};
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::{TriMesh, TriMeshFlags};
@@ -272,6 +272,8 @@ fn percentile_report(
         // the warm start kept), and the inside test alone.
         let mut still_rounds = Vec::new();
         let mut inside_rounds = Vec::new();
+        // The motion prefetch of 12-21 (two records ahead, not eight).
+        let mut two_records_rounds = Vec::new();
         for _ in 0..ROUNDS {
             let mut cache = QueryCache::new();
             rounds[0].push(stats(per_call(points, |p| {
@@ -291,6 +293,10 @@ fn percentile_report(
             still_rounds.push(stats(per_call(points, |p| {
                 // One store, inside the timed call.
                 cache.forget_position();
+                black_box(gridded.query_cached(p, &mut cache));
+            })));
+            let mut cache = QueryCache::with_motion_prefetch(MotionPrefetch::TwoNearestRecords);
+            two_records_rounds.push(stats(per_call(points, |p| {
                 black_box(gridded.query_cached(p, &mut cache));
             })));
             let mut cache = QueryCache::new();
@@ -315,6 +321,7 @@ fn percentile_report(
         let prepared = (!prepared_rounds.is_empty()).then(|| median_of_rounds(&prepared_rounds));
         let warmed = median_of_rounds(&warmed_rounds);
         let still = median_of_rounds(&still_rounds);
+        let two_records = median_of_rounds(&two_records_rounds);
         let inside = median_of_rounds(&inside_rounds);
         // Brute force once: at thousands of times slower, round-to-round noise is immaterial.
         let brute = stats(per_call(&points[..BRUTE_FORCE_POINTS], |p| {
@@ -328,6 +335,10 @@ fn percentile_report(
             ("ew-query BVH, query_cached (warm start)", warm),
             ("ew-query BVH, query (cold)", cold),
             ("ew-query BVH + surface grid, query_cached", grid),
+            (
+                "ew-query BVH + surface grid, query_cached, prefetching two records ahead (12-21)",
+                &two_records,
+            ),
             (
                 "ew-query BVH + surface grid, query_cached without the motion prefetch",
                 &still,

@@ -102,12 +102,21 @@ impl Triangle {
         ]
     }
 
-    /// Asks the processor for the record's first two cache lines (the vertex and edge vectors
-    /// the closest-point test reads, then the face normal), without waiting for them.
+    /// Asks for the record's cache lines `lines` (of its four: the vertex and edge vectors in
+    /// lines 0 and 1, the face normal in line 1, the vertex and edge pseudo-normals in lines 1 to
+    /// 3), without waiting for them.
     #[inline(always)]
-    pub(crate) fn prefetch(&self) {
-        crate::grid::prefetch(&self.a);
-        crate::grid::prefetch(&self.normals[0]);
+    pub(crate) fn prefetch_lines(&self, lines: std::ops::Range<usize>) {
+        // Offsets 0, 72, 144 and 192 fall in lines 0, 1, 2 and 3 of the 128-aligned record.
+        for line in lines {
+            match line {
+                0 => crate::grid::prefetch(&self.a),
+                1 => crate::grid::prefetch(&self.normals[0]),
+                2 => crate::grid::prefetch(&self.normals[3]),
+                3 => crate::grid::prefetch(&self.normals[5]),
+                _ => {}
+            }
+        }
     }
 
     /// Exact closest point of the triangle to `p` (Ericson's Voronoi-region test).

@@ -72,7 +72,7 @@ pub use mesh::{MAX_COORDINATE_M, MAX_TRIANGLES};
 pub use rotational::{RotationalQuery, RotationalWorkspace};
 pub use workspace::{
     Acceleration, BrickBudget, ErgonomicWorkspace, MAX_PREPARE_HALF_WIDTH_M,
-    MAX_QUERY_COORDINATE_M, Query, QueryCache,
+    MAX_QUERY_COORDINATE_M, MotionPrefetch, Query, QueryCache,
 };
 
 /// The README's example, compiled and run as a doc test.

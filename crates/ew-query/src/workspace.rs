@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Point3, Unit, Vector3};
 use crate::bvh::Bvh;
 use crate::grid::{
     BrickBuilder, BrickBuilderSettings, BrickLink, CandidateGrid, GridLevel, GridSides, LazyGrid,
-    MAX_BRICK_BUDGET_BYTES, MIN_BRICK_BUDGET_BYTES,
+    MAX_BRICK_BUDGET_BYTES, MIN_BRICK_BUDGET_BYTES, PrefetchPlan,
 };
 use crate::{EwError, EwFile, mesh};
 
@@ -148,6 +148,49 @@ pub struct QueryCache {
     /// grid predicts the next points along the motion from it and asks the processor for what
     /// they will read (the grid's prefetch); no effect on any answer.
     last_point_bits: Option<[u64; 3]>,
+    /// How far ahead that prefetch looks.
+    motion_prefetch: MotionPrefetch,
+}
+
+/// What [`ErgonomicWorkspace::query_cached`] (full grid) asks the processor for along the
+/// motion, without waiting for it: three steps ahead a cell's `starts` entry, two steps ahead its
+/// list, one step ahead its candidates' triangle records and f32 copies, each stage asked for by
+/// one query and read by the next. Never changes an answer, only its time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum MotionPrefetch {
+    /// No prefetch ahead (the warm start stays).
+    Off,
+    /// One step ahead, the first two cache lines of the records of the two candidates nearest
+    /// the cell's centre and the f32 copies of the first eight: the design of 2026-12-21, kept
+    /// for the benches' comparison.
+    TwoNearestRecords,
+    /// One step ahead, the whole 256-byte records (four lines: the vertex and edge pseudo-normals
+    /// too) and the f32 copies of the eight candidates nearest the cell's centre, the whole list
+    /// for most level-0 cells (7.0 on average on the default EW): the path's slowest queries are
+    /// those whose nearest triangle changes to one whose record is not in the caches. The
+    /// default.
+    #[default]
+    EightNearestRecords,
+}
+
+impl MotionPrefetch {
+    /// The grid's plan.
+    fn plan(self) -> PrefetchPlan {
+        match self {
+            MotionPrefetch::Off => PrefetchPlan::OFF,
+            MotionPrefetch::TwoNearestRecords => PrefetchPlan {
+                records: 2,
+                record_lines: 2,
+                sketches: 8,
+            },
+            MotionPrefetch::EightNearestRecords => PrefetchPlan {
+                records: 8,
+                record_lines: 4,
+                sketches: 8,
+            },
+        }
+    }
 }
 
 impl QueryCache {
@@ -155,6 +198,15 @@ impl QueryCache {
     #[must_use]
     pub fn new() -> Self {
         QueryCache::default()
+    }
+
+    /// An empty cache whose queries prefetch ahead as `motion_prefetch` says.
+    #[must_use]
+    pub fn with_motion_prefetch(motion_prefetch: MotionPrefetch) -> Self {
+        QueryCache {
+            motion_prefetch,
+            ..QueryCache::default()
+        }
     }
 
     /// Forgets the previous point and keeps the warm start: the next query predicts no motion
@@ -494,7 +546,8 @@ impl ErgonomicWorkspace {
     /// [`ErgonomicWorkspace::try_query`] to get an error instead.
     #[must_use]
     pub fn query(&self, p_in_shoulder: &Point3<f64>) -> Query {
-        self.query_hinted(p_in_shoulder, u32::MAX, [0.0; 3]).0
+        self.query_hinted(p_in_shoulder, u32::MAX, [0.0; 3], PrefetchPlan::OFF)
+            .0
     }
 
     /// As [`ErgonomicWorkspace::query`], seeded with and updating a warm-start hint. The result
@@ -504,7 +557,8 @@ impl ErgonomicWorkspace {
         let hint = cache.last_leaf_index.unwrap_or(u32::MAX);
         let p = [p_in_shoulder.x, p_in_shoulder.y, p_in_shoulder.z];
         let step_m = cache.step_to(p);
-        let (query, leaf) = self.query_hinted(p_in_shoulder, hint, step_m);
+        let plan = cache.motion_prefetch.plan();
+        let (query, leaf) = self.query_hinted(p_in_shoulder, hint, step_m, plan);
         if leaf != u32::MAX {
             cache.last_leaf_index = Some(leaf);
             cache.last_point_bits = Some(p.map(f64::to_bits));
@@ -608,7 +662,13 @@ impl ErgonomicWorkspace {
         }
         let pa = [p.x, p.y, p.z];
         let side = if let (Some(grid), Some(sides)) = (&self.grid, &self.grid_sides) {
-            sides.side(grid, &self.bvh, pa, cache.step_to(pa))
+            sides.side(
+                grid,
+                &self.bvh,
+                pa,
+                cache.step_to(pa),
+                cache.motion_prefetch.plan(),
+            )
         } else {
             self.lazy.as_ref().and_then(|lazy| lazy.side(pa))
         };
@@ -716,15 +776,21 @@ impl ErgonomicWorkspace {
 
     /// Returns the query and the leaf index of the nearest triangle (`u32::MAX` if rejected).
     #[inline]
-    /// `step_m`, the motion since the previous query (zero when unknown), only tells the grid
-    /// where to prefetch.
-    fn query_hinted(&self, p: &Point3<f64>, hint: u32, step_m: [f64; 3]) -> (Query, u32) {
+    /// `step_m`, the motion since the previous query (zero when unknown), and `plan`
+    /// ([`MotionPrefetch`]) only tell the grid what to prefetch.
+    fn query_hinted(
+        &self,
+        p: &Point3<f64>,
+        hint: u32,
+        step_m: [f64; 3],
+        plan: PrefetchPlan,
+    ) -> (Query, u32) {
         if !point_is_acceptable(p) {
             return (Query::invalid(), u32::MAX);
         }
         let pa = [p.x, p.y, p.z];
         let from_grid = if let Some(grid) = &self.grid {
-            grid.nearest_moving(&self.bvh, pa, hint, step_m)
+            grid.nearest_moving(&self.bvh, pa, hint, step_m, plan)
         } else if let Some(lazy) = &self.lazy {
             lazy.nearest(&self.bvh, pa, hint)
         } else {

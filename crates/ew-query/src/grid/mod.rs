@@ -64,7 +64,7 @@ pub use builder::{
 use lattice::Lattice;
 pub(crate) use lazy::LazyGrid;
 pub use lazy::{DEFAULT_BRICK_BUDGET_BYTES, MAX_BRICK_BUDGET_BYTES, MIN_BRICK_BUDGET_BYTES};
-pub(crate) use query::prefetch;
+pub(crate) use query::{PrefetchPlan, prefetch};
 pub(crate) use side::GridSides;
 
 /// Cells per mean edge length: the cell edge is half the mean triangle edge.

@@ -14,13 +14,13 @@ impl CandidateGrid {
     /// not depend on it.
     #[cfg(test)]
     pub(crate) fn nearest(&self, bvh: &Bvh, p: [f64; 3], hint: u32) -> Option<Nearest> {
-        self.find(bvh, p, hint, [0.0; 3])
+        self.find(bvh, p, hint, [0.0; 3], PrefetchPlan::OFF)
             .map(|(_, nearest)| nearest)
     }
 
     /// As [`CandidateGrid::nearest`] for a point that moved by `step_m` since the previous query
     /// (zero when unknown): before searching its own list, the query asks the processor to bring
-    /// in what the next three queries along that motion will read (see
+    /// in what the next three queries along that motion will read, as `plan` says (see
     /// [`Level::prefetch_ahead`]). The answer is the same; only the time of the next queries
     /// changes.
     #[inline(always)]
@@ -30,13 +30,15 @@ impl CandidateGrid {
         p: [f64; 3],
         hint: u32,
         step_m: [f64; 3],
+        plan: PrefetchPlan,
     ) -> Option<Nearest> {
-        self.find(bvh, p, hint, step_m).map(|(_, nearest)| nearest)
+        self.find(bvh, p, hint, step_m, plan)
+            .map(|(_, nearest)| nearest)
     }
 
     /// The index of the level that [`CandidateGrid::nearest`] takes its answer from.
     pub(crate) fn answering_level(&self, bvh: &Bvh, p: [f64; 3]) -> Option<usize> {
-        self.find(bvh, p, u32::MAX, [0.0; 3])
+        self.find(bvh, p, u32::MAX, [0.0; 3], PrefetchPlan::OFF)
             .map(|(level, _)| level)
     }
 
@@ -50,10 +52,11 @@ impl CandidateGrid {
         p: [f64; 3],
         hint: u32,
         step_m: [f64; 3],
+        plan: PrefetchPlan,
     ) -> Option<(usize, Nearest)> {
         for band in 0..self.bands {
             let mut at = band;
-            while let Some(lookup) = self.levels[at].nearest(bvh, p, hint, step_m) {
+            while let Some(lookup) = self.levels[at].nearest(bvh, p, hint, step_m, plan) {
                 match lookup {
                     Lookup::Found(nearest) => return Some((at, nearest)),
                     // Refinement levels come after their parents; the check keeps even a
@@ -80,7 +83,14 @@ impl Level {
     /// whose triangle-inequality bound `dist(c, t) − |p − c|` does. Every skipped triangle is
     /// provably farther, so the result is the same lexicographic minimum as over the whole list.
     #[inline(always)]
-    fn nearest(&self, bvh: &Bvh, p: [f64; 3], hint: u32, step_m: [f64; 3]) -> Option<Lookup> {
+    fn nearest(
+        &self,
+        bvh: &Bvh,
+        p: [f64; 3],
+        hint: u32,
+        step_m: [f64; 3],
+        plan: PrefetchPlan,
+    ) -> Option<Lookup> {
         let [x, y, z] = self.cell_of(p)?;
         let (brick, local) = self.slot([x, y, z]);
         let k = self.bricks[brick];
@@ -95,7 +105,7 @@ impl Level {
         if first_leaf >= REDIRECT {
             return Some(Lookup::Refined((u32::MAX - first_leaf) as usize));
         }
-        self.prefetch_ahead(bvh, p, [x, y, z], step_m);
+        self.prefetch_ahead(bvh, p, [x, y, z], step_m, plan);
         let centre = [
             self.origin[0] + (x as f64 + 0.5) * self.cell_m,
             self.origin[1] + (y as f64 + 0.5) * self.cell_m,
@@ -147,21 +157,25 @@ impl Level {
     }
 
     /// Asks the processor to bring in, without waiting for it, what the next queries along the
-    /// motion `step_m` will read when they enter a new cell: one step ahead, the 256-byte records
-    /// (first two cache lines) of the two candidates nearest that cell's centre (usually the
-    /// winner: lists are sorted by distance from the centre) and the f32 copies of its first
-    /// eight; two steps ahead, the cell's list; three steps ahead, its entry in `starts`. Each
-    /// stage reads only what an earlier query's stage asked for, so its own loads are usually
-    /// in the caches. A stage runs only for a cell that its step is the first to enter (not the
-    /// current cell, nor the one a step earlier), so each runs about once per cell crossed: on
-    /// the benches' path (4.3 mm cells, 1 mm steps), a stage every few queries rather than
-    /// three per query. Nothing here changes an answer: prefetches are hints.
+    /// motion `step_m` will read when they enter a new cell: one step ahead, the records (the
+    /// cache lines of `plan`) and the f32 copies of the candidates nearest that cell's centre
+    /// (lists are sorted by that distance; [`MotionPrefetch`]); two steps ahead, the cell's list;
+    /// three steps ahead, its entry in `starts`. Each stage reads only what an earlier query's
+    /// stage asked for, so its own loads are usually in the caches. A stage runs only for a cell
+    /// that its step is the first to enter (not the current cell, nor the one a step earlier),
+    /// so each runs about once per cell crossed: on the benches' path (4.3 mm cells, 1 mm steps),
+    /// a stage every few queries rather than three per query. Nothing here changes an answer:
+    /// prefetches are hints.
     ///
-    /// Nothing is asked for when the step exceeds the cell (no trajectory to follow).
+    /// Nothing is asked for when the step exceeds the cell (no trajectory to follow), nor with
+    /// [`PrefetchPlan::OFF`].
     ///
     /// On a back-to-back haptic path, a query entering a new cell otherwise waits for its list
-    /// and then for its nearest triangle's record, one miss after the other (the path's p99:
+    /// and then for its nearest triangle's record, one miss after the other, and a query whose
+    /// nearest triangle changes waits for that triangle's record (the path's p99:
     /// docs/BENCHMARKS.md#ew-query).
+    ///
+    /// [`MotionPrefetch`]: crate::MotionPrefetch
     #[inline(always)]
     pub(super) fn prefetch_ahead(
         &self,
@@ -169,12 +183,13 @@ impl Level {
         p: [f64; 3],
         here: [usize; 3],
         step_m: [f64; 3],
+        plan: PrefetchPlan,
     ) {
         // A step longer than a cell is no trajectory to predict (unrelated points, such as the
         // benches' uniform ones, whose predicted cells' loads would only wait on memory). A NaN
         // component predicts no cell (`cell_of`).
         let longest = step_m[0].abs().max(step_m[1].abs()).max(step_m[2].abs());
-        if longest > self.cell_m {
+        if longest > self.cell_m || plan.is_off() {
             return;
         }
         let at = |k: f64| {
@@ -218,15 +233,49 @@ impl Level {
             }
         }
         if let Some(list) = first_in(one, Some(here)).and_then(|cell| self.list_of(cell)) {
-            for candidate in list.iter().take(2) {
-                if let Some(triangle) = bvh.triangles.get(candidate.leaf as usize) {
-                    triangle.prefetch();
-                }
+            // The lines the closest-point test reads first (for every candidate asked for), then
+            // the f32 copies, then the pseudo-normals' lines, which only the winner reads.
+            let records = || {
+                list.iter()
+                    .take(plan.records)
+                    .filter_map(|candidate| bvh.triangles.get(candidate.leaf as usize))
+            };
+            for triangle in records() {
+                triangle.prefetch_lines(0..plan.record_lines.min(2));
             }
-            for candidate in list.iter().take(8) {
+            for candidate in list.iter().take(plan.sketches) {
                 bvh.prefetch_sketch(candidate.leaf);
             }
+            if plan.record_lines > 2 {
+                for triangle in records() {
+                    triangle.prefetch_lines(2..plan.record_lines);
+                }
+            }
         }
+    }
+}
+
+/// What [`Level::prefetch_ahead`] asks for one step ahead ([`crate::MotionPrefetch`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct PrefetchPlan {
+    /// The records of this many candidates of the cell ahead (those nearest its centre).
+    pub(crate) records: usize,
+    /// Each record's first this many cache lines (of 4).
+    pub(crate) record_lines: usize,
+    /// The f32 copies of this many.
+    pub(crate) sketches: usize,
+}
+
+impl PrefetchPlan {
+    /// No prefetch ahead at all (no stage runs).
+    pub(crate) const OFF: PrefetchPlan = PrefetchPlan {
+        records: 0,
+        record_lines: 0,
+        sketches: 0,
+    };
+
+    fn is_off(self) -> bool {
+        self == PrefetchPlan::OFF
     }
 }
 

@@ -67,6 +67,7 @@ impl GridSides {
         bvh: &Bvh,
         p: [f64; 3],
         step_m: [f64; 3],
+        plan: super::query::PrefetchPlan,
     ) -> Option<bool> {
         for (level, sides) in grid.levels.iter().zip(&self.levels) {
             let Some(cell) = level.cell_of(p) else {
@@ -83,7 +84,7 @@ impl GridSides {
                 NO_LIST => continue,
                 _ => return None,
             };
-            level.prefetch_ahead(bvh, p, cell, step_m);
+            level.prefetch_ahead(bvh, p, cell, step_m, plan);
             return Some(inside);
         }
         None

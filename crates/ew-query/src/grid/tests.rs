@@ -177,7 +177,17 @@ fn full_grid_sides_agree_with_the_bvh_query() {
             std::array::from_fn(|axis| min[axis] - 0.1 + (max[axis] - min[axis] + 0.2) * unit());
         let nearest = bvh.nearest(p, u32::MAX);
         let expected = side_is_inside(&bvh, nearest.leaf_index, p);
-        if let Some(side) = sides.side(&grid, &bvh, p, [1e-3, 0.0, 0.0]) {
+        if let Some(side) = sides.side(
+            &grid,
+            &bvh,
+            p,
+            [1e-3, 0.0, 0.0],
+            super::PrefetchPlan {
+                records: 8,
+                record_lines: 4,
+                sketches: 8,
+            },
+        ) {
             assert_eq!(side, expected, "at {p:?}");
             // A decided cell does not meet the surface.
             assert!(nearest.closest.distance_sq.sqrt() > 0.0, "at {p:?}");
@@ -230,7 +240,17 @@ fn the_motion_prefetch_changes_no_answer() {
         };
         answered += 1;
         let moving = grid
-            .nearest_moving(&bvh, p, u32::MAX, steps[i % steps.len()])
+            .nearest_moving(
+                &bvh,
+                p,
+                u32::MAX,
+                steps[i % steps.len()],
+                super::PrefetchPlan {
+                    records: i % 20,
+                    record_lines: i % 5,
+                    sketches: i % 17,
+                },
+            )
             .expect("the same cells answer");
         for found in [plain, moving] {
             assert_eq!(found.leaf_index, reference.leaf_index, "at {p:?}");
