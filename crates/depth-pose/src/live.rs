@@ -19,7 +19,7 @@ use crate::depth::{DepthMiss, DepthView, PatchDepthSettings, patch_depth_m};
 use crate::error::{DepthPoseError, check_setting};
 use crate::estimate::{Estimate, KeypointMiss, Unknown};
 use crate::filter::{OneEuroSettings, PointFilter};
-use crate::occlusion::{TORSO, TorsoCalibration, hidden_torso_joints};
+use crate::occlusion::{TORSO, TorsoCalibration, hidden_torso_joints, torso_for_check};
 
 /// How far behind the visible surface each joint's centre lies, metres.
 ///
@@ -721,19 +721,17 @@ impl LiveRula {
         points: &mut [Result<Point3<f64>, KeypointMiss>; 17],
         occlusion: &OcclusionSettings,
     ) {
-        let mut torso = [Point3::origin(); 4];
-        for (p, i) in torso.iter_mut().zip(TORSO) {
-            match points[i] {
-                Ok(q) => *p = q,
-                Err(_) => return,
-            }
-        }
+        let lifted = *points;
+        let offsets = self.settings.offsets;
+        let place = |hidden| torso_for_check(&lifted, &offsets, hidden);
         match self.torso.lengths_m() {
-            None => self
-                .torso
-                .add(&torso, occlusion.calibration_frames as usize),
+            None => self.torso.add(
+                place,
+                occlusion.calibration_frames as usize,
+                occlusion.torso_tolerance_m,
+            ),
             Some(lengths) => {
-                let hidden = hidden_torso_joints(&torso, &lengths, occlusion.torso_tolerance_m);
+                let hidden = hidden_torso_joints(place, &lengths, occlusion.torso_tolerance_m);
                 for (moved, i) in hidden.into_iter().zip(TORSO) {
                     if let Some(in_front_m) = moved {
                         points[i] = Err(KeypointMiss::Occluded {

@@ -36,10 +36,20 @@ struct HeadFirings {
     /// The hidden frames not flagged: frame, the renderer's occluder in front, the neck's
     /// flexion and side bend as reported (the truth is 0).
     missed: Vec<String>,
-    /// Shoulders and hips the torso check reported occluded (joint-frames), and the least the
-    /// renderer's occluder lies in front of such a joint's surface, m.
+    /// Shoulders and hips the torso check reported occluded (joint-frames): of those, how
+    /// many another body part hides (the renderer's occluder in front of the joint's surface,
+    /// its least distance in m), the others being hidden behind their own limb (the upper arm
+    /// raised toward the camera, seen end-on: `SyntheticFrame::unoccluded` false).
     torso_flagged: u32,
+    torso_flagged_behind_other_part: u32,
     least_torso_truth_in_front_m: Option<f64>,
+    /// Frames with a full RULA, and frames whose keypoints the right arm and the neck need
+    /// (both shoulders, the right elbow and wrist, the head) are all clear by the renderer and
+    /// unspoiled (the seated hips' surface is the thighs': never clear).
+    scored: u32,
+    all_clear: u32,
+    /// Of the clear frames, those without a full RULA.
+    clear_missed: Vec<String>,
 }
 
 /// `depth-pose synth --distance-m 1.6 --azimuth-deg 20 --z16 --seed SEED --frames FRAMES` scored
@@ -47,11 +57,19 @@ struct HeadFirings {
 /// handle.csv` scores it, with the keypoints spoiled and the times (100 + i/32 s) that
 /// crates/drivers-ros/tests/ros/integration.py and crates/drivers-ros2/tests/ros2/integration.py
 /// give it.
-fn head_check_on_ros_sequence(seed: u64, frames: u32, spoils: &[(u32, Spoil)]) -> HeadFirings {
+fn head_check_on_ros_sequence(
+    seed: u64,
+    frames: u32,
+    spoils: &[(u32, Spoil)],
+    torso_check: bool,
+) -> HeadFirings {
     let scene = Scene::try_d435_oblique(1.6, 20.0).unwrap();
     // As `synth` writes settings.json.
     let mut settings = scene.settings();
     settings.body.up_axis = UpAxis::Gravity;
+    if let Some(o) = settings.occlusion.as_mut() {
+        o.torso_check = torso_check;
+    }
     let mut live = LiveRula::new(scene.intrinsics, settings).unwrap();
     let mut out = HeadFirings::default();
     for i in 0..frames {
@@ -119,20 +137,37 @@ fn head_check_on_ros_sequence(seed: u64, frames: u32, spoils: &[(u32, Spoil)]) -
                 "seed {seed}, frame {i}: ears reported occluded, but the renderer has {truth:.3} m in front of the head"
             );
         }
-        // Every shoulder or hip the torso check reports is truly hidden: another body part
-        // clearly in front of the joint's own surface on its ray.
+        // Every shoulder or hip the torso check reports is truly hidden: its depth is not its
+        // own surface near it (another body part, or its own limb seen end-on, in front).
         for joint in TORSO_JOINTS {
             if occluded.contains(&joint) {
                 let in_front = frame.occluder_in_front_m[joint.index()];
                 out.torso_flagged += 1;
-                out.least_torso_truth_in_front_m = Some(
-                    out.least_torso_truth_in_front_m
-                        .map_or(in_front, |m| m.min(in_front)),
-                );
+                if in_front > 0.04 {
+                    out.torso_flagged_behind_other_part += 1;
+                    out.least_torso_truth_in_front_m = Some(
+                        out.least_torso_truth_in_front_m
+                            .map_or(in_front, |m| m.min(in_front)),
+                    );
+                }
                 assert!(
-                    in_front > 0.04,
-                    "seed {seed}, frame {i}: {joint:?} reported occluded, but the renderer has {in_front:.3} m in front of it"
+                    !frame.unoccluded[joint.index()],
+                    "seed {seed}, frame {i}: {joint:?} reported occluded, but the renderer has its own surface first ({in_front:.3} m in front of it)"
                 );
+            }
+        }
+        out.scored += u32::from(r.right.full_rula.is_known());
+        let needed = [
+            Joint::LeftShoulder,
+            Joint::RightShoulder,
+            Joint::RightElbow,
+            Joint::RightWrist,
+        ];
+        let spoiled = spoils.iter().any(|(at, _)| *at == i);
+        if !spoiled && truth == 0.0 && needed.iter().all(|j| frame.unoccluded[j.index()]) {
+            out.all_clear += 1;
+            if let Some(reason) = r.right.full_rula.reason() {
+                out.clear_missed.push(format!("frame {i}: {reason}"));
             }
         }
         if truth >= 0.12 {
@@ -158,28 +193,45 @@ fn head_check_on_ros_sequence(seed: u64, frames: u32, spoils: &[(u32, Spoil)]) -
 )]
 fn the_head_check_fires_only_on_truly_hidden_heads_in_the_ros_tests_sequences() {
     // crates/drivers-ros/tests/ros/integration.py: 48 frames, seed 7.
-    let ros1 = head_check_on_ros_sequence(
-        7,
-        48,
-        &[
-            (20, Spoil::LowScore(10)),
-            (21, Spoil::LowScore(10)),
-            (30, Spoil::NullScore(8)),
-            (36, Spoil::NanPixel(8)),
-        ],
-    );
+    let ros1_spoils = [
+        (20, Spoil::LowScore(10)),
+        (21, Spoil::LowScore(10)),
+        (30, Spoil::NullScore(8)),
+        (36, Spoil::NanPixel(8)),
+    ];
     // crates/drivers-ros2/tests/ros2/integration.py: 40 frames, seed 11.
-    let ros2 = head_check_on_ros_sequence(
-        11,
-        40,
-        &[
-            (18, Spoil::LowScore(10)),
-            (19, Spoil::LowScore(10)),
-            (26, Spoil::NullScore(8)),
-            (33, Spoil::NanPixel(8)),
-        ],
+    let ros2_spoils = [
+        (18, Spoil::LowScore(10)),
+        (19, Spoil::LowScore(10)),
+        (26, Spoil::NullScore(8)),
+        (33, Spoil::NanPixel(8)),
+    ];
+    let default_torso_check = depth_pose::OcclusionSettings::default().torso_check;
+    let ros1 = head_check_on_ros_sequence(7, 48, &ros1_spoils, default_torso_check);
+    let ros2 = head_check_on_ros_sequence(11, 40, &ros2_spoils, default_torso_check);
+    // And with the torso check the other way.
+    let ros1_other = head_check_on_ros_sequence(7, 48, &ros1_spoils, !default_torso_check);
+    let ros2_other = head_check_on_ros_sequence(11, 40, &ros2_spoils, !default_torso_check);
+    println!(
+        "ROS 1 sequence: {ros1:?}\nROS 2 sequence: {ros2:?}\ntorso check {}: ROS 1 {ros1_other:?}\nROS 2 {ros2_other:?}",
+        !default_torso_check
     );
-    println!("ROS 1 sequence: {ros1:?}\nROS 2 sequence: {ros2:?}");
+    // The ROS tests' guard on the frames scored alike (`known >= 9`): 11 frames of each
+    // sequence have every keypoint the right arm and the neck need clear and unspoiled, and
+    // all of them are scored but two whose clear right wrist the forearm check takes for
+    // occluded (5-8 cm in front of where the calibrated forearm allows): at least 9, with the
+    // torso check on or off.
+    for r in [&ros1, &ros2, &ros1_other, &ros2_other] {
+        assert_eq!(r.all_clear, 11, "{r:?}");
+        assert!(r.clear_missed.len() <= 2, "{r:?}");
+        assert!(
+            r.clear_missed
+                .iter()
+                .all(|m| m.contains("right_wrist occluded")),
+            "{r:?}"
+        );
+        assert!(r.scored >= 9, "{r:?}");
+    }
     // The check fires in these sequences (the raised right hand passes before the face).
     assert!(ros1.flagged + ros2.flagged >= 10, "{ros1:?} {ros2:?}");
 }
