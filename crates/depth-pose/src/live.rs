@@ -192,7 +192,7 @@ impl HeadModel {
 ///
 /// Shoulders and hips are checked against the calibrated torso (`crate::occlusion`): its
 /// six distances from the first `calibration_frames` frames whose four torso joints are
-/// coplanar; afterwards a shoulder or hip is occluded when the frame's torso is best explained
+/// coplanar and symmetric, or whose one hidden joint the other three place; afterwards a shoulder or hip is occluded when the frame's torso is best explained
 /// with that joint moved back along its ray by at least `torso_tolerance_m`. That check is
 /// opt-in (`torso_check`): docs/depth-pose.md, "Self-occlusion", gives where it holds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -209,11 +209,9 @@ pub struct OcclusionSettings {
     /// The least move back along its ray that makes a shoulder or hip occluded, metres, in
     /// [0.02, 0.5]. Default 0.06.
     pub torso_tolerance_m: f64,
-    /// Check shoulders and hips against the calibrated torso. Default false: on standing
-    /// operators seen from 0–45° it finds 92 % of hidden shoulders and 91 % of hidden hips and
-    /// flags under 1 % of visible ones, but seated (the hips' depth is the lap's) and at 60°
-    /// (the far shoulder hidden while it calibrates) it flags 20–25 % of visible shoulders,
-    /// and a seated teleoperator is this crate's first user.
+    /// Check shoulders and hips against the calibrated torso. Default false: standing and
+    /// seated, from 0–60°, it finds 90–93 % of hidden shoulders and flags under 1 % of visible
+    /// ones, but flags 1.2–1.4 % of visible hips (docs/depth-pose.md, "Self-occlusion").
     pub torso_check: bool,
 }
 

@@ -1204,8 +1204,12 @@ def test_rula_node_depth_pipeline_scores_as_depth_pose_score():
         check(not any("rejected" in line for line in rula.output().splitlines()), rula.output()[-1500:])
         print(f"     {len(rows)} frames: {known} scored alike ({sorted(distinct)}), {len(reasons)} unknown alike: "
               f"{sorted(set(reasons))}", flush=True)
-        # Not vacuous: scores that differ, and the spoiled keypoints' reasons.
-        check(known >= len(rows) // 2 and len(distinct) >= 2, f"{known} known, scores {distinct}")
+        # Not vacuous: scores that differ, and the spoiled keypoints' reasons. At least 9 frames
+        # scored: 11 of the 48 have every keypoint the right arm and the neck need clear (the
+        # renderer's truth) and unspoiled, all scored but the two whose clear right wrist the
+        # forearm check flags (depth-pose's tests/occlusion.rs asserts this, with the torso
+        # occlusion check on and off; the others have the right arm or the head truly hidden).
+        check(known >= 9 and len(distinct) >= 2, f"{known} known, scores {distinct}")
         check(any("right_wrist" in r and "confidence" in r for r in reasons), str(reasons))
         check(sum("right_elbow" in r for r in reasons) >= 2, str(reasons))
         check(all(p.header.frame_id == "camera_color_optical_frame" for p in shoulder.msgs()), "shoulder frame")

@@ -999,7 +999,11 @@ def test_rula_node_depth_pipeline_scores_as_depth_pose_score(ctx):
         print(f"    {len(rows)} frames: {known} scored alike ({sorted(distinct)}), {len(reasons)} unknown "
               f"alike: {sorted(set(reasons))}")
         assert got_scores == expected_scores, (got_scores, expected_scores)
-        assert known >= len(rows) // 2 and len(distinct) >= 2, (known, distinct)
+        # At least 9 frames scored: 11 of the 40 have every keypoint the right arm and the neck
+        # need clear (the renderer's truth) and unspoiled, all scored but the two whose clear
+        # right wrist the forearm check flags (depth-pose's tests/occlusion.rs asserts this,
+        # with the torso occlusion check on and off).
+        assert known >= 9 and len(distinct) >= 2, (known, distinct)
         assert any("right_wrist" in r and "confidence" in r for r in reasons), reasons
         assert sum("right_elbow" in r for r in reasons) >= 2, reasons
     finally:
