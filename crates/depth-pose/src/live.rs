@@ -19,7 +19,7 @@ use crate::depth::{DepthMiss, DepthView, PatchDepthSettings, patch_depth_m};
 use crate::error::{DepthPoseError, check_setting};
 use crate::estimate::{Estimate, KeypointMiss, Unknown};
 use crate::filter::{OneEuroSettings, PointFilter};
-use crate::occlusion::{TORSO, TorsoCalibration, hidden_torso_joints};
+use crate::occlusion::{TORSO, TorsoCalibration, hidden_torso_joints, torso_for_check};
 
 /// How far behind the visible surface each joint's centre lies, metres.
 ///
@@ -192,7 +192,7 @@ impl HeadModel {
 ///
 /// Shoulders and hips are checked against the calibrated torso (`crate::occlusion`): its
 /// six distances from the first `calibration_frames` frames whose four torso joints are
-/// coplanar; afterwards a shoulder or hip is occluded when the frame's torso is best explained
+/// coplanar and symmetric, or whose one hidden joint the other three place; afterwards a shoulder or hip is occluded when the frame's torso is best explained
 /// with that joint moved back along its ray by at least `torso_tolerance_m`. That check is
 /// opt-in (`torso_check`): docs/depth-pose.md, "Self-occlusion", gives where it holds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -209,11 +209,9 @@ pub struct OcclusionSettings {
     /// The least move back along its ray that makes a shoulder or hip occluded, metres, in
     /// [0.02, 0.5]. Default 0.06.
     pub torso_tolerance_m: f64,
-    /// Check shoulders and hips against the calibrated torso. Default false: on standing
-    /// operators seen from 0–45° it finds 92 % of hidden shoulders and 91 % of hidden hips and
-    /// flags under 1 % of visible ones, but seated (the hips' depth is the lap's) and at 60°
-    /// (the far shoulder hidden while it calibrates) it flags 20–25 % of visible shoulders,
-    /// and a seated teleoperator is this crate's first user.
+    /// Check shoulders and hips against the calibrated torso. Default false: standing and
+    /// seated, from 0–60°, it finds 90–93 % of hidden shoulders and flags under 1 % of visible
+    /// ones, but flags 1.2–1.4 % of visible hips (docs/depth-pose.md, "Self-occlusion").
     pub torso_check: bool,
 }
 
@@ -721,19 +719,17 @@ impl LiveRula {
         points: &mut [Result<Point3<f64>, KeypointMiss>; 17],
         occlusion: &OcclusionSettings,
     ) {
-        let mut torso = [Point3::origin(); 4];
-        for (p, i) in torso.iter_mut().zip(TORSO) {
-            match points[i] {
-                Ok(q) => *p = q,
-                Err(_) => return,
-            }
-        }
+        let lifted = *points;
+        let offsets = self.settings.offsets;
+        let place = |hidden| torso_for_check(&lifted, &offsets, hidden);
         match self.torso.lengths_m() {
-            None => self
-                .torso
-                .add(&torso, occlusion.calibration_frames as usize),
+            None => self.torso.add(
+                place,
+                occlusion.calibration_frames as usize,
+                occlusion.torso_tolerance_m,
+            ),
             Some(lengths) => {
-                let hidden = hidden_torso_joints(&torso, &lengths, occlusion.torso_tolerance_m);
+                let hidden = hidden_torso_joints(place, &lengths, occlusion.torso_tolerance_m);
                 for (moved, i) in hidden.into_iter().zip(TORSO) {
                     if let Some(in_front_m) = moved {
                         points[i] = Err(KeypointMiss::Occluded {
