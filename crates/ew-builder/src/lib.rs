@@ -80,11 +80,10 @@ pub struct FidelityTargets {
     pub min_recall: f64,
     /// Smallest acceptable precision. Default 0.99.
     pub min_precision: f64,
-    /// Largest acceptable symmetric Hausdorff distance, metres. Default 0.010: the issue's
-    /// 5 mm holds everywhere but at the band-edge rims, which the fidelity report samples
-    /// since #31 and where the default 7.5 mm grid leaves set points about 1 cm outside the
-    /// mesh (9.9 mm reported; `docs/ew-builder.md`, "Band-edge rims"); the 5 mm target
-    /// returns once the rims are within 2 mm.
+    /// Largest acceptable symmetric Hausdorff distance, metres. Default 0.005 (the issue's
+    /// target). The band-edge rims, where the 7.5 mm grid left set points about 1 cm outside
+    /// the mesh, are brought within 2 mm by the rim refinement ([`BuildSettings::rims`],
+    /// `docs/ew-builder.md`, "Band-edge rims"); without it the default EW misses this target.
     pub max_hausdorff_m: f64,
 }
 
@@ -93,7 +92,7 @@ impl Default for FidelityTargets {
         Self {
             min_recall: 0.995,
             min_precision: 0.99,
-            max_hausdorff_m: 0.010,
+            max_hausdorff_m: 0.005,
         }
     }
 }
@@ -151,9 +150,10 @@ pub struct BuildSettings {
     /// tetrahedra mesh as it is.
     pub simplify: Option<SimplifySettings>,
     /// Rim refinement after simplification ([`rims::refine_rims`]): band-edge boundary
-    /// points farther outside the mesh than its tolerance are inserted. Default `None`
-    /// (experimental: on the default EW it brings the dense reference's points beyond 2 mm
-    /// from 11 to 1 but not the worst rim, and costs precision; `docs/ew-builder.md`).
+    /// points farther outside the mesh than its tolerance are inserted, resampled more
+    /// densely where the mesh missed. Default `Some` of [`RimSettings::default`]: on the
+    /// default EW no point of the dense references lies more than 2 mm outside the mesh
+    /// (`docs/ew-builder.md`, "Band-edge rims"); `None` keeps the simplified mesh.
     pub rims: Option<RimSettings>,
 }
 
@@ -167,7 +167,7 @@ impl Default for BuildSettings {
             targets: Some(FidelityTargets::default()),
             created_by: "ew-builder".to_owned(),
             simplify: Some(SimplifySettings::default()),
-            rims: None,
+            rims: Some(RimSettings::default()),
         }
     }
 }

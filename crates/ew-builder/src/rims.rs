@@ -26,10 +26,17 @@ use serde::Serialize;
 
 use crate::error::EwBuilderError;
 use crate::exact::ExactSet;
-use crate::reconstruct::{Mesh, MeshStats, check_mesh};
+use crate::reconstruct::{Mesh, MeshStats, PairHasher, PairMap, check_mesh};
+
+/// Triangles by grid cell, hashed with [`PairHasher`].
+type CellMap = HashMap<(i64, i64, i64), Vec<u32>, std::hash::BuildHasherDefault<PairHasher>>;
 
 /// Insertion passes of [`refine_rims`].
 const RIM_PASSES: usize = 6;
+/// Steps of a local walk from a miss (a resampling round).
+const LOCAL_WALK_STEPS: usize = 6;
+/// A resampled miss stands for the others within this many local steps (one walk each).
+const MISS_CELL_STEPS: f64 = 3.0;
 
 /// How [`band_edge_samples`] samples one set of faces.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -120,8 +127,27 @@ pub fn band_edge_samples(
     cloud_m: &[Point3<f64>],
     sampling: &BandEdgeSampling,
 ) -> Vec<Point3<f64>> {
+    face_samples(exact, cloud_m, sampling)
+        .into_iter()
+        .map(|s| s.point)
+        .collect()
+}
+
+/// A boundary point on band-edge face `face` (an index into [`faces`]).
+#[derive(Debug, Clone, Copy)]
+struct FaceSample {
+    face: usize,
+    point: Point3<f64>,
+}
+
+/// As [`band_edge_samples`], with the face of each point.
+fn face_samples(
+    exact: &ExactSet,
+    cloud_m: &[Point3<f64>],
+    sampling: &BandEdgeSampling,
+) -> Vec<FaceSample> {
     let mut out = Vec::new();
-    for face in faces(exact) {
+    for (index, face) in faces(exact).into_iter().enumerate() {
         let near: Vec<&Point3<f64>> = cloud_m
             .iter()
             .filter(|p| face.distance(p) <= sampling.step_m)
@@ -137,54 +163,74 @@ pub fn band_edge_samples(
             .collect();
         let walks: Vec<Vec<Point3<f64>>> = starts
             .par_iter()
-            .map(|start| {
-                if !exact.contains(start) {
-                    return Vec::new();
-                }
-                let (u, v) = face.tangents(start);
-                let mut found = Vec::new();
-                for k in 0..8 {
-                    let angle = std::f64::consts::FRAC_PI_4 * (k as f64 + sampling.phase);
-                    let t = angle.cos() * u + angle.sin() * v;
-                    let mut inside_s = 0.0;
-                    for step in 1..=sampling.max_steps {
-                        let s = step as f64 * sampling.step_m;
-                        let q = face.walk(start, &t, s);
-                        if exact.contains(&q) {
-                            inside_s = s;
-                            continue;
-                        }
-                        let mut outside_s = s;
-                        for _ in 0..sampling.bisection_steps {
-                            let mid = 0.5 * (inside_s + outside_s);
-                            if exact.contains(&face.walk(start, &t, mid)) {
-                                inside_s = mid;
-                            } else {
-                                outside_s = mid;
-                            }
-                        }
-                        // The rim point and two face points behind it, where a chord cuts deepest.
-                        for back in [2.0, 1.0] {
-                            let b = inside_s - back * 0.25 * sampling.step_m;
-                            if b > 0.0 {
-                                let q = face.walk(start, &t, b);
-                                if exact.contains(&q) {
-                                    found.push(q);
-                                }
-                            }
-                        }
-                        if inside_s > 0.0 {
-                            found.push(face.walk(start, &t, inside_s));
-                        }
-                        break;
-                    }
-                }
-                found
-            })
+            .map(|start| walk_to_rims(exact, face, start, sampling, false))
             .collect();
-        out.extend(walks.into_iter().flatten());
+        out.extend(
+            walks
+                .into_iter()
+                .flatten()
+                .map(|point| FaceSample { face: index, point }),
+        );
     }
     out
+}
+
+/// Walks from `start` (on `face`) along the face in eight directions until the exact test
+/// flips, bisects, and returns the rim point of each walk and two face points behind it
+/// (`every_step`: every face point the walk passed too); nothing when `start` is not in the
+/// set.
+fn walk_to_rims(
+    exact: &ExactSet,
+    face: Face,
+    start: &Point3<f64>,
+    sampling: &BandEdgeSampling,
+    every_step: bool,
+) -> Vec<Point3<f64>> {
+    if !exact.contains(start) {
+        return Vec::new();
+    }
+    let (u, v) = face.tangents(start);
+    let mut found = Vec::new();
+    for k in 0..8 {
+        let angle = std::f64::consts::FRAC_PI_4 * (k as f64 + sampling.phase);
+        let t = angle.cos() * u + angle.sin() * v;
+        let mut inside_s = 0.0;
+        for step in 1..=sampling.max_steps {
+            let s = step as f64 * sampling.step_m;
+            let q = face.walk(start, &t, s);
+            if exact.contains(&q) {
+                inside_s = s;
+                if every_step {
+                    found.push(q);
+                }
+                continue;
+            }
+            let mut outside_s = s;
+            for _ in 0..sampling.bisection_steps {
+                let mid = 0.5 * (inside_s + outside_s);
+                if exact.contains(&face.walk(start, &t, mid)) {
+                    inside_s = mid;
+                } else {
+                    outside_s = mid;
+                }
+            }
+            // The rim point and two face points behind it, where a chord cuts deepest.
+            for back in [2.0, 1.0] {
+                let b = inside_s - back * 0.25 * sampling.step_m;
+                if b > 0.0 {
+                    let q = face.walk(start, &t, b);
+                    if exact.contains(&q) {
+                        found.push(q);
+                    }
+                }
+            }
+            if inside_s > 0.0 {
+                found.push(face.walk(start, &t, inside_s));
+            }
+            break;
+        }
+    }
+    found
 }
 
 /// Settings of [`refine_rims`].
@@ -192,8 +238,14 @@ pub fn band_edge_samples(
 pub struct RimSettings {
     /// A rim sample farther than this outside the mesh is inserted, metres. Default 0.0008.
     pub tolerance_m: f64,
-    /// How the rims are sampled (default 320 starts per face, phase 0, 7.5 mm steps).
+    /// How the rims are sampled first (default 160 starts per face, phase 0, 7.5 mm steps).
     pub sampling: BandEdgeSampling,
+    /// Resampling rounds after the first: each walks the faces again from the samples of
+    /// the last round that lay farther than `resample_beyond_m` outside the mesh, with half
+    /// the last step, and inserts what lies outside. Default 4 (steps down to 0.47 mm).
+    pub resample_rounds: usize,
+    /// See `resample_rounds`, metres. Default 0.001.
+    pub resample_beyond_m: f64,
     /// Most points inserted. Default 20,000.
     pub max_insertions: usize,
 }
@@ -203,12 +255,14 @@ impl Default for RimSettings {
         Self {
             tolerance_m: 0.0008,
             sampling: BandEdgeSampling {
-                starts_per_face: 320,
+                starts_per_face: 160,
                 phase: 0.0,
                 step_m: 0.0075,
                 bisection_steps: 10,
                 max_steps: 60,
             },
+            resample_rounds: 4,
+            resample_beyond_m: 0.001,
             max_insertions: 20_000,
         }
     }
@@ -217,8 +271,10 @@ impl Default for RimSettings {
 /// What [`refine_rims`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RimStats {
-    /// Band-edge boundary points sampled.
+    /// Band-edge boundary points sampled (all rounds).
     pub samples: usize,
+    /// Sampling rounds run (the first and the resampling rounds that found misses).
+    pub rounds: usize,
     /// Of those, outside the mesh by more than the tolerance before refinement.
     pub outside_before: usize,
     /// Points inserted into the mesh.
@@ -311,9 +367,9 @@ struct Refiner {
     triangles: Vec<[u32; 3]>,
     alive: Vec<bool>,
     cell_m: f64,
-    cells: HashMap<(i64, i64, i64), Vec<u32>>,
+    cells: CellMap,
     /// The live triangle of each directed edge.
-    edge_triangle: HashMap<(u32, u32), u32>,
+    edge_triangle: PairMap<u32>,
 }
 
 impl Refiner {
@@ -323,8 +379,11 @@ impl Refiner {
             triangles: Vec::with_capacity(mesh.triangles.len() + 1024),
             alive: Vec::with_capacity(mesh.triangles.len() + 1024),
             cell_m,
-            cells: HashMap::new(),
-            edge_triangle: HashMap::with_capacity(mesh.triangles.len() * 3),
+            cells: CellMap::default(),
+            edge_triangle: PairMap::with_capacity_and_hasher(
+                mesh.triangles.len() * 3,
+                std::hash::BuildHasherDefault::default(),
+            ),
         };
         for t in &mesh.triangles {
             r.add(*t);
@@ -584,68 +643,124 @@ pub fn refine_rims(
     resolution_m: f64,
     settings: &RimSettings,
 ) -> Result<(Mesh, RimStats), EwBuilderError> {
-    let samples = band_edge_samples(exact, cloud_m, &settings.sampling);
+    let all_faces = faces(exact);
+    let mut samples = face_samples(exact, cloud_m, &settings.sampling);
     let mut refiner = Refiner::new(mesh, resolution_m.max(1e-4));
-    let mut outside: Vec<(f64, usize)> = samples
-        .par_iter()
-        .enumerate()
-        .filter_map(|(i, p)| {
-            refiner
-                .nearest(&p.coords)
-                .filter(|(d, _, side, _)| *d > settings.tolerance_m && *side > 0.0)
-                .map(|(d, _, _, _)| (d, i))
-        })
-        .collect();
-    // Nearest first, in passes: each insertion moves the surface towards the samples beyond
-    // it, and no tent may rise above half its base (steep tents could pierce the surface
-    // nearby), so the mesh grows out to the rims a step at a time.
-    outside.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-    let worst_before_m = outside.last().map_or(0.0, |x| x.0);
-    let outside_before = outside.len();
+    let mut worst_before_m = 0.0f64;
+    let mut outside_before = 0usize;
+    let mut total_samples = 0usize;
     let mut inserted = 0usize;
-    for _pass in 0..RIM_PASSES {
-        let mut left = Vec::new();
-        let mut progressed = false;
-        for &(d0, i) in &outside {
-            if inserted >= settings.max_insertions {
-                break;
-            }
-            let p = samples[i].coords;
-            let Some((d, t, side, feature)) = refiner.nearest(&p) else {
-                left.push((d0, i));
-                continue;
-            };
-            if d <= settings.tolerance_m || side <= 0.0 {
-                continue;
-            }
-            if d > 0.5 * refiner.longest_edge(t) {
-                left.push((d, i));
-                continue;
-            }
-            let done = match feature {
-                Feature::Face => refiner.split_face(t, p),
-                Feature::Edge(e) => refiner.split_edge(t, e, p),
-                Feature::Corner => false,
-            };
-            if done {
-                inserted += 1;
-                progressed = true;
-            } else {
-                left.push((d, i));
-            }
+    let mut rounds = 0usize;
+    for round in 0..=settings.resample_rounds {
+        rounds = round + 1;
+        total_samples += samples.len();
+        let mut outside: Vec<(f64, usize)> = samples
+            .par_iter()
+            .enumerate()
+            .filter_map(|(i, s)| {
+                refiner
+                    .nearest(&s.point.coords)
+                    .filter(|(d, _, side, _)| *d > settings.tolerance_m && *side > 0.0)
+                    .map(|(d, _, _, _)| (d, i))
+            })
+            .collect();
+        // Nearest first, in passes: each insertion moves the surface towards the samples
+        // beyond it, and no tent may rise above its base's longest edge (steeper tents could
+        // pierce the surface nearby; every tent is also tested against the triangles around
+        // it), so the mesh grows out to the rims a step at a time.
+        outside.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        if round == 0 {
+            worst_before_m = outside.last().map_or(0.0, |x| x.0);
+            outside_before = outside.len();
         }
-        if !progressed {
+        if outside.is_empty() {
             break;
         }
-        left.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-        outside = left;
+        // Where the mesh missed, the next round walks the face again from the misses with
+        // half the step: samples get denser where the set is thin (a layer or wedge that
+        // the grid cut off), one walk per few local steps.
+        let cell_m = MISS_CELL_STEPS * settings.sampling.step_m / 2f64.powi(round as i32 + 1);
+        let mut seen: HashMap<(i64, i64, i64), (), std::hash::BuildHasherDefault<PairHasher>> =
+            HashMap::default();
+        let misses: Vec<FaceSample> = outside
+            .iter()
+            .rev()
+            .filter(|&&(d, _)| d > settings.resample_beyond_m)
+            .map(|&(_, i)| samples[i])
+            .filter(|m| {
+                let c = m.point.coords / cell_m;
+                seen.insert(
+                    (c.x.floor() as i64, c.y.floor() as i64, c.z.floor() as i64),
+                    (),
+                )
+                .is_none()
+            })
+            .collect();
+        for _pass in 0..RIM_PASSES {
+            let mut left = Vec::new();
+            let mut progressed = false;
+            for &(d0, i) in &outside {
+                if inserted >= settings.max_insertions {
+                    break;
+                }
+                let p = samples[i].point.coords;
+                let Some((d, t, side, feature)) = refiner.nearest(&p) else {
+                    left.push((d0, i));
+                    continue;
+                };
+                if d <= settings.tolerance_m || side <= 0.0 {
+                    continue;
+                }
+                if d > refiner.longest_edge(t) {
+                    left.push((d, i));
+                    continue;
+                }
+                let done = match feature {
+                    Feature::Face => refiner.split_face(t, p),
+                    Feature::Edge(e) => refiner.split_edge(t, e, p),
+                    Feature::Corner => false,
+                };
+                if done {
+                    inserted += 1;
+                    progressed = true;
+                } else {
+                    left.push((d, i));
+                }
+            }
+            if !progressed {
+                break;
+            }
+            left.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            outside = left;
+        }
+        if round == settings.resample_rounds {
+            break;
+        }
+        let local = BandEdgeSampling {
+            step_m: settings.sampling.step_m / 2f64.powi(round as i32 + 1),
+            max_steps: LOCAL_WALK_STEPS,
+            phase: 0.5 / (round as f64 + 2.0),
+            ..settings.sampling
+        };
+        samples = misses
+            .par_iter()
+            .flat_map_iter(|m| {
+                walk_to_rims(exact, all_faces[m.face], &m.point, &local, true)
+                    .into_iter()
+                    .map(move |point| FaceSample {
+                        face: m.face,
+                        point,
+                    })
+            })
+            .collect();
     }
     let refined = refiner.into_mesh();
     let mesh_stats = check_mesh(&refined).map_err(|reason| EwBuilderError::InvalidMesh {
         reason: format!("after rim refinement: {reason}"),
     })?;
     let stats = RimStats {
-        samples: samples.len(),
+        samples: total_samples,
+        rounds,
         outside_before,
         inserted,
         worst_before_m,

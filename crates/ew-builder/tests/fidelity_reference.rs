@@ -15,11 +15,12 @@
 use std::sync::OnceLock;
 
 use ew_builder::ew_query::ErgonomicWorkspace;
-use ew_builder::nalgebra::Point3;
+use ew_builder::nalgebra::{Point3, Vector3};
 use ew_builder::{
     Build, BuildSettings, ExactSet, OperatorProfile, RimSettings, build, build_default, check_mesh,
     sweep_rula1,
 };
+use rayon::prelude::*;
 
 fn default_build() -> &'static Build {
     static BUILD: OnceLock<Build> = OnceLock::new();
@@ -107,28 +108,120 @@ fn the_reports_exact_to_mesh_hausdorff_bounds_the_dense_references() {
     );
 }
 
+/// Points of `points` that lie more than 2 mm outside `ew`, and the worst distance.
+fn beyond_2_mm(ew: &ErgonomicWorkspace, points: &[Point3<f64>]) -> (usize, f64) {
+    let d = outside_distances(ew, points);
+    (d.iter().filter(|d| **d > 0.002).count(), max(&d))
+}
+
+/// Intersection over union of the mesh's inside and the exact set on a 6 mm lattice over
+/// the exact set's bounding box.
+fn volume_iou(ew: &ErgonomicWorkspace, exact: &ExactSet) -> f64 {
+    let (lo, hi) = exact.bounds();
+    let h = 0.006;
+    let n = (hi - lo).map(|e| (e / h).ceil() as usize);
+    let (both, either) = (0..n.z)
+        .into_par_iter()
+        .map(|k| {
+            let (mut both, mut either) = (0usize, 0usize);
+            for j in 0..n.y {
+                for i in 0..n.x {
+                    let p = lo + h * Vector3::new(i as f64, j as f64, k as f64);
+                    let (a, b) = (ew.inside(&p), exact.contains(&p));
+                    both += usize::from(a && b);
+                    either += usize::from(a || b);
+                }
+            }
+            (both, either)
+        })
+        .reduce(|| (0, 0), |x, y| (x.0 + y.0, x.1 + y.1));
+    both as f64 / either.max(1) as f64
+}
+
 #[test]
-fn rim_refinement_keeps_the_mesh_closed_and_brings_the_dense_sweep_closer() {
+fn the_default_ew_holds_every_reference_point_within_2_mm() {
+    let b = default_build();
+    let ew = arm_frame_workspace(b);
+    let exact = ExactSet::new(&b.profile);
+    let lattice = band_edge_sphere_lattice(&exact);
+    // The references are not the refinement's samples: those are walk points from the
+    // default sweep's wrists (none of them a lattice point; the dense sweep's steps are not
+    // the default's).
+    let refinement_samples = ew_builder::rims::band_edge_samples(
+        &exact,
+        &b.rula1_in_arm,
+        &RimSettings::default().sampling,
+    );
+    let key = |p: &Point3<f64>| (p.coords * 1e7).map(|c| c.round() as i64);
+    let sampled: std::collections::HashSet<_> = refinement_samples.iter().map(key).collect();
+    assert!(
+        lattice
+            .iter()
+            .chain(dense_sweep())
+            .all(|p| !sampled.contains(&key(p)))
+    );
+    assert!(lattice.len() > 20_000, "{}", lattice.len());
+    let issue_point = Point3::new(-0.14835, -0.25517, -0.23826);
+    for (name, points) in [
+        ("dense sweep", dense_sweep()),
+        ("sphere lattice", &lattice[..]),
+        ("issue point", &[issue_point][..]),
+    ] {
+        let (count, worst) = beyond_2_mm(&ew, points);
+        println!(
+            "{name}: {} points, worst {:.2} mm outside",
+            points.len(),
+            worst * 1e3
+        );
+        assert_eq!(
+            count, 0,
+            "{name}: {count} points beyond 2 mm, worst {worst} m"
+        );
+    }
+    assert!(b.rims.is_some_and(|r| r.inserted > 0));
+    assert!(
+        b.fidelity.hausdorff_m <= 0.005,
+        "{}",
+        b.fidelity.hausdorff_m
+    );
+}
+
+#[test]
+fn rim_refinement_keeps_the_mesh_closed_and_swells_it_little() {
     let b = default_build();
     let settings = BuildSettings {
-        rims: Some(RimSettings::default()),
+        rims: None,
+        targets: None,
         ..BuildSettings::default()
     };
-    let refined = build(&b.profile, &settings).expect("the refined build meets its targets");
-    check_mesh(&refined.mesh_in_arm).expect("closed, manifold, outward");
-    let stats = refined.rims.expect("refinement ran");
-    assert!(stats.inserted > 0 && stats.outside_before > 0);
-    let beyond = |build: &Build| {
-        outside_distances(&arm_frame_workspace(build), dense_sweep())
-            .iter()
-            .filter(|d| **d > 0.002)
-            .count()
-    };
-    let (before, after) = (beyond(b), beyond(&refined));
+    let plain = build(&b.profile, &settings).expect("the unrefined build");
+    check_mesh(&b.mesh_in_arm).expect("closed, manifold, outward");
+    let exact = ExactSet::new(&b.profile);
+    let (ew, plain_ew) = (arm_frame_workspace(b), arm_frame_workspace(&plain));
+    // Without the refinement the references find the rims; with it, none beyond 2 mm.
+    let lattice = band_edge_sphere_lattice(&exact);
+    let (before, worst_before) = beyond_2_mm(&plain_ew, &lattice);
     assert!(before > 0, "the reference no longer finds the rims");
-    assert!(
-        after < before,
-        "beyond 2 mm: {before} before, {after} after"
+    let (after, _) = beyond_2_mm(&ew, &lattice);
+    assert!(after < before);
+    let (iou, plain_iou) = (volume_iou(&ew, &exact), volume_iou(&plain_ew, &exact));
+    let (f, p) = (&b.fidelity, &plain.fidelity);
+    println!(
+        "lattice beyond 2 mm {before} -> {after} (worst {:.2} mm before); IoU {plain_iou:.4} -> {iou:.4}; \
+         precision {:.4} -> {:.4} (strict {:.4} -> {:.4}); mesh -> exact {:.2} -> {:.2} mm; \
+         volume {:.3} -> {:.3} L",
+        worst_before * 1e3,
+        p.precision,
+        f.precision,
+        p.precision_strict,
+        f.precision_strict,
+        p.hausdorff_mesh_to_exact_m * 1e3,
+        f.hausdorff_mesh_to_exact_m * 1e3,
+        plain.mesh.volume_m3 * 1e3,
+        b.mesh.volume_m3 * 1e3
     );
-    assert!(refined.fidelity.precision >= 0.99);
+    // The tents add set volume and little else.
+    assert!(iou >= plain_iou - 0.001, "IoU {plain_iou} -> {iou}");
+    assert!(f.precision >= 0.99 && f.precision_strict >= p.precision_strict - 0.001);
+    assert!(f.hausdorff_mesh_to_exact_m <= p.hausdorff_mesh_to_exact_m + 0.0005);
 }

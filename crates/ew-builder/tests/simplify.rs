@@ -290,9 +290,11 @@ fn the_simplified_ew_stays_near_the_unsimplified_one() {
     let mut profile = OperatorProfile::default();
     profile.resolution_m = 0.01;
     profile.sweep.elbow_points = 1500;
+    // Without the rim refinement, which would insert points into both meshes.
     let settings = |simplify| BuildSettings {
         targets: None,
         simplify,
+        rims: None,
         ..BuildSettings::default()
     };
     let full = build(&profile, &settings(None)).unwrap();
