@@ -35,6 +35,8 @@ type CellMap = HashMap<(i64, i64, i64), Vec<u32>, std::hash::BuildHasherDefault<
 const RIM_PASSES: usize = 6;
 /// Steps of a local walk from a miss (a resampling round).
 const LOCAL_WALK_STEPS: usize = 6;
+/// Halvings of a local walk's last step (a 3.75 mm step: within 0.06 mm).
+const LOCAL_BISECTIONS: u32 = 6;
 /// A resampled miss stands for the others within this many local steps (one walk each).
 const MISS_CELL_STEPS: f64 = 3.0;
 
@@ -415,40 +417,56 @@ impl Refiner {
     }
 
     /// The nearest live triangle within `2 cell_m` of `p`: (distance, triangle, signed side:
-    /// positive when `p` is on the outer side of that triangle's plane).
-    fn nearest(&self, p: &Vector3<f64>) -> Option<(f64, u32, f64, Feature)> {
-        self.nearest_within(p, 1)
-            .or_else(|| self.nearest_within(p, 2))
+    /// positive when `p` is on the outer side of that triangle's plane, feature). The search
+    /// stops at the first triangle within `enough_m` (then not necessarily the nearest).
+    fn nearest(&self, p: &Vector3<f64>, enough_m: f64) -> Option<(f64, u32, f64, Feature)> {
+        self.nearest_within(p, 1, enough_m)
+            .or_else(|| self.nearest_within(p, 2, enough_m))
     }
 
-    /// As [`Refiner::nearest`], searching `reach` cells around `p` (so within `reach` cells).
-    fn nearest_within(&self, p: &Vector3<f64>, reach: i64) -> Option<(f64, u32, f64, Feature)> {
+    /// As [`Refiner::nearest`], searching `reach` cells around `p` (so within `reach` cells),
+    /// nearest cell first: a triangle lies in every cell its box meets, so once a cell is
+    /// farther than the best distance no later cell holds a nearer closest point.
+    fn nearest_within(
+        &self,
+        p: &Vector3<f64>,
+        reach: i64,
+        enough_m: f64,
+    ) -> Option<(f64, u32, f64, Feature)> {
         let (i, j, k) = self.key(p);
-        let mut best: Option<(f64, u32, f64, Feature)> = None;
+        let mut cells: Vec<(f64, (i64, i64, i64))> = Vec::with_capacity(125);
         for di in -reach..=reach {
             for dj in -reach..=reach {
                 for dk in -reach..=reach {
-                    for &t in self
-                        .cells
-                        .get(&(i + di, j + dj, k + dk))
-                        .into_iter()
-                        .flatten()
-                    {
-                        if !self.alive[t as usize] {
-                            continue;
-                        }
-                        let [a, b, c] =
-                            self.triangles[t as usize].map(|v| self.positions[v as usize]);
-                        let (q, feature) = closest_on_triangle(p, &a, &b, &c);
-                        let d = (p - q).norm();
-                        if best.is_none_or(|(bd, bt, _, _)| d < bd || (d == bd && t < bt)) {
-                            best = Some((d, t, self.side(t, feature, &(p - q)), feature));
-                        }
-                    }
+                    let key = (i + di, j + dj, k + dk);
+                    let lo = Vector3::new(key.0 as f64, key.1 as f64, key.2 as f64) * self.cell_m;
+                    let gap = (lo - p)
+                        .sup(&(p - lo).add_scalar(-self.cell_m))
+                        .sup(&Vector3::zeros());
+                    cells.push((gap.norm_squared(), key));
+                }
+            }
+        }
+        cells.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut best: Option<(f64, u32, Vector3<f64>, Feature)> = None;
+        for (gap2, key) in cells {
+            if best.is_some_and(|(bd, _, _, _)| gap2 > bd * bd || bd <= enough_m) {
+                break;
+            }
+            for &t in self.cells.get(&key).into_iter().flatten() {
+                if !self.alive[t as usize] {
+                    continue;
+                }
+                let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+                let (q, feature) = closest_on_triangle(p, &a, &b, &c);
+                let d = (p - q).norm();
+                if best.is_none_or(|(bd, bt, _, _)| d < bd || (d == bd && t < bt)) {
+                    best = Some((d, t, p - q, feature));
                 }
             }
         }
         best.filter(|(d, _, _, _)| *d <= reach as f64 * self.cell_m)
+            .map(|(d, t, offset, feature)| (d, t, self.side(t, feature, &offset), feature))
     }
 
     fn longest_edge(&self, t: u32) -> f64 {
@@ -521,6 +539,14 @@ impl Refiner {
             }
             let old = self.triangles[t as usize];
             let old_p = old.map(|v| self.positions[v as usize]);
+            let (old_lo, old_hi) = (
+                old_p[0].inf(&old_p[1]).inf(&old_p[2]),
+                old_p[0].sup(&old_p[1]).sup(&old_p[2]),
+            );
+            // Boxes apart: no edge of one can cross the other.
+            if (0..3).any(|a| old_lo[a] > hi[a] || old_hi[a] < lo[a]) {
+                continue;
+            }
             for tri in tris {
                 let new_p = tri.map(at);
                 for e in 0..3 {
@@ -659,7 +685,7 @@ pub fn refine_rims(
             .enumerate()
             .filter_map(|(i, s)| {
                 refiner
-                    .nearest(&s.point.coords)
+                    .nearest(&s.point.coords, settings.tolerance_m)
                     .filter(|(d, _, side, _)| *d > settings.tolerance_m && *side > 0.0)
                     .map(|(d, _, _, _)| (d, i))
             })
@@ -704,7 +730,7 @@ pub fn refine_rims(
                     break;
                 }
                 let p = samples[i].point.coords;
-                let Some((d, t, side, feature)) = refiner.nearest(&p) else {
+                let Some((d, t, side, feature)) = refiner.nearest(&p, settings.tolerance_m) else {
                     left.push((d0, i));
                     continue;
                 };
@@ -739,6 +765,7 @@ pub fn refine_rims(
         let local = BandEdgeSampling {
             step_m: settings.sampling.step_m / 2f64.powi(round as i32 + 1),
             max_steps: LOCAL_WALK_STEPS,
+            bisection_steps: LOCAL_BISECTIONS,
             phase: 0.5 / (round as f64 + 2.0),
             ..settings.sampling
         };
