@@ -33,6 +33,8 @@ type CellMap = HashMap<(i64, i64, i64), Vec<u32>, std::hash::BuildHasherDefault<
 
 /// Insertion passes of [`refine_rims`].
 const RIM_PASSES: usize = 6;
+/// A new triangle must not turn more than 90° from its replaced triangle (cosine).
+const MIN_TURN_COS: f64 = 0.0;
 /// Steps of a local walk from a miss (a resampling round).
 const LOCAL_WALK_STEPS: usize = 6;
 /// Halvings of a local walk's last step (a 3.75 mm step: within 0.06 mm).
@@ -570,8 +572,18 @@ impl Refiner {
         true
     }
 
-    fn new_triangles_ok(&self, tris: &[[u32; 3]], p: &Vector3<f64>, new: u32) -> bool {
-        tris.iter().all(|tri| {
+    /// Whether the new triangles `tris` (vertex `new` at `p`) are neither degenerate nor
+    /// turned over: each faces the side its replaced triangle (`normals[i]`) faced. A tent
+    /// over a sharp edge can fold one side back over its neighbours, which share a vertex
+    /// with it and so escape the crossing tests.
+    fn new_triangles_ok(
+        &self,
+        tris: &[[u32; 3]],
+        normals: &[Vector3<f64>],
+        p: &Vector3<f64>,
+        new: u32,
+    ) -> bool {
+        tris.iter().zip(normals).all(|(tri, normal)| {
             let [x, y, z] = tri.map(|v| {
                 if v == new {
                     *p
@@ -579,12 +591,13 @@ impl Refiner {
                     self.positions[v as usize]
                 }
             });
-            let area2 = (y - x).cross(&(z - x)).norm();
+            let cross = (y - x).cross(&(z - x));
+            let area2 = cross.norm();
             let longest = (y - x)
                 .norm_squared()
                 .max((z - x).norm_squared())
                 .max((z - y).norm_squared());
-            area2 > 1e-3 * longest
+            area2 > 1e-3 * longest && cross.dot(normal) > MIN_TURN_COS * area2
         })
     }
 
@@ -602,7 +615,9 @@ impl Refiner {
         };
         let new = self.positions.len() as u32;
         let tris = [[a, new, c], [new, b, c], [b, new, d], [new, a, d]];
-        if !self.new_triangles_ok(&tris, &p, new) || !self.clear_of_others(&tris, &p, new, &[t, u])
+        let (nt, nu) = (self.normal(t), self.normal(u));
+        if !self.new_triangles_ok(&tris, &[nt, nt, nu, nu], &p, new)
+            || !self.clear_of_others(&tris, &p, new, &[t, u])
         {
             return false;
         }
@@ -626,7 +641,10 @@ impl Refiner {
         let [a, b, c] = self.triangles[t as usize];
         let new = self.positions.len() as u32;
         let tris = [[a, b, new], [b, c, new], [c, a, new]];
-        if !self.new_triangles_ok(&tris, &p, new) || !self.clear_of_others(&tris, &p, new, &[t]) {
+        let n = self.normal(t);
+        if !self.new_triangles_ok(&tris, &[n, n, n], &p, new)
+            || !self.clear_of_others(&tris, &p, new, &[t])
+        {
             return false;
         }
         self.positions.push(p);
@@ -737,7 +755,7 @@ pub fn refine_rims(
                 if d <= settings.tolerance_m || side <= 0.0 {
                     continue;
                 }
-                if d > refiner.longest_edge(t) {
+                if d > refiner.longest_edge(t).min(refiner.cell_m) {
                     left.push((d, i));
                     continue;
                 }

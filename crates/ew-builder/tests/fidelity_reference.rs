@@ -115,27 +115,29 @@ fn beyond_2_mm(ew: &ErgonomicWorkspace, points: &[Point3<f64>]) -> (usize, f64) 
 }
 
 /// Intersection over union of the mesh's inside and the exact set on a 6 mm lattice over
-/// the exact set's bounding box.
-fn volume_iou(ew: &ErgonomicWorkspace, exact: &ExactSet) -> f64 {
+/// the exact set's bounding box, and the lattice points farther than `far_m` from the surface
+/// on which the two disagree (a folded or self-crossing mesh answers wrongly far from it).
+fn volume_iou(ew: &ErgonomicWorkspace, exact: &ExactSet, far_m: f64) -> (f64, usize) {
     let (lo, hi) = exact.bounds();
     let h = 0.006;
     let n = (hi - lo).map(|e| (e / h).ceil() as usize);
-    let (both, either) = (0..n.z)
+    let (both, either, wrong) = (0..n.z)
         .into_par_iter()
         .map(|k| {
-            let (mut both, mut either) = (0usize, 0usize);
+            let (mut both, mut either, mut wrong) = (0usize, 0usize, 0usize);
             for j in 0..n.y {
                 for i in 0..n.x {
                     let p = lo + h * Vector3::new(i as f64, j as f64, k as f64);
                     let (a, b) = (ew.inside(&p), exact.contains(&p));
                     both += usize::from(a && b);
                     either += usize::from(a || b);
+                    wrong += usize::from(a != b && ew.distance(&p) > far_m);
                 }
             }
-            (both, either)
+            (both, either, wrong)
         })
-        .reduce(|| (0, 0), |x, y| (x.0 + y.0, x.1 + y.1));
-    both as f64 / either.max(1) as f64
+        .reduce(|| (0, 0, 0), |x, y| (x.0 + y.0, x.1 + y.1, x.2 + y.2));
+    (both as f64 / either.max(1) as f64, wrong)
 }
 
 #[test]
@@ -204,7 +206,15 @@ fn rim_refinement_keeps_the_mesh_closed_and_swells_it_little() {
     assert!(before > 0, "the reference no longer finds the rims");
     let (after, _) = beyond_2_mm(&ew, &lattice);
     assert!(after < before);
-    let (iou, plain_iou) = (volume_iou(&ew, &exact), volume_iou(&plain_ew, &exact));
+    let far_m = 1.5 * b.profile.resolution_m;
+    let ((iou, wrong), (plain_iou, _)) = (
+        volume_iou(&ew, &exact, far_m),
+        volume_iou(&plain_ew, &exact, far_m),
+    );
+    assert_eq!(
+        wrong, 0,
+        "lattice points far from the surface on the wrong side"
+    );
     let (f, p) = (&b.fidelity, &plain.fidelity);
     println!(
         "lattice beyond 2 mm {before} -> {after} (worst {:.2} mm before); IoU {plain_iou:.4} -> {iou:.4}; \
