@@ -15,8 +15,10 @@
 //!   eight directions until the exact test flips, then bisects: the last point inside is a
 //!   rim point. The fidelity measurement uses them for the exact → mesh Hausdorff distance.
 //! - [`refine_rims`] inserts such points into the mesh where they lie outside it by more than
-//!   a tolerance (greedy insertion, largest distance first: the nearest triangle is split in
-//!   three at the point), which keeps the mesh closed, manifold and outward.
+//!   a tolerance (greedy insertion, nearest first: the nearest triangle is split in three at
+//!   the point, or its nearest edge and the twin in four), then walks the faces again from
+//!   the points it missed with half the step, for a few rounds, so the samples are densest
+//!   where the set is thin; the mesh stays closed, manifold and outward.
 
 use std::collections::HashMap;
 
@@ -674,9 +676,12 @@ impl Refiner {
 
 /// Brings the band-edge rims of `exact` within `settings.tolerance_m` of `mesh` (arm frame,
 /// closed, manifold, outward): rim samples ([`band_edge_samples`] from the sweep wrists
-/// `cloud_m`) farther outside than the tolerance are inserted, largest distance first, each
-/// splitting its nearest triangle in three; a sample whose distance has dropped below the
-/// tolerance by then is skipped. Deterministic (serial insertion in a fixed order).
+/// `cloud_m`) farther outside than the tolerance are inserted, nearest first, each splitting
+/// its nearest triangle in three (or its nearest edge and the twin in four); a sample whose
+/// distance has dropped below the tolerance by then is skipped. Then up to
+/// `settings.resample_rounds` rounds walk the faces again from the samples that lay more than
+/// `settings.resample_beyond_m` outside, with half the last step, and insert what lies
+/// outside. Deterministic (serial insertion in a fixed order).
 ///
 /// # Errors
 /// [`EwBuilderError::InvalidMesh`] when the result fails [`check_mesh`] (never expected).
@@ -709,7 +714,7 @@ pub fn refine_rims(
             })
             .collect();
         // Nearest first, in passes: each insertion moves the surface towards the samples
-        // beyond it, and no tent may rise above its base's longest edge (steeper tents could
+        // beyond it, and no tent may rise above its base's longest edge or a cell (steeper tents could
         // pierce the surface nearby; every tent is also tested against the triangles around
         // it), so the mesh grows out to the rims a step at a time.
         outside.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
