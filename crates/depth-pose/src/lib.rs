@@ -44,6 +44,7 @@ pub mod depth;
 mod error;
 mod estimate;
 pub mod filter;
+mod head;
 pub mod intrinsics_io;
 pub mod limbs;
 mod live;

@@ -136,6 +136,22 @@ pub struct HeadModel {
     pub ear_half_width_m: f64,
     /// Head centre to the nose keypoint, metres; 0 leaves the nose out. Default 0.092.
     pub nose_from_centre_m: f64,
+    /// Refine the head's pose by a rigid fit to all five face keypoints (nose, eyes, ears;
+    /// `crate::head`). Default true; false keeps the ears and nose estimate above.
+    pub face_fit: bool,
+    /// The nose keypoint in the head frame (`x` right, `y` forward, `z` up, origin at the
+    /// ears' midpoint), metres. Default `[0, 0.09, -0.02]`.
+    pub nose_in_head_m: [f64; 3],
+    /// The right eye keypoint in the head frame (the left one mirrored, `x` negated), metres.
+    /// Default `[0.03, 0.075, 0.02]`: half an adult's interpupillary distance (about 63 mm),
+    /// the eyes about 7.5 cm in front of the ear line.
+    pub eye_in_head_m: [f64; 3],
+    /// The detector's keypoint noise per coordinate, pixels: the fit's weight of each pixel
+    /// against the centre's depth. Default 1.5.
+    pub keypoint_sigma_px: f64,
+    /// The head centre's uncertainty along its viewing ray (patch depth plus the sphere's
+    /// radius), metres. Default 0.005.
+    pub centre_depth_sigma_m: f64,
 }
 
 impl Default for HeadModel {
@@ -144,6 +160,11 @@ impl Default for HeadModel {
             head_radius_m: 0.09,
             ear_half_width_m: 0.075,
             nose_from_centre_m: 0.092,
+            face_fit: true,
+            nose_in_head_m: [0.0, 0.09, -0.02],
+            eye_in_head_m: [0.03, 0.075, 0.02],
+            keypoint_sigma_px: 1.5,
+            centre_depth_sigma_m: 0.005,
         }
     }
 }
@@ -163,6 +184,28 @@ impl HeadModel {
             0.03,
             0.15,
             "[0.03, 0.15] m",
+        )?;
+        for (field, v) in [
+            ("head.nose_in_head_m", self.nose_in_head_m),
+            ("head.eye_in_head_m", self.eye_in_head_m),
+        ] {
+            for c in v {
+                check_setting(field, c, -0.2, 0.2, "each coordinate in [-0.2, 0.2] m")?;
+            }
+        }
+        check_setting(
+            "head.keypoint_sigma_px",
+            self.keypoint_sigma_px,
+            0.01,
+            100.0,
+            "[0.01, 100] px",
+        )?;
+        check_setting(
+            "head.centre_depth_sigma_m",
+            self.centre_depth_sigma_m,
+            1e-4,
+            1.0,
+            "[0.0001, 1] m",
         )?;
         if self.nose_from_centre_m != 0.0 {
             check_setting(
@@ -1101,10 +1144,76 @@ impl LiveRula {
             }
             _ => ear_line,
         };
+        let (centre, fused) = if head.face_fit {
+            self.fit_face(keypoints, head, &toward, centre, fused, up)
+        } else {
+            (centre, fused)
+        };
         (
             Ok(Point3::from(centre - fused / 2.0)),
             Ok(Point3::from(centre + fused / 2.0)),
         )
+    }
+
+    /// The head's centre and ear line (left to right ear) refined by the rigid fit to the five
+    /// face keypoints (`crate::head`), from the model's `centre`, `ear_line` and `up`; these
+    /// unchanged when the fit cannot run (fewer than three face keypoints, a degenerate start).
+    fn fit_face(
+        &self,
+        keypoints: &Keypoints2d,
+        head: &HeadModel,
+        ray: &nalgebra::Vector3<f64>,
+        centre: nalgebra::Vector3<f64>,
+        ear_line: nalgebra::Vector3<f64>,
+        up: nalgebra::Vector3<f64>,
+    ) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+        use nalgebra::Vector3;
+        let s = &self.settings;
+        let Some(right) = ear_line.try_normalize(1e-9) else {
+            return (centre, ear_line);
+        };
+        let Some(up) = (up - up.dot(&right) * right).try_normalize(1e-9) else {
+            return (centre, ear_line);
+        };
+        let start = crate::head::HeadPose {
+            centre,
+            rotation: nalgebra::Matrix3::from_columns(&[right, up.cross(&right), up]),
+        };
+        let pixels = [
+            Joint::Nose,
+            Joint::LeftEye,
+            Joint::RightEye,
+            Joint::LeftEar,
+            Joint::RightEar,
+        ]
+        .map(|joint| {
+            keypoints
+                .get(joint)
+                .filter(|k| {
+                    k.score >= s.confidence_threshold
+                        && k.pixel.x.is_finite()
+                        && k.pixel.y.is_finite()
+                        && self.intrinsics.contains(k.pixel)
+                })
+                .map(|k| k.pixel)
+        });
+        let [ex, ey, ez] = head.eye_in_head_m;
+        let h = head.ear_half_width_m;
+        let fit = crate::head::FaceFit {
+            template_m: [
+                Vector3::from(head.nose_in_head_m),
+                Vector3::new(-ex, ey, ez),
+                Vector3::new(ex, ey, ez),
+                Vector3::new(-h, 0.0, 0.0),
+                Vector3::new(h, 0.0, 0.0),
+            ],
+            keypoint_sigma_px: head.keypoint_sigma_px,
+            centre_depth_sigma_m: head.centre_depth_sigma_m,
+        };
+        match crate::head::fit_face(&self.intrinsics, &fit, &pixels, ray, &start) {
+            Some(pose) => (pose.centre, pose.rotation.column(0) * (2.0 * h)),
+            None => (centre, ear_line),
+        }
     }
 }
 
