@@ -111,3 +111,99 @@ pub(crate) fn fit_face(
     }
     Some(pose)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::DistortionModel;
+
+    fn template() -> FaceFit {
+        FaceFit {
+            template_m: [
+                Vector3::new(0.0, 0.09, -0.02),
+                Vector3::new(-0.03, 0.075, 0.02),
+                Vector3::new(0.03, 0.075, 0.02),
+                Vector3::new(-0.075, 0.0, 0.0),
+                Vector3::new(0.075, 0.0, 0.0),
+            ],
+            keypoint_sigma_px: 1.5,
+            centre_depth_sigma_m: 0.005,
+        }
+    }
+
+    /// A head 2 m in front of a distorted camera, facing it (its forward is the camera's -z,
+    /// its up the camera's -y), then turned by `turn` about its up and bent by `bend` about
+    /// its right axis.
+    fn pose(turn_deg: f64, bend_deg: f64, centre: Vector3<f64>) -> HeadPose {
+        let facing = Matrix3::from_columns(&[-Vector3::x(), -Vector3::z(), -Vector3::y()]);
+        let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), turn_deg.to_radians());
+        let bend = Rotation3::from_axis_angle(&Vector3::x_axis(), -bend_deg.to_radians());
+        HeadPose {
+            centre,
+            rotation: facing * turn.matrix() * bend.matrix(),
+        }
+    }
+
+    fn camera() -> Intrinsics {
+        Intrinsics::try_new(
+            640,
+            480,
+            320.5,
+            239.5,
+            615.0,
+            615.0,
+            DistortionModel::BrownConrady,
+            [0.1, -0.05, 0.001, -0.001, 0.0],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn exact_keypoints_give_back_the_pose_from_a_wrong_start() {
+        let k = camera();
+        let fit = template();
+        for (turn, bend, centre) in [
+            (25.0, 10.0, Vector3::new(0.1, -0.3, 2.0)),
+            (-30.0, 20.0, Vector3::new(-0.4, 0.2, 1.2)),
+            (0.0, 0.0, Vector3::new(0.0, 0.0, 3.0)),
+        ] {
+            let truth = pose(turn, bend, centre);
+            let pixels = fit
+                .template_m
+                .map(|t| k.project(&Point3::from(truth.centre + truth.rotation * t)));
+            let ray = centre.normalize();
+            // The start: the centre 1.5 cm off across the ray, the head turned 10 degrees
+            // less and bent 6 degrees more than it is.
+            let across = ray.cross(&Vector3::y()).normalize();
+            let start = pose(turn - 10.0, bend + 6.0, centre + 0.015 * across);
+            let got = fit_face(&k, &fit, &pixels, &ray, &start).unwrap();
+            assert!((got.centre - truth.centre).norm() < 1e-6, "centre {got:?}");
+            // Each column's error is the rotation's angle there (radians, small angles).
+            let off = (got.rotation - truth.rotation).abs().max();
+            assert!(off < 1e-6, "turn {turn}, bend {bend}: off by {off}");
+        }
+    }
+
+    #[test]
+    fn the_depth_pins_the_centre_along_the_ray_and_two_keypoints_are_too_few() {
+        let k = camera();
+        let fit = template();
+        let truth = pose(15.0, 5.0, Vector3::new(0.05, -0.1, 2.0));
+        let mut pixels = fit
+            .template_m
+            .map(|t| k.project(&Point3::from(truth.centre + truth.rotation * t)));
+        let ray = truth.centre.normalize();
+        // Started 3 cm too far along the ray: the keypoints cannot tell depth at 2 m, the
+        // depth term keeps it there (its sigma, 5 mm, against 1.5 px of 31 px of ear span).
+        let start = HeadPose {
+            centre: truth.centre + 0.03 * ray,
+            ..truth
+        };
+        let got = fit_face(&k, &fit, &pixels, &ray, &start).unwrap();
+        assert!(((got.centre - truth.centre).dot(&ray) - 0.03).abs() < 0.005);
+        pixels[0] = None;
+        pixels[1] = None;
+        pixels[2] = None;
+        assert!(fit_face(&k, &fit, &pixels, &ray, &truth).is_none());
+    }
+}

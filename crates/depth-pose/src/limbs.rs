@@ -16,6 +16,17 @@
 //! limb's length), at most [`MAX_OFFSET_FACTOR`] times `r`, in a few passes (the directions
 //! move a little with the joints).
 //!
+//! **The lower trunk.** Seen from above with the trunk leaning toward the camera, a hip's ray
+//! meets the belly before the pelvis: the lower trunk rises from the hip line along the trunk's
+//! axis (hips' midpoint to shoulders' midpoint). Beside each hip it is modelled as a capsule of
+//! the trunk's half depth (0.09 m) whose axis runs parallel to the trunk's, 7 cm from the hip
+//! toward the other hip, from 5 cm above the hip line to half the trunk's length: the
+//! validation body's lower trunk (`crate::synthetic`), the same way every radius here is the
+//! validation body's. Without it, a standing operator leaning 20-30° seen from 20-30° above
+//! had a hip 2-3 cm too near the camera, the trunk's flexion read 1.4° low and the neck's (against
+//! the trunk) as much high; on the placement sweep, noise-free, the trunk flexion's bias fell
+//! from -0.49° to -0.08°, the trunk twist's rms error from 2.6° to 0.5°.
+//!
 //! The upper arm leaving a shoulder toward the camera moves it back too, but only the shoulder
 //! nearer the camera is re-placed: the far arm's elbow is often hidden behind the trunk, its
 //! depth the chest's, and the far shoulder then went 4-10 cm too far back (tried on the
@@ -117,6 +128,64 @@ fn limbs(offsets: &JointDepthOffsets) -> [Limb; 8] {
     ]
 }
 
+/// The lower trunk beside each hip: a capsule of this radius (the trunk's half depth)...
+const LOWER_TRUNK_RADIUS_M: f64 = 0.09;
+/// ...whose axis runs parallel to the trunk's this far from the hip toward the other hip...
+const LOWER_TRUNK_MEDIAL_M: f64 = 0.07;
+/// ...from this far above the hip line (its round end) to half the trunk's length.
+const LOWER_TRUNK_START_M: f64 = 0.05;
+
+/// How far in front of the hip `joint` its viewing ray enters the lower trunk beside it
+/// (module docs), if it does: the first of the capsule's side and round end along the ray
+/// from the camera. `None` for other joints or while a shoulder or hip is unknown.
+fn lower_trunk_hit(points: &[Lifted; 17], joint: Joint) -> Option<f64> {
+    let other = match joint {
+        Joint::LeftHip => Joint::RightHip,
+        Joint::RightHip => Joint::LeftHip,
+        _ => return None,
+    };
+    let p = |j: Joint| points[j.index()].ok();
+    let (ls, rs, hip, other_hip) = (
+        p(Joint::LeftShoulder)?,
+        p(Joint::RightShoulder)?,
+        p(joint)?,
+        p(other)?,
+    );
+    let axis = (ls.coords + rs.coords - hip.coords - other_hip.coords) / 2.0;
+    let length = axis.norm() / 2.0 - LOWER_TRUNK_START_M;
+    let u = axis.try_normalize(1e-6)?;
+    let inward = other_hip - hip;
+    let inward = (inward - inward.dot(&u) * u).try_normalize(1e-6)?;
+    // The capsule's axis from its round end `a`, camera frame.
+    let a = hip.coords + LOWER_TRUNK_MEDIAL_M * inward + LOWER_TRUNK_START_M * u;
+    let range = hip.coords.norm();
+    let d = hip.coords.try_normalize(1e-9)?;
+    let r = LOWER_TRUNK_RADIUS_M;
+    // Entry of the ray `lambda d` into the infinite cylinder, kept where it lies along the
+    // capsule's straight part; and into the sphere of the round end.
+    let mut entry = f64::INFINITY;
+    let d_perp = d - d.dot(&u) * u;
+    let a_perp = a - a.dot(&u) * u;
+    let qa = d_perp.norm_squared();
+    let qb = d_perp.dot(&a_perp);
+    let qc = a_perp.norm_squared() - r * r;
+    let disc = qb * qb - qa * qc;
+    if qa > 1e-12 && disc >= 0.0 {
+        let lambda = (qb - disc.sqrt()) / qa;
+        let along = (lambda * d - a).dot(&u);
+        if (0.0..=length.max(0.0)).contains(&along) {
+            entry = entry.min(lambda);
+        }
+    }
+    let b = d.dot(&a);
+    let disc = b * b - a.norm_squared() + r * r;
+    if disc >= 0.0 {
+        entry = entry.min(b - disc.sqrt());
+    }
+    let in_front = range - entry;
+    (in_front.is_finite() && in_front > 0.0).then_some(in_front)
+}
+
 /// Whether `joint` is the shoulder farther from the camera (both shoulders known).
 fn far_shoulder(points: &[Lifted; 17], joint: Joint) -> bool {
     let other = match joint {
@@ -168,6 +237,12 @@ pub fn apply_limb_offsets(points: &mut [Lifted; 17], offsets: &JointDepthOffsets
                     }
                 }
             }
+            // The lower trunk rises from the hips along the trunk's axis (hips' midpoint to
+            // shoulders' midpoint): seen from above with the trunk leaning toward the camera,
+            // a hip's ray meets the belly before the pelvis.
+            if let Some(t) = lower_trunk_hit(&current, *joint) {
+                offset = offset.max(t);
+            }
             let offset = offset.min(MAX_OFFSET_FACTOR * r);
             let range = j.coords.norm();
             if range > 0.0 {
@@ -182,6 +257,55 @@ pub fn apply_limb_offsets(points: &mut [Lifted; 17], offsets: &JointDepthOffsets
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_lower_trunk_is_met_where_a_march_along_the_hip_ray_first_enters_it() {
+        // A trunk leaning toward a camera 25 degrees above: hips 2 m ahead, 0.3 m apart, the
+        // shoulders 0.5 m up the leaning axis. Brute force: march from the camera along the
+        // left hip's ray to the first point within 0.09 m of the capsule's axis segment.
+        let lean = 20_f64.to_radians();
+        let el = 25_f64.to_radians();
+        // Body (x right, y forward, z up) to camera: the camera looks along -y from above.
+        let to_cam = |b: Vector3<f64>| {
+            let (x, y, z) = (b.x, b.y, b.z);
+            // Camera axes in the body frame: right -x, down, forward (toward the body).
+            let fwd = Vector3::new(0.0, -el.cos(), -el.sin());
+            let down = Vector3::new(0.0, el.sin(), -el.cos());
+            let right = Vector3::new(-1.0, 0.0, 0.0);
+            let p = Vector3::new(x, y, z) - Vector3::new(0.0, 2.0 * el.cos(), 2.0 * el.sin());
+            Point3::new(p.dot(&right), p.dot(&down), p.dot(&fwd))
+        };
+        let up = Vector3::new(0.0, lean.sin(), lean.cos());
+        let mut points = [Err(KeypointMiss::NotDetected); 17];
+        let lh_b = Vector3::new(-0.15, 0.0, 0.0);
+        let rh_b = Vector3::new(0.15, 0.0, 0.0);
+        points[Joint::LeftHip.index()] = Ok(to_cam(lh_b));
+        points[Joint::RightHip.index()] = Ok(to_cam(rh_b));
+        points[Joint::LeftShoulder.index()] = Ok(to_cam(Vector3::new(-0.19, 0.0, 0.0) + 0.5 * up));
+        points[Joint::RightShoulder.index()] = Ok(to_cam(Vector3::new(0.19, 0.0, 0.0) + 0.5 * up));
+        let got = lower_trunk_hit(&points, Joint::LeftHip).unwrap();
+        let j = to_cam(lh_b);
+        let a = to_cam(lh_b + Vector3::new(0.07, 0.0, 0.0) + 0.05 * up);
+        let b = to_cam(lh_b + Vector3::new(0.07, 0.0, 0.0) + 0.25 * up);
+        let seg = b - a;
+        let dist = |p: Point3<f64>| {
+            let t = ((p - a).dot(&seg) / seg.norm_squared()).clamp(0.0, 1.0);
+            (p - (a + t * seg)).norm()
+        };
+        let d = j.coords.normalize();
+        let mut lambda = 0.0;
+        while dist(Point3::from(lambda * d)) > 0.09 {
+            lambda += 1e-5;
+        }
+        let want = j.coords.norm() - lambda;
+        assert!(
+            want > 0.08,
+            "the belly is well in front of the hip here: {want}"
+        );
+        assert!((got - want).abs() < 1e-4, "{got} against {want}");
+        // Only hips have a lower trunk beside them.
+        assert!(lower_trunk_hit(&points, Joint::Nose).is_none());
+    }
 
     #[test]
     fn a_limb_toward_the_camera_is_met_r_over_sin_theta_in_front() {

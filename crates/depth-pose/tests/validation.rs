@@ -1430,7 +1430,13 @@ mod placements {
 
     /// Prints the bias and RMS of each angle's error and which sub-scores disagree.
     #[allow(clippy::print_stdout, reason = "diagnostic output")]
-    pub(super) fn diagnose(what: &str, frames: u32, seed: u64, render: &RenderSettings) {
+    pub(super) fn diagnose(
+        what: &str,
+        frames: u32,
+        seed: u64,
+        render: &RenderSettings,
+        protocol: Protocol,
+    ) {
         let names = [
             "arm pitch",
             "abduction",
@@ -1447,6 +1453,7 @@ mod placements {
         let mut sq = [0.0_f64; 10];
         let mut n = 0_u32;
         let mut bad = [0_u32; 4];
+        let mut joint_bias = [depth_pose::nalgebra::Vector3::<f64>::zeros(); 6];
         let mut rng = Rng::new(seed);
         for i in 0..frames {
             let (dist, az, el) = (
@@ -1468,10 +1475,10 @@ mod placements {
                 },
                 ..Operator::default()
             };
-            let settings = LiveSettings {
-                filter: None,
-                ..scene.settings()
-            };
+            let mut settings = scene.settings();
+            if !protocol.filtered {
+                settings.filter = None;
+            }
             let frame = scene
                 .render(&op, render, seed * 7919 + u64::from(i))
                 .unwrap();
@@ -1498,7 +1505,30 @@ mod placements {
                 continue;
             }
             let want = score_rula(&truth_posture(&op, &settings), &settings.rula).unwrap();
-            let result = process_once(&scene, settings, &frame);
+            let result = if protocol.held_frames > 1 {
+                let held = scene
+                    .render_held(
+                        &op,
+                        render,
+                        seed * 7919 + u64::from(i),
+                        protocol.held_frames,
+                    )
+                    .unwrap();
+                let mut live = LiveRula::new(scene.intrinsics, settings).unwrap();
+                let mut last = None;
+                for (k, f) in held.iter().enumerate() {
+                    let r = live.process(&Frame {
+                        time_s: k as f64 / 30.0,
+                        keypoints: Some(&f.keypoints),
+                        depth: f.depth.view(),
+                        handle: NEUTRAL,
+                    });
+                    last = Some(r);
+                }
+                last.unwrap()
+            } else {
+                process_once(&scene, settings, &frame)
+            };
             let (Some(a), Some(neck), Some(trunk), Some(got)) = (
                 result.right.angles.known(),
                 result.neck.known(),
@@ -1522,6 +1552,24 @@ mod placements {
                 trunk.twist_deg,
                 trunk.side_bend_deg,
             ];
+            for (m, jj) in [
+                Joint::LeftShoulder,
+                Joint::RightShoulder,
+                Joint::LeftHip,
+                Joint::RightHip,
+                Joint::LeftEar,
+                Joint::RightEar,
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                if let Some(p) = result.joints[jj.index()].known() {
+                    let d = scene
+                        .camera_from_body
+                        .inverse_transform_vector(&(p - frame.truth_in_camera[jj.index()]));
+                    joint_bias[m] += d;
+                }
+            }
             n += 1;
             for k in 0..10 {
                 sum[k] += e[k];
@@ -1573,6 +1621,13 @@ mod placements {
             "{what}: {n} frames; disagree upper {} lower {} neck {} trunk {}",
             bad[0], bad[1], bad[2], bad[3]
         );
+        for (name, b) in ["ls", "rs", "lh", "rh", "le", "re"].iter().zip(joint_bias) {
+            let b = b * (100.0 / f64::from(n.max(1)));
+            println!(
+                "  {name} bias cm (body x right, y fwd, z up) {:+.2} {:+.2} {:+.2}",
+                b.x, b.y, b.z
+            );
+        }
         for k in 0..10 {
             let m = sum[k] / f64::from(n.max(1));
             let rms = (sq[k] / f64::from(n.max(1))).sqrt();
@@ -1594,7 +1649,16 @@ fn diagnose_placements() {
         ("noise-free", RenderSettings::noiseless(), 11),
         ("noisy", RenderSettings::default(), 12),
     ] {
-        placements::diagnose(what, frames, seed, &render);
+        placements::diagnose(what, frames, seed, &render, placements::SINGLE);
+    }
+    if std::env::var("DIAG_HELD").is_ok() {
+        placements::diagnose(
+            "noisy, held 0.5 s",
+            frames,
+            12,
+            &RenderSettings::default(),
+            placements::HELD,
+        );
     }
 }
 
@@ -1839,6 +1903,82 @@ fn neck_twist_holds_from_0_to_60_degrees_of_camera_azimuth() {
         }
     }
     assert!(worst < 5.0);
+}
+
+/// The rigid fit to all five face keypoints (`HeadModel::face_fit`) against the ears-and-nose
+/// model alone: a head turned by -25, 0, 25 deg and bent 0 or 20 deg, rendered with the
+/// validation's noise from azimuths 0-60 deg at 1.5 and 2.5 m (elevation 10 deg), the RMS
+/// error of the neck twist against the generator's truth (the ear line's angle about the
+/// trunk's up, `atan(tan(twist) cos(bend))`).
+#[test]
+#[allow(clippy::print_stdout, reason = "the figures docs/depth-pose.md quotes")]
+fn the_face_fit_cuts_the_neck_twist_error_from_0_to_60_degrees_of_azimuth() {
+    let (mut sq_fit, mut sq_old, mut n) = (0.0, 0.0, 0_u32);
+    let mut worst_noise_free: f64 = 0.0;
+    for azimuth in [0.0, 15.0, 30.0, 45.0, 60.0] {
+        for distance in [1.5, 2.5] {
+            let scene = Scene::d435_placed(distance, azimuth, 10.0);
+            for (i, (twist, bend)) in [(-25.0, 0.0), (0.0, 20.0), (25.0, 0.0), (25.0, 20.0)]
+                .into_iter()
+                .enumerate()
+            {
+                let op = Operator {
+                    stance: Stance::Standing,
+                    neck_twist_deg: twist,
+                    neck_flexion_deg: bend,
+                    ..Operator::default()
+                };
+                let settings = LiveSettings {
+                    filter: None,
+                    ..scene.settings()
+                };
+                // The ear line's angle about the trunk's up: the head bent by `bend`, then
+                // turned about its own up by `twist` (the generator's order).
+                let twist = (twist.to_radians().tan() * bend.to_radians().cos())
+                    .atan()
+                    .to_degrees();
+                let mut old = settings;
+                if let Some(h) = old.head.as_mut() {
+                    h.face_fit = false;
+                }
+                let frame = scene.render(&op, &RenderSettings::noiseless(), 3).unwrap();
+                let r = process_once(&scene, settings, &frame);
+                let t = r.neck.known().expect("the head is in view").twist_deg;
+                worst_noise_free = worst_noise_free.max((t - twist).abs());
+                for seed in 0..4 {
+                    let frame = scene
+                        .render(&op, &RenderSettings::default(), 100 * i as u64 + seed)
+                        .unwrap();
+                    let (Some(fit), Some(no_fit)) = (
+                        process_once(&scene, settings, &frame).neck.known().copied(),
+                        process_once(&scene, old, &frame).neck.known().copied(),
+                    ) else {
+                        continue;
+                    };
+                    sq_fit += (fit.twist_deg - twist).powi(2);
+                    sq_old += (no_fit.twist_deg - twist).powi(2);
+                    n += 1;
+                }
+            }
+        }
+    }
+    let rms = |sq: f64| (sq / f64::from(n.max(1))).sqrt();
+    println!(
+        "neck twist, noisy single frames, {n} frames: rms {:.2} deg with the face fit, {:.2} deg without; noise-free worst {worst_noise_free:.2} deg",
+        rms(sq_fit),
+        rms(sq_old)
+    );
+    assert!(n >= 140, "only {n} frames had the neck");
+    assert!(
+        worst_noise_free < 2.0,
+        "noise-free twist off by {worst_noise_free:.2} deg"
+    );
+    assert!(
+        rms(sq_fit) < 0.9 * rms(sq_old),
+        "the face fit: {:.2} deg rms, without it {:.2}",
+        rms(sq_fit),
+        rms(sq_old)
+    );
 }
 
 #[test]
