@@ -171,10 +171,10 @@ mod tests {
             let pixels = fit
                 .template_m
                 .map(|t| k.project(&Point3::from(truth.centre + truth.rotation * t)));
-            let ray = centre.normalize();
+            let ray = centre.try_normalize(1e-9).unwrap();
             // The start: the centre 1.5 cm off across the ray, the head turned 10 degrees
             // less and bent 6 degrees more than it is.
-            let across = ray.cross(&Vector3::y()).normalize();
+            let across = ray.cross(&Vector3::y()).try_normalize(1e-9).unwrap();
             let start = pose(turn - 10.0, bend + 6.0, centre + 0.015 * across);
             let got = fit_face(&k, &fit, &pixels, &ray, &start).unwrap();
             assert!((got.centre - truth.centre).norm() < 1e-6, "centre {got:?}");
@@ -192,7 +192,7 @@ mod tests {
         let mut pixels = fit
             .template_m
             .map(|t| k.project(&Point3::from(truth.centre + truth.rotation * t)));
-        let ray = truth.centre.normalize();
+        let ray = truth.centre.try_normalize(1e-9).unwrap();
         // Started 3 cm too far along the ray: the keypoints cannot tell depth at 2 m, the
         // depth term keeps it there (its sigma, 5 mm, against 1.5 px of 31 px of ear span).
         let start = HeadPose {

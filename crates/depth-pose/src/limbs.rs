@@ -292,7 +292,7 @@ mod tests {
             let t = ((p - a).dot(&seg) / seg.norm_squared()).clamp(0.0, 1.0);
             (p - (a + t * seg)).norm()
         };
-        let d = j.coords.normalize();
+        let d = j.coords.try_normalize(1e-9).unwrap();
         let mut lambda = 0.0;
         while dist(Point3::from(lambda * d)) > 0.09 {
             lambda += 1e-5;

@@ -1699,8 +1699,8 @@ fn report_and_check(what: &str, a: placements::Agreement, at_least_percent: f64)
 /// The acceptance, reduced to run on every `cargo test`: 60 random postures at random
 /// placements (azimuth 0-60 deg, elevation -10..30 deg, 1-3 m), noise-free (single frames)
 /// and noisy (each held 0.5 s and filtered), over ALL frames where every needed keypoint is
-/// seen. Noise-free the full RULA must agree in at least 95 % (the large sweep: 97.4 %); with
-/// noise in at least 85 %, below the large sweep's 91.5 %: the 95 % with noise is not
+/// seen. Noise-free the full RULA must agree in at least 95 % (the large sweep: 100 %); with
+/// noise in at least 90 %, below the large sweep's 92.2 %: the 95 % with noise is not
 /// reached (docs/depth-pose.md). `full_rula_agreement_sweep` is the large one.
 #[test]
 fn full_rula_agrees_at_real_camera_placements() {
@@ -1719,7 +1719,7 @@ fn full_rula_agrees_at_real_camera_placements() {
             RenderSettings::default(),
             placements::HELD,
             2,
-            85.0,
+            90.0,
         ),
     ] {
         let (all, away) = placements::sweep(POSTURES, seed, &render, protocol, 3.0);
