@@ -995,6 +995,9 @@ impl LiveRula {
             if let Some(occlusion) = self.settings.occlusion {
                 self.check_head_occlusion(raw_shoulders, &mut ears, &occlusion);
             }
+            if head.face_fit {
+                ears = self.face_fitted_ears(keypoints, &head, ears, raw_shoulders);
+            }
             for (joint, ear) in [(Joint::LeftEar, ears.0), (Joint::RightEar, ears.1)] {
                 let i = joint.index();
                 points[i] = match (ear, self.settings.filter.is_some()) {
@@ -1090,11 +1093,7 @@ impl LiveRula {
         // forward, the nose's horizontal direction overstates the head's turn by
         // 1 / cos(bend) (39° read for 28° at 50° of bend). Gravity's when the shoulders are
         // unknown or the neck implausible.
-        let up = shoulders_mid
-            .map(|s| centre - s.coords)
-            .filter(|n| (NECK_M[0]..=NECK_M[1]).contains(&n.norm()))
-            .and_then(|n| n.try_normalize(1e-9))
-            .unwrap_or(self.settings.body.up_in_camera);
+        let up = self.head_up(&centre, shoulders_mid);
         let nose = pixel(Joint::Nose)
             .ok()
             .map(|p| candidates(p, head.nose_from_centre_m));
@@ -1144,14 +1143,48 @@ impl LiveRula {
             }
             _ => ear_line,
         };
-        let (centre, fused) = if head.face_fit {
-            self.fit_face(keypoints, head, &toward, centre, fused, up)
-        } else {
-            (centre, fused)
-        };
         (
             Ok(Point3::from(centre - fused / 2.0)),
             Ok(Point3::from(centre + fused / 2.0)),
+        )
+    }
+
+    /// The head's up for the face fit, as [`Self::head_model_ears`] takes it: along the neck
+    /// (shoulders' midpoint to the head's centre), gravity's when that is unknown or
+    /// implausible.
+    fn head_up(
+        &self,
+        centre: &nalgebra::Vector3<f64>,
+        shoulders_mid: Option<Point3<f64>>,
+    ) -> nalgebra::Vector3<f64> {
+        shoulders_mid
+            .map(|s| centre - s.coords)
+            .filter(|n| (NECK_M[0]..=NECK_M[1]).contains(&n.norm()))
+            .and_then(|n| n.try_normalize(1e-9))
+            .unwrap_or(self.settings.body.up_in_camera)
+    }
+
+    /// The ears of [`Self::head_model_ears`] refined by the face fit (after the head's
+    /// occlusion check, which keeps judging the depth's own centre).
+    fn face_fitted_ears(
+        &self,
+        keypoints: &Keypoints2d,
+        head: &HeadModel,
+        ears: (Lifted, Lifted),
+        shoulders_mid: Option<Point3<f64>>,
+    ) -> (Lifted, Lifted) {
+        let (Ok(l), Ok(r)) = ears else {
+            return ears;
+        };
+        let centre = (l.coords + r.coords) / 2.0;
+        let Some(ray) = centre.try_normalize(1e-9) else {
+            return ears;
+        };
+        let up = self.head_up(&centre, shoulders_mid);
+        let (centre, line) = self.fit_face(keypoints, head, &ray, centre, r - l, up);
+        (
+            Ok(Point3::from(centre - line / 2.0)),
+            Ok(Point3::from(centre + line / 2.0)),
         )
     }
 
