@@ -6,7 +6,9 @@
 //! - a brute-force lattice of the two band-edge spheres (radii from the law of cosines written
 //!   here, 200,000 Fibonacci points each, kept where `ExactSet::contains` accepts them: a
 //!   sampling independent of the report's walks, which start from the sweep);
-//! - the point the issue measured 4.21 mm outside the default mesh.
+//! - the point the issue measured 4.21 mm outside the default mesh;
+//! - band-edge walks of a phase, step and start count that neither the refinement nor the
+//!   report uses (held out).
 //!
 //! Each reference point in the set but outside the mesh is at a distance from the mesh that the
 //! exact → mesh Hausdorff distance must bound. Before the band-edge sampling the report gave
@@ -17,8 +19,8 @@ use std::sync::OnceLock;
 use ew_builder::ew_query::ErgonomicWorkspace;
 use ew_builder::nalgebra::{Point3, Vector3};
 use ew_builder::{
-    Build, BuildSettings, ExactSet, OperatorProfile, RimSettings, build, build_default, check_mesh,
-    sweep_rula1,
+    BandEdgeSampling, Build, BuildSettings, ExactSet, OperatorProfile, RimSettings, build,
+    build_default, check_mesh, sweep_rula1,
 };
 use rayon::prelude::*;
 
@@ -89,11 +91,33 @@ fn the_reports_exact_to_mesh_hausdorff_bounds_the_dense_references() {
     let sweep = max(&outside_distances(&ew, dense_sweep()));
     let lattice = max(&outside_distances(&ew, &band_edge_sphere_lattice(&exact)));
     let issue = max(&outside_distances(&ew, &[issue_point]));
+    // A held-out walk sampling: other starts, directions and steps than the refinement's
+    // (phase 0, resampling 0.1 to 0.25) and the report's (0.5).
+    let held_out_sampling = BandEdgeSampling {
+        starts_per_face: 300,
+        phase: 0.625,
+        step_m: 0.010,
+        bisection_steps: 8,
+        max_steps: 40,
+    };
+    let held_out_points =
+        ew_builder::rims::band_edge_samples(&exact, &b.rula1_in_arm, &held_out_sampling);
+    assert!(held_out_points.len() > 10_000, "{}", held_out_points.len());
+    let held_out = max(&outside_distances(&ew, &held_out_points));
     let reported = b.fidelity.hausdorff_exact_to_mesh_m;
+    println!(
+        "report {:.2} mm; dense sweep {:.2}, sphere lattice {:.2}, issue point {:.2}, held-out walks {:.2} mm",
+        reported * 1e3,
+        sweep * 1e3,
+        lattice * 1e3,
+        issue * 1e3,
+        held_out * 1e3
+    );
     for (name, reference) in [
         ("dense sweep", sweep),
         ("sphere lattice", lattice),
         ("issue point", issue),
+        ("held-out walks", held_out),
     ] {
         assert!(
             reported >= reference,
