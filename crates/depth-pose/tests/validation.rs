@@ -1732,7 +1732,8 @@ fn full_rula_agrees_at_real_camera_placements() {
 #[ignore = "a large sweep: cargo test -p depth-pose --test validation full_rula_agreement_sweep -- --ignored --nocapture"]
 fn full_rula_agreement_sweep() {
     // SWEEP_POSTURES (default 600); SWEEP_DEPTH_NOISE (m at 1 m) and SWEEP_KEYPOINT_NOISE (px)
-    // change the noisy render; SWEEP_ROWS=noisy-held runs that row alone.
+    // change the noisy render; SWEEP_ROWS=noisy-held runs that row alone; SWEEP_NOISY_SEED
+    // (default 12) the noisy rows' draw.
     let env = |name: &str| std::env::var(name).ok().and_then(|s| s.parse::<f64>().ok());
     let postures: u32 = std::env::var("SWEEP_POSTURES")
         .ok()
@@ -1742,13 +1743,18 @@ fn full_rula_agreement_sweep() {
     noisy.depth_noise_m_at_1m = env("SWEEP_DEPTH_NOISE").unwrap_or(noisy.depth_noise_m_at_1m);
     noisy.keypoint_noise_px = env("SWEEP_KEYPOINT_NOISE").unwrap_or(noisy.keypoint_noise_px);
     let only_noisy_held = std::env::var("SWEEP_ROWS").is_ok_and(|r| r == "noisy-held");
+    // SWEEP_NOISY_SEED draws other postures, placements and noise for the noisy rows.
+    let noisy_seed: u64 = std::env::var("SWEEP_NOISY_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(12);
     for (protocol, name) in [
         (placements::SINGLE, "single frames"),
         (placements::HELD, "held 0.5 s"),
     ] {
         for (what, render, seed) in [
             ("noise-free", RenderSettings::noiseless(), 11),
-            ("noisy", noisy, 12),
+            ("noisy", noisy, noisy_seed),
         ] {
             if only_noisy_held && !(what == "noisy" && protocol.filtered) {
                 continue;
@@ -1762,6 +1768,70 @@ fn full_rula_agreement_sweep() {
             );
         }
     }
+}
+
+/// A hand passing before a hip's depth patch in 4 of 15 frames of a held posture (the patch
+/// and a ring around it painted 0.3 m nearer than the hip's surface, the last frame among
+/// them): with the filter's outlier gate the hip stays within 5 mm of where the same frames
+/// without the hand put it; without the gate the jump passes the One Euro filter.
+#[test]
+fn a_hand_passing_before_a_hip_is_held_out_by_the_filter_gate() {
+    let scene = Scene::d435_placed(2.0, 30.0, 10.0);
+    let op = Operator::default();
+    let held = scene
+        .render_held(&op, &RenderSettings::default(), 31, 15)
+        .unwrap();
+    let hip = Joint::RightHip;
+    let hand_frames = [5_usize, 6, 10, 14];
+    let frames: Vec<depth_pose::DepthImage> = held
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let view = f.depth.view();
+            let mut data = view.data().to_vec();
+            if hand_frames.contains(&k) {
+                let px = f.keypoints.get(hip).unwrap().pixel;
+                let (cx, cy) = (px.x.round() as i64, px.y.round() as i64);
+                let clean = held[0].depth.view();
+                let surface = clean
+                    .raw(cx as u32, cy as u32)
+                    .expect("the hip's pixel is inside the image");
+                let hand = surface - 300;
+                for y in cy - 5..=cy + 5 {
+                    for x in cx - 5..=cx + 5 {
+                        data[y as usize * view.width() as usize + x as usize] = hand;
+                    }
+                }
+            }
+            depth_pose::DepthImage::try_new(view.width(), view.height(), data, view.depth_scale_m())
+                .unwrap()
+        })
+        .collect();
+    let last_hip = |settings: LiveSettings, with_hand: bool| {
+        let mut live = LiveRula::new(scene.intrinsics, settings).unwrap();
+        let mut last = None;
+        for (k, (f, d)) in held.iter().zip(&frames).enumerate() {
+            last = Some(live.process(&Frame {
+                time_s: k as f64 / 30.0,
+                keypoints: Some(&f.keypoints),
+                depth: if with_hand { d.view() } else { f.depth.view() },
+                handle: NEUTRAL,
+            }));
+        }
+        *last.unwrap().joints[hip.index()].known().unwrap()
+    };
+    let mut ungated = scene.settings();
+    ungated.filter = ungated.filter.map(|f| depth_pose::OneEuroSettings {
+        gate_approach_m: 10.0,
+        ..f
+    });
+    // The reference: the same frames without the hand, where the gate never acts.
+    let clean = last_hip(scene.settings(), false);
+    assert_eq!(clean, last_hip(ungated, false));
+    let gated = (last_hip(scene.settings(), true) - clean).norm();
+    let ungated = (last_hip(ungated, true) - clean).norm();
+    assert!(gated < 0.005, "gated: the hip {gated} m from the clean frames' hip");
+    assert!(ungated > 0.1, "ungated: the hip {ungated} m from the clean frames' hip");
 }
 
 #[test]
