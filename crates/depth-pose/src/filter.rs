@@ -180,7 +180,8 @@ impl PointFilter {
         match self.state {
             Some(s) if t_s > s.t_s && t_s - s.t_s <= g.gate_hold_s.min(g.max_gap_s) => {
                 let dt = t_s - s.t_s;
-                s.raw.coords.norm() - x.coords.norm() > g.gate_approach_m + g.gate_speed_m_per_s * dt
+                s.raw.coords.norm() - x.coords.norm()
+                    > g.gate_approach_m + g.gate_speed_m_per_s * dt
             }
             _ => false,
         }
@@ -303,6 +304,11 @@ mod tests {
         assert_eq!(nan_time, Point3::new(6.0, 5.0, 5.0));
     }
 
+    fn unit(x: f64, y: f64, z: f64) -> Vector3<f64> {
+        let v = Vector3::new(x, y, z);
+        v / v.norm()
+    }
+
     /// The gate disabled in effect (10 m of approach in any frame passes).
     fn ungated() -> OneEuroSettings {
         OneEuroSettings {
@@ -314,7 +320,7 @@ mod tests {
     /// A hip 2 m along a ray with 2 mm of zero-mean jitter; in frames 4, 5 and 9 of 15 a
     /// hand before its depth patch brings it 0.3 m nearer along the same ray.
     fn hip_with_a_hand(i: u32) -> Point3<f64> {
-        let dir = Vector3::new(0.2, -0.1, 1.0).normalize();
+        let dir = unit(0.2, -0.1, 1.0);
         let jitter = 0.002 * [1.0, -1.0, 0.0][(i * 7919 % 3) as usize];
         let range = if [4, 5, 9].contains(&i) { 1.7 } else { 2.0 } + jitter;
         Point3::from(dir * range)
@@ -322,7 +328,7 @@ mod tests {
 
     #[test]
     fn a_hand_passing_before_the_patch_is_held_out() {
-        let truth = Point3::from(Vector3::new(0.2, -0.1, 1.0).normalize() * 2.0);
+        let truth = Point3::from(unit(0.2, -0.1, 1.0) * 2.0);
         let run = |settings: OneEuroSettings| {
             let mut f = PointFilter::new(settings);
             (0..15_u32)
@@ -339,7 +345,7 @@ mod tests {
     #[test]
     fn a_fast_real_approach_and_any_retreat_pass_the_gate_unchanged() {
         // 1.4 m/s toward the camera, then 3 m/s away: the gate never acts.
-        let dir = Vector3::new(-0.1, 0.3, 1.0).normalize();
+        let dir = unit(-0.1, 0.3, 1.0);
         let path = |i: u32| {
             let t = f64::from(i) / 30.0;
             let range = if i < 20 {

@@ -1830,8 +1830,14 @@ fn a_hand_passing_before_a_hip_is_held_out_by_the_filter_gate() {
     assert_eq!(clean, last_hip(ungated, false));
     let gated = (last_hip(scene.settings(), true) - clean).norm();
     let ungated = (last_hip(ungated, true) - clean).norm();
-    assert!(gated < 0.005, "gated: the hip {gated} m from the clean frames' hip");
-    assert!(ungated > 0.1, "ungated: the hip {ungated} m from the clean frames' hip");
+    assert!(
+        gated < 0.005,
+        "gated: the hip {gated} m from the clean frames' hip"
+    );
+    assert!(
+        ungated > 0.1,
+        "ungated: the hip {ungated} m from the clean frames' hip"
+    );
 }
 
 #[test]
@@ -2267,4 +2273,75 @@ fn a_head_hidden_by_a_raised_hand_is_reported_occluded_after_calibration() {
         f64::from(false_alarms) <= 0.05 * f64::from(clear),
         "{false_alarms} of {clear} joints that are not hidden reported occluded"
     );
+}
+
+/// Diagnostic (not a check): the shoulders' midpoint's error along its viewing ray for a still
+/// standing operator, noise-free and with each part of the noise alone, lifted (`lift`: the
+/// patch depth and the fixed offsets) and processed single-frame (with the limb cylinders).
+#[test]
+#[ignore = "diagnostic: cargo test -p depth-pose --test validation diagnose_shoulder_depth_bias -- --ignored --nocapture"]
+#[allow(clippy::print_stdout, reason = "diagnostic output")]
+fn diagnose_shoulder_depth_bias() {
+    let full = RenderSettings::default();
+    let keypoints_only = RenderSettings {
+        depth_noise_m_at_1m: 0.0,
+        dropout_fraction: 0.0,
+        holes: 0,
+        ..full
+    };
+    let depth_only = RenderSettings {
+        keypoint_noise_px: 0.0,
+        ..full
+    };
+    for (what, render) in [
+        ("noise-free", RenderSettings::noiseless()),
+        ("keypoint noise only", keypoints_only),
+        ("depth noise only", depth_only),
+        ("all noise", full),
+    ] {
+        let (mut lifted, mut processed, mut n) = (0.0, 0.0, 0_u32);
+        for (dist, az, el) in [
+            (1.5, 0.0, 0.0),
+            (2.0, 30.0, 10.0),
+            (2.5, 45.0, 20.0),
+            (3.0, 60.0, -5.0),
+        ] {
+            let scene = Scene::d435_placed(dist, az, el);
+            let op = Operator::default();
+            let mut settings = scene.settings();
+            settings.filter = None;
+            let live = LiveRula::new(scene.intrinsics, settings).unwrap();
+            for seed in 0..100 {
+                let frame = scene.render(&op, &render, 500 + seed).unwrap();
+                let truth = (frame.truth_in_camera[Joint::LeftShoulder.index()].coords
+                    + frame.truth_in_camera[Joint::RightShoulder.index()].coords)
+                    / 2.0;
+                let sk = live.lift(&frame.keypoints, &frame.depth.view());
+                let lifted_mid = match (sk.get(Joint::LeftShoulder), sk.get(Joint::RightShoulder)) {
+                    (Ok(l), Ok(r)) => Some((l.coords + r.coords) / 2.0),
+                    _ => None,
+                };
+                let r = process_once(&scene, settings, &frame);
+                let processed_mid = match (
+                    r.joints[Joint::LeftShoulder.index()].known(),
+                    r.joints[Joint::RightShoulder.index()].known(),
+                ) {
+                    (Some(l), Some(r)) => Some((l.coords + r.coords) / 2.0),
+                    _ => None,
+                };
+                if let (Some(a), Some(b)) = (lifted_mid, processed_mid) {
+                    let ray = truth / truth.norm();
+                    lifted += (a - truth).dot(&ray);
+                    processed += (b - truth).dot(&ray);
+                    n += 1;
+                }
+            }
+        }
+        let n = f64::from(n.max(1));
+        println!(
+            "{what}: shoulders' midpoint along the ray, mean mm: lifted {:+.2}, processed {:+.2}",
+            1000.0 * lifted / n,
+            1000.0 * processed / n
+        );
+    }
 }
