@@ -1368,6 +1368,21 @@ mod placements {
             if !protocol.filtered {
                 settings.filter = None;
             }
+            // SWEEP_NO_GATE=1: the filter's outlier gate off in effect; SWEEP_GATE_APPROACH_M
+            // another approach margin (experiments, for comparison).
+            let gate_approach_m = if std::env::var("SWEEP_NO_GATE").is_ok_and(|v| v == "1") {
+                Some(10.0)
+            } else {
+                std::env::var("SWEEP_GATE_APPROACH_M")
+                    .ok()
+                    .and_then(|v| v.parse::<f64>().ok())
+            };
+            if let Some(gate_approach_m) = gate_approach_m {
+                settings.filter = settings.filter.map(|f| depth_pose::OneEuroSettings {
+                    gate_approach_m,
+                    ..f
+                });
+            }
             let frame_seed = seed * 7919 + u64::from(i);
             let first = scene.render(&op, render, frame_seed).unwrap();
             let frame = &first;
@@ -1700,8 +1715,9 @@ fn report_and_check(what: &str, a: placements::Agreement, at_least_percent: f64)
 /// placements (azimuth 0-60 deg, elevation -10..30 deg, 1-3 m), noise-free (single frames)
 /// and noisy (each held 0.5 s and filtered), over ALL frames where every needed keypoint is
 /// seen. Noise-free the full RULA must agree in at least 95 % (the large sweep: 100 %); with
-/// noise in at least 90 %, below the large sweep's 92.2 %: the 95 % with noise is not
-/// reached (docs/depth-pose.md). `full_rula_agreement_sweep` is the large one.
+/// noise in at least 90 %, below the large sweep's 95.3 % and 93.0 % (two draws): the issue's
+/// 95 % with noise is not reached on every draw (docs/depth-pose.md), so not asserted.
+/// `full_rula_agreement_sweep` is the large one.
 #[test]
 fn full_rula_agrees_at_real_camera_placements() {
     const POSTURES: u32 = 60;
