@@ -1368,6 +1368,21 @@ mod placements {
             if !protocol.filtered {
                 settings.filter = None;
             }
+            // SWEEP_NO_GATE=1: the filter's outlier gate off in effect; SWEEP_GATE_APPROACH_M
+            // another approach margin (experiments, for comparison).
+            let gate_approach_m = if std::env::var("SWEEP_NO_GATE").is_ok_and(|v| v == "1") {
+                Some(10.0)
+            } else {
+                std::env::var("SWEEP_GATE_APPROACH_M")
+                    .ok()
+                    .and_then(|v| v.parse::<f64>().ok())
+            };
+            if let Some(gate_approach_m) = gate_approach_m {
+                settings.filter = settings.filter.map(|f| depth_pose::OneEuroSettings {
+                    gate_approach_m,
+                    ..f
+                });
+            }
             let frame_seed = seed * 7919 + u64::from(i);
             let first = scene.render(&op, render, frame_seed).unwrap();
             let frame = &first;
@@ -1700,8 +1715,9 @@ fn report_and_check(what: &str, a: placements::Agreement, at_least_percent: f64)
 /// placements (azimuth 0-60 deg, elevation -10..30 deg, 1-3 m), noise-free (single frames)
 /// and noisy (each held 0.5 s and filtered), over ALL frames where every needed keypoint is
 /// seen. Noise-free the full RULA must agree in at least 95 % (the large sweep: 100 %); with
-/// noise in at least 90 %, below the large sweep's 92.2 %: the 95 % with noise is not
-/// reached (docs/depth-pose.md). `full_rula_agreement_sweep` is the large one.
+/// noise in at least 90 %, below the large sweep's 95.3 % and 93.0 % (two draws): the issue's
+/// 95 % with noise is not reached on every draw (docs/depth-pose.md), so not asserted.
+/// `full_rula_agreement_sweep` is the large one.
 #[test]
 fn full_rula_agrees_at_real_camera_placements() {
     const POSTURES: u32 = 60;
@@ -1732,7 +1748,8 @@ fn full_rula_agrees_at_real_camera_placements() {
 #[ignore = "a large sweep: cargo test -p depth-pose --test validation full_rula_agreement_sweep -- --ignored --nocapture"]
 fn full_rula_agreement_sweep() {
     // SWEEP_POSTURES (default 600); SWEEP_DEPTH_NOISE (m at 1 m) and SWEEP_KEYPOINT_NOISE (px)
-    // change the noisy render; SWEEP_ROWS=noisy-held runs that row alone.
+    // change the noisy render; SWEEP_ROWS=noisy-held runs that row alone; SWEEP_NOISY_SEED
+    // (default 12) the noisy rows' draw.
     let env = |name: &str| std::env::var(name).ok().and_then(|s| s.parse::<f64>().ok());
     let postures: u32 = std::env::var("SWEEP_POSTURES")
         .ok()
@@ -1742,13 +1759,18 @@ fn full_rula_agreement_sweep() {
     noisy.depth_noise_m_at_1m = env("SWEEP_DEPTH_NOISE").unwrap_or(noisy.depth_noise_m_at_1m);
     noisy.keypoint_noise_px = env("SWEEP_KEYPOINT_NOISE").unwrap_or(noisy.keypoint_noise_px);
     let only_noisy_held = std::env::var("SWEEP_ROWS").is_ok_and(|r| r == "noisy-held");
+    // SWEEP_NOISY_SEED draws other postures, placements and noise for the noisy rows.
+    let noisy_seed: u64 = std::env::var("SWEEP_NOISY_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(12);
     for (protocol, name) in [
         (placements::SINGLE, "single frames"),
         (placements::HELD, "held 0.5 s"),
     ] {
         for (what, render, seed) in [
             ("noise-free", RenderSettings::noiseless(), 11),
-            ("noisy", noisy, 12),
+            ("noisy", noisy, noisy_seed),
         ] {
             if only_noisy_held && !(what == "noisy" && protocol.filtered) {
                 continue;
@@ -1762,6 +1784,76 @@ fn full_rula_agreement_sweep() {
             );
         }
     }
+}
+
+/// A hand passing before a hip's depth patch in 4 of 15 frames of a held posture (the patch
+/// and a ring around it painted 0.3 m nearer than the hip's surface, the last frame among
+/// them): with the filter's outlier gate the hip stays within 5 mm of where the same frames
+/// without the hand put it; without the gate the jump passes the One Euro filter.
+#[test]
+fn a_hand_passing_before_a_hip_is_held_out_by_the_filter_gate() {
+    let scene = Scene::d435_placed(2.0, 30.0, 10.0);
+    let op = Operator::default();
+    let held = scene
+        .render_held(&op, &RenderSettings::default(), 31, 15)
+        .unwrap();
+    let hip = Joint::RightHip;
+    let hand_frames = [5_usize, 6, 10, 14];
+    let frames: Vec<depth_pose::DepthImage> = held
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let view = f.depth.view();
+            let mut data = view.data().to_vec();
+            if hand_frames.contains(&k) {
+                let px = f.keypoints.get(hip).unwrap().pixel;
+                let (cx, cy) = (px.x.round() as i64, px.y.round() as i64);
+                let clean = held[0].depth.view();
+                let surface = clean
+                    .raw(cx as u32, cy as u32)
+                    .expect("the hip's pixel is inside the image");
+                let hand = surface - 300;
+                for y in cy - 5..=cy + 5 {
+                    for x in cx - 5..=cx + 5 {
+                        data[y as usize * view.width() as usize + x as usize] = hand;
+                    }
+                }
+            }
+            depth_pose::DepthImage::try_new(view.width(), view.height(), data, view.depth_scale_m())
+                .unwrap()
+        })
+        .collect();
+    let last_hip = |settings: LiveSettings, with_hand: bool| {
+        let mut live = LiveRula::new(scene.intrinsics, settings).unwrap();
+        let mut last = None;
+        for (k, (f, d)) in held.iter().zip(&frames).enumerate() {
+            last = Some(live.process(&Frame {
+                time_s: k as f64 / 30.0,
+                keypoints: Some(&f.keypoints),
+                depth: if with_hand { d.view() } else { f.depth.view() },
+                handle: NEUTRAL,
+            }));
+        }
+        *last.unwrap().joints[hip.index()].known().unwrap()
+    };
+    let mut ungated = scene.settings();
+    ungated.filter = ungated.filter.map(|f| depth_pose::OneEuroSettings {
+        gate_approach_m: 10.0,
+        ..f
+    });
+    // The reference: the same frames without the hand, where the gate never acts.
+    let clean = last_hip(scene.settings(), false);
+    assert_eq!(clean, last_hip(ungated, false));
+    let gated = (last_hip(scene.settings(), true) - clean).norm();
+    let ungated = (last_hip(ungated, true) - clean).norm();
+    assert!(
+        gated < 0.005,
+        "gated: the hip {gated} m from the clean frames' hip"
+    );
+    assert!(
+        ungated > 0.1,
+        "ungated: the hip {ungated} m from the clean frames' hip"
+    );
 }
 
 #[test]
@@ -2197,4 +2289,75 @@ fn a_head_hidden_by_a_raised_hand_is_reported_occluded_after_calibration() {
         f64::from(false_alarms) <= 0.05 * f64::from(clear),
         "{false_alarms} of {clear} joints that are not hidden reported occluded"
     );
+}
+
+/// Diagnostic (not a check): the shoulders' midpoint's error along its viewing ray for a still
+/// standing operator, noise-free and with each part of the noise alone, lifted (`lift`: the
+/// patch depth and the fixed offsets) and processed single-frame (with the limb cylinders).
+#[test]
+#[ignore = "diagnostic: cargo test -p depth-pose --test validation diagnose_shoulder_depth_bias -- --ignored --nocapture"]
+#[allow(clippy::print_stdout, reason = "diagnostic output")]
+fn diagnose_shoulder_depth_bias() {
+    let full = RenderSettings::default();
+    let keypoints_only = RenderSettings {
+        depth_noise_m_at_1m: 0.0,
+        dropout_fraction: 0.0,
+        holes: 0,
+        ..full
+    };
+    let depth_only = RenderSettings {
+        keypoint_noise_px: 0.0,
+        ..full
+    };
+    for (what, render) in [
+        ("noise-free", RenderSettings::noiseless()),
+        ("keypoint noise only", keypoints_only),
+        ("depth noise only", depth_only),
+        ("all noise", full),
+    ] {
+        let (mut lifted, mut processed, mut n) = (0.0, 0.0, 0_u32);
+        for (dist, az, el) in [
+            (1.5, 0.0, 0.0),
+            (2.0, 30.0, 10.0),
+            (2.5, 45.0, 20.0),
+            (3.0, 60.0, -5.0),
+        ] {
+            let scene = Scene::d435_placed(dist, az, el);
+            let op = Operator::default();
+            let mut settings = scene.settings();
+            settings.filter = None;
+            let live = LiveRula::new(scene.intrinsics, settings).unwrap();
+            for seed in 0..100 {
+                let frame = scene.render(&op, &render, 500 + seed).unwrap();
+                let truth = (frame.truth_in_camera[Joint::LeftShoulder.index()].coords
+                    + frame.truth_in_camera[Joint::RightShoulder.index()].coords)
+                    / 2.0;
+                let sk = live.lift(&frame.keypoints, &frame.depth.view());
+                let lifted_mid = match (sk.get(Joint::LeftShoulder), sk.get(Joint::RightShoulder)) {
+                    (Ok(l), Ok(r)) => Some((l.coords + r.coords) / 2.0),
+                    _ => None,
+                };
+                let r = process_once(&scene, settings, &frame);
+                let processed_mid = match (
+                    r.joints[Joint::LeftShoulder.index()].known(),
+                    r.joints[Joint::RightShoulder.index()].known(),
+                ) {
+                    (Some(l), Some(r)) => Some((l.coords + r.coords) / 2.0),
+                    _ => None,
+                };
+                if let (Some(a), Some(b)) = (lifted_mid, processed_mid) {
+                    let ray = truth / truth.norm();
+                    lifted += (a - truth).dot(&ray);
+                    processed += (b - truth).dot(&ray);
+                    n += 1;
+                }
+            }
+        }
+        let n = f64::from(n.max(1));
+        println!(
+            "{what}: shoulders' midpoint along the ray, mean mm: lifted {:+.2}, processed {:+.2}",
+            1000.0 * lifted / n,
+            1000.0 * processed / n
+        );
+    }
 }
