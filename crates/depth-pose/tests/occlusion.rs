@@ -237,14 +237,20 @@ fn the_head_check_fires_only_on_truly_hidden_heads_in_the_ros_tests_sequences() 
 }
 
 /// Shoulders and hips in a sweep: hidden (the renderer has another body part at least 10 cm
-/// in front of the joint's own surface) and clear (`SyntheticFrame::unoccluded`), and how many
-/// of each the torso check reported occluded.
+/// in front of the joint's own surface on its centre ray, and the depth image's median over
+/// the keypoint's patch, the depth the joint reads, is at least 10 cm in front of it too) and
+/// clear (`SyntheticFrame::unoccluded`, and the patch's median within 10 cm of the joint's
+/// surface), and how many of each the torso check reported occluded. A joint whose centre ray
+/// is hidden but whose patch still reads its own surface (the occluder's edge crosses the
+/// patch) is *grazed*: its depth is its own, an error for no angle, and it is counted apart.
 #[derive(Debug, Default, Clone, Copy)]
 struct TorsoCounts {
     hidden: u32,
     hidden_reported: u32,
     clear: u32,
     clear_reported: u32,
+    grazed: u32,
+    grazed_reported: u32,
 }
 
 impl std::ops::AddAssign for TorsoCounts {
@@ -253,8 +259,50 @@ impl std::ops::AddAssign for TorsoCounts {
         self.hidden_reported += o.hidden_reported;
         self.clear += o.clear;
         self.clear_reported += o.clear_reported;
+        self.grazed += o.grazed;
+        self.grazed_reported += o.grazed_reported;
     }
 }
+
+/// How far in front of `joint`'s own surface (its true centre less the renderer's depth
+/// offset, along its ray) the median of the depth image's valid pixels over the square patch
+/// of half-size `radius_px` about its keypoint lies, metres (`None`: no keypoint or no valid
+/// pixel). Computed from the image alone, not by the pipeline's patch depth.
+fn patch_in_front_m(
+    frame: &synthetic::SyntheticFrame,
+    joint: Joint,
+    radius_px: u32,
+) -> Option<f64> {
+    let px = frame.keypoints.get(joint)?.pixel;
+    let view = frame.depth.view();
+    let (u0, v0) = (px.x.round() as i64, px.y.round() as i64);
+    let r = i64::from(radius_px);
+    let mut z = Vec::new();
+    for v in v0 - r..=v0 + r {
+        for u in u0 - r..=u0 + r {
+            let (Ok(u), Ok(v)) = (u32::try_from(u), u32::try_from(v)) else {
+                continue;
+            };
+            if let Some(d) = view.raw(u, v).filter(|d| *d > 0) {
+                z.push(f64::from(d) * view.depth_scale_m());
+            }
+        }
+    }
+    if z.is_empty() {
+        return None;
+    }
+    z.sort_by(f64::total_cmp);
+    let median_z = z[z.len() / 2];
+    let c = frame.truth_in_camera[joint.index()];
+    let r = c.coords.norm();
+    let offset = depth_pose::JointDepthOffsets::default().of(joint);
+    let surface_z = c.z * (r - offset) / r;
+    Some(surface_z - median_z)
+}
+
+/// What a hidden joint's depth must read in front of its own surface, and the most a clear
+/// one's may, metres: the renderer's 10 cm for the centre ray.
+const PATCH_HIDDEN_M: f64 = 0.10;
 
 impl TorsoCounts {
     fn recall(&self) -> f64 {
@@ -292,6 +340,7 @@ fn torso_sweep_at(
     if let Some(o) = settings.occlusion.as_mut() {
         o.torso_check = true;
     }
+    let radius_px = settings.depth.patch_radius_px;
     let mut live = LiveRula::new(scene.intrinsics, settings).unwrap();
     let relaxed_arm = ArmPose {
         flexion_deg: 10.0,
@@ -372,12 +421,38 @@ fn torso_sweep_at(
             } else {
                 &mut hips
             };
+            let patch = patch_in_front_m(&frame, joint, radius_px);
+            let diag = |what: &str| {
+                if std::env::var_os("TORSO_DIAG").is_some() {
+                    let truth = frame.truth_in_camera[i];
+                    let got = lifted.get(joint).ok();
+                    let err = got.map(|g| g.coords.norm() - truth.coords.norm());
+                    print_diag(&format!(
+                        "{what} {joint:?} reported {reported} centre {:.3} patch {patch:?} lifted-range-err {err:?} trunk {:.0} seed {seed} i {i}",
+                        frame.occluder_in_front_m[i], op.trunk_flexion_deg
+                    ));
+                }
+            };
             if frame.occluder_in_front_m[i] >= 0.10 {
-                counts.hidden += 1;
-                counts.hidden_reported += u32::from(reported);
-            } else if frame.unoccluded[i] {
+                if patch.is_some_and(|p| p >= PATCH_HIDDEN_M) {
+                    counts.hidden += 1;
+                    counts.hidden_reported += u32::from(reported);
+                    if !reported {
+                        diag("missed");
+                    }
+                } else {
+                    counts.grazed += 1;
+                    counts.grazed_reported += u32::from(reported);
+                    diag("grazed");
+                }
+            } else if frame.unoccluded[i] && patch.is_some_and(|p| p < PATCH_HIDDEN_M) {
                 counts.clear += 1;
                 counts.clear_reported += u32::from(reported);
+                if reported {
+                    diag("false");
+                }
+            } else if frame.unoccluded[i] {
+                diag("clear-centre-patch-hidden");
             }
         }
     }
@@ -400,9 +475,10 @@ fn torso_sweep(
     stances: &[synthetic::Stance],
     placements: &[(f64, f64)],
     postures: u32,
+    first_seed: u64,
 ) -> Vec<SweepRow> {
     let mut out = Vec::new();
-    let mut seed = 1;
+    let mut seed = first_seed;
     for &azimuth_deg in azimuths {
         for &stance in stances {
             let mut row = SweepRow {
@@ -440,7 +516,7 @@ fn report_torso(rows: &[SweepRow]) -> TorsoCounts {
     for r in rows {
         let (a, b) = (r.shoulders, r.hips);
         println!(
-            "| {:>2}° | {:?} | {} of {} | {} / {} ({:.1} %) | {} / {} ({:.2} %) | {} / {} ({:.1} %) | {} / {} ({:.2} %) |",
+            "| {:>2}° | {:?} | {} of {} | {} / {} ({:.1} %) | {} / {} ({:.2} %) | {} / {} ({:.1} %) | {} / {} ({:.2} %) | {} / {}, {} / {} |",
             r.azimuth_deg,
             r.stance,
             r.placements - r.uncalibrated,
@@ -456,7 +532,11 @@ fn report_torso(rows: &[SweepRow]) -> TorsoCounts {
             100.0 * b.recall(),
             b.clear_reported,
             b.clear,
-            100.0 * b.false_alarms()
+            100.0 * b.false_alarms(),
+            a.grazed_reported,
+            a.grazed,
+            b.grazed_reported,
+            b.grazed
         );
         all += a;
         all += b;
@@ -534,6 +614,14 @@ fn assert_torso_bounds(
     }
 }
 
+#[allow(
+    clippy::print_stdout,
+    reason = "diagnostics, with TORSO_DIAG set and --nocapture"
+)]
+fn print_diag(line: &str) {
+    println!("{line}");
+}
+
 fn sum(rows: &[SweepRow], keep: impl Fn(&SweepRow) -> bool) -> (TorsoCounts, TorsoCounts) {
     let (mut s, mut h) = (TorsoCounts::default(), TorsoCounts::default());
     for r in rows.iter().filter(|r| keep(r)) {
@@ -551,6 +639,7 @@ fn hidden_shoulders_and_hips_are_reported_occluded_after_calibration() {
         &[synthetic::Stance::Standing],
         &[(10.0, 1.3), (30.0, 2.0), (-10.0, 3.0)],
         16,
+        1,
     );
     let (s, h) = sum(&rows, |_| true);
     // 2 % here: with some 160 clear joints of each kind a single false alarm is 0.6 %; the
@@ -567,6 +656,7 @@ fn hidden_shoulders_and_hips_of_a_seated_operator_are_reported_occluded_after_ca
         &[synthetic::Stance::Seated],
         &[(10.0, 1.3), (30.0, 2.0), (30.0, 3.0)],
         16,
+        1,
     );
     let (s, h) = sum(&rows, |_| true);
     // Hips at 3 %: seated, the 1 % is not met for hips (4 of 154 here, 1.4 % over the
@@ -578,6 +668,12 @@ fn hidden_shoulders_and_hips_of_a_seated_operator_are_reported_occluded_after_ca
 #[ignore = "the full sweep for docs/depth-pose.md (about 6 min): cargo test -p depth-pose --test occlusion -- --ignored --nocapture"]
 fn torso_occlusion_sweep() {
     use synthetic::Stance;
+    // TORSO_SWEEP_SEED: the first placement's seed (default 1; a second sweep on fresh
+    // noise and postures: 1000).
+    let first_seed = std::env::var("TORSO_SWEEP_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
     let mut placements = Vec::new();
     for elevation in [-10.0, 10.0, 30.0] {
         for distance in [1.3, 2.0, 3.0] {
@@ -589,25 +685,30 @@ fn torso_occlusion_sweep() {
         &[Stance::Standing, Stance::Seated],
         &placements,
         20,
+        first_seed,
     );
     report_torso(&rows);
     let standing = sum(&rows, |r| r.stance == Stance::Standing);
     let seated = sum(&rows, |r| r.stance == Stance::Seated);
     let shown = |(s, h): (TorsoCounts, TorsoCounts)| {
         format!(
-            "shoulders {}/{} hidden ({:.1} %), {}/{} clear ({:.2} %); hips {}/{} hidden ({:.1} %), {}/{} clear ({:.2} %)",
+            "shoulders {}/{} hidden ({:.1} %), {}/{} clear ({:.2} %), {}/{} grazed; hips {}/{} hidden ({:.1} %), {}/{} clear ({:.2} %), {}/{} grazed",
             s.hidden_reported,
             s.hidden,
             100.0 * s.recall(),
             s.clear_reported,
             s.clear,
             100.0 * s.false_alarms(),
+            s.grazed_reported,
+            s.grazed,
             h.hidden_reported,
             h.hidden,
             100.0 * h.recall(),
             h.clear_reported,
             h.clear,
-            100.0 * h.false_alarms()
+            100.0 * h.false_alarms(),
+            h.grazed_reported,
+            h.grazed
         )
     };
     println!(
