@@ -236,8 +236,8 @@ impl HeadModel {
 /// Shoulders and hips are checked against the calibrated torso (`crate::occlusion`): its
 /// six distances from the first `calibration_frames` frames whose four torso joints are
 /// coplanar and symmetric, or whose one hidden joint the other three place; afterwards a shoulder or hip is occluded when the frame's torso is best explained
-/// with that joint moved back along its ray by at least `torso_tolerance_m`. That check is
-/// opt-in (`torso_check`): docs/depth-pose.md, "Self-occlusion", gives where it holds.
+/// with that joint moved back along its ray by at least `torso_tolerance_m` (`torso_check`,
+/// default on: docs/depth-pose.md, "Self-occlusion", gives where it holds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OcclusionSettings {
@@ -252,9 +252,10 @@ pub struct OcclusionSettings {
     /// The least move back along its ray that makes a shoulder or hip occluded, metres, in
     /// [0.02, 0.5]. Default 0.06.
     pub torso_tolerance_m: f64,
-    /// Check shoulders and hips against the calibrated torso. Default false: standing and
-    /// seated, from 0–60°, it finds 90–93 % of hidden shoulders and flags under 1 % of visible
-    /// ones, but flags 1.2–1.4 % of visible hips (docs/depth-pose.md, "Self-occlusion").
+    /// Check shoulders and hips against the calibrated torso. Default true: standing and
+    /// seated, from 0–60°, it flags under 1 % of visible shoulders and hips and finds at least
+    /// 90 % of hidden hips on two seeds, and of hidden shoulders on one (86 % seated on the
+    /// other; docs/depth-pose.md, "Self-occlusion").
     pub torso_check: bool,
 }
 
@@ -265,7 +266,7 @@ impl Default for OcclusionSettings {
             tolerance_m: 0.04,
             body_tolerance_m: 0.08,
             torso_tolerance_m: 0.06,
-            torso_check: false,
+            torso_check: true,
         }
     }
 }

@@ -659,9 +659,11 @@ fn hidden_shoulders_and_hips_of_a_seated_operator_are_reported_occluded_after_ca
         1,
     );
     let (s, h) = sum(&rows, |_| true);
-    // Hips at 3 %: seated, the 1 % is not met for hips (4 of 154 here, 1.4 % over the
-    // sweep's 500; docs/depth-pose.md), shoulders as standing.
-    assert_torso_figures("seated, 15-60 deg", s, h, [0.02, 0.03], 10);
+    // What is met here (docs/depth-pose.md): 38 of 38 hidden hips and 18 of 22 hidden
+    // shoulders found, none of 219 clear shoulders and 152 clear hips flagged. Shoulders at
+    // 80 %: with 22 hidden ones each is 4.5 %; the 90 % is asserted over the full
+    // sweep's 77.
+    assert_torso_bounds("seated, 15-60 deg", s, h, [0.80, 0.95], [0.01; 2], 10);
 }
 
 #[test]
@@ -716,13 +718,13 @@ fn torso_occlusion_sweep() {
         shown(standing),
         shown(seated)
     );
-    // Shoulders: the 90 % and 1 %. Hips: 88 % and 1.5 %, what is met (the issue's
-    // figures are not: docs/depth-pose.md, "Self-occlusion").
+    // The 90 % and 1 %, shoulders and hips (met at the default seed; with
+    // TORSO_SWEEP_SEED=1000 the seated shoulders are not: docs/depth-pose.md).
     for (what, (s, h)) in [
         ("standing, 0-60 deg", standing),
         ("seated, 0-60 deg", seated),
     ] {
-        assert_torso_bounds(what, s, h, [0.90, 0.88], [0.01, 0.015], 10);
+        assert_torso_figures(what, s, h, [0.01; 2], 10);
     }
 }
 
