@@ -1119,7 +1119,8 @@ def compare_with_depth_pose_score(rows, diags, poses, scores):
         check(d is not None, f"no operator/rula for frame {row['frame']} (t = {t})")
         if row["right_full_rula"]:
             known += 1
-            distinct.add(row["right_full_rula"])
+            # the score with its parts: a node that published one constant would differ
+            distinct.add(tuple(row[f"right_full_{k}"] for k in ["rula"] + FULL_RULA_PARTS))
             check(d.get("score") == row["right_full_rula"], f"{row['frame']}: score {d} vs {row['right_full_rula']}")
             for part in FULL_RULA_PARTS:
                 check(d.get(part) == row[f"right_full_{part}"],
@@ -1202,16 +1203,24 @@ def test_rula_node_depth_pipeline_scores_as_depth_pose_score():
         rows_by_index = [dict(r, time_s=str(i / 32)) for i, r in enumerate(rows)]
         known, distinct, reasons = compare_with_depth_pose_score(rows_by_index, diags, poses, scores.msgs())
         check(not any("rejected" in line for line in rula.output().splitlines()), rula.output()[-1500:])
-        print(f"     {len(rows)} frames: {known} scored alike ({sorted(distinct)}), {len(reasons)} unknown alike: "
+        print(f"     {len(rows)} frames: {known} scored alike (scores {sorted({d[0] for d in distinct})}, "
+              f"{len(distinct)} score-and-parts combinations), {len(reasons)} unknown alike: "
               f"{sorted(set(reasons))}", flush=True)
-        # Not vacuous: scores that differ, and the spoiled keypoints' reasons. At least 9 frames
+        # Not vacuous: scores with parts that differ, and the spoiled keypoints' reasons. At least 9 frames
         # scored: 11 of the 48 have every keypoint the right arm and the neck need clear (the
         # renderer's truth) and unspoiled, all scored but the two whose clear right wrist the
         # forearm check flags (depth-pose's tests/occlusion.rs asserts this, with the torso
         # occlusion check on and off; the others have the right arm or the head truly hidden).
         check(known >= 9 and len(distinct) >= 2, f"{known} known, scores {distinct}")
         check(any("right_wrist" in r and "confidence" in r for r in reasons), str(reasons))
-        check(sum("right_elbow" in r for r in reasons) >= 2, str(reasons))
+        # The spoiled elbows (frame 30: a null score; 36: a `NaN` token) are missing keypoints,
+        # not broken frames: both unknown, the reason the elbow unless the torso check reports
+        # the right shoulder hidden there as well (the reason names the first joint missing).
+        for i in (30, 36):
+            r = rows_by_index[i]
+            check(not r["right_full_rula"] and ("right_elbow" in r["right_full_rula_reason"]
+                  or "right_shoulder" in r["occluded_keypoints"].split(";")), f"frame {i}: {r}")
+        check(any(r == "right_elbow not detected" for r in reasons), str(reasons))
         check(all(p.header.frame_id == "camera_color_optical_frame" for p in shoulder.msgs()), "shoulder frame")
     finally:
         for c in (details, shoulder, scores):

@@ -976,7 +976,8 @@ def test_rula_node_depth_pipeline_scores_as_depth_pose_score(ctx):
             v = diag_values(d)
             if row["right_full_rula"]:
                 known += 1
-                distinct.add(row["right_full_rula"])
+                # the score with its parts: a node that published one constant would differ
+                distinct.add(tuple(row[f"right_full_{k}"] for k in ["rula"] + FULL_RULA_PARTS))
                 assert v.get("score") == row["right_full_rula"], (row["frame"], v, row["right_full_rula"])
                 for part in FULL_RULA_PARTS:
                     assert v.get(part) == row[f"right_full_{part}"], (row["frame"], part, v)
@@ -996,16 +997,24 @@ def test_rula_node_depth_pipeline_scores_as_depth_pose_score(ctx):
             else:
                 assert p is None, row["frame"]
         expected_scores = [int(r["right_full_rula"]) for r in rows if r["right_full_rula"]]
-        print(f"    {len(rows)} frames: {known} scored alike ({sorted(distinct)}), {len(reasons)} unknown "
-              f"alike: {sorted(set(reasons))}")
+        print(f"    {len(rows)} frames: {known} scored alike (scores {sorted({d[0] for d in distinct})}, "
+              f"{len(distinct)} score-and-parts combinations), {len(reasons)} unknown alike: {sorted(set(reasons))}")
         assert got_scores == expected_scores, (got_scores, expected_scores)
-        # At least 9 frames scored: 11 of the 40 have every keypoint the right arm and the neck
-        # need clear (the renderer's truth) and unspoiled, all scored but the two whose clear
-        # right wrist the forearm check flags (depth-pose's tests/occlusion.rs asserts this,
-        # with the torso occlusion check on and off).
+        # Not vacuous: scores with parts that differ (this sequence's scores are all 3 at present;
+        # its parts differ), the spoiled keypoints' reasons. At least 9 frames scored: 11 of the
+        # 40 have every keypoint the right arm and the neck need clear (the renderer's truth) and
+        # unspoiled, all scored but the two whose clear right wrist the forearm check flags
+        # (depth-pose's tests/occlusion.rs asserts this, with the torso occlusion check on and off).
         assert known >= 9 and len(distinct) >= 2, (known, distinct)
         assert any("right_wrist" in r and "confidence" in r for r in reasons), reasons
-        assert sum("right_elbow" in r for r in reasons) >= 2, reasons
+        # The spoiled elbows (frame 26: a null score; 33: a `NaN` token) are missing keypoints,
+        # not broken frames: both unknown, the reason the elbow unless the torso check reports
+        # the right shoulder hidden there as well (the reason names the first joint missing).
+        for i in (26, 33):
+            r = rows[i]
+            assert not r["right_full_rula"] and ("right_elbow" in r["right_full_rula_reason"]
+                                                 or "right_shoulder" in r["occluded_keypoints"].split(";")), (i, r)
+        assert any(r == "right_elbow not detected" for r in reasons), reasons
     finally:
         assert node.stop() == 0
 
