@@ -624,7 +624,8 @@ def distinct(seq):
 
 def record_and_replay(attempt):
     """One session recorded with rosbag and its replay into a fresh commander; returns how many
-    leader messages each commander took and the two reference streams."""
+    leader messages each commander took and the two reference streams, or None where the
+    recorder's bag lacks some of the leader's messages."""
     bag1 = os.path.join(ARGS.work, f"session{attempt}.bag")
     bag2 = os.path.join(ARGS.work, f"replay{attempt}.bag")
     # sync=leader steps once per leader message, in order, with the stamps' time steps. The
@@ -661,7 +662,10 @@ def record_and_replay(attempt):
     session_log = cmd.output()
     check("replaying" in sim.output() and "published 1100 poses" in sim.output(), sim.output()[-500:])
     n = len(read_poses(bag1, "/leader/pose"))
-    check(n == 1100, f"the bag holds {n} leader poses, expected 1100")
+    if n != 1100:
+        # Debian's Python `rosbag record` (not ours) dropped some under load: no replay to compare.
+        print(f"     rosbag attempt {attempt + 1}: the bag holds {n} of the 1100 leader poses; again", flush=True)
+        return None
     # A fresh commander, fed by the bag alone.
     cmd = commander(**unlimited)
     rec = Proc("rosbag-record", ["/usr/bin/python3", "/usr/bin/rosbag", "record", "-O", bag2, "/follower/reference"])
@@ -676,16 +680,20 @@ def record_and_replay(attempt):
 
 
 def test_rosbag_record_plays_back_into_the_commander_with_the_same_output():
-    # A run in which either commander lost a message says nothing about the output and is
-    # repeated, up to 3 times. Upstream rosrust dropped messages whenever a connection's reader
+    # A run in which either commander, or the recorder, lost a message says nothing about the
+    # output and is repeated, up to 3 times. Upstream rosrust dropped messages whenever a connection's reader
     # got 8 ahead of its joining thread (vendor/rosrust/PATCHES.md, the second patch); since it
     # waits instead, all 1100 arrive the first time, on the slow VM too.
+    accepted, session, replay = None, [], []
     for attempt in range(3):
-        accepted, session, replay = record_and_replay(attempt)
+        run = record_and_replay(attempt)
+        if run is None:
+            continue
+        accepted, session, replay = run
         if accepted == [1100, 1100]:
             break
         print(f"     rosbag attempt {attempt + 1}: the commanders took {accepted} of 1100 messages; again", flush=True)
-    check(accepted == [1100, 1100], f"leader messages lost in every attempt: {accepted}")
+    check(accepted == [1100, 1100], f"leader messages lost in every attempt (the bag or a commander): {accepted}")
     a, b = distinct(session), distinct(replay)
     check(len(a) > 900, f"only {len(a)} distinct references in the session")
     check(len(a) == len(b), f"{len(a)} distinct references in the session, {len(b)} in the replay")
